@@ -1,0 +1,25 @@
+"""Plain data components of Arakne.
+
+Every spider and leg component is a set of *views* into one batched store
+(:class:`Crowd`), so kernels work on all legs of all spiders at once while
+esper still sees one :class:`Leg` per leg.  The dataclasses are frozen: write
+into the arrays in place (``body.position[:] = p``, ``body.yaw[...] = a``),
+never rebind a field.
+"""
+
+from components.crowd import Crowd
+from components.spider import Body, Mover
+from components.leg import Leg, LegTarget, Pole
+from components.ground import NoiseSettings, Obstacles, Terrain
+
+__all__ = [
+    "Body",
+    "Crowd",
+    "Leg",
+    "LegTarget",
+    "Mover",
+    "NoiseSettings",
+    "Obstacles",
+    "Pole",
+    "Terrain",
+]

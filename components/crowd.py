@@ -1,0 +1,101 @@
+"""Batched storage behind the spider and leg components.
+
+All legs of all spiders live in one set of arrays (rows grouped by spider,
+pair-major front to back), so every stage runs one kernel call per frame.
+The per-entity components (:class:`~components.Body`, :class:`~components.Leg`,
+...) are views into these arrays.  Rebuilt whole when a spider's leg count
+changes; the views are then re-bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(slots=True)
+class Crowd:
+    """Arrays for S spiders and L legs (K = most bones of any leg).
+
+    Spider arrays (first axis S)
+    ----------------------------
+    pos (S,3), yaw (S,), last_pos (S,3), last_yaw (S,): pose and last valid pose.
+    size (S,3) [width, thickness, length]; default_height (S,).
+    blocked (S,) bool; blocked_frames (S,) int; steps (S,) int.
+    target (S,2), has_target (S,) bool, waypoint (S,) int, speed (S,).
+    move_speed, slow_distance, stop_distance, turn_speed (S,) (turn in rad/s).
+    leg_start (S,), leg_count (S,) int: legs of spider s are rows
+        leg_start[s] : leg_start[s] + leg_count[s].
+    entity (S,) int: esper entity of each spider.
+
+    Leg arrays (first axis L)
+    -------------------------
+    spider (L,), index (L,) int; opp, front, back (L,) int, row of the opposite
+        leg, the leg in front and behind on the same side (-1 when none).
+    root_local, rest_local, pole_local (L,3): body-frame offsets (x left,
+        y up, z forward) of the root, the rest foot target and the pole.
+    joints (L,K+1,3), lengths (L,K), nbones (L,) int (bones past nbones are 0).
+    handle, target, pole (L,3): world IK target, grounded step target, pole.
+    stepping (L,) bool; step_from (L,3); step_t (L,) progress 0..1;
+        step_lift (L,) arc height of the current step.
+    step_gap, step_height, leg_speed, max_step_height, tolerance (L,);
+        iterations (L,) int.
+    entity (L,) int: esper entity of each leg.
+    """
+
+    # spiders
+    pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    yaw: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    last_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    last_yaw: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    size: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    default_height: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    blocked: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    blocked_frames: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    steps: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    target: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    has_target: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    waypoint: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    move_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    slow_distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    stop_distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    turn_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    leg_start: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    leg_count: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    spider_entity: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    # legs
+    spider: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    opp: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    front: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    back: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    root_local: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    rest_local: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    pole_local: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    joints: np.ndarray = field(default_factory=lambda: np.zeros((0, 1, 3)))
+    lengths: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    nbones: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    handle: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    target_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    pole: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    stepping: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    step_from: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    step_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    step_lift: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    step_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    step_height: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    leg_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    max_step_height: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tolerance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    iterations: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    leg_entity: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    @property
+    def n_spiders(self) -> int:
+        return len(self.pos)
+
+    @property
+    def n_legs(self) -> int:
+        return len(self.spider)

@@ -1,0 +1,1 @@
+"""Arakne game wiring: loop, CLI, pipeline, level loading and rendering glue."""

@@ -1,0 +1,1 @@
+"""Arakne systems: one processor module per stage, pure kernels beside them."""
