@@ -1,0 +1,1 @@
+"""OpenGL rendering of the demo (imported only by play and render, never headless)."""

@@ -1,0 +1,154 @@
+"""Build the batched Crowd (and the leg entities) from level specs.
+
+Runs at start and whenever a spider's number of leg pairs changes; the
+per-spider loop here is build-time only, never per frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import esper
+import numpy as np
+
+from components import Body, Crowd, Leg, LegTarget, Mover, Pole
+from systems.layout import pole_offsets, rest_layout
+
+MAX_PAIRS = 16
+
+
+@dataclass
+class SpiderState:
+    """What survives a leg rebuild: the body pose and the walk so far."""
+
+    pos: np.ndarray
+    yaw: float
+    target: np.ndarray
+    has_target: bool
+    waypoint: int = 0
+    steps: int = 0
+    blocked_frames: int = 0
+
+
+def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
+    """Allocate and fill every array of a Crowd.
+
+    Legs are placed at rest around each body: handles on their un-zig-zagged
+    rest points, targets on the zig-zagged ones (so alternate legs step first),
+    chains straight from root to handle (the first IK pass bends them).
+    """
+    s_count = len(specs)
+    pairs = np.array([sp.legs.pairs for sp in specs], dtype=np.int64)
+    leg_count = 2 * pairs
+    leg_start = np.concatenate([[0], np.cumsum(leg_count)[:-1]]).astype(np.int64) if s_count else np.zeros(0, np.int64)
+    n = int(leg_count.sum())
+    k = max((len(sp.legs.segments) for sp in specs), default=1)
+
+    c = Crowd()
+    c.pos = np.array([st.pos for st in states], dtype=np.float64).reshape(s_count, 3)
+    c.yaw = np.array([st.yaw for st in states], dtype=np.float64)
+    c.last_pos = c.pos.copy()
+    c.last_yaw = c.yaw.copy()
+    c.size = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in specs],
+                      dtype=np.float64).reshape(s_count, 3)
+    c.default_height = np.array([sp.body.default_height for sp in specs], dtype=np.float64)
+    c.blocked = np.zeros(s_count, bool)
+    c.blocked_frames = np.array([st.blocked_frames for st in states], dtype=np.int64)
+    c.steps = np.array([st.steps for st in states], dtype=np.int64)
+    c.target = np.array([st.target for st in states], dtype=np.float64).reshape(s_count, 2)
+    c.has_target = np.array([st.has_target for st in states], dtype=bool)
+    c.waypoint = np.array([st.waypoint for st in states], dtype=np.int64)
+    c.speed = np.zeros(s_count)
+    c.move_speed = np.array([sp.mover.move_speed for sp in specs], dtype=np.float64)
+    c.slow_distance = np.array([sp.mover.slow_distance for sp in specs], dtype=np.float64)
+    c.stop_distance = np.array([sp.mover.stop_distance for sp in specs], dtype=np.float64)
+    c.turn_speed = np.radians([sp.mover.turn_speed for sp in specs]).astype(np.float64)
+    c.leg_start = leg_start
+    c.leg_count = leg_count
+    c.spider_entity = np.full(s_count, -1, dtype=np.int64)
+
+    c.spider = np.repeat(np.arange(s_count), leg_count).astype(np.int64)
+    c.index = np.concatenate([np.arange(m) for m in leg_count]).astype(np.int64) if n else np.zeros(0, np.int64)
+    rows = np.arange(n)
+    c.opp = rows ^ 1  # legs of a pair are adjacent rows, starting at an even row
+    c.front = np.where(c.index >= 2, rows - 2, -1)
+    c.back = np.where(c.index + 2 < leg_count[c.spider], rows + 2, -1)
+    c.root_local = np.zeros((n, 3))
+    c.rest_local = np.zeros((n, 3))
+    c.pole_local = np.zeros((n, 3))
+    handle_local = np.zeros((n, 3))
+    c.lengths = np.zeros((n, k))
+    c.nbones = np.zeros(n, dtype=np.int64)
+    per_leg = {name: np.zeros(n) for name in
+               ("step_gap", "step_height", "leg_speed", "max_step_height", "tolerance")}
+    c.iterations = np.zeros(n, dtype=np.int64)
+    for s, sp in enumerate(specs):
+        legs, body = sp.legs, sp.body
+        r = slice(int(leg_start[s]), int(leg_start[s] + leg_count[s]))
+        roots, rests = rest_layout(legs.pairs, body.width, body.length, legs.handle_distance,
+                                   legs.delta_z, body.default_height)
+        _, handles = rest_layout(legs.pairs, body.width, body.length, legs.handle_distance,
+                                 0.0, body.default_height)
+        c.root_local[r], c.rest_local[r], handle_local[r] = roots, rests, handles
+        c.pole_local[r] = pole_offsets(legs.pairs, legs.pole_delta)
+        seg = np.asarray(legs.segments, dtype=np.float64)
+        c.lengths[r, : len(seg)] = seg
+        c.nbones[r] = len(seg)
+        for name in per_leg:
+            per_leg[name][r] = getattr(legs, name)
+        c.iterations[r] = legs.iterations
+    for name, values in per_leg.items():
+        setattr(c, name, values)
+
+    from systems.frames import body_to_world
+
+    c.handle = body_to_world(c.pos, c.yaw, handle_local, c.spider) if n else np.zeros((0, 3))
+    c.target_pos = body_to_world(c.pos, c.yaw, c.rest_local, c.spider) if n else np.zeros((0, 3))
+    c.pole = body_to_world(c.pos, c.yaw, c.root_local + c.pole_local, c.spider) if n else np.zeros((0, 3))
+    roots_w = body_to_world(c.pos, c.yaw, c.root_local, c.spider) if n else np.zeros((0, 3))
+    c.joints = np.zeros((n, k + 1, 3))
+    direction = c.handle - roots_w
+    direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-9)
+    cum = np.concatenate([np.zeros((n, 1)), np.cumsum(c.lengths, axis=1)], axis=1)
+    c.joints[:] = roots_w[:, None, :] + cum[:, :, None] * direction[:, None, :]
+    c.stepping = np.zeros(n, bool)
+    c.step_from = c.handle.copy()
+    c.step_t = np.zeros(n)
+    c.step_lift = np.zeros(n)
+    c.leg_entity = np.full(n, -1, dtype=np.int64)
+    return c
+
+
+def bind_entities(crowd: Crowd, old: Crowd | None = None) -> None:
+    """Create (or re-create) the esper entities and their view components.
+
+    Spider entities are kept across rebuilds (their ids stay stable); leg
+    entities are replaced, since a rebuild may change their number.
+    """
+    if old is not None:
+        for ent in old.leg_entity:
+            if esper.entity_exists(int(ent)):
+                esper.delete_entity(int(ent), immediate=True)
+        crowd.spider_entity[:] = old.spider_entity[: crowd.n_spiders]
+    for s in range(crowd.n_spiders):
+        ent = int(crowd.spider_entity[s])
+        if ent < 0 or not esper.entity_exists(ent):
+            ent = esper.create_entity()
+            crowd.spider_entity[s] = ent
+        esper.add_component(ent, Body(
+            position=crowd.pos[s], yaw=crowd.yaw[s, ...], size=crowd.size[s],
+            default_height=crowd.default_height[s, ...], blocked=crowd.blocked[s, ...], row=s))
+        esper.add_component(ent, Mover(
+            target=crowd.target[s], has_target=crowd.has_target[s, ...], speed=crowd.speed[s, ...],
+            move_speed=crowd.move_speed[s, ...], slow_distance=crowd.slow_distance[s, ...],
+            stop_distance=crowd.stop_distance[s, ...], turn_speed=crowd.turn_speed[s, ...], row=s))
+    for r in range(crowd.n_legs):
+        nb = int(crowd.nbones[r])
+        ent = esper.create_entity(
+            Leg(spider=int(crowd.spider_entity[crowd.spider[r]]), index=int(crowd.index[r]), row=r,
+                joints=crowd.joints[r, : nb + 1], lengths=crowd.lengths[r, :nb],
+                handle=crowd.handle[r], stepping=crowd.stepping[r, ...]),
+            LegTarget(position=crowd.target_pos[r], rest=crowd.rest_local[r]),
+            Pole(position=crowd.pole[r], offset=crowd.pole_local[r]),
+        )
+        crowd.leg_entity[r] = ent

@@ -1,0 +1,267 @@
+"""A simulation: one level in its own esper world, stepped at a fixed dt."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Callable, Iterable
+
+import esper
+import numpy as np
+
+from components import Crowd, NoiseSettings, Obstacles, Terrain
+from game.pipeline import STAGES, Pipeline
+from game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd
+
+DEFAULT_DT = 1.0 / 60.0
+_world_ids = itertools.count(1)
+
+
+class SystemError_(RuntimeError):
+    """A system raised while the world was stepping."""
+
+    def __init__(self, name: str, frame: int, error: BaseException):
+        self.name, self.frame, self.error = name, frame, error
+        super().__init__(f"system {name!r} failed at frame {frame}: {type(error).__name__}: {error}")
+
+
+def terrain_from_spec(spec) -> Terrain:
+    n = spec.noise
+    return Terrain(kind=spec.kind, size=float(spec.size), resolution=int(spec.resolution),
+                   seed=int(spec.seed),
+                   noise=NoiseSettings(amplitude=n.amplitude, frequency=n.frequency,
+                                       octaves=n.octaves, persistence=n.persistence,
+                                       lacunarity=n.lacunarity, min_value=n.min_value,
+                                       strength=n.strength, offset=tuple(n.offset)),
+                   dirty=True)
+
+
+def obstacles_from_specs(specs: Iterable) -> Obstacles:
+    boxes, ramps, spheres, cylinders = [], [], [], []
+    for ob in specs:
+        c = list(map(float, ob.center))
+        if ob.shape in ("box", "ramp"):
+            row = c + [s / 2.0 for s in ob.size] + [math.radians(ob.yaw)]
+            (boxes if ob.shape == "box" else ramps).append(row)
+        elif ob.shape == "sphere":
+            spheres.append(c + [float(ob.radius)])
+        elif ob.shape == "cylinder":
+            cylinders.append(c + [float(ob.radius), float(ob.height) / 2.0])
+    arr = lambda rows, w: np.array(rows, dtype=np.float64).reshape(len(rows), w)
+    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4),
+                     cylinders=arr(cylinders, 5))
+
+
+def default_pipeline(with_render: bool = False) -> Pipeline:
+    """The built-in stages in their declared order."""
+    from systems.body import BodyProcessor
+    from systems.gait import GaitProcessor
+    from systems.grounding import GroundingProcessor
+    from systems.ik import IKProcessor
+    from systems.steering import SteeringProcessor
+    from systems.terrain import TerrainProcessor
+
+    p = Pipeline()
+    for name, proc in zip(STAGES, (SteeringProcessor(), TerrainProcessor(), GroundingProcessor(),
+                                   GaitProcessor(), BodyProcessor(), IKProcessor())):
+        p.add(proc, name=name)
+    if with_render:
+        from game.render_slot import RenderSlot
+
+        p.add(RenderSlot(), name="render")
+    return p
+
+
+class Simulation:
+    """One level, in its own esper context, with its pipeline.
+
+    Parameters
+    ----------
+    level : game.level.Level
+    pairs : int, optional
+        Overrides every spider's number of leg pairs.
+    target : (x, z), optional
+        Sends every spider to this point only (no waypoints).
+    setups : callables taking the Pipeline (mods' ``setup``), run in order.
+    with_render : adds a ``render`` stage slot later filled by the renderer.
+    """
+
+    def __init__(self, level, *, pairs: int | None = None, target=None,
+                 setups: Iterable[Callable[[Pipeline], None]] = (), context: str | None = None):
+        self.level = level
+        self.context = context or f"arakne-{next(_world_ids)}"
+        self.frame = 0
+        self.t = 0.0
+        self.disabled: dict[str, str] = {}
+        previous = esper.current_world
+        esper.switch_world(self.context)
+        try:
+            self._spawn(level, pairs, target)
+            self.pipeline = default_pipeline()
+            self.steering.patrol = bool(level.patrol)
+            self._set_routes(level, target)
+            for setup in setups:
+                setup(self.pipeline)
+            self.pipeline.install()
+        except BaseException:
+            esper.switch_world(previous if previous != self.context else "default")
+            esper.delete_world(self.context)
+            raise
+
+    # -- set-up --------------------------------------------------------------
+    def _spawn(self, level, pairs, target) -> None:
+        from systems.terrain_gen import heightfield, height_at
+
+        self.terrain = terrain_from_spec(level.terrain)
+        self.terrain.heights = heightfield(self.terrain.kind, self.terrain.size,
+                                           self.terrain.resolution, self.terrain.seed,
+                                           self.terrain.noise)
+        self.terrain.dirty = False
+        self.obstacles = obstacles_from_specs(level.obstacles)
+        self.ground_entity = esper.create_entity(self.terrain, self.obstacles)
+
+        self.specs = []
+        states = []
+        for sp in level.spiders:
+            if pairs is not None:
+                sp = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
+            self.specs.append(sp)
+            x, z = map(float, sp.position)
+            y = float(height_at(self.terrain.heights, self.terrain.size, np.array([x]), np.array([z]))[0])
+            states.append(SpiderState(pos=np.array([x, y + sp.body.default_height, z]),
+                                      yaw=math.radians(sp.heading), target=np.array([x, z]),
+                                      has_target=False))
+        self.crowd = build_crowd(self.specs, states)
+        self.crowd_entity = esper.create_entity(self.crowd)
+        bind_entities(self.crowd)
+        self._settle()
+
+    def _set_routes(self, level, target) -> None:
+        c = self.crowd
+        for s, sp in enumerate(self.specs):
+            if target is not None:
+                route = [tuple(map(float, target))]
+                loop_from = 0
+            else:
+                own = [tuple(map(float, sp.target))] if sp.target is not None else []
+                route = own + [tuple(map(float, t)) for t in level.targets]
+                loop_from = len(own) if len(level.targets) > 1 else 0
+            self.steering.routes[s] = route
+            self.steering.loop_from[s] = loop_from
+            if route:
+                c.target[s] = route[0]
+                c.has_target[s] = True
+                c.waypoint[s] = 0
+
+    def _settle(self) -> None:
+        """Ground the fresh legs, set the body height and bend the chains."""
+        from systems.body import place_bodies
+        from systems.grounding import ground_legs
+        from systems.ik import solve_legs
+
+        c = self.crowd
+        ground_legs(c, self.terrain, self.obstacles)
+        c.handle[:, 1] = c.target_pos[:, 1]  # feet start on the ground under their rest points
+        ground_legs(c, self.terrain, self.obstacles)
+        c.last_pos[:] = c.pos
+        place_bodies(c, self.terrain, self.obstacles)
+        c.blocked[:] = False
+        c.blocked_frames[:] = 0
+        for _ in range(5):
+            solve_legs(c)
+
+    @property
+    def steering(self):
+        return self.pipeline.get("steering") if hasattr(self, "pipeline") else None
+
+    # -- run time ------------------------------------------------------------
+    def activate(self) -> None:
+        esper.switch_world(self.context)
+
+    def step(self, dt: float = DEFAULT_DT, *, isolate: bool = False) -> None:
+        """Run every system once, in pipeline order.
+
+        With ``isolate`` a failing system is disabled (named in ``disabled``)
+        and the frame goes on; otherwise a :class:`SystemError_` is raised.
+        """
+        esper.switch_world(self.context)
+        esper.clear_dead_entities()
+        frame = self.frame + 1
+        for name, proc in self.pipeline.items():
+            if name in self.disabled:
+                continue
+            try:
+                proc.process(dt)
+            except Exception as exc:  # noqa: BLE001 - reported, not swallowed
+                if not isolate:
+                    raise SystemError_(name, frame, exc) from exc
+                self.disabled[name] = f"{type(exc).__name__}: {exc}"
+        self.frame = frame
+        self.t = frame * dt
+
+    def set_target(self, s: int, xz) -> None:
+        """Send spider ``s`` to a point now (a click); it stays its only target."""
+        self.crowd.target[s] = np.asarray(xz, dtype=np.float64)
+        self.crowd.has_target[s] = True
+        self.crowd.waypoint[s] = 0
+        self.steering.routes[s] = [tuple(map(float, xz))]
+
+    def set_pairs(self, s: int, pairs: int) -> int:
+        """Change spider ``s`` to ``pairs`` pairs of legs (clamped 1..MAX_PAIRS); rebuilds the legs."""
+        pairs = max(1, min(MAX_PAIRS, int(pairs)))
+        sp = self.specs[s]
+        if sp.legs.pairs == pairs:
+            return pairs
+        esper.switch_world(self.context)
+        self.specs[s] = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})})
+        old = self.crowd
+        states = [SpiderState(pos=old.pos[i].copy(), yaw=float(old.yaw[i]),
+                              target=old.target[i].copy(), has_target=bool(old.has_target[i]),
+                              waypoint=int(old.waypoint[i]), steps=int(old.steps[i]),
+                              blocked_frames=int(old.blocked_frames[i]))
+                  for i in range(old.n_spiders)]
+        new = build_crowd(self.specs, states)
+        keep = np.ones(new.n_legs, bool)
+        # legs of the other spiders keep their exact state
+        for i in range(old.n_spiders):
+            if i == s:
+                keep[new.spider == i] = False
+                continue
+            o = slice(int(old.leg_start[i]), int(old.leg_start[i] + old.leg_count[i]))
+            n_ = slice(int(new.leg_start[i]), int(new.leg_start[i] + new.leg_count[i]))
+            for name in ("handle", "target_pos", "pole", "stepping", "step_from", "step_t",
+                         "step_lift"):
+                getattr(new, name)[n_] = getattr(old, name)[o]
+            new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
+        new.last_pos[:] = old.last_pos
+        new.last_yaw[:] = old.last_yaw
+        esper.remove_component(self.crowd_entity, Crowd)
+        esper.add_component(self.crowd_entity, new)
+        self.crowd = new
+        bind_entities(new, old)
+        self._settle_spider(s)
+        return pairs
+
+    def _settle_spider(self, s: int) -> None:
+        from systems.grounding import ground_legs
+        from systems.ik import solve_legs
+
+        c = self.crowd
+        rows = c.spider == s
+        ground_legs(c, self.terrain, self.obstacles)
+        c.handle[rows, 1] = c.target_pos[rows, 1]
+        for _ in range(5):
+            solve_legs(c)
+
+    def close(self) -> None:
+        """Delete this world's esper context."""
+        if self.context in esper.list_worlds():
+            if esper.current_world == self.context:
+                esper.switch_world("default")
+            esper.delete_world(self.context)
+
+    def __enter__(self) -> "Simulation":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

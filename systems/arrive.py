@@ -1,0 +1,89 @@
+"""Arrive steering kernel: seek with the report's squared-distance slow-down.
+
+Pure numpy over all spiders at once (no esper, no pygame).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def arrive_speed(dist: np.ndarray, move_speed: np.ndarray, slow_distance: np.ndarray,
+                 stop_distance: np.ndarray) -> np.ndarray:
+    """Speed of the report's MoveAgent for a distance to the target.
+
+    Zero inside ``stop_distance``; ``move_speed * d^2 / slow^2`` inside
+    ``slow_distance``; ``move_speed`` beyond.
+
+    Parameters
+    ----------
+    dist, move_speed, slow_distance, stop_distance : (s,) float64
+
+    Returns
+    -------
+    speed : (s,) float64
+    """
+    d2 = dist * dist
+    slow2 = np.maximum(slow_distance * slow_distance, 1e-12)
+    ramp = move_speed * np.minimum(d2 / slow2, 1.0)
+    return np.where(d2 < stop_distance * stop_distance, 0.0, ramp)
+
+
+def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndarray,
+           move_speed: np.ndarray, slow_distance: np.ndarray, stop_distance: np.ndarray,
+           turn_speed: np.ndarray, dt: float):
+    """One arrive step for s spiders: turn toward the target, move along the facing.
+
+    The turn is limited to ``turn_speed * dt`` (``turn_speed == 0`` turns at
+    once).  The speed along the facing is the arrive speed scaled by the cosine
+    of the remaining heading error (clipped at 0), so a spider turns on the spot
+    toward a target behind it instead of walking away; it is never faster than
+    ``move_speed``.
+
+    Parameters
+    ----------
+    pos : (s, 3) float64
+        Body positions (only x and z are used).
+    yaw : (s,) float64
+        Headings in radians.
+    target : (s, 2) float64
+        Targets [x, z].
+    active : (s,) bool
+        Spiders that have a target; the others stand still.
+    move_speed, slow_distance, stop_distance, turn_speed : (s,) float64
+    dt : float
+        Time step in seconds.
+
+    Returns
+    -------
+    new_xz : (s, 2) float64
+    new_yaw : (s,) float64
+    speed : (s,) float64
+        Speed along the facing this step.
+    arrived : (s,) bool
+        Active spiders inside ``stop_distance`` of their target.
+    """
+    xz = pos[:, [0, 2]]
+    delta = target - xz
+    dist = np.hypot(delta[:, 0], delta[:, 1])
+    speed = arrive_speed(dist, move_speed, slow_distance, stop_distance)
+    arrived = active & (dist < stop_distance)
+    moving = active & (speed > 0.0) & (dist > 1e-9)
+
+    desired = np.arctan2(delta[:, 0], delta[:, 1])
+    err = wrap_angle(desired - yaw)
+    max_turn = np.where(turn_speed > 0.0, turn_speed * dt, np.inf)
+    turn = np.clip(err, -max_turn, max_turn)
+    new_yaw = np.where(moving, wrap_angle(yaw + turn), yaw)
+
+    align = np.maximum(np.cos(wrap_angle(desired - new_yaw)), 0.0)
+    speed = np.where(moving, speed * align, 0.0)
+    step = np.minimum(speed * dt, np.maximum(dist - 0.0, 0.0))
+    forward = np.stack([np.sin(new_yaw), np.cos(new_yaw)], axis=1)
+    new_xz = xz + forward * step[:, None]
+    return new_xz, new_yaw, speed, arrived

@@ -1,0 +1,552 @@
+"""Batched FABRIK inverse kinematics with pole vectors (pure kernel).
+
+This module holds no esper, pygame or OpenGL code: it is an array kernel that
+solves ``n`` independent joint chains at once, compiled with numba.
+
+The algorithm is the one of the Arakne report ("FabrIK implementation" and
+"Needing a Pole vector"), for every chain:
+
+1. If the target is at least the chain's full length away from the root, the
+   bones are laid in a straight line from the root toward the target.
+2. Otherwise, up to ``iterations`` times: a backward pass (the tip is put on
+   the target, then each joint is pulled toward its child at its bone length,
+   the root excluded), a forward pass (from the fixed root, each joint is
+   pulled toward its parent at the parent bone's length), and a stop as soon
+   as the tip is closer than ``tolerance`` to the target.
+3. Pole step, for each inner joint ``i`` (1 .. nbones-1), in order: on the
+   plane through ``joint[i-1]`` with normal ``joint[i+1] - joint[i-1]``, the
+   pole and ``joint[i]`` are projected, and ``joint[i]`` is rotated about that
+   normal (axis through ``joint[i-1]``) by the signed angle from the projected
+   joint to the projected pole. Both of its bones keep their lengths exactly,
+   and the tip does not move. A straight (fully stretched) chain is left as is.
+
+Robustness additions (deterministic, documented on :func:`solve`): a vector
+with no direction (coincident joints, target on the root, pole on the axis)
+never yields a division by zero: a fallback direction is used or the pole
+rotation is skipped, and a warm start whose inner joints all lie on the
+root->target line (for instance a chain collapsed on its root), which the
+FABRIK passes could never bend, is first re-seeded with a pose bent toward the
+pole (or +y).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from systems.tolerances import COLLINEAR_RTOL, EPS
+
+__all__ = ["solve", "chain_lengths_error", "bone_counts", "warmup"]
+
+#: Below this many chains the single-threaded kernel is used (thread start-up
+#: costs more than it saves on tiny batches).
+PARALLEL_MIN_CHAINS = 256
+
+
+# ---------------------------------------------------------------------------
+# numba helpers (scalar, per chain)
+# ---------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _perp_unit(ux, uy, uz, bx, by, bz, use_b):
+    """Unit vector perpendicular to the unit vector u.
+
+    Taken from b's component orthogonal to u when ``use_b`` and that component
+    is not vanishing, else from +y, else +z, else +x (deterministic).
+    """
+    for attempt in range(4):
+        if attempt == 0:
+            if not use_b:
+                continue
+            cx, cy, cz = bx, by, bz
+        elif attempt == 1:
+            cx, cy, cz = 0.0, 1.0, 0.0
+        elif attempt == 2:
+            cx, cy, cz = 0.0, 0.0, 1.0
+        else:
+            cx, cy, cz = 1.0, 0.0, 0.0
+        cn = math.sqrt(cx * cx + cy * cy + cz * cz)
+        if cn <= 0.0:
+            continue
+        cx /= cn
+        cy /= cn
+        cz /= cn
+        d = cx * ux + cy * uy + cz * uz
+        px = cx - d * ux
+        py = cy - d * uy
+        pz = cz - d * uz
+        pn = math.sqrt(px * px + py * py + pz * pz)
+        if pn > 1e-6:
+            return px / pn, py / pn, pz / pn
+    return 0.0, 1.0, 0.0  # unreachable: +x, +z cannot both be parallel to u
+
+
+@njit(cache=True, nogil=True)
+def _fallback_dir(c, out, poles, has_pole, tiny):
+    """Last-resort direction for one chain: toward the pole, else +y."""
+    if has_pole:
+        gx = poles[c, 0] - out[c, 0, 0]
+        gy = poles[c, 1] - out[c, 0, 1]
+        gz = poles[c, 2] - out[c, 0, 2]
+        gn = math.sqrt(gx * gx + gy * gy + gz * gz)
+        if gn > tiny:
+            return gx / gn, gy / gn, gz / gn
+    return 0.0, 1.0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def _is_degenerate(c, out, m, tx, ty, tz, dist, lin):
+    """True when FABRIK could not bend the warm start (all on one line)."""
+    rx = out[c, 0, 0]
+    ry = out[c, 0, 1]
+    rz = out[c, 0, 2]
+    lin2 = lin * lin
+    have_axis = False
+    ux = 0.0
+    uy = 0.0
+    uz = 0.0
+    if dist > lin:
+        ux = (tx - rx) / dist
+        uy = (ty - ry) / dist
+        uz = (tz - rz) / dist
+        have_axis = True
+    n_inner_off_root = 0
+    for i in range(1, m):
+        wx = out[c, i, 0] - rx
+        wy = out[c, i, 1] - ry
+        wz = out[c, i, 2] - rz
+        w2 = wx * wx + wy * wy + wz * wz
+        if w2 <= lin2:
+            continue
+        n_inner_off_root += 1
+        if not have_axis:
+            wn = math.sqrt(w2)
+            ux = wx / wn
+            uy = wy / wn
+            uz = wz / wn
+            have_axis = True
+            continue
+        d = wx * ux + wy * uy + wz * uz
+        px = wx - d * ux
+        py = wy - d * uy
+        pz = wz - d * uz
+        if px * px + py * py + pz * pz > lin2:
+            return False
+    if dist > lin:
+        return True
+    # Target on the root: a two-bone chain is always on one line; only re-seed
+    # it when it is collapsed on the root.
+    if m == 2:
+        return n_inner_off_root == 0
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _reseed(c, out, lengths, m, full, tx, ty, tz, dist, poles, has_pole, tiny):
+    """Replace a degenerate warm start by a pose bent toward the pole / +y."""
+    rx = out[c, 0, 0]
+    ry = out[c, 0, 1]
+    rz = out[c, 0, 2]
+    if has_pole:
+        bx = poles[c, 0] - rx
+        by = poles[c, 1] - ry
+        bz = poles[c, 2] - rz
+    else:
+        bx = 0.0
+        by = 1.0
+        bz = 0.0
+    wiggle = 0.0
+    if dist > COLLINEAR_RTOL * full:
+        ux = (tx - rx) / dist
+        uy = (ty - ry) / dist
+        uz = (tz - rz) / dist
+        px, py, pz = _perp_unit(ux, uy, uz, bx, by, bz, True)
+    else:
+        # Target on the root: bend toward the pole, spread along a normal.
+        gx, gy, gz = _fallback_dir(c, out, poles, has_pole, tiny)
+        px, py, pz = gx, gy, gz
+        ux, uy, uz = _perp_unit(px, py, pz, 0.0, 1.0, 0.0, False)
+        wiggle = 0.25 * full
+    cum = 0.0
+    for i in range(1, m):
+        cum += lengths[c, i - 1]
+        t = cum / full
+        a = dist * t + wiggle * math.sin(2.0 * math.pi * t)
+        h = 0.5 * full * math.sin(math.pi * t)
+        out[c, i, 0] = rx + a * ux + h * px
+        out[c, i, 1] = ry + a * uy + h * py
+        out[c, i, 2] = rz + a * uz + h * pz
+    out[c, m, 0] = tx
+    out[c, m, 1] = ty
+    out[c, m, 2] = tz
+
+
+@njit(cache=True, nogil=True)
+def _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny):
+    """Forward pass: root fixed, each joint pulled toward its parent."""
+    for i in range(m):
+        ax = out[c, i, 0]
+        ay = out[c, i, 1]
+        az = out[c, i, 2]
+        vx = out[c, i + 1, 0] - ax
+        vy = out[c, i + 1, 1] - ay
+        vz = out[c, i + 1, 2] - az
+        d = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if not d > tiny:
+            # coincident: head toward the target, else the fallback
+            vx = tx - ax
+            vy = ty - ay
+            vz = tz - az
+            d = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if not d > tiny:
+                vx, vy, vz = _fallback_dir(c, out, poles, has_pole, tiny)
+                d = 1.0
+        s = lengths[c, i] / d
+        out[c, i + 1, 0] = ax + vx * s
+        out[c, i + 1, 1] = ay + vy * s
+        out[c, i + 1, 2] = az + vz * s
+
+
+@njit(cache=True, nogil=True)
+def _solve_chain(c, joints, lengths, targets, poles, has_pole, iters, tols, out):
+    """Solve chain ``c`` into ``out[c]`` (see :func:`solve`)."""
+    kp1 = out.shape[1]
+    k = kp1 - 1
+    for j in range(kp1):
+        out[c, j, 0] = joints[c, j, 0]
+        out[c, j, 1] = joints[c, j, 1]
+        out[c, j, 2] = joints[c, j, 2]
+    m = 0
+    full = 0.0
+    for b in range(k):
+        lb = lengths[c, b]
+        if lb != 0.0:
+            m = b + 1
+        full += lb
+    rx = out[c, 0, 0]
+    ry = out[c, 0, 1]
+    rz = out[c, 0, 2]
+    if m == 0 or not full > 0.0:
+        for j in range(1, kp1):
+            out[c, j, 0] = rx
+            out[c, j, 1] = ry
+            out[c, j, 2] = rz
+        return
+    tiny = EPS * full
+    tx = targets[c, 0]
+    ty = targets[c, 1]
+    tz = targets[c, 2]
+    dx = tx - rx
+    dy = ty - ry
+    dz = tz - rz
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+
+    if dist >= full:
+        # A. out of reach: straight line from the root toward the target
+        ux = dx / dist
+        uy = dy / dist
+        uz = dz / dist
+        cum = 0.0
+        for i in range(m):
+            cum += lengths[c, i]
+            out[c, i + 1, 0] = rx + ux * cum
+            out[c, i + 1, 1] = ry + uy * cum
+            out[c, i + 1, 2] = rz + uz * cum
+    else:
+        # B. within reach: FABRIK iterations from the warm start
+        if m >= 2 and _is_degenerate(c, out, m, tx, ty, tz, dist,
+                                     COLLINEAR_RTOL * full):
+            _reseed(c, out, lengths, m, full, tx, ty, tz, dist, poles,
+                    has_pole, tiny)
+        n_it = iters[c]
+        tol = tols[c]
+        tol2 = tol * tol
+        for _ in range(n_it):
+            # backward: tip on the target, each joint toward its child
+            out[c, m, 0] = tx
+            out[c, m, 1] = ty
+            out[c, m, 2] = tz
+            for i in range(m - 1, 0, -1):
+                bx = out[c, i + 1, 0]
+                by = out[c, i + 1, 1]
+                bz = out[c, i + 1, 2]
+                vx = out[c, i, 0] - bx
+                vy = out[c, i, 1] - by
+                vz = out[c, i, 2] - bz
+                d = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if not d > tiny:
+                    # coincident with its child: head back toward the root
+                    vx = rx - bx
+                    vy = ry - by
+                    vz = rz - bz
+                    d = math.sqrt(vx * vx + vy * vy + vz * vz)
+                    if not d > tiny:
+                        vx, vy, vz = _fallback_dir(c, out, poles, has_pole,
+                                                   tiny)
+                        d = 1.0
+                s = lengths[c, i] / d
+                out[c, i, 0] = bx + vx * s
+                out[c, i, 1] = by + vy * s
+                out[c, i, 2] = bz + vz * s
+            # forward: root fixed
+            _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny)
+            ex = out[c, m, 0] - tx
+            ey = out[c, m, 1] - ty
+            ez = out[c, m, 2] - tz
+            if ex * ex + ey * ey + ez * ez < tol2:
+                break
+        if n_it <= 0:
+            # no iteration asked: still put the warm start on the bone lengths
+            _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny)
+
+        # pole step on the inner joints
+        if has_pole:
+            qx0 = poles[c, 0]
+            qy0 = poles[c, 1]
+            qz0 = poles[c, 2]
+            for i in range(1, m):
+                ax = out[c, i - 1, 0]
+                ay = out[c, i - 1, 1]
+                az = out[c, i - 1, 2]
+                nx = out[c, i + 1, 0] - ax
+                ny = out[c, i + 1, 1] - ay
+                nz = out[c, i + 1, 2] - az
+                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+                if not nn > tiny:
+                    continue
+                nx /= nn
+                ny /= nn
+                nz /= nn
+                vx = out[c, i, 0] - ax
+                vy = out[c, i, 1] - ay
+                vz = out[c, i, 2] - az
+                a = vx * nx + vy * ny + vz * nz
+                px = vx - a * nx
+                py = vy - a * ny
+                pz = vz - a * nz
+                r = math.sqrt(px * px + py * py + pz * pz)
+                if not r > tiny:
+                    continue  # joint on the axis (straight here): no plane
+                qx = qx0 - ax
+                qy = qy0 - ay
+                qz = qz0 - az
+                qa = qx * nx + qy * ny + qz * nz
+                qx -= qa * nx
+                qy -= qa * ny
+                qz -= qa * nz
+                qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+                if not qn > tiny:
+                    continue  # pole on the axis: no preferred side
+                # rotating the projected joint onto the projected pole's
+                # direction about the normal == rotating by the signed angle
+                s = r / qn
+                out[c, i, 0] = ax + a * nx + qx * s
+                out[c, i, 1] = ay + a * ny + qy * s
+                out[c, i, 2] = az + a * nz + qz * s
+
+    # padding joints sit on the tip
+    for j in range(m + 1, kp1):
+        out[c, j, 0] = out[c, m, 0]
+        out[c, j, 1] = out[c, m, 1]
+        out[c, j, 2] = out[c, m, 2]
+
+
+@njit(cache=True, nogil=True)
+def _solve_serial(joints, lengths, targets, poles, has_pole, iters, tols, out):
+    for c in range(out.shape[0]):
+        _solve_chain(c, joints, lengths, targets, poles, has_pole, iters,
+                     tols, out)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _solve_parallel(joints, lengths, targets, poles, has_pole, iters, tols,
+                    out):
+    for c in prange(out.shape[0]):
+        _solve_chain(c, joints, lengths, targets, poles, has_pole, iters,
+                     tols, out)
+
+
+# ---------------------------------------------------------------------------
+# public API
+# ---------------------------------------------------------------------------
+
+def _per_chain(value, n, dtype, name):
+    arr = np.asarray(value)
+    if arr.ndim == 0:
+        return np.full(n, arr.item(), dtype=dtype)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must be a scalar or have shape ({n},), "
+                         f"got shape {arr.shape}")
+    return np.ascontiguousarray(arr, dtype=dtype)
+
+
+def _as_float_array(value, shape, name):
+    arr = np.ascontiguousarray(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+def solve(joints, lengths, targets, poles=None, iterations=10, tolerance=1e-3,
+          out=None):
+    """Solve a batch of FABRIK chains with optional pole vectors.
+
+    Parameters
+    ----------
+    joints : array_like, shape (n, k+1, 3), float64
+        Current joint positions of each chain, root to tip: the warm start.
+        ``joints[:, 0]`` is the root of each chain and is never moved.
+    lengths : array_like, shape (n, k), float64
+        Bone lengths, ``lengths[c, i]`` = length between joints ``i`` and
+        ``i+1`` of chain ``c``; must be finite and >= 0. Zeros at the end of
+        a row are padding, so chains of different bone counts share a batch:
+        row ``c`` has ``nbones = 1 + index of its last nonzero length`` real
+        bones (see :func:`bone_counts`) and its padding joints
+        ``nbones+1 .. k`` are returned equal to its tip. A zero inside a row
+        is a real bone of length zero (its two joints coincide). A row of
+        zeros is a chain of no bone: every joint is put on the root.
+    targets : array_like, shape (n, 3), float64
+        Target of each chain's tip.
+    poles : array_like, shape (n, 3), float64, optional
+        Pole of each chain: inner joints are turned toward it. ``None`` skips
+        the pole step.
+    iterations : int or array_like of int, shape (n,)
+        Maximum FABRIK iterations (>= 0) per chain. With 0, the warm start is
+        only put back on the bone lengths (one forward pass) before the pole
+        step.
+    tolerance : float or array_like of float, shape (n,)
+        A chain stops iterating once ``|tip - target| < tolerance`` (>= 0).
+    out : ndarray, shape (n, k+1, 3), float64, C-contiguous, optional
+        Where to write the result. May be ``joints`` itself (in-place solve);
+        other partial overlaps with the inputs are not supported.
+
+    Returns
+    -------
+    ndarray, shape (n, k+1, 3), float64
+        The solved joints (``out`` when given).
+
+    Notes
+    -----
+    Per chain, with ``L`` the full length and ``r`` the root:
+
+    * ``|target - r| >= L``: the bones are laid straight from ``r`` toward the
+      target, the tip ``L`` away from ``r``; the pole is not used (a straight
+      chain has no plane to turn in).
+    * otherwise, FABRIK iterations then the pole step (module docstring).
+      Targets closer than the chain can fold (inside its inner radius) are
+      not reachable; the chain then runs all its iterations.
+
+    Robustness: every bone keeps its length to ``BONE_LENGTH_RTOL`` (the last
+    pass is always a forward pass or the straight layout, and the pole step
+    is an exact rotation). A joint with no direction to its neighbour is sent
+    toward the root (backward pass) or the target (forward pass), else toward
+    the pole, else +y. A pole on a joint's axis, or a joint on its axis, skips
+    that joint's pole rotation. If all inner joints of the warm start lie on
+    the root->target line (within ``COLLINEAR_RTOL * L``; e.g. a chain
+    collapsed on its root), the warm start is replaced by a pose bent toward
+    the pole (or +y) since FABRIK could not leave that line. Finite inputs
+    always give finite outputs; results are deterministic and each chain's
+    result does not depend on the other chains of the batch.
+
+    Raises
+    ------
+    ValueError
+        On wrong shapes, non-finite inputs, negative lengths, negative
+        iterations or tolerance.
+    """
+    joints = np.asarray(joints)
+    if joints.ndim != 3 or joints.shape[2] != 3 or joints.shape[1] < 1:
+        raise ValueError(f"joints must have shape (n, k+1, 3), "
+                         f"got {joints.shape}")
+    n, kp1, _ = joints.shape
+    k = kp1 - 1
+    joints = _as_float_array(joints, (n, kp1, 3), "joints")
+    lengths = _as_float_array(lengths, (n, k), "lengths")
+    if (lengths < 0.0).any():
+        raise ValueError("lengths must be >= 0")
+    targets = _as_float_array(targets, (n, 3), "targets")
+    if poles is None:
+        has_pole = False
+        poles_arr = np.zeros((1, 3))
+    else:
+        has_pole = True
+        poles_arr = _as_float_array(poles, (n, 3), "poles")
+    iters = _per_chain(iterations, n, np.int64, "iterations")
+    if (iters < 0).any():
+        raise ValueError("iterations must be >= 0")
+    tols = _per_chain(tolerance, n, np.float64, "tolerance")
+    if not np.isfinite(tols).all() or (tols < 0.0).any():
+        raise ValueError("tolerance must be finite and >= 0")
+    if out is None:
+        out = np.empty((n, kp1, 3), dtype=np.float64)
+    else:
+        if (not isinstance(out, np.ndarray) or out.dtype != np.float64
+                or out.shape != (n, kp1, 3) or not out.flags.c_contiguous
+                or not out.flags.writeable):
+            raise ValueError(f"out must be a writeable C-contiguous float64 "
+                             f"array of shape {(n, kp1, 3)}")
+    if n == 0:
+        return out
+    kernel = _solve_parallel if n >= PARALLEL_MIN_CHAINS else _solve_serial
+    kernel(joints, lengths, targets, poles_arr, has_pole, iters, tols, out)
+    return out
+
+
+def bone_counts(lengths):
+    """Number of real bones of each chain (trailing zero lengths are padding).
+
+    Parameters
+    ----------
+    lengths : array_like, shape (n, k)
+
+    Returns
+    -------
+    ndarray, shape (n,), int64
+        ``1 + index of the last nonzero length`` of each row, 0 for a row of
+        zeros.
+    """
+    lengths = np.asarray(lengths, dtype=np.float64)
+    nz = lengths != 0.0
+    k = lengths.shape[1]
+    last = k - np.argmax(nz[:, ::-1], axis=1)
+    return np.where(nz.any(axis=1), last, 0).astype(np.int64)
+
+
+def chain_lengths_error(joints, lengths):
+    """Relative bone-length error of each chain.
+
+    Parameters
+    ----------
+    joints : array_like, shape (n, k+1, 3)
+    lengths : array_like, shape (n, k)
+
+    Returns
+    -------
+    ndarray, shape (n,), float64
+        ``max_i |(|j[i+1]-j[i]| - lengths[i])| / max(lengths[i], 1)`` per
+        chain, padding included (a padding bone must have length 0); compare
+        with ``tolerances.BONE_LENGTH_RTOL``.
+    """
+    joints = np.asarray(joints, dtype=np.float64)
+    lengths = np.asarray(lengths, dtype=np.float64)
+    got = np.linalg.norm(np.diff(joints, axis=1), axis=2)
+    err = np.abs(got - lengths) / np.maximum(lengths, 1.0)
+    if err.shape[1] == 0:
+        return np.zeros(err.shape[0])
+    return err.max(axis=1)
+
+
+def warmup():
+    """Compile (or load from numba's cache) both kernels on a tiny batch."""
+    j = np.zeros((1, 3, 3))
+    ln = np.array([[1.0, 1.0]])
+    t = np.array([[1.0, 0.5, 0.0]])
+    solve(j, ln, t, poles=np.array([[0.0, 2.0, 0.0]]))
+    jj = np.zeros((PARALLEL_MIN_CHAINS, 3, 3))
+    solve(jj, np.ones((PARALLEL_MIN_CHAINS, 2)),
+          np.tile(t, (PARALLEL_MIN_CHAINS, 1)))
+

@@ -1,0 +1,28 @@
+"""The ``terrain`` stage: rebuilds the heightfield when its settings change."""
+
+from __future__ import annotations
+
+import esper
+
+from components.ground import Terrain
+from systems.terrain_gen import heightfield
+
+__all__ = ["TerrainProcessor"]
+
+
+class TerrainProcessor(esper.Processor):
+    """Regenerates ``Terrain.heights`` of every ground entity whose ``dirty`` flag is set.
+
+    After a rebuild ``version`` is incremented (consumers such as the renderer
+    compare it to know when to re-upload the mesh) and ``dirty`` is cleared.
+    """
+
+    def process(self, dt: float = 0.0) -> None:
+        for _ent, terrain in esper.get_component(Terrain):
+            if not terrain.dirty:
+                continue
+            terrain.heights = heightfield(
+                terrain.kind, terrain.size, terrain.resolution, terrain.seed, terrain.noise
+            )
+            terrain.version += 1
+            terrain.dirty = False

@@ -1,0 +1,19 @@
+"""Numerical tolerances shared by the kernels and their tests.
+
+Keep every threshold that a kernel relies on, or that a test checks against,
+here, so that the two never drift apart. Values are plain floats.
+"""
+
+#: Relative bound on a bone-length error after an IK solve: for every bone,
+#: ``abs(|j[i+1] - j[i]| - length[i]) <= BONE_LENGTH_RTOL * max(length[i], 1)``.
+BONE_LENGTH_RTOL = 1e-9
+
+#: Relative "zero" used by the kernels: a vector shorter than ``EPS`` times the
+#: chain's full length is treated as having no direction.
+EPS = 1e-12
+
+#: A warm-start chain whose inner joints all lie closer than
+#: ``COLLINEAR_RTOL * full_length`` to the root->target line cannot be bent by
+#: FABRIK (the passes keep it on that line); the solver re-seeds it with a
+#: bent pose first.
+COLLINEAR_RTOL = 1e-6
