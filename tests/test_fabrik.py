@@ -395,12 +395,14 @@ def test_zero_iterations_and_zero_tolerance():
 
 def test_huge_and_tiny_scales():
     rng = np.random.default_rng(9)
+    base = random_batch(rng, 100, SEGMENTS)
     for scale in (1e-6, 1e3):
-        joints, lengths, targets, poles = random_batch(rng, 100,
-                                                       SEGMENTS * scale)
-        joints *= 1.0
+        joints, lengths, targets, poles = (a * scale for a in base)
         out = fabrik.solve(joints, lengths, targets, poles, 30, 1e-3 * scale)
         _check_finite_kept(out, joints, lengths)
+        # relative to the bone itself, whatever the unit
+        rel = np.abs(bone_lengths(out) - lengths) / lengths
+        assert rel.max() <= BONE_LENGTH_RTOL
         err = np.linalg.norm(out[:, -1] - targets, axis=1)
         assert (err < 1e-3 * scale).mean() > 0.95
 

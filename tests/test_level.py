@@ -145,7 +145,7 @@ def test_round_trip():
 
 def test_error_string_format_exact():
     err = first_error(level(terrain={"kind": "noise", "size": "40"}), "levels/x.json")
-    assert str(err) == "levels/x.json: terrain.size: expected a number (got '40')"
+    assert str(err) == "levels/x.json: terrain.size: expected a number (got \"40\")"
     assert err.file == "levels/x.json" and err.path == "terrain.size" and err.got == "40"
 
 

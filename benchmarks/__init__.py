@@ -1,0 +1,1 @@
+"""Arakne benchmarks (run the modules as scripts, or import their run())."""

@@ -1,0 +1,44 @@
+"""Shared fixtures: headless video, a fresh esper world per simulation."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("ARAKNE_NO_ENTRY_POINT_MODS", "")
+sys.path.insert(0, os.path.dirname(__file__))
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture
+def make_sim():
+    """Build Simulations from level dicts; every one is closed after the test."""
+    from game.level import parse_level
+    from game.world import Simulation
+
+    made = []
+
+    def make(data, **kw):
+        sim = Simulation(parse_level(data) if isinstance(data, dict) else data, **kw)
+        made.append(sim)
+        return sim
+
+    yield make
+    for sim in made:
+        sim.close()
+
+
+def run_records(sim, frames, dt=1 / 60):
+    """Step and collect JSON-equivalent trace records."""
+    import json
+
+    from game.trace import frame_record
+
+    recs = []
+    for _ in range(frames):
+        sim.step(dt)
+        recs.append(json.loads(json.dumps(frame_record(sim))))
+    return recs

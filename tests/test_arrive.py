@@ -1,0 +1,62 @@
+import numpy as np
+import pytest
+
+from systems.arrive import arrive, arrive_speed, wrap_angle
+
+
+def one(pos, yaw, target, **kw):
+    p = dict(move_speed=2.0, slow=3.0, stop=0.3, turn=np.pi, dt=1 / 60)
+    p.update(kw)
+    return arrive(np.array([pos], float), np.array([yaw], float), np.array([target], float),
+                  np.array([True]), np.array([p["move_speed"]]), np.array([p["slow"]]),
+                  np.array([p["stop"]]), np.array([p["turn"]]), p["dt"])
+
+
+def test_speed_ramp_is_the_reports_squared_ratio():
+    d = np.array([0.1, 0.3, 1.5, 3.0, 10.0])
+    s = arrive_speed(d, np.full(5, 2.0), np.full(5, 3.0), np.full(5, 0.3))
+    assert s[0] == 0.0
+    assert s[1] == pytest.approx(2.0 * 0.09 / 9.0)
+    assert s[2] == pytest.approx(2.0 * 2.25 / 9.0)
+    assert s[3] == pytest.approx(2.0) and s[4] == pytest.approx(2.0)
+
+
+def test_moves_along_facing_toward_a_target_ahead():
+    xz, yaw, speed, arrived = one([0, 0, 0], 0.0, [0, 10])
+    assert xz[0, 0] == pytest.approx(0.0) and xz[0, 1] == pytest.approx(2.0 / 60)
+    assert speed[0] == pytest.approx(2.0) and not arrived[0]
+
+
+def test_turn_is_limited_by_turn_speed_and_zero_turns_at_once():
+    _, yaw, speed, _ = one([0, 0, 0], 0.0, [10, 0], turn=np.radians(90))
+    assert yaw[0] == pytest.approx(np.radians(90) / 60)
+    _, yaw, _, _ = one([0, 0, 0], 0.0, [10, 0], turn=0.0)
+    assert yaw[0] == pytest.approx(np.pi / 2)
+
+
+def test_target_behind_turns_in_place():
+    xz, yaw, speed, _ = one([0, 0, 0], 0.0, [0, -10])
+    assert speed[0] == 0.0 and np.allclose(xz, 0.0)
+
+
+def test_stops_inside_stop_distance_and_reports_arrival():
+    xz, _, speed, arrived = one([0, 0, 0], 0.0, [0, 0.2])
+    assert speed[0] == 0.0 and arrived[0]
+
+
+def test_reaches_target_and_never_exceeds_move_speed():
+    pos, yaw = np.array([[0.0, 0, 0]]), np.array([0.0])
+    for _ in range(3000):
+        xz, y2, speed, arrived = one(pos[0], yaw[0], [7, -5])
+        assert np.hypot(*(xz[0] - pos[0, [0, 2]])) <= 2.0 / 60 + 1e-12
+        pos[0, [0, 2]] = xz[0]
+        yaw = y2
+        if arrived[0]:
+            break
+    assert arrived[0]
+    assert np.hypot(pos[0, 0] - 7, pos[0, 2] + 5) < 0.3
+
+
+def test_wrap_angle():
+    assert wrap_angle(3 * np.pi) == pytest.approx(-np.pi)
+    assert wrap_angle(0.5) == pytest.approx(0.5)

@@ -1,0 +1,106 @@
+"""Whole-world headless walks, judged from the trace like an outside tool would."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import judge
+from conftest import run_records
+
+
+def flat_level(pairs=4, heading=90, target=(-6, 10), **spider):
+    sp = {"position": [0, 0], "heading": heading, "target": list(target), "legs": {"pairs": pairs}}
+    sp.update(spider)
+    return {"format": 1, "terrain": {"kind": "plane", "size": 40}, "spiders": [sp]}
+
+
+def ctx(sim, s=0):
+    return {"spec": sim.specs[s], "terrain": sim.terrain, "obstacles": sim.obstacles}
+
+
+@pytest.mark.parametrize("pairs", [1, 3, 4, 6])
+def test_walks_12m_with_a_turn_and_keeps_every_rule(make_sim, pairs):
+    sim = make_sim(flat_level(pairs))
+    recs = run_records(sim, 1500)
+    assert judge.all_walk_checks(recs, ctx(sim)) == []
+    c = sim.crowd
+    d = math.hypot(*(c.target[0] - c.pos[0, [0, 2]]))
+    assert d <= 0.3 + 0.25
+    assert c.steps[0] >= 6 * pairs  # it really walked on its legs
+    assert np.isfinite(c.joints).all()
+
+
+def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
+    import esper
+
+    from components import Leg
+
+    sim = make_sim(flat_level(4, target=(0, 15)))
+    recs = run_records(sim, 60)
+    for pairs in (5, 6, 5, 1, 3):
+        sim.set_pairs(0, pairs)
+        assert sim.crowd.leg_count[0] == 2 * pairs
+        assert len(esper.get_component(Leg)) == 2 * pairs
+        more = run_records(sim, 60)
+        assert judge.gait(judge.arrays(more)) == []
+        assert judge.bone_lengths(judge.arrays(more), list(sim.specs[0].legs.segments)) == []
+        assert np.isfinite(sim.crowd.joints).all()
+    assert sim.crowd.pos[0, 2] > 5.0  # it kept walking
+
+
+def test_pairs_are_clamped(make_sim):
+    sim = make_sim(flat_level(4))
+    assert sim.set_pairs(0, 0) == 1
+    assert sim.set_pairs(0, 99) == 16
+
+
+def test_components_are_views_of_the_batched_state(make_sim):
+    import esper
+
+    from components import Body, Leg, LegTarget, Pole
+
+    sim = make_sim(flat_level(2))
+    run_records(sim, 30)
+    legs = sorted(esper.get_components(Leg, LegTarget, Pole), key=lambda e: e[1][0].index)
+    assert [leg.index for _, (leg, _, _) in legs] == [0, 1, 2, 3]
+    c = sim.crowd
+    for _, (leg, target, pole) in legs:
+        assert np.array_equal(leg.handle, c.handle[leg.row])
+        assert np.array_equal(leg.joints, c.joints[leg.row])
+        assert np.array_equal(target.position, c.target_pos[leg.row])
+    (_, body), = esper.get_component(Body)
+    body.position[0] += 1.0  # a write through the component is the real state
+    assert c.pos[0, 0] == body.position[0]
+
+
+def test_same_input_same_trace(make_sim):
+    a = [json.dumps(r) for r in run_records(make_sim(flat_level(3)), 300)]
+    b = [json.dumps(r) for r in run_records(make_sim(flat_level(3)), 300)]
+    assert a == b
+
+
+def test_waypoints_in_order_then_patrol(make_sim):
+    data = flat_level(4, target=(0, 4))
+    data["spiders"][0]["heading"] = 0
+    data["targets"] = [[4, 4], [4, 0]]
+    data["patrol"] = True
+    sim = make_sim(data)
+    seen = []
+    for _ in range(4000):
+        sim.step(1 / 60)
+        t = tuple(sim.crowd.target[0])
+        if not seen or seen[-1] != t:
+            seen.append(t)
+    assert seen[:4] == [(0, 4), (4, 4), (4, 0), (4, 4)]
+
+
+def test_no_target_stands_still(make_sim):
+    data = flat_level(4)
+    del data["spiders"][0]["target"]
+    sim = make_sim(data)
+    start = sim.crowd.pos.copy()
+    run_records(sim, 120)
+    assert np.allclose(sim.crowd.pos[:, [0, 2]], start[:, [0, 2]])
+    assert sim.crowd.steps[0] == 0
