@@ -8,8 +8,8 @@ one call; it is also timed without the pole. ikpy (a URDF chain of the same
 bone lengths: yaw + pitch at the root, pitch at both knees, optimiser based)
 and pyfabrik (plain-Python FABRIK on vectormath vectors, no iteration cap;
 its ``Vector3`` needs a one-line NumPy 2 fix, applied while it runs) solve
-one chain per call,
-so only a capped sample of chains is timed and the rate extrapolated.
+one chain per call, so only a capped sample of chains is timed and the rate
+extrapolated.
 
 Run ``python benchmarks/fabrik_bench.py`` for a table, or call :func:`run`.
 """

@@ -1,0 +1,110 @@
+"""Ground kernels benchmark: terrain regeneration, down rays, box queries.
+
+Run: ``python -m benchmarks.ground_bench``.  ``run()`` returns the rows as dicts.
+Figures are warm (kernels compiled or loaded from the numba cache first) and
+the median of several repeats; ``best`` is the fastest repeat.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+
+import numba
+import numpy as np
+
+from components import NoiseSettings, Obstacles
+from systems.collide import boxes_collide
+from systems.raycast import cast_down, cast_rays
+from systems.terrain_gen import height_at, heightfield
+
+
+def _timeit(fn, repeats):
+    fn()  # warm
+    ts = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts), min(ts)
+
+
+def mixed_obstacles(n: int = 50, size: float = 40.0, seed: int = 0) -> Obstacles:
+    """n obstacles, a quarter of each shape, spread over the terrain square."""
+    rng = np.random.default_rng(seed)
+    q = [n // 4 + (1 if i < n % 4 else 0) for i in range(4)]
+    s = 0.45 * size
+
+    def centres(m):
+        return np.column_stack([rng.uniform(-s, s, m), rng.uniform(0.0, 2.5, m), rng.uniform(-s, s, m)])
+
+    return Obstacles(
+        boxes=np.column_stack([centres(q[0]), rng.uniform(0.3, 1.5, (q[0], 3)), rng.uniform(-math.pi, math.pi, q[0])]),
+        ramps=np.column_stack([centres(q[1]), rng.uniform(0.3, 1.5, (q[1], 3)), rng.uniform(-math.pi, math.pi, q[1])]),
+        spheres=np.column_stack([centres(q[2]), rng.uniform(0.3, 1.5, q[2])]),
+        cylinders=np.column_stack([centres(q[3]), rng.uniform(0.3, 1.5, (q[3], 2))]),
+    )
+
+
+def run(repeats: int = 15) -> list[dict]:
+    rows = []
+    size = 40.0
+
+    # terrain regeneration: 256 x 256, 5 octaves
+    ns = NoiseSettings(octaves=5)
+    med, best = _timeit(lambda: heightfield("noise", size, 256, 1, ns), repeats)
+    rows.append({"name": "terrain regen 256x256, 5 octaves", "value": med * 1e3, "best": best * 1e3, "unit": "ms"})
+
+    H = heightfield("noise", size, 128, 1, NoiseSettings())
+    ob = mixed_obstacles(50, size)
+    rng = np.random.default_rng(1)
+
+    # down rays: 1,000,000 origins 1 m above the ground (like foot targets + max_step_height)
+    n = 1_000_000
+    x = rng.uniform(-0.5 * size, 0.5 * size, n)
+    z = rng.uniform(-0.5 * size, 0.5 * size, n)
+    o = np.column_stack([x, height_at(H, size, x, z) + rng.uniform(0.0, 3.0, n), z])
+    med, best = _timeit(lambda: cast_down(o, H, size, ob), repeats)
+    rows.append({"name": "cast_down 1M rays, 128x128 + 50 obstacles", "value": n / med, "best": n / best, "unit": "rays/s"})
+
+    # small batch (one frame of a few spiders): per-call latency
+    o64 = o[:64].copy()
+    med, best = _timeit(lambda: cast_down(o64, H, size, ob), repeats * 20)
+    rows.append({"name": "cast_down 64 rays (per call)", "value": med * 1e6, "best": best * 1e6, "unit": "us"})
+
+    # box queries: spider bodies (1 x 0.3 x 1.4 m) near the ground
+    m = 200_000
+    bx = rng.uniform(-0.5 * size, 0.5 * size, m)
+    bz = rng.uniform(-0.5 * size, 0.5 * size, m)
+    c = np.column_stack([bx, height_at(H, size, bx, bz) + rng.uniform(0.0, 1.5, m), bz])
+    yaw = rng.uniform(-math.pi, math.pi, m)
+    half = np.array([0.5, 0.15, 0.7])
+    med, best = _timeit(lambda: boxes_collide(c, yaw, half, H, size, ob), max(3, repeats // 3))
+    frac = float(boxes_collide(c, yaw, half, H, size, ob).mean())
+    rows.append({"name": f"boxes_collide 200k bodies ({frac:.0%} colliding)", "value": m / med, "best": m / best, "unit": "boxes/s"})
+
+    # picking rays (camera -> ground), arbitrary directions
+    k = 10_000
+    cam = np.tile([0.0, 25.0, -35.0], (k, 1))
+    aim = np.column_stack([rng.uniform(-20, 20, k), np.zeros(k), rng.uniform(-20, 20, k)])
+    med, best = _timeit(lambda: cast_rays(cam, aim - cam, H, size, ob, 500.0), max(3, repeats // 3))
+    rows.append({"name": "cast_rays 10k camera rays", "value": k / med, "best": k / best, "unit": "rays/s"})
+    return rows
+
+
+def _fmt(v: float) -> str:
+    return f"{v:,.0f}" if v >= 1000 else f"{v:.3g}"
+
+
+def main() -> None:
+    rows = run()
+    print(f"numba {numba.__version__}, {numba.get_num_threads()} threads ({numba.threading_layer()})")
+    w = max(len(r["name"]) for r in rows)
+    print(f"{'benchmark':<{w}}  {'median':>14}  {'best':>14}  unit")
+    for r in rows:
+        print(f"{r['name']:<{w}}  {_fmt(r['value']):>14}  {_fmt(r['best']):>14}  {r['unit']}")
+
+
+if __name__ == "__main__":
+    main()
