@@ -1,18 +1,26 @@
 """Named stages resolved into esper priorities (like Bevy's system sets).
 
 The order is declared once, by name.  Mods insert by name with ``before=`` or
-``after=``; unknown names, duplicates and impossible orders fail loudly.
+``after=``; unknown names, duplicates and impossible orders fail loudly with a
+:class:`PipelineError` whose message says what to do instead.
 """
 
 from __future__ import annotations
 
+import difflib
+import inspect
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Iterator
 
 import esper
 
 STAGES = ("steering", "terrain", "grounding", "gait", "body", "ik", "render")
 """Default stage order; ``render`` is only present when a window is open."""
+
+OPTIONAL_STAGES = ("render",)
+"""Stages that may be absent (headless).  While one was never added (and not
+removed), anchoring to it is allowed: ``before=``/``after=`` it means "at the
+end", so a mod that draws works unchanged in ``sim``."""
 
 
 class PipelineError(ValueError):
@@ -25,12 +33,35 @@ class _Entry:
     processor: Any
     after: str | None = None
     before: str | None = None
-    owner: str | None = None  # the mod that added it, for error messages
+    owner: str | None = None  # the mod that added (or last replaced) it, for error messages
 
 
 def _default_name(processor: Any) -> str:
     name = getattr(processor, "name", None)
     return name if isinstance(name, str) and name else type(processor).__name__
+
+
+def _check_processor(processor: Any, what: str) -> None:
+    if isinstance(processor, type):
+        raise PipelineError(f"{what}: got the class {processor.__name__}, not a processor; "
+                            f"pass an instance: {processor.__name__}()")
+    process = getattr(processor, "process", None)
+    if not callable(process):
+        raise PipelineError(f"{what}: {processor!r} is not a processor (it has no process(dt) method)")
+    try:
+        sig = inspect.signature(process)
+    except (TypeError, ValueError):  # builtins and C callables: trust them
+        return
+    try:
+        sig.bind(0.0)
+    except TypeError:
+        raise PipelineError(f"{what}: {type(processor).__name__}.process{sig} must accept one "
+                            "argument, the time step dt") from None
+
+
+def _check_name(value: Any, what: str) -> None:
+    if value is not None and (not isinstance(value, str) or not value):
+        raise PipelineError(f"{what} must be a system or stage name (a non-empty string), got {value!r}")
 
 
 class Pipeline:
@@ -39,46 +70,103 @@ class Pipeline:
     ``add(processor, name=None, before=None, after=None)`` inserts right after
     ``after`` (or right before ``before``); with neither, at the end (before
     ``render``).  ``replace(name, processor)`` swaps a system, ``remove(name)``
-    drops one, ``names()`` lists the order.  ``install()`` hands the order to
-    the current esper world as priorities.
+    drops one, ``names()`` lists the order, ``get(name)`` returns a system.
+    ``install()`` hands the order to the current esper world as priorities.
+
+    Every entry remembers who added it (``owner_of(name)``: the mod's name, or
+    None for the built-in stages), so failures can name the mod.
     """
 
     def __init__(self) -> None:
         self._entries: list[_Entry] = []
+        self._removed: dict[str, str | None] = {}  # name -> owner who removed it
         self.owner: str | None = None  # set by the mod loader while a mod's setup runs
 
     # -- queries -----------------------------------------------------------
     def names(self) -> list[str]:
+        """The system names in run order."""
         return [e.name for e in self._entries]
 
-    def __contains__(self, name: str) -> bool:
+    def __contains__(self, name: object) -> bool:
         return any(e.name == name for e in self._entries)
 
     def __len__(self) -> int:
         return len(self._entries)
 
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def __repr__(self) -> str:
+        return f"Pipeline({' -> '.join(self.names())})"
+
     def get(self, name: str) -> Any:
+        """The processor running under ``name`` (PipelineError if none)."""
         return self._entries[self._index(name)].processor
 
     def items(self) -> list[tuple[str, Any]]:
+        """(name, processor) pairs in run order."""
         return [(e.name, e.processor) for e in self._entries]
+
+    def owner_of(self, name: str) -> str | None:
+        """The mod that added (or last replaced) ``name``; None for a built-in stage."""
+        return self._entries[self._index(name)].owner
+
+    def describe(self, name: str) -> str:
+        """``system 'NAME'`` or ``system 'NAME' (mod M)`` for messages."""
+        owner = self.owner_of(name) if name in self else None
+        return f"system {name!r}" + (f" (mod {owner})" if owner else "")
 
     def _index(self, name: str) -> int:
         for i, e in enumerate(self._entries):
             if e.name == name:
                 return i
-        known = ", ".join(self.names()) or "none"
-        raise PipelineError(f"unknown system or stage {name!r} (known: {known})")
+        raise PipelineError(self._unknown(name))
+
+    def _unknown(self, name: str) -> str:
+        names = self.names()
+        if name in self._removed:
+            by = self._removed[name]
+            hint = f"it was removed by mod {by}" if by else "it was removed"
+        else:
+            close = difflib.get_close_matches(str(name), names, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else ""
+        known = ", ".join(names) or "none"
+        return f"unknown system or stage {name!r} ({hint + '; ' if hint else ''}known: {known})"
+
+    def _absent_optional(self, name: str | None) -> bool:
+        return name in OPTIONAL_STAGES and name not in self and name not in self._removed
 
     # -- edits -------------------------------------------------------------
     def add(self, processor: Any, *, name: str | None = None,
             before: str | None = None, after: str | None = None) -> str:
-        if not hasattr(processor, "process") or not callable(processor.process):
-            raise PipelineError(f"{processor!r} is not a processor (it has no process() method)")
+        """Insert ``processor`` and return the name it runs under.
+
+        ``after=X`` puts it right after X, ``before=Y`` right before Y (X, Y are
+        stage names or names of systems added earlier); with both, right after
+        X, and Y must come later than X.  With neither it goes last (but before
+        ``render``).
+        """
+        _check_name(name, "name")
+        _check_name(before, "before")
+        _check_name(after, "after")
         name = name or _default_name(processor)
+        _check_processor(processor, f"add {name!r}")
         if name in self:
-            raise PipelineError(f"duplicate system name {name!r}")
+            i = self._index(name)
+            owner = self._entries[i].owner
+            by = f"by mod {owner}" if owner else "as a built-in stage"
+            raise PipelineError(f"duplicate system name {name!r} (already added {by}); pick another "
+                                f"name=, or use replace({name!r}, processor) to swap it")
+        if name == before or name == after:
+            raise PipelineError(f"{name!r} cannot be ordered relative to itself")
+        # an absent optional stage (render, headless) means "at the end"
+        if self._absent_optional(before):
+            before = None
+        if self._absent_optional(after):
+            after = None
         if before is not None and after is not None:
+            if before == after:
+                raise PipelineError(f"cycle: {name!r} cannot run both before and after {before!r}")
             lo, hi = self._index(after), self._index(before)
             if lo >= hi:
                 raise PipelineError(
@@ -91,19 +179,32 @@ class Pipeline:
             pos = self._index(before)
         else:
             pos = len(self._entries)
-            if self._entries and self._entries[-1].name == "render":
+            if self._entries and self._entries[-1].name == "render" and name != "render":
                 pos -= 1
-        self._entries.insert(pos, _Entry(name, processor, after, before, self.owner))
-        self._check()
+        entry = _Entry(name, processor, after, before, self.owner)
+        self._entries.insert(pos, entry)
+        try:
+            self._check()
+        except PipelineError:
+            self._entries.remove(entry)
+            raise
+        self._removed.pop(name, None)
         return name
 
-    def replace(self, name: str, processor: Any) -> None:
-        if not hasattr(processor, "process") or not callable(processor.process):
-            raise PipelineError(f"{processor!r} is not a processor (it has no process() method)")
-        self._entries[self._index(name)].processor = processor
+    def replace(self, name: str, processor: Any) -> Any:
+        """Run ``processor`` in place of ``name`` (same slot, same name); returns the old one."""
+        entry = self._entries[self._index(name)]
+        _check_processor(processor, f"replace {name!r}")
+        old, entry.processor = entry.processor, processor
+        if self.owner is not None:
+            entry.owner = self.owner
+        return old
 
     def remove(self, name: str) -> Any:
-        return self._entries.pop(self._index(name)).processor
+        """Drop ``name``; later anchors to it fail as unknown.  Returns the processor."""
+        entry = self._entries.pop(self._index(name))
+        self._removed[name] = self.owner
+        return entry.processor
 
     def _check(self) -> None:
         """Every recorded before/after constraint still holds."""
@@ -116,9 +217,14 @@ class Pipeline:
 
     # -- esper -------------------------------------------------------------
     def install(self) -> None:
-        """Register every system in the current esper world, highest priority first."""
-        for proc in list(esper._processors):
-            esper.remove_processor(type(proc))
+        """Register every system in the current esper world, highest priority first.
+
+        Any processor already registered there is dropped first (esper keys
+        processors by type, so two systems of one class would otherwise leave
+        a stale one behind).
+        """
+        esper._processors.clear()  # in place: the world context holds these objects
+        esper._processors_dict.clear()
         n = len(self._entries)
         for i, e in enumerate(self._entries):
             esper.add_processor(e.processor, priority=n - i)

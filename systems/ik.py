@@ -36,15 +36,37 @@ def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.
 
 
 def solve_legs(crowd) -> None:
-    """One batched FABRIK call for every leg of every spider."""
+    """One batched FABRIK call for every leg of every spider.
+
+    The rare chains that miss their handle after ``iterations`` from the pole
+    pose are retried from last frame's pose, and if still short (near full
+    stretch, where FABRIK crawls) continued for one more round of iterations.
+    """
     if crowd.n_legs == 0:
         return
     roots = body_to_world(crowd.pos, crowd.yaw, crowd.root_local, crowd.spider)
     crowd.pole[:] = body_to_world(crowd.pos, crowd.yaw, crowd.root_local + crowd.pole_local,
                                   crowd.spider)
     start = pole_start(roots, crowd.pole, crowd.lengths)
-    crowd.joints[:] = solve(start, crowd.lengths, crowd.handle, crowd.pole,
-                            crowd.iterations, crowd.tolerance)
+    fresh = solve(start, crowd.lengths, crowd.handle, crowd.pole, crowd.iterations, crowd.tolerance)
+    tips = np.take_along_axis(fresh, crowd.nbones[:, None, None].repeat(3, axis=2), axis=1)[:, 0]
+    miss = np.linalg.norm(tips - crowd.handle, axis=1) > crowd.tolerance
+    rows = np.flatnonzero(miss)
+    if rows.size:  # rare: also try from last frame's pose (moved with the root), keep the closer
+        warm = crowd.joints[rows] + (roots[rows] - crowd.joints[rows, 0])[:, None, :]
+        again = solve(warm, crowd.lengths[rows], crowd.handle[rows], crowd.pole[rows],
+                      crowd.iterations[rows], crowd.tolerance[rows])
+        nb = crowd.nbones[rows]
+        e_fresh = np.linalg.norm(fresh[rows, nb] - crowd.handle[rows], axis=1)
+        e_again = np.linalg.norm(again[np.arange(rows.size), nb] - crowd.handle[rows], axis=1)
+        better = e_again < e_fresh
+        fresh[rows[better]] = again[better]
+        still = np.minimum(e_fresh, e_again) > crowd.tolerance[rows]
+        if still.any():  # near full stretch FABRIK converges slowly: one more round
+            r2 = rows[still]
+            fresh[r2] = solve(fresh[r2], crowd.lengths[r2], crowd.handle[r2], crowd.pole[r2],
+                              crowd.iterations[r2], crowd.tolerance[r2])
+    crowd.joints[:] = fresh
 
 
 class IKProcessor(esper.Processor):

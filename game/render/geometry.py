@@ -1,0 +1,253 @@
+"""Meshes and instance transforms for the renderer (pure numpy, no OpenGL).
+
+Unit meshes are drawn many times with one per-instance 4x4 matrix each; every
+matrix built here is ``R @ diag(s)`` plus a translation (its 3x3 columns are
+mutually orthogonal), which lets the vertex shader transform normals with
+``M3 @ (n / s**2)`` instead of an inverse-transpose.
+
+Instance rows are float32 ``(n, 20)``: the matrix in column-major order (what
+GLSL's ``mat4(c0, c1, c2, c3)`` expects) then an RGBA colour whose alpha
+selects the material (:data:`MATTE`, :data:`GLOSSY`, :data:`UNLIT`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+MATTE, GLOSSY, UNLIT = 0.0, 1.0, 2.0
+INSTANCE_FLOATS = 20
+
+
+# -- unit meshes -----------------------------------------------------------------
+
+def unit_sphere(stacks: int = 12, slices: int = 18):
+    """Radius-1 sphere: ``(vertices, normals, indices)`` (float32, float32, uint32)."""
+    th = np.linspace(0.0, np.pi, stacks + 1)
+    ph = np.linspace(0.0, 2.0 * np.pi, slices + 1)
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    n = np.stack([np.sin(T) * np.sin(P), np.cos(T), np.sin(T) * np.cos(P)], axis=-1).reshape(-1, 3)
+    w = slices + 1
+    a, b = np.meshgrid(np.arange(stacks), np.arange(slices), indexing="ij")
+    p00 = (a * w + b).ravel()
+    p01, p10 = p00 + 1, p00 + w
+    p11 = p10 + 1
+    # counter-clockwise seen from outside
+    idx = np.concatenate([np.stack([p00, p10, p01], 1), np.stack([p01, p10, p11], 1)])
+    return n.astype(np.float32), n.astype(np.float32), idx.astype(np.uint32).ravel()
+
+
+def unit_cylinder(slices: int = 12, top_radius: float = 1.0):
+    """Open tube from y=0 (radius 1) to y=1 (radius ``top_radius``), axis +y."""
+    ph = np.linspace(0.0, 2.0 * np.pi, slices + 1)
+    ring = np.stack([np.sin(ph), np.zeros_like(ph), np.cos(ph)], axis=-1)
+    bottom = ring.copy()
+    top = ring * top_radius + [0.0, 1.0, 0.0]
+    v = np.concatenate([bottom, top])
+    slope = 1.0 - top_radius  # the side leans in: its normal tilts up
+    n = ring + [0.0, slope, 0.0]
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.concatenate([n, n])
+    w = slices + 1
+    b = np.arange(slices)
+    idx = np.concatenate([np.stack([b, b + 1, w + b], 1), np.stack([b + 1, w + b + 1, w + b], 1)])
+    return v.astype(np.float32), n.astype(np.float32), idx.astype(np.uint32).ravel()
+
+
+def unit_box():
+    """Cube [-1, 1]^3 with flat face normals."""
+    verts, norms, idx = [], [], []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            u, w = (axis + 1) % 3, (axis + 2) % 3
+            quad = []
+            for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                p = np.zeros(3)
+                p[axis], p[u], p[w] = sign, a, b
+                quad.append(p)
+            nrm = np.zeros(3)
+            nrm[axis] = sign
+            base = len(verts)
+            verts.extend(quad)
+            norms.extend([nrm] * 4)
+            tri = [(0, 1, 2), (0, 2, 3)] if sign > 0 else [(0, 2, 1), (0, 3, 2)]
+            idx.extend(base + i for t in tri for i in t)
+    return (np.array(verts, np.float32), np.array(norms, np.float32), np.array(idx, np.uint32))
+
+
+# -- instances ------------------------------------------------------------------------
+
+def _pack(m: np.ndarray, colour) -> np.ndarray:
+    n = len(m)
+    out = np.empty((n, INSTANCE_FLOATS), np.float32)
+    out[:, :16] = np.transpose(m, (0, 2, 1)).reshape(n, 16)  # column-major
+    out[:, 16:] = np.broadcast_to(np.asarray(colour, np.float32), (n, 4))
+    return out
+
+
+def segments(a, b, radius, colour) -> np.ndarray:
+    """Instances of the unit cylinder stretched from points ``a`` to ``b`` (n,3)."""
+    a = np.asarray(a, np.float64).reshape(-1, 3)
+    b = np.asarray(b, np.float64).reshape(-1, 3)
+    n = len(a)
+    if n == 0:
+        return np.zeros((0, INSTANCE_FLOATS), np.float32)
+    axis = b - a
+    length = np.linalg.norm(axis, axis=1)
+    y = np.where(length[:, None] > 1e-9, axis / np.maximum(length, 1e-12)[:, None], [0.0, 1.0, 0.0])
+    ref = np.where(np.abs(y[:, 0:1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
+    z = np.cross(ref, y)
+    z /= np.linalg.norm(z, axis=1, keepdims=True)
+    x = np.cross(y, z)
+    r = np.broadcast_to(np.asarray(radius, np.float64), (n,))[:, None]
+    m = np.zeros((n, 4, 4))
+    m[:, :3, 0] = x * r
+    m[:, :3, 1] = y * np.maximum(length, 1e-6)[:, None]
+    m[:, :3, 2] = z * r
+    m[:, :3, 3] = a
+    m[:, 3, 3] = 1.0
+    return _pack(m, colour)
+
+
+def spheres(centres, radii, colour, yaw=None) -> np.ndarray:
+    """Instances of the unit sphere (or box): ``radii`` (n,) or (n,3) semi-axes, turned by ``yaw``."""
+    c = np.asarray(centres, np.float64).reshape(-1, 3)
+    n = len(c)
+    if n == 0:
+        return np.zeros((0, INSTANCE_FLOATS), np.float32)
+    r = np.asarray(radii, np.float64)
+    r = np.broadcast_to(r[:, None] if r.ndim == 1 else r.reshape(-1, 3) if r.ndim == 2 else r, (n, 3))
+    yaw = np.zeros(n) if yaw is None else np.broadcast_to(np.asarray(yaw, np.float64), (n,))
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    m = np.zeros((n, 4, 4))
+    # body frame x (left) -> (cos, 0, -sin); z (forward) -> (sin, 0, cos)
+    m[:, 0, 0], m[:, 2, 0] = cy * r[:, 0], -sy * r[:, 0]
+    m[:, 1, 1] = r[:, 1]
+    m[:, 0, 2], m[:, 2, 2] = sy * r[:, 2], cy * r[:, 2]
+    m[:, :3, 3] = c
+    m[:, 3, 3] = 1.0
+    return _pack(m, colour)
+
+
+boxes = spheres  # same transform (the unit box spans [-1, 1]^3: radii are half sizes)
+
+
+def polyline(points, radius, colour, closed=False) -> np.ndarray:
+    p = np.asarray(points, np.float64).reshape(-1, 3)
+    if len(p) < 2:
+        return np.zeros((0, INSTANCE_FLOATS), np.float32)
+    a, b = (p, np.roll(p, -1, axis=0)) if closed else (p[:-1], p[1:])
+    return segments(a, b, radius, colour)
+
+
+def box_edges(centre, half, yaw, radius, colour) -> np.ndarray:
+    """The 12 edges of a yawed box, as thin segments."""
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], np.float64)
+    corners *= np.asarray(half, np.float64)
+    c, s = np.cos(yaw), np.sin(yaw)
+    world = np.empty_like(corners)
+    world[:, 0] = centre[0] + corners[:, 0] * c + corners[:, 2] * s
+    world[:, 1] = centre[1] + corners[:, 1]
+    world[:, 2] = centre[2] - corners[:, 0] * s + corners[:, 2] * c
+    pairs = [(i, j) for i in range(8) for j in range(i + 1, 8) if bin(i ^ j).count("1") == 1]
+    a = world[[i for i, _ in pairs]]
+    b = world[[j for _, j in pairs]]
+    return segments(a, b, radius, colour)
+
+
+def concat(parts) -> np.ndarray:
+    parts = [p for p in parts if len(p)]
+    if not parts:
+        return np.zeros((0, INSTANCE_FLOATS), np.float32)
+    return np.concatenate(parts).astype(np.float32, copy=False)
+
+
+# -- ground colours -----------------------------------------------------------------
+
+#: the report's SettingsColor idea: a gradient over the normalised height
+GRADIENT = (
+    (0.00, (0.23, 0.42, 0.17)),   # deep green lows
+    (0.35, (0.42, 0.58, 0.25)),   # meadow
+    (0.55, (0.55, 0.47, 0.30)),   # dry grass / earth
+    (0.72, (0.47, 0.36, 0.25)),   # brown
+    (0.86, (0.56, 0.55, 0.53)),   # grey rock
+    (1.00, (0.94, 0.95, 0.97)),   # snow
+)
+PLANE_COLOUR = (0.40, 0.56, 0.27)
+SKIRT_COLOUR = (0.33, 0.24, 0.17)
+
+
+def gradient(t: np.ndarray) -> np.ndarray:
+    """(n,) values in [0, 1] -> (n, 3) colours along :data:`GRADIENT`."""
+    t = np.clip(np.asarray(t, np.float64), 0.0, 1.0)
+    keys = np.array([k for k, _ in GRADIENT])
+    cols = np.array([c for _, c in GRADIENT])
+    return np.stack([np.interp(t, keys, cols[:, i]) for i in range(3)], axis=-1)
+
+
+def terrain_colours(vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(n, 4) float32 vertex colours: height gradient, steep slopes toward rock."""
+    y = vertices[:, 1].astype(np.float64)
+    lo, hi = float(y.min(initial=0.0)), float(y.max(initial=0.0))
+    if hi - lo < 1e-3:
+        rgb = np.broadcast_to(np.array(PLANE_COLOUR), (len(y), 3)).copy()
+    else:
+        rgb = gradient((y - lo) / (hi - lo))
+        steep = np.clip((0.92 - normals[:, 1]) / 0.25, 0.0, 1.0)[:, None]
+        rgb = rgb * (1.0 - 0.55 * steep) + np.array([0.45, 0.42, 0.38]) * (0.55 * steep)
+    out = np.ones((len(y), 4), np.float32)
+    out[:, :3] = rgb
+    out[:, 3] = 0.0  # matte
+    return out
+
+
+def terrain_skirt(heights: np.ndarray, size: float, depth: float = 1.5):
+    """Vertical side walls around the terrain square (the level reads as a slab).
+
+    Returns ``(vertices, normals, colours, indices)`` with outward normals.
+    """
+    from systems.terrain_gen import grid_coords
+
+    H = np.asarray(heights, np.float64)
+    R = H.shape[0]
+    xs, zs = grid_coords(size, R)
+    floor = float(H.min()) - depth
+    half = 0.5 * float(size)
+    sides = [  # (top edge points, outward normal)
+        (np.stack([xs, H[0, :], np.full(R, -half)], 1), (0.0, 0.0, -1.0)),
+        (np.stack([xs, H[-1, :], np.full(R, half)], 1), (0.0, 0.0, 1.0)),
+        (np.stack([np.full(R, -half), H[:, 0], zs], 1), (-1.0, 0.0, 0.0)),
+        (np.stack([np.full(R, half), H[:, -1], zs], 1), (1.0, 0.0, 0.0)),
+    ]
+    verts, norms, idx = [], [], []
+    base = 0
+    for top, nrm in sides:
+        bottom = top.copy()
+        bottom[:, 1] = floor
+        verts += [top, bottom]
+        norms.append(np.repeat([nrm], 2 * R, axis=0))
+        k = np.arange(R - 1)
+        t = np.concatenate([np.stack([k, k + 1, R + k], 1), np.stack([k + 1, R + k + 1, R + k], 1)]) + base
+        # orient outward
+        v = np.concatenate(verts)
+        g = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+        flip = g @ np.asarray(nrm) < 0
+        t[flip] = t[flip][:, [0, 2, 1]]
+        idx.append(t)
+        base += 2 * R
+    v = np.concatenate(verts).astype(np.float32)
+    n = np.concatenate(norms).astype(np.float32)
+    col = np.ones((len(v), 4), np.float32)
+    col[:, :3] = SKIRT_COLOUR
+    col[:, 3] = 0.0  # matte
+    # darken toward the bottom
+    shade = np.clip((v[:, 1] - floor) / max(depth, 1e-6), 0.0, 1.0)
+    col[:, :3] *= (0.55 + 0.45 * shade)[:, None]
+    return v, n, col, np.concatenate(idx).astype(np.uint32).ravel()
+
+
+OBSTACLE_COLOURS = {
+    "box": (0.62, 0.56, 0.50),
+    "ramp": (0.70, 0.55, 0.36),
+    "sphere": (0.52, 0.54, 0.58),
+    "cylinder": (0.50, 0.58, 0.62),
+}

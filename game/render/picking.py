@@ -1,0 +1,32 @@
+"""Mouse picking: the ray through a pixel, cast at the terrain and the obstacles.
+
+Pure math plus :func:`systems.raycast.cast_rays` (no OpenGL).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from game.render.camera import unproject_ray
+
+__all__ = ["pick_ray", "pick_ground"]
+
+
+def pick_ray(view_proj: np.ndarray, px: float, py: float, width: int, height: int):
+    """``(origin, unit direction)`` of the ray from the camera through pixel (px, py)."""
+    return unproject_ray(view_proj, px, py, width, height)
+
+
+def pick_ground(view_proj: np.ndarray, px: float, py: float, width: int, height: int,
+                terrain, obstacles, max_dist: float = 1000.0):
+    """The ground point (3,) under pixel (px, py), or None when the ray meets only sky."""
+    from systems.raycast import cast_rays
+
+    origin, direction = pick_ray(view_proj, px, py, width, height)
+    if not (np.isfinite(origin).all() and np.isfinite(direction).all()):
+        return None
+    _t, hit, points = cast_rays(origin[None], direction[None], terrain.heights, terrain.size,
+                                obstacles, max_dist)
+    if not bool(hit[0]):
+        return None
+    return points[0].copy()
