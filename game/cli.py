@@ -131,7 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
 def _load_mods(args):
     from game import mods
 
-    return mods.setups(mods.load(args.mod, entry_points=not args.no_entry_points, skip=args.skip_mod))
+    warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
+    return mods.setups(mods.load(args.mod, entry_points=not args.no_entry_points,
+                                 skip=args.skip_mod, warn=warn))
 
 
 def _check_target(level, target) -> None:
@@ -163,8 +165,12 @@ def cmd_sim(args) -> int:
     level = load_level(args.level)
     _check_target(level, args.target)
     setups = _load_mods(args)
-    trace = TraceWriter(_open_out(args.trace, "--trace")) if args.trace else None
     sim = Simulation(level, pairs=args.pairs, target=args.target, setups=setups)
+    try:  # opened after the mods' setups, so a failing mod does not truncate an old trace
+        trace = TraceWriter(_open_out(args.trace, "--trace")) if args.trace else None
+    except UserError:
+        sim.close()
+        raise
     start = sim.crowd.pos.copy()
     show = sys.stderr.isatty() and not args.json and args.frames >= 2000
     status = 0
@@ -173,8 +179,11 @@ def cmd_sim(args) -> int:
         for i in range(args.frames):
             try:
                 sim.step(args.dt)
-            except SystemError_ as exc:
-                print(f"error: {exc}", file=sys.stderr)
+            except SystemError_ as exc:  # trace holds every frame before this one
+                from game.mods import describe_failure
+
+                print(f"error: {describe_failure(sim.pipeline, exc.name, exc.frame, exc.error)}",
+                      file=sys.stderr)
                 status = 1
                 break
             if trace:
@@ -266,6 +275,11 @@ def cmd_play(args) -> int:
 
 
 def cmd_render(args) -> int:
+    ext = os.path.splitext(args.out)[1].lower()
+    if ext not in (".png", ".gif"):
+        raise UserError(args.out, None, "--out: expected a .png (still) or .gif (animation) file name")
+    if not os.path.isdir(os.path.dirname(os.path.abspath(args.out))):
+        raise UserError(args.out, None, "--out: folder does not exist")
     from game.offscreen import render_command
 
     return render_command(args)

@@ -126,12 +126,12 @@ class Pipeline:
         names = self.names()
         if name in self._removed:
             by = self._removed[name]
-            hint = f"it was removed by mod {by}" if by else "it was removed"
+            hint = f"it was removed by mod {by}; " if by else "it was removed; "
         else:
             close = difflib.get_close_matches(str(name), names, n=1)
-            hint = f"did you mean {close[0]!r}?" if close else ""
+            hint = f"did you mean {close[0]!r}? " if close else ""
         known = ", ".join(names) or "none"
-        return f"unknown system or stage {name!r} ({hint + '; ' if hint else ''}known: {known})"
+        return f"unknown system or stage {name!r} ({hint}known: {known})"
 
     def _absent_optional(self, name: str | None) -> bool:
         return name in OPTIONAL_STAGES and name not in self and name not in self._removed

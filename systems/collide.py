@@ -16,6 +16,11 @@ against every obstacle and the heightfield in one call:
   it collides when that maximum rises above the box bottom.
 
 A contact (penetration <= 1e-6 m, i.e. touching) is not a collision.
+
+Note: the kernels are numba ``cache=True`` and inline helpers from
+``systems.terrain_gen`` and ``systems.raycast``; numba only invalidates a cache
+when the function's *own* file changes, so after editing those helpers touch
+this file too (or delete ``systems/__pycache__/*.nbi``).
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from numba import njit, prange
 
 from systems.raycast import (
     _CX, _CY, _CZ, _C, _HX, _HY, _HZ, _K, _MAXX, _MAXY, _MAXZ, _MINX, _MINY, _MINZ, _R, _S,
-    BOX, CYLINDER, PARALLEL_MIN, RAMP, SPHERE, pack_obstacles,
+    BOX, PARALLEL_MIN, RAMP, SPHERE, pack_obstacles,
 )
 from systems.terrain_gen import _as_heights, _tri_height
 

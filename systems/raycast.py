@@ -14,6 +14,11 @@ Pure kernels (numpy / numba).  One batched call casts all rays.
 Obstacles are packed once per content into a flat record array plus a uniform
 xz grid (CSR cell lists) so each down ray only tests the few obstacles whose
 footprint box covers its cell.  Packing is cached on the array contents.
+
+Note: the kernels are numba ``cache=True`` and inline ``_tri_height`` from
+``systems.terrain_gen``; numba only invalidates a cache when the function's
+*own* file changes, so after editing that helper touch this file and
+``systems/collide.py`` too (or delete ``systems/__pycache__/*.nbi``).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ import pytest
 
 from components import Obstacles
 from systems.raycast import PARALLEL_MIN, cast_down, cast_rays
-from systems.terrain_gen import grid_coords, height_at, heightfield
+from systems.terrain_gen import height_at, heightfield
 
 PLANE = np.zeros((2, 2))
 SIZE = 40.0
@@ -273,7 +273,6 @@ def test_cast_rays_ramp_slope_and_solid_floor():
 
 def test_cast_rays_picking_from_a_camera():
     H = heightfield("noise", 40.0, 128, 1, None)
-    xs, zs = grid_coords(40.0, 128)
     cam = np.array([[0.0, 25.0, -35.0]])
     target = np.array([[3.0, float(height_at(H, 40.0, 3.0, 4.0)), 4.0]])
     t, hit, p = cast_rays(cam, target - cam, H, 40.0, None, 500.0)
