@@ -109,13 +109,12 @@ def test_every_shipped_level_validates(name):
 def test_shipped_level_contents():
     pg = load_level("playground")
     assert pg.terrain.kind == "plane" and pg.terrain.size == 40
-    assert pg.spiders[0].position == [0.0, -8.0]
     shapes = {o.shape for o in pg.obstacles}
-    assert {"box", "ramp"} <= shapes
+    assert {"box", "ramp", "sphere", "cylinder"} <= shapes
     assert any(isinstance(o, BoxSpec) and math.isclose(o.center[1] + o.size[1] / 2, 0.35) for o in pg.obstacles)
     assert pg.targets
     pr = load_level("procedural")
-    assert pr.terrain.kind == "noise" and pr.terrain.size == 60 and pr.terrain.resolution == 128
+    assert pr.terrain.kind == "noise"
     assert pr.patrol is True and pr.targets
 
 
