@@ -204,6 +204,11 @@ class Pipeline:
         """Drop ``name``; later anchors to it fail as unknown.  Returns the processor."""
         entry = self._entries.pop(self._index(name))
         self._removed[name] = self.owner
+        for e in self._entries:  # orders relative to the removed system go with it
+            if e.after == name:
+                e.after = None
+            if e.before == name:
+                e.before = None
         return entry.processor
 
     def _check(self) -> None:

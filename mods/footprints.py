@@ -75,10 +75,13 @@ class Footprints:
 
     def process(self, dt: float) -> None:
         # 1. age the marks; collect the expired ones (delete after the loop)
-        alive, dead = [], []
+        alive, dead = [], []  # alive: (serial, entity); dead: entity
         for ent, fp in esper.get_component(Footprint):
             fp.age += dt
-            (dead if fp.age >= fp.life else alive).append((fp.serial, ent))
+            if fp.age >= fp.life:
+                dead.append(ent)
+            else:
+                alive.append((fp.serial, ent))
 
         # 2. a foot that was in a step last frame and is planted now has landed.
         #    Leg fields are views into the Crowd: read them, copy what you keep.

@@ -10,6 +10,10 @@ from systems.fabrik import solve
 from systems.frames import body_to_world
 
 
+EXTRA_ROUNDS = 8
+"""At most this many further rounds of ``iterations`` for a chain that still misses."""
+
+
 def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Initial chains laid straight from each root toward its pole.
 
@@ -40,7 +44,7 @@ def solve_legs(crowd) -> None:
 
     The rare chains that miss their handle after ``iterations`` from the pole
     pose are retried from last frame's pose, and if still short (near full
-    stretch, where FABRIK crawls) continued for one more round of iterations.
+    stretch, where FABRIK crawls) continued for up to ``EXTRA_ROUNDS`` more rounds of iterations.
     """
     if crowd.n_legs == 0:
         return
@@ -61,11 +65,14 @@ def solve_legs(crowd) -> None:
         e_again = np.linalg.norm(again[np.arange(rows.size), nb] - crowd.handle[rows], axis=1)
         better = e_again < e_fresh
         fresh[rows[better]] = again[better]
-        still = np.minimum(e_fresh, e_again) > crowd.tolerance[rows]
-        if still.any():  # near full stretch FABRIK converges slowly: one more round
-            r2 = rows[still]
+        r2 = rows[np.minimum(e_fresh, e_again) > crowd.tolerance[rows]]
+        for _ in range(EXTRA_ROUNDS):  # near full stretch FABRIK crawls: more rounds
+            if r2.size == 0:
+                break
             fresh[r2] = solve(fresh[r2], crowd.lengths[r2], crowd.handle[r2], crowd.pole[r2],
                               crowd.iterations[r2], crowd.tolerance[r2])
+            err = np.linalg.norm(fresh[r2, crowd.nbones[r2]] - crowd.handle[r2], axis=1)
+            r2 = r2[err > crowd.tolerance[r2]]
     crowd.joints[:] = fresh
 
 

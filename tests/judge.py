@@ -67,7 +67,9 @@ def roots_fixed(a, tol=1e-3):
 
 def feet_on_handles(a, lengths, tol=0.01):
     j, h = a["joints"], a["handles"]
-    reach = np.linalg.norm(h - j[:, :, 0], axis=2) < sum(lengths) - 1e-6
+    rd = np.linalg.norm(h - j[:, :, 0], axis=2)
+    inner = max(0.0, 2 * max(lengths) - sum(lengths))  # a chain cannot fold closer than this
+    reach = (rd < sum(lengths) - 1e-6) & (rd > inner + 1e-6)
     err = np.linalg.norm(j[:, :, -1] - h, axis=2)
     worst = np.where(reach, err, 0.0).max()
     return [] if worst <= tol else [f"a reachable foot is {worst*100:.2f} cm from its handle"]

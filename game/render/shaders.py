@@ -1,61 +1,95 @@
-"""GLSL 3.30 core sources of the renderer."""
+"""GLSL 3.30 core sources of the renderer.
+
+Sources are specialised with ``#define`` lines (:func:`variant`) rather than
+run-time branches: a software rasteriser (Mesa llvmpipe) runs both sides of
+an ``if`` on a uniform, so features that are off must not be in the code.
+"""
 
 from __future__ import annotations
 
 HEADER = "#version 330 core\n"
 
-# -- shared lighting -------------------------------------------------------------
+
+def variant(source: str, **defines) -> str:
+    """``source`` (which starts with :data:`HEADER`) with ``#define NAME VALUE`` lines added."""
+    lines = "".join(f"#define {k} {int(v)}\n" for k, v in defines.items())
+    assert source.startswith(HEADER)
+    return HEADER + lines + source[len(HEADER):]
+
+
+# -- shared lighting (fragment) ----------------------------------------------------
+# defines: SHADOW_TAPS (0, 1 or 4), GLOSSY (0/1: materials read from colour alpha)
 LIGHTING = """
+#ifndef SHADOW_TAPS
+#define SHADOW_TAPS 1
+#endif
+#ifndef GLOSSY
+#define GLOSSY 0
+#endif
 uniform vec3 u_eye;
 uniform vec3 u_sun_dir;      // unit, toward the sun
 uniform vec3 u_sun_col;
 uniform vec3 u_sky_col;      // ambient from above
 uniform vec3 u_bounce_col;   // ambient from below
 uniform vec3 u_fog_col;
-uniform float u_fog_density;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
-uniform int u_use_shadow;
 
 float shadow_at(vec4 lp, float ndl) {
-    if (u_use_shadow == 0) return 1.0;
+#if SHADOW_TAPS == 0
+    return 1.0;
+#else
     vec3 p = lp.xyz / lp.w * 0.5 + 0.5;
-    if (p.x <= 0.0 || p.x >= 1.0 || p.y <= 0.0 || p.y >= 1.0 || p.z >= 1.0) return 1.0;
     float bias = 0.0008 + 0.0025 * (1.0 - ndl);
+    float z = min(p.z, 1.0) - bias;   // outside the map's depth range: lit
+#if SHADOW_TAPS == 1
+    float s = texture(u_shadow, vec3(p.xy, z));
+#else
     float t = u_shadow_texel;
-    float s = texture(u_shadow, vec3(p.xy + vec2(-0.6, -0.6) * t, p.z - bias));
-    s += texture(u_shadow, vec3(p.xy + vec2(0.6, -0.6) * t, p.z - bias));
-    s += texture(u_shadow, vec3(p.xy + vec2(-0.6, 0.6) * t, p.z - bias));
-    s += texture(u_shadow, vec3(p.xy + vec2(0.6, 0.6) * t, p.z - bias));
-    return s * 0.25;
+    float s = texture(u_shadow, vec3(p.xy + vec2(-0.6, -0.6) * t, z));
+    s += texture(u_shadow, vec3(p.xy + vec2(0.6, -0.6) * t, z));
+    s += texture(u_shadow, vec3(p.xy + vec2(-0.6, 0.6) * t, z));
+    s += texture(u_shadow, vec3(p.xy + vec2(0.6, 0.6) * t, z));
+    s *= 0.25;
+#endif
+    return s;  // the map's border (clamp) compares as lit outside it
+#endif
 }
 
 vec3 shade(vec3 base, float material, vec3 N, vec3 P, vec4 light_pos) {
-    vec3 V = normalize(u_eye - P);
-    if (material > 1.5) {
-        return base;  // unlit gizmo colour
-    }
-    if (dot(N, V) < 0.0 && material > 0.5) N = -N;
     float ndl = max(dot(N, u_sun_dir), 0.0);
-    float sh = ndl > 0.0 ? shadow_at(light_pos, ndl) : 1.0;
+    float sh = shadow_at(light_pos, ndl);
     vec3 ambient = mix(u_bounce_col, u_sky_col, N.y * 0.5 + 0.5);
-    vec3 col = base * (ambient + u_sun_col * ndl * mix(0.18, 1.0, sh));
+    vec3 col = base * (ambient + u_sun_col * (ndl * mix(0.18, 1.0, sh)));
+#if GLOSSY
+    vec3 V = normalize(u_eye - P);
+    if (material > 1.5) return base;  // unlit gizmo colour
     if (material > 0.5) {  // glossy chitin: specular highlight and a little rim light
         vec3 H = normalize(u_sun_dir + V);
-        col += u_sun_col * pow(max(dot(N, H), 0.0), 48.0) * 0.55 * sh;
-        col += u_sky_col * pow(1.0 - max(dot(N, V), 0.0), 3.0) * 0.35;
+        float nh = max(dot(N, H), 0.0);
+        float nh2 = nh * nh; float nh4 = nh2 * nh2; float nh8 = nh4 * nh4;
+        float nh16 = nh8 * nh8; float nh32 = nh16 * nh16;
+        col += u_sun_col * (nh32 * nh16 * 0.55 * sh);
+        float rim = 1.0 - max(dot(N, V), 0.0);
+        col += u_sky_col * (rim * rim * rim * 0.35);
     }
+#endif
     return col;
 }
+"""
 
-vec3 fog(vec3 col, vec3 P) {
-    float d = length(P - u_eye) * u_fog_density;
-    return mix(col, u_fog_col, 1.0 - exp(-d * d));
+# -- vertex side: fog factor per vertex ---------------------------------------------
+FOG_VS = """
+uniform vec3 u_eye;
+uniform float u_fog_density;
+float fog_factor(vec3 p) {
+    float d = length(p - u_eye) * u_fog_density;
+    return 1.0 - exp(-d * d);
 }
 """
 
 # -- static meshes (terrain, obstacles): world-space vertices with colours -----------
-STATIC_VS = HEADER + """
+STATIC_VS = HEADER + FOG_VS + """
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec3 a_nrm;
 layout(location = 2) in vec4 a_col;
@@ -65,45 +99,53 @@ out vec3 v_pos;
 out vec3 v_nrm;
 out vec4 v_col;
 out vec4 v_lpos;
+out float v_fog;
 void main() {
     v_pos = a_pos;
     v_nrm = a_nrm;
     v_col = a_col;
     v_lpos = u_light_vp * vec4(a_pos, 1.0);
+    v_fog = fog_factor(a_pos);
     gl_Position = u_vp * vec4(a_pos, 1.0);
 }
 """
 
-STATIC_FS = HEADER + LIGHTING + """
+# defines: GRID (0/1) + LIGHTING's
+STATIC_FS = HEADER + """
+#ifndef GRID
+#define GRID 0
+#endif
+""" + LIGHTING + """
 in vec3 v_pos;
 in vec3 v_nrm;
 in vec4 v_col;
 in vec4 v_lpos;
-uniform float u_grid;    // 0: no grid lines; 1: full strength
+in float v_fog;
+uniform float u_grid;    // grid line strength
 out vec4 frag;
 
+#if GRID
 float grid_line(vec2 c) {
     vec2 g = abs(fract(c - 0.5) - 0.5) / max(fwidth(c), vec2(1e-4));
     return 1.0 - min(min(g.x, g.y), 1.0);
 }
+#endif
 
 void main() {
     vec3 N = normalize(v_nrm);
     vec3 base = v_col.rgb;
-    if (u_grid > 0.0 && N.y > 0.5) {
-        float d = length(v_pos - u_eye);
-        float fade = exp(-d * 0.035);
-        float minor = grid_line(v_pos.xz);
-        float major = grid_line(v_pos.xz / 5.0);
-        base *= 1.0 - u_grid * fade * (0.10 * minor + 0.22 * major);
-    }
+#if GRID
+    float up = step(0.5, N.y);
+    float fade = (1.0 - v_fog) * up;
+    base *= 1.0 - u_grid * fade * (0.10 * grid_line(v_pos.xz) + 0.22 * grid_line(v_pos.xz * 0.2));
+#endif
     vec3 col = shade(base, v_col.a, N, v_pos, v_lpos);
-    frag = vec4(fog(col, v_pos), 1.0);
+    frag = vec4(mix(col, u_fog_col, v_fog), 1.0);
 }
 """
 
 # -- instanced unit meshes (legs, body, markers, gizmos) ------------------------------
-INSTANCED_VS = HEADER + """
+INSTANCED_VS = HEADER + FOG_VS + """
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec3 a_nrm;
 layout(location = 3) in vec4 i_m0;
@@ -117,6 +159,7 @@ out vec3 v_pos;
 out vec3 v_nrm;
 out vec4 v_col;
 out vec4 v_lpos;
+out float v_fog;
 void main() {
     mat4 m = mat4(i_m0, i_m1, i_m2, i_m3);
     vec4 w = m * vec4(a_pos, 1.0);
@@ -127,19 +170,23 @@ void main() {
     v_pos = w.xyz;
     v_col = i_col;
     v_lpos = u_light_vp * w;
+    v_fog = fog_factor(w.xyz);
     gl_Position = u_vp * w;
 }
 """
 
-INSTANCED_FS = HEADER + LIGHTING + """
+INSTANCED_FS = HEADER + "#define GLOSSY 1\n" + LIGHTING + """
 in vec3 v_pos;
 in vec3 v_nrm;
 in vec4 v_col;
 in vec4 v_lpos;
+in float v_fog;
 out vec4 frag;
 void main() {
-    vec3 col = shade(v_col.rgb, v_col.a, normalize(v_nrm), v_pos, v_lpos);
-    frag = vec4(fog(col, v_pos), 1.0);
+    vec3 N = normalize(v_nrm);
+    if (!gl_FrontFacing) N = -N;   // thin gizmo tubes are drawn two-sided
+    vec3 col = shade(v_col.rgb, v_col.a, N, v_pos, v_lpos);
+    frag = vec4(mix(col, u_fog_col, v_fog), 1.0);
 }
 """
 
@@ -170,10 +217,13 @@ void main() {
     vec4 w = u_inv_vp * vec4(v_ndc, 1.0, 1.0);
     vec3 dir = normalize(w.xyz / w.w - u_eye);
     float h = dir.y;
-    vec3 col = h >= 0.0 ? mix(u_horizon, u_zenith, pow(clamp(h, 0.0, 1.0), 0.55))
-                        : mix(u_horizon, u_below, clamp(-h * 4.0, 0.0, 1.0));
+    vec3 up = mix(u_horizon, u_zenith, sqrt(clamp(h, 0.0, 1.0)));
+    vec3 down = mix(u_horizon, u_below, clamp(-h * 4.0, 0.0, 1.0));
+    vec3 col = h >= 0.0 ? up : down;
     float sun = max(dot(dir, u_sun_dir), 0.0);
-    col += vec3(1.0, 0.92, 0.75) * (pow(sun, 900.0) * 1.2 + pow(sun, 24.0) * 0.18);
+    float s2 = sun * sun; float s4 = s2 * s2; float s8 = s4 * s4; float s16 = s8 * s8;
+    float s32 = s16 * s16; float s64 = s32 * s32; float s128 = s64 * s64; float s256 = s128 * s128;
+    col += vec3(1.0, 0.92, 0.75) * (s256 * s256 * 1.2 + s16 * s8 * 0.18);
     frag = vec4(col, 1.0);
 }
 """

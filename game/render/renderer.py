@@ -1,0 +1,242 @@
+"""The scene renderer: sky, lit terrain and obstacles, shadowed spiders, gizmos, HUD.
+
+One :meth:`Renderer.draw` per displayed frame.  The terrain mesh is rebuilt
+only when ``terrain.version`` (or the heights array) changes; the spiders
+and markers are instanced from one VBO per unit mesh, re-filled every frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from OpenGL import GL
+
+from game.render import geometry as geo
+from game.render import scene, shaders
+from game.render.camera import look_at, orthographic
+from game.render.gl import InstancedMesh, Mesh, Program, ShadowMap
+
+SUN_DIR = np.array([0.42, 0.80, 0.43]) / np.linalg.norm([0.42, 0.80, 0.43])
+SUN_COL = np.array([1.00, 0.95, 0.86]) * 0.95
+SKY_AMBIENT = np.array([0.50, 0.58, 0.72]) * 0.62
+BOUNCE = np.array([0.35, 0.32, 0.26]) * 0.45
+HORIZON = np.array([0.78, 0.85, 0.92])
+ZENITH = np.array([0.33, 0.53, 0.82])
+BELOW = np.array([0.55, 0.60, 0.64])
+PLANE_RESOLUTION = 33
+
+
+class Renderer:
+    """Owns the GL resources; needs a current OpenGL 3.3 core context."""
+
+    def __init__(self, quality: str = "auto", hud: bool = True):
+        self.gl_renderer = (GL.glGetString(GL.GL_RENDERER) or b"").decode(errors="replace")
+        self.software = is_software(self.gl_renderer)
+        if quality == "auto":
+            quality = "fast" if self.software else "high"
+        self.quality = quality
+        #: multisampling a window should use (the software rasteriser cannot afford it at 60 fps)
+        self.samples = 4 if quality == "high" else 0
+        self.shadow_taps = 4 if quality == "high" else 1
+        shadow_size = 2048 if quality == "high" else 1024
+        taps = self.shadow_taps if shadow_size else 0
+        v = shaders.variant
+        self.ground = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
+        self.static = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
+        self.static_depth = Program(shaders.STATIC_VS, shaders.DEPTH_FS)
+        self.inst = Program(shaders.INSTANCED_VS, v(shaders.INSTANCED_FS, SHADOW_TAPS=taps))
+        self.inst_depth = Program(shaders.INSTANCED_VS, shaders.DEPTH_FS)
+        self.sky = Program(shaders.SKY_VS, shaders.SKY_FS)
+        self.sky_vao = GL.glGenVertexArrays(1)
+        unit = {"sphere": geo.unit_sphere(12, 18), "limb": geo.unit_cylinder(12, 0.72),
+                "tube": geo.unit_cylinder(8, 1.0), "box": geo.unit_box()}
+        self.solid = {k: InstancedMesh(*unit[k]) for k in scene.MESHES}
+        self.overlay = {k: InstancedMesh(*unit[k]) for k in scene.MESHES}
+        self.shadow = ShadowMap(shadow_size) if shadow_size else None
+        self.hud = None
+        if hud:
+            from game.render.hud import Hud
+
+            self.hud = Hud()
+        self.terrain_mesh: Mesh | None = None
+        self.obstacle_mesh: Mesh | None = None
+        self._terrain_key = None
+        self._obstacle_key = None
+        self.grid = 0.0
+        self.flat = True
+        self.fog_density = 0.012
+        self.terrain_rebuilds = 0
+
+    # -- ground ------------------------------------------------------------------
+    def sync_ground(self, terrain, obstacles) -> None:
+        """(Re)build the terrain and obstacle meshes when they changed."""
+        from systems.terrain_gen import combine_meshes, mesh, obstacle_meshes
+
+        key = (id(terrain), terrain.version, id(terrain.heights), terrain.heights.shape)
+        if key != self._terrain_key:
+            heights = np.asarray(terrain.heights, np.float64)
+            if heights.shape[0] < PLANE_RESOLUTION and np.ptp(heights) < 1e-9:
+                # a flat plane: same surface, finer mesh (per-vertex fog needs vertices)
+                heights = np.full((PLANE_RESOLUTION, PLANE_RESOLUTION), float(heights.flat[0]))
+            v, tri, n = mesh(heights, terrain.size)
+            col = geo.terrain_colours(v, n)
+            sv, sn, sc, si = geo.terrain_skirt(heights, terrain.size)
+            idx = np.concatenate([tri.ravel(), si + len(v)])
+            v, n, col = np.concatenate([v, sv]), np.concatenate([n, sn]), np.concatenate([col, sc])
+            if self.terrain_mesh is None:
+                self.terrain_mesh = Mesh(v, n, idx, col)
+            else:
+                self.terrain_mesh.upload(v, n, idx, col)
+            span = float(np.ptp(heights))
+            self.flat = span < 1e-3
+            self.grid = 1.0 if self.flat else 0.35
+            self.fog_density = 0.55 / max(terrain.size, 10.0)
+            self._terrain_key = key
+            self.terrain_rebuilds += 1
+        okey = (id(obstacles), getattr(obstacles, "version", 0),
+                *(id(getattr(obstacles, k)) for k in ("boxes", "ramps", "spheres", "cylinders")))
+        if okey != self._obstacle_key:
+            meshes = obstacle_meshes(obstacles)
+            cols = [np.tile(np.array([*geo.OBSTACLE_COLOURS[m[3]], geo.MATTE], np.float32), (len(m[0]), 1))
+                    for m in meshes]
+            v, t, n = combine_meshes(meshes)
+            c = np.concatenate(cols) if cols else np.zeros((0, 4), np.float32)
+            if self.obstacle_mesh is None:
+                self.obstacle_mesh = Mesh(v, n, t, c)
+            else:
+                self.obstacle_mesh.upload(v, n, t, c)
+            self._obstacle_key = okey
+
+    # -- matrices ----------------------------------------------------------------
+    def light_matrix(self, focus, extent: float) -> np.ndarray:
+        """Orthographic sun view-projection around ``focus``, snapped to shadow texels."""
+        focus = np.asarray(focus, np.float64)
+        view = look_at(focus + SUN_DIR * 80.0, focus, (0.0, 1.0, 0.0))
+        proj = orthographic(-extent, extent, -extent, extent, 1.0, 200.0)
+        vp = proj @ view
+        if self.shadow is not None:
+            half = self.shadow.size / 2.0
+            o = vp @ np.array([0.0, 0.0, 0.0, 1.0])
+            snapped = np.round(o[:2] * half) / half
+            shift = np.eye(4)
+            shift[0, 3], shift[1, 3] = snapped - o[:2]
+            vp = shift @ vp
+        return vp
+
+    # -- drawing -----------------------------------------------------------------
+    def _lighting(self, prog: Program, vp, light_vp, eye, use_shadow: bool) -> None:
+        prog.use()
+        prog.set("u_vp", vp)
+        prog.set("u_light_vp", light_vp)
+        prog.set("u_eye", eye)
+        prog.set("u_sun_dir", SUN_DIR)
+        prog.set("u_sun_col", SUN_COL)
+        prog.set("u_sky_col", SKY_AMBIENT)
+        prog.set("u_bounce_col", BOUNCE)
+        prog.set("u_fog_col", HORIZON)
+        prog.set("u_fog_density", float(self.fog_density))
+        prog.set("u_shadow", 1)
+        if self.shadow is not None:
+            prog.set("u_shadow_texel", 1.0 / self.shadow.size)
+
+    def draw(self, sim, camera, width: int, height: int, *, fbo: int = 0, gizmos: bool = False,
+             t: float | None = None, status=(), help=(), corner=()) -> None:
+        """Draw one frame of ``sim`` seen by ``camera`` into framebuffer ``fbo``."""
+        width, height = max(int(width), 1), max(int(height), 1)
+        t = sim.t if t is None else t
+        self.sync_ground(sim.terrain, sim.obstacles)
+        solid, overlay = scene.build(sim, t, gizmos)
+        for k in scene.MESHES:
+            self.solid[k].set_instances(solid[k])
+            self.overlay[k].set_instances(overlay[k])
+
+        vp = camera.view_proj(width, height)
+        eye = camera.eye()
+        extent = float(np.clip(camera.distance * 1.25, 8.0, 40.0))
+        light_vp = self.light_matrix(camera.focus, extent)
+
+        GL.glEnable(GL.GL_DEPTH_TEST)
+        GL.glDepthFunc(GL.GL_LESS)
+        GL.glDepthMask(GL.GL_TRUE)
+        # shadow pass
+        if self.shadow is not None:
+            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self.shadow.fbo)
+            GL.glViewport(0, 0, self.shadow.size, self.shadow.size)
+            GL.glClear(GL.GL_DEPTH_BUFFER_BIT)
+            GL.glDisable(GL.GL_CULL_FACE)
+            GL.glEnable(GL.GL_POLYGON_OFFSET_FILL)
+            GL.glPolygonOffset(1.5, 3.0)
+            self.static_depth.use()
+            self.static_depth.set("u_vp", light_vp)
+            self.obstacle_mesh.draw()
+            if not self.flat:  # a flat plane casts no shadow
+                self.terrain_mesh.draw()
+            self.inst_depth.use()
+            self.inst_depth.set("u_vp", light_vp)
+            for k in scene.MESHES:
+                self.solid[k].draw()
+            GL.glDisable(GL.GL_POLYGON_OFFSET_FILL)
+
+        # main pass
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
+        GL.glViewport(0, 0, width, height)
+        GL.glClearColor(*HORIZON, 1.0)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        GL.glEnable(GL.GL_CULL_FACE)
+        GL.glCullFace(GL.GL_BACK)
+        GL.glFrontFace(GL.GL_CCW)
+        if self.shadow is not None:
+            GL.glActiveTexture(GL.GL_TEXTURE1)
+            GL.glBindTexture(GL.GL_TEXTURE_2D, self.shadow.tex)
+            GL.glActiveTexture(GL.GL_TEXTURE0)
+        use_shadow = self.shadow is not None
+        self._lighting(self.ground, vp, light_vp, eye, use_shadow)
+        self.ground.set("u_grid", float(self.grid))
+        self.terrain_mesh.draw()
+        self._lighting(self.static, vp, light_vp, eye, use_shadow)
+        self.obstacle_mesh.draw()
+        self._lighting(self.inst, vp, light_vp, eye, use_shadow)
+        for k in scene.MESHES:
+            self.solid[k].draw()
+        GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
+        for k in scene.MESHES:
+            self.overlay[k].draw()
+        # sky where nothing was drawn
+        GL.glDepthFunc(GL.GL_LEQUAL)
+        GL.glDepthMask(GL.GL_FALSE)
+        self.sky.use()
+        self.sky.set("u_inv_vp", np.linalg.inv(vp))
+        self.sky.set("u_eye", eye)
+        self.sky.set("u_sun_dir", SUN_DIR)
+        self.sky.set("u_horizon", HORIZON)
+        self.sky.set("u_zenith", ZENITH)
+        self.sky.set("u_below", BELOW)
+        GL.glBindVertexArray(self.sky_vao)
+        GL.glDrawArrays(GL.GL_TRIANGLES, 0, 3)
+        GL.glDepthMask(GL.GL_TRUE)
+        GL.glDepthFunc(GL.GL_LESS)
+        if self.hud is not None and (status or help or corner):
+            self.hud.draw(width, height, status, help, corner)
+        GL.glBindVertexArray(0)
+
+
+def is_software(renderer_name: str) -> bool:
+    """True for CPU rasterisers (Mesa llvmpipe/softpipe, SwiftShader)."""
+    name = renderer_name.lower()
+    return any(k in name for k in ("llvmpipe", "softpipe", "swrast", "swiftshader", "software"))
+
+
+def frame_camera(camera, crowd, s: int = 0) -> None:
+    """Aim ``camera`` at spider ``s`` at once (no easing), from behind it."""
+    camera.focus = crowd.pos[s].copy()
+    camera.behind(float(crowd.yaw[s]))
+
+
+def fit_distance(crowd, s: int = 0) -> float:
+    """A camera distance that shows the spider with its legs and some ground around it."""
+    r = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
+    feet = crowd.handle[r]
+    span = float(np.max(np.linalg.norm((feet - crowd.pos[s])[:, [0, 2]], axis=1), initial=1.0))
+    return float(np.clip(3.2 * span + 2.0, 6.0, 30.0))
+
+
+__all__ = ["Renderer", "frame_camera", "fit_distance"]

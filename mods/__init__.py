@@ -1,0 +1,11 @@
+"""Example mods for Arakne (see docs/writing-a-mod.md).
+
+Use one by path (``arakne sim playground --mod mods/footprints.py``) or, from
+a checkout's root, by dotted name (``python -m game sim playground --mod
+mods.footprints``):
+
+footprints  marks where feet land (Footprint entities that fade), per-entity esper style
+wander      random targets for roaming spiders, seeded, batched numpy
+wave_gait   replaces ``gait`` with a back-to-front wave, one leg per side in the air
+stats       per-frame walking statistics, printed at exit
+"""
