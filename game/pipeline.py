@@ -221,15 +221,21 @@ class Pipeline:
                 raise PipelineError(f"cycle: {e.name!r} must run before {e.before!r}")
 
     # -- esper -------------------------------------------------------------
-    def install(self) -> None:
+    def install(self, base_priority: int = 0) -> None:
         """Register every system in the current esper world, highest priority first.
 
-        Any processor already registered there is dropped first (esper keys
-        processors by type, so two systems of one class would otherwise leave
-        a stale one behind).
+        Priorities run from ``base_priority + len(self)`` down to
+        ``base_priority + 1``, so processors of your own game with priority
+        ``<= base_priority`` run after Arakne's and higher ones before.  Only
+        what this pipeline installed before is taken out again; your own
+        processors stay.  (esper keys its lookup table by type, so two systems
+        of one class are handled by identity here.)
         """
-        esper._processors.clear()  # in place: the world context holds these objects
-        esper._processors_dict.clear()
+        mine = {id(p) for p in getattr(self, "_installed", [])}
+        esper._processors[:] = [p for p in esper._processors if id(p) not in mine]
+        for key in [k for k, v in esper._processors_dict.items() if id(v) in mine]:
+            del esper._processors_dict[key]
         n = len(self._entries)
         for i, e in enumerate(self._entries):
-            esper.add_processor(e.processor, priority=n - i)
+            esper.add_processor(e.processor, priority=base_priority + n - i)
+        self._installed = [e.processor for e in self._entries]

@@ -83,7 +83,10 @@ class Simulation:
     target : (x, z), optional
         Sends every spider to this point only (no waypoints).
     setups : callables taking the Pipeline (mods' ``setup``), run in order.
-    with_render : adds a ``render`` stage slot later filled by the renderer.
+    context : the esper world to live in; by default a new one of its own.
+        Pass your game's world name to add the spiders to it: Arakne's
+        processors are installed beside yours (see ``Pipeline.install``) and
+        a plain ``esper.process(dt)`` then steps everything.
     """
 
     def __init__(self, level, *, pairs: int | None = None, target=None,
@@ -94,6 +97,7 @@ class Simulation:
         self.t = 0.0
         self.disabled: dict[str, str] = {}
         previous = esper.current_world
+        self.owns_context = self.context not in esper.list_worlds()
         esper.switch_world(self.context)
         try:
             self._spawn(level, pairs, target)
@@ -104,8 +108,9 @@ class Simulation:
                 setup(self.pipeline)
             self.pipeline.install()
         except BaseException:
-            esper.switch_world(previous if previous != self.context else "default")
-            esper.delete_world(self.context)
+            if self.owns_context:
+                esper.switch_world(previous if previous != self.context else "default")
+                esper.delete_world(self.context)
             raise
 
     # -- set-up --------------------------------------------------------------
@@ -254,7 +259,18 @@ class Simulation:
             solve_legs(c)
 
     def close(self) -> None:
-        """Delete this world's esper context."""
+        """Delete this world's esper context (or, in a world you passed in, only Arakne's part)."""
+        if not self.owns_context:
+            if self.context in esper.list_worlds():
+                esper.switch_world(self.context)
+                for proc in self.pipeline._installed if hasattr(self.pipeline, "_installed") else []:
+                    if proc in esper._processors:
+                        esper._processors.remove(proc)
+                for ent in [self.ground_entity, self.crowd_entity, *self.crowd.spider_entity.tolist(),
+                            *self.crowd.leg_entity.tolist()]:
+                    if esper.entity_exists(int(ent)):
+                        esper.delete_entity(int(ent), immediate=True)
+            return
         if self.context in esper.list_worlds():
             if esper.current_world == self.context:
                 esper.switch_world("default")

@@ -1,0 +1,60 @@
+"""Arakne inside a user's own esper world, stepped by plain esper.process()."""
+
+import esper
+import numpy as np
+
+from components import Body, Leg
+from game.level import parse_level
+from game.world import Simulation
+
+LEVEL = {"format": 1, "terrain": {"kind": "plane", "size": 30},
+         "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 6]}]}
+
+
+class Counter(esper.Processor):
+    def __init__(self):
+        self.seen = []
+
+    def process(self, dt):
+        for _, body in esper.get_component(Body):
+            self.seen.append(float(body.position[2]))
+
+
+def test_spiders_live_in_the_users_world_beside_their_processors():
+    esper.switch_world("my-game")
+    try:
+        mine = esper.create_entity()
+        counter = Counter()
+        esper.add_processor(counter, priority=-5)  # runs after Arakne's stages
+        sim = Simulation(parse_level(LEVEL), context="my-game")
+        assert esper.current_world == "my-game"
+        for _ in range(120):
+            esper.process(1 / 60)
+        assert len(counter.seen) == 120
+        assert counter.seen[-1] > counter.seen[0] + 1.0  # the spider walked, seen after its body moved
+        assert len(esper.get_component(Leg)) == 8
+        sim.close()
+        # the user's world, entity and processor survive; Arakne's part is gone
+        assert "my-game" in esper.list_worlds()
+        assert esper.entity_exists(mine)
+        assert esper.get_component(Leg) == [] and counter in esper._processors
+        assert len(esper._processors) == 1
+    finally:
+        esper.switch_world("default")
+        esper.delete_world("my-game")
+
+
+def test_each_simulation_has_its_own_world():
+    a = Simulation(parse_level(LEVEL))
+    b = Simulation(parse_level(LEVEL))
+    try:
+        assert a.context != b.context
+        for _ in range(30):
+            a.step()
+        assert b.crowd.pos[0, 2] == 0.0 and a.crowd.pos[0, 2] > 0.0
+        esper.switch_world(b.context)
+        assert len(esper.get_component(Leg)) == 8
+    finally:
+        a.close()
+        b.close()
+    assert a.context not in esper.list_worlds() and b.context not in esper.list_worlds()
