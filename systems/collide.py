@@ -406,14 +406,9 @@ def terrain_max_in_box(centers, yaws, half, heights, size) -> np.ndarray:
 
 def warmup() -> None:
     """Load (or compile) the collision kernels."""
-    from components.ground import Obstacles
+    from systems.raycast import sample_obstacles
 
-    ob = Obstacles(
-        boxes=np.array([[0.0, 0.5, 0.0, 0.5, 0.5, 0.5, 0.3]]),
-        ramps=np.array([[1.0, 0.5, 0.0, 0.5, 0.5, 0.5, 0.0]]),
-        spheres=np.array([[2.0, 0.5, 0.0, 0.5]]),
-        cylinders=np.array([[3.0, 0.5, 0.0, 0.5, 0.5]]),
-    )
+    ob = sample_obstacles()
     h = np.zeros((3, 3))
     for m in (1, PARALLEL_MIN):
         boxes_collide(np.zeros((m, 3)) + [0, 2, 0], np.zeros(m), np.full((m, 3), 0.5), h, 4.0, ob)

@@ -544,40 +544,31 @@ def _ray_one(O, D, r, H, R, size, data, tmax):
     return best, dx, dy, dz
 
 
+@njit(cache=True, nogil=True)
+def _ray_write(O, D, r, H, R, size, data, tmax, T, hit, P):
+    """Cast ray r and store its distance, hit flag and point (origin on a miss)."""
+    t, dx, dy, dz = _ray_one(O, D, r, H, R, size, data, tmax)
+    T[r] = t
+    found = t < np.inf
+    hit[r] = found
+    s = t if found else 0.0
+    P[r, 0] = O[r, 0] + s * dx
+    P[r, 1] = O[r, 1] + s * dy
+    P[r, 2] = O[r, 2] + s * dz
+
+
 @njit(cache=True, nogil=True, parallel=True)
 def _rays_parallel(O, D, H, size, data, tmax, T, hit, P):
     R = H.shape[0]
     for r in prange(O.shape[0]):
-        t, dx, dy, dz = _ray_one(O, D, r, H, R, size, data, tmax)
-        T[r] = t
-        if t < np.inf:
-            hit[r] = True
-            P[r, 0] = O[r, 0] + t * dx
-            P[r, 1] = O[r, 1] + t * dy
-            P[r, 2] = O[r, 2] + t * dz
-        else:
-            hit[r] = False
-            P[r, 0] = O[r, 0]
-            P[r, 1] = O[r, 1]
-            P[r, 2] = O[r, 2]
+        _ray_write(O, D, r, H, R, size, data, tmax, T, hit, P)
 
 
 @njit(cache=True, nogil=True)
 def _rays_serial(O, D, H, size, data, tmax, T, hit, P):
     R = H.shape[0]
     for r in range(O.shape[0]):
-        t, dx, dy, dz = _ray_one(O, D, r, H, R, size, data, tmax)
-        T[r] = t
-        if t < np.inf:
-            hit[r] = True
-            P[r, 0] = O[r, 0] + t * dx
-            P[r, 1] = O[r, 1] + t * dy
-            P[r, 2] = O[r, 2] + t * dz
-        else:
-            hit[r] = False
-            P[r, 0] = O[r, 0]
-            P[r, 1] = O[r, 1]
-            P[r, 2] = O[r, 2]
+        _ray_write(O, D, r, H, R, size, data, tmax, T, hit, P)
 
 
 def cast_rays(origins, directions, heights, size, obstacles, max_dist=1e9):
@@ -611,16 +602,21 @@ def cast_rays(origins, directions, heights, size, obstacles, max_dist=1e9):
     return T, hit, P
 
 
-def warmup() -> None:
-    """Load (or compile) the ray kernels."""
+def sample_obstacles():
+    """One obstacle of each shape, for warming the kernels up."""
     from components.ground import Obstacles
 
-    ob = Obstacles(
+    return Obstacles(
         boxes=np.array([[0.0, 0.5, 0.0, 0.5, 0.5, 0.5, 0.3]]),
         ramps=np.array([[1.0, 0.5, 0.0, 0.5, 0.5, 0.5, 0.0]]),
         spheres=np.array([[2.0, 0.5, 0.0, 0.5]]),
         cylinders=np.array([[3.0, 0.5, 0.0, 0.5, 0.5]]),
     )
+
+
+def warmup() -> None:
+    """Load (or compile) the ray kernels."""
+    ob = sample_obstacles()
     h = np.zeros((3, 3))
     for n in (1, PARALLEL_MIN):
         o = np.zeros((n, 3))

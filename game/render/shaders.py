@@ -89,57 +89,87 @@ float fog_factor(vec3 p) {
 """
 
 # -- static meshes (terrain, obstacles): world-space vertices with colours -----------
+# Lit per vertex (smooth terrain normals, flat obstacle faces: the same picture
+# as per-pixel lighting, at a fraction of the fill cost on a CPU rasteriser);
+# the fragment adds the sun's shadow, the grid lines and the fog.
 STATIC_VS = HEADER + FOG_VS + """
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec3 a_nrm;
 layout(location = 2) in vec4 a_col;
 uniform mat4 u_vp;
 uniform mat4 u_light_vp;
+uniform vec3 u_sun_dir;
+uniform vec3 u_sun_col;
+uniform vec3 u_sky_col;
+uniform vec3 u_bounce_col;
+out vec3 v_ambient;   // colour lit by the sky
+out vec3 v_sun;       // what the sun adds where it is not shadowed
 out vec3 v_pos;
-out vec3 v_nrm;
-out vec4 v_col;
 out vec4 v_lpos;
 out float v_fog;
+out float v_up;
 void main() {
+    vec3 N = normalize(a_nrm);
+    float ndl = max(dot(N, u_sun_dir), 0.0);
+    v_ambient = a_col.rgb * mix(u_bounce_col, u_sky_col, N.y * 0.5 + 0.5);
+    v_sun = a_col.rgb * u_sun_col * ndl;
     v_pos = a_pos;
-    v_nrm = a_nrm;
-    v_col = a_col;
-    v_lpos = u_light_vp * vec4(a_pos, 1.0);
+    v_up = step(0.5, N.y);
+    vec4 lp = u_light_vp * vec4(a_pos, 1.0);
+    // normal-offset bias: steeper faces need more
+    lp.z -= (0.0008 + 0.0025 * (1.0 - ndl)) * lp.w * 2.0;
+    v_lpos = lp;
     v_fog = fog_factor(a_pos);
     gl_Position = u_vp * vec4(a_pos, 1.0);
 }
 """
 
-# defines: GRID (0/1) + LIGHTING's
+# defines: GRID (0/1), SHADOW_TAPS (0, 1, 4)
 STATIC_FS = HEADER + """
 #ifndef GRID
 #define GRID 0
 #endif
-""" + LIGHTING + """
+#ifndef SHADOW_TAPS
+#define SHADOW_TAPS 1
+#endif
+in vec3 v_ambient;
+in vec3 v_sun;
 in vec3 v_pos;
-in vec3 v_nrm;
-in vec4 v_col;
 in vec4 v_lpos;
 in float v_fog;
+in float v_up;
+uniform sampler2DShadow u_shadow;
+uniform float u_shadow_texel;
+uniform vec3 u_fog_col;
 uniform float u_grid;    // grid line strength
 out vec4 frag;
 
-#if GRID
-float grid_line(vec2 c) {
-    vec2 g = abs(fract(c - 0.5) - 0.5) / max(fwidth(c), vec2(1e-4));
-    return 1.0 - min(min(g.x, g.y), 1.0);
-}
-#endif
-
 void main() {
-    vec3 N = normalize(v_nrm);
-    vec3 base = v_col.rgb;
-#if GRID
-    float up = step(0.5, N.y);
-    float fade = (1.0 - v_fog) * up;
-    base *= 1.0 - u_grid * fade * (0.10 * grid_line(v_pos.xz) + 0.22 * grid_line(v_pos.xz * 0.2));
+#if SHADOW_TAPS == 0
+    float sh = 1.0;
+#else
+    vec3 p = v_lpos.xyz / v_lpos.w * 0.5 + 0.5;
+    p.z = min(p.z, 1.0);
+#if SHADOW_TAPS == 1
+    float sh = texture(u_shadow, p);
+#else
+    float t = u_shadow_texel;
+    float sh = 0.25 * (texture(u_shadow, p + vec3(-0.6, -0.6, 0.0) * t)
+                     + texture(u_shadow, p + vec3(0.6, -0.6, 0.0) * t)
+                     + texture(u_shadow, p + vec3(-0.6, 0.6, 0.0) * t)
+                     + texture(u_shadow, p + vec3(0.6, 0.6, 0.0) * t));
 #endif
-    vec3 col = shade(base, v_col.a, N, v_pos, v_lpos);
+#endif
+    vec3 col = v_ambient + v_sun * (0.18 + 0.82 * sh);
+#if GRID
+    vec2 c = v_pos.xz;
+    vec2 fw = max(fwidth(c), vec2(1e-4));
+    vec2 g1 = abs(fract(c - 0.5) - 0.5) / fw;
+    vec2 g5 = abs(fract(c * 0.2 - 0.5) - 0.5) / (fw * 0.2);
+    float minor = 1.0 - min(min(g1.x, g1.y), 1.0);
+    float major = 1.0 - min(min(g5.x, g5.y), 1.0);
+    col *= 1.0 - u_grid * (1.0 - v_fog) * v_up * (0.10 * minor + 0.22 * major);
+#endif
     frag = vec4(mix(col, u_fog_col, v_fog), 1.0);
 }
 """
