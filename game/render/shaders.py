@@ -104,22 +104,17 @@ uniform vec3 u_sky_col;
 uniform vec3 u_bounce_col;
 out vec3 v_ambient;   // colour lit by the sky
 out vec3 v_sun;       // what the sun adds where it is not shadowed
-out vec3 v_pos;
-out vec4 v_lpos;
-out float v_fog;
-out float v_up;
+out vec3 v_lpos;      // shadow map coordinates (the sun's projection is orthographic)
+out vec4 v_misc;      // world x, world z, fog amount, 1 on upward faces
 void main() {
     vec3 N = normalize(a_nrm);
     float ndl = max(dot(N, u_sun_dir), 0.0);
     v_ambient = a_col.rgb * mix(u_bounce_col, u_sky_col, N.y * 0.5 + 0.5);
     v_sun = a_col.rgb * u_sun_col * ndl;
-    v_pos = a_pos;
-    v_up = step(0.5, N.y);
-    vec4 lp = u_light_vp * vec4(a_pos, 1.0);
-    // normal-offset bias: steeper faces need more
-    lp.z -= (0.0008 + 0.0025 * (1.0 - ndl)) * lp.w * 2.0;
+    vec3 lp = (u_light_vp * vec4(a_pos, 1.0)).xyz * 0.5 + 0.5;
+    lp.z = min(lp.z, 1.0) - (0.0008 + 0.0025 * (1.0 - ndl));  // slope-scaled bias
     v_lpos = lp;
-    v_fog = fog_factor(a_pos);
+    v_misc = vec4(a_pos.x, a_pos.z, fog_factor(a_pos), step(0.5, N.y));
     gl_Position = u_vp * vec4(a_pos, 1.0);
 }
 """
@@ -134,10 +129,8 @@ STATIC_FS = HEADER + """
 #endif
 in vec3 v_ambient;
 in vec3 v_sun;
-in vec3 v_pos;
-in vec4 v_lpos;
-in float v_fog;
-in float v_up;
+in vec3 v_lpos;
+in vec4 v_misc;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
 uniform vec3 u_fog_col;
@@ -148,8 +141,7 @@ void main() {
 #if SHADOW_TAPS == 0
     float sh = 1.0;
 #else
-    vec3 p = v_lpos.xyz / v_lpos.w * 0.5 + 0.5;
-    p.z = min(p.z, 1.0);
+    vec3 p = v_lpos;
 #if SHADOW_TAPS == 1
     float sh = texture(u_shadow, p);
 #else
@@ -162,15 +154,15 @@ void main() {
 #endif
     vec3 col = v_ambient + v_sun * (0.18 + 0.82 * sh);
 #if GRID
-    vec2 c = v_pos.xz;
+    vec2 c = v_misc.xy;
     vec2 fw = max(fwidth(c), vec2(1e-4));
     vec2 g1 = abs(fract(c - 0.5) - 0.5) / fw;
     vec2 g5 = abs(fract(c * 0.2 - 0.5) - 0.5) / (fw * 0.2);
     float minor = 1.0 - min(min(g1.x, g1.y), 1.0);
     float major = 1.0 - min(min(g5.x, g5.y), 1.0);
-    col *= 1.0 - u_grid * (1.0 - v_fog) * v_up * (0.10 * minor + 0.22 * major);
+    col *= 1.0 - u_grid * (1.0 - v_misc.z) * v_misc.w * (0.10 * minor + 0.22 * major);
 #endif
-    frag = vec4(mix(col, u_fog_col, v_fog), 1.0);
+    frag = vec4(mix(col, u_fog_col, v_misc.z), 1.0);
 }
 """
 
