@@ -177,8 +177,10 @@ def _apply_one(game, cmd) -> None:
         s = game.selected
         before = int(sim.specs[s].legs.pairs)
         pairs = sim.set_pairs(s, before + cmd.pairs)
-        game.notify(f"{2 * pairs} legs" if pairs != before else
-                    f"{2 * pairs} legs (the {'most' if cmd.pairs > 0 else 'fewest'} allowed)")
+        if pairs != before:
+            game.notify(f"a pair of legs {'added' if pairs > before else 'removed'}: {2 * pairs} legs")
+        else:
+            game.notify(f"already {2 * pairs} legs (the {'most' if cmd.pairs > 0 else 'fewest'} allowed)")
     elif isinstance(cmd, NewTerrain):
         terrain = sim.terrain
         if terrain.kind != "noise":
@@ -186,7 +188,7 @@ def _apply_one(game, cmd) -> None:
         else:
             terrain.seed = random.randrange(1, 1_000_000)
             terrain.dirty = True  # the terrain stage rebuilds it; the renderer follows its version
-            game.notify(f"new ground: seed {terrain.seed}")
+            game.notify(f"new ground: seed {terrain.seed}" + (" (when unpaused)" if game.paused else ""))
     elif isinstance(cmd, Screenshot):
         game.want_screenshot = True
     elif isinstance(cmd, NextSpider):

@@ -44,7 +44,7 @@ class Offscreen:
         from game.play import make_renderer
         from game.render.gl import GLError, RenderTarget
 
-        self.renderer = make_renderer(quality)
+        self.renderer = make_renderer(quality, hud_size=int(max(11, min(22, round(self.height / 30)))))
         try:
             self.target = RenderTarget(self.width, self.height, self.renderer.samples)
         except GLError:
@@ -59,14 +59,26 @@ class Offscreen:
         close_window()
 
 
+def focus_point(crowd) -> np.ndarray:
+    """What the camera looks at: the spider, or the middle of a group of spiders."""
+    return crowd.pos[0].copy() if crowd.n_spiders == 1 else crowd.pos.mean(axis=0)
+
+
 def still_camera(camera, crowd, s: int = 0) -> None:
-    """A three-quarter view from behind the spider, framing it and its surroundings."""
+    """A three-quarter view from behind the spider (or above a group), framing its surroundings."""
     from game.render.renderer import fit_distance, frame_camera
 
     frame_camera(camera, crowd, s)
     camera.yaw += math.radians(35.0)
     camera.pitch = math.radians(30.0)
     camera.distance = fit_distance(crowd, s)
+    if crowd.n_spiders > 1:
+        centre = focus_point(crowd)
+        reach = np.linalg.norm((crowd.handle - centre)[:, [0, 2]], axis=1).max(initial=1.0)
+        camera.focus = centre
+        camera.yaw = math.radians(200.0)
+        camera.pitch = math.radians(42.0)
+        camera.distance = float(np.clip(1.15 * reach / math.tan(0.5 * camera.fovy) + 2.0, 6.0, 60.0))
 
 
 def _caption(sim) -> list:
@@ -86,7 +98,7 @@ def render_frames(sim, view: Offscreen, frames: int, steps: int, camera=None):
         for _ in range(steps):
             sim.step(DT, isolate=True)
         if sim.crowd.n_spiders:
-            camera.follow(sim.crowd.pos[0], steps * DT)
+            camera.follow(focus_point(sim.crowd), steps * DT)
         view.renderer.draw(sim, camera, view.width, view.height, fbo=view.target.fbo, corner=_caption(sim))
         yield view.read()
 

@@ -169,7 +169,7 @@ class Game:
 
         sim, c, s = self.sim, self.sim.crowd, self.selected
         lines = [[("Arakne", WHITE), (f"  {sim.level.name}", DIM)],
-                 [(f"{self.fps:4.0f} fps", WHITE), (f"   frame {sim.frame}   t {sim.t:6.1f} s", DIM)]]
+                 [(f"{self.fps:4.0f} fps", WHITE), (f"   t {int(sim.t)} s", DIM)]]
         if c.n_spiders:
             legs = int(c.leg_count[s])
             d = math.hypot(*(c.target[s] - c.pos[s, [0, 2]]))
@@ -235,14 +235,14 @@ class Game:
         return path
 
 
-def make_renderer(quality: str = "auto"):
+def make_renderer(quality: str = "auto", hud_size: int = 18):
     """A :class:`Renderer` for the current context; GL failures become UserErrors."""
     from game.errors import UserError
     from game.render.gl import GLError
     from game.render.renderer import Renderer
 
     try:
-        return Renderer(quality)
+        return Renderer(quality, hud_size=hud_size)
     except GLError as exc:
         raise UserError(None, None, f"cannot open an OpenGL window: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - PyOpenGL raises its own error types

@@ -165,12 +165,13 @@ def concat(parts) -> np.ndarray:
 
 #: the report's SettingsColor idea: a gradient over the normalised height
 GRADIENT = (
-    (0.00, (0.23, 0.42, 0.17)),   # deep green lows
-    (0.35, (0.42, 0.58, 0.25)),   # meadow
-    (0.55, (0.55, 0.47, 0.30)),   # dry grass / earth
-    (0.72, (0.47, 0.36, 0.25)),   # brown
-    (0.86, (0.56, 0.55, 0.53)),   # grey rock
-    (1.00, (0.94, 0.95, 0.97)),   # snow
+    (0.00, (0.20, 0.40, 0.15)),   # deep green lows
+    (0.30, (0.33, 0.54, 0.20)),   # meadow
+    (0.52, (0.50, 0.58, 0.26)),   # dry grass
+    (0.68, (0.55, 0.45, 0.28)),   # earth
+    (0.80, (0.45, 0.35, 0.26)),   # brown
+    (0.90, (0.55, 0.54, 0.52)),   # grey rock
+    (1.00, (0.95, 0.96, 0.98)),   # snow
 )
 PLANE_COLOUR = (0.40, 0.56, 0.27)
 SKIRT_COLOUR = (0.33, 0.24, 0.17)
@@ -184,8 +185,31 @@ def gradient(t: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(t, keys, cols[:, i]) for i in range(3)], axis=-1)
 
 
-def terrain_colours(vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """(n, 4) float32 vertex colours: height gradient, steep slopes toward rock."""
+def _box_blur(h: np.ndarray, k: int) -> np.ndarray:
+    """Mean over a (2k+1)^2 window (edges clamped), via cumulative sums."""
+    p = np.pad(h, k, mode="edge")
+    c = np.cumsum(np.cumsum(np.pad(p, ((1, 0), (1, 0))), axis=0), axis=1)
+    n = 2 * k + 1
+    return (c[n:, n:] - c[:-n, n:] - c[n:, :-n] + c[:-n, :-n]) / (n * n)
+
+
+def cavity(heights: np.ndarray, size: float, radius: float = 2.0) -> np.ndarray:
+    """(R, R) how far each vertex lies below (+) or above (-) its surroundings, in metres."""
+    H = np.asarray(heights, np.float64)
+    R = H.shape[0]
+    k = int(max(1, round(radius / (float(size) / (R - 1)))))
+    if R < 3:
+        return np.zeros_like(H)
+    return _box_blur(H, min(k, R // 2)) - H
+
+
+def terrain_colours(vertices: np.ndarray, normals: np.ndarray, size: float | None = None) -> np.ndarray:
+    """(n, 4) float32 vertex colours: height gradient, steep slopes toward rock.
+
+    With ``size`` (the vertices then being the full R x R grid), hollows are
+    darkened and crests lightened a little (a cheap ambient occlusion) so the
+    relief reads under a high sun.
+    """
     y = vertices[:, 1].astype(np.float64)
     lo, hi = float(y.min(initial=0.0)), float(y.max(initial=0.0))
     if hi - lo < 1e-3:
@@ -194,6 +218,10 @@ def terrain_colours(vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
         rgb = gradient((y - lo) / (hi - lo))
         steep = np.clip((0.92 - normals[:, 1]) / 0.25, 0.0, 1.0)[:, None]
         rgb = rgb * (1.0 - 0.55 * steep) + np.array([0.45, 0.42, 0.38]) * (0.55 * steep)
+        R = int(round(np.sqrt(len(y))))
+        if size is not None and R * R == len(y):
+            cav = cavity(y.reshape(R, R), size).reshape(-1)
+            rgb *= np.clip(1.0 - 1.6 * cav, 0.72, 1.12)[:, None]
     out = np.ones((len(y), 4), np.float32)
     out[:, :3] = rgb
     out[:, 3] = 0.0  # matte
@@ -251,3 +279,59 @@ OBSTACLE_COLOURS = {
     "sphere": (0.52, 0.54, 0.58),
     "cylinder": (0.50, 0.58, 0.62),
 }
+
+
+# -- terrain chunks (frustum culling) ---------------------------------------------------
+
+def chunk_order(tris: np.ndarray, vertices: np.ndarray, R: int, cells: int = 16):
+    """Reorder heightfield triangles by square chunks of ``cells`` x ``cells`` cells.
+
+    ``tris`` (2(R-1)^2, 3) in the mesh's cell order.  Returns ``(indices (m,)
+    uint32, first (c,), count (c,), lo (c,3), hi (c,3))``: each chunk's index
+    range in the reordered buffer and its bounding box.
+    """
+    n_cells = R - 1
+    cell = np.arange(len(tris)) // 2
+    ci, cj = cell // n_cells // cells, cell % n_cells // cells
+    per_side = (n_cells + cells - 1) // cells
+    chunk = ci * per_side + cj
+    order = np.argsort(chunk, kind="stable")
+    tris = tris[order]
+    chunk = chunk[order]
+    n_chunks = per_side * per_side
+    counts = np.bincount(chunk, minlength=n_chunks) * 3
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    pts = vertices[tris.reshape(-1)].reshape(-1, 3, 3)
+    lo = np.full((n_chunks, 3), np.inf)
+    hi = np.full((n_chunks, 3), -np.inf)
+    np.minimum.at(lo, chunk, pts.min(axis=1))
+    np.maximum.at(hi, chunk, pts.max(axis=1))
+    return tris.reshape(-1).astype(np.uint32), first, counts, lo, hi
+
+
+def frustum_planes(view_proj: np.ndarray) -> np.ndarray:
+    """(6, 4) planes ``a x + b y + c z + d >= 0`` inside (Gribb & Hartmann)."""
+    m = view_proj
+    planes = np.array([m[3] + m[0], m[3] - m[0], m[3] + m[1], m[3] - m[1], m[3] + m[2], m[3] - m[2]])
+    return planes / np.linalg.norm(planes[:, :3], axis=1, keepdims=True)
+
+
+def boxes_visible(planes: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(c,) bool: which axis-aligned boxes are at least partly inside the frustum."""
+    # the box corner farthest along each plane normal
+    pos = np.where(planes[None, :, :3] >= 0.0, hi[:, None, :], lo[:, None, :])
+    d = np.einsum("cpk,pk->cp", pos, planes[:, :3]) + planes[None, :, 3]
+    return np.all(d >= 0.0, axis=1)
+
+
+def merge_ranges(first: np.ndarray, count: np.ndarray, keep: np.ndarray) -> list[tuple[int, int]]:
+    """Visible chunks as few ``(first, count)`` draws (neighbours in the buffer merged)."""
+    out: list[list[int]] = []
+    for f, c, k in zip(first.tolist(), count.tolist(), keep.tolist()):
+        if not k or not c:
+            continue
+        if out and out[-1][0] + out[-1][1] == f:
+            out[-1][1] += c
+        else:
+            out.append([f, c])
+    return [(f, c) for f, c in out]

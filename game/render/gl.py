@@ -129,6 +129,14 @@ class Mesh:
             GL.glBindVertexArray(self.vao)
             GL.glDrawElements(GL.GL_TRIANGLES, self.count, GL.GL_UNSIGNED_INT, None)
 
+    def draw_ranges(self, ranges) -> None:
+        """Draw only some index ranges: ``(first index, count)`` pairs."""
+        GL.glBindVertexArray(self.vao)
+        for first, count in ranges:
+            if count:
+                GL.glDrawElements(GL.GL_TRIANGLES, int(count), GL.GL_UNSIGNED_INT,
+                                  ctypes.c_void_p(int(first) * 4))
+
     def delete(self) -> None:
         GL.glDeleteVertexArrays(1, [self.vao])
         GL.glDeleteBuffers(2, [self.vbo, self.ebo])

@@ -24,7 +24,10 @@ class Panel:
     def __init__(self, font: "pygame.font.Font", pad: int = 8):
         self.font = font
         self.pad = pad
-        self.tex = Texture2D()
+        # two textures used in turn: re-filling the one drawn last frame would make a
+        # (software) driver finish that frame first
+        self._texs = [Texture2D(), Texture2D()]
+        self.tex = self._texs[0]
         self.key = None
         self.size = (0, 0)
 
@@ -53,6 +56,7 @@ class Panel:
                 surf.blit(s, (x, y))
                 x += s.get_width()
             y += lh
+        self.tex = self._texs[1] if self.tex is self._texs[0] else self._texs[0]
         self.tex.upload(pygame.image.tobytes(surf, "RGBA", False), w, h)
         self.size = (w, h)
 

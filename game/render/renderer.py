@@ -15,10 +15,10 @@ from game.render import scene, shaders
 from game.render.camera import look_at, orthographic
 from game.render.gl import InstancedMesh, Mesh, Program, ShadowMap
 
-SUN_DIR = np.array([0.42, 0.80, 0.43]) / np.linalg.norm([0.42, 0.80, 0.43])
-SUN_COL = np.array([1.00, 0.95, 0.86]) * 0.95
-SKY_AMBIENT = np.array([0.50, 0.58, 0.72]) * 0.62
-BOUNCE = np.array([0.35, 0.32, 0.26]) * 0.45
+SUN_DIR = np.array([0.45, 0.70, 0.55]) / np.linalg.norm([0.45, 0.70, 0.55])
+SUN_COL = np.array([1.00, 0.95, 0.86]) * 1.05
+SKY_AMBIENT = np.array([0.50, 0.58, 0.72]) * 0.52
+BOUNCE = np.array([0.35, 0.32, 0.26]) * 0.40
 HORIZON = np.array([0.78, 0.85, 0.92])
 ZENITH = np.array([0.33, 0.53, 0.82])
 BELOW = np.array([0.55, 0.60, 0.64])
@@ -28,7 +28,7 @@ PLANE_RESOLUTION = 33
 class Renderer:
     """Owns the GL resources; needs a current OpenGL 3.3 core context."""
 
-    def __init__(self, quality: str = "auto", hud: bool = True):
+    def __init__(self, quality: str = "auto", hud: bool = True, hud_size: int = 18):
         self.gl_renderer = (GL.glGetString(GL.GL_RENDERER) or b"").decode(errors="replace")
         self.software = is_software(self.gl_renderer)
         if quality == "auto":
@@ -47,8 +47,9 @@ class Renderer:
         self.inst_depth = Program(shaders.INSTANCED_VS, shaders.DEPTH_FS)
         self.sky = Program(shaders.SKY_VS, shaders.SKY_FS)
         self.sky_vao = GL.glGenVertexArrays(1)
-        unit = {"sphere": geo.unit_sphere(12, 18), "limb": geo.unit_cylinder(12, 0.72),
-                "tube": geo.unit_cylinder(8, 1.0), "box": geo.unit_box()}
+        unit = {"sphere": geo.unit_sphere(12, 18), "ball": geo.unit_sphere(5, 8),
+                "limb": geo.unit_cylinder(10, 0.72), "tube": geo.unit_cylinder(6, 1.0),
+                "box": geo.unit_box()}
         self.solid = {k: InstancedMesh(*unit[k]) for k in scene.MESHES}
         self.overlay = {k: InstancedMesh(*unit[k]) for k in scene.MESHES}
         self.shadow = ShadowMap(shadow_size) if shadow_size else None
@@ -56,10 +57,11 @@ class Renderer:
         if hud:
             from game.render.hud import Hud
 
-            self.hud = Hud()
+            self.hud = Hud(hud_size)
         self.terrain_mesh: Mesh | None = None
         self.obstacle_mesh: Mesh | None = None
         self._terrain_key = None
+        self._chunks = None
         self._obstacle_key = None
         self.grid = 0.0
         self.flat = True
@@ -78,9 +80,14 @@ class Renderer:
                 # a flat plane: same surface, finer mesh (per-vertex fog needs vertices)
                 heights = np.full((PLANE_RESOLUTION, PLANE_RESOLUTION), float(heights.flat[0]))
             v, tri, n = mesh(heights, terrain.size)
-            col = geo.terrain_colours(v, n)
+            col = geo.terrain_colours(v, n, terrain.size)
             sv, sn, sc, si = geo.terrain_skirt(heights, terrain.size)
-            idx = np.concatenate([tri.ravel(), si + len(v)])
+            order, first, count, lo, hi = geo.chunk_order(tri, v, heights.shape[0])
+            # the skirt is one more chunk at the end of the buffer
+            skirt_lo, skirt_hi = sv.min(axis=0), sv.max(axis=0)
+            self._chunks = (np.append(first, len(order)), np.append(count, len(si)),
+                            np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]))
+            idx = np.concatenate([order, si + len(v)])
             v, n, col = np.concatenate([v, sv]), np.concatenate([n, sn]), np.concatenate([col, sc])
             if self.terrain_mesh is None:
                 self.terrain_mesh = Mesh(v, n, idx, col)
@@ -168,7 +175,7 @@ class Renderer:
             self.static_depth.use()
             self.static_depth.set("u_vp", light_vp)
             self.obstacle_mesh.draw()
-            if not self.flat:  # a flat plane casts no shadow
+            if not self.flat and not self.software:  # hills shadowing hills: worth it on a GPU only
                 self.terrain_mesh.draw()
             self.inst_depth.use()
             self.inst_depth.set("u_vp", light_vp)
@@ -189,15 +196,20 @@ class Renderer:
             GL.glBindTexture(GL.GL_TEXTURE_2D, self.shadow.tex)
             GL.glActiveTexture(GL.GL_TEXTURE0)
         use_shadow = self.shadow is not None
-        self._lighting(self.ground, vp, light_vp, eye, use_shadow)
-        self.ground.set("u_grid", float(self.grid))
-        self.terrain_mesh.draw()
-        self._lighting(self.static, vp, light_vp, eye, use_shadow)
-        self.obstacle_mesh.draw()
+        # near and small first, the ground last: the depth test then spares the
+        # ground's shading wherever something stands on it
         self._lighting(self.inst, vp, light_vp, eye, use_shadow)
         for k in scene.MESHES:
             self.solid[k].draw()
+        self._lighting(self.static, vp, light_vp, eye, use_shadow)
+        self.obstacle_mesh.draw()
+        self._lighting(self.ground, vp, light_vp, eye, use_shadow)
+        self.ground.set("u_grid", float(self.grid))
+        first, count, lo, hi = self._chunks
+        self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count,
+                                                       geo.boxes_visible(geo.frustum_planes(vp), lo, hi)))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
+        self.inst.use()
         for k in scene.MESHES:
             self.overlay[k].draw()
         # sky where nothing was drawn
@@ -236,7 +248,7 @@ def fit_distance(crowd, s: int = 0) -> float:
     r = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
     feet = crowd.handle[r]
     span = float(np.max(np.linalg.norm((feet - crowd.pos[s])[:, [0, 2]], axis=1), initial=1.0))
-    return float(np.clip(3.2 * span + 2.0, 6.0, 30.0))
+    return float(np.clip(2.6 * span + 1.5, 5.0, 30.0))
 
 
 __all__ = ["Renderer", "frame_camera", "fit_distance"]

@@ -3,8 +3,8 @@
 :func:`build` reads the simulation state (never writes it) and returns two
 buckets, ``solid`` (casts shadows: spiders, target flags) and ``overlay``
 (gizmos), each a dict ``mesh name -> (n, 20) float32`` rows (see
-:mod:`game.render.geometry`).  Mesh names: ``sphere``, ``limb`` (tapered
-tube), ``tube``, ``box``.
+:mod:`game.render.geometry`).  Mesh names: ``sphere`` (smooth), ``ball``
+(low-poly sphere for small dots), ``limb`` (tapered tube), ``tube``, ``box``.
 """
 
 from __future__ import annotations
@@ -15,16 +15,16 @@ import numpy as np
 
 from game.render import geometry as g
 
-MESHES = ("sphere", "limb", "tube", "box")
+MESHES = ("sphere", "ball", "limb", "tube", "box")
 
 # palette (linear-ish RGB); alpha = material
-BODY = (0.20, 0.13, 0.11, g.GLOSSY)
+BODY = (0.17, 0.11, 0.09, g.GLOSSY)
 BODY_BLOCKED = (0.62, 0.10, 0.08, g.GLOSSY)
-CARAPACE = (0.36, 0.20, 0.12, g.GLOSSY)
-MARKING = (0.95, 0.55, 0.12, g.GLOSSY)
+CARAPACE = (0.30, 0.18, 0.11, g.GLOSSY)
+MARKING = (0.85, 0.55, 0.22, g.GLOSSY)
 EYE = (0.03, 0.03, 0.04, g.GLOSSY)
-BONE = ((0.24, 0.16, 0.12, g.GLOSSY), (0.34, 0.22, 0.15, g.GLOSSY), (0.46, 0.30, 0.18, g.GLOSSY),
-        (0.52, 0.36, 0.22, g.GLOSSY))
+BONE = ((0.22, 0.14, 0.10, g.GLOSSY), (0.36, 0.23, 0.14, g.GLOSSY), (0.55, 0.36, 0.20, g.GLOSSY),
+        (0.62, 0.42, 0.24, g.GLOSSY))
 KNEE = (0.80, 0.44, 0.14, g.GLOSSY)
 FOOT = (0.10, 0.09, 0.09, g.GLOSSY)
 FOOT_STEPPING = (1.00, 0.78, 0.20, g.UNLIT)
@@ -82,11 +82,11 @@ def spider(crowd, s: int, out: dict) -> None:
                                    BODY_BLOCKED if blocked else BODY, yaw))
     out["sphere"].append(g.spheres(_body_point(pos, yaw, (0.0, 0.22 * t, 0.16 * length)),
                                    np.array([[0.30 * w, 0.42 * t, 0.26 * length]]), CARAPACE, yaw))
-    out["sphere"].append(g.spheres(_body_point(pos, yaw, (0.0, 0.30 * t, -0.22 * length)),
-                                   np.array([[0.16 * w, 0.25 * t, 0.16 * length]]), MARKING, yaw))
+    out["sphere"].append(g.spheres(_body_point(pos, yaw, (0.0, 0.18 * t, -0.20 * length)),
+                                   np.array([[0.045 * w, 0.34 * t, 0.24 * length]]), MARKING, yaw))
     eyes = [(sx * 0.07 * w, 0.38 * t, 0.40 * length) for sx in (-1, 1)]
     eyes += [(sx * 0.15 * w, 0.30 * t, 0.36 * length) for sx in (-1, 1)]
-    out["sphere"].append(g.spheres(np.array([_body_point(pos, yaw, e) for e in eyes]),
+    out["ball"].append(g.spheres(np.array([_body_point(pos, yaw, e) for e in eyes]),
                                    np.array([0.045, 0.045, 0.032, 0.032]) * scale, EYE))
 
     r = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
@@ -95,7 +95,7 @@ def spider(crowd, s: int, out: dict) -> None:
     if len(joints) == 0:
         return
     kmax = int(nb.max())
-    base = 0.062 * scale
+    base = 0.075 * scale
     for k in range(kmax):
         has = nb > k
         if not has.any():
@@ -104,16 +104,16 @@ def spider(crowd, s: int, out: dict) -> None:
         a, b = joints[has, k], joints[has, k + 1]
         out["limb"].append(g.segments(a, b, radius, BONE[min(k, len(BONE) - 1)]))
         if k == 0:
-            out["sphere"].append(g.spheres(a, np.full(len(a), radius * 1.15), BONE[0]))
+            out["ball"].append(g.spheres(a, np.full(len(a), radius * 1.15), BONE[0]))
         else:
-            out["sphere"].append(g.spheres(a, np.full(len(a), radius * 1.08), KNEE))
+            out["ball"].append(g.spheres(a, np.full(len(a), radius * 1.08), KNEE))
     tips = joints[np.arange(len(joints)), nb]
     stepping = crowd.stepping[r]
     foot_r = 0.055 * scale
     if (~stepping).any():
-        out["sphere"].append(g.spheres(tips[~stepping], np.full(int((~stepping).sum()), foot_r), FOOT))
+        out["ball"].append(g.spheres(tips[~stepping], np.full(int((~stepping).sum()), foot_r), FOOT))
     if stepping.any():
-        out["sphere"].append(g.spheres(tips[stepping], np.full(int(stepping.sum()), foot_r * 1.15),
+        out["ball"].append(g.spheres(tips[stepping], np.full(int(stepping.sum()), foot_r * 1.15),
                                        FOOT_STEPPING))
 
 
@@ -130,7 +130,7 @@ def target_marker(crowd, s: int, terrain, obstacles, t: float, out: dict) -> Non
     out["tube"].append(g.polyline(ring, 0.035, RING_DONE if done else RING, closed=True))
     top = np.array([tx, y + 1.15, tz])
     out["tube"].append(g.segments(np.array([[tx, y, tz]]), top[None], 0.022, POLE_STICK))
-    out["sphere"].append(g.spheres(top[None], np.array([0.04]), POLE_STICK))
+    out["ball"].append(g.spheres(top[None], np.array([0.04]), POLE_STICK))
     wave = 0.25 * math.sin(3.0 * t)
     flag_yaw = float(crowd.yaw[s]) + math.pi / 2 + wave
     centre = top + np.array([math.sin(flag_yaw) * 0.22, -0.15, math.cos(flag_yaw) * 0.22])
@@ -150,7 +150,7 @@ def waypoints(sim, s: int, out: dict) -> None:
     a = np.stack([p[:, 0], y, p[:, 1]], 1)
     b = a + [0.0, 0.45, 0.0]
     out["tube"].append(g.segments(a, b, 0.02, WAYPOINT))
-    out["sphere"].append(g.spheres(b, np.full(len(b), 0.06), WAYPOINT))
+    out["ball"].append(g.spheres(b, np.full(len(b), 0.06), WAYPOINT))
 
 
 def gizmos(sim, s: int, out: dict) -> None:
@@ -169,8 +169,8 @@ def gizmos(sim, s: int, out: dict) -> None:
     r = np.arange(int(c.leg_start[s]), int(c.leg_start[s] + c.leg_count[s]))
     if len(r) == 0:
         return
-    out["sphere"].append(g.spheres(c.target_pos[r], np.full(len(r), 0.05), LEG_TARGET))
-    out["sphere"].append(g.spheres(c.pole[r], np.full(len(r), 0.045), POLE))
+    out["ball"].append(g.spheres(c.target_pos[r], np.full(len(r), 0.05), LEG_TARGET))
+    out["ball"].append(g.spheres(c.pole[r], np.full(len(r), 0.045), POLE))
     out["tube"].append(g.segments(c.joints[r, 0], c.pole[r], 0.008, POLE))
     ride = body_to_world(c.pos, c.yaw, c.rest_local[r], c.spider[r])
     top = c.target_pos[r].copy()

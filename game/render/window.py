@@ -7,6 +7,7 @@ window: ...``), which the CLI prints as one line with exit status 2.
 from __future__ import annotations
 
 import os
+import sys
 
 from game.errors import UserError
 
@@ -16,13 +17,21 @@ MIN_GL = (3, 3)
 def use_offscreen_driver() -> None:
     """Render without a screen: SDL's offscreen video driver (EGL), unless one is chosen."""
     os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-    _match_pyopengl_platform()
 
 
-def _match_pyopengl_platform() -> None:
-    """SDL's offscreen driver makes EGL contexts: PyOpenGL must look them up through EGL."""
-    if os.environ.get("SDL_VIDEODRIVER") == "offscreen" and "OpenGL" not in __import__("sys").modules:
+def _match_pyopengl_platform(driver: str | None = None) -> None:
+    """Make PyOpenGL look contexts up the way SDL makes them (EGL or GLX).
+
+    Must run before OpenGL is first imported; a ``PYOPENGL_PLATFORM`` set by
+    the user wins.
+    """
+    if "OpenGL" in sys.modules:
+        return
+    driver = driver or os.environ.get("SDL_VIDEODRIVER", "")
+    if driver in ("offscreen", "wayland", "kmsdrm"):
         os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+    elif driver == "x11" and not os.environ.get("SDL_VIDEO_X11_FORCE_EGL"):
+        os.environ.setdefault("PYOPENGL_PLATFORM", "glx")
 
 
 def _pygame():
@@ -46,13 +55,13 @@ def gl_version() -> tuple[int, int]:
 def open_window(size: tuple[int, int], title: str, *, hidden: bool = False,
                 resizable: bool = True, samples: int = 4):
     """Create the window and make its GL context current; returns the pygame surface."""
-    _match_pyopengl_platform()
     pygame = _pygame()
     try:
         pygame.display.init()
         pygame.font.init()
     except Exception as exc:  # noqa: BLE001 - pygame.error and friends
         raise UserError(None, None, f"cannot open an OpenGL window: {exc}") from None
+    _match_pyopengl_platform(pygame.display.get_driver())
 
     flags = pygame.OPENGL | pygame.DOUBLEBUF
     if resizable:

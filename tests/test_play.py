@@ -1,0 +1,304 @@
+"""The play loop and its input: keys, clicks, drags, fixed steps, the HUD, the window.
+
+Input tests need pygame's event types only (no window).  Window tests use
+SDL's offscreen driver and skip, with the reason, when no GL context can be made.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import subprocess
+import sys
+
+os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+if os.environ["SDL_VIDEODRIVER"] == "offscreen":
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
+import numpy as np
+import pygame
+import pytest
+
+from game import input as inp
+from game.level import load_level
+from game.play import DT, Game, install_render_slot
+from game.render.camera import project
+from game.world import Simulation
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+ENV = dict(os.environ, SDL_VIDEODRIVER="offscreen", PYGAME_HIDE_SUPPORT_PROMPT="1")
+
+
+def key(k, text=""):
+    return pygame.event.Event(pygame.KEYDOWN, key=k, mod=0, unicode=text, scancode=0)
+
+
+def mouse(kind, pos, button=1, rel=(0, 0)):
+    if kind == "down":
+        return pygame.event.Event(pygame.MOUSEBUTTONDOWN, pos=pos, button=button)
+    if kind == "up":
+        return pygame.event.Event(pygame.MOUSEBUTTONUP, pos=pos, button=button)
+    return pygame.event.Event(pygame.MOUSEMOTION, pos=pos, rel=rel, buttons=(1, 0, 0))
+
+
+class CountingRenderer:
+    """Stands in for the GL renderer: counts draws."""
+
+    samples = 0
+
+    def __init__(self):
+        self.draws = 0
+
+    def draw(self, sim, camera, width, height, **kw):
+        self.draws += 1
+
+
+@pytest.fixture
+def game():
+    sim = Simulation(load_level("playground"))
+    install_render_slot(sim)
+    g = Game(sim, CountingRenderer(), 640, 360)
+    yield g
+    sim.close()
+
+
+# -- events -> commands ---------------------------------------------------------------
+
+@pytest.mark.parametrize("event, command", [
+    (key(pygame.K_PLUS, "+"), inp.ChangeLegs(+1)),
+    (key(pygame.K_EQUALS, "="), inp.ChangeLegs(+1)),
+    (key(pygame.K_EQUALS, "+"), inp.ChangeLegs(+1)),
+    (key(pygame.K_KP_PLUS, "+"), inp.ChangeLegs(+1)),
+    (key(pygame.K_MINUS, "-"), inp.ChangeLegs(-1)),
+    (key(pygame.K_KP_MINUS, "-"), inp.ChangeLegs(-1)),
+    (key(pygame.K_g, "g"), inp.ToggleGizmos()),
+    (key(pygame.K_SPACE, " "), inp.TogglePause()),
+    (key(pygame.K_r, "r"), inp.NewTerrain()),
+    (key(pygame.K_F12), inp.Screenshot()),
+    (key(pygame.K_ESCAPE), inp.Quit()),
+    (pygame.event.Event(pygame.QUIT), inp.Quit()),
+    (pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=1, flipped=False), inp.Zoom(1.0)),
+    (pygame.event.Event(pygame.VIDEORESIZE, w=800, h=500, size=(800, 500)), inp.Resize(800, 500)),
+])
+def test_events_become_commands(event, command):
+    assert inp.Input().translate([event]) == [command]
+
+
+def test_click_without_drag_is_a_click_and_a_drag_orbits():
+    i = inp.Input()
+    assert i.translate([mouse("down", (100, 100)), mouse("move", (102, 101), rel=(2, 1)),
+                        mouse("up", (102, 101))]) == [inp.Click(102.0, 101.0)]
+    cmds = i.translate([mouse("down", (100, 100)), mouse("move", (130, 100), rel=(30, 0)),
+                        mouse("move", (140, 105), rel=(10, 5)), mouse("up", (140, 105))])
+    assert cmds == [inp.Orbit(30.0, 0.0), inp.Orbit(10.0, 5.0)]
+    # right drag orbits too, a right click does nothing
+    cmds = i.translate([mouse("down", (10, 10), 3), mouse("move", (40, 10), rel=(30, 0)),
+                        mouse("up", (40, 10), 3), mouse("down", (5, 5), 3), mouse("up", (5, 5), 3)])
+    assert cmds == [inp.Orbit(30.0, 0.0)]
+
+
+# -- commands act on the game ------------------------------------------------------------
+
+def test_keys_change_legs_gizmos_pause_and_quit(game):
+    legs = lambda: int(game.sim.crowd.leg_count[0])  # noqa: E731
+    assert legs() == 8
+    game.handle([key(pygame.K_PLUS, "+")])
+    assert legs() == 10
+    game.handle([key(pygame.K_EQUALS, "+")])
+    assert legs() == 12
+    game.handle([key(pygame.K_MINUS, "-")])
+    assert legs() == 10
+    game.frame(DT)  # the rebuilt spider steps fine
+    assert np.isfinite(game.sim.crowd.joints).all()
+
+    assert not game.gizmos
+    game.handle([key(pygame.K_g, "g")])
+    assert game.gizmos
+    game.handle([key(pygame.K_g, "g")])
+    assert not game.gizmos
+
+    game.handle([key(pygame.K_SPACE, " ")])
+    assert game.paused
+    frame = game.sim.frame
+    game.frame(0.5)
+    assert game.sim.frame == frame  # paused: no steps
+    assert any("PAUSED" in str(line) for line in game.status_lines())
+    game.handle([key(pygame.K_SPACE, " ")])
+    game.frame(2 * DT + 1e-6)
+    assert game.sim.frame == frame + 2
+
+    assert not game.done()
+    game.handle([key(pygame.K_ESCAPE)])
+    assert game.quit and game.done()
+
+
+def test_legs_stay_within_bounds(game):
+    for _ in range(3):
+        game.handle([key(pygame.K_MINUS, "-")])
+    assert int(game.sim.crowd.leg_count[0]) == 2
+    for _ in range(40):
+        game.handle([key(pygame.K_PLUS, "+")])
+    from game.spawn import MAX_PAIRS
+
+    assert int(game.sim.crowd.leg_count[0]) == 2 * MAX_PAIRS
+
+
+def test_r_asks_the_terrain_stage_for_new_noise():
+    sim = Simulation(load_level("procedural"))
+    try:
+        g = Game(sim, CountingRenderer(), 640, 360)
+        seed, version = sim.terrain.seed, sim.terrain.version
+        g.handle([key(pygame.K_r, "r")])
+        assert sim.terrain.seed != seed and sim.terrain.dirty
+        g.frame(DT)
+        assert sim.terrain.version == version + 1 and not sim.terrain.dirty
+    finally:
+        sim.close()
+
+
+def test_click_on_the_ground_sets_the_target_and_the_sky_does_not(game):
+    c = game.sim.crowd
+    goal = c.pos[0] + np.array([1.0, 0.0, 3.0])
+    goal[1] = 0.0
+    (px, py), = project(game.camera.view_proj(game.width, game.height), goal[None], game.width, game.height)[0]
+    game.handle([mouse("down", (px, py)), mouse("up", (px, py))])
+    assert np.allclose(c.target[0], goal[[0, 2]], atol=1e-6)
+    assert game.sim.steering.routes[0] == [tuple(c.target[0])]
+    before = c.target[0].copy()
+    game.camera.pitch = game.camera.min_pitch
+    game.handle([mouse("down", (320, 1)), mouse("up", (320, 1))])  # top edge: sky
+    assert np.array_equal(c.target[0], before)
+
+
+def test_drag_orbits_and_wheel_zooms_without_moving_the_target(game):
+    c = game.sim.crowd
+    target, yaw, dist = c.target[0].copy(), game.camera.yaw, game.camera.distance
+    game.handle([mouse("down", (300, 200)), mouse("move", (360, 210), rel=(60, 10)),
+                 mouse("up", (360, 210))])
+    assert game.camera.yaw != yaw
+    assert np.array_equal(c.target[0], target)
+    game.handle([pygame.event.Event(pygame.MOUSEWHEEL, x=0, y=2, flipped=False)])
+    assert game.camera.distance < dist
+
+
+def test_fixed_steps_and_one_draw_per_displayed_frame(game):
+    assert "render" in game.sim.pipeline.names()
+    assert game.sim.pipeline.names()[-1] == "render"
+    r = game.renderer
+    game.frame(3 * DT + 1e-6)
+    assert game.sim.frame == 3 and r.draws == 1
+    game.frame(DT / 2)
+    assert game.sim.frame == 3 and r.draws == 2  # half a step owed: drawn, not stepped
+    game.frame(DT / 2 + 1e-6)
+    assert game.sim.frame == 4 and r.draws == 3
+    game.frame(10.0)  # a long hitch is not caught up at once
+    assert game.sim.frame <= 4 + 5 and r.draws == 4
+
+
+def test_frames_limit_and_trace(tmp_path):
+    from game.trace import TraceWriter
+
+    sim = Simulation(load_level("playground"))
+    path = tmp_path / "t.jsonl"
+    with open(path, "w") as f:
+        g = Game(sim, CountingRenderer(), 320, 180, trace=TraceWriter(f), max_frames=7)
+        while not g.done():
+            g.frame(DT + 1e-9)
+    sim.close()
+    assert sum(1 for _ in open(path)) == 7
+
+
+def test_failing_mod_system_is_disabled_and_shown(tmp_path):
+    mod = tmp_path / "broken_mod.py"
+    mod.write_text("class Boom:\n"
+                   "    def process(self, dt):\n"
+                   "        raise RuntimeError('kaboom')\n"
+                   "def setup(pipeline):\n"
+                   "    pipeline.add(Boom(), name='boom', after='gait')\n")
+    from game.mods import load, setups
+
+    sim = Simulation(load_level("playground"), setups=setups(load([str(mod)], entry_points=False)))
+    try:
+        g = Game(sim, CountingRenderer(), 320, 180)
+        g.frame(2 * DT + 1e-6)
+        assert sim.frame == 2 and "boom" in sim.disabled
+        assert any("boom" in str(line) and "kaboom" in str(line) for line in g.status_lines())
+    finally:
+        sim.close()
+
+
+# -- the real window (offscreen) ------------------------------------------------------------
+
+def _args(**kw):
+    base = dict(level="playground", trace=None, size=(320, 180), pairs=None, frames=None, mod=[],
+                no_entry_points=True, skip_mod=[])
+    base.update(kw)
+    return argparse.Namespace(**base)
+
+
+def test_play_window_runs_keys_and_quits_with_escape(monkeypatch):
+    from game import play as play_mod
+    from game.errors import UserError
+
+    script = {3: [key(pygame.K_PLUS, "+")], 6: [key(pygame.K_PLUS, "+")],
+              9: [key(pygame.K_MINUS, "-")], 12: [key(pygame.K_F12)], 14: [key(pygame.K_ESCAPE)]}
+    seen = {"legs": [], "title": None, "frames": 0, "shot": None}
+    real_frame = play_mod.Game.frame
+
+    def frame(self, real_dt, events=(), fbo=0):
+        n = seen["frames"]
+        seen["frames"] += 1
+        real_frame(self, 1 / 60 + 1e-6, list(events) + script.get(n, []), fbo)
+        seen["legs"].append(int(self.sim.crowd.leg_count[0]))
+        seen["shot"] = self.last_screenshot
+
+    monkeypatch.setattr(play_mod.Game, "frame", frame)
+    real_caption = pygame.display.set_caption
+    monkeypatch.setattr(pygame.display, "set_caption",
+                        lambda t, *a: (seen.__setitem__("title", t), real_caption(t, *a)))
+    monkeypatch.chdir(pathlib.Path(os.environ.get("TMPDIR", "/tmp")))
+    try:
+        status = play_mod.play(_args(frames=1000))
+    except UserError as exc:
+        pytest.skip(f"no OpenGL context: {exc}")
+    assert status == 0
+    assert seen["title"].startswith("Arakne")
+    assert seen["frames"] == 15  # Esc ended it long before --frames
+    legs = seen["legs"]
+    assert legs[0] == 8 and legs[4] == 10 and legs[7] == 12 and legs[10] == 10
+    assert seen["shot"] and os.path.isfile(seen["shot"])
+    from PIL import Image
+
+    with Image.open(seen["shot"]) as im:
+        assert im.size == (320, 180)
+    os.remove(seen["shot"])
+
+
+def test_play_cli_frames_and_trace(tmp_path):
+    trace = tmp_path / "play.jsonl"
+    proc = subprocess.run([sys.executable, "-m", "game", "play", "--frames", "20", "--size", "320x180",
+                           "--trace", str(trace)], capture_output=True, text=True, cwd=ROOT, env=ENV,
+                          timeout=300)
+    if proc.returncode == 2 and "cannot open an OpenGL window" in proc.stderr:
+        pytest.skip(f"no OpenGL context: {proc.stderr.strip()}")
+    assert proc.returncode == 0, proc.stderr
+    lines = trace.read_text().splitlines()
+    assert len(lines) == 20 and '"frame":20' in lines[-1]
+
+
+def test_play_bad_level_exits_2():
+    proc = subprocess.run([sys.executable, "-m", "game", "play", "no-such-level", "--frames", "1"],
+                          capture_output=True, text=True, cwd=ROOT, env=ENV, timeout=300)
+    assert proc.returncode == 2 and proc.stderr.startswith("error: ")
+    assert "Traceback" not in proc.stderr
+
+
+def test_play_without_any_display_is_a_user_error():
+    env = dict(ENV, SDL_VIDEODRIVER="no-such-driver")
+    env.pop("DISPLAY", None)
+    proc = subprocess.run([sys.executable, "-m", "game", "play", "--frames", "1"],
+                          capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: cannot open an OpenGL window")
