@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 
 import numpy as np
 
@@ -173,7 +174,7 @@ def render_command(args) -> int:
                 raise UserError(args.out, None, f"--out: cannot write: {exc}") from None
             print(f"wrote {args.out}: {width}x{height} GIF, {n} frames ({sim.frame} sim frames)")
         for name, why in sim.disabled.items():
-            print(f"warning: system {name!r} was disabled: {why}")
+            print(f"warning: {sim.pipeline.describe(name)} was disabled: {why}", file=sys.stderr)
         return 0
     finally:
         sim.close()

@@ -191,8 +191,7 @@ class Game:
         if flags:
             lines.append(flags)
         for name, why in sorted(sim.disabled.items()):
-            text = f"disabled: {name} ({why})"
-            lines.append((text if len(text) <= 96 else text[:93] + "...", BAD))
+            lines.extend((text, BAD) for text in disabled_lines(sim.pipeline, name, why))
         if self.toast is not None:
             text, until = self.toast
             if time.monotonic() < until:
@@ -233,6 +232,33 @@ class Game:
         print(f"screenshot: {path}", flush=True)
         self.notify(f"screenshot saved: {os.path.basename(path)}")
         return path
+
+
+HUD_WIDTH = 96  # characters of a HUD line at most
+
+
+def _clip(text: str, width: int = HUD_WIDTH, middle: bool = False) -> str:
+    """``text`` in at most ``width`` characters: cut at the end, or in the middle (paths)."""
+    if len(text) <= width:
+        return text
+    if middle:
+        head = width // 3
+        return text[:head] + "..." + text[-(width - 3 - head):]
+    return text[:width - 3] + "..."
+
+
+def disabled_lines(pipeline, name: str, why: str, width: int = HUD_WIDTH) -> list[str]:
+    """HUD text for a system the run disabled: ``disabled: system 'NAME' (mod M): Type: message``.
+
+    One line when it fits in ``width`` characters, else the system and its mod
+    (a long path cut in the middle, keeping the file name) on one line and the
+    reason on the next.
+    """
+    who = f"disabled: {pipeline.describe(name)}"
+    text = f"{who}: {why}"
+    if len(text) <= width:
+        return [text]
+    return [_clip(who + ":", width, middle=True), _clip("    " + why, width)]
 
 
 def make_renderer(quality: str = "auto", hud_size: int = 18):

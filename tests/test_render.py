@@ -316,3 +316,184 @@ def test_render_bad_out_is_a_user_error(tmp_path, out, message):
 def test_render_unknown_level_is_a_user_error(tmp_path):
     proc = run_cli("render", "no-such-level", "--out", str(tmp_path / "x.png"))
     assert proc.returncode == 2 and proc.stderr.startswith("error: ")
+
+
+# -- mods on screen: footprints, disabled systems in the HUD ------------------------------
+
+FOOTPRINTS_MOD = ROOT / "mods" / "footprints.py"
+BOOM_MOD = ("class Boom:\n"
+            "    def process(self, dt):\n"
+            "        raise RuntimeError('kaput')\n"
+            "def setup(pipeline):\n"
+            "    pipeline.add(Boom(), name='boom', after='gait')\n")
+
+
+def _mod_sim(*paths, level="playground"):
+    from game.mods import load, setups
+
+    return Simulation(load_level(level), setups=setups(load([str(p) for p in paths], entry_points=False)))
+
+
+def _marks(sim):
+    sim.activate()
+    return sim.pipeline.get("footprints").marks()
+
+
+def test_footprint_decals_one_row_per_mark_and_none_without_the_mod():
+    from game.render import scene
+
+    sim = _mod_sim(FOOTPRINTS_MOD)
+    try:
+        assert scene.footprints(sim).shape == (0, 20)  # the system is there, no marks yet
+        for _ in range(120):
+            sim.step(1 / 60)
+        pos, alpha = _marks(sim)
+        rows = scene.footprints(sim)
+        assert len(pos) > 0 and rows.shape == (len(pos), 20) and np.isfinite(rows).all()
+        centres = rows[:, 12:15]  # the matrix's translation column
+        # just above the ground (raised along the surface normal: a ramp's tilts it a little)
+        assert np.linalg.norm(centres - pos, axis=1).max() < 0.03
+        assert np.all(centres[:, 1] > pos[:, 1] + 0.005)
+        assert np.allclose(rows[:, 19], alpha * scene.FOOTPRINT_STRENGTH, atol=1e-6)  # fading opacity
+        assert np.all(np.diff(rows[:, 19]) >= -1e-6)  # oldest (faintest) first, like marks()
+        sim.disabled["footprints"] = "RuntimeError: test"
+        assert scene.footprints(sim) is None  # a disabled system's frozen marks are not drawn
+    finally:
+        sim.close()
+    plain = Simulation(load_level("playground"))
+    try:
+        for _ in range(30):
+            plain.step(1 / 60)
+        assert scene.footprints(plain) is None
+    finally:
+        plain.close()
+
+
+def test_footprints_of_a_processor_with_marks_only():
+    from game.render import scene
+
+    class Marks:
+        def process(self, dt):
+            pass
+
+        def marks(self):
+            return np.array([[1.0, 0.0, 2.0], [-1.0, 0.0, 3.0]]), np.array([0.25, 1.0])
+
+    sim = Simulation(load_level("playground"))
+    try:
+        sim.pipeline.add(Marks(), name="footprints", after="gait")
+        rows = scene.footprints(sim)
+        assert rows.shape == (2, 20)
+        assert np.allclose(rows[:, [12, 14]], [[1.0, 2.0], [-1.0, 3.0]])
+        assert np.allclose(rows[:, 19], np.array([0.25, 1.0]) * scene.FOOTPRINT_STRENGTH)
+    finally:
+        sim.close()
+
+
+def test_footprints_are_drawn_where_the_marks_are(view):
+    sim = _mod_sim(FOOTPRINTS_MOD)
+    try:
+        for _ in range(150):
+            sim.step(1 / 60)
+        pos, alpha = _marks(sim)
+        assert len(pos) > 4
+        c = sim.crowd
+        cam = OrbitCamera(focus=c.pos[0].copy(), yaw=float(c.yaw[0]) + math.pi, pitch=1.25, distance=8.0)
+        with_marks = _frame(view, sim, cam)
+        r = view.renderer
+        assert r.footprint_instances == len(pos) == r.decals.instances  # one batch, every mark
+        sim.pipeline.remove("footprints")
+        without = _frame(view, sim, cam)
+        assert r.footprint_instances == 0 and r.decals.instances == 0
+        # the decals only ever darken the picture ...
+        assert (with_marks <= without + 3).all()
+        # ... and do so at the projected marks (those clear of the spider's legs)
+        xy, _, front = project(cam.view_proj(W, H), pos, W, H)
+        darker, seen = 0, 0
+        for (x, y), ok in zip(xy.round().astype(int), front):
+            if not (ok and 2 <= x < W - 2 and 2 <= y < H - 2):
+                continue
+            seen += 1
+            d = (without[y - 1:y + 2, x - 1:x + 2] - with_marks[y - 1:y + 2, x - 1:x + 2]).sum(axis=2).mean()
+            darker += d > 30
+        assert seen >= 4 and darker >= seen // 2, f"{darker}/{seen} marks darken the ground"
+        # nothing else changed: far from every mark the two frames agree
+        far = np.ones((H, W), bool)
+        for x, y in xy.round().astype(int):
+            far[max(y - 12, 0):y + 13, max(x - 12, 0):x + 13] = False
+        assert np.abs(with_marks - without)[far].max() <= 3
+    finally:
+        sim.close()
+
+
+def test_hud_names_the_disabled_system_and_its_mod(tmp_path):
+    from game.play import Game
+
+    class NoDraw:
+        samples = 0
+
+        def draw(self, *a, **kw):
+            pass
+
+    mod = tmp_path / "boom.py"
+    mod.write_text(BOOM_MOD)
+    sim = _mod_sim(mod)
+    try:
+        g = Game(sim, NoDraw(), 1280, 720)
+        g.frame(2 / 60 + 1e-6)
+        assert list(sim.disabled) == ["boom"]
+        text = [str(line[0]) if isinstance(line, tuple) else "".join(t for t, _ in line)
+                for line in g.status_lines()]
+        hits = [i for i, t in enumerate(text) if t.startswith("disabled: system 'boom' (mod ")]
+        assert len(hits) == 1, text
+        shown = " ".join(text[hits[0]:hits[0] + 2])  # a long mod path puts the reason on a second line
+        assert "boom.py" in shown and "RuntimeError: kaput" in shown
+        assert all(len(t) <= 96 for t in text)
+    finally:
+        sim.close()
+
+
+def test_hud_short_disabled_line_reads_like_describe():
+    from game.play import disabled_lines
+
+    class P:
+        def describe(self, name):
+            return f"system {name!r} (mod boom.py)"
+
+    assert disabled_lines(P(), "boom", "RuntimeError: kaput") == [
+        "disabled: system 'boom' (mod boom.py): RuntimeError: kaput"]
+
+
+def test_hud_panel_drawn_shows_the_disabled_system(view, tmp_path):
+    from game.play import Game
+
+    mod = tmp_path / "boom.py"
+    mod.write_text(BOOM_MOD)
+    sim = _mod_sim(mod)
+    try:
+        g = Game(sim, view.renderer, W, H)
+        g.frame(2 / 60 + 1e-6, fbo=view.target.fbo)
+        panel = repr(view.renderer.hud.status.key)  # the lines the status panel was drawn from
+        assert "disabled: system 'boom' (mod " in panel and "kaput" in panel
+    finally:
+        sim.close()
+
+
+def test_render_command_draws_footprints_and_warns_about_disabled_systems(tmp_path):
+    from PIL import Image
+
+    boom = tmp_path / "boom.py"
+    boom.write_text(BOOM_MOD)
+    out, plain = tmp_path / "f.png", tmp_path / "plain.png"
+    proc = run_cli("render", "playground", "--out", str(out), "--size", "320x180", "--frames", "120",
+                   "--mod", str(FOOTPRINTS_MOD), "--mod", str(boom))
+    skip_if_no_gl(proc)
+    assert proc.returncode == 0, proc.stderr
+    warnings = [l for l in proc.stderr.splitlines() if l.startswith("warning: ")]
+    assert warnings == [f"warning: system 'boom' (mod {boom}) was disabled: RuntimeError: kaput"]
+    assert "warning" not in proc.stdout
+    proc = run_cli("render", "playground", "--out", str(plain), "--size", "320x180", "--frames", "120")
+    assert proc.returncode == 0, proc.stderr
+    with Image.open(out) as a, Image.open(plain) as b:
+        pa, pb = np.asarray(a.convert("RGB")).astype(int), np.asarray(b.convert("RGB")).astype(int)
+    assert (pb - pa).sum(axis=2).max() > 60  # dark marks on the ground

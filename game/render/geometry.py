@@ -74,6 +74,14 @@ def unit_box():
     return (np.array(verts, np.float32), np.array(norms, np.float32), np.array(idx, np.uint32))
 
 
+def unit_quad():
+    """Square [-1, 1]^2 in the xz plane facing +y (decals: the shader rounds it off)."""
+    v = np.array([[-1, 0, -1], [1, 0, -1], [1, 0, 1], [-1, 0, 1]], np.float32)
+    n = np.tile(np.array([0, 1, 0], np.float32), (4, 1))
+    idx = np.array([0, 2, 1, 0, 3, 2], np.uint32)  # counter-clockwise seen from above
+    return v, n, idx
+
+
 # -- instances ------------------------------------------------------------------------
 
 def _pack(m: np.ndarray, colour) -> np.ndarray:
@@ -129,6 +137,41 @@ def spheres(centres, radii, colour, yaw=None) -> np.ndarray:
 
 
 boxes = spheres  # same transform (the unit box spans [-1, 1]^3: radii are half sizes)
+
+
+def decals(centres, normals, headings, radii, colour, opacity, lift: float = 0.012) -> np.ndarray:
+    """Instances of :func:`unit_quad` lying on the ground: flat ovals (decals).
+
+    ``centres`` (n,3) ground points, ``normals`` (n,3) the ground's normals
+    there, ``headings`` (n,) radians about +y (the oval's long axis points
+    along ``(sin h, 0, cos h)``, tilted into the ground plane), ``radii``
+    ``(across, along)`` semi-axes.  The colour row is RGB ``colour`` and, in
+    alpha, the per-instance ``opacity`` (n,) (not a material: decals have their
+    own shader).  Each oval is raised by ``lift`` along its normal.
+    """
+    c = np.asarray(centres, np.float64).reshape(-1, 3)
+    n = len(c)
+    if n == 0:
+        return np.zeros((0, INSTANCE_FLOATS), np.float32)
+    up = np.asarray(normals, np.float64).reshape(-1, 3)
+    up = up / np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-12)
+    h = np.broadcast_to(np.asarray(headings, np.float64), (n,))
+    fwd = np.stack([np.sin(h), np.zeros(n), np.cos(h)], axis=1)
+    fwd -= up * np.sum(fwd * up, axis=1, keepdims=True)  # into the ground plane
+    flen = np.linalg.norm(fwd, axis=1, keepdims=True)
+    fwd = np.where(flen > 1e-6, fwd / np.maximum(flen, 1e-12), np.cross([[1.0, 0.0, 0.0]], up))
+    fwd /= np.maximum(np.linalg.norm(fwd, axis=1, keepdims=True), 1e-12)
+    side = np.cross(up, fwd)  # x = y cross z, as for the body frame in :func:`spheres`
+    across, along = (float(v) for v in radii)
+    m = np.zeros((n, 4, 4))
+    m[:, :3, 0] = side * across
+    m[:, :3, 1] = up
+    m[:, :3, 2] = fwd * along
+    m[:, :3, 3] = c + up * lift
+    m[:, 3, 3] = 1.0
+    out = _pack(m, (*colour[:3], 0.0))
+    out[:, 19] = np.clip(np.broadcast_to(np.asarray(opacity, np.float64), (n,)), 0.0, 1.0)
+    return out
 
 
 def polyline(points, radius, colour, closed=False) -> np.ndarray:

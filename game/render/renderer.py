@@ -3,6 +3,8 @@
 One :meth:`Renderer.draw` per displayed frame.  The terrain mesh is rebuilt
 only when ``terrain.version`` (or the heights array) changes; the spiders
 and markers are instanced from one VBO per unit mesh, re-filled every frame.
+When the pipeline has a ``footprints`` system (``mods/footprints.py``) its
+marks are drawn as dark ovals on the ground, one instanced draw for them all.
 """
 
 from __future__ import annotations
@@ -67,6 +69,10 @@ class Renderer:
         self.flat = True
         self.fog_density = 0.012
         self.terrain_rebuilds = 0
+        #: footprint decals drawn in the last frame (0 without a ``footprints`` system)
+        self.footprint_instances = 0
+        self.decal: Program | None = None  # made on the first frame with footprints
+        self.decals: InstancedMesh | None = None
 
     # -- ground ------------------------------------------------------------------
     def sync_ground(self, terrain, obstacles) -> None:
@@ -129,6 +135,40 @@ class Renderer:
             vp = shift @ vp
         return vp
 
+    # -- footprints ----------------------------------------------------------------
+    def sync_footprints(self, sim) -> int:
+        """Fill the decal instances from the ``footprints`` system; returns how many."""
+        rows = scene.footprints(sim)
+        if rows is None:
+            if self.decals is not None:
+                self.decals.set_instances(np.zeros((0, geo.INSTANCE_FLOATS), np.float32))
+            self.footprint_instances = 0
+            return 0
+        if self.decals is None:
+            self.decal = Program(shaders.DECAL_VS, shaders.DECAL_FS)
+            self.decals = InstancedMesh(*geo.unit_quad())
+        self.decals.set_instances(rows)
+        self.footprint_instances = len(rows)
+        return self.footprint_instances
+
+    def _draw_footprints(self, vp, eye) -> None:
+        """The decals over the ground just drawn: multiplied into it, no depth writes."""
+        if not self.footprint_instances:
+            return
+        GL.glDepthMask(GL.GL_FALSE)
+        GL.glEnable(GL.GL_BLEND)
+        GL.glBlendFunc(GL.GL_DST_COLOR, GL.GL_ZERO)
+        GL.glEnable(GL.GL_POLYGON_OFFSET_FILL)
+        GL.glPolygonOffset(-1.0, -4.0)
+        self.decal.use()
+        self.decal.set("u_vp", vp)
+        self.decal.set("u_eye", eye)
+        self.decal.set("u_fog_density", float(self.fog_density))
+        self.decals.draw()
+        GL.glDisable(GL.GL_POLYGON_OFFSET_FILL)
+        GL.glDisable(GL.GL_BLEND)
+        GL.glDepthMask(GL.GL_TRUE)
+
     # -- drawing -----------------------------------------------------------------
     def _lighting(self, prog: Program, vp, light_vp, eye, use_shadow: bool) -> None:
         prog.use()
@@ -155,6 +195,7 @@ class Renderer:
         for k in scene.MESHES:
             self.solid[k].set_instances(solid[k])
             self.overlay[k].set_instances(overlay[k])
+        self.sync_footprints(sim)
 
         vp = camera.view_proj(width, height)
         eye = camera.eye()
@@ -209,6 +250,7 @@ class Renderer:
         self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count,
                                                        geo.boxes_visible(geo.frustum_planes(vp), lo, hi)))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
+        self._draw_footprints(vp, eye)
         self.inst.use()
         for k in scene.MESHES:
             self.overlay[k].draw()

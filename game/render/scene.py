@@ -17,6 +17,15 @@ from game.render import geometry as g
 
 MESHES = ("sphere", "ball", "limb", "tube", "box")
 
+#: the pipeline system whose marks are drawn as footprints (``mods/footprints.py``)
+FOOTPRINTS = "footprints"
+#: footprint decals: semi-axes (across, along the leg's outward direction), m
+FOOTPRINT_RADII = (0.075, 0.11)
+#: what a fresh footprint multiplies the ground colour by (a dark, earthy imprint)
+FOOTPRINT_TINT = (0.36, 0.31, 0.26)
+#: the darkening of a fresh mark (0 invisible .. 1 the full tint)
+FOOTPRINT_STRENGTH = 0.85
+
 # palette (linear-ish RGB); alpha = material
 BODY = (0.17, 0.11, 0.09, g.GLOSSY)
 BODY_BLOCKED = (0.62, 0.10, 0.08, g.GLOSSY)
@@ -178,6 +187,64 @@ def gizmos(sim, s: int, out: dict) -> None:
     out["tube"].append(g.segments(top, c.target_pos[r], 0.008, RAY))
     out["tube"].append(g.box_edges(c.pos[s], c.size[s] / 2.0, float(c.yaw[s]), 0.008,
                                    STOP if bool(c.blocked[s]) else BOX_EDGE))
+
+
+def footprint_marks(sim):
+    """``(positions (n,3), headings (n,), alpha (n,))`` of the ``footprints`` system, oldest first.
+
+    None when no system of that name is in the pipeline (or it was disabled).
+    Reads the marks' components in the simulation's esper world (or, for a
+    processor without ``component``, its ``marks()``); never writes them.
+    """
+    if FOOTPRINTS not in sim.pipeline or FOOTPRINTS in getattr(sim, "disabled", {}):
+        return None
+    import esper
+
+    proc = sim.pipeline.get(FOOTPRINTS)
+    world = getattr(sim, "context", None)
+    previous = esper.current_world
+    switch = world is not None and world != previous
+    if switch:
+        esper.switch_world(world)
+    try:
+        comp = getattr(proc, "component", None)
+        if comp is not None and all(hasattr(comp, k) for k in ("position", "heading", "alpha")):
+            fps = sorted((fp for _, fp in esper.get_component(comp)), key=lambda f: getattr(f, "serial", 0))
+            if not fps:
+                return np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+            return (np.array([f.position for f in fps], np.float64).reshape(-1, 3),
+                    np.array([f.heading for f in fps], np.float64),
+                    np.array([f.alpha for f in fps], np.float64))
+        pos, alpha = proc.marks()
+        pos = np.asarray(pos, np.float64).reshape(-1, 3)
+        return pos, np.zeros(len(pos)), np.asarray(alpha, np.float64).reshape(-1)
+    finally:
+        if switch:
+            esper.switch_world(previous)
+
+
+def footprints(sim) -> np.ndarray | None:
+    """Decal rows (n, 20) of the footprint marks, or None without a ``footprints`` system.
+
+    Each mark becomes a dark oval lying on the surface under it (tilted to the
+    terrain or ramp there), long along the leg's outward direction; the
+    colour's alpha is the mark's opacity (``1 - age / life``) times
+    :data:`FOOTPRINT_STRENGTH`.
+    """
+    marks = footprint_marks(sim)
+    if marks is None:
+        return None
+    pos, heading, alpha = marks
+    keep = np.isfinite(pos).all(axis=1) & (alpha > 0.0)
+    pos, heading, alpha = pos[keep], heading[keep], alpha[keep]
+    if not len(pos):
+        return np.zeros((0, g.INSTANCE_FLOATS), np.float32)
+    from systems.raycast import cast_down
+
+    # the surface's normal under each mark (terrain triangle, ramp slope, box top)
+    _, hit, normals = cast_down(pos + [0.0, 0.05, 0.0], sim.terrain.heights, sim.terrain.size, sim.obstacles)
+    normals = np.where(hit[:, None], normals, [[0.0, 1.0, 0.0]])
+    return g.decals(pos, normals, heading, FOOTPRINT_RADII, FOOTPRINT_TINT, alpha * FOOTPRINT_STRENGTH)
 
 
 def build(sim, t: float, show_gizmos: bool = False) -> tuple[dict, dict]:

@@ -212,6 +212,43 @@ void main() {
 }
 """
 
+# -- decals (footprints): instanced unit quads on the ground, multiplied into it ------------
+# Drawn after the ground with depth writes off and blending DST_COLOR * src:
+# the output is the factor the ground's colour (lit, shadowed, fogged) is
+# multiplied by, so a mark darkens whatever it lies on and fades with the fog.
+DECAL_VS = HEADER + FOG_VS + """
+layout(location = 0) in vec3 a_pos;
+layout(location = 3) in vec4 i_m0;
+layout(location = 4) in vec4 i_m1;
+layout(location = 5) in vec4 i_m2;
+layout(location = 6) in vec4 i_m3;
+layout(location = 7) in vec4 i_col;
+uniform mat4 u_vp;
+out vec2 v_uv;      // the unit quad's xz: the oval is the unit circle
+out vec4 v_col;     // rgb tint, a opacity
+out float v_fog;
+void main() {
+    vec4 w = mat4(i_m0, i_m1, i_m2, i_m3) * vec4(a_pos, 1.0);
+    v_uv = a_pos.xz;
+    v_col = i_col;
+    v_fog = fog_factor(w.xyz);
+    gl_Position = u_vp * w;
+}
+"""
+
+DECAL_FS = HEADER + """
+in vec2 v_uv;
+in vec4 v_col;
+in float v_fog;
+out vec4 frag;
+void main() {
+    float r = length(v_uv);
+    if (r > 1.0) discard;
+    float a = v_col.a * (1.0 - smoothstep(0.55, 1.0, r)) * (1.0 - v_fog);
+    frag = vec4(mix(vec3(1.0), v_col.rgb, a), 1.0);
+}
+"""
+
 DEPTH_FS = HEADER + """
 void main() {}
 """
