@@ -6,11 +6,19 @@ import os
 import sys
 
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+if os.environ["SDL_VIDEODRIVER"] == "offscreen":
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("ARAKNE_NO_ENTRY_POINT_MODS", "")
 sys.path.insert(0, os.path.dirname(__file__))
 
+import pathlib  # noqa: E402
+
 import pytest  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+ENV = dict(os.environ, SDL_VIDEODRIVER="offscreen", PYGAME_HIDE_SUPPORT_PROMPT="1")
 
 
 @pytest.fixture

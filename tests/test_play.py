@@ -12,12 +12,10 @@ import pathlib
 import subprocess
 import sys
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-if os.environ["SDL_VIDEODRIVER"] == "offscreen":
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import numpy as np
+
+from conftest import ENV, ROOT
 import pygame
 import pytest
 
@@ -27,8 +25,6 @@ from game.play import DT, Game, install_render_slot
 from game.render.camera import project
 from game.world import Simulation
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-ENV = dict(os.environ, SDL_VIDEODRIVER="offscreen", PYGAME_HIDE_SUPPORT_PROMPT="1")
 
 
 def key(k, text=""):

@@ -14,12 +14,10 @@ import pathlib
 import subprocess
 import sys
 
-os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-if os.environ["SDL_VIDEODRIVER"] == "offscreen":
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import numpy as np
+
+from conftest import ENV, ROOT
 import pytest
 
 from components import Obstacles, Terrain
@@ -28,8 +26,6 @@ from game.render.camera import OrbitCamera, look_at, perspective, project, unpro
 from game.render.picking import pick_ground
 from game.world import Simulation
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-ENV = dict(os.environ, SDL_VIDEODRIVER="offscreen", PYGAME_HIDE_SUPPORT_PROMPT="1")
 
 
 def run_cli(*args, timeout=300):
