@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
     a = ap.parse_args(argv)
 
-    from benchmarks import fabrik_bench, frame_bench, ground_bench, startup_bench
+    from benchmarks import fabrik_bench, frame_bench, ground_bench, render_bench, startup_bench
 
     print(f"machine: {machine()}\n")
     counts = (8, 1000, 10000) if a.quick else (8, 1000, 10000, 100000)
@@ -67,6 +67,17 @@ def main(argv=None) -> int:
     start = startup_bench.run(repeats=2 if a.quick else 3)
     for r in start:
         print(f"  {r['name']:60} {r['value']:>8.2f} {r['unit']}")
+    print()
+
+    print("Play loop (1280x720, offscreen, uncapped)", flush=True)
+    try:
+        for r in render_bench.run(frames=150 if a.quick else 300):
+            if "error" in r:
+                print(f"  {r['level']:12} not measured: {r['error']}")
+            else:
+                print(f"  {r['level']:12} {r['fps']:8.1f} fps  {r['ms_per_frame']:7.2f} ms/frame  {r['renderer']}")
+    except Exception as exc:  # noqa: BLE001 - no GL here is not a benchmark failure
+        print(f"  not measured: {exc}")
     print()
 
     def frame_ms(n, terrain="plane"):
