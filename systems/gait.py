@@ -5,11 +5,33 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from systems.common import the_crowd
+from systems.common import the_crowd, the_ground
+from systems.raycast import cast_down
 from systems.stepping import advance_steps, choose_steps
 
 
-def step_legs(crowd, dt: float) -> np.ndarray:
+def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
+    """Lift feet in the air that the arc would put inside the ground or an obstacle.
+
+    The arc is a straight lift over the line from lift-off to landing, so over
+    a platform edge or a bump it can dip into a solid; one batched down ray
+    from above each swinging foot (never from above the hip) finds the surface
+    under it, and the foot is kept on or over it.
+    """
+    rows = np.flatnonzero(crowd.stepping)
+    if rows.size == 0:
+        return
+    pos = crowd.handle[rows]
+    top = np.maximum(np.maximum(crowd.step_from[rows, 1], crowd.target_pos[rows, 1]), pos[:, 1])
+    hip = crowd.pos[crowd.spider[rows], 1]
+    origins = pos.copy()
+    origins[:, 1] = np.minimum(top + crowd.step_height[rows], hip)
+    ground, hit, _ = cast_down(origins, terrain.heights, terrain.size, obstacles)
+    low = hit & (ground[:, 1] > pos[:, 1])
+    crowd.handle[rows[low], 1] = ground[low, 1]
+
+
+def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
     """Decide and advance the steps of all legs; returns the legs that started."""
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
@@ -23,6 +45,8 @@ def step_legs(crowd, dt: float) -> np.ndarray:
     reach = crowd.lengths.sum(axis=1)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
                   crowd.leg_speed, crowd.step_gap, crowd.step_height, reach, dt)
+    if terrain is not None:
+        keep_swing_above_ground(crowd, terrain, obstacles)
     return start
 
 
@@ -32,4 +56,4 @@ class GaitProcessor(esper.Processor):
     def process(self, dt: float) -> None:
         crowd = the_crowd()
         if crowd is not None:
-            step_legs(crowd, dt)
+            step_legs(crowd, dt, *the_ground())

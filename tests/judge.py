@@ -131,8 +131,25 @@ def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False):
     fails += roots_fixed(a)
     fails += feet_on_handles(a, seg)
     fails += feet_on_ground(a, sim_like["terrain"], sim_like["obstacles"])
+    fails += feet_not_in_ground(a, sim_like["terrain"], sim_like["obstacles"])
     fails += step_lifts(a, sp.legs.step_height)
     if not skip_height:
         fails += body_height(a, sp.body.default_height)
     fails += speed(a, sp.mover.move_speed, dt)
+    return fails
+
+
+def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
+    """No foot, planted or swinging, is ``tol`` or more inside the terrain or an obstacle."""
+    from systems.collide import boxes_collide
+    from systems.terrain_gen import height_at
+
+    h = a["handles"].reshape(-1, 3)
+    depth = height_at(terrain.heights, terrain.size, h[:, 0], h[:, 2]) - h[:, 1]
+    fails = [] if depth.max() < tol else [f"a foot is {depth.max()*100:.1f} cm into the terrain"]
+    probe = h + np.array([0.0, tol, 0.0])
+    inside = boxes_collide(probe, np.zeros(len(h)), np.full((len(h), 3), 1e-4),
+                           np.full((2, 2), -1e6), terrain.size, obstacles)
+    if inside.any():
+        fails.append(f"{int(inside.sum())} foot samples are {tol*100:.0f} cm or more inside an obstacle")
     return fails

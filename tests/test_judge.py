@@ -1,0 +1,77 @@
+"""The trace judge used by the walk tests must itself catch broken walks."""
+
+import numpy as np
+
+import judge
+from components import Obstacles, Terrain
+
+
+def walk(frames=5, legs=4):
+    body = np.zeros((frames, 3))
+    body[:, 1] = 0.6
+    joints = np.zeros((frames, legs, 3, 3))
+    for f in range(frames):
+        for i in range(legs):
+            side = 1.0 if i % 2 == 0 else -1.0
+            root = np.array([0.5 * side, 0.6, 0.5 - (i // 2)])
+            joints[f, i] = [root, root + [0.3 * side, 0.0, 0.0], root + [0.3 * side, -0.6, 0.0]]
+    handles = joints[:, :, -1].copy()
+    return {"body": body, "yaw": np.zeros(frames), "blocked": np.zeros(frames, bool),
+            "handles": handles, "stepping": np.zeros((frames, legs), bool), "joints": joints,
+            "target": np.zeros((frames, 2))}
+
+
+def lengths(a):
+    return np.linalg.norm(np.diff(a["joints"][0, 0], axis=0), axis=1).tolist()
+
+
+def test_a_clean_walk_passes():
+    a = walk()
+    assert judge.gait(a) == [] and judge.planted_slide(a) == [] and judge.roots_fixed(a) == []
+    assert judge.bone_lengths(a, lengths(a)) == [] and judge.feet_on_handles(a, lengths(a)) == []
+
+
+def test_catches_a_pair_and_a_side_in_the_air_together():
+    a = walk()
+    a["stepping"][2, [0, 1]] = True
+    assert judge.gait(a)
+    a = walk()
+    a["stepping"][3, [1, 3]] = True
+    assert judge.gait(a)
+
+
+def test_catches_a_sliding_planted_foot():
+    a = walk()
+    a["handles"][3:, 0, 0] += 0.002
+    assert judge.planted_slide(a)
+
+
+def test_catches_stretched_bones_moving_roots_and_feet_off_handles():
+    a = walk()
+    ln = lengths(a)
+    a["joints"][2, 1, 2] += [0.0, -0.05, 0.0]
+    assert judge.bone_lengths(a, ln) and judge.feet_on_handles(a, ln)
+    a = walk()
+    a["joints"][4, 0] += [0.0, 0.0, 0.01]
+    assert judge.roots_fixed(a)
+
+
+def test_catches_feet_in_the_ground_and_off_it():
+    a = walk()
+    flat = Terrain(heights=np.zeros((2, 2)), size=20.0)
+    box = Obstacles(boxes=np.array([[0.8, 0.0, 0.5, 0.5, 0.5, 0.5, 0.0]]))
+    assert judge.feet_on_ground(a, flat, Obstacles()) == []
+    assert judge.feet_not_in_ground(a, flat, box)  # feet are 0.5 m inside the box
+    a["handles"][:, :, 1] += 0.1
+    assert judge.feet_on_ground(a, flat, Obstacles())
+
+
+def test_catches_too_fast_a_body_and_low_steps():
+    a = walk(frames=10)
+    a["body"][:, 2] = np.arange(10) * 0.1  # 6 m/s at 60 fps
+    assert judge.speed(a, 2.0, 1 / 60)
+    a = walk(frames=10)
+    a["stepping"][3:6, 0] = True  # a step that never leaves the ground
+    assert judge.step_lifts(a, 0.3)
+    a["handles"][4, 0, 1] += 0.2
+    assert judge.step_lifts(a, 0.3) == []
