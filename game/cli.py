@@ -160,7 +160,7 @@ def cmd_sim(args) -> int:
 
     from game.level import load_level
     from game.trace import TraceWriter, summary
-    from game.world import Simulation, SystemError_
+    from game.world import Simulation, SystemFailure
 
     level = load_level(args.level)
     _check_target(level, args.target)
@@ -179,7 +179,7 @@ def cmd_sim(args) -> int:
         for i in range(args.frames):
             try:
                 sim.step(args.dt)
-            except SystemError_ as exc:  # trace holds every frame before this one
+            except SystemFailure as exc:  # trace holds every frame before this one
                 from game.mods import describe_failure
 
                 print(f"error: {describe_failure(sim.pipeline, exc.name, exc.frame, exc.error)}",

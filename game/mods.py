@@ -249,7 +249,7 @@ def _guarded(mod: Mod) -> Callable[[Pipeline], None]:
 def describe_failure(pipeline: Pipeline, name: str, frame: int, error: BaseException) -> str:
     """``system 'NAME' (mod M) failed at frame N: Type: message (at file.py:LINE)``.
 
-    For :class:`game.world.SystemError_` pass its ``name``, ``frame`` and
+    For :class:`game.world.SystemFailure` pass its ``name``, ``frame`` and
     ``error``; the location prefers the failing processor's own source file.
     """
     prefer = []

@@ -17,7 +17,7 @@ DEFAULT_DT = 1.0 / 60.0
 _world_ids = itertools.count(1)
 
 
-class SystemError_(RuntimeError):
+class SystemFailure(RuntimeError):
     """A system raised while the world was stepping."""
 
     def __init__(self, name: str, frame: int, error: BaseException):
@@ -187,7 +187,7 @@ class Simulation:
         """Run every system once, in pipeline order.
 
         With ``isolate`` a failing system is disabled (named in ``disabled``)
-        and the frame goes on; otherwise a :class:`SystemError_` is raised.
+        and the frame goes on; otherwise a :class:`SystemFailure` is raised.
         """
         esper.switch_world(self.context)
         esper.clear_dead_entities()
@@ -199,7 +199,7 @@ class Simulation:
                 proc.process(dt)
             except Exception as exc:  # noqa: BLE001 - reported, not swallowed
                 if not isolate:
-                    raise SystemError_(name, frame, exc) from exc
+                    raise SystemFailure(name, frame, exc) from exc
                 self.disabled[name] = f"{type(exc).__name__}: {exc}"
         self.frame = frame
         self.t = frame * dt
