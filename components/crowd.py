@@ -37,8 +37,8 @@ class Crowd:
         y up, z forward) of the root, the rest foot target and the pole.
     joints (L,K+1,3), lengths (L,K), nbones (L,) int (bones past nbones are 0).
     handle, target, pole (L,3): world IK target, grounded step target, pole.
-    stepping (L,) bool; step_from (L,3); step_t (L,) progress 0..1;
-        step_lift (L,) arc height of the current step.
+    stepping (L,) bool; step_from (L,3); step_t (L,) progress 0..1.
+    reach (L,): chain length (sum of the bones), derived once at build.
     step_gap, step_height, leg_speed, max_step_height, tolerance (L,);
         iterations (L,) int.
     entity (L,) int: esper entity of each leg.
@@ -83,7 +83,7 @@ class Crowd:
     stepping: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     step_from: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     step_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    step_lift: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reach: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step_height: np.ndarray = field(default_factory=lambda: np.zeros(0))
     leg_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))

@@ -247,8 +247,8 @@ def cmd_terrain(args) -> int:
     import numpy as np
 
     from game.level import load_level
-    from systems.terrain_gen import grid_coords, heightfield, height_at
     from game.world import terrain_from_spec
+    from systems.terrain_gen import grid_coords, height_at
 
     level = load_level(args.level)
     if not args.out.endswith(".npy"):
@@ -257,7 +257,7 @@ def cmd_terrain(args) -> int:
     if not os.path.isdir(folder):
         raise UserError(args.out, None, "--out: folder does not exist")
     t = terrain_from_spec(level.terrain)
-    heights = heightfield(t.kind, t.size, t.resolution, t.seed, t.noise)
+    heights = t.heights
     r = int(level.terrain.resolution)
     if heights.shape != (r, r):
         xs, zs = grid_coords(t.size, r)

@@ -22,17 +22,17 @@ DRAG_PIXELS = 5  # a press that moves less than this is a click
 
 @dataclass(frozen=True)
 class Quit:
-    pass
+    """Leave the game."""
 
 
 @dataclass(frozen=True)
 class TogglePause:
-    pass
+    """Pause or resume the simulation."""
 
 
 @dataclass(frozen=True)
 class ToggleGizmos:
-    pass
+    """Show or hide the debug gizmos."""
 
 
 @dataclass(frozen=True)
@@ -42,17 +42,17 @@ class ChangeLegs:
 
 @dataclass(frozen=True)
 class NewTerrain:
-    pass
+    """Grow a new terrain seed (noise levels)."""
 
 
 @dataclass(frozen=True)
 class Screenshot:
-    pass
+    """Save the next frame as a PNG."""
 
 
 @dataclass(frozen=True)
 class NextSpider:
-    pass
+    """Follow and command the next spider."""
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,7 @@ class Pipeline:
         self._entries: list[_Entry] = []
         self._removed: dict[str, str | None] = {}  # name -> owner who removed it
         self.owner: str | None = None  # set by the mod loader while a mod's setup runs
+        self._installed: list = []  # processors install() put in the current esper world
 
     # -- queries -----------------------------------------------------------
     def names(self) -> list[str]:
@@ -231,11 +232,16 @@ class Pipeline:
         processors stay.  (esper keys its lookup table by type, so two systems
         of one class are handled by identity here.)
         """
-        mine = {id(p) for p in getattr(self, "_installed", [])}
-        esper._processors[:] = [p for p in esper._processors if id(p) not in mine]
-        for key in [k for k, v in esper._processors_dict.items() if id(v) in mine]:
-            del esper._processors_dict[key]
+        self.uninstall()
         n = len(self._entries)
         for i, e in enumerate(self._entries):
             esper.add_processor(e.processor, priority=base_priority + n - i)
         self._installed = [e.processor for e in self._entries]
+
+    def uninstall(self) -> None:
+        """Take out of the current esper world what :meth:`install` put there, and only that."""
+        mine = {id(p) for p in self._installed}
+        esper._processors[:] = [p for p in esper._processors if id(p) not in mine]
+        for key in [k for k, v in esper._processors_dict.items() if id(v) in mine]:
+            del esper._processors_dict[key]
+        self._installed = []

@@ -12,6 +12,7 @@ import esper
 import numpy as np
 
 from components import Body, Crowd, Leg, LegTarget, Mover, Pole
+from systems.frames import body_to_world
 from systems.layout import pole_offsets, rest_layout
 
 MAX_PAIRS = 16
@@ -100,8 +101,6 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     for name, values in per_leg.items():
         setattr(c, name, values)
 
-    from systems.frames import body_to_world
-
     c.handle = body_to_world(c.pos, c.yaw, handle_local, c.spider) if n else np.zeros((0, 3))
     c.target_pos = body_to_world(c.pos, c.yaw, c.rest_local, c.spider) if n else np.zeros((0, 3))
     c.pole = body_to_world(c.pos, c.yaw, c.root_local + c.pole_local, c.spider) if n else np.zeros((0, 3))
@@ -114,7 +113,7 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     c.stepping = np.zeros(n, bool)
     c.step_from = c.handle.copy()
     c.step_t = np.zeros(n)
-    c.step_lift = np.zeros(n)
+    c.reach = c.lengths.sum(axis=1)
     c.leg_entity = np.full(n, -1, dtype=np.int64)
     return c
 

@@ -26,14 +26,18 @@ class SystemFailure(RuntimeError):
 
 
 def terrain_from_spec(spec) -> Terrain:
+    """The level's terrain, its heightfield generated (version 1, not dirty)."""
+    from systems.terrain import regenerate
+
     n = spec.noise
-    return Terrain(kind=spec.kind, size=float(spec.size), resolution=int(spec.resolution),
-                   seed=int(spec.seed),
-                   noise=NoiseSettings(amplitude=n.amplitude, frequency=n.frequency,
-                                       octaves=n.octaves, persistence=n.persistence,
-                                       lacunarity=n.lacunarity, min_value=n.min_value,
-                                       strength=n.strength, offset=tuple(n.offset)),
-                   dirty=True)
+    terrain = Terrain(kind=spec.kind, size=float(spec.size), resolution=int(spec.resolution),
+                      seed=int(spec.seed),
+                      noise=NoiseSettings(amplitude=n.amplitude, frequency=n.frequency,
+                                          octaves=n.octaves, persistence=n.persistence,
+                                          lacunarity=n.lacunarity, min_value=n.min_value,
+                                          strength=n.strength, offset=tuple(n.offset)))
+    regenerate(terrain)
+    return terrain
 
 
 def obstacles_from_specs(specs: Iterable) -> Obstacles:
@@ -115,27 +119,20 @@ class Simulation:
 
     # -- set-up --------------------------------------------------------------
     def _spawn(self, level, pairs, target) -> None:
-        from systems.terrain_gen import heightfield, height_at
+        from systems.terrain_gen import height_at
 
         self.terrain = terrain_from_spec(level.terrain)
-        self.terrain.heights = heightfield(self.terrain.kind, self.terrain.size,
-                                           self.terrain.resolution, self.terrain.seed,
-                                           self.terrain.noise)
-        self.terrain.dirty = False
         self.obstacles = obstacles_from_specs(level.obstacles)
         self.ground_entity = esper.create_entity(self.terrain, self.obstacles)
 
-        self.specs = []
-        states = []
-        for sp in level.spiders:
-            if pairs is not None:
-                sp = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
-            self.specs.append(sp)
-            x, z = map(float, sp.position)
-            y = float(height_at(self.terrain.heights, self.terrain.size, np.array([x]), np.array([z]))[0])
-            states.append(SpiderState(pos=np.array([x, y + sp.body.default_height, z]),
-                                      yaw=math.radians(sp.heading), target=np.array([x, z]),
-                                      has_target=False))
+        self.specs = [sp if pairs is None else
+                      sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
+                      for sp in level.spiders]
+        xz = np.array([sp.position for sp in self.specs], dtype=np.float64).reshape(-1, 2)
+        ground = height_at(self.terrain.heights, self.terrain.size, xz[:, 0], xz[:, 1])
+        states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]),
+                              yaw=math.radians(sp.heading), target=np.array([x, z]), has_target=False)
+                  for sp, (x, z), y in zip(self.specs, xz, ground)]
         self.crowd = build_crowd(self.specs, states)
         self.crowd_entity = esper.create_entity(self.crowd)
         bind_entities(self.crowd)
@@ -158,22 +155,23 @@ class Simulation:
                 c.has_target[s] = True
                 c.waypoint[s] = 0
 
-    def _settle(self) -> None:
-        """Ground the fresh legs, set the body height and bend the chains."""
+    def _settle(self, bodies: bool = True) -> None:
+        """Ground fresh legs and bend the chains; with ``bodies``, also set the body heights.
+
+        A leg rebuild (``set_pairs``) keeps the bodies where they are.
+        """
         from systems.body import place_bodies
         from systems.grounding import ground_legs
         from systems.ik import solve_legs
 
         c = self.crowd
         ground_legs(c, self.terrain, self.obstacles)
-        c.handle[:, 1] = c.target_pos[:, 1]  # feet start on the ground under their rest points
-        ground_legs(c, self.terrain, self.obstacles)
-        c.last_pos[:] = c.pos
-        place_bodies(c, self.terrain, self.obstacles)
-        c.blocked[:] = False
-        c.blocked_frames[:] = 0
-        for _ in range(5):
-            solve_legs(c)
+        if bodies:
+            c.last_pos[:] = c.pos
+            place_bodies(c, self.terrain, self.obstacles)
+            c.blocked[:] = False
+            c.blocked_frames[:] = 0
+        solve_legs(c)
 
     @property
     def steering(self):
@@ -234,8 +232,7 @@ class Simulation:
                 continue
             o = slice(int(old.leg_start[i]), int(old.leg_start[i] + old.leg_count[i]))
             n_ = slice(int(new.leg_start[i]), int(new.leg_start[i] + new.leg_count[i]))
-            for name in ("handle", "target_pos", "pole", "stepping", "step_from", "step_t",
-                         "step_lift"):
+            for name in ("handle", "target_pos", "pole", "stepping", "step_from", "step_t"):
                 getattr(new, name)[n_] = getattr(old, name)[o]
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos
@@ -244,28 +241,15 @@ class Simulation:
         esper.add_component(self.crowd_entity, new)
         self.crowd = new
         bind_entities(new, old)
-        self._settle_spider(s)
+        self._settle(bodies=False)
         return pairs
-
-    def _settle_spider(self, s: int) -> None:
-        from systems.grounding import ground_legs
-        from systems.ik import solve_legs
-
-        c = self.crowd
-        rows = c.spider == s
-        ground_legs(c, self.terrain, self.obstacles)
-        c.handle[rows, 1] = c.target_pos[rows, 1]
-        for _ in range(5):
-            solve_legs(c)
 
     def close(self) -> None:
         """Delete this world's esper context (or, in a world you passed in, only Arakne's part)."""
         if not self.owns_context:
             if self.context in esper.list_worlds():
                 esper.switch_world(self.context)
-                for proc in self.pipeline._installed if hasattr(self.pipeline, "_installed") else []:
-                    if proc in esper._processors:
-                        esper._processors.remove(proc)
+                self.pipeline.uninstall()
                 for ent in [self.ground_entity, self.crowd_entity, *self.crowd.spider_entity.tolist(),
                             *self.crowd.leg_entity.tolist()]:
                     if esper.entity_exists(int(ent)):

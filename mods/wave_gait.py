@@ -93,7 +93,7 @@ class WaveGait:
             crowd.step_t[start] = 0.0
             np.add.at(crowd.steps, crowd.spider[start], 1)
         advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
-                      crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.lengths.sum(axis=1), dt)
+                      crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt)
 
 
 def setup(pipeline) -> None:

@@ -21,10 +21,8 @@ MIN_CLEARANCE = 0.05
 
 
 def mean_feet_height(crowd) -> np.ndarray:
-    """(s,) mean handle height of each spider's legs."""
-    sums = np.zeros(crowd.n_spiders)
-    np.add.at(sums, crowd.spider, crowd.handle[:, 1])
-    return sums / np.maximum(crowd.leg_count, 1)
+    """(s,) mean handle height of each spider's legs (rows are contiguous per spider)."""
+    return np.add.reduceat(crowd.handle[:, 1], crowd.leg_start) / crowd.leg_count
 
 
 def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -62,8 +60,7 @@ def place_bodies(crowd, terrain, obstacles) -> None:
     feet = mean_feet_height(crowd)
     candidate = feet + crowd.default_height
     half = crowd.size * 0.5
-    reach = np.zeros(s)
-    np.maximum.at(reach, crowd.spider, crowd.lengths.sum(axis=1))
+    reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)
     lower = feet + half[:, 1] + MIN_CLEARANCE
     upper = np.minimum(candidate + crowd.max_step_height[crowd.leg_start],
                        feet + 0.9 * reach)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import esper
+import numpy as np
 
 from components import Crowd, Obstacles, Terrain
 
@@ -21,15 +22,14 @@ def the_ground() -> tuple[Terrain, Obstacles]:
     return Terrain(dirty=False), Obstacles()
 
 
-def ray_origins_y(crowd: Crowd, ref_y, legs=None):
-    """Height a down ray starts from: ``max_step_height`` over ``ref_y``, never above the hip.
+def ray_origins_y(crowd: Crowd, ref_y, legs=None, rise=None):
+    """Height a down ray starts from: ``rise`` over ``ref_y``, never above the hip.
 
-    Capping at the root (body centre) height keeps a foot from being placed on
-    a bar the body ducks under; the terrain is a floor, so a ray starting below
-    it still finds it.
+    ``rise`` defaults to each leg's ``max_step_height``.  Capping at the root
+    (body centre) height keeps a foot from being placed on a bar the body
+    ducks under; the terrain is a floor, so a ray starting below it still
+    finds it.
     """
-    import numpy as np
-
     rows = slice(None) if legs is None else legs
     hip = crowd.pos[crowd.spider[rows], 1]
-    return np.minimum(ref_y + crowd.max_step_height[rows], hip)
+    return np.minimum(ref_y + (crowd.max_step_height[rows] if rise is None else rise), hip)

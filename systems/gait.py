@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from systems.common import the_crowd, the_ground
+from systems.common import ray_origins_y, the_crowd, the_ground
 from systems.raycast import cast_down
 from systems.stepping import advance_steps, choose_steps
 
@@ -23,9 +23,8 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
         return
     pos = crowd.handle[rows]
     top = np.maximum(np.maximum(crowd.step_from[rows, 1], crowd.target_pos[rows, 1]), pos[:, 1])
-    hip = crowd.pos[crowd.spider[rows], 1]
     origins = pos.copy()
-    origins[:, 1] = np.minimum(top + crowd.step_height[rows], hip)
+    origins[:, 1] = ray_origins_y(crowd, top, rows, rise=crowd.step_height[rows])
     ground, hit, _ = cast_down(origins, terrain.heights, terrain.size, obstacles)
     low = hit & (ground[:, 1] > pos[:, 1])
     crowd.handle[rows[low], 1] = ground[low, 1]
@@ -41,10 +40,9 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
         crowd.stepping |= start
         crowd.step_from[start] = crowd.handle[start]
         crowd.step_t[start] = 0.0
-        np.add.at(crowd.steps, crowd.spider[start], 1)
-    reach = crowd.lengths.sum(axis=1)
+        crowd.steps += np.bincount(crowd.spider[start], minlength=crowd.n_spiders)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
-                  crowd.leg_speed, crowd.step_gap, crowd.step_height, reach, dt)
+                  crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt)
     if terrain is not None:
         keep_swing_above_ground(crowd, terrain, obstacles)
     return start

@@ -39,40 +39,47 @@ def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.
     return roots[:, None, :] + cum[:, :, None] * d[:, None, :]
 
 
+def _misses(crowd, joints: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Tip-to-handle distance of legs ``rows`` (``joints`` holds just those rows)."""
+    tips = joints[np.arange(rows.size), crowd.nbones[rows]]
+    return np.linalg.norm(tips - crowd.handle[rows], axis=1)
+
+
+def _solve_rows(crowd, joints: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    return solve(joints, crowd.lengths[rows], crowd.handle[rows], crowd.pole[rows],
+                 crowd.iterations[rows], crowd.tolerance[rows])
+
+
 def solve_legs(crowd) -> None:
     """One batched FABRIK call for every leg of every spider.
 
     The rare chains that miss their handle after ``iterations`` from the pole
     pose are retried from last frame's pose, and if still short (near full
-    stretch, where FABRIK crawls) continued for up to ``EXTRA_ROUNDS`` more rounds of iterations.
+    stretch, where FABRIK crawls) continued for up to ``EXTRA_ROUNDS`` more
+    rounds of iterations.
     """
-    if crowd.n_legs == 0:
+    n = crowd.n_legs
+    if n == 0:
         return
+    every = np.arange(n)
     roots = body_to_world(crowd.pos, crowd.yaw, crowd.root_local, crowd.spider)
     crowd.pole[:] = body_to_world(crowd.pos, crowd.yaw, crowd.root_local + crowd.pole_local,
                                   crowd.spider)
-    start = pole_start(roots, crowd.pole, crowd.lengths)
-    fresh = solve(start, crowd.lengths, crowd.handle, crowd.pole, crowd.iterations, crowd.tolerance)
-    tips = np.take_along_axis(fresh, crowd.nbones[:, None, None].repeat(3, axis=2), axis=1)[:, 0]
-    miss = np.linalg.norm(tips - crowd.handle, axis=1) > crowd.tolerance
-    rows = np.flatnonzero(miss)
+    fresh = _solve_rows(crowd, pole_start(roots, crowd.pole, crowd.lengths), every)
+    err = _misses(crowd, fresh, every)
+    rows = np.flatnonzero(err > crowd.tolerance)
     if rows.size:  # rare: also try from last frame's pose (moved with the root), keep the closer
         warm = crowd.joints[rows] + (roots[rows] - crowd.joints[rows, 0])[:, None, :]
-        again = solve(warm, crowd.lengths[rows], crowd.handle[rows], crowd.pole[rows],
-                      crowd.iterations[rows], crowd.tolerance[rows])
-        nb = crowd.nbones[rows]
-        e_fresh = np.linalg.norm(fresh[rows, nb] - crowd.handle[rows], axis=1)
-        e_again = np.linalg.norm(again[np.arange(rows.size), nb] - crowd.handle[rows], axis=1)
-        better = e_again < e_fresh
+        again = _solve_rows(crowd, warm, rows)
+        e_again = _misses(crowd, again, rows)
+        better = e_again < err[rows]
         fresh[rows[better]] = again[better]
-        r2 = rows[np.minimum(e_fresh, e_again) > crowd.tolerance[rows]]
+        rows = rows[np.minimum(err[rows], e_again) > crowd.tolerance[rows]]
         for _ in range(EXTRA_ROUNDS):  # near full stretch FABRIK crawls: more rounds
-            if r2.size == 0:
+            if rows.size == 0:
                 break
-            fresh[r2] = solve(fresh[r2], crowd.lengths[r2], crowd.handle[r2], crowd.pole[r2],
-                              crowd.iterations[r2], crowd.tolerance[r2])
-            err = np.linalg.norm(fresh[r2, crowd.nbones[r2]] - crowd.handle[r2], axis=1)
-            r2 = r2[err > crowd.tolerance[r2]]
+            fresh[rows] = _solve_rows(crowd, fresh[rows], rows)
+            rows = rows[_misses(crowd, fresh[rows], rows) > crowd.tolerance[rows]]
     crowd.joints[:] = fresh
 
 

@@ -428,32 +428,36 @@ def _g(H, R, size, ox, oy, oz, dx, dy, dz, t):
 
 
 @njit(cache=True, nogil=True)
+def _slab(o, d, half, t0, t1):
+    """Clip [t0, t1] to where a ray's coordinate o + t*d lies in [-half, half] (t0 > t1: never)."""
+    if abs(d) < 1e-300:
+        if o < -half or o > half:
+            return np.inf, -np.inf
+        return t0, t1
+    ta = (-half - o) / d
+    tb = (half - o) / d
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
+@njit(cache=True, nogil=True)
+def _grid_step(o, d, k, half, cell):
+    """Grid walk along one axis from cell k: (step, t of the next line, t between lines)."""
+    if d > 0.0:
+        return 1, (-half + (k + 1) * cell - o) / d, cell / d
+    if d < 0.0:
+        return -1, (-half + k * cell - o) / d, -cell / d
+    return 0, np.inf, np.inf
+
+
+@njit(cache=True, nogil=True)
 def _ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax):
     """First t in [0, tmax] where a unit ray meets the solid under the surface (inf: none)."""
     half = 0.5 * size
     cell = size / (R - 1)
-    t0 = 0.0
-    t1 = tmax
-    if abs(dx) < 1e-300:
-        if ox < -half or ox > half:
-            return np.inf
-    else:
-        ta = (-half - ox) / dx
-        tb = (half - ox) / dx
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
-    if abs(dz) < 1e-300:
-        if oz < -half or oz > half:
-            return np.inf
-    else:
-        ta = (-half - oz) / dz
-        tb = (half - oz) / dz
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
+    t0, t1 = _slab(ox, dx, half, 0.0, tmax)
+    t0, t1 = _slab(oz, dz, half, t0, t1)
     if t0 > t1:
         return np.inf
     ga = _g(H, R, size, ox, oy, oz, dx, dy, dz, t0)
@@ -464,30 +468,8 @@ def _ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax):
     j = min(max(int(math.floor((px + half) / cell)), 0), R - 2)
     i = min(max(int(math.floor((pz + half) / cell)), 0), R - 2)
     # next grid line crossings
-    if dx > 0.0:
-        sj = 1
-        tnx = (-half + (j + 1) * cell - ox) / dx
-        tdx = cell / dx
-    elif dx < 0.0:
-        sj = -1
-        tnx = (-half + j * cell - ox) / dx
-        tdx = -cell / dx
-    else:
-        sj = 0
-        tnx = np.inf
-        tdx = np.inf
-    if dz > 0.0:
-        si = 1
-        tnz = (-half + (i + 1) * cell - oz) / dz
-        tdz = cell / dz
-    elif dz < 0.0:
-        si = -1
-        tnz = (-half + i * cell - oz) / dz
-        tdz = -cell / dz
-    else:
-        si = 0
-        tnz = np.inf
-        tdz = np.inf
+    sj, tnx, tdx = _grid_step(ox, dx, j, half, cell)
+    si, tnz, tdz = _grid_step(oz, dz, i, half, cell)
     ta = t0
     wd = (dx - dz) / cell
     w0 = (ox - oz) / cell

@@ -7,7 +7,15 @@ import esper
 from components.ground import Terrain
 from systems.terrain_gen import heightfield
 
-__all__ = ["TerrainProcessor"]
+__all__ = ["TerrainProcessor", "regenerate"]
+
+
+def regenerate(terrain: Terrain) -> None:
+    """Rebuild ``terrain.heights`` from its settings, bump ``version``, clear ``dirty``."""
+    terrain.heights = heightfield(terrain.kind, terrain.size, terrain.resolution, terrain.seed,
+                                  terrain.noise)
+    terrain.version += 1
+    terrain.dirty = False
 
 
 class TerrainProcessor(esper.Processor):
@@ -19,10 +27,5 @@ class TerrainProcessor(esper.Processor):
 
     def process(self, dt: float = 0.0) -> None:
         for _ent, terrain in esper.get_component(Terrain):
-            if not terrain.dirty:
-                continue
-            terrain.heights = heightfield(
-                terrain.kind, terrain.size, terrain.resolution, terrain.seed, terrain.noise
-            )
-            terrain.version += 1
-            terrain.dirty = False
+            if terrain.dirty:
+                regenerate(terrain)

@@ -13,7 +13,7 @@ F32 = 4
 
 
 class GLError(RuntimeError):
-    pass
+    """An OpenGL call or shader build failed."""
 
 
 def _compile(kind, source: str) -> int:
