@@ -17,18 +17,14 @@ Run ``python benchmarks/fabrik_bench.py`` for a table, or call :func:`run`.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 import warnings
 
 import numpy as np
 
-if __package__ in (None, ""):  # run as a script: make the repo importable
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(
-        __file__))))
 
-from systems import fabrik  # noqa: E402
+from arakne.systems import fabrik  # noqa: E402
 
 SEGMENTS = (0.6, 0.8, 0.9)
 TOLERANCE = 1e-3

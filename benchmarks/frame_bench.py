@@ -7,14 +7,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from game.level import parse_level  # noqa: E402
-from game.world import Simulation  # noqa: E402
+from arakne.game.level import parse_level  # noqa: E402
+from arakne.game.world import Simulation  # noqa: E402
 
 
 def crowd_level(n: int, terrain: str) -> dict:

@@ -14,10 +14,10 @@ import time
 import numba
 import numpy as np
 
-from components import NoiseSettings, Obstacles
-from systems.collide import boxes_collide
-from systems.raycast import cast_down, cast_rays
-from systems.terrain_gen import height_at, heightfield
+from arakne.components import NoiseSettings, Obstacles
+from arakne.systems.collide import boxes_collide
+from arakne.systems.raycast import cast_down, cast_rays
+from arakne.systems.terrain_gen import height_at, heightfield
 
 
 def _timeit(fn, repeats):

@@ -20,7 +20,6 @@ import subprocess
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LEVELS = ("playground", "procedural")
 SIZE = (1280, 720)
 
@@ -28,11 +27,10 @@ SIZE = (1280, 720)
 def measure(level: str, frames: int = 300, warmup: int = 30, size=SIZE) -> dict:
     """Run the play loop for ``frames`` frames in this process (needs a fresh process)."""
     os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-    sys.path.insert(0, ROOT)
-    from game.level import load_level
-    from game.play import Game, install_render_slot, make_renderer
-    from game.render.window import open_window
-    from game.world import Simulation
+    from arakne.game.level import load_level
+    from arakne.game.play import Game, install_render_slot, make_renderer
+    from arakne.game.render.window import open_window
+    from arakne.game.world import Simulation
 
     sim = Simulation(load_level(level))
     install_render_slot(sim)
@@ -76,7 +74,7 @@ def run(levels=LEVELS, frames: int = 300) -> list[dict]:
         env.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", level,
                                "--frames", str(frames)], capture_output=True, text=True, env=env,
-                              cwd=ROOT, timeout=600)
+                              timeout=600)
         line = next((l for l in reversed(proc.stdout.splitlines()) if l.startswith("{")), None)
         if proc.returncode != 0 or line is None:
             err = (proc.stderr.strip().splitlines() or ["no output"])[-1]

@@ -13,7 +13,6 @@ import os
 import platform
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 GOALS = [
     ("100 spiders (800 legs) on a plane", "ms", 5.0, "<="),
@@ -45,7 +44,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
     a = ap.parse_args(argv)
 
-    from benchmarks import fabrik_bench, frame_bench, ground_bench, render_bench, startup_bench
+    from arakne.benchmarks import fabrik_bench, frame_bench, ground_bench, render_bench, startup_bench
 
     print(f"machine: {machine()}\n")
     counts = (8, 1000, 10000) if a.quick else (8, 1000, 10000, 100000)

@@ -13,13 +13,12 @@ import sys
 import tempfile
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _once(env: dict) -> float:
     t = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "game", "sim", "playground", "--frames", "1"],
-                   cwd=ROOT, env=env, check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "arakne.game", "sim", "playground", "--frames", "1"],
+                   env=env, check=True, capture_output=True)
     return time.perf_counter() - t
 
 

@@ -7,10 +7,10 @@ into the arrays in place (``body.position[:] = p``, ``body.yaw[...] = a``),
 never rebind a field.
 """
 
-from components.crowd import Crowd
-from components.spider import Body, Mover
-from components.leg import Leg, LegTarget, Pole
-from components.ground import NoiseSettings, Obstacles, Terrain
+from arakne.components.crowd import Crowd
+from arakne.components.spider import Body, Mover
+from arakne.components.leg import Leg, LegTarget, Pole
+from arakne.components.ground import NoiseSettings, Obstacles, Terrain
 
 __all__ = [
     "Body",

@@ -13,7 +13,7 @@ import os
 import sys
 import time
 
-from game.errors import UserError
+from arakne.game.errors import UserError
 
 EXIT_USAGE = 2
 
@@ -129,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
 # -- commands -----------------------------------------------------------------
 
 def _load_mods(args):
-    from game import mods
+    from arakne.game import mods
 
     warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
     return mods.setups(mods.load(args.mod, entry_points=not args.no_entry_points,
@@ -156,11 +156,9 @@ def _open_out(path: str, flag: str):
 
 
 def cmd_sim(args) -> int:
-    import numpy as np
-
-    from game.level import load_level
-    from game.trace import TraceWriter, summary
-    from game.world import Simulation, SystemFailure
+    from arakne.game.level import load_level
+    from arakne.game.trace import TraceWriter, summary
+    from arakne.game.world import Simulation, SystemFailure
 
     level = load_level(args.level)
     _check_target(level, args.target)
@@ -180,7 +178,7 @@ def cmd_sim(args) -> int:
             try:
                 sim.step(args.dt)
             except SystemFailure as exc:  # trace holds every frame before this one
-                from game.mods import describe_failure
+                from arakne.game.mods import describe_failure
 
                 print(f"error: {describe_failure(sim.pipeline, exc.name, exc.frame, exc.error)}",
                       file=sys.stderr)
@@ -212,7 +210,7 @@ def cmd_sim(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from game.level import validate_all as validate_file
+    from arakne.game.level import validate_all as validate_file
 
     bad = 0
     for ref in args.levels:
@@ -227,14 +225,14 @@ def cmd_validate(args) -> int:
 
 
 def cmd_schema(args) -> int:
-    from game.level import level_schema
+    from arakne.game.level import level_schema
 
     print(json.dumps(level_schema(), indent=2))
     return 0
 
 
 def cmd_systems(args) -> int:
-    from game.world import default_pipeline
+    from arakne.game.world import default_pipeline
 
     pipeline = default_pipeline(with_render=True)
     for setup in _load_mods(args):
@@ -246,9 +244,9 @@ def cmd_systems(args) -> int:
 def cmd_terrain(args) -> int:
     import numpy as np
 
-    from game.level import load_level
-    from game.world import terrain_from_spec
-    from systems.terrain_gen import grid_coords, height_at
+    from arakne.game.level import load_level
+    from arakne.game.world import terrain_from_spec
+    from arakne.systems.terrain_gen import grid_coords, height_at
 
     level = load_level(args.level)
     if not args.out.endswith(".npy"):
@@ -269,7 +267,7 @@ def cmd_terrain(args) -> int:
 
 
 def cmd_play(args) -> int:
-    from game.play import play
+    from arakne.game.play import play
 
     return play(args)
 
@@ -280,18 +278,16 @@ def cmd_render(args) -> int:
         raise UserError(args.out, None, "--out: expected a .png (still) or .gif (animation) file name")
     if not os.path.isdir(os.path.dirname(os.path.abspath(args.out))):
         raise UserError(args.out, None, "--out: folder does not exist")
-    from game.offscreen import render_command
+    from arakne.game.offscreen import render_command
 
     return render_command(args)
 
 
 def cmd_bench(args) -> int:
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    sys.path.insert(0, root)
     try:
-        from benchmarks.run import main as bench_main
-    except ImportError:
-        raise UserError(None, None, "the benchmarks/ folder is not available (run from a checkout)")
+        from arakne.benchmarks.run import main as bench_main
+    except ImportError as exc:
+        raise UserError(None, None, f"the benchmarks need the 'bench' extra: pip install 'arakne[bench]' ({exc})")
     return bench_main(["--quick"] if args.quick else [])
 
 

@@ -53,8 +53,8 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
-from game.errors import UserError
-from systems.layout import rest_layout
+from arakne.game.errors import UserError
+from arakne.systems.layout import rest_layout
 
 __all__ = [
     "FORMAT",
@@ -390,7 +390,7 @@ def _loads(text: str, file: str) -> Any:
 
 def _shipped() -> dict[str, Any]:
     try:
-        root = resources.files("levels")
+        root = resources.files("arakne.levels")
     except (ModuleNotFoundError, TypeError):  # pragma: no cover - broken install
         return {}
     found = {}

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Callable, Iterable
 
-from game.errors import UserError
-from game.pipeline import Pipeline, PipelineError
+from arakne.game.errors import UserError
+from arakne.game.pipeline import Pipeline, PipelineError
 
 ENTRY_POINT_GROUP = "arakne.mods"
 ENV_DISABLE = "ARAKNE_NO_ENTRY_POINT_MODS"

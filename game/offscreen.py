@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from game.errors import UserError
+from arakne.game.errors import UserError
 
 PNG_FRAMES = 90       # simulated frames before the picture
 GIF_FRAMES = 40       # pictures in an animation
@@ -37,13 +37,13 @@ class Offscreen:
     """A hidden GL context, a renderer and a framebuffer of ``width`` x ``height``."""
 
     def __init__(self, width: int, height: int, quality: str = "high"):
-        from game.render.window import open_window, use_offscreen_driver
+        from arakne.game.render.window import open_window, use_offscreen_driver
 
         use_offscreen_driver()
         self.width, self.height = int(width), int(height)
         open_window((64, 64), "Arakne (offscreen)", hidden=True, resizable=False, samples=0)
-        from game.play import make_renderer
-        from game.render.gl import GLError, RenderTarget
+        from arakne.game.play import make_renderer
+        from arakne.game.render.gl import GLError, RenderTarget
 
         self.renderer = make_renderer(quality, hud_size=int(max(11, min(22, round(self.height / 30)))))
         try:
@@ -55,7 +55,7 @@ class Offscreen:
         return self.target.read()
 
     def close(self) -> None:
-        from game.render.window import close_window
+        from arakne.game.render.window import close_window
 
         close_window()
 
@@ -67,7 +67,7 @@ def focus_point(crowd) -> np.ndarray:
 
 def still_camera(camera, crowd, s: int = 0) -> None:
     """A three-quarter view from behind the spider (or above a group), framing its surroundings."""
-    from game.render.renderer import fit_distance, frame_camera
+    from arakne.game.render.renderer import fit_distance, frame_camera
 
     frame_camera(camera, crowd, s)
     camera.yaw += math.radians(35.0)
@@ -83,14 +83,14 @@ def still_camera(camera, crowd, s: int = 0) -> None:
 
 
 def _caption(sim) -> list:
-    from game.render.hud import DIM, WHITE
+    from arakne.game.render.hud import DIM, WHITE
 
     return [[("Arakne", WHITE), (f"  {sim.level.name}   t {sim.t:5.2f} s", DIM)]]
 
 
 def render_frames(sim, view: Offscreen, frames: int, steps: int, camera=None):
     """Yield ``frames`` pictures (h, w, 3) uint8, stepping ``steps`` sim frames before each."""
-    from game.render.camera import OrbitCamera
+    from arakne.game.render.camera import OrbitCamera
 
     if camera is None:
         camera = OrbitCamera()
@@ -133,10 +133,10 @@ def save_gif(pictures: list[np.ndarray], path: str, duration_ms: int) -> None:
 
 def render_command(args) -> int:
     """``arakne render LEVEL --out FILE.png|FILE.gif [--frames N] [--size WxH]``."""
-    from game.cli import _check_target, _load_mods
-    from game.level import load_level
-    from game.play import install_render_slot
-    from game.world import Simulation
+    from arakne.game.cli import _check_target, _load_mods
+    from arakne.game.level import load_level
+    from arakne.game.play import install_render_slot
+    from arakne.game.world import Simulation
 
     ext = _check_out(args.out)
     level = load_level(args.level)
@@ -149,7 +149,7 @@ def render_command(args) -> int:
     try:
         install_render_slot(sim)
         view = Offscreen(width, height)
-        from game.render.camera import OrbitCamera
+        from arakne.game.render.camera import OrbitCamera
 
         if ext == ".png":
             n = PNG_FRAMES if args.frames is None else int(args.frames)

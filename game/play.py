@@ -23,7 +23,7 @@ MAX_FRAME_TIME = 0.25     # a longer hitch is not caught up
 
 def install_render_slot(sim) -> None:
     """Give the pipeline its ``render`` stage (a no-op slot) and hand it to esper."""
-    from game.render_slot import RenderSlot
+    from arakne.game.render_slot import RenderSlot
 
     if "render" not in sim.pipeline:
         sim.pipeline.add(RenderSlot(), name="render")
@@ -40,9 +40,9 @@ class Game:
 
     def __init__(self, sim, renderer, width: int, height: int, *, trace=None,
                  max_frames: int | None = None, title: str = "Arakne"):
-        from game.input import Input
-        from game.render.camera import OrbitCamera
-        from game.render.renderer import fit_distance, frame_camera
+        from arakne.game.input import Input
+        from arakne.game.render.camera import OrbitCamera
+        from arakne.game.render.renderer import fit_distance, frame_camera
 
         self.sim = sim
         self.renderer = renderer
@@ -75,7 +75,7 @@ class Game:
 
     def pick(self, x: float, y: float):
         """Ground point under pixel (x, y) as last drawn, or None (sky)."""
-        from game.render.picking import pick_ground
+        from arakne.game.render.picking import pick_ground
 
         vp = self.camera.view_proj(self.width, self.height)
         return pick_ground(vp, x, y, self.width, self.height, self.sim.terrain, self.sim.obstacles)
@@ -85,7 +85,7 @@ class Game:
 
     # -- the frame ---------------------------------------------------------------------
     def handle(self, events) -> None:
-        from game.input import apply
+        from arakne.game.input import apply
 
         apply(self, self.input.translate(events))
 
@@ -132,7 +132,7 @@ class Game:
             return None
         t = self._target
         if t is None or (t.width, t.height) != (self.width, self.height):
-            from game.render.gl import GLError, RenderTarget
+            from arakne.game.render.gl import GLError, RenderTarget
 
             if t is not None:
                 t.delete()
@@ -165,7 +165,7 @@ class Game:
 
     # -- HUD --------------------------------------------------------------------------
     def status_lines(self) -> list:
-        from game.render.hud import BAD, DIM, GOOD, WARN, WHITE
+        from arakne.game.render.hud import BAD, DIM, GOOD, WARN, WHITE
 
         sim, c, s = self.sim, self.sim.crowd, self.selected
         lines = [[("Arakne", WHITE), (f"  {sim.level.name}", DIM)],
@@ -201,8 +201,8 @@ class Game:
         return lines
 
     def help_lines(self) -> list:
-        from game.input import HELP
-        from game.render.hud import DIM
+        from arakne.game.input import HELP
+        from arakne.game.render.hud import DIM
 
         if self.width >= 1100:
             return [(HELP, DIM)]
@@ -215,7 +215,7 @@ class Game:
         from OpenGL import GL
         from PIL import Image
 
-        from game.render.gl import read_pixels
+        from arakne.game.render.gl import read_pixels
 
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, fbo)
         if fbo == 0:
@@ -263,9 +263,9 @@ def disabled_lines(pipeline, name: str, why: str, width: int = HUD_WIDTH) -> lis
 
 def make_renderer(quality: str = "auto", hud_size: int = 18):
     """A :class:`Renderer` for the current context; GL failures become UserErrors."""
-    from game.errors import UserError
-    from game.render.gl import GLError
-    from game.render.renderer import Renderer
+    from arakne.game.errors import UserError
+    from arakne.game.render.gl import GLError
+    from arakne.game.render.renderer import Renderer
 
     try:
         return Renderer(quality, hud_size=hud_size)
@@ -277,11 +277,11 @@ def make_renderer(quality: str = "auto", hud_size: int = 18):
 
 def play(args) -> int:
     """The demo window (``arakne play``); returns the exit status."""
-    from game.cli import _load_mods, _open_out
-    from game.level import load_level
-    from game.render.window import open_window
-    from game.trace import TraceWriter
-    from game.world import Simulation
+    from arakne.game.cli import _load_mods, _open_out
+    from arakne.game.level import load_level
+    from arakne.game.render.window import open_window
+    from arakne.game.trace import TraceWriter
+    from arakne.game.world import Simulation
 
     level = load_level(args.level)
     setups = _load_mods(args)

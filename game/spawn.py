@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import esper
 import numpy as np
 
-from components import Body, Crowd, Leg, LegTarget, Mover, Pole
-from systems.frames import body_to_world
-from systems.layout import pole_offsets, rest_layout
+from arakne.components import Body, Crowd, Leg, LegTarget, Mover, Pole
+from arakne.systems.frames import body_to_world
+from arakne.systems.layout import pole_offsets, rest_layout
 
 MAX_PAIRS = 16
 

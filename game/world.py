@@ -9,9 +9,9 @@ from typing import Callable, Iterable
 import esper
 import numpy as np
 
-from components import Crowd, NoiseSettings, Obstacles, Terrain
-from game.pipeline import STAGES, Pipeline
-from game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd
+from arakne.components import Crowd, NoiseSettings, Obstacles, Terrain
+from arakne.game.pipeline import STAGES, Pipeline
+from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd
 
 DEFAULT_DT = 1.0 / 60.0
 _world_ids = itertools.count(1)
@@ -27,7 +27,7 @@ class SystemFailure(RuntimeError):
 
 def terrain_from_spec(spec) -> Terrain:
     """The level's terrain, its heightfield generated (version 1, not dirty)."""
-    from systems.terrain import regenerate
+    from arakne.systems.terrain import regenerate
 
     n = spec.noise
     terrain = Terrain(kind=spec.kind, size=float(spec.size), resolution=int(spec.resolution),
@@ -58,19 +58,19 @@ def obstacles_from_specs(specs: Iterable) -> Obstacles:
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
     """The built-in stages in their declared order."""
-    from systems.body import BodyProcessor
-    from systems.gait import GaitProcessor
-    from systems.grounding import GroundingProcessor
-    from systems.ik import IKProcessor
-    from systems.steering import SteeringProcessor
-    from systems.terrain import TerrainProcessor
+    from arakne.systems.body import BodyProcessor
+    from arakne.systems.gait import GaitProcessor
+    from arakne.systems.grounding import GroundingProcessor
+    from arakne.systems.ik import IKProcessor
+    from arakne.systems.steering import SteeringProcessor
+    from arakne.systems.terrain import TerrainProcessor
 
     p = Pipeline()
     for name, proc in zip(STAGES, (SteeringProcessor(), TerrainProcessor(), GroundingProcessor(),
                                    GaitProcessor(), BodyProcessor(), IKProcessor())):
         p.add(proc, name=name)
     if with_render:
-        from game.render_slot import RenderSlot
+        from arakne.game.render_slot import RenderSlot
 
         p.add(RenderSlot(), name="render")
     return p
@@ -119,7 +119,7 @@ class Simulation:
 
     # -- set-up --------------------------------------------------------------
     def _spawn(self, level, pairs, target) -> None:
-        from systems.terrain_gen import height_at
+        from arakne.systems.terrain_gen import height_at
 
         self.terrain = terrain_from_spec(level.terrain)
         self.obstacles = obstacles_from_specs(level.obstacles)
@@ -160,9 +160,9 @@ class Simulation:
 
         A leg rebuild (``set_pairs``) keeps the bodies where they are.
         """
-        from systems.body import place_bodies
-        from systems.grounding import ground_legs
-        from systems.ik import solve_legs
+        from arakne.systems.body import place_bodies
+        from arakne.systems.grounding import ground_legs
+        from arakne.systems.ik import solve_legs
 
         c = self.crowd
         ground_legs(c, self.terrain, self.obstacles)

@@ -1,8 +1,7 @@
 """Example mods for Arakne (see docs/writing-a-mod.md).
 
-Use one by path (``arakne sim playground --mod mods/footprints.py``) or, from
-a checkout's root, by dotted name (``python -m game sim playground --mod
-mods.footprints``):
+Use one by path (``arakne sim playground --mod mods/footprints.py``) or by
+dotted name (``arakne sim playground --mod arakne.mods.footprints``):
 
 footprints  marks where feet land (Footprint entities that fade), per-entity esper style
 wander      random targets for roaming spiders, seeded, batched numpy

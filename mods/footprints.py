@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import esper
 import numpy as np
 
-from components import Leg
+from arakne.components import Leg
 
 CAP = 400
 """Most marks alive at once (all spiders together)."""

@@ -15,7 +15,7 @@ At exit it prints one line per spider on **stderr** (stdout stays clean for
 then ``.summary()`` (a dict) or ``.report(stream)``.
 
 Two styles side by side: speeds, steps and legs in the air are batched numpy
-over the Crowd (``systems.common.the_crowd()``); the foot lag is computed the
+over the Crowd (``arakne.systems.common.the_crowd()``); the foot lag is computed the
 per-entity esper way, ``esper.get_components(Leg, LegTarget)``.
 """
 
@@ -29,8 +29,8 @@ import sys
 import esper
 import numpy as np
 
-from components import Leg, LegTarget
-from systems.common import the_crowd
+from arakne.components import Leg, LegTarget
+from arakne.systems.common import the_crowd
 
 ENV_JSON = "ARAKNE_STATS_JSON"
 

@@ -26,7 +26,7 @@ import os
 
 import numpy as np
 
-from systems.common import the_crowd, the_ground
+from arakne.systems.common import the_crowd, the_ground
 
 SEED = int(os.environ.get("ARAKNE_WANDER_SEED", "0") or 0)
 RADIUS = 1.0

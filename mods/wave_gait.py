@@ -19,7 +19,7 @@ this one is the slow, stable metachronal "wave" of many-legged animals:
 
 So the gait invariant of DESIGN §2 always holds: no pair and no same-side
 neighbours are in the air together.  The step motion itself (arc, speed-up
-when a foot lags) is the built-in one, ``systems.stepping.advance_steps``.
+when a foot lags) is the built-in one, ``arakne.systems.stepping.advance_steps``.
 Everything is batched numpy over all legs of all spiders (no per-leg loop).
 """
 
@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from systems.common import the_crowd
-from systems.stepping import advance_steps
+from arakne.systems.common import the_crowd
+from arakne.systems.stepping import advance_steps
 
 EAGER = 0.6
 """The leg whose turn it is may start at this fraction of its step gap."""

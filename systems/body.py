@@ -11,8 +11,8 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from systems.collide import boxes_collide
-from systems.common import the_crowd, the_ground
+from arakne.systems.collide import boxes_collide
+from arakne.systems.common import the_crowd, the_ground
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""

@@ -30,11 +30,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from systems.raycast import (
+from arakne.systems.raycast import (
     _CX, _CY, _CZ, _C, _HX, _HY, _HZ, _K, _MAXX, _MAXY, _MAXZ, _MINX, _MINY, _MINZ, _R, _S,
     BOX, PARALLEL_MIN, RAMP, SPHERE, pack_obstacles,
 )
-from systems.terrain_gen import _as_heights, _tri_height
+from arakne.systems.terrain_gen import _as_heights, _tri_height
 
 __all__ = ["boxes_collide", "terrain_max_in_box", "warmup", "EPS"]
 
@@ -406,7 +406,7 @@ def terrain_max_in_box(centers, yaws, half, heights, size) -> np.ndarray:
 
 def warmup() -> None:
     """Load (or compile) the collision kernels."""
-    from systems.raycast import sample_obstacles
+    from arakne.systems.raycast import sample_obstacles
 
     ob = sample_obstacles()
     h = np.zeros((3, 3))

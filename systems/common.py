@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from components import Crowd, Obstacles, Terrain
+from arakne.components import Crowd, Obstacles, Terrain
 
 
 def the_crowd() -> Crowd | None:

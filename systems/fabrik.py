@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from systems.tolerances import COLLINEAR_RTOL, EPS
+from arakne.systems.tolerances import COLLINEAR_RTOL, EPS
 
 __all__ = ["solve", "chain_lengths_error", "bone_counts", "warmup"]
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from systems.common import ray_origins_y, the_crowd, the_ground
-from systems.raycast import cast_down
-from systems.stepping import advance_steps, choose_steps
+from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.raycast import cast_down
+from arakne.systems.stepping import advance_steps, choose_steps
 
 
 def keep_swing_above_ground(crowd, terrain, obstacles) -> None:

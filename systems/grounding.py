@@ -5,9 +5,9 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from systems.common import ray_origins_y, the_crowd, the_ground
-from systems.frames import body_to_world
-from systems.raycast import cast_down
+from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.frames import body_to_world
+from arakne.systems.raycast import cast_down
 
 
 def ground_legs(crowd, terrain, obstacles) -> None:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from systems.common import the_crowd
-from systems.fabrik import solve
-from systems.frames import body_to_world
+from arakne.systems.common import the_crowd
+from arakne.systems.fabrik import solve
+from arakne.systems.frames import body_to_world
 
 
 EXTRA_ROUNDS = 8

@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from systems.terrain_gen import _as_heights, _tri_height
+from arakne.systems.terrain_gen import _as_heights, _tri_height
 
 __all__ = ["cast_down", "cast_rays", "pack_obstacles", "PackedObstacles", "warmup"]
 
@@ -586,7 +586,7 @@ def cast_rays(origins, directions, heights, size, obstacles, max_dist=1e9):
 
 def sample_obstacles():
     """One obstacle of each shape, for warming the kernels up."""
-    from components.ground import Obstacles
+    from arakne.components.ground import Obstacles
 
     return Obstacles(
         boxes=np.array([[0.0, 0.5, 0.0, 0.5, 0.5, 0.5, 0.3]]),

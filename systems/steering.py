@@ -5,8 +5,8 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from systems.arrive import arrive
-from systems.common import the_crowd
+from arakne.systems.arrive import arrive
+from arakne.systems.common import the_crowd
 
 
 class SteeringProcessor(esper.Processor):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import esper
 
-from components.ground import Terrain
-from systems.terrain_gen import heightfield
+from arakne.components.ground import Terrain
+from arakne.systems.terrain_gen import heightfield
 
 __all__ = ["TerrainProcessor", "regenerate"]
 

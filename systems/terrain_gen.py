@@ -117,7 +117,7 @@ def heightfield(kind: str, size: float, resolution: int, seed: int, noise) -> np
 
 def warmup() -> None:
     """Load (or compile, the first time on a machine) the numba kernels."""
-    from systems import collide, raycast  # noqa: F401  (local import: no cycle)
+    from arakne.systems import collide, raycast  # noqa: F401  (local import: no cycle)
 
     heightfield("noise", 4.0, 4, 0, None)
     h = np.zeros((3, 3))

@@ -24,8 +24,8 @@ ENV = dict(os.environ, SDL_VIDEODRIVER="offscreen", PYGAME_HIDE_SUPPORT_PROMPT="
 @pytest.fixture
 def make_sim():
     """Build Simulations from level dicts; every one is closed after the test."""
-    from game.level import parse_level
-    from game.world import Simulation
+    from arakne.game.level import parse_level
+    from arakne.game.world import Simulation
 
     made = []
 
@@ -43,7 +43,7 @@ def run_records(sim, frames, dt=1 / 60):
     """Step and collect JSON-equivalent trace records."""
     import json
 
-    from game.trace import frame_record
+    from arakne.game.trace import frame_record
 
     recs = []
     for _ in range(frames):

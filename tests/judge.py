@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from systems.frames import world_to_body
-from systems.raycast import cast_down
+from arakne.systems.frames import world_to_body
+from arakne.systems.raycast import cast_down
 
 
 def arrays(records, s=0):
@@ -141,8 +141,8 @@ def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False):
 
 def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
     """No foot, planted or swinging, is ``tol`` or more inside the terrain or an obstacle."""
-    from systems.collide import boxes_collide
-    from systems.terrain_gen import height_at
+    from arakne.systems.collide import boxes_collide
+    from arakne.systems.terrain_gen import height_at
 
     h = a["handles"].reshape(-1, 3)
     depth = height_at(terrain.heights, terrain.size, h[:, 0], h[:, 2]) - h[:, 1]

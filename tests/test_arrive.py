@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from systems.arrive import arrive, arrive_speed, wrap_angle
+from arakne.systems.arrive import arrive, arrive_speed, wrap_angle
 
 
 def one(pos, yaw, target, **kw):

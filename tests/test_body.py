@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from components import Obstacles
-from systems.body import AVOID_STEP, search_heights
-from systems.collide import boxes_collide
+from arakne.components import Obstacles
+from arakne.systems.body import AVOID_STEP, search_heights
+from arakne.systems.collide import boxes_collide
 
 
 def test_search_order_is_down_then_up_in_015_steps():
@@ -63,8 +63,8 @@ def test_search_finds_the_gap_under_a_low_bar(make_sim):
 
 
 def test_a_hundred_spiders_keep_every_rule_on_hills(make_sim):
-    from systems.raycast import cast_down
-    from systems.stepping import gait_violations
+    from arakne.systems.raycast import cast_down
+    from arakne.systems.stepping import gait_violations
 
     spiders = [{"position": [-18 + 4 * (i % 10), -18 + 4 * (i // 10)], "heading": 0,
                 "target": [-18 + 4 * (i % 10), -18 + 4 * (i // 10) + 8]} for i in range(100)]

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from game.cli import main
+from arakne.game.cli import main
 
 FLAT = {"format": 1, "terrain": {"kind": "plane", "size": 30},
         "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 5]}]}
@@ -102,9 +102,9 @@ def test_terrain_export(tmp_path, capsys):
 
 
 def test_terrain_export_rows_are_z_columns_are_x(tmp_path, capsys):
-    from game.level import parse_level
-    from game.world import terrain_from_spec
-    from systems.terrain_gen import height_at, heightfield
+    from arakne.game.level import parse_level
+    from arakne.game.world import terrain_from_spec
+    from arakne.systems.terrain_gen import height_at, heightfield
 
     data = {"format": 1, "terrain": {"kind": "noise", "size": 20, "resolution": 21, "seed": 4}}
     out = tmp_path / "h.npy"
@@ -160,7 +160,7 @@ def test_bad_cli_values_are_one_error_line_exit_2(capsys, argv, needle):
 
 
 def test_console_script_runs_headless_without_opengl(tmp_path):
-    script = ("import sys; from game.cli import main; code = main(['sim', 'playground', '--frames', '5']);"
+    script = ("import sys; from arakne.game.cli import main; code = main(['sim', 'playground', '--frames', '5']);"
               "assert 'OpenGL' not in sys.modules and 'pygame' not in sys.modules, 'GL imported';"
               "sys.exit(code)")
     res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from components import Obstacles
-from systems.collide import boxes_collide, terrain_max_in_box
-from systems.raycast import PARALLEL_MIN
-from systems.terrain_gen import grid_coords, height_at, heightfield
+from arakne.components import Obstacles
+from arakne.systems.collide import boxes_collide, terrain_max_in_box
+from arakne.systems.raycast import PARALLEL_MIN
+from arakne.systems.terrain_gen import grid_coords, height_at, heightfield
 
 PLANE = np.zeros((2, 2))
 SIZE = 40.0

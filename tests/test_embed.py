@@ -3,9 +3,9 @@
 import esper
 import numpy as np
 
-from components import Body, Leg
-from game.level import parse_level
-from game.world import Simulation
+from arakne.components import Body, Leg
+from arakne.game.level import parse_level
+from arakne.game.world import Simulation
 
 LEVEL = {"format": 1, "terrain": {"kind": "plane", "size": 30},
          "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 6]}]}

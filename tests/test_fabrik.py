@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from systems import fabrik
-from systems.tolerances import BONE_LENGTH_RTOL
+from arakne.systems import fabrik
+from arakne.systems.tolerances import BONE_LENGTH_RTOL
 
 SEGMENTS = np.array([0.6, 0.8, 0.9])
 SEEDS = [0, 1, 2, 3, 4]

@@ -1,6 +1,6 @@
 import numpy as np
 
-from systems.stepping import advance_steps, choose_steps, gait_violations
+from arakne.systems.stepping import advance_steps, choose_steps, gait_violations
 
 
 def tables(pairs):

@@ -5,8 +5,8 @@ import pytest
 
 import judge
 from conftest import run_records
-from systems.collide import boxes_collide
-from systems.stepping import gait_violations
+from arakne.systems.collide import boxes_collide
+from arakne.systems.stepping import gait_violations
 
 
 def level(obstacles=(), target=(0, 8), pos=(0, -6), terrain=None, **extra):
@@ -63,7 +63,7 @@ def test_ducks_under_a_floating_bar(make_sim):
 
 
 def test_stops_blocked_at_a_wall_it_cannot_pass(make_sim):
-    from game.trace import summary
+    from arakne.game.trace import summary
 
     sim = make_sim(level([{"shape": "box", "center": [0, 1.5, 0], "size": [8, 3, 0.4]}]))
     start = sim.crowd.pos.copy()

@@ -3,7 +3,7 @@
 import numpy as np
 
 import judge
-from components import Obstacles, Terrain
+from arakne.components import Obstacles, Terrain
 
 
 def walk(frames=5, legs=4):

@@ -10,8 +10,8 @@ import os
 import numpy as np
 import pytest
 
-from game.errors import UserError
-from game.level import (
+from arakne.game.errors import UserError
+from arakne.game.level import (
     BoxSpec,
     Level,
     LegsSpec,
@@ -25,7 +25,7 @@ from game.level import (
     validate_all,
     validate_data,
 )
-from systems.layout import pole_offsets, rest_layout
+from arakne.systems.layout import pole_offsets, rest_layout
 
 MINIMAL = {"format": 1, "terrain": {"kind": "plane"}}
 

@@ -17,10 +17,10 @@ import pytest
 
 import judge
 from conftest import run_records
-from game import mods
-from game.cli import main
-from game.errors import UserError
-from game.trace import frame_record
+from arakne.game import mods
+from arakne.game.cli import main
+from arakne.game.errors import UserError
+from arakne.game.trace import frame_record
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLES = os.path.join(ROOT, "mods")
@@ -93,7 +93,7 @@ def load_sim(make_sim, refs, level=None, **kw):
 COUNTER = """
     import json
     import esper
-    from components import Body, Leg
+    from arakne.components import Body, Leg
 
     LOG = {log!r}
 
@@ -402,7 +402,7 @@ def test_examples_are_listed_where_they_say(capsys):
 
 
 def test_footprints_mark_every_landing_fade_and_cap(make_sim):
-    from components import Leg
+    from arakne.components import Leg
 
     sim = load_sim(make_sim, [example("footprints")])
     fp = sim.pipeline.get("footprints")
@@ -495,7 +495,7 @@ def test_wander_follows_a_click_then_wanders_on(make_sim):
 
 @pytest.mark.parametrize("pairs", [2, 3, 4, 6])
 def test_wave_gait_keeps_the_invariant_and_walks(make_sim, pairs):
-    from systems.stepping import gait_violations
+    from arakne.systems.stepping import gait_violations
 
     sim = load_sim(make_sim, [example("wave_gait")], flat_level(pairs=pairs, target=(-6, 8), heading=90))
     assert type(sim.pipeline.get("gait")).__name__ == "WaveGait"
@@ -522,7 +522,7 @@ def test_wave_gait_keeps_the_invariant_and_walks(make_sim, pairs):
 
 
 def test_wave_gait_after_a_leg_rebuild(make_sim):
-    from systems.stepping import gait_violations
+    from arakne.systems.stepping import gait_violations
 
     sim = load_sim(make_sim, [example("wave_gait")])
     for _ in range(60):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import esper
 import pytest
 
-from game.pipeline import STAGES, Pipeline, PipelineError
-from game.world import default_pipeline
+from arakne.game.pipeline import STAGES, Pipeline, PipelineError
+from arakne.game.world import default_pipeline
 
 BUILT_IN = list(STAGES[:-1])  # headless: no render
 

@@ -19,11 +19,11 @@ from conftest import ENV, ROOT
 import pygame
 import pytest
 
-from game import input as inp
-from game.level import load_level
-from game.play import DT, Game, install_render_slot
-from game.render.camera import project
-from game.world import Simulation
+from arakne.game import input as inp
+from arakne.game.level import load_level
+from arakne.game.play import DT, Game, install_render_slot
+from arakne.game.render.camera import project
+from arakne.game.world import Simulation
 
 
 
@@ -136,7 +136,7 @@ def test_legs_stay_within_bounds(game):
     assert int(game.sim.crowd.leg_count[0]) == 2
     for _ in range(40):
         game.handle([key(pygame.K_PLUS, "+")])
-    from game.spawn import MAX_PAIRS
+    from arakne.game.spawn import MAX_PAIRS
 
     assert int(game.sim.crowd.leg_count[0]) == 2 * MAX_PAIRS
 
@@ -194,7 +194,7 @@ def test_fixed_steps_and_one_draw_per_displayed_frame(game):
 
 
 def test_frames_limit_and_trace(tmp_path):
-    from game.trace import TraceWriter
+    from arakne.game.trace import TraceWriter
 
     sim = Simulation(load_level("playground"))
     path = tmp_path / "t.jsonl"
@@ -213,7 +213,7 @@ def test_failing_mod_system_is_disabled_and_shown(tmp_path):
                    "        raise RuntimeError('kaboom')\n"
                    "def setup(pipeline):\n"
                    "    pipeline.add(Boom(), name='boom', after='gait')\n")
-    from game.mods import load, setups
+    from arakne.game.mods import load, setups
 
     sim = Simulation(load_level("playground"), setups=setups(load([str(mod)], entry_points=False)))
     try:
@@ -235,8 +235,8 @@ def _args(**kw):
 
 
 def test_play_window_runs_keys_and_quits_with_escape(monkeypatch):
-    from game import play as play_mod
-    from game.errors import UserError
+    from arakne.game import play as play_mod
+    from arakne.game.errors import UserError
 
     script = {3: [key(pygame.K_PLUS, "+")], 6: [key(pygame.K_PLUS, "+")],
               9: [key(pygame.K_MINUS, "-")], 12: [key(pygame.K_F12)], 14: [key(pygame.K_ESCAPE)]}
@@ -274,7 +274,7 @@ def test_play_window_runs_keys_and_quits_with_escape(monkeypatch):
 
 def test_play_cli_frames_and_trace(tmp_path):
     trace = tmp_path / "play.jsonl"
-    proc = subprocess.run([sys.executable, "-m", "game", "play", "--frames", "20", "--size", "320x180",
+    proc = subprocess.run([sys.executable, "-m", "arakne.game", "play", "--frames", "20", "--size", "320x180",
                            "--trace", str(trace)], capture_output=True, text=True, cwd=ROOT, env=ENV,
                           timeout=300)
     if proc.returncode == 2 and "cannot open an OpenGL window" in proc.stderr:
@@ -285,7 +285,7 @@ def test_play_cli_frames_and_trace(tmp_path):
 
 
 def test_play_bad_level_exits_2():
-    proc = subprocess.run([sys.executable, "-m", "game", "play", "no-such-level", "--frames", "1"],
+    proc = subprocess.run([sys.executable, "-m", "arakne.game", "play", "no-such-level", "--frames", "1"],
                           capture_output=True, text=True, cwd=ROOT, env=ENV, timeout=300)
     assert proc.returncode == 2 and proc.stderr.startswith("error: ")
     assert "Traceback" not in proc.stderr
@@ -294,7 +294,7 @@ def test_play_bad_level_exits_2():
 def test_play_without_any_display_is_a_user_error():
     env = dict(ENV, SDL_VIDEODRIVER="no-such-driver")
     env.pop("DISPLAY", None)
-    proc = subprocess.run([sys.executable, "-m", "game", "play", "--frames", "1"],
+    proc = subprocess.run([sys.executable, "-m", "arakne.game", "play", "--frames", "1"],
                           capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: cannot open an OpenGL window")

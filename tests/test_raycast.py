@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from components import Obstacles
-from systems.raycast import PARALLEL_MIN, cast_down, cast_rays
-from systems.terrain_gen import height_at, heightfield
+from arakne.components import Obstacles
+from arakne.systems.raycast import PARALLEL_MIN, cast_down, cast_rays
+from arakne.systems.terrain_gen import height_at, heightfield
 
 PLANE = np.zeros((2, 2))
 SIZE = 40.0

@@ -20,16 +20,16 @@ import numpy as np
 from conftest import ENV, ROOT
 import pytest
 
-from components import Obstacles, Terrain
-from game.level import load_level
-from game.render.camera import OrbitCamera, look_at, perspective, project, unproject_ray
-from game.render.picking import pick_ground
-from game.world import Simulation
+from arakne.components import Obstacles, Terrain
+from arakne.game.level import load_level
+from arakne.game.render.camera import OrbitCamera, look_at, perspective, project, unproject_ray
+from arakne.game.render.picking import pick_ground
+from arakne.game.world import Simulation
 
 
 
 def run_cli(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "game", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "arakne.game", *args], capture_output=True, text=True,
                           cwd=ROOT, env=ENV, timeout=timeout)
 
 
@@ -42,7 +42,7 @@ def skip_if_no_gl(proc):
 
 def test_headless_sim_never_imports_opengl_or_pygame():
     script = ("import json, sys\n"
-              "from game.cli import main\n"
+              "from arakne.game.cli import main\n"
               "rc = main(['sim', 'playground', '--frames', '5', '--json'])\n"
               "print(json.dumps({'rc': rc, 'gl': 'OpenGL' in sys.modules, 'pygame': 'pygame' in sys.modules}))\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT,
@@ -63,7 +63,8 @@ def test_systems_and_components_import_no_pygame_or_opengl():
                     names = [a.name for a in node.names]
                 elif isinstance(node, ast.ImportFrom) and node.module:
                     names = [node.module]
-                if any(n.split(".")[0] in ("pygame", "OpenGL", "game") for n in names):
+                if any(n.split(".")[0] in ("pygame", "OpenGL") or n.startswith("arakne.game")
+                       for n in names):
                     bad.append(f"{path.name}: {names}")
     assert not bad
 
@@ -119,7 +120,7 @@ def test_pick_matches_the_analytic_plane_hit_and_the_sky_misses():
 
 
 def test_pick_on_noise_terrain_lands_on_the_surface():
-    from systems.terrain_gen import height_at
+    from arakne.systems.terrain_gen import height_at
 
     sim = Simulation(load_level("procedural"))
     try:
@@ -139,7 +140,7 @@ def test_pick_on_noise_terrain_lands_on_the_surface():
 
 
 def test_scene_instances_cover_every_bone_and_foot():
-    from game.render import scene
+    from arakne.game.render import scene
 
     sim = Simulation(load_level("playground"))
     try:
@@ -161,8 +162,8 @@ W, H = 480, 270
 
 @pytest.fixture(scope="module")
 def view():
-    from game.errors import UserError
-    from game.offscreen import Offscreen
+    from arakne.game.errors import UserError
+    from arakne.game.offscreen import Offscreen
 
     try:
         v = Offscreen(W, H)
@@ -291,7 +292,7 @@ def test_render_gif_has_exactly_the_requested_frames(tmp_path):
 def test_gif_frames_are_never_merged(tmp_path):
     from PIL import Image
 
-    from game.offscreen import save_gif
+    from arakne.game.offscreen import save_gif
 
     still = np.zeros((8, 8, 3), np.uint8) + 90
     path = tmp_path / "still.gif"
@@ -325,7 +326,7 @@ BOOM_MOD = ("class Boom:\n"
 
 
 def _mod_sim(*paths, level="playground"):
-    from game.mods import load, setups
+    from arakne.game.mods import load, setups
 
     return Simulation(load_level(level), setups=setups(load([str(p) for p in paths], entry_points=False)))
 
@@ -336,7 +337,7 @@ def _marks(sim):
 
 
 def test_footprint_decals_one_row_per_mark_and_none_without_the_mod():
-    from game.render import scene
+    from arakne.game.render import scene
 
     sim = _mod_sim(FOOTPRINTS_MOD)
     try:
@@ -366,7 +367,7 @@ def test_footprint_decals_one_row_per_mark_and_none_without_the_mod():
 
 
 def test_footprints_of_a_processor_with_marks_only():
-    from game.render import scene
+    from arakne.game.render import scene
 
     class Marks:
         def process(self, dt):
@@ -423,7 +424,7 @@ def test_footprints_are_drawn_where_the_marks_are(view):
 
 
 def test_hud_names_the_disabled_system_and_its_mod(tmp_path):
-    from game.play import Game
+    from arakne.game.play import Game
 
     class NoDraw:
         samples = 0
@@ -450,7 +451,7 @@ def test_hud_names_the_disabled_system_and_its_mod(tmp_path):
 
 
 def test_hud_short_disabled_line_reads_like_describe():
-    from game.play import disabled_lines
+    from arakne.game.play import disabled_lines
 
     class P:
         def describe(self, name):
@@ -461,7 +462,7 @@ def test_hud_short_disabled_line_reads_like_describe():
 
 
 def test_hud_panel_drawn_shows_the_disabled_system(view, tmp_path):
-    from game.play import Game
+    from arakne.game.play import Game
 
     mod = tmp_path / "boom.py"
     mod.write_text(BOOM_MOD)

@@ -5,9 +5,9 @@ import numpy as np
 import opensimplex
 import pytest
 
-from components import NoiseSettings, Obstacles, Terrain
-from systems.terrain import TerrainProcessor
-from systems.terrain_gen import (
+from arakne.components import NoiseSettings, Obstacles, Terrain
+from arakne.systems.terrain import TerrainProcessor
+from arakne.systems.terrain_gen import (
     combine_meshes,
     grid_coords,
     height_at,

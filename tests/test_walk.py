@@ -35,7 +35,7 @@ def test_walks_12m_with_a_turn_and_keeps_every_rule(make_sim, pairs):
 def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
     import esper
 
-    from components import Leg
+    from arakne.components import Leg
 
     sim = make_sim(flat_level(4, target=(0, 15)))
     recs = run_records(sim, 60)
@@ -59,7 +59,7 @@ def test_pairs_are_clamped(make_sim):
 def test_components_are_views_of_the_batched_state(make_sim):
     import esper
 
-    from components import Body, Leg, LegTarget, Pole
+    from arakne.components import Body, Leg, LegTarget, Pole
 
     sim = make_sim(flat_level(2))
     run_records(sim, 30)

@@ -276,7 +276,7 @@ def terrain_skirt(heights: np.ndarray, size: float, depth: float = 1.5):
 
     Returns ``(vertices, normals, colours, indices)`` with outward normals.
     """
-    from systems.terrain_gen import grid_coords
+    from arakne.systems.terrain_gen import grid_coords
 
     H = np.asarray(heights, np.float64)
     R = H.shape[0]

@@ -7,7 +7,7 @@ import ctypes
 import numpy as np
 from OpenGL import GL
 
-from game.render.geometry import INSTANCE_FLOATS
+from arakne.game.render.geometry import INSTANCE_FLOATS
 
 F32 = 4
 

@@ -6,8 +6,8 @@ import numpy as np
 import pygame
 from OpenGL import GL
 
-from game.render import shaders
-from game.render.gl import Program, Texture2D
+from arakne.game.render import shaders
+from arakne.game.render.gl import Program, Texture2D
 
 WHITE = (235, 238, 242)
 DIM = (170, 178, 190)

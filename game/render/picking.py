@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from game.render.camera import unproject_ray
+from arakne.game.render.camera import unproject_ray
 
 __all__ = ["pick_ray", "pick_ground"]
 
@@ -20,7 +20,7 @@ def pick_ray(view_proj: np.ndarray, px: float, py: float, width: int, height: in
 def pick_ground(view_proj: np.ndarray, px: float, py: float, width: int, height: int,
                 terrain, obstacles, max_dist: float = 1000.0):
     """The ground point (3,) under pixel (px, py), or None when the ray meets only sky."""
-    from systems.raycast import cast_rays
+    from arakne.systems.raycast import cast_rays
 
     origin, direction = pick_ray(view_proj, px, py, width, height)
     if not (np.isfinite(origin).all() and np.isfinite(direction).all()):

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 from OpenGL import GL
 
-from game.render import geometry as geo
-from game.render import scene, shaders
-from game.render.camera import look_at, orthographic
-from game.render.gl import InstancedMesh, Mesh, Program, ShadowMap
+from arakne.game.render import geometry as geo
+from arakne.game.render import scene, shaders
+from arakne.game.render.camera import look_at, orthographic
+from arakne.game.render.gl import InstancedMesh, Mesh, Program, ShadowMap
 
 SUN_DIR = np.array([0.45, 0.70, 0.55]) / np.linalg.norm([0.45, 0.70, 0.55])
 SUN_COL = np.array([1.00, 0.95, 0.86]) * 1.05
@@ -57,7 +57,7 @@ class Renderer:
         self.shadow = ShadowMap(shadow_size) if shadow_size else None
         self.hud = None
         if hud:
-            from game.render.hud import Hud
+            from arakne.game.render.hud import Hud
 
             self.hud = Hud(hud_size)
         self.terrain_mesh: Mesh | None = None
@@ -77,7 +77,7 @@ class Renderer:
     # -- ground ------------------------------------------------------------------
     def sync_ground(self, terrain, obstacles) -> None:
         """(Re)build the terrain and obstacle meshes when they changed."""
-        from systems.terrain_gen import combine_meshes, mesh, obstacle_meshes
+        from arakne.systems.terrain_gen import combine_meshes, mesh, obstacle_meshes
 
         key = (id(terrain), terrain.version, id(terrain.heights), terrain.heights.shape)
         if key != self._terrain_key:

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from game.render import geometry as g
+from arakne.game.render import geometry as g
 
 MESHES = ("sphere", "ball", "limb", "tube", "box")
 
@@ -53,8 +53,8 @@ BOX_EDGE = (0.95, 0.95, 0.95, g.UNLIT)
 
 def ground_y(terrain, obstacles, x, z, above: float = 1.2) -> np.ndarray:
     """Visible ground height at (x, z) points: terrain or an obstacle top close over it."""
-    from systems.raycast import cast_down
-    from systems.terrain_gen import height_at
+    from arakne.systems.raycast import cast_down
+    from arakne.systems.terrain_gen import height_at
 
     x = np.atleast_1d(np.asarray(x, np.float64))
     z = np.atleast_1d(np.asarray(z, np.float64))
@@ -164,8 +164,8 @@ def waypoints(sim, s: int, out: dict) -> None:
 
 def gizmos(sim, s: int, out: dict) -> None:
     """Arrive circles, leg targets, poles, grounding rays, the body's collision box."""
-    from systems.common import ray_origins_y
-    from systems.frames import body_to_world
+    from arakne.systems.common import ray_origins_y
+    from arakne.systems.frames import body_to_world
 
     c = sim.crowd
     if bool(c.has_target[s]):
@@ -239,7 +239,7 @@ def footprints(sim) -> np.ndarray | None:
     pos, heading, alpha = pos[keep], heading[keep], alpha[keep]
     if not len(pos):
         return np.zeros((0, g.INSTANCE_FLOATS), np.float32)
-    from systems.raycast import cast_down
+    from arakne.systems.raycast import cast_down
 
     # the surface's normal under each mark (terrain triangle, ramp slope, box top)
     _, hit, normals = cast_down(pos + [0.0, 0.05, 0.0], sim.terrain.heights, sim.terrain.size, sim.obstacles)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 import sys
 
-from game.errors import UserError
+from arakne.game.errors import UserError
 
 MIN_GL = (3, 3)
 
