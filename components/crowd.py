@@ -21,6 +21,11 @@ class Crowd:
     Spider arrays (first axis S)
     ----------------------------
     pos (S,3), yaw (S,), last_pos (S,3), last_yaw (S,): pose and last valid pose.
+    up (S,3), forward (S,3): the body frame, unit and orthogonal (left = up x
+        forward); yaw is the heading of forward about +y.  last_up (S,3): the
+        up of the last valid pose.
+    tilt (S,): 0..1, how far up follows the plane of the planted feet.
+    navigate, avoid, climb (S,) bool: the mover's switches (level keys).
     size (S,3) [width, thickness, length]; default_height (S,).
     blocked (S,) bool; blocked_frames (S,) int; steps (S,) int.
     target (S,2), has_target (S,) bool, waypoint (S,) int, speed (S,).
@@ -49,6 +54,13 @@ class Crowd:
     yaw: np.ndarray = field(default_factory=lambda: np.zeros(0))
     last_pos: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     last_yaw: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    up: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    forward: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    last_up: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    tilt: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    navigate: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    avoid: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    climb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     size: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     default_height: np.ndarray = field(default_factory=lambda: np.zeros(0))
     blocked: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))

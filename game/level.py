@@ -224,6 +224,9 @@ class BodySpec(_Spec):
     length: Positive = Field(1.4, description="Body length, z (m).")
     thickness: Positive = Field(0.3, description="Body thickness, y (m).")
     default_height: Positive = Field(0.6, description="Rest height of the body centre above the ground (m).")
+    tilt: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = Field(
+        1.0, description="How far the body's up follows the plane of its planted feet: 0 level, 1 fully (0..1)."
+    )
 
 
 class LegsSpec(_Spec):
@@ -269,6 +272,11 @@ class MoverSpec(_Spec):
     turn_speed: Annotated[float, Field(ge=0, le=1.0e6)] = Field(
         180.0, description="Turn rate (degrees/s); 0 = turn at once."
     )
+    navigate: bool = Field(
+        True, description="Plan a path round what the spider cannot step over or duck under; false walks straight."
+    )
+    avoid: bool = Field(True, description="Keep the body clear of the other spiders.")
+    climb: bool = Field(False, description="Walk up walls, over edges and under overhangs instead of stopping.")
 
 
 class SpiderSpec(_Spec):

@@ -29,6 +29,7 @@ class SpiderState:
     waypoint: int = 0
     steps: int = 0
     blocked_frames: int = 0
+    up: tuple = (0.0, 1.0, 0.0)
 
 
 def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
@@ -50,6 +51,14 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     c.yaw = np.array([st.yaw for st in states], dtype=np.float64)
     c.last_pos = c.pos.copy()
     c.last_yaw = c.yaw.copy()
+    c.up = np.array([st.up for st in states], dtype=np.float64).reshape(s_count, 3)
+    c.forward = np.zeros((s_count, 3))
+    c.forward[:, 0], c.forward[:, 2] = np.sin(c.yaw), np.cos(c.yaw)
+    c.last_up = c.up.copy()
+    c.tilt = np.array([sp.body.tilt for sp in specs], dtype=np.float64)
+    c.navigate = np.array([sp.mover.navigate for sp in specs], dtype=bool)
+    c.avoid = np.array([sp.mover.avoid for sp in specs], dtype=bool)
+    c.climb = np.array([sp.mover.climb for sp in specs], dtype=bool)
     c.size = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in specs],
                       dtype=np.float64).reshape(s_count, 3)
     c.default_height = np.array([sp.body.default_height for sp in specs], dtype=np.float64)
@@ -135,12 +144,14 @@ def bind_entities(crowd: Crowd, old: Crowd | None = None) -> None:
             ent = esper.create_entity()
             crowd.spider_entity[s] = ent
         esper.add_component(ent, Body(
-            position=crowd.pos[s], yaw=crowd.yaw[s, ...], size=crowd.size[s],
+            position=crowd.pos[s], yaw=crowd.yaw[s, ...], up=crowd.up[s], forward=crowd.forward[s],
+            tilt=crowd.tilt[s, ...], size=crowd.size[s],
             default_height=crowd.default_height[s, ...], blocked=crowd.blocked[s, ...], row=s))
         esper.add_component(ent, Mover(
             target=crowd.target[s], has_target=crowd.has_target[s, ...], speed=crowd.speed[s, ...],
             move_speed=crowd.move_speed[s, ...], slow_distance=crowd.slow_distance[s, ...],
-            stop_distance=crowd.stop_distance[s, ...], turn_speed=crowd.turn_speed[s, ...], row=s))
+            stop_distance=crowd.stop_distance[s, ...], turn_speed=crowd.turn_speed[s, ...],
+            navigate=crowd.navigate[s, ...], avoid=crowd.avoid[s, ...], climb=crowd.climb[s, ...], row=s))
     for r in range(crowd.n_legs):
         nb = int(crowd.nbones[r])
         ent = esper.create_entity(

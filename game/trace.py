@@ -29,6 +29,8 @@ def frame_record(sim) -> dict:
         spiders.append({
             "body": _r(c.pos[s]),
             "yaw": round(float(c.yaw[s]), DIGITS),
+            "up": _r(c.up[s]),
+            "forward": _r(c.forward[s]),
             "blocked": bool(c.blocked[s]),
             "target": _r(c.target[s]),
             "handles": _r(c.handle[r]),

@@ -221,7 +221,7 @@ class Simulation:
         states = [SpiderState(pos=old.pos[i].copy(), yaw=float(old.yaw[i]),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
                               waypoint=int(old.waypoint[i]), steps=int(old.steps[i]),
-                              blocked_frames=int(old.blocked_frames[i]))
+                              blocked_frames=int(old.blocked_frames[i]), up=tuple(old.up[i]))
                   for i in range(old.n_spiders)]
         new = build_crowd(self.specs, states)
         keep = np.ones(new.n_legs, bool)

@@ -89,9 +89,12 @@ def place_bodies(crowd, terrain, obstacles) -> None:
     blocked = ~free
     crowd.pos[blocked] = crowd.last_pos[blocked]
     crowd.yaw[blocked] = crowd.last_yaw[blocked]
+    crowd.up[blocked] = crowd.last_up[blocked]
+    crowd.forward[blocked, 0], crowd.forward[blocked, 2] = np.sin(crowd.yaw[blocked]), np.cos(crowd.yaw[blocked])
     crowd.speed[blocked] = 0.0
     crowd.last_pos[free] = crowd.pos[free]
     crowd.last_yaw[free] = crowd.yaw[free]
+    crowd.last_up[free] = crowd.up[free]
     crowd.blocked[:] = blocked
     crowd.blocked_frames += blocked
 

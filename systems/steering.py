@@ -33,6 +33,7 @@ class SteeringProcessor(esper.Processor):
         crowd.pos[:, 0] = new_xz[:, 0]
         crowd.pos[:, 2] = new_xz[:, 1]
         crowd.yaw[:] = new_yaw
+        crowd.forward[:, 0], crowd.forward[:, 1], crowd.forward[:, 2] = np.sin(new_yaw), 0.0, np.cos(new_yaw)
         crowd.speed[:] = speed
         for s in np.flatnonzero(arrived):  # rare: only on arrival
             self._next_waypoint(crowd, int(s))
