@@ -145,11 +145,14 @@ def _check_target(level, target) -> None:
                         got=f"{target[0]:g},{target[1]:g}")
 
 
-def _open_out(path: str, flag: str):
+def _open_out(path: str, flag: str, *, binary: bool = False):
+    """Open an output file; ``binary`` opens it unbuffered (one write, one system call)."""
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise UserError(path, None, f"{flag}: folder does not exist")
     try:
+        if binary:
+            return open(path, "wb", buffering=0)
         return open(path, "w", encoding="utf-8")
     except OSError as exc:
         raise UserError(path, None, f"{flag}: cannot write: {exc.strerror}")
@@ -157,7 +160,7 @@ def _open_out(path: str, flag: str):
 
 def cmd_sim(args) -> int:
     from arakne.game.level import load_level
-    from arakne.game.trace import TraceWriter, summary
+    from arakne.game.trace import TraceWriter, dumps, summary
     from arakne.game.world import Simulation, SystemFailure
 
     level = load_level(args.level)
@@ -165,16 +168,18 @@ def cmd_sim(args) -> int:
     setups = _load_mods(args)
     sim = Simulation(level, pairs=args.pairs, target=args.target, setups=setups)
     try:  # opened after the mods' setups, so a failing mod does not truncate an old trace
-        trace = TraceWriter(_open_out(args.trace, "--trace")) if args.trace else None
+        trace = TraceWriter(_open_out(args.trace, "--trace", binary=True)) if args.trace else None
     except UserError:
         sim.close()
         raise
     start = sim.crowd.pos.copy()
     show = sys.stderr.isatty() and not args.json and args.frames >= 2000
     status = 0
-    t0 = time.perf_counter()
+    sim_s = trace_s = 0.0  # the simulation's own cost and what the trace adds, apart
+    clock = time.perf_counter
     try:
         for i in range(args.frames):
+            t0 = clock()
             try:
                 sim.step(args.dt)
             except SystemFailure as exc:  # trace holds every frame before this one
@@ -184,21 +189,24 @@ def cmd_sim(args) -> int:
                       file=sys.stderr)
                 status = 1
                 break
+            t1 = clock()
+            sim_s += t1 - t0
             if trace:
                 trace.write(sim)
+                trace_s += clock() - t1
             if show and i % 500 == 0:
                 print(f"\r{i}/{args.frames} frames", end="", file=sys.stderr)
     finally:
         if trace:
             trace.stream.close()
-    elapsed = time.perf_counter() - t0
     if show:
         print("\r", end="", file=sys.stderr)
-    ms = 1000.0 * elapsed / max(sim.frame, 1)
-    info = summary(sim, sim.frame, args.dt, ms, start)
+    n = max(sim.frame, 1)
+    info = summary(sim, sim.frame, args.dt, 1000.0 * sim_s / n, start,
+                   1000.0 * trace_s / n if trace else None)
     sim.close()
     if args.json:
-        print(json.dumps(info))
+        print(dumps(info))
     else:
         print(f"{info['level']}: {info['frames']} frames at dt {info['dt']:g} s, "
               f"{info['ms_per_frame']:.3f} ms/frame")

@@ -285,7 +285,7 @@ def play(args) -> int:
 
     level = load_level(args.level)
     setups = _load_mods(args)
-    trace_stream = _open_out(args.trace, "--trace") if getattr(args, "trace", None) else None
+    trace_stream = _open_out(args.trace, "--trace", binary=True) if getattr(args, "trace", None) else None
     trace = TraceWriter(trace_stream) if trace_stream else None
     sim = None
     try:
