@@ -20,19 +20,29 @@ import subprocess
 import sys
 import time
 
-LEVELS = ("playground", "procedural")
+LEVELS = ("playground", "procedural", "colony", "crowd:100", "swarm")
 SIZE = (1280, 720)
+
+
+def load(level: str):
+    """A shipped level by name, or ``crowd:N``: N spiders on hills (``frame_bench.crowd_level``)."""
+    from arakne.game.level import load_level, parse_level
+
+    if level.startswith("crowd:"):
+        from arakne.benchmarks.frame_bench import crowd_level
+
+        return parse_level(crowd_level(int(level.split(":", 1)[1]), "noise"))
+    return load_level(level)
 
 
 def measure(level: str, frames: int = 300, warmup: int = 30, size=SIZE) -> dict:
     """Run the play loop for ``frames`` frames in this process (needs a fresh process)."""
     os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-    from arakne.game.level import load_level
     from arakne.game.play import Game, install_render_slot, make_renderer
     from arakne.game.render.window import open_window
     from arakne.game.world import Simulation
 
-    sim = Simulation(load_level(level))
+    sim = Simulation(load(level))
     install_render_slot(sim)
     width, height = size
     open_window((width, height), "Arakne (benchmark)", hidden=True, samples=0)
@@ -57,6 +67,8 @@ def measure(level: str, frames: int = 300, warmup: int = 30, size=SIZE) -> dict:
         "frames": frames,
         "fps": round(frames / total, 1),
         "ms_per_frame": round(1000.0 * total / frames, 2),
+        "spiders": sim.crowd.n_spiders,
+        "drawn": getattr(game.renderer, "spiders_drawn", sim.crowd.n_spiders),
         "renderer": game.renderer.gl_renderer,
         "quality": game.renderer.quality,
     }
@@ -66,14 +78,15 @@ def measure(level: str, frames: int = 300, warmup: int = 30, size=SIZE) -> dict:
 
 
 def run(levels=LEVELS, frames: int = 300) -> list[dict]:
-    """One row per level (each measured in a child process)."""
+    """One row per level (each measured in a child process); big crowds run fewer frames."""
     rows = []
     for level in levels:
+        n = frames if level not in ("swarm",) else max(20, frames // 5)
         env = dict(os.environ)
         env.setdefault("SDL_VIDEODRIVER", "offscreen")
         env.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", level,
-                               "--frames", str(frames)], capture_output=True, text=True, env=env,
+                               "--frames", str(n)], capture_output=True, text=True, env=env,
                               timeout=600)
         line = next((l for l in reversed(proc.stdout.splitlines()) if l.startswith("{")), None)
         if proc.returncode != 0 or line is None:
@@ -88,12 +101,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--child", metavar="LEVEL", help=argparse.SUPPRESS)
     ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--levels", nargs="+", default=list(LEVELS))
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.child:
         print(json.dumps(measure(args.child, args.frames)), flush=True)
         return 0
-    rows = run(frames=args.frames)
+    rows = run(args.levels, frames=args.frames)
     if args.json:
         print(json.dumps(rows, indent=2))
         return 0
@@ -103,6 +117,7 @@ def main(argv=None) -> int:
             print(f"{r['level']:12s} {r['size']:>9s}  error: {r['error']}")
         else:
             print(f"{r['level']:12s} {r['size']:>9s} {r['fps']:7.1f} {r['ms_per_frame']:9.2f}  "
+                  f"{r['drawn']}/{r['spiders']} spiders drawn  "
                   f"{r['renderer']} ({r['quality']})")
     return 0
 

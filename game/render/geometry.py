@@ -136,6 +136,50 @@ def spheres(centres, radii, colour, yaw=None) -> np.ndarray:
     return _pack(m, colour)
 
 
+def oriented(centres, radii, left, up, forward, colour) -> np.ndarray:
+    """Instances of a unit mesh in a body frame: ``radii`` (n,3) semi-axes along
+    (left, up, forward), each (n,3) unit and orthogonal; ``colour`` (4,) or (n,4)."""
+    c = np.asarray(centres, np.float64).reshape(-1, 3)
+    n = len(c)
+    if n == 0:
+        return np.zeros((0, INSTANCE_FLOATS), np.float32)
+    r = np.broadcast_to(np.asarray(radii, np.float64), (n, 3))
+    m = np.zeros((n, 4, 4))
+    m[:, :3, 0] = left * r[:, 0:1]
+    m[:, :3, 1] = up * r[:, 1:2]
+    m[:, :3, 2] = forward * r[:, 2:3]
+    m[:, :3, 3] = c
+    m[:, 3, 3] = 1.0
+    return _pack(m, colour)
+
+
+def body_frames(up, forward, yaw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orthonormal ``(left, up, forward)`` (s,3) each, left = up x forward.
+
+    ``forward`` is made orthogonal to ``up``; where the frame is degenerate
+    (zero or parallel vectors) the level frame of ``yaw`` is used.
+    """
+    up = np.asarray(up, np.float64).reshape(-1, 3)
+    fwd = np.asarray(forward, np.float64).reshape(-1, 3)
+    yaw = np.asarray(yaw, np.float64).reshape(-1)
+    level_f = np.stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)], axis=1)
+    un = np.linalg.norm(up, axis=1, keepdims=True)
+    u = np.where(un > 1e-9, up / np.maximum(un, 1e-12), [[0.0, 1.0, 0.0]])
+    f = fwd - u * np.sum(fwd * u, axis=1, keepdims=True)
+    fn = np.linalg.norm(f, axis=1, keepdims=True)
+    bad = ~(fn > 1e-9)
+    if bad.any():
+        lf = level_f - u * np.sum(level_f * u, axis=1, keepdims=True)
+        f = np.where(bad, lf, f)
+        fn = np.linalg.norm(f, axis=1, keepdims=True)
+        u = np.where(fn > 1e-9, u, [[0.0, 1.0, 0.0]])
+        f = np.where(fn > 1e-9, f, level_f)
+        fn = np.linalg.norm(f, axis=1, keepdims=True)
+    f = f / np.maximum(fn, 1e-12)
+    left = np.cross(u, f)
+    return left, u, f
+
+
 boxes = spheres  # same transform (the unit box spans [-1, 1]^3: radii are half sizes)
 
 

@@ -195,6 +195,92 @@ class InstancedMesh:
         GL.glDeleteBuffers(3, [self.vbo, self.ebo, self.ibo])
 
 
+class InstanceBatch:
+    """Unit meshes whose instances all live in one buffer, filled by one upload a frame.
+
+    :meth:`upload` takes ``{key: [row blocks]}`` (a key is any hashable, the
+    mesh name its last item), writes every row of the frame into the shared
+    instance buffer at once and remembers each key's range; :meth:`draw`
+    then issues one instanced draw for a key, pointing the mesh's instance
+    attributes at its range (GL 3.3: no base-instance needed).
+    """
+
+    def __init__(self, meshes: dict):
+        self.ibo = GL.glGenBuffers(1)
+        self.capacity = 0
+        self.ranges: dict = {}
+        self.rows = 0
+        self.uploads = 0  # buffer uploads so far (one a frame)
+        self.draws = 0    # draw calls in the last frame
+        self.meshes = {}
+        for name, (vertices, normals, indices) in meshes.items():
+            vao = GL.glGenVertexArrays(1)
+            vbo, ebo = GL.glGenBuffers(2)
+            data = np.ascontiguousarray(np.concatenate([np.asarray(vertices, np.float32),
+                                                        np.asarray(normals, np.float32)], axis=1))
+            idx = np.ascontiguousarray(np.asarray(indices, np.uint32).ravel())
+            GL.glBindVertexArray(vao)
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, vbo)
+            GL.glBufferData(GL.GL_ARRAY_BUFFER, data.nbytes, data, GL.GL_STATIC_DRAW)
+            _attrib(0, 3, 6 * F32, 0)
+            _attrib(1, 3, 6 * F32, 3 * F32)
+            GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, ebo)
+            GL.glBufferData(GL.GL_ELEMENT_ARRAY_BUFFER, idx.nbytes, idx, GL.GL_STATIC_DRAW)
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, self.ibo)
+            for k in range(5):
+                _attrib(3 + k, 4, INSTANCE_FLOATS * F32, 4 * k * F32, divisor=1)
+            GL.glBindVertexArray(0)
+            self.meshes[name] = (vao, vbo, ebo, int(idx.size))
+
+    def upload(self, groups: dict) -> None:
+        """All instance rows of the frame: ``{key: [(n, 20) float32 blocks]}``, one upload."""
+        sizes = {k: sum(len(b) for b in blocks) for k, blocks in groups.items()}
+        total = sum(sizes.values())
+        self.ranges = {}
+        self.rows = total
+        self.draws = 0
+        if not total:
+            return
+        data = np.empty((total, INSTANCE_FLOATS), np.float32)
+        at = 0
+        for k, blocks in groups.items():
+            self.ranges[k] = (at, sizes[k])
+            for b in blocks:
+                data[at:at + len(b)] = b
+                at += len(b)
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, self.ibo)
+        if data.nbytes > self.capacity:
+            self.capacity = max(data.nbytes, 2 * self.capacity, 1024 * INSTANCE_FLOATS * F32)
+        GL.glBufferData(GL.GL_ARRAY_BUFFER, self.capacity, None, GL.GL_STREAM_DRAW)  # orphan
+        GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, data.nbytes, data)
+        self.uploads += 1
+
+    def count(self, key) -> int:
+        return self.ranges.get(key, (0, 0))[1]
+
+    def draw(self, key, limit: int | None = None) -> None:
+        """One instanced draw of ``key``'s rows (the first ``limit`` of them)."""
+        first, n = self.ranges.get(key, (0, 0))
+        n = n if limit is None else min(n, limit)
+        if not n:
+            return
+        vao, _, _, count = self.meshes[key[-1]]
+        GL.glBindVertexArray(vao)
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, self.ibo)
+        stride = INSTANCE_FLOATS * F32
+        for k in range(5):
+            GL.glVertexAttribPointer(3 + k, 4, GL.GL_FLOAT, GL.GL_FALSE, stride,
+                                     ctypes.c_void_p(first * stride + 4 * k * F32))
+        GL.glDrawElementsInstanced(GL.GL_TRIANGLES, count, GL.GL_UNSIGNED_INT, None, n)
+        self.draws += 1
+
+    def delete(self) -> None:
+        for vao, vbo, ebo, _ in self.meshes.values():
+            GL.glDeleteVertexArrays(1, [vao])
+            GL.glDeleteBuffers(2, [vbo, ebo])
+        GL.glDeleteBuffers(1, [self.ibo])
+
+
 class Texture2D:
     """An RGBA8 texture (HUD text)."""
 

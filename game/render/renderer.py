@@ -15,7 +15,7 @@ from OpenGL import GL
 from arakne.game.render import geometry as geo
 from arakne.game.render import scene, shaders
 from arakne.game.render.camera import look_at, orthographic
-from arakne.game.render.gl import InstancedMesh, Mesh, Program, ShadowMap
+from arakne.game.render.gl import InstanceBatch, InstancedMesh, Mesh, Program, ShadowMap
 
 SUN_DIR = np.array([0.45, 0.70, 0.55]) / np.linalg.norm([0.45, 0.70, 0.55])
 SUN_COL = np.array([1.00, 0.95, 0.86]) * 1.05
@@ -45,15 +45,22 @@ class Renderer:
         self.ground = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
         self.static = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
         self.static_depth = Program(shaders.STATIC_VS, shaders.DEPTH_FS)
-        self.inst = Program(shaders.INSTANCED_VS, v(shaders.INSTANCED_FS, SHADOW_TAPS=taps))
+        if quality == "high":  # per-pixel lighting: a GPU can afford it
+            self.inst = Program(shaders.INSTANCED_VS, v(shaders.INSTANCED_FS, SHADOW_TAPS=taps))
+        else:  # lit per vertex, one shadow tap per pixel: what a CPU rasteriser can fill
+            self.inst = Program(shaders.INSTANCED_VERTEX_LIT_VS,
+                                v(shaders.INSTANCED_VERTEX_LIT_FS, SHADOW_TAPS=min(taps, 1)))
         self.inst_depth = Program(shaders.INSTANCED_VS, shaders.DEPTH_FS)
         self.sky = Program(shaders.SKY_VS, shaders.SKY_FS)
         self.sky_vao = GL.glGenVertexArrays(1)
         unit = {"sphere": geo.unit_sphere(12, 18), "ball": geo.unit_sphere(5, 8),
-                "limb": geo.unit_cylinder(10, 0.72), "tube": geo.unit_cylinder(6, 1.0),
+                "dot": geo.unit_sphere(3, 6), "limb": geo.unit_cylinder(10, 0.72),
+                "limb_lo": geo.unit_cylinder(4, 0.72), "tube": geo.unit_cylinder(6, 1.0),
                 "box": geo.unit_box()}
-        self.solid = {k: InstancedMesh(*unit[k]) for k in scene.MESHES}
-        self.overlay = {k: InstancedMesh(*unit[k]) for k in scene.MESHES}
+        #: every instance of a frame (spiders, markers, gizmos) in one buffer, one upload
+        self.batch = InstanceBatch({k: unit[k] for k in scene.MESHES})
+        #: spiders drawn in the last frame (the others were outside the view)
+        self.spiders_drawn = 0
         self.shadow = ShadowMap(shadow_size) if shadow_size else None
         self.hud = None
         if hud:
@@ -191,16 +198,18 @@ class Renderer:
         width, height = max(int(width), 1), max(int(height), 1)
         t = sim.t if t is None else t
         self.sync_ground(sim.terrain, sim.obstacles)
-        solid, overlay = scene.build(sim, t, gizmos)
-        for k in scene.MESHES:
-            self.solid[k].set_instances(solid[k])
-            self.overlay[k].set_instances(overlay[k])
-        self.sync_footprints(sim)
-
         vp = camera.view_proj(width, height)
         eye = camera.eye()
         extent = float(np.clip(camera.distance * 1.25, 8.0, 40.0))
         light_vp = self.light_matrix(camera.focus, extent)
+        view = scene.View(vp, eye, float(camera.fovy), height, light_vp if self.shadow is not None else None)
+        solid, lit, overlay, self.spiders_drawn = scene.build_parts(sim, t, gizmos, view)
+        # per mesh the shadow casters first, then the rest: the main pass draws the
+        # whole range in one call, the shadow pass only the casters
+        self._casters = {k: sum(len(b) for b in solid[k]) for k in scene.MESHES}
+        self.batch.upload({**{("solid", k): solid[k] + lit[k] for k in scene.MESHES},
+                           **{("overlay", k): overlay[k] for k in scene.MESHES}})
+        self.sync_footprints(sim)
 
         GL.glEnable(GL.GL_DEPTH_TEST)
         GL.glDepthFunc(GL.GL_LESS)
@@ -221,7 +230,7 @@ class Renderer:
             self.inst_depth.use()
             self.inst_depth.set("u_vp", light_vp)
             for k in scene.MESHES:
-                self.solid[k].draw()
+                self.batch.draw(("solid", k), limit=self._casters[k])
             GL.glDisable(GL.GL_POLYGON_OFFSET_FILL)
 
         # main pass
@@ -241,7 +250,7 @@ class Renderer:
         # ground's shading wherever something stands on it
         self._lighting(self.inst, vp, light_vp, eye, use_shadow)
         for k in scene.MESHES:
-            self.solid[k].draw()
+            self.batch.draw(("solid", k))
         self._lighting(self.static, vp, light_vp, eye, use_shadow)
         self.obstacle_mesh.draw()
         self._lighting(self.ground, vp, light_vp, eye, use_shadow)
@@ -253,7 +262,7 @@ class Renderer:
         self._draw_footprints(vp, eye)
         self.inst.use()
         for k in scene.MESHES:
-            self.overlay[k].draw()
+            self.batch.draw(("overlay", k))
         # sky where nothing was drawn
         GL.glDepthFunc(GL.GL_LEQUAL)
         GL.glDepthMask(GL.GL_FALSE)

@@ -4,18 +4,20 @@
 buckets, ``solid`` (casts shadows: spiders, target flags) and ``overlay``
 (gizmos), each a dict ``mesh name -> (n, 20) float32`` rows (see
 :mod:`game.render.geometry`).  Mesh names: ``sphere`` (smooth), ``ball``
-(low-poly sphere for small dots), ``limb`` (tapered tube), ``tube``, ``box``.
+(low-poly sphere for small dots), ``dot`` (lower still: distant bodies),
+``limb`` (tapered tube), ``limb_lo`` (its distant version), ``tube``, ``box``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from arakne.game.render import geometry as g
 
-MESHES = ("sphere", "ball", "limb", "tube", "box")
+MESHES = ("sphere", "ball", "dot", "limb", "limb_lo", "tube", "box")
 
 #: the pipeline system whose marks are drawn as footprints (``mods/footprints.py``)
 FOOTPRINTS = "footprints"
@@ -72,89 +74,266 @@ def ground_circle(terrain, obstacles, centre_xz, radius: float, n: int = 48, lif
     return np.stack([x, y, z], axis=1)
 
 
-def _body_point(pos, yaw, local):
-    c, s = math.cos(yaw), math.sin(yaw)
-    x, y, z = local
-    return np.array([pos[0] + x * c + z * s, pos[1] + y, pos[2] - x * s + z * c])
+#: levels of detail by the on-screen radius (pixels) of a spider's bounding sphere:
+#: full model at or over LOD_PIXELS; low-poly body and thin bones down to MID_PIXELS;
+#: a dot body and thin bones down to DOT_PIXELS; under it the dot alone
+LOD_PIXELS = 70.0
+MID_PIXELS = 18.0
+DOT_PIXELS = 2.5
+#: frustum culling keeps spiders this close outside the view (m): their shadows fall inside it
+SHADOW_MARGIN = 2.5
+
+
+@dataclass(frozen=True, slots=True)
+class View:
+    """What the camera sees: for culling and level of detail."""
+
+    view_proj: np.ndarray   # (4, 4)
+    eye: np.ndarray         # (3,)
+    fovy: float             # radians
+    height: int             # pixels
+    light_view_proj: np.ndarray | None = None  # (4, 4) the sun's box: only spiders in it cast shadows
+
+
+def bounding_radius(crowd) -> np.ndarray:
+    """(S,) radius around each body that holds its body and its outstretched legs."""
+    S = crowd.n_spiders
+    body = 0.5 * np.max(crowd.size, axis=1) if S else np.zeros(0)
+    if crowd.n_legs == 0:
+        return body
+    leg = np.linalg.norm(crowd.root_local, axis=1) + crowd.reach
+    out = np.zeros(S)
+    has = crowd.leg_count > 0
+    if has.any():
+        out[has] = np.maximum.reduceat(leg, crowd.leg_start[has])
+    return np.maximum(body, out)
+
+
+def inside(planes: np.ndarray, points: np.ndarray, margin) -> np.ndarray:
+    """(n,) bool: points (n,3) at most ``margin`` (scalar or (n,)) outside the planes."""
+    d = points @ planes[:, :3].T + planes[:, 3]
+    return np.all(d >= -np.broadcast_to(margin, (len(points),))[:, None], axis=1)
+
+
+def visibility(crowd, view: View | None):
+    """``(keep (S,) bool, pixels (S,), casts (S,) bool, dist (S,) or None)`` of each spider.
+
+    ``keep``: in the view frustum (frustum culling, with a margin for shadows);
+    ``pixels``: on-screen radius (level of detail); ``casts``: inside the sun's
+    shadow box; ``dist``: from the eye.  Without a view everything is kept at
+    full detail, casting.
+    """
+    S = crowd.n_spiders
+    if view is None:
+        return np.ones(S, bool), np.full(S, np.inf), np.ones(S, bool), None
+    r = bounding_radius(crowd)
+    finite = np.isfinite(crowd.pos).all(axis=1)
+    pos = np.where(finite[:, None], crowd.pos, 0.0)
+    keep = inside(g.frustum_planes(view.view_proj), pos, r + SHADOW_MARGIN) & finite
+    dist = np.maximum(np.linalg.norm(pos - view.eye, axis=1), 1e-6)
+    pixels = r * view.height / (2.0 * dist * math.tan(0.5 * view.fovy))
+    if view.light_view_proj is None:
+        casts = keep
+    else:
+        casts = keep & inside(g.frustum_planes(view.light_view_proj), pos, r)
+    return keep, pixels, casts, dist
+
+
+def _local(pos, left, up, fwd, x, y, z):
+    """Body-frame offsets (x left, y up, z forward; each (n,) or scalar) to world points (n,3)."""
+    return pos + left * np.asarray(x)[..., None] + up * np.asarray(y)[..., None] + fwd * np.asarray(z)[..., None]
+
+
+def spiders(crowd, out: dict, keep=None, pixels=None, dist=None, frames=None) -> int:
+    """Bodies, legs (tapered bones, knees) and feet of all spiders at once; returns how many drawn.
+
+    Near spiders get the full model; smaller ones on screen (:data:`LOD_PIXELS`,
+    :data:`MID_PIXELS`, :data:`DOT_PIXELS`) a low-poly body and thin bones, then
+    a dot body, then the dot alone.  Bodies are oriented by the body frame
+    (left = up x forward).  With ``dist`` (S,) (from the eye) rows are ordered
+    near to far, so the depth test spares the shading of what is hidden.
+    """
+    S = crowd.n_spiders
+    if S == 0:
+        return 0
+    keep = np.ones(S, bool) if keep is None else keep
+    pixels = np.full(S, np.inf) if pixels is None else pixels
+    rank = np.empty(S, np.int64)
+    rank[np.argsort(dist, kind="stable") if dist is not None else np.arange(S)] = np.arange(S)
+
+    def near_first(idx):
+        return idx[np.argsort(rank[idx], kind="stable")] if dist is not None else idx
+
+    near = keep & (pixels >= LOD_PIXELS)
+    mid = keep & ~near & (pixels >= MID_PIXELS)
+    far = keep & ~near & ~mid
+    legged = keep & ~near & (pixels >= DOT_PIXELS)
+    left, up, fwd = g.body_frames(crowd.up, crowd.forward, crowd.yaw) if frames is None else frames
+    w, t, length = crowd.size[:, 0], crowd.size[:, 1], crowd.size[:, 2]
+    scale = np.clip(np.sqrt(w * length / 1.4), 0.5, 2.0)
+    colour = np.where(crowd.blocked[:, None], np.array(BODY_BLOCKED), np.array(BODY))
+
+    # near bodies: an ellipsoid of the body box's size, a raised carapace, a marking, eyes
+    i = near_first(np.flatnonzero(near))
+    if len(i):
+        P, L, U, F = crowd.pos[i], left[i], up[i], fwd[i]
+        wi, ti, li = w[i], t[i], length[i]
+        out["sphere"].append(g.oriented(P, np.stack([wi / 2, ti / 2, li / 2], 1), L, U, F, colour[i]))
+        out["sphere"].append(g.oriented(_local(P, L, U, F, 0.0, 0.22 * ti, 0.16 * li),
+                                        np.stack([0.30 * wi, 0.42 * ti, 0.26 * li], 1), L, U, F, CARAPACE))
+        out["sphere"].append(g.oriented(_local(P, L, U, F, 0.0, 0.18 * ti, -0.20 * li),
+                                        np.stack([0.045 * wi, 0.34 * ti, 0.24 * li], 1), L, U, F, MARKING))
+        eyes = [(sx * 0.07, 0.38, 0.40, 0.045) for sx in (-1, 1)] + [(sx * 0.15, 0.30, 0.36, 0.032) for sx in (-1, 1)]
+        pts = np.concatenate([_local(P, L, U, F, ex * wi, ey * ti, ez * li) for ex, ey, ez, _ in eyes])
+        radii = np.concatenate([np.full(len(i), er) * scale[i] for *_, er in eyes])
+        out["ball"].append(g.spheres(pts, radii, EYE))
+    # mid bodies: a low-poly ellipsoid and its carapace; far ones: a dot ellipsoid
+    j = near_first(np.flatnonzero(mid))
+    if len(j):
+        P, L, U, F = crowd.pos[j], left[j], up[j], fwd[j]
+        out["ball"].append(g.oriented(P, np.stack([w[j] / 2, t[j] / 2, length[j] / 2], 1), L, U, F, colour[j]))
+        out["ball"].append(g.oriented(_local(P, L, U, F, 0.0, 0.22 * t[j], 0.16 * length[j]),
+                                      np.stack([0.30 * w[j], 0.42 * t[j], 0.26 * length[j]], 1), L, U, F,
+                                      CARAPACE))
+    j = near_first(np.flatnonzero(far))
+    if len(j):
+        out["dot"].append(g.oriented(crowd.pos[j], np.stack([w[j] / 2, t[j] / 2, length[j] / 2], 1),
+                                     left[j], up[j], fwd[j], colour[j]))
+
+    if crowd.n_legs == 0:
+        return int(keep.sum())
+    owner = crowd.spider
+    near_leg, far_leg = near[owner], legged[owner]
+    nb = crowd.nbones
+    joints = crowd.joints
+    base = 0.075 * scale[owner]
+    bone_colours = np.array(BONE)
+    for leg_mask, mesh, knees in ((near_leg, "limb", True), (far_leg, "limb_lo", False)):
+        if not leg_mask.any():
+            continue
+        # every bone of every chosen leg in one batch: (leg, k) pairs
+        rows, ks = np.nonzero(leg_mask[:, None] & (np.arange(joints.shape[1] - 1)[None, :] < nb[:, None]))
+        if dist is not None:
+            o = np.argsort(rank[owner[rows]], kind="stable")
+            rows, ks = rows[o], ks[o]
+        radius = base[rows] * 0.72 ** ks
+        cols = bone_colours[np.minimum(ks, len(BONE) - 1)]
+        out[mesh].append(g.segments(joints[rows, ks], joints[rows, ks + 1], radius, cols))
+        if knees:
+            root = ks == 0
+            knee_r = radius * np.where(root, 1.15, 1.08)
+            knee_c = np.where(root[:, None], np.array(BONE[0]), np.array(KNEE))
+            out["ball"].append(g.spheres(joints[rows, ks], knee_r, knee_c))
+    # feet of near spiders: dark when planted, bright while stepping
+    legs = np.flatnonzero(near_leg)
+    if dist is not None:
+        legs = legs[np.argsort(rank[owner[legs]], kind="stable")]
+    if len(legs):
+        tips = joints[legs, nb[legs]]
+        step = crowd.stepping[legs]
+        foot_r = 0.055 * scale[owner[legs]] * np.where(step, 1.15, 1.0)
+        out["ball"].append(g.spheres(tips, foot_r, np.where(step[:, None], np.array(FOOT_STEPPING),
+                                                             np.array(FOOT))))
+    return int(keep.sum())
 
 
 def spider(crowd, s: int, out: dict) -> None:
-    """Body, legs (tapered bones, knees), feet of spider ``s``."""
-    pos = crowd.pos[s]
-    yaw = float(crowd.yaw[s])
-    w, t, length = (float(v) for v in crowd.size[s])
-    scale = max(0.5, min(2.0, math.sqrt(w * length / 1.4)))
-    blocked = bool(crowd.blocked[s])
-
-    # body: an ellipsoid of the body box's size, a raised carapace, a marking, eyes
-    out["sphere"].append(g.spheres(pos, np.array([[w / 2, t / 2, length / 2]]),
-                                   BODY_BLOCKED if blocked else BODY, yaw))
-    out["sphere"].append(g.spheres(_body_point(pos, yaw, (0.0, 0.22 * t, 0.16 * length)),
-                                   np.array([[0.30 * w, 0.42 * t, 0.26 * length]]), CARAPACE, yaw))
-    out["sphere"].append(g.spheres(_body_point(pos, yaw, (0.0, 0.18 * t, -0.20 * length)),
-                                   np.array([[0.045 * w, 0.34 * t, 0.24 * length]]), MARKING, yaw))
-    eyes = [(sx * 0.07 * w, 0.38 * t, 0.40 * length) for sx in (-1, 1)]
-    eyes += [(sx * 0.15 * w, 0.30 * t, 0.36 * length) for sx in (-1, 1)]
-    out["ball"].append(g.spheres(np.array([_body_point(pos, yaw, e) for e in eyes]),
-                                   np.array([0.045, 0.045, 0.032, 0.032]) * scale, EYE))
-
-    r = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
-    joints = crowd.joints[r]
-    nb = crowd.nbones[r]
-    if len(joints) == 0:
-        return
-    kmax = int(nb.max())
-    base = 0.075 * scale
-    for k in range(kmax):
-        has = nb > k
-        if not has.any():
-            continue
-        radius = base * (0.72 ** k)
-        a, b = joints[has, k], joints[has, k + 1]
-        out["limb"].append(g.segments(a, b, radius, BONE[min(k, len(BONE) - 1)]))
-        if k == 0:
-            out["ball"].append(g.spheres(a, np.full(len(a), radius * 1.15), BONE[0]))
-        else:
-            out["ball"].append(g.spheres(a, np.full(len(a), radius * 1.08), KNEE))
-    tips = joints[np.arange(len(joints)), nb]
-    stepping = crowd.stepping[r]
-    foot_r = 0.055 * scale
-    if (~stepping).any():
-        out["ball"].append(g.spheres(tips[~stepping], np.full(int((~stepping).sum()), foot_r), FOOT))
-    if stepping.any():
-        out["ball"].append(g.spheres(tips[stepping], np.full(int(stepping.sum()), foot_r * 1.15),
-                                       FOOT_STEPPING))
+    """Body, legs and feet of spider ``s`` alone (full detail)."""
+    keep = np.zeros(crowd.n_spiders, bool)
+    keep[s] = True
+    spiders(crowd, out, keep)
 
 
-def target_marker(crowd, s: int, terrain, obstacles, t: float, out: dict) -> None:
-    """A flag on the target with a ring around it (green once reached)."""
+def target_marker(crowd, s: int, terrain, obstacles, t: float, out: dict, done: bool | None = None) -> None:
+    """A flag on spider ``s``'s target with a ring around it (green once reached)."""
     if not bool(crowd.has_target[s]):
         return
-    tx, tz = (float(v) for v in crowd.target[s])
-    d = math.hypot(tx - crowd.pos[s, 0], tz - crowd.pos[s, 2])
-    done = d <= float(crowd.stop_distance[s]) + 0.01
-    y = float(ground_y(terrain, obstacles, [tx], [tz])[0])
-    pulse = 1.0 + 0.08 * math.sin(4.0 * t)
-    ring = ground_circle(terrain, obstacles, (tx, tz), 0.45 * pulse, 32, lift=0.03)
-    out["tube"].append(g.polyline(ring, 0.035, RING_DONE if done else RING, closed=True))
-    top = np.array([tx, y + 1.15, tz])
-    out["tube"].append(g.segments(np.array([[tx, y, tz]]), top[None], 0.022, POLE_STICK))
-    out["ball"].append(g.spheres(top[None], np.array([0.04]), POLE_STICK))
-    wave = 0.25 * math.sin(3.0 * t)
-    flag_yaw = float(crowd.yaw[s]) + math.pi / 2 + wave
-    centre = top + np.array([math.sin(flag_yaw) * 0.22, -0.15, math.cos(flag_yaw) * 0.22])
-    out["box"].append(g.boxes(centre[None], np.array([[0.012, 0.13, 0.22]]),
-                              FLAG_DONE if done else FLAG, flag_yaw))
+    if done is None:
+        d = math.hypot(*(crowd.target[s] - crowd.pos[s, [0, 2]]))
+        done = d <= float(crowd.stop_distance[s]) + 0.01
+    flags(crowd.target[s][None], crowd.yaw[s:s + 1], np.array([done]), terrain, obstacles, t, out)
 
 
-def waypoints(sim, s: int, out: dict) -> None:
-    """Small posts on the waypoints still ahead of spider ``s``."""
+RING_SEGMENTS = 32
+
+
+def flags(xz, yaw, done, terrain, obstacles, t: float, out: dict) -> None:
+    """Flags on the ground at ``xz`` (n,2), each with a ring, in a few batched calls.
+
+    ``yaw`` (n,) turns each flag cloth, ``done`` (n,) bool makes it green.
+    """
+    n = len(xz)
+    if not n:
+        return
+    tx, tz = xz[:, 0], xz[:, 1]
+    pulse = 0.45 * (1.0 + 0.08 * math.sin(4.0 * t))
+    a = np.linspace(0.0, 2.0 * math.pi, RING_SEGMENTS, endpoint=False)
+    rx = (tx[:, None] + pulse * np.sin(a)).ravel()
+    rz = (tz[:, None] + pulse * np.cos(a)).ravel()
+    ys = ground_y(terrain, obstacles, np.concatenate([tx, rx]), np.concatenate([tz, rz]))
+    y, ry = ys[:n], ys[n:] + 0.03
+    ring = np.stack([rx, ry, rz], 1).reshape(n, RING_SEGMENTS, 3)
+    ring_col = np.where(done[:, None], np.array(RING_DONE), np.array(RING))
+    out["tube"].append(g.segments(ring.reshape(-1, 3), np.roll(ring, -1, axis=1).reshape(-1, 3), 0.035,
+                                  np.repeat(ring_col, RING_SEGMENTS, axis=0)))
+    foot = np.stack([tx, y, tz], 1)
+    top = foot + [0.0, 1.15, 0.0]
+    out["tube"].append(g.segments(foot, top, 0.022, POLE_STICK))
+    out["ball"].append(g.spheres(top, np.full(n, 0.04), POLE_STICK))
+    flag_yaw = np.asarray(yaw, np.float64) + math.pi / 2 + 0.25 * math.sin(3.0 * t)
+    centre = top + np.stack([np.sin(flag_yaw) * 0.22, np.full(n, -0.15), np.cos(flag_yaw) * 0.22], 1)
+    out["box"].append(g.boxes(centre, np.broadcast_to([0.012, 0.13, 0.22], (n, 3)),
+                              np.where(done[:, None], np.array(FLAG_DONE), np.array(FLAG)), flag_yaw))
+
+
+#: at most this many distinct targets get a flag (the nearest to the eye)
+MAX_FLAGS = 16
+
+
+def target_markers(crowd, terrain, obstacles, t: float, out: dict, view: View | None = None) -> None:
+    """One flag per distinct target (a swarm heading to one point gets one flag).
+
+    The flag turns green when every spider heading there has arrived; targets
+    outside the view are skipped, and only the :data:`MAX_FLAGS` nearest drawn.
+    """
+    has = np.flatnonzero(crowd.has_target)
+    if not len(has):
+        return
+    key = np.round(crowd.target[has], 3)
+    _, first, group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    group = group.reshape(-1)
+    d = np.hypot(*(crowd.target[has] - crowd.pos[has][:, [0, 2]]).T)
+    arrived = d <= crowd.stop_distance[has] + 0.01
+    all_in = np.ones(len(first), bool)
+    np.logical_and.at(all_in, group, arrived)
+    lead = has[first]  # the first spider heading to each target: its yaw turns the flag
+    xz = crowd.target[lead]
+    sel = np.argsort(first)
+    if view is not None:
+        planes = g.frustum_planes(view.view_proj)
+        p = np.stack([xz[:, 0], np.full(len(xz), float(crowd.pos[:, 1].mean())), xz[:, 1]], 1)
+        inside = np.all(p @ planes[:, :3].T + planes[:, 3] >= -(SHADOW_MARGIN + 3.0), axis=1)
+        sel = sel[inside[sel]]
+        dist = np.linalg.norm(p[sel] - view.eye, axis=1)
+        sel = sel[np.argsort(dist, kind="stable")]
+    sel = np.sort(sel[:MAX_FLAGS])
+    flags(xz[sel], crowd.yaw[lead[sel]], all_in[sel], terrain, obstacles, t, out)
+
+
+def waypoints(sim, s: int | None, out: dict) -> None:
+    """Small posts on the waypoints still ahead (of spider ``s``, or of every spider, each once)."""
     steering = sim.steering
-    route = getattr(steering, "routes", {}).get(s, []) if steering is not None else []
-    ahead = route[int(sim.crowd.waypoint[s]) + 1:]
+    routes = getattr(steering, "routes", {}) if steering is not None else {}
+    if not routes:
+        return
+    wp = sim.crowd.waypoint
+    ahead = set()
+    for k in ([s] if s is not None else routes):
+        for p in routes.get(k, [])[int(wp[k]) + 1:]:
+            ahead.add((round(float(p[0]), 3), round(float(p[1]), 3)))
     if not ahead:
         return
-    p = np.asarray(ahead, np.float64).reshape(-1, 2)
+    p = np.array(sorted(ahead), np.float64).reshape(-1, 2)
     y = ground_y(sim.terrain, sim.obstacles, p[:, 0], p[:, 1])
     a = np.stack([p[:, 0], y, p[:, 1]], 1)
     b = a + [0.0, 0.45, 0.0]
@@ -247,15 +426,37 @@ def footprints(sim) -> np.ndarray | None:
     return g.decals(pos, normals, heading, FOOTPRINT_RADII, FOOTPRINT_TINT, alpha * FOOTPRINT_STRENGTH)
 
 
-def build(sim, t: float, show_gizmos: bool = False) -> tuple[dict, dict]:
-    """Instance rows of this frame: ``(solid, overlay)`` dicts mesh name -> (n, 20) float32."""
+#: gizmos are drawn for at most this many spiders, the nearest to the eye
+MAX_GIZMO_SPIDERS = 32
+
+
+def build(sim, t: float, show_gizmos: bool = False, view: View | None = None) -> tuple[dict, dict]:
+    """Instance rows of this frame: ``(solid, overlay)`` dicts mesh name -> (n, 20) float32.
+
+    With a ``view``, spiders outside it are culled and distant ones simplified;
+    :func:`build_parts` gives the same rows unjoined (what the renderer uploads).
+    """
+    solid, lit, overlay, _ = build_parts(sim, t, show_gizmos, view)
+    return ({k: g.concat(solid[k] + lit[k]) for k in MESHES}, {k: g.concat(v) for k, v in overlay.items()})
+
+
+def build_parts(sim, t: float, show_gizmos: bool = False, view: View | None = None):
+    """``(solid, lit, overlay, drawn)``: lists of row blocks per mesh, and how many spiders are drawn.
+
+    ``solid`` casts shadows; ``lit`` (spiders outside the sun's shadow box) does not.
+    """
     solid = {k: [] for k in MESHES}
+    lit = {k: [] for k in MESHES}
     overlay = {k: [] for k in MESHES}
     c = sim.crowd
-    for s in range(c.n_spiders):
-        spider(c, s, solid)
-        target_marker(c, s, sim.terrain, sim.obstacles, t, solid)
-        waypoints(sim, s, solid)
-        if show_gizmos:
-            gizmos(sim, s, overlay)
-    return ({k: g.concat(v) for k, v in solid.items()}, {k: g.concat(v) for k, v in overlay.items()})
+    keep, pixels, casts, dist = visibility(c, view)
+    frames = g.body_frames(c.up, c.forward, c.yaw)
+    drawn = (spiders(c, solid, keep & casts, pixels, dist, frames)
+             + spiders(c, lit, keep & ~casts, pixels, dist, frames))
+    target_markers(c, sim.terrain, sim.obstacles, t, solid, view)
+    waypoints(sim, None, solid)
+    if show_gizmos:
+        near = np.arange(c.n_spiders) if dist is None else np.argsort(dist, kind="stable")
+        for s in np.sort(near[:MAX_GIZMO_SPIDERS]):
+            gizmos(sim, int(s), overlay)
+    return solid, lit, overlay, drawn

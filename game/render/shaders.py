@@ -212,6 +212,84 @@ void main() {
 }
 """
 
+# -- instanced, lit per vertex (software GL): the fragment only adds the shadow and fog --------
+# A CPU rasteriser pays for every shaded pixel; crowds of spiders cover many.
+# Lighting the vertices (ambient, sun, specular, rim) and keeping one shadow
+# lookup per pixel is the same picture on meshes this fine, at a fraction of
+# the fill cost (the static meshes do the same).
+INSTANCED_VERTEX_LIT_VS = HEADER + FOG_VS + """
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_nrm;
+layout(location = 3) in vec4 i_m0;
+layout(location = 4) in vec4 i_m1;
+layout(location = 5) in vec4 i_m2;
+layout(location = 6) in vec4 i_m3;
+layout(location = 7) in vec4 i_col;
+uniform mat4 u_vp;
+uniform mat4 u_light_vp;
+uniform vec3 u_sun_dir;
+uniform vec3 u_sun_col;
+uniform vec3 u_sky_col;
+uniform vec3 u_bounce_col;
+out vec3 v_ambient;   // what is lit by the sky (and unlit colours)
+out vec3 v_sun;       // what the sun adds where it is not shadowed
+out vec3 v_lpos;
+out float v_fog;
+void main() {
+    mat4 m = mat4(i_m0, i_m1, i_m2, i_m3);
+    vec4 w = m * vec4(a_pos, 1.0);
+    mat3 m3 = mat3(m);
+    vec3 s2 = vec3(dot(m3[0], m3[0]), dot(m3[1], m3[1]), dot(m3[2], m3[2]));
+    vec3 N = normalize(m3 * (a_nrm / max(s2, vec3(1e-12))));
+    vec3 base = i_col.rgb;
+    float material = i_col.a;
+    float ndl = max(dot(N, u_sun_dir), 0.0);
+    vec3 ambient = base * mix(u_bounce_col, u_sky_col, N.y * 0.5 + 0.5);
+    vec3 sun = base * u_sun_col * ndl;
+    if (material > 1.5) {  // unlit gizmo colour
+        ambient = base; sun = vec3(0.0);
+    } else if (material > 0.5) {  // glossy chitin: highlight (shadowed with the sun) and rim
+        vec3 V = normalize(u_eye - w.xyz);
+        vec3 H = normalize(u_sun_dir + V);
+        float nh = max(dot(N, H), 0.0);
+        float nh2 = nh * nh; float nh4 = nh2 * nh2; float nh8 = nh4 * nh4;
+        float nh16 = nh8 * nh8; float nh32 = nh16 * nh16;
+        sun += u_sun_col * (nh32 * nh16 * 0.55);
+        float rim = 1.0 - max(dot(N, V), 0.0);
+        ambient += u_sky_col * (rim * rim * rim * 0.35);
+    }
+    v_ambient = ambient + 0.18 * sun;
+    v_sun = 0.82 * sun;
+    vec3 lp = (u_light_vp * w).xyz * 0.5 + 0.5;
+    lp.z = min(lp.z, 1.0) - (0.0008 + 0.0025 * (1.0 - ndl));
+    v_lpos = lp;
+    v_fog = fog_factor(w.xyz);
+    gl_Position = u_vp * w;
+}
+"""
+
+# defines: SHADOW_TAPS (0 or 1)
+INSTANCED_VERTEX_LIT_FS = HEADER + """
+#ifndef SHADOW_TAPS
+#define SHADOW_TAPS 1
+#endif
+in vec3 v_ambient;
+in vec3 v_sun;
+in vec3 v_lpos;
+in float v_fog;
+uniform sampler2DShadow u_shadow;
+uniform vec3 u_fog_col;
+out vec4 frag;
+void main() {
+#if SHADOW_TAPS == 0
+    float sh = 1.0;
+#else
+    float sh = texture(u_shadow, v_lpos);
+#endif
+    frag = vec4(mix(v_ambient + v_sun * sh, u_fog_col, v_fog), 1.0);
+}
+"""
+
 # -- decals (footprints): instanced unit quads on the ground, multiplied into it ------------
 # Drawn after the ground with depth writes off and blending DST_COLOR * src:
 # the output is the factor the ground's colour (lit, shadowed, fogged) is
