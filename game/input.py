@@ -59,6 +59,7 @@ class NextSpider:
 class Click:
     x: float
     y: float
+    crowd: bool = False  # Shift held: the whole crowd goes there, keeping its formation
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,7 @@ class Resize:
 PLUS_KEYS = {pygame.K_PLUS, pygame.K_EQUALS, pygame.K_KP_PLUS}
 MINUS_KEYS = {pygame.K_MINUS, pygame.K_KP_MINUS, pygame.K_UNDERSCORE}
 
-HELP = ("[click] walk there   [drag] orbit   [wheel] zoom   [+/-] legs   [R] new ground   "
+HELP = ("[click] walk there   [Shift+click] all go   [drag] orbit   [wheel] zoom   [+/-] legs   [R] new ground   "
         "[G] gizmos   [Space] pause   [Tab] next spider   [F12] screenshot   [Esc] quit")
 
 
@@ -126,7 +127,8 @@ class Input:
             dragged = ev.button in self._dragged
             self._dragged.discard(ev.button)
             if ev.button == 1 and start is not None and not dragged:
-                return [Click(float(ev.pos[0]), float(ev.pos[1]))]
+                shift = bool(pygame.key.get_mods() & pygame.KMOD_SHIFT)
+                return [Click(float(ev.pos[0]), float(ev.pos[1]), crowd=shift)]
             return []
         if t == pygame.MOUSEWHEEL:
             return [Zoom(float(ev.y))] if ev.y else []
@@ -156,6 +158,19 @@ class Input:
         if key == pygame.K_TAB:
             return [NextSpider()]
         return []
+
+
+def formation_targets(sim, xz):
+    """(S, 2) targets that move the whole crowd to ``xz`` in its present formation.
+
+    Each spider keeps its offset from the crowd's centre (so a swarm does not
+    pile up on one point), clamped into the terrain square.
+    """
+    import numpy as np
+
+    p = sim.crowd.pos[:, [0, 2]]
+    half = 0.5 * float(sim.terrain.size) - 1.0
+    return np.clip(np.asarray(xz, np.float64) + (p - p.mean(axis=0)), -half, half)
 
 
 def apply(game, commands) -> None:
@@ -196,7 +211,12 @@ def _apply_one(game, cmd) -> None:
         game.notify(f"spider {game.selected + 1} of {sim.crowd.n_spiders}")
     elif isinstance(cmd, Click):
         point = game.pick(cmd.x, cmd.y)
-        if point is not None:
+        if point is not None and cmd.crowd and sim.crowd.n_spiders > 1:
+            targets = formation_targets(sim, (float(point[0]), float(point[2])))
+            for s, xz in enumerate(targets):
+                sim.set_target(s, (float(xz[0]), float(xz[1])))
+            game.notify(f"all {len(targets)} spiders: target ({point[0]:.1f}, {point[2]:.1f})")
+        elif point is not None:
             sim.set_target(game.selected, (float(point[0]), float(point[2])))
             game.notify(f"target ({point[0]:.1f}, {point[2]:.1f})")
     elif isinstance(cmd, Orbit):

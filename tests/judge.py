@@ -153,3 +153,28 @@ def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
     if inside.any():
         fails.append(f"{int(inside.sum())} foot samples are {tol*100:.0f} cm or more inside an obstacle")
     return fails
+
+
+def bodies_apart(records, sizes, tol=0.01):
+    """No two bodies overlap, at any frame (conservative: the circles inscribed in the
+    body boxes' footprints, radius min(width, length) / 2, must not intersect by more
+    than ``tol``).  ``sizes`` (S, 3) [width, thickness, length]."""
+    r = 0.5 * np.minimum(np.asarray(sizes)[:, 0], np.asarray(sizes)[:, 2])
+    fails = []
+    for rec in records:
+        p = np.array([s["body"] for s in rec["spiders"]])[:, [0, 2]]
+        order = np.argsort(p[:, 0])
+        ps, rs = p[order], r[order]
+        reach = 2.0 * r.max()
+        for k in range(1, len(ps)):  # sweep: compare each body with those within reach in x
+            d = np.hypot(*(ps[k:] - ps[:-k]).T)
+            gap = d - (rs[k:] + rs[:-k])
+            near = (ps[k:, 0] - ps[:-k, 0]) <= reach
+            if not near.any():
+                break
+            if (gap[near] < -tol).any():
+                fails.append(f"two bodies overlap by {-gap[near].min()*100:.1f} cm at frame {rec['frame']}")
+                break
+        if fails:
+            break
+    return fails

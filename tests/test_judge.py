@@ -75,3 +75,16 @@ def test_catches_too_fast_a_body_and_low_steps():
     assert judge.step_lifts(a, 0.3)
     a["handles"][4, 0, 1] += 0.2
     assert judge.step_lifts(a, 0.3) == []
+
+
+def test_catches_two_bodies_overlapping_and_passes_apart_ones():
+    sizes = np.array([[1.0, 0.3, 1.4], [1.0, 0.3, 1.4], [0.6, 0.2, 0.8]])
+
+    def rec(frame, xs):
+        return {"frame": frame, "spiders": [{"body": [x, 0.6, z]} for x, z in xs]}
+
+    apart = [rec(1, [(0, 0), (1.2, 0), (5, 5)]), rec(2, [(0, 0), (0, 1.1), (5, 5)])]
+    assert judge.bodies_apart(apart, sizes) == []
+    close = apart + [rec(3, [(0, 0), (0.5, 0.3), (5, 5)])]
+    fails = judge.bodies_apart(close, sizes)
+    assert len(fails) == 1 and "frame 3" in fails[0]
