@@ -35,7 +35,7 @@ def load(level: str):
     return load_level(level)
 
 
-def measure(level: str, frames: int = 300, warmup: int = 30, size=SIZE) -> dict:
+def measure(level: str, frames: int = 300, warmup: int | None = None, size=SIZE) -> dict:
     """Run the play loop for ``frames`` frames in this process (needs a fresh process)."""
     os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
     from arakne.game.play import Game, install_render_slot, make_renderer
@@ -51,22 +51,28 @@ def measure(level: str, frames: int = 300, warmup: int = 30, size=SIZE) -> dict:
 
     game = Game(sim, make_renderer(), width, height)
     dt = 1.0 / 60.0
+    warmup = min(30, max(5, frames // 4)) if warmup is None else warmup
     for _ in range(warmup):
         game.frame(dt, [])
         pygame.display.flip()
     GL.glFinish()
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for _ in range(frames):
         game.frame(dt, [])
         pygame.display.flip()
     GL.glFinish()
     total = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     row = {
         "level": sim.level.name,
         "size": f"{width}x{height}",
         "frames": frames,
         "fps": round(frames / total, 1),
         "ms_per_frame": round(1000.0 * total / frames, 2),
+        # CPU time of the whole process (llvmpipe's threads included) a frame: what
+        # the frame costs, less dependent on how busy the machine is than wall time
+        "cpu_ms_per_frame": round(1000.0 * cpu / frames, 2),
         "spiders": sim.crowd.n_spiders,
         "drawn": getattr(game.renderer, "spiders_drawn", sim.crowd.n_spiders),
         "renderer": game.renderer.gl_renderer,
@@ -81,7 +87,7 @@ def run(levels=LEVELS, frames: int = 300) -> list[dict]:
     """One row per level (each measured in a child process); big crowds run fewer frames."""
     rows = []
     for level in levels:
-        n = frames if level not in ("swarm",) else max(20, frames // 5)
+        n = frames if level not in ("swarm", "crowd:1000") else max(20, frames // 5)
         env = dict(os.environ)
         env.setdefault("SDL_VIDEODRIVER", "offscreen")
         env.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")

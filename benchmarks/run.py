@@ -3,7 +3,9 @@
     python benchmarks/run.py [--quick]
 
 FABRIK against ikpy and pyfabrik, whole-frame cost of crowds on a plane and
-on hills (with each stage's share), ground kernels, and start-up time.
+on hills (with each stage's share) up to 10 000 spiders, the trace's cost,
+ground kernels, start-up time and the play loop's frame rate (1 spider to the
+1 000-spider swarm), then the goals, each beside its earlier figure.
 """
 
 from __future__ import annotations
@@ -14,16 +16,26 @@ import platform
 import sys
 
 
+#: (name, unit, goal, comparison, figure before issue 14 or None).  The "before"
+#: figures were recorded on this machine (2 cores, shared) by the previous table;
+#: the trace row's before figure is measured in the same run (the old encoder).
 GOALS = [
-    ("100 spiders (800 legs) on a plane", "ms", 5.0, "<="),
-    ("1000 spiders on a plane", "ms", 16.7, "<="),
-    ("100 spiders / 1 spider", "x", 10.0, "<="),
-    ("FABRIK solves/s at 10 000 chains", "/s", 2e6, ">="),
-    ("FABRIK speed-up over ikpy at 10 000 chains", "x", 3000.0, ">="),
-    ("terrain regeneration 256x256, 5 octaves", "ms", 10.0, "<="),
-    ("down-rays/s, heightfield + 50 obstacles", "/s", 1e7, ">="),
-    ("arakne sim first frame, warm", "s", 1.5, "<="),
+    ("100 spiders (800 legs) on a plane", "ms", 5.0, "<=", 1.0),
+    ("1000 spiders on a plane", "ms", 16.7, "<=", 6.7),
+    ("10 000 spiders on a plane", "ms", 16.7, "<=", None),
+    ("1000 -> 10 000 spiders cost", "x", 10.0, "<=", None),
+    ("100 spiders / 1 spider", "x", 10.0, "<=", 3.7),
+    ("traced / untraced frame, 100 spiders", "x", 2.0, "<=", None),
+    ("play loop, colony (12 spiders)", "fps", 60.0, ">=", 26.0),
+    ("play loop, 100 spiders", "fps", 30.0, ">=", 8.0),
+    ("play loop, swarm (1000 spiders)", "fps", 10.0, ">=", 1.0),
+    ("FABRIK solves/s at 10 000 chains", "/s", 2e6, ">=", 5.5e6),
+    ("FABRIK speed-up over ikpy at 10 000 chains", "x", 3000.0, ">=", 5e4),
+    ("terrain regeneration 256x256, 5 octaves", "ms", 10.0, "<=", 4.5),
+    ("down-rays/s, heightfield + 50 obstacles", "/s", 1e7, ">=", 2.2e7),
+    ("arakne sim first frame, warm", "s", 1.5, "<=", 0.83),
 ]
+RENDER_LEVELS = ("playground", "procedural", "colony", "crowd:100", "swarm")
 
 
 def machine() -> str:
@@ -53,8 +65,17 @@ def main(argv=None) -> int:
     print(fabrik_bench.format_table(fab), "\n", flush=True)
 
     print("Whole frame, headless, 4 pairs a spider (share of each stage)", flush=True)
-    frames = frame_bench.run(counts=(1, 10, 100) if a.quick else (1, 10, 100, 1000))
-    print(frame_bench.format_table(frames), "\n", flush=True)
+    frames = frame_bench.run(counts=(1, 10, 100, 1000) if a.quick else (1, 10, 100, 1000, 4000))
+    big = [] if a.quick else [frame_bench.measure(10000, "plane", frames=30, warmup=10)]
+    print(frame_bench.format_table(frames + big), "\n", flush=True)
+
+    print("Trace (--trace): the step and the line timed apart, medians", flush=True)
+    from arakne.benchmarks import trace_bench
+
+    tr = trace_bench.measure(100, frames=100 if a.quick else 200)
+    print(f"  100 spiders on hills: step {tr['sim_ms']:.3f} ms, line {tr['trace_ms']:.3f} ms "
+          f"-> {tr['ratio']:.2f} x; the old encoder (json.dumps of lists) {tr['legacy_trace_ms']:.3f} ms "
+          f"-> {tr['legacy_ratio']:.2f} x\n", flush=True)
 
     print("Ground kernels", flush=True)
     ground = ground_bench.run(repeats=5 if a.quick else 15)
@@ -68,34 +89,52 @@ def main(argv=None) -> int:
         print(f"  {r['name']:60} {r['value']:>8.2f} {r['unit']}")
     print()
 
-    print("Play loop (1280x720, offscreen, uncapped)", flush=True)
+    print("Play loop (one step + the full draw a frame, 1280x720, offscreen, uncapped)", flush=True)
+    play = {}
     try:
-        for r in render_bench.run(frames=150 if a.quick else 300):
+        for r in render_bench.run(RENDER_LEVELS, frames=100 if a.quick else 300):
             if "error" in r:
-                print(f"  {r['level']:12} not measured: {r['error']}")
-            else:
-                print(f"  {r['level']:12} {r['fps']:8.1f} fps  {r['ms_per_frame']:7.2f} ms/frame  {r['renderer']}")
+                print(f"  {r['level']:22} not measured: {r['error']}")
+                continue
+            play[r["level"]] = r
+            print(f"  {r['level']:22} {r['fps']:7.1f} fps  {r['ms_per_frame']:8.2f} ms/frame "
+                  f"(CPU {r['cpu_ms_per_frame']:7.1f} ms)  {r['drawn']:>4}/{r['spiders']:<4} drawn  {r['renderer']}")
     except Exception as exc:  # noqa: BLE001 - no GL here is not a benchmark failure
         print(f"  not measured: {exc}")
     print()
 
     def frame_ms(n, terrain="plane"):
-        return next((r["ms_per_frame"] for r in frames if r["spiders"] == n and r["terrain"] == terrain), None)
+        return next((r["ms_per_frame"] for r in frames + big if r["spiders"] == n and r["terrain"] == terrain),
+                    None)
+
+    def fps(name):
+        return play[name]["fps"] if name in play else None
 
     fab10k = next((r for r in fab if r.get("count") == 10000), None)
     regen = next((r["value"] for r in ground if "regen" in r["name"]), None)
     rays = next((r["value"] for r in ground if r["name"].startswith("cast_down 1M")), None)
-    got = [frame_ms(100), frame_ms(1000),
+    got = [frame_ms(100), frame_ms(1000), frame_ms(10000),
+           (frame_ms(10000) / frame_ms(1000)) if frame_ms(10000) and frame_ms(1000) else None,
            (frame_ms(100) / frame_ms(1)) if frame_ms(100) and frame_ms(1) else None,
+           tr["ratio"], fps("Colony"), fps("100 spiders on noise"), fps("Swarm"),
            fab10k and fab10k.get("arakne_per_s"), fab10k and fab10k.get("ratio_ikpy"),
            regen, rays, start[1]["value"]]
-    print("Goals")
-    for (name, unit, goal, op), value in zip(GOALS, got):
+    before = [g[4] for g in GOALS]
+    before[5] = tr["legacy_ratio"]  # measured in this run
+    baseline = play.get("Playground")
+    print("Goals (before: the figure recorded before this table's last change; * measured in this run)")
+    if baseline:
+        print(f"  1-spider baseline in this run: play loop {baseline['fps']:.1f} fps on the playground, "
+              f"headless frame {frame_ms(1):.3f} ms")
+    for i, ((name, unit, goal, op, _), value) in enumerate(zip(GOALS, got)):
+        b = before[i]
+        was = "" if b is None else f"{b:,.4g}{'*' if i == 5 else ''}"
         if value is None:
-            print(f"  {name:48} not measured")
+            print(f"  {name:44} {'not measured':>14}      goal {op} {goal:<8,.4g} before {was}")
             continue
         ok = value <= goal if op == "<=" else value >= goal
-        print(f"  {name:48} {value:>14,.2f} {unit:3} goal {op} {goal:,.4g}  {'met' if ok else 'MISSED'}")
+        print(f"  {name:44} {value:>14,.2f} {unit:4} goal {op} {goal:<8,.4g} before {was:>9}  "
+              f"{'met' if ok else 'MISSED'}")
     return 0
 
 
