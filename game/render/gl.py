@@ -258,13 +258,14 @@ class InstanceBatch:
     def count(self, key) -> int:
         return self.ranges.get(key, (0, 0))[1]
 
-    def draw(self, key, limit: int | None = None) -> None:
-        """One instanced draw of ``key``'s rows (the first ``limit`` of them)."""
+    def draw(self, key, limit: int | None = None, mesh: str | None = None) -> None:
+        """One instanced draw of ``key``'s rows (the first ``limit`` of them), with
+        its own unit mesh or ``mesh`` (a coarser one of the same shape, for shadows)."""
         first, n = self.ranges.get(key, (0, 0))
         n = n if limit is None else min(n, limit)
         if not n:
             return
-        vao, _, _, count = self.meshes[key[-1]]
+        vao, _, _, count = self.meshes[mesh or key[-1]]
         GL.glBindVertexArray(vao)
         GL.glBindBuffer(GL.GL_ARRAY_BUFFER, self.ibo)
         stride = INSTANCE_FLOATS * F32

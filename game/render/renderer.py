@@ -25,6 +25,8 @@ HORIZON = np.array([0.78, 0.85, 0.92])
 ZENITH = np.array([0.33, 0.53, 0.82])
 BELOW = np.array([0.55, 0.60, 0.64])
 PLANE_RESOLUTION = 33
+#: the coarser unit mesh (same shape and size) each mesh casts its shadow with
+SHADOW_MESH = {"ball": "dot", "limb": "limb_lo"}
 
 
 class Renderer:
@@ -53,8 +55,11 @@ class Renderer:
         self.inst_depth = Program(shaders.INSTANCED_VS, shaders.DEPTH_FS)
         self.sky = Program(shaders.SKY_VS, shaders.SKY_FS)
         self.sky_vao = GL.glGenVertexArrays(1)
-        unit = {"sphere": geo.unit_sphere(12, 18), "ball": geo.unit_sphere(5, 8),
-                "dot": geo.unit_sphere(3, 6), "limb": geo.unit_cylinder(10, 0.72),
+        # a software rasteriser shades vertices on one thread: its meshes are coarser
+        fine = quality == "high"
+        unit = {"sphere": geo.unit_sphere(12, 18) if fine else geo.unit_sphere(10, 14),
+                "ball": geo.unit_sphere(5, 8) if fine else geo.unit_sphere(4, 7),
+                "dot": geo.unit_sphere(3, 6), "limb": geo.unit_cylinder(10 if fine else 8, 0.72),
                 "limb_lo": geo.unit_cylinder(4, 0.72), "tube": geo.unit_cylinder(6, 1.0),
                 "box": geo.unit_box()}
         #: every instance of a frame (spiders, markers, gizmos) in one buffer, one upload
@@ -229,8 +234,8 @@ class Renderer:
                 self.terrain_mesh.draw()
             self.inst_depth.use()
             self.inst_depth.set("u_vp", light_vp)
-            for k in scene.MESHES:
-                self.batch.draw(("solid", k), limit=self._casters[k])
+            for k in scene.MESHES:  # silhouettes in a shadow map: coarser meshes do
+                self.batch.draw(("solid", k), limit=self._casters[k], mesh=SHADOW_MESH.get(k))
             GL.glDisable(GL.GL_POLYGON_OFFSET_FILL)
 
         # main pass
