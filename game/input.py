@@ -127,8 +127,7 @@ class Input:
             dragged = ev.button in self._dragged
             self._dragged.discard(ev.button)
             if ev.button == 1 and start is not None and not dragged:
-                shift = bool(pygame.key.get_mods() & pygame.KMOD_SHIFT)
-                return [Click(float(ev.pos[0]), float(ev.pos[1]), crowd=shift)]
+                return [Click(float(ev.pos[0]), float(ev.pos[1]), crowd=_shift_held())]
             return []
         if t == pygame.MOUSEWHEEL:
             return [Zoom(float(ev.y))] if ev.y else []
@@ -158,6 +157,14 @@ class Input:
         if key == pygame.K_TAB:
             return [NextSpider()]
         return []
+
+
+def _shift_held() -> bool:
+    """Whether Shift is down now (False where pygame's keyboard is not initialised)."""
+    try:
+        return bool(pygame.key.get_mods() & pygame.KMOD_SHIFT)
+    except pygame.error:
+        return False
 
 
 def formation_targets(sim, xz):

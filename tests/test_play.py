@@ -298,3 +298,20 @@ def test_play_without_any_display_is_a_user_error():
                           capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: cannot open an OpenGL window")
+
+
+def test_shift_click_sends_the_whole_crowd_keeping_its_formation():
+    from arakne.game import input as inp2
+
+    sim = Simulation(load_level("colony"))
+    try:
+        game = Game(sim, CountingRenderer(), 320, 180)
+        before = sim.crowd.pos[:, [0, 2]].copy()
+        game.pick = lambda x, y: np.array([3.0, 0.0, -2.0])
+        inp2.apply(game, [inp2.Click(10.0, 10.0, crowd=True)])
+        t = sim.crowd.target
+        assert np.allclose(t.mean(axis=0), [3.0, -2.0], atol=1.0)
+        assert np.allclose(t - t.mean(axis=0), before - before.mean(axis=0), atol=1.0)
+        assert sim.crowd.has_target.all()
+    finally:
+        sim.close()
