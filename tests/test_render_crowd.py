@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from arakne.benchmarks.frame_bench import crowd_level
 from arakne.game.level import load_level, parse_level
 from arakne.game.render import geometry as g
@@ -23,7 +22,7 @@ def test_spiders_behind_the_camera_are_culled_and_far_ones_simplified(make_sim):
     sim = make_sim(parse_level(crowd_level(100, "plane")))
     c = sim.crowd
     cam = OrbitCamera(focus=c.pos[0].copy(), yaw=math.pi, pitch=0.3, distance=6.0)  # looks toward +z
-    keep, pixels, casts, dist = scene.visibility(c, _view(cam))
+    keep, pixels, _, dist = scene.visibility(c, _view(cam))
     ahead = c.pos[:, 2] > cam.eye()[2] + 5.0
     behind = c.pos[:, 2] < cam.eye()[2] - 10.0
     assert keep[ahead & (np.abs(c.pos[:, 0] - c.pos[0, 0]) < 3.0)].all()

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import hashlib
 
+import judge
 import numpy as np
 import pytest
-
-import judge
 from arakne.game.level import load_level
 from arakne.game.trace import frame_line
 from arakne.game.world import Simulation

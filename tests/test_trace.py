@@ -9,10 +9,8 @@ import time
 
 import numpy as np
 import pytest
-
 from arakne.game.cli import main
 from arakne.game.trace import TraceWriter, dumps, frame_line, frame_record, summary
-
 from conftest import ENV
 
 MIXED = {"format": 1, "terrain": {"kind": "noise", "size": 30, "resolution": 64},
