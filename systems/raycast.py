@@ -322,8 +322,27 @@ def cast_down(origins, heights, size, obstacles):
 
 
 @njit(cache=True, nogil=True)
-def _ray_obstacle(k, data, ox, oy, oz, dx, dy, dz):
-    """Entry distance of a unit ray into obstacle k (inf: miss or origin inside)."""
+def _slab(o, d, half, t0, t1):
+    """Clip [t0, t1] to where a ray's coordinate o + t*d lies in [-half, half] (t0 > t1: never)."""
+    if abs(d) < 1e-300:
+        if o < -half or o > half:
+            return np.inf, -np.inf
+        return t0, t1
+    ta = (-half - o) / d
+    tb = (half - o) / d
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
+@njit(cache=True, nogil=True)
+def _ray_interval(k, data, ox, oy, oz, dx, dy, dz):
+    """Where a unit ray's line is inside obstacle k: ``(t0, t1, nx, ny, nz)``.
+
+    ``[t0, t1]`` is the parameter interval inside the solid (``t0 > t1``: the
+    line misses it; ``t0`` may be negative when the origin is inside) and
+    ``(nx, ny, nz)`` the outward unit normal of the face entered at ``t0``.
+    """
     kind = int(data[k, _K])
     px = ox - data[k, _CX]
     py = oy - data[k, _CY]
@@ -334,85 +353,90 @@ def _ray_obstacle(k, data, ox, oy, oz, dx, dy, dz):
         r = data[k, _R]
         b = px * dx + py * dy + pz * dz
         c = px * px + py * py + pz * pz - r * r
-        if c < 0.0:
-            return np.inf
         disc = b * b - c
         if disc < 0.0:
-            return np.inf
-        t = -b - math.sqrt(disc)
-        return t if t >= 0.0 else np.inf
+            return np.inf, -np.inf, 0.0, 1.0, 0.0
+        sq = math.sqrt(disc)
+        t0 = -b - sq
+        if r > 0.0:
+            return t0, -b + sq, (px + t0 * dx) / r, (py + t0 * dy) / r, (pz + t0 * dz) / r
+        return t0, -b + sq, 0.0, 1.0, 0.0
+    nx, ny, nz = 0.0, 1.0, 0.0
     if kind == CYLINDER:
         r = data[k, _R]
         hh = data[k, _HY]
-        # y slab
-        if abs(dy) < 1e-300:
-            if abs(py) > hh:
-                return np.inf
-        else:
-            ta = (-hh - py) / dy
-            tb = (hh - py) / dy
-            if ta > tb:
-                ta, tb = tb, ta
-            t0 = max(t0, ta)
-            t1 = min(t1, tb)
+        ta, tb = _slab(py, dy, hh, t0, t1)
+        if ta > tb:
+            return np.inf, -np.inf, nx, ny, nz
+        t0, t1 = ta, tb
+        ny = -1.0 if dy > 0.0 else 1.0
         a = dx * dx + dz * dz
         c = px * px + pz * pz - r * r
         if a < 1e-300:
             if c > 0.0:
-                return np.inf
+                return np.inf, -np.inf, nx, ny, nz
         else:
             b = px * dx + pz * dz
             disc = b * b - a * c
             if disc < 0.0:
-                return np.inf
+                return np.inf, -np.inf, nx, ny, nz
             sq = math.sqrt(disc)
-            t0 = max(t0, (-b - sq) / a)
+            ta = (-b - sq) / a
+            if ta > t0:
+                t0 = ta
+                if r > 0.0:
+                    nx, ny, nz = (px + ta * dx) / r, 0.0, (pz + ta * dz) / r
             t1 = min(t1, (-b + sq) / a)
-        if t0 < 0.0 or t0 > t1:
-            return np.inf
-        return t0
-    # box / ramp in the local frame (yaw only)
+        return t0, t1, nx, ny, nz
+    # box / ramp in the local frame (yaw only): x, y, z slabs, then the ramp's slope
     co = data[k, _C]
     si = data[k, _S]
     lx = px * co - pz * si
     lz = px * si + pz * co
     ldx = dx * co - dz * si
     ldz = dx * si + dz * co
-    hx = data[k, _HX]
-    hy = data[k, _HY]
-    hz = data[k, _HZ]
-    # slabs: x, z and (box) y / (ramp) bottom y >= -hy
+    lnx, lny, lnz = 0.0, 1.0, 0.0
     for ax in range(3):
         if ax == 0:
-            o, d, h = lx, ldx, hx
+            o, d, h = lx, ldx, data[k, _HX]
         elif ax == 1:
-            o, d, h = py, dy, hy
+            o, d, h = py, dy, data[k, _HY]
         else:
-            o, d, h = lz, ldz, hz
-        if abs(d) < 1e-300:
-            if o < -h or o > h:
-                return np.inf
-        else:
-            ta = (-h - o) / d
-            tb = (h - o) / d
-            if ta > tb:
-                ta, tb = tb, ta
-            t0 = max(t0, ta)
-            t1 = min(t1, tb)
+            o, d, h = lz, ldz, data[k, _HZ]
+        ta, tb = _slab(o, d, h, t0, t1)
+        if ta > tb:
+            return np.inf, -np.inf, nx, ny, nz
+        if ta > t0:
+            sgn = -1.0 if d > 0.0 else 1.0
+            lnx, lny, lnz = (sgn, 0.0, 0.0) if ax == 0 else ((0.0, sgn, 0.0) if ax == 1 else (0.0, 0.0, sgn))
+        t0, t1 = ta, tb
     if kind == RAMP:
         # slope half-space y - kk*z <= 0 (the plane passes through the centre)
+        hy = data[k, _HY]
+        hz = data[k, _HZ]
         kk = hy / hz if hz > 0.0 else 0.0
         num = -(py - kk * lz)
         den = dy - kk * ldz
         if abs(den) < 1e-300:
             if num < 0.0:
-                return np.inf
+                return np.inf, -np.inf, nx, ny, nz
         else:
             t = num / den
             if den < 0.0:
-                t0 = max(t0, t)
+                if t > t0:
+                    t0 = t
+                    inv = 1.0 / math.sqrt(1.0 + kk * kk)
+                    lnx, lny, lnz = 0.0, inv, -kk * inv
             else:
                 t1 = min(t1, t)
+    # local -> world (x' = x cos + z sin, z' = -x sin + z cos)
+    return t0, t1, lnx * co + lnz * si, lny, -lnx * si + lnz * co
+
+
+@njit(cache=True, nogil=True)
+def _ray_obstacle(k, data, ox, oy, oz, dx, dy, dz):
+    """Entry distance of a unit ray into obstacle k (inf: miss or origin inside)."""
+    t0, t1, _, _, _ = _ray_interval(k, data, ox, oy, oz, dx, dy, dz)
     if t0 < 0.0 or t0 > t1:
         return np.inf
     return t0
@@ -428,20 +452,6 @@ def _g(H, R, size, ox, oy, oz, dx, dy, dz, t):
 
 
 @njit(cache=True, nogil=True)
-def _slab(o, d, half, t0, t1):
-    """Clip [t0, t1] to where a ray's coordinate o + t*d lies in [-half, half] (t0 > t1: never)."""
-    if abs(d) < 1e-300:
-        if o < -half or o > half:
-            return np.inf, -np.inf
-        return t0, t1
-    ta = (-half - o) / d
-    tb = (half - o) / d
-    if ta > tb:
-        ta, tb = tb, ta
-    return max(t0, ta), min(t1, tb)
-
-
-@njit(cache=True, nogil=True)
 def _grid_step(o, d, k, half, cell):
     """Grid walk along one axis from cell k: (step, t of the next line, t between lines)."""
     if d > 0.0:
@@ -452,17 +462,38 @@ def _grid_step(o, d, k, half, cell):
 
 
 @njit(cache=True, nogil=True)
+def _piece_normal(H, R, size, ox, oz, dx, dz, ta, tb):
+    """Upward unit normal of the triangle under the ray between t = ta and tb (one triangle)."""
+    half = 0.5 * size
+    tm = 0.5 * (ta + tb)
+    x = min(max(ox + tm * dx, -half), half)
+    z = min(max(oz + tm * dz, -half), half)
+    _, gx, gz = _tri_height(H, R, size, x, z)
+    inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
+    return -gx * inv, inv, -gz * inv
+
+
+@njit(cache=True, nogil=True)
 def _ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax):
-    """First t in [0, tmax] where a unit ray meets the solid under the surface (inf: none)."""
+    """First t in [0, tmax] where a unit ray meets the solid under the surface.
+
+    Returns ``(t, nx, ny, nz)``: ``t = inf`` when it never does; the normal is
+    the hit triangle's (upward) or the side wall's outward one, and (0, 0, 0)
+    when the origin itself is in the solid (t = 0).
+    """
     half = 0.5 * size
     cell = size / (R - 1)
-    t0, t1 = _slab(ox, dx, half, 0.0, tmax)
-    t0, t1 = _slab(oz, dz, half, t0, t1)
+    tx0, tx1 = _slab(ox, dx, half, 0.0, tmax)
+    t0, t1 = _slab(oz, dz, half, tx0, tx1)
     if t0 > t1:
-        return np.inf
+        return np.inf, 0.0, 0.0, 0.0
     ga = _g(H, R, size, ox, oy, oz, dx, dy, dz, t0)
     if ga <= 0.0:
-        return t0
+        if t0 <= 0.0:
+            return t0, 0.0, 0.0, 0.0
+        if tx0 >= t0:  # entered through a wall x = +-half
+            return t0, (-1.0 if dx > 0.0 else 1.0), 0.0, 0.0
+        return t0, 0.0, 0.0, (-1.0 if dz > 0.0 else 1.0)
     px = min(max(ox + t0 * dx, -half), half)
     pz = min(max(oz + t0 * dz, -half), half)
     j = min(max(int(math.floor((px + half) / cell)), 0), R - 2)
@@ -483,27 +514,29 @@ def _ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax):
             if td > ta and td < tb:
                 gd = _g(H, R, size, ox, oy, oz, dx, dy, dz, td)
                 if gd <= 0.0:
-                    return ta + (td - ta) * ga / (ga - gd)
+                    nx, ny, nz = _piece_normal(H, R, size, ox, oz, dx, dz, ta, td)
+                    return ta + (td - ta) * ga / (ga - gd), nx, ny, nz
                 ta = td
                 ga = gd
         gb = _g(H, R, size, ox, oy, oz, dx, dy, dz, tb)
         if gb <= 0.0:
-            return ta + (tb - ta) * ga / (ga - gb)
+            nx, ny, nz = _piece_normal(H, R, size, ox, oz, dx, dz, ta, tb)
+            return ta + (tb - ta) * ga / (ga - gb), nx, ny, nz
         ta = tb
         ga = gb
         if tb >= t1:
-            return np.inf
+            return np.inf, 0.0, 0.0, 0.0
         if tnx <= tnz:
             j += sj
             tnx += tdx
             if j < 0 or j > R - 2:
-                return np.inf
+                return np.inf, 0.0, 0.0, 0.0
         else:
             i += si
             tnz += tdz
             if i < 0 or i > R - 2:
-                return np.inf
-    return np.inf
+                return np.inf, 0.0, 0.0, 0.0
+    return np.inf, 0.0, 0.0, 0.0
 
 
 @njit(cache=True, nogil=True)
@@ -516,7 +549,7 @@ def _ray_one(O, D, r, H, R, size, data, tmax):
     dx /= ln
     dy /= ln
     dz /= ln
-    best = _ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax)
+    best, _, _, _ = _ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax)
     for k in range(data.shape[0]):
         t = _ray_obstacle(k, data, ox, oy, oz, dx, dy, dz)
         if t < best:

@@ -17,3 +17,11 @@ EPS = 1e-12
 #: FABRIK (the passes keep it on that line); the solver re-seeds it with a
 #: bent pose first.
 COLLINEAR_RTOL = 1e-6
+
+#: A ray origin within ``SURFACE_EPS`` metres of a solid's surface is *on* it:
+#: the ray hits at t = 0 only if it goes into the solid (``systems.solids``).
+SURFACE_EPS = 1e-9
+
+#: ``systems.solids.segment_penetration``: the depth of a segment into the
+#: terrain is found within this many metres below the exact value.
+TERRAIN_SEGMENT_TOL = 1e-3

@@ -1,0 +1,773 @@
+"""Solid-geometry queries on the ground: signed distance, segment depth, rays.
+
+Pure kernels (numpy / numba), batched, deterministic.  The ground is the union
+of solids:
+
+* the **terrain**: every point ``(x, y, z)`` with ``|x|, |z| <= size/2`` and
+  ``y <= h(x, z)`` (the heightfield surface on the triangle split of
+  ``docs/architecture.md``; vertical side walls under the square's border;
+  unbounded below);
+* each **obstacle** of :class:`components.Obstacles`: yaw-rotated boxes,
+  ramps (the wedge: the box's footprint, rising along local +z from its
+  bottom face to its top face), spheres and vertical cylinders.
+
+Functions:
+
+* :func:`signed_distance` -- distance to the union, negative inside, with the
+  outward unit normal (the gradient) on request.  Outside the solids it is
+  the exact Euclidean distance.  Inside it is ``-max_i depth_i``, the depth
+  into the deepest single solid: the exact distance to the union's boundary
+  unless solids overlap there (then a lower bound of it).  The sign is exact.
+* :func:`segment_penetration` -- the deepest point of each segment (bone)
+  in a solid: ``max_t max(0, -signed_distance(a + t (b - a)))``.  Exact for
+  every obstacle; for the terrain within :data:`~systems.tolerances.
+  TERRAIN_SEGMENT_TOL` below the exact value (never above it), and exact in
+  sign (positive iff some point of the segment is strictly under the surface).
+* :func:`cast_rays` -- rays in any direction: nearest hit ``t``, the outward
+  surface normal there and a hit mask.  A ray whose origin is inside a solid
+  hits at ``t = 0`` with the normal of that solid's nearest surface (the
+  signed-distance gradient); an origin on a surface counts as inside only if
+  the ray goes into the solid.
+
+Note: the kernels are numba ``cache=True`` and inline helpers from other
+modules (``systems.terrain_gen``, ``systems.raycast``); numba only invalidates
+a cache when the function's *own* file changes, so after editing those helpers
+touch this file too (or delete ``systems/__pycache__/*.nbi``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from arakne.systems.raycast import (
+    _C,
+    _CX,
+    _CY,
+    _CZ,
+    _HX,
+    _HY,
+    _HZ,
+    _K,
+    _MAXX,
+    _MAXY,
+    _MAXZ,
+    _MINX,
+    _MINY,
+    _MINZ,
+    _R,
+    _S,
+    CYLINDER,
+    RAMP,
+    SPHERE,
+    _origins,
+    _ray_interval,
+    _ray_terrain,
+    pack_obstacles,
+)
+from arakne.systems.terrain_gen import _as_heights, _tri_height
+from arakne.systems.tolerances import SURFACE_EPS, TERRAIN_SEGMENT_TOL
+from numba import njit, prange
+
+__all__ = ["cast_rays", "segment_penetration", "signed_distance", "surface_normal", "warmup"]
+
+
+# --------------------------------------------------------------------------
+# signed distance of one convex obstacle
+
+
+@njit(cache=True, nogil=True)
+def _extrude(d2, e):
+    """Exact SDF of (2D solid with SDF ``d2``) x (interval with SDF ``e``).
+
+    Returns ``(d, w2, we)``: the gradient is ``w2 * grad(d2) + we * grad(e)``.
+    """
+    if d2 > 0.0 and e > 0.0:
+        d = math.sqrt(d2 * d2 + e * e)
+        return d, d2 / d, e / d
+    if d2 >= e:
+        return d2, 1.0, 0.0
+    return e, 0.0, 1.0
+
+
+@njit(cache=True, nogil=True)
+def _sgn(v):
+    return -1.0 if v < 0.0 else 1.0
+
+
+@njit(cache=True, nogil=True)
+def _seg2(pu, pv, au, av, bu, bv):
+    """Squared distance and closest point of 2D point p to segment ab."""
+    eu = bu - au
+    ev = bv - av
+    ln2 = eu * eu + ev * ev
+    t = 0.0
+    if ln2 > 0.0:
+        t = min(max(((pu - au) * eu + (pv - av) * ev) / ln2, 0.0), 1.0)
+    qu = au + t * eu
+    qv = av + t * ev
+    return (pu - qu) ** 2 + (pv - qv) ** 2, qu, qv
+
+
+@njit(cache=True, nogil=True)
+def _sd_wedge2(z, y, hz, hy):
+    """Exact 2D SDF of the ramp's profile (triangle (-hz,-hy), (hz,-hy), (hz,hy) in (z, y)).
+
+    Returns ``(d, gz, gy)``.
+    """
+    kk = hy / hz if hz > 0.0 else 0.0
+    inv = 1.0 / math.sqrt(1.0 + kk * kk)
+    # outward edge normals and signed line distances: bottom, back, slope
+    lb = -hy - y
+    lk = z - hz
+    ls = (y - kk * z) * inv
+    if lb <= 0.0 and lk <= 0.0 and ls <= 0.0:
+        if lb >= lk and lb >= ls:
+            return lb, 0.0, -1.0
+        if lk >= ls:
+            return lk, 1.0, 0.0
+        return ls, -kk * inv, inv
+    best, qz, qy = _seg2(z, y, -hz, -hy, hz, -hy)
+    d2, az, ay = _seg2(z, y, hz, -hy, hz, hy)
+    if d2 < best:
+        best, qz, qy = d2, az, ay
+    d2, az, ay = _seg2(z, y, hz, hy, -hz, -hy)
+    if d2 < best:
+        best, qz, qy = d2, az, ay
+    d = math.sqrt(best)
+    if d > 0.0:
+        return d, (z - qz) / d, (y - qy) / d
+    return 0.0, -kk * inv, inv
+
+
+@njit(cache=True, nogil=True)
+def _sd_obstacle(data, k, px, py, pz):
+    """Exact signed distance of a point to obstacle k and the outward unit gradient."""
+    kind = int(data[k, _K])
+    dx = px - data[k, _CX]
+    dy = py - data[k, _CY]
+    dz = pz - data[k, _CZ]
+    if kind == SPHERE:
+        ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if ln > 0.0:
+            return ln - data[k, _R], dx / ln, dy / ln, dz / ln
+        return -data[k, _R], 0.0, 1.0, 0.0
+    if kind == CYLINDER:
+        rho = math.sqrt(dx * dx + dz * dz)
+        ux, uz = (dx / rho, dz / rho) if rho > 0.0 else (1.0, 0.0)
+        d, w2, we = _extrude(rho - data[k, _R], abs(dy) - data[k, _HY])
+        return d, w2 * ux, we * _sgn(dy), w2 * uz
+    co = data[k, _C]
+    si = data[k, _S]
+    lx = dx * co - dz * si
+    lz = dx * si + dz * co
+    hx, hy, hz = data[k, _HX], data[k, _HY], data[k, _HZ]
+    if kind == RAMP:
+        d2, gz, gy = _sd_wedge2(lz, dy, hz, hy)
+        d, w2, we = _extrude(d2, abs(lx) - hx)
+        gx, gy, gz = we * _sgn(lx), w2 * gy, w2 * gz
+    else:
+        dr, wa, wb = _extrude(abs(lx) - hx, abs(lz) - hz)
+        d, w2, we = _extrude(dr, abs(dy) - hy)
+        gx, gy, gz = w2 * wa * _sgn(lx), we * _sgn(dy), w2 * wb * _sgn(lz)
+    # local -> world (x' = x cos + z sin, z' = -x sin + z cos)
+    return d, gx * co + gz * si, gy, -gx * si + gz * co
+
+
+@njit(cache=True, nogil=True)
+def _aabb_dist2(data, k, px, py, pz):
+    ex = max(data[k, _MINX] - px, 0.0, px - data[k, _MAXX])
+    ey = max(data[k, _MINY] - py, 0.0, py - data[k, _MAXY])
+    ez = max(data[k, _MINZ] - pz, 0.0, pz - data[k, _MAXZ])
+    return ex * ex + ey * ey + ez * ez
+
+
+# --------------------------------------------------------------------------
+# signed distance of the terrain solid
+
+
+@njit(cache=True, nogil=True)
+def _closest_on_tri(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
+    """Closest point of triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5)."""
+    abx, aby, abz = bx - ax, by - ay, bz - az
+    acx, acy, acz = cx - ax, cy - ay, cz - az
+    apx, apy, apz = px - ax, py - ay, pz - az
+    d1 = abx * apx + aby * apy + abz * apz
+    d2 = acx * apx + acy * apy + acz * apz
+    if d1 <= 0.0 and d2 <= 0.0:
+        return ax, ay, az
+    bpx, bpy, bpz = px - bx, py - by, pz - bz
+    d3 = abx * bpx + aby * bpy + abz * bpz
+    d4 = acx * bpx + acy * bpy + acz * bpz
+    if d3 >= 0.0 and d4 <= d3:
+        return bx, by, bz
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        v = d1 / (d1 - d3)
+        return ax + v * abx, ay + v * aby, az + v * abz
+    cpx, cpy, cpz = px - cx, py - cy, pz - cz
+    d5 = abx * cpx + aby * cpy + abz * cpz
+    d6 = acx * cpx + acy * cpy + acz * cpz
+    if d6 >= 0.0 and d5 <= d6:
+        return cx, cy, cz
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        w = d2 / (d2 - d6)
+        return ax + w * acx, ay + w * acy, az + w * acz
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return bx + w * (cx - bx), by + w * (cy - by), bz + w * (cz - bz)
+    den = 1.0 / (va + vb + vc)
+    v = vb * den
+    w = vc * den
+    return ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w
+
+
+@njit(cache=True, nogil=True)
+def _sd_terrain(H, R, size, px, py, pz):
+    """Exact signed distance to the terrain solid and the outward unit gradient.
+
+    The boundary is the surface (searched cell ring by cell ring around the
+    point, cells culled by their bounding boxes), the side walls under the
+    border and the four vertical corner edges.
+    """
+    half = 0.5 * size
+    cell = size / (R - 1)
+    xc = min(max(px, -half), half)
+    zc = min(max(pz, -half), half)
+    h, gx, gz = _tri_height(H, R, size, xc, zc)
+    inside = xc == px and zc == pz and py <= h
+    # the surface point above / below the clamped point
+    qx, qy, qz = xc, h, zc
+    best = (px - xc) ** 2 + (py - h) ** 2 + (pz - zc) ** 2
+    inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
+    fx, fy, fz = -gx * inv, inv, -gz * inv  # normal of the nearest feature (used at distance 0)
+    # side walls x = +-half, z = +-half: the foot of the perpendicular if it lies on the wall
+    for w in range(4):
+        sx = 1.0 if w % 2 == 0 else -1.0
+        if w < 2:
+            wx, wz = sx * half, pz
+        else:
+            wx, wz = px, sx * half
+        if abs(wx) <= half and abs(wz) <= half:
+            hw, _, _ = _tri_height(H, R, size, wx, wz)
+            if py <= hw:
+                d2 = (px - wx) ** 2 + (pz - wz) ** 2
+                if d2 < best:
+                    best, qx, qy, qz = d2, wx, py, wz
+                    fx, fy, fz = (sx, 0.0, 0.0) if w < 2 else (0.0, 0.0, sx)
+    # corner edges (+-half, y <= h_corner, +-half)
+    for ci in (0, R - 1):
+        for cj in (0, R - 1):
+            ex = -half if cj == 0 else half
+            ez = -half if ci == 0 else half
+            ey = min(py, H[ci, cj])
+            d2 = (px - ex) ** 2 + (py - ey) ** 2 + (pz - ez) ** 2
+            if d2 < best:
+                best, qx, qy, qz = d2, ex, ey, ez
+                fx, fy, fz = _sgn(ex) * 0.7071067811865476, 0.0, _sgn(ez) * 0.7071067811865476
+    # surface triangles, ring by ring around the clamped point's cell
+    jc = min(max(int(math.floor((xc + half) / cell)), 0), R - 2)
+    ic = min(max(int(math.floor((zc + half) / cell)), 0), R - 2)
+    for ring in range(R):
+        lo = (ring - 1) * cell
+        if lo > 0.0 and lo * lo >= best:
+            break
+        for i in range(ic - ring, ic + ring + 1):
+            if i < 0 or i > R - 2:
+                continue
+            edge_row = i == ic - ring or i == ic + ring
+            step = 1 if edge_row else 2 * ring
+            for j in range(jc - ring, jc + ring + 1, max(step, 1)):
+                if j < 0 or j > R - 2:
+                    continue
+                x0 = -half + j * cell
+                z0 = -half + i * cell
+                h00, h01, h10, h11 = H[i, j], H[i, j + 1], H[i + 1, j], H[i + 1, j + 1]
+                ex = max(x0 - px, 0.0, px - x0 - cell)
+                ez = max(z0 - pz, 0.0, pz - z0 - cell)
+                ey = max(min(h00, h01, h10, h11) - py, 0.0, py - max(h00, h01, h10, h11))
+                if ex * ex + ey * ey + ez * ez >= best:
+                    continue
+                for tri in range(2):
+                    if tri == 0:  # (i,j),(i+1,j+1),(i,j+1)
+                        ax, ay, az = x0 + cell, h01, z0
+                    else:  # (i,j),(i+1,j),(i+1,j+1)
+                        ax, ay, az = x0, h10, z0 + cell
+                    cx, cy, cz = _closest_on_tri(px, py, pz, x0, h00, z0, x0 + cell, h11, z0 + cell, ax, ay, az)
+                    d2 = (px - cx) ** 2 + (py - cy) ** 2 + (pz - cz) ** 2
+                    if d2 < best:
+                        best, qx, qy, qz = d2, cx, cy, cz
+                        if tri == 0:
+                            gu, gv = (h01 - h00) / cell, (h11 - h01) / cell
+                        else:
+                            gu, gv = (h11 - h10) / cell, (h10 - h00) / cell
+                        inv = 1.0 / math.sqrt(gu * gu + 1.0 + gv * gv)
+                        fx, fy, fz = -gu * inv, inv, -gv * inv
+    d = math.sqrt(best)
+    if d <= 1e-12:
+        return 0.0, fx, fy, fz
+    if inside:
+        return -d, (qx - px) / d, (qy - py) / d, (qz - pz) / d
+    return d, (px - qx) / d, (py - qy) / d, (pz - qz) / d
+
+
+# --------------------------------------------------------------------------
+# union
+
+
+@njit(cache=True, nogil=True)
+def _sd_union(H, R, size, data, px, py, pz):
+    """Signed distance to the union (see the module docstring) and its gradient."""
+    d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
+    for k in range(data.shape[0]):
+        a2 = _aabb_dist2(data, k, px, py, pz)
+        if a2 > 0.0 and (d <= 0.0 or a2 >= d * d):
+            continue  # outside its box: it cannot be nearer (or deeper) than the current one
+        dk, ax, ay, az = _sd_obstacle(data, k, px, py, pz)
+        if dk < d:
+            d, nx, ny, nz = dk, ax, ay, az
+    return d, nx, ny, nz
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _sd_many(P, H, size, data, D, N):
+    R = H.shape[0]
+    for r in prange(P.shape[0]):
+        d, a, b, c = _sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
+        D[r] = d
+        N[r, 0] = a
+        N[r, 1] = b
+        N[r, 2] = c
+
+
+def signed_distance(points, heights, size, obstacles, with_normal=False):
+    """Signed distance of each point to the ground's solids (negative inside).
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    heights : (R, R) float64
+        Heightfield spanning ``[-size/2, size/2]^2``.
+    size : float
+    obstacles : components.Obstacles or PackedObstacles or None
+    with_normal : bool
+        Also return the outward unit normal of the nearest surface (the
+        gradient of the distance; at a surface point, that face's normal).
+
+    Returns
+    -------
+    d : (n,) float64
+        Exact distance outside; inside, minus the depth into the deepest
+        single solid (exact unless solids overlap there).  Exact in sign.
+    normals : (n, 3) float64, only with ``with_normal``
+    """
+    P = _origins(points)
+    H = _as_heights(heights)
+    po = pack_obstacles(obstacles)
+    n = P.shape[0]
+    D = np.empty(n)
+    N = np.empty((n, 3))
+    _sd_many(P, H, float(size), po.data, D, N)
+    return (D, N) if with_normal else D
+
+
+def surface_normal(points, heights, size, obstacles) -> np.ndarray:
+    """Outward unit normal (n, 3) of the nearest solid surface to each point."""
+    return signed_distance(points, heights, size, obstacles, with_normal=True)[1]
+
+
+# --------------------------------------------------------------------------
+# segment penetration
+
+
+@njit(cache=True, nogil=True)
+def _min_lines(A, B, m, t):
+    v = np.inf
+    for f in range(m):
+        v = min(v, A[f] + B[f] * t)
+    return v
+
+
+@njit(cache=True, nogil=True)
+def _planes_depth_max(ox, oy, oz, ex, ey, ez, data, k):
+    """Exact max over t in [0, 1] of min over the box / wedge face planes of their inner distance.
+
+    ``o + t e`` is the segment relative to the obstacle's centre (world axes).
+    The inner distance to a convex polytope is the minimum of its plane
+    distances, a concave piecewise-linear function of t: its maximum is at an
+    end or where two planes cross.
+    """
+    co = data[k, _C]
+    si = data[k, _S]
+    lox, loz = ox * co - oz * si, ox * si + oz * co
+    lex, lez = ex * co - ez * si, ex * si + ez * co
+    hx, hy, hz = data[k, _HX], data[k, _HY], data[k, _HZ]
+    A = np.empty(6)  # plane distance at t: A + B t
+    B = np.empty(6)
+    A[0], B[0] = hx - lox, -lex
+    A[1], B[1] = hx + lox, lex
+    A[2], B[2] = hy + oy, ey
+    m = 6
+    if int(data[k, _K]) == RAMP:
+        kk = hy / hz if hz > 0.0 else 0.0
+        inv = 1.0 / math.sqrt(1.0 + kk * kk)
+        A[3], B[3] = hz - loz, -lez
+        A[4], B[4] = -(oy - kk * loz) * inv, -(ey - kk * lez) * inv
+        m = 5
+    else:
+        A[3], B[3] = hy - oy, -ey
+        A[4], B[4] = hz - loz, -lez
+        A[5], B[5] = hz + loz, lez
+    best = max(_min_lines(A, B, m, 0.0), _min_lines(A, B, m, 1.0))
+    for p in range(m):
+        for q in range(p + 1, m):
+            den = B[p] - B[q]
+            if den != 0.0:
+                t = (A[q] - A[p]) / den
+                if t > 0.0 and t < 1.0:
+                    best = max(best, _min_lines(A, B, m, t))
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _obstacle_depth_max(data, k, ax, ay, az, bx, by, bz):
+    """Exact deepest penetration of segment ab into obstacle k (0 if clear)."""
+    kind = int(data[k, _K])
+    ox, oy, oz = ax - data[k, _CX], ay - data[k, _CY], az - data[k, _CZ]
+    ex, ey, ez = bx - ax, by - ay, bz - az
+    if kind == SPHERE:
+        ln2 = ex * ex + ey * ey + ez * ez
+        t = 0.0
+        if ln2 > 0.0:
+            t = min(max(-(ox * ex + oy * ey + oz * ez) / ln2, 0.0), 1.0)
+        d = math.sqrt((ox + t * ex) ** 2 + (oy + t * ey) ** 2 + (oz + t * ez) ** 2)
+        return max(data[k, _R] - d, 0.0)
+    if kind == CYLINDER:
+        # depth = min(r - rho(t), hh - |y(t)|) is concave in t: golden-section search
+        r, hh = data[k, _R], data[k, _HY]
+        lo, hi = 0.0, 1.0
+        g = 0.6180339887498949
+        best = -np.inf
+        for t in (0.0, 1.0):
+            best = max(best, min(r - math.sqrt((ox + t * ex) ** 2 + (oz + t * ez) ** 2), hh - abs(oy + t * ey)))
+        t1 = hi - g * (hi - lo)
+        t2 = lo + g * (hi - lo)
+        f1 = min(r - math.sqrt((ox + t1 * ex) ** 2 + (oz + t1 * ez) ** 2), hh - abs(oy + t1 * ey))
+        f2 = min(r - math.sqrt((ox + t2 * ex) ** 2 + (oz + t2 * ez) ** 2), hh - abs(oy + t2 * ey))
+        for _ in range(80):
+            if f1 < f2:
+                lo, t1, f1 = t1, t2, f2
+                t2 = lo + g * (hi - lo)
+                f2 = min(r - math.sqrt((ox + t2 * ex) ** 2 + (oz + t2 * ez) ** 2), hh - abs(oy + t2 * ey))
+            else:
+                hi, t2, f2 = t2, t1, f1
+                t1 = hi - g * (hi - lo)
+                f1 = min(r - math.sqrt((ox + t1 * ex) ** 2 + (oz + t1 * ez) ** 2), hh - abs(oy + t1 * ey))
+        best = max(best, f1, f2)
+        return max(best, 0.0)
+    return max(_planes_depth_max(ox, oy, oz, ex, ey, ez, data, k), 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _gap(H, R, size, ax, ay, az, ex, ey, ez, t):
+    """h(x, z) - y at a + t e (positive: under the surface)."""
+    half = 0.5 * size
+    x = min(max(ax + t * ex, -half), half)
+    z = min(max(az + t * ez, -half), half)
+    h, _, _ = _tri_height(H, R, size, x, z)
+    return h - (ay + t * ey)
+
+
+@njit(cache=True, nogil=True)
+def _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, t):
+    d, _, _, _ = _sd_terrain(H, R, size, ax + t * ex, ay + t * ey, az + t * ez)
+    return max(-d, 0.0)
+
+
+@njit(cache=True, nogil=True)
+def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
+    """Deepest penetration of segment ab into the terrain, within ``tol`` below the exact value.
+
+    First the exact maximum of the vertical gap h - y (piecewise linear along
+    the segment: its maximum is at an end or a crossing of a grid line or
+    cell diagonal); the depth is 0 where the gap is <= 0.  Otherwise a
+    branch-and-bound on the 1-Lipschitz depth: an interval [a, b] can hold
+    at most (D(a) + D(b) + |b - a|) / 2.
+    """
+    half = 0.5 * size
+    cell = size / (R - 1)
+    ex, ey, ez = bx - ax, by - ay, bz - az
+    t0, t1 = 0.0, 1.0
+    for o, e in ((ax, ex), (az, ez)):
+        if e == 0.0:
+            if o < -half or o > half:
+                return 0.0
+        else:
+            ta, tb = (-half - o) / e, (half - o) / e
+            if ta > tb:
+                ta, tb = tb, ta
+            t0, t1 = max(t0, ta), min(t1, tb)
+    if t0 > t1:
+        return 0.0
+    gbest = -np.inf
+    tg = t0
+    for t in (t0, t1):
+        g = _gap(H, R, size, ax, ay, az, ex, ey, ez, t)
+        if g > gbest:
+            gbest, tg = g, t
+    fa_x = (ax + t0 * ex + half) / cell
+    fb_x = (ax + t1 * ex + half) / cell
+    fa_z = (az + t0 * ez + half) / cell
+    fb_z = (az + t1 * ez + half) / cell
+    for fam in range(3):
+        if fam == 0:
+            wa, wb = fa_x, fb_x
+        elif fam == 1:
+            wa, wb = fa_z, fb_z
+        else:
+            wa, wb = fa_x - fa_z, fb_x - fb_z
+        if wa == wb:
+            continue
+        for q in range(int(math.ceil(min(wa, wb))), int(math.floor(max(wa, wb))) + 1):
+            t = t0 + (t1 - t0) * (q - wa) / (wb - wa)
+            g = _gap(H, R, size, ax, ay, az, ex, ey, ez, t)
+            if g > gbest:
+                gbest, tg = g, t
+    if gbest <= 0.0:
+        return 0.0
+    ln = math.sqrt(ex * ex + ey * ey + ez * ez)
+    best = _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, tg)
+    if ln * (t1 - t0) <= 2.0 * tol:
+        return max(best, _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, 0.5 * (t0 + t1)))
+    cap = 256
+    sa = np.empty(cap)
+    sb = np.empty(cap)
+    da = np.empty(cap)
+    db = np.empty(cap)
+    sa[0], sb[0] = t0, t1
+    da[0] = _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, t0)
+    db[0] = _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, t1)
+    best = max(best, da[0], db[0])
+    top = 1
+    while top > 0:
+        top -= 1
+        a, b, fa, fb = sa[top], sb[top], da[top], db[top]
+        if 0.5 * (fa + fb + (b - a) * ln) <= best + tol:
+            continue
+        m = 0.5 * (a + b)
+        fm = _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, m)
+        best = max(best, fm)
+        if top + 2 > cap:  # cannot happen before (b - a) * ln < tol at 2^-250 of a metre
+            continue
+        sa[top], sb[top], da[top], db[top] = m, b, fm, fb
+        sa[top + 1], sb[top + 1], da[top + 1], db[top + 1] = a, m, fa, fm
+        top += 2
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
+    best = _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
+    lox, hix = min(ax, bx), max(ax, bx)
+    loy, hiy = min(ay, by), max(ay, by)
+    loz, hiz = min(az, bz), max(az, bz)
+    for k in range(data.shape[0]):
+        if hix <= data[k, _MINX] or lox >= data[k, _MAXX]:
+            continue
+        if hiy <= data[k, _MINY] or loy >= data[k, _MAXY]:
+            continue
+        if hiz <= data[k, _MINZ] or loz >= data[k, _MAXZ]:
+            continue
+        best = max(best, _obstacle_depth_max(data, k, ax, ay, az, bx, by, bz))
+    return best
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _segments_many(A, B, H, size, data, tol, out):
+    R = H.shape[0]
+    for r in prange(A.shape[0]):
+        out[r] = _segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
+
+
+def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
+    """Deepest penetration of each segment ``a[i] -> b[i]`` into the ground's solids.
+
+    Parameters
+    ----------
+    a, b : (n, 3) float64
+        Segment ends (e.g. every bone of every leg: joints[..., :-1, :] and
+        joints[..., 1:, :] reshaped to (n, 3)).
+    heights, size, obstacles : as :func:`signed_distance`.
+    tol : float
+        Terrain accuracy: the result is within ``tol`` metres below the exact
+        depth into the terrain (never above it).
+
+    Returns
+    -------
+    depth : (n,) float64
+        ``max_t max(0, -signed_distance(a + t (b - a)))``: 0 when clear; exact
+        for boxes, ramps, spheres and cylinders (to rounding); positive iff
+        some point of the segment is strictly inside a solid.
+    """
+    A = _origins(a)
+    B = _origins(b)
+    if A.shape != B.shape:
+        raise ValueError(f"a {A.shape} and b {B.shape} differ in shape")
+    H = _as_heights(heights)
+    po = pack_obstacles(obstacles)
+    out = np.empty(A.shape[0])
+    _segments_many(A, B, H, float(size), po.data, float(tol), out)
+    return out
+
+
+# --------------------------------------------------------------------------
+# rays
+
+
+@njit(cache=True, nogil=True)
+def _aabb_ray(data, k, ox, oy, oz, dx, dy, dz, tmax):
+    """Whether the ray's [0, tmax] part meets obstacle k's bounding box."""
+    t0, t1 = 0.0, tmax
+    for o, d, lo, hi in ((ox, dx, data[k, _MINX], data[k, _MAXX]),
+                         (oy, dy, data[k, _MINY], data[k, _MAXY]),
+                         (oz, dz, data[k, _MINZ], data[k, _MAXZ])):
+        if d == 0.0:
+            if o < lo or o > hi:
+                return False
+        else:
+            ta, tb = (lo - o) / d, (hi - o) / d
+            if ta > tb:
+                ta, tb = tb, ta
+            t0, t1 = max(t0, ta), min(t1, tb)
+            if t0 > t1:
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
+    """Nearest hit of a unit ray in [0, tmax]: ``(t, nx, ny, nz)``, t = inf on a miss."""
+    best, nx, ny, nz = np.inf, 0.0, 0.0, 0.0
+    half = 0.5 * size
+    g, gx, gz = np.inf, 0.0, 0.0
+    if abs(ox) <= half and abs(oz) <= half:
+        h, gx, gz = _tri_height(H, R, size, ox, oz)
+        g = oy - h
+    if g < -SURFACE_EPS:  # strictly under the surface
+        best = 0.0
+        _, nx, ny, nz = _sd_terrain(H, R, size, ox, oy, oz)
+    else:
+        s = 0.0
+        if g <= SURFACE_EPS:  # on the surface: a hit at 0 only if the ray goes into the solid
+            if dy - gx * dx - gz * dz < 0.0:
+                best = 0.0
+                inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
+                nx, ny, nz = -gx * inv, inv, -gz * inv
+            else:
+                s = 2.0 * SURFACE_EPS  # start just off the surface
+        if best > 0.0:
+            t, ax, ay, az = _ray_terrain(H, R, size, ox + s * dx, oy + s * dy, oz + s * dz, dx, dy, dz, tmax - s)
+            if t < np.inf:
+                if ax == 0.0 and ay == 0.0 and az == 0.0:  # started in the solid (on a wall)
+                    _, ax, ay, az = _sd_terrain(H, R, size, ox, oy, oz)
+                best, nx, ny, nz = t + s, ax, ay, az
+    for k in range(data.shape[0]):
+        if not _aabb_ray(data, k, ox, oy, oz, dx, dy, dz, min(best, tmax)):
+            continue
+        t0, t1, ax, ay, az = _ray_interval(k, data, ox, oy, oz, dx, dy, dz)
+        if t0 > t1:
+            continue
+        if t0 >= 0.0:
+            if t0 < best:
+                best, nx, ny, nz = t0, ax, ay, az
+        elif t1 > SURFACE_EPS and best > 0.0:
+            _, nx, ny, nz = _sd_obstacle(data, k, ox, oy, oz)
+            best = 0.0
+    if best > tmax:
+        return np.inf, 0.0, 0.0, 0.0
+    return best, nx, ny, nz
+
+
+@njit(cache=True, nogil=True)
+def _rays_one(O, D, r, H, R, size, data, tmax, T, N, hit):
+    dx, dy, dz = D[r, 0], D[r, 1], D[r, 2]
+    ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+    t, a, b, c = np.inf, 0.0, 0.0, 0.0
+    if ln > 0.0 and tmax[r] >= 0.0:
+        t, a, b, c = _ray_solids(H, R, size, data, O[r, 0], O[r, 1], O[r, 2], dx / ln, dy / ln, dz / ln, tmax[r])
+    T[r] = t
+    N[r, 0] = a
+    N[r, 1] = b
+    N[r, 2] = c
+    hit[r] = t < np.inf
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _rays_parallel(O, D, tmax, H, size, data, T, N, hit):
+    R = H.shape[0]
+    for r in prange(O.shape[0]):
+        _rays_one(O, D, r, H, R, size, data, tmax, T, N, hit)
+
+
+@njit(cache=True, nogil=True)
+def _rays_serial(O, D, tmax, H, size, data, T, N, hit):
+    R = H.shape[0]
+    for r in range(O.shape[0]):
+        _rays_one(O, D, r, H, R, size, data, tmax, T, N, hit)
+
+
+def cast_rays(origins, dirs, max_t, heights, size, obstacles):
+    """Cast rays in any direction at the ground's solids, batched.
+
+    Parameters
+    ----------
+    origins : (n, 3) float64
+    dirs : (n, 3) or (3,) float64
+        Directions, any length > 0 (``t`` is in metres along the unit direction).
+    max_t : float or (n,) float64
+        Only hits with ``0 <= t <= max_t`` count.
+    heights, size, obstacles : as :func:`signed_distance`.
+
+    Returns
+    -------
+    t : (n,) float64
+        Distance to the nearest hit (inf on a miss).  Exact on each shape
+        (the terrain's surface and side walls, every obstacle).  An origin
+        inside a solid gives 0.
+    normal : (n, 3) float64
+        Outward unit normal of the surface hit (the entered face); for an
+        origin inside a solid, that solid's nearest-surface normal; zeros on
+        a miss.
+    hit : (n,) bool
+    """
+    O = _origins(origins)
+    D = _origins(dirs)
+    n = O.shape[0]
+    if D.shape[0] != n:
+        if D.shape[0] != 1:
+            raise ValueError(f"origins {O.shape} and dirs {D.shape} differ in length")
+        D = np.ascontiguousarray(np.broadcast_to(D, O.shape))
+    M = np.ascontiguousarray(np.broadcast_to(np.asarray(max_t, dtype=np.float64), (n,)))
+    H = _as_heights(heights)
+    po = pack_obstacles(obstacles)
+    T = np.empty(n)
+    N = np.empty((n, 3))
+    hit = np.empty(n, dtype=np.bool_)
+    fn = _rays_parallel if n >= 256 else _rays_serial
+    fn(O, D, M, H, float(size), po.data, T, N, hit)
+    return T, N, hit
+
+
+def warmup() -> None:
+    """Load (or compile) the solid kernels."""
+    from arakne.systems.raycast import sample_obstacles
+
+    ob = sample_obstacles()
+    h = np.zeros((3, 3))
+    p = np.array([[0.0, 2.0, 0.0]])
+    signed_distance(p, h, 4.0, ob)
+    segment_penetration(p, p + 1.0, h, 4.0, ob)
+    for n in (1, 256):
+        cast_rays(np.repeat(p, n, axis=0), np.array([0.0, -1.0, 0.0]), 10.0, h, 4.0, ob)
