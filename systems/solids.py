@@ -23,6 +23,9 @@ Functions:
   every obstacle; for the terrain within :data:`~systems.tolerances.
   TERRAIN_SEGMENT_TOL` below the exact value (never above it), and exact in
   sign (positive iff some point of the segment is strictly under the surface).
+* :func:`box_penetration` -- the same for oriented boxes (spider bodies
+  posed by their up and forward): exact for obstacles, within
+  :data:`~systems.tolerances.BOX_TERRAIN_TOL` for the terrain.
 * :func:`cast_rays` -- rays in any direction: nearest hit ``t``, the outward
   surface normal there and a hit mask.  A ray whose origin is inside a solid
   hits at ``t = 0`` with the normal of that solid's nearest surface (the
@@ -66,10 +69,14 @@ from arakne.systems.raycast import (
     pack_obstacles,
 )
 from arakne.systems.terrain_gen import _as_heights, _tri_height
-from arakne.systems.tolerances import SURFACE_EPS, TERRAIN_SEGMENT_TOL
+from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
 from numba import njit, prange
 
-__all__ = ["cast_rays", "segment_penetration", "signed_distance", "surface_normal", "warmup"]
+__all__ = ["box_frames", "box_penetration", "cast_rays", "segment_penetration", "signed_distance", "surface_normal",
+           "warmup"]
+
+#: golden-section steps of the box search: the bracket shrinks to 0.618**40 ~ 4e-9 of the box
+GOLDEN_STEPS = 40
 
 
 # --------------------------------------------------------------------------
@@ -432,8 +439,53 @@ def _planes_depth_max(ox, oy, oz, ex, ey, ez, data, k):
 
 
 @njit(cache=True, nogil=True)
-def _obstacle_depth_max(data, k, ax, ay, az, bx, by, bz):
-    """Exact deepest penetration of segment ab into obstacle k (0 if clear)."""
+def _cylinder_depth_at(ox, oy, oz, ex, ey, ez, r, hh, t):
+    return min(r - math.sqrt((ox + t * ex) ** 2 + (oz + t * ez) ** 2), hh - abs(oy + t * ey))
+
+
+@njit(cache=True, nogil=True)
+def _cylinder_depth_line(ox, oy, oz, ex, ey, ez, r, hh):
+    """Exact max over t in [0, 1] of min(r - rho(t), hh - |y(t)|) (a concave function).
+
+    The maximum is at an end, at the line's closest approach to the axis, at
+    y = 0, or where the two terms cross (a quadratic on each side of y = 0).
+    """
+    best = max(_cylinder_depth_at(ox, oy, oz, ex, ey, ez, r, hh, 0.0),
+               _cylinder_depth_at(ox, oy, oz, ex, ey, ez, r, hh, 1.0))
+    a = ex * ex + ez * ez  # rho(t)^2 = a t^2 + 2 b t + c
+    b = ox * ex + oz * ez
+    c = ox * ox + oz * oz
+    cand = np.full(6, -1.0)
+    if a > 0.0:
+        cand[0] = -b / a
+    if ey != 0.0:
+        cand[1] = -oy / ey
+    n = 2
+    for sg in (-1.0, 1.0):
+        # rho(t) = (r - hh) + sg * y(t) = l0 + l1 t  ->  (a - l1^2) t^2 + 2 (b - l0 l1) t + c - l0^2 = 0
+        l0 = r - hh + sg * oy
+        l1 = sg * ey
+        qa, qb, qc = a - l1 * l1, b - l0 * l1, c - l0 * l0
+        if abs(qa) < 1e-300:
+            if qb != 0.0:
+                cand[n] = -qc / (2.0 * qb)
+            n += 2
+            continue
+        disc = qb * qb - qa * qc
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            cand[n] = (-qb - sq) / qa
+            cand[n + 1] = (-qb + sq) / qa
+        n += 2
+    for t in cand:
+        if t > 0.0 and t < 1.0:
+            best = max(best, _cylinder_depth_at(ox, oy, oz, ex, ey, ez, r, hh, t))
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz):
+    """Exact max along segment ab of obstacle k's inner depth (a concave function; <= 0: clear)."""
     kind = int(data[k, _K])
     ox, oy, oz = ax - data[k, _CX], ay - data[k, _CY], az - data[k, _CZ]
     ex, ey, ez = bx - ax, by - ay, bz - az
@@ -443,31 +495,10 @@ def _obstacle_depth_max(data, k, ax, ay, az, bx, by, bz):
         if ln2 > 0.0:
             t = min(max(-(ox * ex + oy * ey + oz * ez) / ln2, 0.0), 1.0)
         d = math.sqrt((ox + t * ex) ** 2 + (oy + t * ey) ** 2 + (oz + t * ez) ** 2)
-        return max(data[k, _R] - d, 0.0)
+        return data[k, _R] - d
     if kind == CYLINDER:
-        # depth = min(r - rho(t), hh - |y(t)|) is concave in t: golden-section search
-        r, hh = data[k, _R], data[k, _HY]
-        lo, hi = 0.0, 1.0
-        g = 0.6180339887498949
-        best = -np.inf
-        for t in (0.0, 1.0):
-            best = max(best, min(r - math.sqrt((ox + t * ex) ** 2 + (oz + t * ez) ** 2), hh - abs(oy + t * ey)))
-        t1 = hi - g * (hi - lo)
-        t2 = lo + g * (hi - lo)
-        f1 = min(r - math.sqrt((ox + t1 * ex) ** 2 + (oz + t1 * ez) ** 2), hh - abs(oy + t1 * ey))
-        f2 = min(r - math.sqrt((ox + t2 * ex) ** 2 + (oz + t2 * ez) ** 2), hh - abs(oy + t2 * ey))
-        for _ in range(80):
-            if f1 < f2:
-                lo, t1, f1 = t1, t2, f2
-                t2 = lo + g * (hi - lo)
-                f2 = min(r - math.sqrt((ox + t2 * ex) ** 2 + (oz + t2 * ez) ** 2), hh - abs(oy + t2 * ey))
-            else:
-                hi, t2, f2 = t2, t1, f1
-                t1 = hi - g * (hi - lo)
-                f1 = min(r - math.sqrt((ox + t1 * ex) ** 2 + (oz + t1 * ez) ** 2), hh - abs(oy + t1 * ey))
-        best = max(best, f1, f2)
-        return max(best, 0.0)
-    return max(_planes_depth_max(ox, oy, oz, ex, ey, ez, data, k), 0.0)
+        return _cylinder_depth_line(ox, oy, oz, ex, ey, ez, data[k, _R], data[k, _HY])
+    return _planes_depth_max(ox, oy, oz, ex, ey, ez, data, k)
 
 
 @njit(cache=True, nogil=True)
@@ -483,7 +514,7 @@ def _gap(H, R, size, ax, ay, az, ex, ey, ez, t):
 @njit(cache=True, nogil=True)
 def _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, t):
     d, _, _, _ = _sd_terrain(H, R, size, ax + t * ex, ay + t * ey, az + t * ez)
-    return max(-d, 0.0)
+    return -d
 
 
 @njit(cache=True, nogil=True)
@@ -493,8 +524,9 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
     First the exact maximum of the vertical gap h - y (piecewise linear along
     the segment: its maximum is at an end or a crossing of a grid line or
     cell diagonal); the depth is 0 where the gap is <= 0.  Otherwise a
-    branch-and-bound on the 1-Lipschitz depth: an interval [a, b] can hold
-    at most (D(a) + D(b) + |b - a|) / 2.
+    branch-and-bound on the 1-Lipschitz depth D = -signed distance
+    (unclipped, so that clear parts are pruned at once): an interval [a, b]
+    can hold at most (D(a) + D(b) + |b - a|) / 2.
     """
     half = 0.5 * size
     cell = size / (R - 1)
@@ -538,7 +570,7 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
     if gbest <= 0.0:
         return 0.0
     ln = math.sqrt(ex * ex + ey * ey + ez * ez)
-    best = _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, tg)
+    best = max(_terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, tg), 0.0)
     if ln * (t1 - t0) <= 2.0 * tol:
         return max(best, _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, 0.5 * (t0 + t1)))
     cap = 256
@@ -580,7 +612,7 @@ def _segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
             continue
         if hiz <= data[k, _MINZ] or loz >= data[k, _MAXZ]:
             continue
-        best = max(best, _obstacle_depth_max(data, k, ax, ay, az, bx, by, bz))
+        best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
     return best
 
 
@@ -619,6 +651,169 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
     po = pack_obstacles(obstacles)
     out = np.empty(A.shape[0])
     _segments_many(A, B, H, float(size), po.data, float(tol), out)
+    return out
+
+
+# --------------------------------------------------------------------------
+# oriented boxes (spider bodies)
+
+
+@njit(cache=True, nogil=True)
+def _box_line(data, k, B, u, v):
+    """Obstacle k's deepest inner depth along the box's line at (u, v), parallel to F."""
+    px = B[0] + u * B[3] + v * B[6]
+    py = B[1] + u * B[4] + v * B[7]
+    pz = B[2] + u * B[5] + v * B[8]
+    hx, hy, hz = B[14] * B[9], B[14] * B[10], B[14] * B[11]
+    return _obstacle_depth_line(data, k, px - hx, py - hy, pz - hz, px + hx, py + hy, pz + hz)
+
+
+@njit(cache=True, nogil=True)
+def _box_slice(data, k, B, u):
+    """Max over v of :func:`_box_line` (and, with ``u`` = nan, over u and v)."""
+    g = 0.6180339887498949
+    outer = u != u
+    lo, hi = (-B[12], B[12]) if outer else (-B[13], B[13])
+    x1 = hi - g * (hi - lo)
+    x2 = lo + g * (hi - lo)
+    f1 = _box_slice(data, k, B, x1) if outer else _box_line(data, k, B, u, x1)
+    f2 = _box_slice(data, k, B, x2) if outer else _box_line(data, k, B, u, x2)
+    for _ in range(GOLDEN_STEPS):
+        if f1 < f2:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + g * (hi - lo)
+            f2 = _box_slice(data, k, B, x2) if outer else _box_line(data, k, B, u, x2)
+        else:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - g * (hi - lo)
+            f1 = _box_slice(data, k, B, x1) if outer else _box_line(data, k, B, u, x1)
+    if outer:
+        return max(f1, f2, _box_slice(data, k, B, lo), _box_slice(data, k, B, hi))
+    return max(f1, f2, _box_line(data, k, B, u, lo), _box_line(data, k, B, u, hi))
+
+
+@njit(cache=True, nogil=True)
+def _box_terrain_depth(H, R, size, B, tol):
+    """Deepest point of box B under the terrain, within ``tol`` below the exact value.
+
+    Branch-and-bound over sub-boxes: one with centre q and half-diagonal rho
+    holds at most D(q) + rho (D = -signed distance is 1-Lipschitz).
+    """
+    half = 0.5 * size
+    cell = size / (R - 1)
+    # quick exit: the box's lowest point above every vertex under its xz bounds
+    ex = abs(B[12] * B[3]) + abs(B[13] * B[6]) + abs(B[14] * B[9])
+    ey = abs(B[12] * B[4]) + abs(B[13] * B[7]) + abs(B[14] * B[10])
+    ez = abs(B[12] * B[5]) + abs(B[13] * B[8]) + abs(B[14] * B[11])
+    if B[0] - ex > half or B[0] + ex < -half or B[2] - ez > half or B[2] + ez < -half:
+        return 0.0
+    j0 = min(max(int(math.floor((B[0] - ex + half) / cell)), 0), R - 1)
+    j1 = min(max(int(math.ceil((B[0] + ex + half) / cell)), 0), R - 1)
+    i0 = min(max(int(math.floor((B[2] - ez + half) / cell)), 0), R - 1)
+    i1 = min(max(int(math.ceil((B[2] + ez + half) / cell)), 0), R - 1)
+    top = -np.inf
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            top = max(top, H[i, j])
+    if B[1] - ey >= top:
+        return 0.0
+    cap = 256
+    S = np.empty((cap, 6))
+    S[0, 0], S[0, 1], S[0, 2], S[0, 3], S[0, 4], S[0, 5] = 0.0, 0.0, 0.0, B[12], B[13], B[14]
+    n = 1
+    best = 0.0
+    while n > 0:
+        n -= 1
+        qu, qv, qw, eu, ev, ew = S[n, 0], S[n, 1], S[n, 2], S[n, 3], S[n, 4], S[n, 5]
+        px = B[0] + qu * B[3] + qv * B[6] + qw * B[9]
+        py = B[1] + qu * B[4] + qv * B[7] + qw * B[10]
+        pz = B[2] + qu * B[5] + qv * B[8] + qw * B[11]
+        d, _, _, _ = _sd_terrain(H, R, size, px, py, pz)
+        best = max(best, -d)
+        if -d + math.sqrt(eu * eu + ev * ev + ew * ew) <= best + tol or n + 2 > cap:
+            continue
+        # split the longest half-axis
+        for c in range(2):
+            sg = -1.0 if c == 0 else 1.0
+            S[n, 0], S[n, 1], S[n, 2], S[n, 3], S[n, 4], S[n, 5] = qu, qv, qw, eu, ev, ew
+            if eu >= ev and eu >= ew:
+                S[n, 0], S[n, 3] = qu + sg * 0.5 * eu, 0.5 * eu
+            elif ev >= ew:
+                S[n, 1], S[n, 4] = qv + sg * 0.5 * ev, 0.5 * ev
+            else:
+                S[n, 2], S[n, 5] = qw + sg * 0.5 * ew, 0.5 * ew
+            n += 1
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _box_depth(H, R, size, data, B, tol):
+    best = _box_terrain_depth(H, R, size, B, tol)
+    ex = abs(B[12] * B[3]) + abs(B[13] * B[6]) + abs(B[14] * B[9])
+    ey = abs(B[12] * B[4]) + abs(B[13] * B[7]) + abs(B[14] * B[10])
+    ez = abs(B[12] * B[5]) + abs(B[13] * B[8]) + abs(B[14] * B[11])
+    for k in range(data.shape[0]):
+        if B[0] + ex <= data[k, _MINX] or B[0] - ex >= data[k, _MAXX]:
+            continue
+        if B[1] + ey <= data[k, _MINY] or B[1] - ey >= data[k, _MAXY]:
+            continue
+        if B[2] + ez <= data[k, _MINZ] or B[2] - ez >= data[k, _MAXZ]:
+            continue
+        best = max(best, _box_slice(data, k, B, np.nan))
+    return best
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _boxes_many(Bs, H, size, data, tol, out):
+    R = H.shape[0]
+    for r in prange(Bs.shape[0]):
+        out[r] = _box_depth(H, R, size, data, Bs[r], tol)
+
+
+def box_frames(up, forward) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Orthonormal (left, up, forward) axes, each (m, 3), from up and forward vectors.
+
+    ``forward`` is made orthogonal to ``up`` (Gram-Schmidt); ``left = up x forward``.
+    """
+    U = np.asarray(up, dtype=np.float64).reshape(-1, 3)
+    U = U / np.linalg.norm(U, axis=1, keepdims=True)
+    F = np.asarray(forward, dtype=np.float64).reshape(-1, 3)
+    F = F - np.einsum("ij,ij->i", F, U)[:, None] * U
+    F = F / np.linalg.norm(F, axis=1, keepdims=True)
+    return np.cross(U, F), U, F
+
+
+def box_penetration(centers, up, forward, half, heights, size, obstacles, tol=BOX_TERRAIN_TOL) -> np.ndarray:
+    """Deepest penetration of each oriented box into the ground's solids.
+
+    Parameters
+    ----------
+    centers : (m, 3) float64
+    up, forward : (m, 3) float64
+        The box frame (as the trace's ``up`` and ``forward``); ``left = up x forward``.
+    half : (3,) or (m, 3) float64
+        Half sizes along (left, up, forward): a spider body is
+        ``(width, thickness, length) / 2``.
+    heights, size, obstacles : as :func:`signed_distance`.
+    tol : float
+        Terrain accuracy: within ``tol`` metres below the exact depth.
+
+    Returns
+    -------
+    depth : (m,) float64
+        ``max over the box of max(0, -signed_distance)``: exact for every
+        obstacle (nested golden-section searches of concave functions, to
+        ~1e-8 m); for the terrain within ``tol`` below the exact value.
+    """
+    C = _origins(centers)
+    L, U, F = box_frames(up, forward)
+    m = C.shape[0]
+    Hw = np.abs(np.broadcast_to(np.asarray(half, dtype=np.float64), (m, 3)))
+    Bs = np.ascontiguousarray(np.concatenate([C, L, U, F, Hw], axis=1))
+    H = _as_heights(heights)
+    po = pack_obstacles(obstacles)
+    out = np.empty(m)
+    _boxes_many(Bs, H, float(size), po.data, float(tol), out)
     return out
 
 
@@ -769,5 +964,6 @@ def warmup() -> None:
     p = np.array([[0.0, 2.0, 0.0]])
     signed_distance(p, h, 4.0, ob)
     segment_penetration(p, p + 1.0, h, 4.0, ob)
+    box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
     for n in (1, 256):
         cast_rays(np.repeat(p, n, axis=0), np.array([0.0, -1.0, 0.0]), 10.0, h, 4.0, ob)

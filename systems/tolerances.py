@@ -25,3 +25,7 @@ SURFACE_EPS = 1e-9
 #: ``systems.solids.segment_penetration``: the depth of a segment into the
 #: terrain is found within this many metres below the exact value.
 TERRAIN_SEGMENT_TOL = 1e-3
+
+#: ``systems.solids.box_penetration``: the depth of a box into the terrain is
+#: found within this many metres below the exact value.
+BOX_TERRAIN_TOL = 1e-3

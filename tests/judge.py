@@ -10,11 +10,14 @@ import numpy as np
 
 from arakne.systems.frames import world_to_body
 from arakne.systems.raycast import cast_down
+from arakne.systems.solids import box_penetration, segment_penetration, signed_distance
 
 
 def arrays(records, s=0):
     """Stack one spider's trace into arrays (frames first)."""
     sp = [r["spiders"][s] for r in records]
+    yaw = np.array([x["yaw"] for x in sp])
+    heading = np.column_stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)])
     return {
         "body": np.array([x["body"] for x in sp]),
         "yaw": np.array([x["yaw"] for x in sp]),
@@ -23,6 +26,9 @@ def arrays(records, s=0):
         "stepping": np.array([x["stepping"] for x in sp]),
         "joints": np.array([x["joints"] for x in sp]),
         "target": np.array([x["target"] for x in sp]),
+        # the body frame (older traces without it: level, facing the yaw)
+        "up": np.array([x.get("up", (0.0, 1.0, 0.0)) for x in sp], dtype=float),
+        "forward": np.array([x["forward"] if "forward" in x else heading[i] for i, x in enumerate(sp)], dtype=float),
     }
 
 
@@ -119,8 +125,8 @@ def speed(a, move_speed, dt, tol=1e-3):
     return [] if d.max(initial=0) <= move_speed + tol else [f"body moved at {d.max():.3f} m/s"]
 
 
-def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False):
-    """Every walker check of issue 2 for spider ``s``; returns the failures."""
+def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False, skip_bones=False):
+    """Every walker check of issue 2 and DESIGN §6 for spider ``s``; returns the failures."""
     a = arrays(records, s)
     sp = sim_like["spec"]
     seg = list(sp.legs.segments)
@@ -132,6 +138,9 @@ def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False):
     fails += feet_on_handles(a, seg)
     fails += feet_on_ground(a, sim_like["terrain"], sim_like["obstacles"])
     fails += feet_not_in_ground(a, sim_like["terrain"], sim_like["obstacles"])
+    if not skip_bones:
+        fails += bones_in_solids(a, sim_like["terrain"], sim_like["obstacles"])
+    fails += body_in_solids(a, sim_like["terrain"], sim_like["obstacles"], sp.body)
     fails += step_lifts(a, sp.legs.step_height)
     if not skip_height:
         fails += body_height(a, sp.body.default_height)
@@ -139,17 +148,48 @@ def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False):
     return fails
 
 
-def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
-    """No foot, planted or swinging, is ``tol`` or more inside the terrain or an obstacle."""
-    from arakne.systems.collide import boxes_collide
-    from arakne.systems.terrain_gen import height_at
+def _where(depth, names):
+    """'name i, name j ... at frame f' for the deepest entry of ``depth`` (frames first)."""
+    idx = np.unravel_index(int(np.argmax(depth)), depth.shape)
+    parts = [f"{n} {i}" for n, i in zip(names, idx[1:])]
+    return (" of ".join(reversed(parts)) + " " if parts else "") + f"at frame {idx[0]}"
 
-    h = a["handles"].reshape(-1, 3)
-    depth = height_at(terrain.heights, terrain.size, h[:, 0], h[:, 2]) - h[:, 1]
-    fails = [] if depth.max() < tol else [f"a foot is {depth.max()*100:.1f} cm into the terrain"]
-    probe = h + np.array([0.0, tol, 0.0])
-    inside = boxes_collide(probe, np.zeros(len(h)), np.full((len(h), 3), 1e-4),
-                           np.full((2, 2), -1e6), terrain.size, obstacles)
-    if inside.any():
-        fails.append(f"{int(inside.sum())} foot samples are {tol*100:.0f} cm or more inside an obstacle")
-    return fails
+
+def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
+    """No foot (handle), planted or swinging, is ``tol`` or more inside the terrain or an obstacle.
+
+    Depth is the Euclidean distance to the nearest surface (systems.solids).
+    """
+    h = a["handles"]
+    d = signed_distance(h.reshape(-1, 3), terrain.heights, terrain.size, obstacles).reshape(h.shape[:2])
+    depth = np.maximum(-d, 0.0)
+    if depth.max(initial=0.0) < tol:
+        return []
+    return [f"a foot is {depth.max()*100:.1f} cm inside a solid ({_where(depth, ['leg'])}; "
+            f"{int((depth >= tol).sum())} foot samples {tol*100:.0f} cm or more inside)"]
+
+
+def bones_in_solids(a, terrain, obstacles, tol=0.02):
+    """No bone of any leg passes more than ``tol`` into the terrain or an obstacle (DESIGN §6)."""
+    j = a["joints"]  # (frames, legs, joints, 3)
+    A = j[:, :, :-1].reshape(-1, 3)
+    B = j[:, :, 1:].reshape(-1, 3)
+    depth = segment_penetration(A, B, terrain.heights, terrain.size, obstacles).reshape(j.shape[:2] + (j.shape[2] - 1,))
+    worst = depth.max(initial=0.0)
+    if worst <= tol:
+        return []
+    return [f"a bone is {worst*100:.1f} cm inside a solid ({_where(depth, ['leg', 'bone'])})"]
+
+
+def body_in_solids(a, terrain, obstacles, body, tol=0.01):
+    """The body box ([width, thickness, length] along left, up, forward) is never more than ``tol`` inside a solid.
+
+    ``body`` has ``width``, ``thickness`` and ``length`` (a level's body spec);
+    the box is posed by the trace's ``up`` and ``forward``.
+    """
+    half = 0.5 * np.array([body.width, body.thickness, body.length], dtype=float)
+    depth = box_penetration(a["body"], a["up"], a["forward"], half, terrain.heights, terrain.size, obstacles)
+    worst = depth.max(initial=0.0)
+    if worst <= tol:
+        return []
+    return [f"the body is {worst*100:.1f} cm inside a solid ({_where(depth, [])})"]

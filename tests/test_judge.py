@@ -18,7 +18,8 @@ def walk(frames=5, legs=4):
     handles = joints[:, :, -1].copy()
     return {"body": body, "yaw": np.zeros(frames), "blocked": np.zeros(frames, bool),
             "handles": handles, "stepping": np.zeros((frames, legs), bool), "joints": joints,
-            "target": np.zeros((frames, 2))}
+            "target": np.zeros((frames, 2)), "up": np.tile([0.0, 1.0, 0.0], (frames, 1)),
+            "forward": np.tile([0.0, 0.0, 1.0], (frames, 1))}
 
 
 def lengths(a):
@@ -75,3 +76,41 @@ def test_catches_too_fast_a_body_and_low_steps():
     assert judge.step_lifts(a, 0.3)
     a["handles"][4, 0, 1] += 0.2
     assert judge.step_lifts(a, 0.3) == []
+
+
+def test_catches_a_bone_through_a_bar():
+    a = walk()
+    flat = Terrain(heights=np.zeros((2, 2)), size=20.0)
+    # a bar along z under the first bone of leg 0 (root (0.5, 0.6, 0.5) -> knee (0.8, 0.6, 0.5))
+    bar = Obstacles(boxes=np.array([[0.65, 0.55, 0.0, 0.03, 0.03, 3.0, 0.0]]))
+    assert judge.bones_in_solids(a, flat, bar) == []  # 2 cm under the bone: clear
+    a["joints"][3, 0, :2, 1] -= 0.05  # the bone dips 5 cm at frame 3: through the bar's middle
+    fails = judge.bones_in_solids(a, flat, bar)
+    assert fails and "3.0 cm" in fails[0] and "bone 0 of leg 0" in fails[0] and "frame 3" in fails[0]
+    assert judge.bones_in_solids(a, flat, bar, tol=0.035) == []
+    # the hills: a foot bone pushed 10 cm under the plane
+    a = walk()
+    a["joints"][2, 1, 2, 1] -= 0.1
+    assert "bone 1 of leg 1" in judge.bones_in_solids(a, flat, Obstacles())[0]
+
+
+def test_catches_a_body_box_in_a_solid_posed_by_up_and_forward():
+    from types import SimpleNamespace
+
+    body = SimpleNamespace(width=1.0, thickness=0.3, length=1.4)
+    flat = Terrain(heights=np.zeros((2, 2)), size=20.0)
+    a = walk()
+    # a bar crossing under the body: body bottom at 0.45, bar top at 0.43
+    bar = Obstacles(boxes=np.array([[0.0, 0.4, 0.0, 3.0, 0.03, 0.03, 0.0]]))
+    assert judge.body_in_solids(a, flat, bar, body) == []
+    a["body"][4, 1] = 0.45  # sinks over the bar at frame 4: the whole bar is inside the box
+    fails = judge.body_in_solids(a, flat, bar, body)
+    assert fails and "frame 4" in fails[0] and "3.0 cm" in fails[0]
+    # pitched 60 degrees nose down: the front bottom edge is 8 cm under the ground
+    a = walk()
+    p = np.radians(60.0)
+    a["up"][2] = [0.0, np.cos(p), np.sin(p)]
+    a["forward"][2] = [0.0, -np.sin(p), np.cos(p)]
+    fails = judge.body_in_solids(a, flat, Obstacles(), body)
+    assert fails and "frame 2" in fails[0]
+    assert judge.body_in_solids(walk(), flat, Obstacles(), body) == []

@@ -4,16 +4,19 @@ import math
 
 import numpy as np
 import pytest
+
 from arakne.components import Obstacles
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import (
+    box_frames,
+    box_penetration,
     cast_rays,
     segment_penetration,
     signed_distance,
     surface_normal,
 )
 from arakne.systems.terrain_gen import height_at, heightfield
-from arakne.systems.tolerances import TERRAIN_SEGMENT_TOL
+from arakne.systems.tolerances import BOX_TERRAIN_TOL, TERRAIN_SEGMENT_TOL
 
 NONE = np.full((2, 2), -1e6)  # terrain far below: obstacles alone
 PLANE = np.zeros((2, 2))
@@ -228,6 +231,63 @@ def test_segments_on_hills_with_obstacles_match_dense_sampling():
 def test_segment_penetration_rejects_mismatched_shapes():
     with pytest.raises(ValueError):
         segment_penetration(np.zeros((3, 3)), np.zeros((2, 3)), PLANE, SIZE, None)
+
+
+# ---------------------------------------------------------------- oriented boxes
+
+BODY = np.array([0.5, 0.15, 0.7])  # half of width, thickness, length
+
+
+def tilted_frames(m, rng, tilt=0.5):
+    up = np.column_stack([rng.uniform(-tilt, tilt, m), np.ones(m), rng.uniform(-tilt, tilt, m)])
+    yaw = rng.uniform(-math.pi, math.pi, m)
+    fwd = np.column_stack([np.sin(yaw), np.zeros(m), np.cos(yaw)])
+    return up, fwd
+
+
+def sampled_box_depth(c, up, fwd, half, heights, size, ob, k=15):
+    L, U, F = box_frames(up, fwd)
+    g = np.linspace(-1.0, 1.0, k)
+    a, b, w = (x.reshape(-1) for x in np.meshgrid(g, g, g, indexing="ij"))
+    pts = (c[:, None] + (a[:, None] * half[0]) * L[:, None] + (b[:, None] * half[1]) * U[:, None]
+           + (w[:, None] * half[2]) * F[:, None])
+    d = signed_distance(pts.reshape(-1, 3), heights, size, ob).reshape(len(c), -1)
+    cellhalf = 0.5 * np.linalg.norm(2 * half / (k - 1))
+    return np.maximum(-d, 0.0).max(axis=1), cellhalf
+
+
+def test_body_box_through_a_bar_and_against_a_sphere():
+    ob = obs(boxes=[[0.0, 1.0, 0.0, 3.0, 0.05, 0.05, 0.0]], spheres=[[5.0, 1.0, 0.0, 0.5]])
+    c = np.array([[0.0, 1.1, 0.0], [0.0, 1.21, 0.0], [5.0, 1.0, 0.8], [0.0, 1.0, 0.5]])
+    up = np.tile([0.0, 1.0, 0.0], (4, 1))
+    fwd = np.tile([0.0, 0.0, 1.0], (4, 1))
+    got = box_penetration(c, up, fwd, BODY, NONE, SIZE, ob)
+    # bar inside the box; bar just under it (box bottom 1.06 > bar top 1.05); sphere 0.4 deep
+    # at the box's back face; bar along the box's back half (z from -0.2)
+    assert got == pytest.approx([0.05, 0.0, 0.4, 0.05], abs=1e-8)
+    # a box rolled 90 degrees about forward stands on edge: its half width is now vertical
+    got = box_penetration([[0.0, 1.6, 0.0]], [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], BODY, NONE, SIZE, ob)
+    assert got[0] == pytest.approx(0.0) and box_penetration(
+        [[0.0, 1.5, 0.0]], [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], BODY, NONE, SIZE, ob)[0] == pytest.approx(0.05)
+
+
+def test_tilted_boxes_match_dense_sampling():
+    rng = np.random.default_rng(11)
+    size = 20.0
+    H = heightfield("noise", size, 48, 4, {"amplitude": 3.0, "frequency": 0.15})
+    ob = obs(boxes=[[1.0, 2.0, 1.0, 1.0, 0.6, 1.5, 0.4]], ramps=[[-3.0, 2.0, 2.0, 1.0, 1.0, 2.0, 1.1]],
+             spheres=[[3.0, 2.5, -3.0, 1.0]], cylinders=[[-2.0, 2.0, -3.0, 0.6, 1.0]])
+    m = 120
+    c = np.column_stack([rng.uniform(-5, 5, m), rng.uniform(0.5, 3.5, m), rng.uniform(-5, 5, m)])
+    up, fwd = tilted_frames(m, rng)
+    got = box_penetration(c, up, fwd, BODY, H, size, ob)
+    want, err = sampled_box_depth(c, up, fwd, BODY, H, size, ob)
+    assert (got > 0.05).sum() > 20 and (got == 0).sum() > 10
+    assert (got >= want - BOX_TERRAIN_TOL - 1e-9).all() and (got <= want + err + 1e-9).all()
+    # obstacles alone are exact: a tighter grid only gets closer from below
+    got = box_penetration(c, up, fwd, BODY, NONE, size, ob)
+    want, err = sampled_box_depth(c, up, fwd, BODY, NONE, size, ob, k=21)
+    assert (got >= want - 1e-8).all() and (got <= want + err + 1e-9).all()
 
 
 # ---------------------------------------------------------------- rays
