@@ -18,7 +18,7 @@ against every obstacle and the heightfield in one call:
 A contact (penetration <= 1e-6 m, i.e. touching) is not a collision.
 
 Note: the kernels are numba ``cache=True`` and inline helpers from
-``systems.terrain_gen`` and ``systems.raycast``; numba only invalidates a cache
+``systems.ground_data``; numba only invalidates a cache
 when the function's *own* file changes, so after editing those helpers touch
 this file too (or delete ``systems/__pycache__/*.nbi``).
 """
@@ -30,13 +30,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from arakne.systems.raycast import (
-    _CX, _CY, _CZ, _C, _HX, _HY, _HZ, _K, _MAXX, _MAXY, _MAXZ, _MINX, _MINY, _MINZ, _R, _S,
-    BOX, PARALLEL_MIN, RAMP, SPHERE, pack_obstacles,
+from arakne.systems.ground_data import (
+    BOX, COS, CX, CY, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, RAD, RAMP, SIN, SPHERE,
+    as_heights, pack_obstacles, tri_height,
 )
-from arakne.systems.terrain_gen import _as_heights, _tri_height
 
-__all__ = ["boxes_collide", "terrain_max_in_box", "warmup", "EPS"]
+__all__ = ["boxes_collide", "terrain_max_in_box", "EPS"]
 
 EPS = 1e-6
 
@@ -47,14 +46,14 @@ EPS = 1e-6
 
 @njit(cache=True, nogil=True)
 def _box_box(cx, cy, cz, c1, s1, hx, hy, hz, data, k):
-    if abs(cy - data[k, _CY]) >= hy + data[k, _HY] - EPS:
+    if abs(cy - data[k, CY]) >= hy + data[k, HY] - EPS:
         return False
-    tx = data[k, _CX] - cx
-    tz = data[k, _CZ] - cz
-    c2 = data[k, _C]
-    s2 = data[k, _S]
-    gx = data[k, _HX]
-    gz = data[k, _HZ]
+    tx = data[k, CX] - cx
+    tz = data[k, CZ] - cz
+    c2 = data[k, COS]
+    s2 = data[k, SIN]
+    gx = data[k, HX]
+    gz = data[k, HZ]
     # world xz axes: local x = (c, -s), local z = (s, c)
     for a in range(4):
         if a == 0:
@@ -90,34 +89,34 @@ def _box_point_dist2(cx, cy, cz, c1, s1, hx, hy, hz, px, py, pz, flat):
 
 @njit(cache=True, nogil=True)
 def _box_sphere(cx, cy, cz, c1, s1, hx, hy, hz, data, k):
-    r = data[k, _R] - EPS
+    r = data[k, RAD] - EPS
     if r <= 0.0:
         return False
-    d2 = _box_point_dist2(cx, cy, cz, c1, s1, hx, hy, hz, data[k, _CX], data[k, _CY], data[k, _CZ], False)
+    d2 = _box_point_dist2(cx, cy, cz, c1, s1, hx, hy, hz, data[k, CX], data[k, CY], data[k, CZ], False)
     return d2 < r * r
 
 
 @njit(cache=True, nogil=True)
 def _box_cylinder(cx, cy, cz, c1, s1, hx, hy, hz, data, k):
-    if abs(cy - data[k, _CY]) >= hy + data[k, _HY] - EPS:
+    if abs(cy - data[k, CY]) >= hy + data[k, HY] - EPS:
         return False
-    r = data[k, _R] - EPS
+    r = data[k, RAD] - EPS
     if r <= 0.0:
         return False
-    d2 = _box_point_dist2(cx, cy, cz, c1, s1, hx, hy, hz, data[k, _CX], 0.0, data[k, _CZ], True)
+    d2 = _box_point_dist2(cx, cy, cz, c1, s1, hx, hy, hz, data[k, CX], 0.0, data[k, CZ], True)
     return d2 < r * r
 
 
 @njit(cache=True, nogil=True)
 def _box_ramp(cx, cy, cz, c1, s1, hx, hy, hz, data, k):
-    rcx = data[k, _CX]
-    rcy = data[k, _CY]
-    rcz = data[k, _CZ]
-    c2 = data[k, _C]
-    s2 = data[k, _S]
-    gx = data[k, _HX]
-    gy = data[k, _HY]
-    gz = data[k, _HZ]
+    rcx = data[k, CX]
+    rcy = data[k, CY]
+    rcz = data[k, CZ]
+    c2 = data[k, COS]
+    s2 = data[k, SIN]
+    gx = data[k, HX]
+    gy = data[k, HY]
+    gz = data[k, HZ]
     kk = gy / gz if gz > 0.0 else 0.0
     # wedge vertices (world): local (+-gx, -gy, -gz), (+-gx, -gy, +gz), (+-gx, +gy, +gz)
     V = np.empty((6, 3))
@@ -235,7 +234,7 @@ def _terrain_max(H, R, size, cx, cz, c1, s1, hx, hz, stop):
     for a in range(n):
         x = min(max(px[a], -half), half)
         z = min(max(pz[a], -half), half)
-        h, _, _ = _tri_height(H, R, size, x, z)
+        h, _, _ = tri_height(H, R, size, x, z)
         best = max(best, h)
     if best > stop:
         return best
@@ -263,7 +262,7 @@ def _terrain_max(H, R, size, cx, cz, c1, s1, hx, hz, stop):
                 t = (q - wa) / (wb - wa)
                 x = min(max(ax + t * (bx - ax), -half), half)
                 z = min(max(az + t * (bz - az), -half), half)
-                h, _, _ = _tri_height(H, R, size, x, z)
+                h, _, _ = tri_height(H, R, size, x, z)
                 if h > best:
                     best = h
                     if best > stop:
@@ -321,13 +320,13 @@ def _collide_one(C, Y, Hf, r, H, R, size, data):
     ez = hx * abs(s1) + hz * abs(c1)
     for k in range(data.shape[0]):
         # AABB reject (touching is not a collision)
-        if cx + ex <= data[k, _MINX] or cx - ex >= data[k, _MAXX]:
+        if cx + ex <= data[k, MINX] or cx - ex >= data[k, MAXX]:
             continue
-        if cz + ez <= data[k, _MINZ] or cz - ez >= data[k, _MAXZ]:
+        if cz + ez <= data[k, MINZ] or cz - ez >= data[k, MAXZ]:
             continue
-        if cy + hy <= data[k, _MINY] or cy - hy >= data[k, _MAXY]:
+        if cy + hy <= data[k, MINY] or cy - hy >= data[k, MAXY]:
             continue
-        kind = int(data[k, _K])
+        kind = int(data[k, KIND])
         if kind == BOX:
             if _box_box(cx, cy, cz, c1, s1, hx, hy, hz, data, k):
                 return True
@@ -380,7 +379,7 @@ def boxes_collide(centers, yaws, half, heights, size, obstacles) -> np.ndarray:
     Returns (m,) bool.  Touching (penetration <= 1e-6) is not a collision.
     """
     C, Y, Hf = _prep(centers, yaws, half)
-    H = _as_heights(heights)
+    H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(C.shape[0], dtype=np.bool_)
     fn = _collide_parallel if C.shape[0] >= PARALLEL_MIN else _collide_serial
@@ -400,16 +399,5 @@ def terrain_max_in_box(centers, yaws, half, heights, size) -> np.ndarray:
     """Exact highest terrain point under each box footprint (-inf if the footprint is off the square)."""
     C, Y, Hf = _prep(centers, yaws, half)
     out = np.empty(C.shape[0])
-    _terrain_max_many(C, Y, Hf, _as_heights(heights), float(size), out)
+    _terrain_max_many(C, Y, Hf, as_heights(heights), float(size), out)
     return out
-
-
-def warmup() -> None:
-    """Load (or compile) the collision kernels."""
-    from arakne.systems.raycast import sample_obstacles
-
-    ob = sample_obstacles()
-    h = np.zeros((3, 3))
-    for m in (1, PARALLEL_MIN):
-        boxes_collide(np.zeros((m, 3)) + [0, 2, 0], np.zeros(m), np.full((m, 3), 0.5), h, 4.0, ob)
-    terrain_max_in_box(np.zeros((1, 3)), np.zeros(1), np.full((1, 3), 0.5), h, 4.0)

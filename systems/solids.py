@@ -33,7 +33,7 @@ Functions:
   the ray goes into the solid.
 
 Note: the kernels are numba ``cache=True`` and inline helpers from other
-modules (``systems.terrain_gen``, ``systems.raycast``); numba only invalidates
+modules (``systems.ground_data``, ``systems.ray_primitives``); numba only invalidates
 a cache when the function's *own* file changes, so after editing those helpers
 touch this file too (or delete ``systems/__pycache__/*.nbi``).
 """
@@ -43,37 +43,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from arakne.systems.raycast import (
-    _C,
-    _CX,
-    _CY,
-    _CZ,
-    _HX,
-    _HY,
-    _HZ,
-    _K,
-    _MAXX,
-    _MAXY,
-    _MAXZ,
-    _MINX,
-    _MINY,
-    _MINZ,
-    _R,
-    _S,
-    CYLINDER,
-    RAMP,
-    SPHERE,
-    _origins,
-    _ray_interval,
-    _ray_terrain,
-    pack_obstacles,
-)
-from arakne.systems.terrain_gen import _as_heights, _tri_height
-from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
 from numba import njit, prange
 
-__all__ = ["box_frames", "box_penetration", "cast_rays", "segment_penetration", "signed_distance", "surface_normal",
-           "warmup"]
+from arakne.systems.ground_data import (
+    COS, CX, CY, CYLINDER, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, RAD, RAMP, SIN, SPHERE,
+    as_heights, as_points, pack_obstacles, tri_height,
+)
+from arakne.systems.ray_primitives import ray_interval, ray_terrain
+from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
+
+__all__ = ["box_frames", "box_penetration", "cast_rays", "segment_penetration", "signed_distance", "surface_normal"]
 
 #: golden-section steps of the box search: the bracket shrinks to 0.618**40 ~ 4e-9 of the box
 GOLDEN_STEPS = 40
@@ -150,25 +129,25 @@ def _sd_wedge2(z, y, hz, hy):
 @njit(cache=True, nogil=True)
 def _sd_obstacle(data, k, px, py, pz):
     """Exact signed distance of a point to obstacle k and the outward unit gradient."""
-    kind = int(data[k, _K])
-    dx = px - data[k, _CX]
-    dy = py - data[k, _CY]
-    dz = pz - data[k, _CZ]
+    kind = int(data[k, KIND])
+    dx = px - data[k, CX]
+    dy = py - data[k, CY]
+    dz = pz - data[k, CZ]
     if kind == SPHERE:
         ln = math.sqrt(dx * dx + dy * dy + dz * dz)
         if ln > 0.0:
-            return ln - data[k, _R], dx / ln, dy / ln, dz / ln
-        return -data[k, _R], 0.0, 1.0, 0.0
+            return ln - data[k, RAD], dx / ln, dy / ln, dz / ln
+        return -data[k, RAD], 0.0, 1.0, 0.0
     if kind == CYLINDER:
         rho = math.sqrt(dx * dx + dz * dz)
         ux, uz = (dx / rho, dz / rho) if rho > 0.0 else (1.0, 0.0)
-        d, w2, we = _extrude(rho - data[k, _R], abs(dy) - data[k, _HY])
+        d, w2, we = _extrude(rho - data[k, RAD], abs(dy) - data[k, HY])
         return d, w2 * ux, we * _sgn(dy), w2 * uz
-    co = data[k, _C]
-    si = data[k, _S]
+    co = data[k, COS]
+    si = data[k, SIN]
     lx = dx * co - dz * si
     lz = dx * si + dz * co
-    hx, hy, hz = data[k, _HX], data[k, _HY], data[k, _HZ]
+    hx, hy, hz = data[k, HX], data[k, HY], data[k, HZ]
     if kind == RAMP:
         d2, gz, gy = _sd_wedge2(lz, dy, hz, hy)
         d, w2, we = _extrude(d2, abs(lx) - hx)
@@ -183,9 +162,9 @@ def _sd_obstacle(data, k, px, py, pz):
 
 @njit(cache=True, nogil=True)
 def _aabb_dist2(data, k, px, py, pz):
-    ex = max(data[k, _MINX] - px, 0.0, px - data[k, _MAXX])
-    ey = max(data[k, _MINY] - py, 0.0, py - data[k, _MAXY])
-    ez = max(data[k, _MINZ] - pz, 0.0, pz - data[k, _MAXZ])
+    ex = max(data[k, MINX] - px, 0.0, px - data[k, MAXX])
+    ey = max(data[k, MINY] - py, 0.0, py - data[k, MAXY])
+    ez = max(data[k, MINZ] - pz, 0.0, pz - data[k, MAXZ])
     return ex * ex + ey * ey + ez * ez
 
 
@@ -243,7 +222,7 @@ def _sd_terrain(H, R, size, px, py, pz):
     cell = size / (R - 1)
     xc = min(max(px, -half), half)
     zc = min(max(pz, -half), half)
-    h, gx, gz = _tri_height(H, R, size, xc, zc)
+    h, gx, gz = tri_height(H, R, size, xc, zc)
     inside = xc == px and zc == pz and py <= h
     # the surface point above / below the clamped point
     qx, qy, qz = xc, h, zc
@@ -258,7 +237,7 @@ def _sd_terrain(H, R, size, px, py, pz):
         else:
             wx, wz = px, sx * half
         if abs(wx) <= half and abs(wz) <= half:
-            hw, _, _ = _tri_height(H, R, size, wx, wz)
+            hw, _, _ = tri_height(H, R, size, wx, wz)
             if py <= hw:
                 d2 = (px - wx) ** 2 + (pz - wz) ** 2
                 if d2 < best:
@@ -370,8 +349,8 @@ def signed_distance(points, heights, size, obstacles, with_normal=False):
         single solid (exact unless solids overlap there).  Exact in sign.
     normals : (n, 3) float64, only with ``with_normal``
     """
-    P = _origins(points)
-    H = _as_heights(heights)
+    P = as_points(points)
+    H = as_heights(heights)
     po = pack_obstacles(obstacles)
     n = P.shape[0]
     D = np.empty(n)
@@ -406,18 +385,18 @@ def _planes_depth_max(ox, oy, oz, ex, ey, ez, data, k):
     distances, a concave piecewise-linear function of t: its maximum is at an
     end or where two planes cross.
     """
-    co = data[k, _C]
-    si = data[k, _S]
+    co = data[k, COS]
+    si = data[k, SIN]
     lox, loz = ox * co - oz * si, ox * si + oz * co
     lex, lez = ex * co - ez * si, ex * si + ez * co
-    hx, hy, hz = data[k, _HX], data[k, _HY], data[k, _HZ]
+    hx, hy, hz = data[k, HX], data[k, HY], data[k, HZ]
     A = np.empty(6)  # plane distance at t: A + B t
     B = np.empty(6)
     A[0], B[0] = hx - lox, -lex
     A[1], B[1] = hx + lox, lex
     A[2], B[2] = hy + oy, ey
     m = 6
-    if int(data[k, _K]) == RAMP:
+    if int(data[k, KIND]) == RAMP:
         kk = hy / hz if hz > 0.0 else 0.0
         inv = 1.0 / math.sqrt(1.0 + kk * kk)
         A[3], B[3] = hz - loz, -lez
@@ -486,8 +465,8 @@ def _cylinder_depth_line(ox, oy, oz, ex, ey, ez, r, hh):
 @njit(cache=True, nogil=True)
 def _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz):
     """Exact max along segment ab of obstacle k's inner depth (a concave function; <= 0: clear)."""
-    kind = int(data[k, _K])
-    ox, oy, oz = ax - data[k, _CX], ay - data[k, _CY], az - data[k, _CZ]
+    kind = int(data[k, KIND])
+    ox, oy, oz = ax - data[k, CX], ay - data[k, CY], az - data[k, CZ]
     ex, ey, ez = bx - ax, by - ay, bz - az
     if kind == SPHERE:
         ln2 = ex * ex + ey * ey + ez * ez
@@ -495,9 +474,9 @@ def _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz):
         if ln2 > 0.0:
             t = min(max(-(ox * ex + oy * ey + oz * ez) / ln2, 0.0), 1.0)
         d = math.sqrt((ox + t * ex) ** 2 + (oy + t * ey) ** 2 + (oz + t * ez) ** 2)
-        return data[k, _R] - d
+        return data[k, RAD] - d
     if kind == CYLINDER:
-        return _cylinder_depth_line(ox, oy, oz, ex, ey, ez, data[k, _R], data[k, _HY])
+        return _cylinder_depth_line(ox, oy, oz, ex, ey, ez, data[k, RAD], data[k, HY])
     return _planes_depth_max(ox, oy, oz, ex, ey, ez, data, k)
 
 
@@ -507,7 +486,7 @@ def _gap(H, R, size, ax, ay, az, ex, ey, ez, t):
     half = 0.5 * size
     x = min(max(ax + t * ex, -half), half)
     z = min(max(az + t * ez, -half), half)
-    h, _, _ = _tri_height(H, R, size, x, z)
+    h, _, _ = tri_height(H, R, size, x, z)
     return h - (ay + t * ey)
 
 
@@ -606,11 +585,11 @@ def _segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
     loy, hiy = min(ay, by), max(ay, by)
     loz, hiz = min(az, bz), max(az, bz)
     for k in range(data.shape[0]):
-        if hix <= data[k, _MINX] or lox >= data[k, _MAXX]:
+        if hix <= data[k, MINX] or lox >= data[k, MAXX]:
             continue
-        if hiy <= data[k, _MINY] or loy >= data[k, _MAXY]:
+        if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
             continue
-        if hiz <= data[k, _MINZ] or loz >= data[k, _MAXZ]:
+        if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
             continue
         best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
     return best
@@ -643,11 +622,11 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
         for boxes, ramps, spheres and cylinders (to rounding); positive iff
         some point of the segment is strictly inside a solid.
     """
-    A = _origins(a)
-    B = _origins(b)
+    A = as_points(a)
+    B = as_points(b)
     if A.shape != B.shape:
         raise ValueError(f"a {A.shape} and b {B.shape} differ in shape")
-    H = _as_heights(heights)
+    H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(A.shape[0])
     _segments_many(A, B, H, float(size), po.data, float(tol), out)
@@ -672,7 +651,7 @@ def _box_line(data, k, B, u, v):
 def _box_slice(data, k, B, u):
     """Max over v of :func:`_box_line` (and, with ``u`` = nan, over u and v)."""
     g = 0.6180339887498949
-    outer = u != u
+    outer = math.isnan(u)
     lo, hi = (-B[12], B[12]) if outer else (-B[13], B[13])
     x1 = hi - g * (hi - lo)
     x2 = lo + g * (hi - lo)
@@ -753,11 +732,11 @@ def _box_depth(H, R, size, data, B, tol):
     ey = abs(B[12] * B[4]) + abs(B[13] * B[7]) + abs(B[14] * B[10])
     ez = abs(B[12] * B[5]) + abs(B[13] * B[8]) + abs(B[14] * B[11])
     for k in range(data.shape[0]):
-        if B[0] + ex <= data[k, _MINX] or B[0] - ex >= data[k, _MAXX]:
+        if B[0] + ex <= data[k, MINX] or B[0] - ex >= data[k, MAXX]:
             continue
-        if B[1] + ey <= data[k, _MINY] or B[1] - ey >= data[k, _MAXY]:
+        if B[1] + ey <= data[k, MINY] or B[1] - ey >= data[k, MAXY]:
             continue
-        if B[2] + ez <= data[k, _MINZ] or B[2] - ez >= data[k, _MAXZ]:
+        if B[2] + ez <= data[k, MINZ] or B[2] - ez >= data[k, MAXZ]:
             continue
         best = max(best, _box_slice(data, k, B, np.nan))
     return best
@@ -805,12 +784,12 @@ def box_penetration(centers, up, forward, half, heights, size, obstacles, tol=BO
         obstacle (nested golden-section searches of concave functions, to
         ~1e-8 m); for the terrain within ``tol`` below the exact value.
     """
-    C = _origins(centers)
+    C = as_points(centers)
     L, U, F = box_frames(up, forward)
     m = C.shape[0]
     Hw = np.abs(np.broadcast_to(np.asarray(half, dtype=np.float64), (m, 3)))
     Bs = np.ascontiguousarray(np.concatenate([C, L, U, F, Hw], axis=1))
-    H = _as_heights(heights)
+    H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(m)
     _boxes_many(Bs, H, float(size), po.data, float(tol), out)
@@ -825,9 +804,9 @@ def box_penetration(centers, up, forward, half, heights, size, obstacles, tol=BO
 def _aabb_ray(data, k, ox, oy, oz, dx, dy, dz, tmax):
     """Whether the ray's [0, tmax] part meets obstacle k's bounding box."""
     t0, t1 = 0.0, tmax
-    for o, d, lo, hi in ((ox, dx, data[k, _MINX], data[k, _MAXX]),
-                         (oy, dy, data[k, _MINY], data[k, _MAXY]),
-                         (oz, dz, data[k, _MINZ], data[k, _MAXZ])):
+    for o, d, lo, hi in ((ox, dx, data[k, MINX], data[k, MAXX]),
+                         (oy, dy, data[k, MINY], data[k, MAXY]),
+                         (oz, dz, data[k, MINZ], data[k, MAXZ])):
         if d == 0.0:
             if o < lo or o > hi:
                 return False
@@ -848,7 +827,7 @@ def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
     half = 0.5 * size
     g, gx, gz = np.inf, 0.0, 0.0
     if abs(ox) <= half and abs(oz) <= half:
-        h, gx, gz = _tri_height(H, R, size, ox, oz)
+        h, gx, gz = tri_height(H, R, size, ox, oz)
         g = oy - h
     if g < -SURFACE_EPS:  # strictly under the surface
         best = 0.0
@@ -863,7 +842,7 @@ def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
             else:
                 s = 2.0 * SURFACE_EPS  # start just off the surface
         if best > 0.0:
-            t, ax, ay, az = _ray_terrain(H, R, size, ox + s * dx, oy + s * dy, oz + s * dz, dx, dy, dz, tmax - s)
+            t, ax, ay, az = ray_terrain(H, R, size, ox + s * dx, oy + s * dy, oz + s * dz, dx, dy, dz, tmax - s)
             if t < np.inf:
                 if ax == 0.0 and ay == 0.0 and az == 0.0:  # started in the solid (on a wall)
                     _, ax, ay, az = _sd_terrain(H, R, size, ox, oy, oz)
@@ -871,7 +850,7 @@ def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
     for k in range(data.shape[0]):
         if not _aabb_ray(data, k, ox, oy, oz, dx, dy, dz, min(best, tmax)):
             continue
-        t0, t1, ax, ay, az = _ray_interval(k, data, ox, oy, oz, dx, dy, dz)
+        t0, t1, ax, ay, az = ray_interval(k, data, ox, oy, oz, dx, dy, dz)
         if t0 > t1:
             continue
         if t0 >= 0.0:
@@ -937,15 +916,15 @@ def cast_rays(origins, dirs, max_t, heights, size, obstacles):
         a miss.
     hit : (n,) bool
     """
-    O = _origins(origins)
-    D = _origins(dirs)
+    O = as_points(origins)
+    D = as_points(dirs)
     n = O.shape[0]
     if D.shape[0] != n:
         if D.shape[0] != 1:
             raise ValueError(f"origins {O.shape} and dirs {D.shape} differ in length")
         D = np.ascontiguousarray(np.broadcast_to(D, O.shape))
     M = np.ascontiguousarray(np.broadcast_to(np.asarray(max_t, dtype=np.float64), (n,)))
-    H = _as_heights(heights)
+    H = as_heights(heights)
     po = pack_obstacles(obstacles)
     T = np.empty(n)
     N = np.empty((n, 3))
@@ -953,17 +932,3 @@ def cast_rays(origins, dirs, max_t, heights, size, obstacles):
     fn = _rays_parallel if n >= 256 else _rays_serial
     fn(O, D, M, H, float(size), po.data, T, N, hit)
     return T, N, hit
-
-
-def warmup() -> None:
-    """Load (or compile) the solid kernels."""
-    from arakne.systems.raycast import sample_obstacles
-
-    ob = sample_obstacles()
-    h = np.zeros((3, 3))
-    p = np.array([[0.0, 2.0, 0.0]])
-    signed_distance(p, h, 4.0, ob)
-    segment_penetration(p, p + 1.0, h, 4.0, ob)
-    box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
-    for n in (1, 256):
-        cast_rays(np.repeat(p, n, axis=0), np.array([0.0, -1.0, 0.0]), 10.0, h, 4.0, ob)

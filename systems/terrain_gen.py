@@ -31,6 +31,8 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from arakne.systems.ground_data import as_heights, tri_height
+
 __all__ = [
     "grid_coords",
     "heightfield",
@@ -38,7 +40,6 @@ __all__ = [
     "mesh",
     "obstacle_meshes",
     "combine_meshes",
-    "warmup",
 ]
 
 
@@ -115,54 +116,8 @@ def heightfield(kind: str, size: float, resolution: int, seed: int, noise) -> np
     return value
 
 
-def warmup() -> None:
-    """Load (or compile, the first time on a machine) the numba kernels."""
-    from arakne.systems import collide, raycast  # noqa: F401  (local import: no cycle)
-
-    heightfield("noise", 4.0, 4, 0, None)
-    h = np.zeros((3, 3))
-    height_at(h, 4.0, np.zeros(1), np.zeros(1))
-    raycast.warmup()
-    collide.warmup()
-
-
 # --------------------------------------------------------------------------
 # exact lookup on the triangle split
-
-
-@njit(cache=True, nogil=True)
-def _tri_height(H, R, size, x, z):
-    """Height and gradient (dh/dx, dh/dz) at (x, z), x and z already inside the square."""
-    half = 0.5 * size
-    cell = size / (R - 1)
-    fu = (x + half) / cell
-    fv = (z + half) / cell
-    j = int(np.floor(fu))
-    i = int(np.floor(fv))
-    if j < 0:
-        j = 0
-    elif j > R - 2:
-        j = R - 2
-    if i < 0:
-        i = 0
-    elif i > R - 2:
-        i = R - 2
-    u = fu - j
-    v = fv - i
-    h00 = H[i, j]
-    h11 = H[i + 1, j + 1]
-    if u >= v:
-        # triangle (i,j),(i+1,j+1),(i,j+1): u = col fraction, v = row fraction
-        h10 = H[i, j + 1]
-        du = h10 - h00
-        dv = h11 - h10
-    else:
-        # triangle (i,j),(i+1,j),(i+1,j+1)
-        h01 = H[i + 1, j]
-        du = h11 - h01
-        dv = h01 - h00
-    h = h00 + u * du + v * dv
-    return h, du / cell, dv / cell
 
 
 @njit(cache=True, nogil=True)
@@ -176,7 +131,7 @@ def _height_at_clamped(H, R, size, x, z):
         z = -half
     elif z > half:
         z = half
-    h, _, _ = _tri_height(H, R, size, x, z)
+    h, _, _ = tri_height(H, R, size, x, z)
     return h
 
 
@@ -193,7 +148,7 @@ def height_at(heights: np.ndarray, size: float, x, z) -> np.ndarray:
     ``x`` and ``z`` broadcast together (e.g. two (n,) arrays); points outside
     the square are clamped to it.  Returns float64 of the broadcast shape.
     """
-    H = _as_heights(heights)
+    H = as_heights(heights)
     xb, zb = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64))
     shape = xb.shape
     xf = np.ascontiguousarray(xb).reshape(-1)
@@ -201,13 +156,6 @@ def height_at(heights: np.ndarray, size: float, x, z) -> np.ndarray:
     out = np.empty(xf.shape[0], dtype=np.float64)
     _height_at_many(H, float(size), xf, zf, out)
     return out.reshape(shape)
-
-
-def _as_heights(heights) -> np.ndarray:
-    H = np.ascontiguousarray(heights, dtype=np.float64)
-    if H.ndim != 2 or H.shape[0] != H.shape[1] or H.shape[0] < 2:
-        raise ValueError(f"heights must be a square (R, R) array with R >= 2 (got shape {H.shape})")
-    return H
 
 
 # --------------------------------------------------------------------------
@@ -223,7 +171,7 @@ def mesh(heights: np.ndarray, size: float):
     (two per cell, in cell order) and face +y; normals are smooth (central
     differences of the heights, one-sided at the border), unit length.
     """
-    H = _as_heights(heights)
+    H = as_heights(heights)
     R = H.shape[0]
     xs, zs = grid_coords(size, R)
     X, Z = np.meshgrid(xs, zs)  # (R, R): X[i, j] = xs[j], Z[i, j] = zs[i]

@@ -232,6 +232,26 @@ def test_terrain_mesh_follows_the_terrain_version(view):
         sim.close()
 
 
+def test_obstacle_mesh_follows_in_place_edits(view):
+    from arakne.systems.ground_data import changed
+
+    sim = Simulation(load_level("playground"))
+    try:
+        cam = OrbitCamera(focus=sim.crowd.pos[0].copy(), distance=12.0)
+        _frame(view, sim, cam)
+        n = view.renderer.obstacle_rebuilds
+        _frame(view, sim, cam)
+        assert view.renderer.obstacle_rebuilds == n  # unchanged: no rebuild
+        sim.obstacles.boxes[0, 1] += 0.5  # edited in place, no version bump: the content key sees it
+        _frame(view, sim, cam)
+        assert view.renderer.obstacle_rebuilds == n + 1
+        changed(sim.obstacles)  # a bump alone rebuilds too
+        _frame(view, sim, cam)
+        assert view.renderer.obstacle_rebuilds == n + 2
+    finally:
+        sim.close()
+
+
 def test_gizmos_draw_the_arrive_circles(view):
     sim = Simulation(load_level("playground"), target=(0.0, -10.0))
     try:

@@ -1,7 +1,7 @@
 """The scene renderer: sky, lit terrain and obstacles, shadowed spiders, gizmos, HUD.
 
-One :meth:`Renderer.draw` per displayed frame.  The terrain mesh is rebuilt
-only when ``terrain.version`` (or the heights array) changes; the spiders
+One :meth:`Renderer.draw` per displayed frame.  The terrain and obstacle
+meshes are rebuilt only when their ``ground_data.ground_key`` changes; the spiders
 and markers are instanced from one VBO per unit mesh, re-filled every frame.
 When the pipeline has a ``footprints`` system (``mods/footprints.py``) its
 marks are drawn as dark ovals on the ground, one instanced draw for them all.
@@ -69,6 +69,7 @@ class Renderer:
         self.flat = True
         self.fog_density = 0.012
         self.terrain_rebuilds = 0
+        self.obstacle_rebuilds = 0
         #: footprint decals drawn in the last frame (0 without a ``footprints`` system)
         self.footprint_instances = 0
         self.decal: Program | None = None  # made on the first frame with footprints
@@ -77,9 +78,10 @@ class Renderer:
     # -- ground ------------------------------------------------------------------
     def sync_ground(self, terrain, obstacles) -> None:
         """(Re)build the terrain and obstacle meshes when they changed."""
+        from arakne.systems.ground_data import ground_key
         from arakne.systems.terrain_gen import combine_meshes, mesh, obstacle_meshes
 
-        key = (id(terrain), terrain.version, id(terrain.heights), terrain.heights.shape)
+        key = ground_key(terrain)
         if key != self._terrain_key:
             heights = np.asarray(terrain.heights, np.float64)
             if heights.shape[0] < PLANE_RESOLUTION and np.ptp(heights) < 1e-9:
@@ -105,8 +107,7 @@ class Renderer:
             self.fog_density = 0.55 / max(terrain.size, 10.0)
             self._terrain_key = key
             self.terrain_rebuilds += 1
-        okey = (id(obstacles), getattr(obstacles, "version", 0),
-                *(id(getattr(obstacles, k)) for k in ("boxes", "ramps", "spheres", "cylinders")))
+        okey = ground_key(obstacles)
         if okey != self._obstacle_key:
             meshes = obstacle_meshes(obstacles)
             cols = [np.tile(np.array([*geo.OBSTACLE_COLOURS[m[3]], geo.MATTE], np.float32), (len(m[0]), 1))
@@ -118,6 +119,7 @@ class Renderer:
             else:
                 self.obstacle_mesh.upload(v, n, t, c)
             self._obstacle_key = okey
+            self.obstacle_rebuilds += 1
 
     # -- matrices ----------------------------------------------------------------
     def light_matrix(self, focus, extent: float) -> np.ndarray:

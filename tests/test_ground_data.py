@@ -1,0 +1,78 @@
+"""Ground data: one change-detection scheme, and obstacle packing in linear memory."""
+
+import resource
+
+import numpy as np
+
+from arakne.components import Obstacles, Terrain
+from arakne.systems.ground_data import (
+    HASH_BYTES,
+    MAX_GRID_ITEMS_PER_OBSTACLE,
+    changed,
+    ground_key,
+    pack_obstacles,
+)
+from arakne.systems.raycast import cast_down
+
+
+def box_set():
+    return Obstacles(boxes=np.array([[0.0, 0.5, 0.0, 1.0, 0.5, 1.0, 0.0], [4.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.3]]))
+
+
+def test_key_follows_content_and_version():
+    a, b = box_set(), box_set()
+    assert ground_key(a) == ground_key(b)  # equal data, equal keys (caches are shared)
+    k = ground_key(a)
+    a.boxes[1, 1] += 0.25  # in place, no bump
+    assert ground_key(a) != k
+    a.boxes[1, 1] -= 0.25
+    assert ground_key(a) == k
+    changed(a)
+    assert a.version == 1 and ground_key(a) != k
+    t = Terrain(heights=np.zeros((4, 4)))
+    kt = ground_key(t)
+    t.heights[2, 2] = 1.0
+    assert ground_key(t) != kt
+    assert ground_key(None) == ground_key(None)
+
+
+def test_big_arrays_are_sampled_and_a_bump_is_always_seen():
+    t = Terrain(heights=np.zeros((1024, 1024)))  # 8 MB > HASH_BYTES
+    assert t.heights.nbytes > HASH_BYTES
+    k = ground_key(t)
+    t.heights[::7, ::7] = 1.0  # a broad edit shows in the sample
+    assert ground_key(t) != k
+    k = ground_key(t)
+    changed(t)
+    assert ground_key(t) != k
+
+
+def test_rays_see_obstacles_edited_in_place():
+    ob = box_set()
+    o = np.array([[0.0, 5.0, 0.0]])
+    assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 1.0
+    ob.boxes[0, 1] = 2.0  # raised in place: no stale packing
+    assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 2.5
+
+
+def test_packing_ten_thousand_big_boxes_is_linear_in_memory():
+    rng = np.random.default_rng(0)
+    n = 10_000
+    # each box covers most of the area: a fine grid would list every box in every cell
+    boxes = np.column_stack([rng.uniform(-20, 20, (n, 3)), rng.uniform(10, 20, (n, 3)), rng.uniform(-3, 3, n)])
+    ob = Obstacles(boxes=boxes)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    po = pack_obstacles(ob)
+    grown_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024
+    n_cells = int(po.grid[4] * po.grid[5])
+    assert len(po.items) <= MAX_GRID_ITEMS_PER_OBSTACLE * n
+    assert po.start.nbytes + po.items.nbytes + po.data.nbytes < 8 * 1024 * 1024
+    assert grown_mb < 100 and n_cells >= 1
+    # still right: a down ray meets the highest box top over it (brute force)
+    o = np.array([[0.3, 100.0, -0.7], [15.0, 100.0, 12.0]])
+    p, hit, _ = cast_down(o, np.full((2, 2), -1e3), 40.0, ob)
+    c, s = np.cos(boxes[:, 6]), np.sin(boxes[:, 6])
+    for q, y in zip(o, p[:, 1]):
+        dx, dz = q[0] - boxes[:, 0], q[2] - boxes[:, 2]
+        inside = (np.abs(dx * c - dz * s) <= boxes[:, 3]) & (np.abs(dx * s + dz * c) <= boxes[:, 5])
+        assert y == (boxes[inside, 1] + boxes[inside, 4]).max()
