@@ -1,4 +1,4 @@
-"""Ground kernels benchmark: terrain regeneration, down rays, box queries.
+"""Ground kernels benchmark: terrain regeneration, down rays, box queries, solids.
 
 Run: ``python -m benchmarks.ground_bench``.  ``run()`` returns the rows as dicts.
 Figures are warm (kernels compiled or loaded from the numba cache first) and
@@ -16,6 +16,7 @@ import numpy as np
 
 from arakne.components import NoiseSettings, Obstacles
 from arakne.systems.collide import boxes_collide
+from arakne.systems import solids
 from arakne.systems.raycast import cast_down, cast_rays
 from arakne.systems.terrain_gen import height_at, heightfield
 
@@ -90,6 +91,56 @@ def run(repeats: int = 15) -> list[dict]:
     aim = np.column_stack([rng.uniform(-20, 20, k), np.zeros(k), rng.uniform(-20, 20, k)])
     med, best = _timeit(lambda: cast_rays(cam, aim - cam, H, size, ob, 500.0), max(3, repeats // 3))
     rows.append({"name": "cast_rays 10k camera rays", "value": k / med, "best": k / best, "unit": "rays/s"})
+    rows += solid_rows(H, size, ob, rng, repeats)
+    return rows
+
+
+def leg_bones(H, size, n_legs, rng):
+    """Bones of n_legs three-bone legs standing on the ground: (a, b) each (3 n_legs, 3)."""
+    x = rng.uniform(-0.45 * size, 0.45 * size, n_legs)
+    z = rng.uniform(-0.45 * size, 0.45 * size, n_legs)
+    ang = rng.uniform(-math.pi, math.pi, n_legs)
+    out = np.column_stack([np.sin(ang), np.zeros(n_legs), np.cos(ang)])
+    root = np.column_stack([x, height_at(H, size, x, z) + 0.6, z])
+    knee = root + 0.5 * out + [0.0, 0.35, 0.0]
+    ankle = root + 1.1 * out + [0.0, 0.2, 0.0]
+    fx, fz = root[:, 0] + 1.6 * out[:, 0], root[:, 2] + 1.6 * out[:, 2]
+    foot = np.column_stack([fx, height_at(H, size, fx, fz), fz])
+    joints = np.stack([root, knee, ankle, foot], axis=1)
+    return joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
+
+
+def solid_rows(H, size, ob, rng, repeats) -> list[dict]:
+    """systems.solids: general rays, bone penetration, signed distance, body boxes."""
+    rows = []
+    k = 100_000
+    x, z = rng.uniform(-0.45 * size, 0.45 * size, k), rng.uniform(-0.45 * size, 0.45 * size, k)
+    o = np.column_stack([x, height_at(H, size, x, z) + rng.uniform(0.3, 3.0, k), z])
+    d = rng.normal(size=(k, 3))
+    med, best = _timeit(lambda: solids.cast_rays(o, d, 10.0, H, size, ob), max(3, repeats // 3))
+    frac = float(solids.cast_rays(o, d, 10.0, H, size, ob)[2].mean())
+    rows.append({"name": f"solids.cast_rays 100k rays, any direction ({frac:.0%} hit)", "value": k / med,
+                 "best": k / best, "unit": "rays/s"})
+    a, b = leg_bones(H, size, 8000 // 3 + 1, rng)
+    a, b = a[:8000], b[:8000]
+    med, best = _timeit(lambda: solids.segment_penetration(a, b, H, size, ob), repeats)
+    frac = float((solids.segment_penetration(a, b, H, size, ob) > 0).mean())
+    rows.append({"name": f"segment_penetration 8000 bones ({frac:.0%} in a solid)", "value": len(a) / med,
+                 "best": len(a) / best, "unit": "bones/s"})
+    med, best = _timeit(lambda: solids.signed_distance(a, H, size, ob, with_normal=True), repeats)
+    rows.append({"name": "signed_distance 8000 points + normals", "value": len(a) / med, "best": len(a) / best,
+                 "unit": "points/s"})
+    m = 1000
+    bx, bz = rng.uniform(-0.45 * size, 0.45 * size, m), rng.uniform(-0.45 * size, 0.45 * size, m)
+    c = np.column_stack([bx, height_at(H, size, bx, bz) + 0.6, bz])
+    up = np.column_stack([rng.uniform(-0.2, 0.2, m), np.ones(m), rng.uniform(-0.2, 0.2, m)])
+    yaw = rng.uniform(-math.pi, math.pi, m)
+    fwd = np.column_stack([np.sin(yaw), np.zeros(m), np.cos(yaw)])
+    half = np.array([0.5, 0.15, 0.7])
+    med, best = _timeit(lambda: solids.box_penetration(c, up, fwd, half, H, size, ob), max(3, repeats // 3))
+    frac = float((solids.box_penetration(c, up, fwd, half, H, size, ob) > 0).mean())
+    rows.append({"name": f"box_penetration 1000 tilted bodies ({frac:.0%} in a solid)", "value": m / med,
+                 "best": m / best, "unit": "boxes/s"})
     return rows
 
 

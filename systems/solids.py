@@ -54,8 +54,9 @@ from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGM
 
 __all__ = ["box_frames", "box_penetration", "cast_rays", "segment_penetration", "signed_distance", "surface_normal"]
 
-#: golden-section steps of the box search: the bracket shrinks to 0.618**40 ~ 4e-9 of the box
-GOLDEN_STEPS = 40
+#: golden-section steps of the box search: the bracket shrinks to 0.618**30 ~ 5e-7 of the box
+#: (a body box: the depth is found within ~1e-6 m)
+GOLDEN_STEPS = 30
 
 
 # --------------------------------------------------------------------------
@@ -726,6 +727,18 @@ def _box_terrain_depth(H, R, size, B, tol):
 
 
 @njit(cache=True, nogil=True)
+def _box_point_dist(B, px, py, pz):
+    """Distance from a point to the oriented box B (0 inside)."""
+    dx, dy, dz = px - B[0], py - B[1], pz - B[2]
+    e2 = 0.0
+    for a in range(3):
+        q = dx * B[3 + 3 * a] + dy * B[4 + 3 * a] + dz * B[5 + 3 * a]
+        e = max(abs(q) - B[12 + a], 0.0)
+        e2 += e * e
+    return math.sqrt(e2)
+
+
+@njit(cache=True, nogil=True)
 def _box_depth(H, R, size, data, B, tol):
     best = _box_terrain_depth(H, R, size, B, tol)
     ex = abs(B[12] * B[3]) + abs(B[13] * B[6]) + abs(B[14] * B[9])
@@ -738,7 +751,10 @@ def _box_depth(H, R, size, data, B, tol):
             continue
         if B[2] + ez <= data[k, MINZ] or B[2] - ez >= data[k, MAXZ]:
             continue
-        best = max(best, _box_slice(data, k, B, np.nan))
+        if int(data[k, KIND]) == SPHERE:
+            best = max(best, data[k, RAD] - _box_point_dist(B, data[k, CX], data[k, CY], data[k, CZ]))
+        else:
+            best = max(best, _box_slice(data, k, B, np.nan))
     return best
 
 
@@ -780,9 +796,10 @@ def box_penetration(centers, up, forward, half, heights, size, obstacles, tol=BO
     Returns
     -------
     depth : (m,) float64
-        ``max over the box of max(0, -signed_distance)``: exact for every
-        obstacle (nested golden-section searches of concave functions, to
-        ~1e-8 m); for the terrain within ``tol`` below the exact value.
+        ``max over the box of max(0, -signed_distance)``: exact for spheres,
+        within ~1e-6 m for boxes, ramps and cylinders (nested golden-section
+        searches of concave functions, :data:`GOLDEN_STEPS`); for the terrain
+        within ``tol`` below the exact value.
     """
     C = as_points(centers)
     L, U, F = box_frames(up, forward)

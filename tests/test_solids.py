@@ -264,7 +264,7 @@ def test_body_box_through_a_bar_and_against_a_sphere():
     got = box_penetration(c, up, fwd, BODY, NONE, SIZE, ob)
     # bar inside the box; bar just under it (box bottom 1.06 > bar top 1.05); sphere 0.4 deep
     # at the box's back face; bar along the box's back half (z from -0.2)
-    assert got == pytest.approx([0.05, 0.0, 0.4, 0.05], abs=1e-8)
+    assert got == pytest.approx([0.05, 0.0, 0.4, 0.05], abs=1e-6)
     # a box rolled 90 degrees about forward stands on edge: its half width is now vertical
     got = box_penetration([[0.0, 1.6, 0.0]], [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], BODY, NONE, SIZE, ob)
     assert got[0] == pytest.approx(0.0) and box_penetration(
@@ -287,7 +287,7 @@ def test_tilted_boxes_match_dense_sampling():
     # obstacles alone are exact: a tighter grid only gets closer from below
     got = box_penetration(c, up, fwd, BODY, NONE, size, ob)
     want, err = sampled_box_depth(c, up, fwd, BODY, NONE, size, ob, k=21)
-    assert (got >= want - 1e-8).all() and (got <= want + err + 1e-9).all()
+    assert (got >= want - 1e-6).all() and (got <= want + err + 1e-9).all()
 
 
 # ---------------------------------------------------------------- rays
