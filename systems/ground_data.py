@@ -12,8 +12,8 @@ all need, so that they import it from here and never from each other:
   for ground data (a terrain's heights, an obstacle set's arrays): every cache
   of derived data (packed obstacles, render meshes) keys on ``ground_key``.
 
-  ``ground_key(g)`` is ``(g.version, digest of the arrays' shapes and
-  contents)``.  The ``version`` counter is bumped by whoever rebuilds the data
+  ``ground_key(g)`` is ``(g.version, the arrays' dtypes, shapes and
+  bytes)`` (hashable; a dict lookup hashes the bytes).  The ``version`` counter is bumped by whoever rebuilds the data
   (the terrain stage) and by :func:`changed`, which code that edits arrays in
   place should call.  Content hashing is the fallback for a forgotten
   ``changed``: it covers every byte of arrays up to :data:`HASH_BYTES` in all
@@ -28,7 +28,6 @@ file changes, so after editing it touch ``raycast.py``, ``collide.py``,
 
 from __future__ import annotations
 
-import hashlib
 import math
 from typing import NamedTuple
 
@@ -256,19 +255,14 @@ def pack_obstacles(obstacles) -> PackedObstacles:
     """Pack a :class:`components.Obstacles` (or None) for the kernels; cached on :func:`ground_key`."""
     if isinstance(obstacles, PackedObstacles):
         return obstacles
-    if obstacles is None:
-        arrs = (np.zeros((0, 7)), np.zeros((0, 7)), np.zeros((0, 4)), np.zeros((0, 5)))
-    else:
-        arrs = (
-            _rows(obstacles.boxes, 7),
-            _rows(obstacles.ramps, 7),
-            _rows(obstacles.spheres, 4),
-            _rows(obstacles.cylinders, 5),
-        )
-    key = (getattr(obstacles, "version", 0), _digest(arrs))
+    key = ground_key(obstacles)
     hit = _CACHE.get(key)
     if hit is not None:
         return hit
+    if obstacles is None:
+        arrs = (np.zeros((0, 7)), np.zeros((0, 7)), np.zeros((0, 4)), np.zeros((0, 5)))
+    else:
+        arrs = tuple(_rows(a, w) for a, w in zip(_arrays(obstacles), (7, 7, 4, 5)))
     packed = _pack_uncached(*arrs)
     if len(_CACHE) >= 16:
         _CACHE.pop(next(iter(_CACHE)))
@@ -291,17 +285,14 @@ def sample_obstacles():
 # change detection
 
 
-def _digest(arrays) -> bytes:
-    h = hashlib.sha1()
-    total = sum(np.asarray(a).nbytes for a in arrays)
-    for a in arrays:
-        a = np.ascontiguousarray(a)
-        h.update(f"{a.dtype.str}{a.shape};".encode())
-        if total > HASH_BYTES and a.size:
-            step = int(math.ceil(total / HASH_BYTES))
-            a = np.ascontiguousarray(a.reshape(-1)[::step])
-        h.update(memoryview(a).cast("B") if a.size else b"")
-    return h.digest()
+def _digest(arrays) -> tuple:
+    """The arrays' dtypes, shapes and bytes (an even sample of them over HASH_BYTES in all)."""
+    arrays = [a if isinstance(a, np.ndarray) else np.asarray(a) for a in arrays]
+    total = sum(a.nbytes for a in arrays)
+    if total <= HASH_BYTES:
+        return tuple((a.dtype.str, a.shape, a.tobytes()) for a in arrays)
+    step = -(-total // HASH_BYTES)
+    return tuple((a.dtype.str, a.shape, a.reshape(-1)[::step].tobytes()) for a in arrays)
 
 
 def _arrays(ground):
@@ -311,13 +302,13 @@ def _arrays(ground):
 
 
 def ground_key(ground) -> tuple:
-    """Cache key of a :class:`Terrain` or :class:`Obstacles`: ``(version, content digest)``.
+    """Cache key of a :class:`Terrain` or :class:`Obstacles`: ``(version, content)``.
 
     Equal keys mean equal data (up to the sampling of arrays over
-    :data:`HASH_BYTES`; see the module docstring).  None (no ground) gives ``(0, b"")``.
+    :data:`HASH_BYTES`; see the module docstring).  None (no ground) gives ``(0, ())``.
     """
     if ground is None:
-        return (0, b"")
+        return (0, ())
     return (int(getattr(ground, "version", 0)), _digest(_arrays(ground)))
 
 
