@@ -19,7 +19,7 @@ from arakne.systems.ground_data import (
     CX, CY, CZ, COS, CYLINDER, HX, HY, HZ, KIND, RAD, RAMP, SIN, SPHERE, tri_height,
 )
 
-__all__ = ["ray_interval", "ray_terrain"]
+__all__ = ["ray_gap", "ray_interval", "ray_terrain"]
 
 
 @njit(cache=True, nogil=True)
@@ -135,7 +135,8 @@ def ray_interval(k, data, ox, oy, oz, dx, dy, dz):
 
 
 @njit(cache=True, nogil=True)
-def _g(H, R, size, ox, oy, oz, dx, dy, dz, t):
+def ray_gap(H, R, size, ox, oy, oz, dx, dy, dz, t):
+    """Height of the ray point at t above the surface (under the clamped point; < 0: below it)."""
     half = 0.5 * size
     x = min(max(ox + t * dx, -half), half)
     z = min(max(oz + t * dz, -half), half)
@@ -166,6 +167,13 @@ def _piece_normal(H, R, size, ox, oz, dx, dz, ta, tb):
 
 
 @njit(cache=True, nogil=True)
+def _crossing(H, R, size, ox, oz, dx, dz, ta, tb, ga, gb):
+    """Where the gap falls from ga > 0 to gb <= 0 on one triangle's piece [ta, tb], and its normal."""
+    nx, ny, nz = _piece_normal(H, R, size, ox, oz, dx, dz, ta, tb)
+    return ta + (tb - ta) * ga / (ga - gb), nx, ny, nz
+
+
+@njit(cache=True, nogil=True)
 def ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax):
     """First t in [0, tmax] where a unit ray meets the solid under the surface.
 
@@ -179,7 +187,7 @@ def ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax):
     t0, t1 = _slab(oz, dz, half, tx0, tx1)
     if t0 > t1:
         return np.inf, 0.0, 0.0, 0.0
-    ga = _g(H, R, size, ox, oy, oz, dx, dy, dz, t0)
+    ga = ray_gap(H, R, size, ox, oy, oz, dx, dy, dz, t0)
     if ga <= 0.0:
         if t0 <= 0.0:
             return t0, 0.0, 0.0, 0.0
@@ -204,16 +212,14 @@ def ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax):
         if wd != 0.0:
             td = ((j - i) - w0) / wd
             if td > ta and td < tb:
-                gd = _g(H, R, size, ox, oy, oz, dx, dy, dz, td)
+                gd = ray_gap(H, R, size, ox, oy, oz, dx, dy, dz, td)
                 if gd <= 0.0:
-                    nx, ny, nz = _piece_normal(H, R, size, ox, oz, dx, dz, ta, td)
-                    return ta + (td - ta) * ga / (ga - gd), nx, ny, nz
+                    return _crossing(H, R, size, ox, oz, dx, dz, ta, td, ga, gd)
                 ta = td
                 ga = gd
-        gb = _g(H, R, size, ox, oy, oz, dx, dy, dz, tb)
+        gb = ray_gap(H, R, size, ox, oy, oz, dx, dy, dz, tb)
         if gb <= 0.0:
-            nx, ny, nz = _piece_normal(H, R, size, ox, oz, dx, dz, ta, tb)
-            return ta + (tb - ta) * ga / (ga - gb), nx, ny, nz
+            return _crossing(H, R, size, ox, oz, dx, dz, ta, tb, ga, gb)
         ta = tb
         ga = gb
         if tb >= t1:

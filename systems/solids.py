@@ -49,7 +49,7 @@ from arakne.systems.ground_data import (
     COS, CX, CY, CYLINDER, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, RAD, RAMP, SIN, SPHERE,
     as_heights, as_points, pack_obstacles, tri_height,
 )
-from arakne.systems.ray_primitives import ray_interval, ray_terrain
+from arakne.systems.ray_primitives import ray_gap, ray_interval, ray_terrain
 from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
 
 __all__ = ["box_frames", "box_penetration", "cast_rays", "segment_penetration", "signed_distance", "surface_normal"]
@@ -482,16 +482,6 @@ def _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True, nogil=True)
-def _gap(H, R, size, ax, ay, az, ex, ey, ez, t):
-    """h(x, z) - y at a + t e (positive: under the surface)."""
-    half = 0.5 * size
-    x = min(max(ax + t * ex, -half), half)
-    z = min(max(az + t * ez, -half), half)
-    h, _, _ = tri_height(H, R, size, x, z)
-    return h - (ay + t * ey)
-
-
-@njit(cache=True, nogil=True)
 def _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, t):
     d, _, _, _ = _sd_terrain(H, R, size, ax + t * ex, ay + t * ey, az + t * ez)
     return -d
@@ -526,7 +516,7 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
     gbest = -np.inf
     tg = t0
     for t in (t0, t1):
-        g = _gap(H, R, size, ax, ay, az, ex, ey, ez, t)
+        g = -ray_gap(H, R, size, ax, ay, az, ex, ey, ez, t)
         if g > gbest:
             gbest, tg = g, t
     fa_x = (ax + t0 * ex + half) / cell
@@ -544,7 +534,7 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
             continue
         for q in range(int(math.ceil(min(wa, wb))), int(math.floor(max(wa, wb))) + 1):
             t = t0 + (t1 - t0) * (q - wa) / (wb - wa)
-            g = _gap(H, R, size, ax, ay, az, ex, ey, ez, t)
+            g = -ray_gap(H, R, size, ax, ay, az, ex, ey, ez, t)
             if g > gbest:
                 gbest, tg = g, t
     if gbest <= 0.0:
