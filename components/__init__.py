@@ -11,6 +11,7 @@ from arakne.components.crowd import Crowd
 from arakne.components.spider import Body, Mover
 from arakne.components.leg import Leg, LegTarget, Pole
 from arakne.components.ground import NoiseSettings, Obstacles, Terrain
+from arakne.components.owner import Owner
 
 __all__ = [
     "Body",
@@ -20,6 +21,7 @@ __all__ = [
     "Mover",
     "NoiseSettings",
     "Obstacles",
+    "Owner",
     "Pole",
     "Terrain",
 ]

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any, Iterator
 
 import esper
+import numpy as np
 
 STAGES = ("steering", "terrain", "grounding", "gait", "body", "ik", "render")
 """Default stage order; ``render`` is only present when a window is open."""
@@ -81,7 +82,9 @@ class Pipeline:
         self._entries: list[_Entry] = []
         self._removed: dict[str, str | None] = {}  # name -> owner who removed it
         self.owner: str | None = None  # set by the mod loader while a mod's setup runs
-        self._installed: list = []  # processors install() put in the current esper world
+        self._installed: list = []  # the Stages install() put into esper
+        self._installed_world: str | None = None
+        self.home = None  # systems.common.Home of the simulation running this pipeline
 
     # -- queries -----------------------------------------------------------
     def names(self) -> list[str]:
@@ -227,21 +230,88 @@ class Pipeline:
 
         Priorities run from ``base_priority + len(self)`` down to
         ``base_priority + 1``, so processors of your own game with priority
-        ``<= base_priority`` run after Arakne's and higher ones before.  Only
-        what this pipeline installed before is taken out again; your own
-        processors stay.  (esper keys its lookup table by type, so two systems
-        of one class are handled by identity here.)
+        ``<= base_priority`` run after Arakne's and higher ones before.  Each
+        system goes in as a :class:`Stage` (see there): it runs under
+        ``esper.process()`` and ``esper.process(dt)`` alike, on this pipeline's
+        own simulation.  Only what this pipeline installed before is taken out
+        again (wherever it went); your own processors stay.
         """
         self.uninstall()
         n = len(self._entries)
-        for i, e in enumerate(self._entries):
-            esper.add_processor(e.processor, priority=base_priority + n - i)
-        self._installed = [e.processor for e in self._entries]
+        stages = [Stage.make(e.name, e.processor, self) for e in self._entries]
+        for i, stage in enumerate(stages):
+            esper.add_processor(stage, priority=base_priority + n - i)
+        self._installed = stages
+        self._installed_world = esper.current_world
 
     def uninstall(self) -> None:
-        """Take out of the current esper world what :meth:`install` put there, and only that."""
-        mine = {id(p) for p in self._installed}
-        esper._processors[:] = [p for p in esper._processors if id(p) not in mine]
-        for key in [k for k, v in esper._processors_dict.items() if id(v) in mine]:
-            del esper._processors_dict[key]
-        self._installed = []
+        """Take out of esper what :meth:`install` put there, and only that.
+
+        Works from any world (it visits the one installed into and comes back)
+        and through esper's public ``remove_processor``: every :class:`Stage`
+        has a class of its own, so removing it by type removes exactly it.
+        """
+        installed, self._installed = self._installed, []
+        world = getattr(self, "_installed_world", None)
+        if not installed or world not in esper.list_worlds():
+            return
+        previous = esper.current_world
+        esper.switch_world(world)
+        try:
+            for stage in installed:
+                if esper.get_processor(type(stage)) is stage:
+                    esper.remove_processor(type(stage))
+        finally:
+            esper.switch_world(previous)
+
+    def installed(self) -> list["Stage"]:
+        """The esper processors :meth:`install` registered, in run order."""
+        return list(self._installed)
+
+
+def _dt_of(args: tuple, kwargs: dict) -> float:
+    """The time step in an ``esper.process(...)`` call: ``dt=``, else a leading number, else the default."""
+    from arakne.systems.common import DEFAULT_DT
+
+    dt = kwargs.get("dt", args[0] if args else None)
+    if isinstance(dt, (int, float, np.floating, np.integer)) and not isinstance(dt, bool):
+        return float(dt)
+    return DEFAULT_DT
+
+
+class Stage(esper.Processor):
+    """One pipeline system as esper sees it.
+
+    ``esper.process(*args)`` calls every processor with the game's own
+    arguments; a Stage passes its system only the time step (``dt=`` or a
+    leading number; :data:`~arakne.systems.common.DEFAULT_DT` when there is
+    none, as under a bare ``esper.process()``), and binds the system to its
+    pipeline's simulation (``the_crowd()`` is that simulation's Crowd).
+    ``processor`` is the system, ``name`` its pipeline name.
+
+    Each Stage is an instance of a class made for it (named
+    ``Arakne[<name>]``, so ``esper.timed_process`` reports it by stage): esper
+    keeps one processor per type, and a class of its own lets
+    ``esper.remove_processor`` take out exactly this one, even beside a second
+    simulation's systems or a processor of yours of the same class.
+    """
+
+    name: str
+    processor: Any
+    pipeline: "Pipeline"
+
+    @classmethod
+    def make(cls, name: str, processor: Any, pipeline: "Pipeline") -> "Stage":
+        own = type(f"Arakne[{name}]", (cls,), {"__module__": cls.__module__})
+        stage = own()
+        stage.name, stage.processor, stage.pipeline = name, processor, pipeline
+        return stage
+
+    def process(self, *args: Any, **kwargs: Any) -> None:
+        from arakne.systems.common import bound_to
+
+        with bound_to(self.pipeline.home):
+            self.processor.process(_dt_of(args, kwargs))
+
+    def __repr__(self) -> str:
+        return f"<Stage {self.name!r}: {self.processor!r}>"

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import esper
 import numpy as np
 
-from arakne.components import Body, Crowd, Leg, LegTarget, Mover, Pole
+from arakne.components import Body, Crowd, Leg, LegTarget, Mover, Owner, Pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.layout import pole_offsets, rest_layout
 
@@ -127,21 +127,32 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     return c
 
 
-def bind_entities(crowd: Crowd, old: Crowd | None = None) -> None:
+def owned_by(ent: int, owner: Owner) -> bool:
+    """True if entity ``ent`` exists in the current world and carries ``owner``."""
+    return esper.entity_exists(ent) and esper.try_component(ent, Owner) is owner
+
+
+def delete_owned(ents, owner: Owner) -> None:
+    """Delete those of ``ents`` that are ``owner``'s (others are left alone)."""
+    for ent in ents:
+        if owned_by(int(ent), owner):
+            esper.delete_entity(int(ent), immediate=True)
+
+
+def bind_entities(crowd: Crowd, owner: Owner, old: Crowd | None = None) -> None:
     """Create (or re-create) the esper entities and their view components.
 
-    Spider entities are kept across rebuilds (their ids stay stable); leg
-    entities are replaced, since a rebuild may change their number.
+    Every entity made carries ``owner``.  Spider entities are kept across
+    rebuilds (their ids stay stable); leg entities are replaced, since a
+    rebuild may change their number.
     """
     if old is not None:
-        for ent in old.leg_entity:
-            if esper.entity_exists(int(ent)):
-                esper.delete_entity(int(ent), immediate=True)
+        delete_owned(old.leg_entity, owner)
         crowd.spider_entity[:] = old.spider_entity[: crowd.n_spiders]
     for s in range(crowd.n_spiders):
         ent = int(crowd.spider_entity[s])
-        if ent < 0 or not esper.entity_exists(ent):
-            ent = esper.create_entity()
+        if ent < 0 or not owned_by(ent, owner):
+            ent = esper.create_entity(owner)
             crowd.spider_entity[s] = ent
         esper.add_component(ent, Body(
             position=crowd.pos[s], yaw=crowd.yaw[s, ...], up=crowd.up[s], forward=crowd.forward[s],
@@ -160,5 +171,6 @@ def bind_entities(crowd: Crowd, old: Crowd | None = None) -> None:
                 handle=crowd.handle[r], stepping=crowd.stepping[r, ...]),
             LegTarget(position=crowd.target_pos[r], rest=crowd.rest_local[r]),
             Pole(position=crowd.pole[r], offset=crowd.pole_local[r]),
+            owner,
         )
         crowd.leg_entity[r] = ent

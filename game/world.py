@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Callable, Iterable
+from contextlib import contextmanager
+from typing import Callable, Iterable, Iterator
 
 import esper
 import numpy as np
 
-from arakne.components import Crowd, NoiseSettings, Obstacles, Terrain
+from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
 from arakne.game.pipeline import STAGES, Pipeline
-from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd
-
-DEFAULT_DT = 1.0 / 60.0
+from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd, delete_owned
+from arakne.systems.common import DEFAULT_DT, Home, bound_to
 _world_ids = itertools.count(1)
 
 
@@ -77,7 +77,7 @@ def default_pipeline(with_render: bool = False) -> Pipeline:
 
 
 class Simulation:
-    """One level, in its own esper context, with its pipeline.
+    """One level with its pipeline, living in an esper world.
 
     Parameters
     ----------
@@ -87,34 +87,44 @@ class Simulation:
     target : (x, z), optional
         Sends every spider to this point only (no waypoints).
     setups : callables taking the Pipeline (mods' ``setup``), run in order.
-    context : the esper world to live in; by default a new one of its own.
-        Pass your game's world name to add the spiders to it: Arakne's
-        processors are installed beside yours (see ``Pipeline.install``) and
-        a plain ``esper.process(dt)`` then steps everything.
+    context : the esper world to live in.  By default a new world of
+        Arakne's own, deleted by :meth:`close`.  Pass your game's world name
+        to put the spiders in it: Arakne's processors are installed beside
+        yours (see ``Pipeline.install``) and a plain ``esper.process()`` (or
+        ``esper.process(dt)``) then steps everything.  A world you name is
+        yours: Arakne creates it if it does not exist yet, and ``close()``
+        takes out only its own entities and processors, never the world.
+
+    Every call returns with the caller's esper world current; to query
+    Arakne's entities through esper, use ``with sim.world(): ...``.
     """
 
     def __init__(self, level, *, pairs: int | None = None, target=None,
                  setups: Iterable[Callable[[Pipeline], None]] = (), context: str | None = None):
         self.level = level
-        self.context = context or f"arakne-{next(_world_ids)}"
+        self.owns_context = context is None
+        if context is None:
+            context = f"arakne-{next(_world_ids)}"
+            while context in esper.list_worlds():
+                context = f"arakne-{next(_world_ids)}"
+        self.context = context
+        self.owner = Owner(context)
         self.frame = 0
         self.t = 0.0
+        self.closed = False
         self.disabled: dict[str, str] = {}
-        previous = esper.current_world
-        self.owns_context = self.context not in esper.list_worlds()
-        esper.switch_world(self.context)
         try:
-            self._spawn(level, pairs, target)
-            self.pipeline = default_pipeline()
-            self.steering.patrol = bool(level.patrol)
-            self._set_routes(level, target)
-            for setup in setups:
-                setup(self.pipeline)
-            self.pipeline.install()
+            with self.world():
+                self._spawn(level, pairs, target)
+                self.pipeline = default_pipeline()
+                self.pipeline.home = Home(self.crowd_entity, self.ground_entity)
+                self.steering.patrol = bool(level.patrol)
+                self._set_routes(level, target)
+                for setup in setups:
+                    setup(self.pipeline)
+                self.pipeline.install()
         except BaseException:
-            if self.owns_context:
-                esper.switch_world(previous if previous != self.context else "default")
-                esper.delete_world(self.context)
+            self.close()
             raise
 
     # -- set-up --------------------------------------------------------------
@@ -123,7 +133,7 @@ class Simulation:
 
         self.terrain = terrain_from_spec(level.terrain)
         self.obstacles = obstacles_from_specs(level.obstacles)
-        self.ground_entity = esper.create_entity(self.terrain, self.obstacles)
+        self.ground_entity = esper.create_entity(self.terrain, self.obstacles, self.owner)
 
         self.specs = [sp if pairs is None else
                       sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
@@ -134,8 +144,8 @@ class Simulation:
                               yaw=math.radians(sp.heading), target=np.array([x, z]), has_target=False)
                   for sp, (x, z), y in zip(self.specs, xz, ground)]
         self.crowd = build_crowd(self.specs, states)
-        self.crowd_entity = esper.create_entity(self.crowd)
-        bind_entities(self.crowd)
+        self.crowd_entity = esper.create_entity(self.crowd, self.owner)
+        bind_entities(self.crowd, self.owner)
         self._settle()
 
     def _set_routes(self, level, target) -> None:
@@ -178,29 +188,53 @@ class Simulation:
         return self.pipeline.get("steering") if hasattr(self, "pipeline") else None
 
     # -- run time ------------------------------------------------------------
+    @contextmanager
+    def world(self) -> Iterator[None]:
+        """Within the block this simulation's esper world is current; then the caller's again.
+
+        >>> with sim.world():
+        ...     feet = [leg.joints[-1] for _, leg in esper.get_component(Leg)]
+        """
+        if self.closed:
+            raise RuntimeError(f"simulation {self.context!r} is closed")
+        previous = esper.current_world
+        esper.switch_world(self.context)
+        try:
+            yield
+        finally:
+            if previous in esper.list_worlds():
+                esper.switch_world(previous)
+
     def activate(self) -> None:
+        """Make this simulation's world current and leave it so (the demo's loop lives there).
+
+        Embedders want ``with sim.world():`` instead, which switches back.
+        """
         esper.switch_world(self.context)
 
     def step(self, dt: float = DEFAULT_DT, *, isolate: bool = False) -> None:
         """Run every system once, in pipeline order.
 
-        With ``isolate`` a failing system is disabled (named in ``disabled``)
-        and the frame goes on; otherwise a :class:`SystemFailure` is raised.
+        With ``isolate`` a failing system that a mod added or replaced is
+        disabled (named in ``disabled``) and the frame goes on; a failing
+        built-in stage, or any failure without ``isolate``, raises
+        :class:`SystemFailure`.
         """
-        esper.switch_world(self.context)
-        esper.clear_dead_entities()
-        frame = self.frame + 1
-        for name, proc in self.pipeline.items():
-            if name in self.disabled:
-                continue
-            try:
-                proc.process(dt)
-            except Exception as exc:  # noqa: BLE001 - reported, not swallowed
-                if not isolate:
-                    raise SystemFailure(name, frame, exc) from exc
-                self.disabled[name] = f"{type(exc).__name__}: {exc}"
-        self.frame = frame
-        self.t = frame * dt
+        with self.world(), bound_to(self.pipeline.home):
+            if self.owns_context:  # in your world, your esper.process() does this
+                esper.clear_dead_entities()
+            frame = self.frame + 1
+            for name, proc in self.pipeline.items():
+                if name in self.disabled:
+                    continue
+                try:
+                    proc.process(dt)
+                except Exception as exc:  # noqa: BLE001 - reported, not swallowed
+                    if not isolate or self.pipeline.owner_of(name) is None:
+                        raise SystemFailure(name, frame, exc) from exc
+                    self.disabled[name] = f"{type(exc).__name__}: {exc}"
+            self.frame = frame
+            self.t = frame * dt
 
     def set_target(self, s: int, xz) -> None:
         """Send spider ``s`` to a point now (a click); it stays its only target."""
@@ -215,7 +249,11 @@ class Simulation:
         sp = self.specs[s]
         if sp.legs.pairs == pairs:
             return pairs
-        esper.switch_world(self.context)
+        with self.world():
+            self._rebuild_legs(s, sp, pairs)
+        return pairs
+
+    def _rebuild_legs(self, s: int, sp, pairs: int) -> None:
         self.specs[s] = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})})
         old = self.crowd
         states = [SpiderState(pos=old.pos[i].copy(), yaw=float(old.yaw[i]),
@@ -240,25 +278,36 @@ class Simulation:
         esper.remove_component(self.crowd_entity, Crowd)
         esper.add_component(self.crowd_entity, new)
         self.crowd = new
-        bind_entities(new, old)
+        bind_entities(new, self.owner, old)
         self._settle(bodies=False)
-        return pairs
 
     def close(self) -> None:
-        """Delete this world's esper context (or, in a world you passed in, only Arakne's part)."""
-        if not self.owns_context:
-            if self.context in esper.list_worlds():
-                esper.switch_world(self.context)
-                self.pipeline.uninstall()
-                for ent in [self.ground_entity, self.crowd_entity, *self.crowd.spider_entity.tolist(),
-                            *self.crowd.leg_entity.tolist()]:
-                    if esper.entity_exists(int(ent)):
-                        esper.delete_entity(int(ent), immediate=True)
+        """Take Arakne out of esper: its own world, or in a world you passed in, only its part.
+
+        In your world that is exactly the entities carrying this simulation's
+        :class:`~arakne.components.Owner` and the processors its pipeline
+        installed; your entities, processors and event handlers stay.  Safe
+        to call twice, and after the world was deleted by someone else.
+        """
+        if self.closed:
             return
-        if self.context in esper.list_worlds():
-            if esper.current_world == self.context:
+        self.closed = True
+        if hasattr(self, "pipeline"):
+            self.pipeline.uninstall()
+        if self.context not in esper.list_worlds():
+            return
+        if self.owns_context:
+            if esper.current_world == self.context:  # called inside sim.world() or after activate()
                 esper.switch_world("default")
             esper.delete_world(self.context)
+            return
+        previous = esper.current_world
+        esper.switch_world(self.context)
+        try:
+            delete_owned([ent for ent, mark in esper.get_component(Owner) if mark is self.owner],
+                         self.owner)
+        finally:
+            esper.switch_world(previous)
 
     def __enter__(self) -> "Simulation":
         return self

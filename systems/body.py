@@ -12,7 +12,7 @@ import esper
 import numpy as np
 
 from arakne.systems.collide import boxes_collide
-from arakne.systems.common import the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""
@@ -102,7 +102,7 @@ def place_bodies(crowd, terrain, obstacles) -> None:
 class BodyProcessor(esper.Processor):
     name = "body"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None:
             return

@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
 from arakne.systems.stepping import advance_steps, choose_steps
 
@@ -51,7 +51,7 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
 class GaitProcessor(esper.Processor):
     name = "gait"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
             step_legs(crowd, dt, *the_ground())

@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
 from arakne.systems.raycast import cast_down
 
@@ -36,7 +36,7 @@ def ground_legs(crowd, terrain, obstacles) -> None:
 class GroundingProcessor(esper.Processor):
     name = "grounding"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None:
             return

@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from arakne.systems.common import the_crowd
+from arakne.systems.common import DEFAULT_DT, the_crowd
 from arakne.systems.fabrik import solve
 from arakne.systems.frames import body_to_world
 
@@ -86,7 +86,7 @@ def solve_legs(crowd) -> None:
 class IKProcessor(esper.Processor):
     name = "ik"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
             solve_legs(crowd)

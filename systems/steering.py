@@ -6,7 +6,7 @@ import esper
 import numpy as np
 
 from arakne.systems.arrive import arrive
-from arakne.systems.common import the_crowd
+from arakne.systems.common import DEFAULT_DT, the_crowd
 
 
 class SteeringProcessor(esper.Processor):
@@ -23,7 +23,7 @@ class SteeringProcessor(esper.Processor):
         self.loop_from: dict[int, int] = {}
         self.patrol = False
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return

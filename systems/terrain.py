@@ -5,6 +5,7 @@ from __future__ import annotations
 import esper
 
 from arakne.components.ground import Terrain
+from arakne.systems.common import DEFAULT_DT
 from arakne.systems.terrain_gen import heightfield
 
 __all__ = ["TerrainProcessor", "regenerate"]
@@ -25,7 +26,7 @@ class TerrainProcessor(esper.Processor):
     compare it to know when to re-upload the mesh) and ``dirty`` is cleared.
     """
 
-    def process(self, dt: float = 0.0) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         for _ent, terrain in esper.get_component(Terrain):
             if terrain.dirty:
                 regenerate(terrain)

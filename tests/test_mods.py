@@ -417,19 +417,21 @@ def test_footprints_mark_every_landing_fade_and_cap(make_sim):
         recs.append(json.loads(json.dumps(frame_record(sim))))
     assert walk_checks(sim, recs) == []
     assert fp.made == landings > 20
-    marks = esper.get_component(Footprint)
-    assert 0 < len(marks) < landings  # the old ones expired
-    for _, m in marks:
-        assert 0 <= m.age < m.life == 2.0 and 0 < m.alpha <= 1
-        assert abs(m.position[1]) < 1e-6  # on the flat ground
-        assert 0 <= m.leg < 8 and esper.entity_exists(m.spider)
-    pos, alpha = fp.marks()
-    assert pos.shape == (len(marks), 3) and np.all(np.diff(alpha) >= -1e-12)  # oldest first
-    assert len(esper.get_component(Leg)) == 8  # legs untouched
+    with sim.world():
+        marks = esper.get_component(Footprint)
+        assert 0 < len(marks) < landings  # the old ones expired
+        for _, m in marks:
+            assert 0 <= m.age < m.life == 2.0 and 0 < m.alpha <= 1
+            assert abs(m.position[1]) < 1e-6  # on the flat ground
+            assert 0 <= m.leg < 8 and esper.entity_exists(m.spider)
+        pos, alpha = fp.marks()
+        assert pos.shape == (len(marks), 3) and np.all(np.diff(alpha) >= -1e-12)  # oldest first
+        assert len(esper.get_component(Leg)) == 8  # legs untouched
     fp.cap = 5
     sim.step(1 / 60)
-    assert len(esper.get_component(Footprint)) == 5
-    assert sorted(m.serial for _, m in esper.get_component(Footprint)) == list(range(fp.made - 5, fp.made))
+    with sim.world():
+        assert len(esper.get_component(Footprint)) == 5
+        assert sorted(m.serial for _, m in esper.get_component(Footprint)) == list(range(fp.made - 5, fp.made))
 
 
 def test_footprints_survive_a_leg_rebuild(make_sim):

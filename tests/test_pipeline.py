@@ -235,8 +235,9 @@ def test_install_gives_esper_the_same_order(world):
     p.add(Other(), name="b", before="steering")
     p.install()
     by_priority = sorted(esper._processors, key=lambda proc: -proc.priority)
-    assert [proc for proc in by_priority] == [proc for _, proc in p.items()]
-    assert list(esper._processors) == [proc for _, proc in p.items()]  # esper's run order
+    assert [stage.processor for stage in by_priority] == [proc for _, proc in p.items()]
+    assert list(esper._processors) == p.installed()  # esper's run order
+    assert [stage.name for stage in p.installed()] == p.names()
     prios = [proc.priority for proc in esper._processors]
     assert prios == sorted(prios, reverse=True) and len(set(prios)) == len(prios)
 
@@ -248,4 +249,4 @@ def test_install_again_leaves_no_stale_processor(world):
     p.install()
     p.remove("one")
     p.install()
-    assert list(esper._processors) == [p.get("two")]
+    assert [stage.processor for stage in esper._processors] == [p.get("two")]

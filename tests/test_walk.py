@@ -42,7 +42,8 @@ def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
     for pairs in (5, 6, 5, 1, 3):
         sim.set_pairs(0, pairs)
         assert sim.crowd.leg_count[0] == 2 * pairs
-        assert len(esper.get_component(Leg)) == 2 * pairs
+        with sim.world():
+            assert len(esper.get_component(Leg)) == 2 * pairs
         more = run_records(sim, 60)
         assert judge.gait(judge.arrays(more)) == []
         assert judge.bone_lengths(judge.arrays(more), list(sim.specs[0].legs.segments)) == []
@@ -63,14 +64,15 @@ def test_components_are_views_of_the_batched_state(make_sim):
 
     sim = make_sim(flat_level(2))
     run_records(sim, 30)
-    legs = sorted(esper.get_components(Leg, LegTarget, Pole), key=lambda e: e[1][0].index)
+    with sim.world():
+        legs = sorted(esper.get_components(Leg, LegTarget, Pole), key=lambda e: e[1][0].index)
+        (_, body), = esper.get_component(Body)
     assert [leg.index for _, (leg, _, _) in legs] == [0, 1, 2, 3]
     c = sim.crowd
     for _, (leg, target, pole) in legs:
         assert np.array_equal(leg.handle, c.handle[leg.row])
         assert np.array_equal(leg.joints, c.joints[leg.row])
         assert np.array_equal(target.position, c.target_pos[leg.row])
-    (_, body), = esper.get_component(Body)
     body.position[0] += 1.0  # a write through the component is the real state
     assert c.pos[0, 0] == body.position[0]
 
