@@ -28,8 +28,10 @@ def test_spiders_live_in_the_users_world_beside_their_processors():
         esper.add_processor(counter, priority=-5)  # runs after Arakne's stages
         sim = Simulation(parse_level(LEVEL), context="my-game")
         assert esper.current_world == "my-game"
-        for _ in range(120):
+        for _ in range(60):
             esper.process(1 / 60)
+        for _ in range(60):
+            esper.process()  # esper's examples call it bare: Arakne steps 1/60 s
         assert len(counter.seen) == 120
         assert counter.seen[-1] > counter.seen[0] + 1.0  # the spider walked, seen after its body moved
         assert len(esper.get_component(Leg)) == 8
@@ -37,8 +39,8 @@ def test_spiders_live_in_the_users_world_beside_their_processors():
         # the user's world, entity and processor survive; Arakne's part is gone
         assert "my-game" in esper.list_worlds()
         assert esper.entity_exists(mine)
-        assert esper.get_component(Leg) == [] and counter in esper._processors
-        assert len(esper._processors) == 1
+        assert esper.get_component(Leg) == [] and esper.get_processor(Counter) is counter
+        assert esper._processors == [counter] and counter.priority == -5
     finally:
         esper.switch_world("default")
         esper.delete_world("my-game")
@@ -52,8 +54,9 @@ def test_each_simulation_has_its_own_world():
         for _ in range(30):
             a.step()
         assert b.crowd.pos[0, 2] == 0.0 and a.crowd.pos[0, 2] > 0.0
-        esper.switch_world(b.context)
-        assert len(esper.get_component(Leg)) == 8
+        assert esper.get_component(Leg) == []  # the caller's world has none
+        with b.world():
+            assert len(esper.get_component(Leg)) == 8
     finally:
         a.close()
         b.close()
