@@ -15,7 +15,7 @@ class Counter(esper.Processor):
     def __init__(self):
         self.seen = []
 
-    def process(self, dt):
+    def process(self, *args):  # called with and without dt below
         for _, body in esper.get_component(Body):
             self.seen.append(float(body.position[2]))
 
