@@ -164,6 +164,7 @@ def test_close_spares_entities_that_reuse_arakne_ids_after_clear_database(game):
     esper.clear_database()  # the user wipes their world; ids start at 1 again
     theirs = [esper.create_entity(Position(float(i))) for i in range(15)]
     assert ours <= set(theirs)  # the old ids are theirs now
+    esper.process()  # Arakne's stages find no crowd of theirs: they do nothing
     sim.close()
     assert sorted(esper.get_entities()) == sorted(theirs)
     assert [esper.component_for_entity(e, Position).x for e in theirs] == list(map(float, range(15)))
@@ -177,7 +178,8 @@ def walk(sim, frames, call):
     return sim.crowd.pos.copy(), sim.crowd.joints.copy()
 
 
-@pytest.mark.parametrize("call", ["process()", "process(dt)", "process(dt=dt)", "timed_process(dt)"])
+@pytest.mark.parametrize("call", ["process()", "process(dt)", "process(dt=dt)", "timed_process(dt)",
+                                  "process(screen)"])
 def test_arakne_runs_under_every_way_of_calling_esper_process(game, call):
     alone = Simulation(level())
     ref = walk(alone, 90, lambda: alone.step(DEFAULT_DT))
@@ -186,7 +188,8 @@ def test_arakne_runs_under_every_way_of_calling_esper_process(game, call):
     do = {"process()": lambda: esper.process(),
           "process(dt)": lambda: esper.process(dt),
           "process(dt=dt)": lambda: esper.process(dt=dt),
-          "timed_process(dt)": lambda: esper.timed_process(dt)}[call]
+          "timed_process(dt)": lambda: esper.timed_process(dt),
+          "process(screen)": lambda: esper.process(object())}[call]  # not a step: the default
     sim = Simulation(level(), context="my-game")
     try:
         got = walk(sim, 90, do)
