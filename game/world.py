@@ -113,6 +113,10 @@ class Simulation:
         self.t = 0.0
         self.closed = False
         self.disabled: dict[str, str] = {}
+        if context not in esper.list_worlds():  # create it, and stay where the caller is
+            previous = esper.current_world
+            esper.switch_world(context)
+            esper.switch_world(previous)
         try:
             with self.world():
                 self._spawn(level, pairs, target)
@@ -197,6 +201,9 @@ class Simulation:
         """
         if self.closed:
             raise RuntimeError(f"simulation {self.context!r} is closed")
+        if self.context not in esper.list_worlds():
+            raise RuntimeError(f"the esper world {self.context!r} of this simulation was deleted; "
+                               "close() it and make a new Simulation")
         previous = esper.current_world
         esper.switch_world(self.context)
         try:

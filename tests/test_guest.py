@@ -117,6 +117,18 @@ def test_a_failing_step_or_set_up_still_restores_the_world(game):
     assert esper.current_world == "my-game" and set(esper.list_worlds()) == before
 
 
+def test_a_closed_simulation_or_a_deleted_world_is_a_clear_error(game):
+    sim = Simulation(level(), context="not-yet")
+    esper.delete_world("not-yet")  # the user drops the world under the spiders
+    with pytest.raises(RuntimeError, match="world 'not-yet' of this simulation was deleted"):
+        sim.step()
+    assert "not-yet" not in esper.list_worlds() and esper.current_world == "my-game"
+    sim.close()
+    with pytest.raises(RuntimeError, match="is closed"):
+        sim.step()
+    assert "not-yet" not in esper.list_worlds()
+
+
 def test_isolate_disables_only_systems_of_mods(game):
     class Boom:
         def process(self, dt):
