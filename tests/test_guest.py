@@ -450,3 +450,58 @@ def test_readme_and_embedding_doc_snippets_run_and_leave_no_trace(game):
             esper.switch_world("my-game")
             esper.delete_world("game")
         assert esper.current_world == "my-game"
+
+
+# -- a game in esper's example style, with a spider beside it or in a world of its own --------
+
+def example_game(world, spider=None, frames=120):
+    """esper's pygame example without the window: a player that moves, processors without dt.
+
+    ``spider``: None, "same" (Arakne's processors in this world, run by
+    esper.process()) or "separate" (its own world, stepped by sim.step()).
+    Returns what the game saw each frame and how far the spider walked.
+    """
+    esper.switch_world(world)
+    sim = Simulation(level(), context=world) if spider == "same" else \
+        Simulation(level()) if spider == "separate" else None
+    player = esper.create_entity(Velocity(0.0), Position(100.0))
+    enemy = esper.create_entity(Position(400.0))
+    drawn = []
+
+    class Render(esper.Processor):
+        def process(self):
+            drawn.append(sorted((e - player, p.x) for e, p in esper.get_component(Position)))
+
+    esper.add_processor(Render())
+    esper.add_processor(Movement())
+    seen = []
+    for frame in range(frames):
+        if frame == 10:
+            esper.component_for_entity(player, Velocity).x = 3
+        if frame == 60:
+            esper.component_for_entity(player, Velocity).x = -2
+        esper.process()
+        if sim is not None and spider == "separate":
+            sim.step()
+        seen.append((esper.current_world, user_processors(), drawn[-1],
+                     esper.component_for_entity(enemy, Position).x))
+    walked = None
+    if sim is not None:
+        walked = float(sim.crowd.pos[0, 2])
+        sim.close()
+    seen.append(("after close", user_processors(),
+                 sorted(type(c).__name__ for e in esper.get_entities() for c in esper.components_for_entity(e))))
+    esper.switch_world("my-game")
+    esper.delete_world(world)
+    return seen, walked
+
+
+@pytest.mark.parametrize("spider", ["same", "separate"])
+def test_an_esper_example_game_runs_exactly_as_without_arakne(game, spider):
+    alone, _ = example_game("fresh-1")
+    guest, walked = example_game("fresh-2", spider)
+    assert walked > 1.0  # the spider walked under the game's bare esper.process() (or sim.step())
+    strip = lambda rows: [(r[1:] if r[0] in ("fresh-1", "fresh-2") else r) for r in rows]  # noqa: E731
+    assert strip(guest) == strip(alone)
+    assert all(r[0] == "fresh-2" for r in guest[:-1])
+    assert alone[-1] == ("after close", [("Render", 0), ("Movement", 0)], ["Position", "Position", "Velocity"])
