@@ -264,7 +264,7 @@ class Pipeline:
         finally:
             esper.switch_world(previous)
 
-    def installed(self) -> list["Stage"]:
+    def installed(self) -> list[Stage]:
         """The esper processors :meth:`install` registered, in run order."""
         return list(self._installed)
 
@@ -298,10 +298,10 @@ class Stage(esper.Processor):
 
     name: str
     processor: Any
-    pipeline: "Pipeline"
+    pipeline: Pipeline
 
     @classmethod
-    def make(cls, name: str, processor: Any, pipeline: "Pipeline") -> "Stage":
+    def make(cls, name: str, processor: Any, pipeline: Pipeline) -> Stage:
         own = type(f"Arakne[{name}]", (cls,), {"__module__": cls.__module__})
         stage = own()
         stage.name, stage.processor, stage.pipeline = name, processor, pipeline

@@ -9,14 +9,13 @@ simulations sharing one esper world each drive their own spiders; unbound
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
-from typing import Iterator
 
 import esper
 import numpy as np
-
 from arakne.components import Crowd, Obstacles, Terrain
 
 DEFAULT_DT = 1.0 / 60.0

@@ -8,7 +8,6 @@ show, and checks the user's state is untouched before, during and after.
 import esper
 import numpy as np
 import pytest
-
 from arakne.components import Body, Crowd, Leg, Owner
 from arakne.game.level import parse_level
 from arakne.game.pipeline import Stage
@@ -433,15 +432,15 @@ def test_readme_and_embedding_doc_snippets_run_and_leave_no_trace(game):
     readme = (root / "README.md").read_text()
     section = readme.split("## Use it in your own esper game", 1)[1].split("\n## ", 1)[0]
     guide = (root / "docs" / "embedding.md").read_text()
-    runs = [re.findall(r"```python\n(.*?)```", section, re.S)]  # one reader, top to bottom
-    runs += [[code] for code in re.findall(r"```python\n(.*?)```", guide, re.S)]
+    runs = [re.findall(r"```python\n(.*?)```", section, re.DOTALL)]  # one reader, top to bottom
+    runs += [[code] for code in re.findall(r"```python\n(.*?)```", guide, re.DOTALL)]
     assert [len(r) for r in runs] == [2, 1, 1]
     for blocks in runs:
         before = set(esper.list_worlds())
         namespace = {}
         for code in blocks:
             code = code.replace("range(600)", "range(30)").replace("FRAMES = 600", "FRAMES = 30")
-            exec(compile(code, "snippet", "exec"), namespace)
+            exec(compile(code, "snippet", "exec"), namespace)  # noqa: S102 - the docs are the test
         assert set(esper.list_worlds()) <= before | {"game"}
         if "game" in esper.list_worlds():
             esper.switch_world("game")
@@ -501,7 +500,7 @@ def test_an_esper_example_game_runs_exactly_as_without_arakne(game, spider):
     alone, _ = example_game("fresh-1")
     guest, walked = example_game("fresh-2", spider)
     assert walked > 1.0  # the spider walked under the game's bare esper.process() (or sim.step())
-    strip = lambda rows: [(r[1:] if r[0] in ("fresh-1", "fresh-2") else r) for r in rows]  # noqa: E731
+    strip = lambda rows: [(r[1:] if r[0] in ("fresh-1", "fresh-2") else r) for r in rows]
     assert strip(guest) == strip(alone)
     assert all(r[0] == "fresh-2" for r in guest[:-1])
     assert alone[-1] == ("after close", [("Render", 0), ("Movement", 0)], ["Position", "Position", "Velocity"])
