@@ -14,6 +14,7 @@ from typing import Any, Iterator
 
 import esper
 import numpy as np
+from arakne.systems.common import DEFAULT_DT, bound_to
 
 STAGES = ("steering", "terrain", "grounding", "gait", "body", "ik", "render")
 """Default stage order; ``render`` is only present when a window is open."""
@@ -84,7 +85,7 @@ class Pipeline:
         self.owner: str | None = None  # set by the mod loader while a mod's setup runs
         self._installed: list = []  # the Stages install() put into esper
         self._installed_world: str | None = None
-        self.home = None  # systems.common.Home of the simulation running this pipeline
+        self.home = None  # systems.common.Home: the simulation whose crowd its stages drive
 
     # -- queries -----------------------------------------------------------
     def names(self) -> list[str]:
@@ -271,8 +272,6 @@ class Pipeline:
 
 def _dt_of(args: tuple, kwargs: dict) -> float:
     """The time step in an ``esper.process(...)`` call: ``dt=``, else a leading number, else the default."""
-    from arakne.systems.common import DEFAULT_DT
-
     dt = kwargs.get("dt", args[0] if args else None)
     if isinstance(dt, (int, float, np.floating, np.integer)) and not isinstance(dt, bool):
         return float(dt)
@@ -308,8 +307,6 @@ class Stage(esper.Processor):
         return stage
 
     def process(self, *args: Any, **kwargs: Any) -> None:
-        from arakne.systems.common import bound_to
-
         with bound_to(self.pipeline.home):
             self.processor.process(_dt_of(args, kwargs))
 
