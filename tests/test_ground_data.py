@@ -76,3 +76,29 @@ def test_packing_ten_thousand_big_boxes_is_linear_in_memory():
         dx, dz = q[0] - boxes[:, 0], q[2] - boxes[:, 2]
         inside = (np.abs(dx * c - dz * s) <= boxes[:, 3]) & (np.abs(dx * s + dz * c) <= boxes[:, 5])
         assert y == (boxes[inside, 1] + boxes[inside, 4]).max()
+
+
+def test_ground_kernels_import_no_private_names_and_no_cycle():
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "systems"
+    deps = {}
+    for f in root.glob("*.py"):
+        tree = ast.parse(f.read_text())
+        deps[f.stem] = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("arakne.systems."):
+                other = node.module.split(".")[2]
+                deps[f.stem].add(other)
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, f"systems/{f.name} imports private {private} from {other}"
+    ground = ["ground_data", "ray_primitives", "terrain_gen", "raycast", "collide", "solids"]
+
+    def reach(m, seen=()):
+        for d in deps.get(m, ()):
+            assert d not in seen + (m,), f"import cycle through {m} -> {d}"
+            reach(d, seen + (m,))
+
+    for m in ground:
+        reach(m)
