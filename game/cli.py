@@ -13,6 +13,9 @@ import os
 import sys
 import time
 
+from arakne.game.commands.common import check_target as _check_target
+from arakne.game.commands.common import load_mods as _load_mods
+from arakne.game.commands.common import open_out as _open_out
 from arakne.game.errors import UserError
 
 EXIT_USAGE = 2
@@ -88,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, default=(1280, 720), help="window size WxH")
     p.add_argument("--pairs", type=_positive_int("--pairs", 1, 16))
     p.add_argument("--frames", type=_positive_int("--frames"), help="quit after N simulation frames")
+    p.add_argument("--save", metavar="FILE", help="where Ctrl+S writes the tuned level "
+                   "(default: <level name>-tuned.json in the working folder)")
     _add_mod_args(p)
 
     p = sub.add_parser("sim", help="headless fixed-step run")
@@ -121,6 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("schema", help="print the level JSON Schema")
 
+    p = sub.add_parser("plot", help="gait diagram, body height, tilt and speed of a --trace file as a PNG")
+    p.add_argument("trace", metavar="TRACE")
+    p.add_argument("--out", required=True, metavar="FILE.png")
+
     p = sub.add_parser("bench", help="run the benchmarks and print the table")
     p.add_argument("--quick", action="store_true")
     return parser
@@ -128,41 +137,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 # -- commands -----------------------------------------------------------------
 
-def _load_mods(args):
-    from arakne.game import mods
-
-    warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
-    return mods.setups(mods.load(args.mod, entry_points=not args.no_entry_points,
-                                 skip=args.skip_mod, warn=warn))
-
-
-def _check_target(level, target) -> None:
-    if target is None:
-        return
-    half = level.terrain.size / 2.0
-    if abs(target[0]) > half or abs(target[1]) > half:
-        raise UserError(None, "--target", f"outside the terrain square of side {level.terrain.size:g}",
-                        got=f"{target[0]:g},{target[1]:g}")
-
-
-def _open_out(path: str, flag: str):
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise UserError(path, None, f"{flag}: folder does not exist")
-    try:
-        return open(path, "w", encoding="utf-8")
-    except OSError as exc:
-        raise UserError(path, None, f"{flag}: cannot write: {exc.strerror}")
-
-
 def cmd_sim(args) -> int:
     from arakne.game.level import load_level
     from arakne.game.trace import TraceWriter, summary
+    from arakne.game.warmup import notice_if_cold
     from arakne.game.world import Simulation, SystemFailure
 
     level = load_level(args.level)
     _check_target(level, args.target)
     setups = _load_mods(args)
+    notice_if_cold()
     sim = Simulation(level, pairs=args.pairs, target=args.target, setups=setups)
     try:  # opened after the mods' setups, so a failing mod does not truncate an old trace
         trace = TraceWriter(_open_out(args.trace, "--trace")) if args.trace else None
@@ -283,6 +267,12 @@ def cmd_render(args) -> int:
     return render_command(args)
 
 
+def cmd_plot(args) -> int:
+    from arakne.game.plot import plot_command
+
+    return plot_command(args)
+
+
 def cmd_bench(args) -> int:
     try:
         from arakne.benchmarks.run import main as bench_main
@@ -292,7 +282,8 @@ def cmd_bench(args) -> int:
 
 
 COMMANDS = {"sim": cmd_sim, "validate": cmd_validate, "schema": cmd_schema, "systems": cmd_systems,
-            "terrain": cmd_terrain, "play": cmd_play, "render": cmd_render, "bench": cmd_bench}
+            "terrain": cmd_terrain, "play": cmd_play, "render": cmd_render, "plot": cmd_plot,
+            "bench": cmd_bench}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -56,6 +56,16 @@ class NextSpider:
 
 
 @dataclass(frozen=True)
+class ToggleInspector:
+    """Open or close the inspector panel (F1)."""
+
+
+@dataclass(frozen=True)
+class Save:
+    """Write the tuned level to the ``--save`` file (Ctrl+S)."""
+
+
+@dataclass(frozen=True)
 class Click:
     x: float
     y: float
@@ -81,8 +91,9 @@ class Resize:
 PLUS_KEYS = {pygame.K_PLUS, pygame.K_EQUALS, pygame.K_KP_PLUS}
 MINUS_KEYS = {pygame.K_MINUS, pygame.K_KP_MINUS, pygame.K_UNDERSCORE}
 
-HELP = ("[click] walk there   [drag] orbit   [wheel] zoom   [+/-] legs   [R] new ground   "
-        "[G] gizmos   [Space] pause   [Tab] next spider   [F12] screenshot   [Esc] quit")
+HELP = ("[click] walk there / pick a spider   [drag] orbit   [wheel] zoom   [+/-] legs   [R] new ground   "
+        "[G] gizmos   [Space] pause   [Tab] next spider   [F1] inspector   [Ctrl+S] save level   "
+        "[F12] screenshot   [Esc] quit")
 
 
 class Input:
@@ -141,6 +152,10 @@ class Input:
         text = getattr(ev, "unicode", "") or ""
         if key == pygame.K_ESCAPE:
             return [Quit()]
+        if key == pygame.K_F1:
+            return [ToggleInspector()]
+        if key == pygame.K_s and getattr(ev, "mod", 0) & (pygame.KMOD_CTRL | pygame.KMOD_META):
+            return [Save()]
         if key in PLUS_KEYS or text == "+":
             return [ChangeLegs(+1)]
         if key in MINUS_KEYS or text == "-":
@@ -194,7 +209,16 @@ def _apply_one(game, cmd) -> None:
     elif isinstance(cmd, NextSpider):
         game.selected = (game.selected + 1) % max(sim.crowd.n_spiders, 1)
         game.notify(f"spider {game.selected + 1} of {sim.crowd.n_spiders}")
+    elif isinstance(cmd, ToggleInspector):
+        game.toggle_inspector()
+    elif isinstance(cmd, Save):
+        game.save_level()
     elif isinstance(cmd, Click):
+        picked = game.pick_spider(cmd.x, cmd.y) if hasattr(game, "pick_spider") else None
+        if picked is not None and picked != game.selected:
+            game.selected = picked
+            game.notify(f"spider {picked + 1} of {sim.crowd.n_spiders}")
+            return
         point = game.pick(cmd.x, cmd.y)
         if point is not None:
             sim.set_target(game.selected, (float(point[0]), float(point[2])))

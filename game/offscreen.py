@@ -42,7 +42,7 @@ class Offscreen:
         use_offscreen_driver()
         self.width, self.height = int(width), int(height)
         open_window((64, 64), "Arakne (offscreen)", hidden=True, resizable=False, samples=0)
-        from arakne.game.play import make_renderer
+        from arakne.game.commands.common import make_renderer
         from arakne.game.render.gl import GLError, RenderTarget
 
         self.renderer = make_renderer(quality, hud_size=int(max(11, min(22, round(self.height / 30)))))
@@ -133,15 +133,16 @@ def save_gif(pictures: list[np.ndarray], path: str, duration_ms: int) -> None:
 
 def render_command(args) -> int:
     """``arakne render LEVEL --out FILE.png|FILE.gif [--frames N] [--size WxH]``."""
-    from arakne.game.cli import _check_target, _load_mods
+    from arakne.game.commands.common import check_target, install_render_slot, load_mods
     from arakne.game.level import load_level
-    from arakne.game.play import install_render_slot
+    from arakne.game.warmup import notice_if_cold
     from arakne.game.world import Simulation
 
     ext = _check_out(args.out)
     level = load_level(args.level)
-    _check_target(level, getattr(args, "target", None))
-    setups = _load_mods(args)
+    check_target(level, getattr(args, "target", None))
+    setups = load_mods(args)
+    notice_if_cold()
     width, height = args.size
     sim = Simulation(level, pairs=getattr(args, "pairs", None), target=getattr(args, "target", None),
                      setups=setups)

@@ -15,20 +15,12 @@ import os
 import sys
 import time
 
+from arakne.game.commands.common import install_render_slot, make_renderer  # noqa: F401 (public here too)
+
 DT = 1.0 / 60.0
 TARGET_FPS = 60
 MAX_CATCH_UP = 5          # steps per displayed frame at most (then the sim slows down)
 MAX_FRAME_TIME = 0.25     # a longer hitch is not caught up
-
-
-def install_render_slot(sim) -> None:
-    """Give the pipeline its ``render`` stage (a no-op slot) and hand it to esper."""
-    from arakne.game.render_slot import RenderSlot
-
-    if "render" not in sim.pipeline:
-        sim.pipeline.add(RenderSlot(), name="render")
-    sim.activate()
-    sim.pipeline.install()
 
 
 class Game:
@@ -39,7 +31,12 @@ class Game:
     """
 
     def __init__(self, sim, renderer, width: int, height: int, *, trace=None,
-                 max_frames: int | None = None, title: str = "Arakne"):
+                 max_frames: int | None = None, title: str = "Arakne", overlay=None,
+                 save_path: str | None = None, watch: str | None = None, pairs: int | None = None,
+                 setups=()):
+        from arakne.game.inspector.files import LevelWatcher, default_save_path
+        from arakne.game.inspector.history import History
+        from arakne.game.inspector.model import Inspector
         from arakne.game.input import Input
         from arakne.game.render.camera import OrbitCamera
         from arakne.game.render.renderer import fit_distance, frame_camera
@@ -68,6 +65,17 @@ class Game:
         self._target = None
         self._fps_t0 = time.perf_counter()
         self._fps_n = 0
+        #: the panel model (headless) and the plots' data; the ImGui overlay draws them when shown
+        self.inspector = Inspector(sim)
+        self.history = History(dt=DT)
+        self.overlay = overlay
+        self.show_inspector = False
+        self.save_path = save_path or default_save_path(sim.level)
+        self.last_save: str | None = None
+        self.pairs, self.setups = pairs, tuple(setups)
+        self.watcher = LevelWatcher(watch) if watch else None
+        self.reload_error: str | None = None
+        self._next_poll = 0.0
 
     # -- services used by input.apply ------------------------------------------------
     def notify(self, text: str, seconds: float = 2.5) -> None:
@@ -80,6 +88,84 @@ class Game:
         vp = self.camera.view_proj(self.width, self.height)
         return pick_ground(vp, x, y, self.width, self.height, self.sim.terrain, self.sim.obstacles)
 
+    def pick_spider(self, x: float, y: float, radius: float = 28.0):
+        """The spider whose body is drawn under pixel (x, y) (within ``radius`` px or its size), or None."""
+        import numpy as np
+
+        from arakne.game.render.camera import project
+
+        c = self.sim.crowd
+        if not c.n_spiders:
+            return None
+        vp = self.camera.view_proj(self.width, self.height)
+        xy, _, front = project(vp, c.pos, self.width, self.height)
+        d = np.hypot(xy[:, 0] - x, xy[:, 1] - y)
+        # a body's screen size: project a point one half-length to its side
+        side = c.pos + c.up * 0.0 + np.c_[0.5 * c.size[:, 2], np.zeros(len(c.pos)), np.zeros(len(c.pos))]
+        xy2, _, _ = project(vp, side, self.width, self.height)
+        reach = np.maximum(radius, np.hypot(*(xy2 - xy).T))
+        d = np.where(front & (d <= reach), d, np.inf)
+        best = int(np.argmin(d))
+        return best if np.isfinite(d[best]) else None
+
+    def toggle_inspector(self) -> None:
+        if self.overlay is None:
+            self.notify("inspector unavailable: " + getattr(self, "overlay_error", "no ImGui overlay"), 4.0)
+            return
+        self.show_inspector = not self.show_inspector
+
+    def save_level(self) -> str | None:
+        """Ctrl+S: the tuned level to ``save_path``; the HUD says where (or why not)."""
+        from arakne.game.errors import UserError
+        from arakne.game.inspector.files import save_level
+
+        try:
+            path = save_level(self.inspector.tuned_level(), self.save_path)
+        except UserError as exc:
+            self.notify(f"not saved: {exc}", 6.0)
+            return None
+        if self.watcher is not None and os.path.abspath(path) == os.path.abspath(self.watcher.path):
+            self.watcher.forget()  # our own write: no reload
+        self.last_save = path
+        print(f"saved: {path}", flush=True)
+        self.notify(f"level saved to {path}", 5.0)
+        return path
+
+    def poll_reload(self, force: bool = False) -> bool:
+        """Reload the level file if it changed on disk; True when the game now runs the new level."""
+        if self.watcher is None:
+            return False
+        now = time.monotonic()
+        if not force and now < self._next_poll:
+            return False
+        self._next_poll = now + 0.4
+        if not (self.watcher.changed() or force):
+            return False
+        from arakne.game.errors import UserError
+        from arakne.game.inspector.files import reload_simulation
+        from arakne.game.inspector.model import Inspector
+        from arakne.game.level import load_level
+
+        try:
+            level = load_level(self.watcher.path)
+            new = reload_simulation(self.sim, level, pairs=self.pairs, setups=self.setups)
+        except UserError as exc:
+            self.reload_error = f"reload failed, kept the last good level: {exc}"
+            print(f"error: {exc}", file=sys.stderr, flush=True)
+            return False
+        except Exception as exc:  # noqa: BLE001 - a mod's setup may raise anything
+            self.reload_error = f"reload failed, kept the last good level: {type(exc).__name__}: {exc}"
+            return False
+        old, self.sim = self.sim, new
+        old.close()
+        new.activate()
+        self.reload_error = None
+        self.inspector = Inspector(new)
+        self.history.clear()
+        self.selected = min(self.selected, max(new.crowd.n_spiders - 1, 0))
+        self.notify(f"reloaded {os.path.basename(self.watcher.path)}", 3.0)
+        return True
+
     def resize(self, width: int, height: int) -> None:
         self.width, self.height = max(int(width), 1), max(int(height), 1)
 
@@ -87,6 +173,8 @@ class Game:
     def handle(self, events) -> None:
         from arakne.game.input import apply
 
+        if self.overlay is not None and self.show_inspector:
+            events = [ev for ev in events if not self.overlay.feed(ev)]
         apply(self, self.input.translate(events))
 
     def done(self) -> bool:
@@ -94,6 +182,8 @@ class Game:
 
     def step(self) -> None:
         self.sim.step(DT, isolate=True)
+        if self.sim.crowd.n_spiders:
+            self.history.push(self.sim, min(self.selected, self.sim.crowd.n_spiders - 1))
         if self.trace is not None:
             self.trace.write(self.sim)
 
@@ -121,6 +211,7 @@ class Game:
     def frame(self, real_dt: float, events=(), fbo: int = 0) -> None:
         """One displayed frame: input, steps, camera, one draw."""
         self.handle(events)
+        self.poll_reload()
         self.advance(real_dt)
         self.follow(real_dt)
         self.draw(fbo)
@@ -150,6 +241,13 @@ class Game:
                            gizmos=self.gizmos, status=self.status_lines(), help=self.help_lines())
         if target is not None:
             target.blit_to(0)
+        if self.overlay is not None and self.show_inspector:
+            from OpenGL import GL
+
+            from arakne.game.inspector.panel import draw_panel
+
+            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
+            self.overlay.frame(self.width, self.height, lambda: draw_panel(self))
         self.frames_drawn += 1
         self._count_fps()
         if self.want_screenshot:
@@ -192,6 +290,8 @@ class Game:
             lines.append(flags)
         for name, why in sorted(sim.disabled.items()):
             lines.extend((text, BAD) for text in disabled_lines(sim.pipeline, name, why))
+        if self.reload_error:
+            lines.extend((text, BAD) for text in _wrap(self.reload_error))
         if self.toast is not None:
             text, until = self.toast
             if time.monotonic() < until:
@@ -247,6 +347,15 @@ def _clip(text: str, width: int = HUD_WIDTH, middle: bool = False) -> str:
     return text[:width - 3] + "..."
 
 
+def _wrap(text: str, width: int = HUD_WIDTH) -> list[str]:
+    """``text`` over at most two HUD lines (the second cut at the end)."""
+    if len(text) <= width:
+        return [text]
+    cut = text.rfind(" ", 0, width)
+    cut = cut if cut > width // 2 else width
+    return [text[:cut], _clip("    " + text[cut:].lstrip(), width)]
+
+
 def disabled_lines(pipeline, name: str, why: str, width: int = HUD_WIDTH) -> list[str]:
     """HUD text for a system the run disabled: ``disabled: system 'NAME' (mod M): Type: message``.
 
@@ -261,44 +370,144 @@ def disabled_lines(pipeline, name: str, why: str, width: int = HUD_WIDTH) -> lis
     return [_clip(who + ":", width, middle=True), _clip("    " + why, width)]
 
 
-def make_renderer(quality: str = "auto", hud_size: int = 18):
-    """A :class:`Renderer` for the current context; GL failures become UserErrors."""
+def check_display() -> None:
+    """Fail like bad input when there is no screen to open a window on (DESIGN §5).
+
+    On Linux SDL would otherwise print a misleading line about
+    ``XDG_RUNTIME_DIR`` and fall back to its invisible offscreen driver: a
+    window nobody sees, forever.  An explicit ``SDL_VIDEODRIVER`` is obeyed.
+    """
     from arakne.game.errors import UserError
-    from arakne.game.render.gl import GLError
-    from arakne.game.render.renderer import Renderer
+
+    if os.environ.get("SDL_VIDEODRIVER") or not sys.platform.startswith("linux"):
+        return
+    if os.environ.get("WAYLAND_DISPLAY"):
+        return
+    display = os.environ.get("DISPLAY")
+    if not display:
+        raise UserError(None, None, "no display to open the window on: DISPLAY is not set "
+                        "(run it in a desktop session; `arakne render` makes pictures without a screen)")
+    os.environ["SDL_VIDEODRIVER"] = "x11"  # no Wayland probe, no silent fallback to an invisible window
+
+
+def _open_display_window(size, title):
+    from arakne.game.errors import UserError
+    from arakne.game.render.window import open_window
 
     try:
-        return Renderer(quality, hud_size=hud_size)
-    except GLError as exc:
-        raise UserError(None, None, f"cannot open an OpenGL window: {exc}") from None
-    except Exception as exc:  # noqa: BLE001 - PyOpenGL raises its own error types
-        raise UserError(None, None, f"cannot open an OpenGL window: {type(exc).__name__}: {exc}") from None
+        open_window(size, title, samples=0)
+    except UserError as exc:
+        if os.environ.get("SDL_VIDEODRIVER") == "x11" and os.environ.get("DISPLAY"):
+            raise UserError(None, None, f"no display: cannot open a window on DISPLAY="
+                            f"{os.environ['DISPLAY']} ({exc.message})") from None
+        raise
+    import pygame
+
+    driver = pygame.display.get_driver()
+    if driver in ("offscreen", "dummy") and os.environ.get("SDL_VIDEODRIVER") != driver:
+        raise UserError(None, None, f"no display: SDL fell back to its invisible {driver!r} driver")
+
+
+def make_overlay():
+    """The ImGui overlay, or (None, why) when imgui-bundle cannot be used."""
+    try:
+        from arakne.game.inspector.overlay import Overlay
+
+        return Overlay(), ""
+    except Exception as exc:  # noqa: BLE001 - a missing wheel or a GL problem: play without the panel
+        return None, f"{type(exc).__name__}: {exc}"
+
+
+def warm_up_with_progress(overlay, size) -> bool:
+    """Compile (first run) or load the numba kernels in a thread behind a progress bar.
+
+    Returns False when the user closed the window meanwhile.
+    """
+    import threading
+
+    import pygame
+    from OpenGL import GL
+
+    from arakne.game.warmup import cache_is_cold, warm_steps
+
+    if not cache_is_cold():
+        return True
+    steps = warm_steps()
+    state = {"done": 0, "label": steps[0][0], "error": None}
+
+    def work():
+        try:
+            for label, run in steps:
+                state["label"] = label
+                run()
+                state["done"] += 1
+        except BaseException as exc:  # noqa: BLE001 - shown by the main thread
+            state["error"] = exc
+
+    thread = threading.Thread(target=work, name="arakne-warmup", daemon=True)
+    t0 = time.perf_counter()
+    thread.start()
+    width, height = size
+    while thread.is_alive():
+        for ev in pygame.event.get():
+            if ev.type == pygame.QUIT or (ev.type == pygame.KEYDOWN and ev.key == pygame.K_ESCAPE):
+                return False
+            if ev.type == pygame.VIDEORESIZE:
+                width, height = ev.w, ev.h
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+        GL.glViewport(0, 0, width, height)
+        GL.glClearColor(0.78, 0.85, 0.92, 1.0)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        if overlay is not None:
+            elapsed = time.perf_counter() - t0
+            fraction = (state["done"] + min(0.9, elapsed / 4.0 - int(elapsed / 4.0))) / len(steps)
+            from arakne.game.inspector.panel import draw_progress
+
+            overlay.frame(width, height, lambda: draw_progress(
+                width, height, fraction,
+                f"first run: compiling the numba kernels ({state['label']}), {elapsed:.0f} s - "
+                "cached afterwards"))
+        pygame.display.flip()
+        thread.join(0.05)
+    if state["error"] is not None:
+        raise state["error"]
+    return True
 
 
 def play(args) -> int:
     """The demo window (``arakne play``); returns the exit status."""
-    from arakne.game.cli import _load_mods, _open_out
+    from arakne.game.commands.common import check_out_folder, load_mods, open_out
     from arakne.game.level import load_level
-    from arakne.game.render.window import open_window
     from arakne.game.trace import TraceWriter
-    from arakne.game.world import Simulation
 
     level = load_level(args.level)
-    setups = _load_mods(args)
-    trace_stream = _open_out(args.trace, "--trace") if getattr(args, "trace", None) else None
+    setups = load_mods(args)
+    save = getattr(args, "save", None)
+    if save:
+        check_out_folder(save, "--save")
+    check_display()
+    trace_stream = open_out(args.trace, "--trace") if getattr(args, "trace", None) else None
     trace = TraceWriter(trace_stream) if trace_stream else None
-    sim = None
+    game = sim = None
     try:
-        sim = Simulation(level, pairs=getattr(args, "pairs", None), target=getattr(args, "target", None),
-                         setups=setups)
-        install_render_slot(sim)
         width, height = getattr(args, "size", None) or (1280, 720)
         title = f"Arakne \u2014 {level.name}"
-        open_window((width, height), title, samples=0)
+        _open_display_window((width, height), title)  # at once: the first run compiles behind it
         import pygame
 
+        overlay, why = make_overlay()
+        if not warm_up_with_progress(overlay, (width, height)):
+            return 0
+        from arakne.game.world import Simulation
+
+        pairs = getattr(args, "pairs", None)
+        sim = Simulation(level, pairs=pairs, target=getattr(args, "target", None), setups=setups)
+        install_render_slot(sim)
+        watch = args.level if os.path.isfile(args.level) else None
         game = Game(sim, make_renderer(), width, height, trace=trace,
-                    max_frames=getattr(args, "frames", None), title=title)
+                    max_frames=getattr(args, "frames", None), title=title, overlay=overlay,
+                    save_path=save, watch=watch, pairs=pairs, setups=setups)
+        game.overlay_error = why
         clock = pygame.time.Clock()
         clock.tick()
         while True:
@@ -311,6 +520,10 @@ def play(args) -> int:
     finally:
         if trace_stream is not None:
             trace_stream.close()
+        if game is not None:
+            sim = game.sim
+            if game.overlay is not None:
+                game.overlay.close()
         if sim is not None:
             sim.close()
         if "pygame" in sys.modules:

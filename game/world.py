@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from typing import Callable, Iterable
 
 import esper
@@ -14,6 +15,10 @@ from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd
 
 DEFAULT_DT = 1.0 / 60.0
+#: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
+LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
+               ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
+               ("body", "default_height"))
 _world_ids = itertools.count(1)
 
 
@@ -100,6 +105,8 @@ class Simulation:
         self.frame = 0
         self.t = 0.0
         self.disabled: dict[str, str] = {}
+        #: wall time of each system in the last step (s), by name
+        self.stage_seconds: dict[str, float] = {}
         previous = esper.current_world
         self.owns_context = self.context not in esper.list_worlds()
         esper.switch_world(self.context)
@@ -190,15 +197,19 @@ class Simulation:
         esper.switch_world(self.context)
         esper.clear_dead_entities()
         frame = self.frame + 1
+        seconds = self.stage_seconds
         for name, proc in self.pipeline.items():
             if name in self.disabled:
+                seconds[name] = 0.0
                 continue
+            t0 = time.perf_counter()
             try:
                 proc.process(dt)
             except Exception as exc:  # noqa: BLE001 - reported, not swallowed
                 if not isolate:
                     raise SystemFailure(name, frame, exc) from exc
                 self.disabled[name] = f"{type(exc).__name__}: {exc}"
+            seconds[name] = time.perf_counter() - t0
         self.frame = frame
         self.t = frame * dt
 
@@ -215,8 +226,46 @@ class Simulation:
         sp = self.specs[s]
         if sp.legs.pairs == pairs:
             return pairs
+        self.set_spec(s, sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})}))
+        return pairs
+
+    def set_spec(self, s: int, spec) -> bool:
+        """Give spider ``s`` new body, legs and mover settings (a checked ``SpiderSpec``) now.
+
+        Settings the leg layout depends on (:data:`LAYOUT_KEYS`) rebuild the
+        spider's legs as :meth:`set_pairs` does (the body keeps its place);
+        the others are written in place into the Crowd.  ``position``,
+        ``heading`` and ``target`` are start values and are ignored here.
+        Returns True when the legs were rebuilt.
+        """
+        old = self.specs[s]
+        self.specs[s] = spec
+        rebuild = any(getattr(getattr(old, part), key) != getattr(getattr(spec, part), key)
+                      for part, key in LAYOUT_KEYS)
+        if rebuild:
+            self._rebuild_legs(s)
+        else:
+            self._write_settings(s, spec)
+        return rebuild
+
+    def _write_settings(self, s: int, spec) -> None:
+        """The per-spider and per-leg settings that need no rebuild, written in place."""
+        c = self.crowd
+        r = slice(int(c.leg_start[s]), int(c.leg_start[s] + c.leg_count[s]))
+        legs, body, mover = spec.legs, spec.body, spec.mover
+        for name in ("step_gap", "step_height", "leg_speed", "max_step_height", "tolerance", "iterations"):
+            getattr(c, name)[r] = getattr(legs, name)
+        c.size[s, 1] = body.thickness
+        c.tilt[s] = body.tilt
+        c.move_speed[s] = mover.move_speed
+        c.slow_distance[s] = mover.slow_distance
+        c.stop_distance[s] = mover.stop_distance
+        c.turn_speed[s] = math.radians(mover.turn_speed)
+        c.navigate[s], c.avoid[s], c.climb[s] = mover.navigate, mover.avoid, mover.climb
+
+    def _rebuild_legs(self, s: int) -> None:
+        """Rebuild the Crowd from ``self.specs``: spider ``s`` gets fresh legs at rest, the others keep theirs."""
         esper.switch_world(self.context)
-        self.specs[s] = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})})
         old = self.crowd
         states = [SpiderState(pos=old.pos[i].copy(), yaw=float(old.yaw[i]),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
@@ -224,11 +273,9 @@ class Simulation:
                               blocked_frames=int(old.blocked_frames[i]), up=tuple(old.up[i]))
                   for i in range(old.n_spiders)]
         new = build_crowd(self.specs, states)
-        keep = np.ones(new.n_legs, bool)
         # legs of the other spiders keep their exact state
         for i in range(old.n_spiders):
             if i == s:
-                keep[new.spider == i] = False
                 continue
             o = slice(int(old.leg_start[i]), int(old.leg_start[i] + old.leg_count[i]))
             n_ = slice(int(new.leg_start[i]), int(new.leg_start[i] + new.leg_count[i]))
@@ -237,12 +284,34 @@ class Simulation:
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos
         new.last_yaw[:] = old.last_yaw
+        self._swap_crowd(new, old)
+        self._settle(bodies=False)
+
+    def _swap_crowd(self, new, old) -> None:
         esper.remove_component(self.crowd_entity, Crowd)
         esper.add_component(self.crowd_entity, new)
         self.crowd = new
         bind_entities(new, old)
-        self._settle(bodies=False)
-        return pairs
+
+    def place(self, poses) -> None:
+        """Put the spiders at ``poses`` [(x, z, yaw radians), ...] (one per spider), legs at rest.
+
+        Used by a hot reload so the spiders keep their place; bodies are set
+        to their height over the ground there.
+        """
+        from arakne.systems.terrain_gen import height_at
+
+        esper.switch_world(self.context)
+        old = self.crowd
+        xz = np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2)
+        ground = height_at(self.terrain.heights, self.terrain.size, xz[:, 0], xz[:, 1])
+        states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]), yaw=float(yaw),
+                              target=old.target[i].copy(), has_target=bool(old.has_target[i]),
+                              waypoint=int(old.waypoint[i]))
+                  for i, (sp, (x, z, yaw), y) in enumerate(zip(self.specs, poses, ground))]
+        new = build_crowd(self.specs, states)
+        self._swap_crowd(new, old)
+        self._settle(bodies=True)
 
     def close(self) -> None:
         """Delete this world's esper context (or, in a world you passed in, only Arakne's part)."""

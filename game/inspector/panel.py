@@ -1,0 +1,211 @@
+"""The inspector window (ImGui): the selected spider's level keys, the terrain, the pipeline, live plots.
+
+Every widget reads its value from :class:`~game.inspector.model.Inspector`
+and hands an edit back to it; the model checks and applies it.  Sliders are
+clamped to the schema's range (``always_clamp``, also for Ctrl+click typing).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from imgui_bundle import imgui, implot
+
+from arakne.game.inspector.model import Inspector, Param, Rejected
+
+__all__ = ["draw_panel", "PANEL_WIDTH", "draw_progress"]
+
+PANEL_WIDTH = 430
+CLAMP = imgui.SliderFlags_.always_clamp.value
+RED = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
+DIM = imgui.ImVec4(0.7, 0.74, 0.8, 1.0)
+STANCE = imgui.ImVec4(0.93, 0.78, 0.45, 1.0)
+
+
+def _label(p: Param) -> str:
+    return f"{p.key}##{p.path}"
+
+
+def _edit(model: Inspector, p: Param, s: int) -> None:
+    """One widget for one key; an edit goes through the model (which may refuse or clamp it)."""
+    v = model.value(p, s)
+    changed, new = False, v
+    if p.kind == "bool":
+        changed, new = imgui.checkbox(_label(p), bool(v))
+    elif p.kind == "choice":
+        idx = list(p.choices).index(v)
+        ch, i = imgui.combo(_label(p), idx, [str(c) for c in p.choices])
+        changed, new = ch, p.choices[i]
+    elif p.kind == "int":
+        if p.key == "seed":
+            changed, new = imgui.input_int(_label(p), int(v))
+        else:
+            lo, hi = p.slider_span(v)
+            changed, new = imgui.slider_int(_label(p), int(v), int(lo), int(hi), "%d", CLAMP)
+    elif p.kind == "float":
+        lo, hi = p.slider_span(v)
+        changed, new = imgui.slider_float(_label(p), float(v), float(lo), float(hi), "%.3f", CLAMP)
+    elif p.kind == "vector":
+        lo, hi = p.slider_span(v)
+        fn = {2: imgui.slider_float2, 3: imgui.slider_float3}.get(len(v))
+        if fn is not None:
+            arg = imgui.ImVec2(*v) if len(v) == 2 else list(v)
+            changed, out = fn(_label(p), arg, float(lo), float(hi), "%.2f", CLAMP)
+            new = [out.x, out.y] if len(v) == 2 else list(out)
+    elif p.kind == "list":
+        lo, hi = p.slider_span(v)
+        new = list(v)
+        imgui.text(f"{p.key} ({len(v)})")
+        for i, item in enumerate(v):
+            ch, x = imgui.slider_float(f"  {i + 1}##{p.path}{i}", float(item), float(lo), float(hi), "%.3f", CLAMP)
+            if ch:
+                new[i], changed = x, True
+        if len(v) < p.max_len:
+            if imgui.small_button(f"+ bone##{p.path}"):
+                new, changed = list(v) + [v[-1]], True
+            imgui.same_line()
+        if len(v) > p.min_len and imgui.small_button(f"- bone##{p.path}"):
+            new, changed = list(v)[:-1], True
+    if imgui.is_item_hovered() and p.help:
+        imgui.set_tooltip(p.help)
+    if changed:
+        try:
+            model.set(p, new, s)
+        except Rejected:
+            pass  # model.message says why; the value stays as it was
+
+
+def _section(model: Inspector, name: str, title: str, s: int, open_: bool = False) -> None:
+    flags = imgui.TreeNodeFlags_.default_open.value if open_ else 0
+    if imgui.collapsing_header(title, flags):
+        imgui.push_item_width(-150)
+        for p in model.sections[name]:
+            _edit(model, p, s)
+        imgui.pop_item_width()
+
+
+def _pipeline(model: Inspector) -> None:
+    if not imgui.collapsing_header("Pipeline"):
+        return
+    for name, owner, enabled in model.systems():
+        ch, on = imgui.checkbox(f"{name}##system", enabled)
+        imgui.same_line()
+        imgui.text_colored(DIM, f"({owner})")
+        if ch:
+            model.set_enabled(name, on)
+
+
+def _intervals(t, planted):
+    """(start, end) times of each run of planted frames."""
+    edges = np.diff(np.r_[0, planted.astype(np.int8), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(starts, ends)]
+
+
+def _gait_plot(history, size) -> None:
+    """Each leg's stance as a bar, swing as a gap, front legs on top (a Hildebrand gait diagram)."""
+    t = history.series("t")
+    swing = history.series("swing")
+    legs = history.legs
+    if implot.begin_plot("gait: stance bars, swing gaps", size,
+                         implot.Flags_.no_legend.value | implot.Flags_.no_mouse_text.value
+                         | implot.Flags_.no_inputs.value):
+        implot.setup_axes("t (s)", "", 0, 0)
+        implot.setup_axis_limits(implot.ImAxis_.y1.value, 0.0, float(max(legs, 1)), implot.Cond_.always.value)
+        if len(t) >= 2 and legs:
+            implot.setup_axis_limits(implot.ImAxis_.x1.value, float(t[0]), float(t[-1]), implot.Cond_.always.value)
+            names = [f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)]
+            implot.setup_axis_ticks(implot.ImAxis_.y1.value, np.arange(legs, dtype=np.float64)[::-1] + 0.5,
+                                    names)
+            implot.setup_finish()
+            draw = implot.get_plot_draw_list()
+            implot.push_plot_clip_rect()
+            colour = imgui.get_color_u32(STANCE)
+            for i in range(min(legs, swing.shape[1])):
+                y = float(legs - 1 - i)
+                for a, b in _intervals(t, ~swing[:, i]):
+                    p0 = implot.plot_to_pixels(a, y + 0.85)
+                    p1 = implot.plot_to_pixels(b, y + 0.15)
+                    draw.add_rect_filled(p0, p1, colour)
+            implot.pop_plot_clip_rect()
+        implot.end_plot()
+
+
+def _line_plot(title: str, t, series: dict, size, y_label: str) -> None:
+    if implot.begin_plot(title, size, implot.Flags_.no_mouse_text.value | implot.Flags_.no_inputs.value):
+        implot.setup_axes("t (s)", y_label, implot.AxisFlags_.auto_fit.value, implot.AxisFlags_.auto_fit.value)
+        if len(t) >= 2:
+            step = max(1, len(t) // 200)  # a point every few frames is plenty at this size
+            for name, ys in series.items():
+                implot.plot_line(name, np.ascontiguousarray(t[::step]),
+                                 np.ascontiguousarray(ys[::step], dtype=np.float64))
+        implot.end_plot()
+
+
+def draw_plots(game, x: float, y: float, width: float, height: float) -> None:
+    """The live plots, side by side in a window along the bottom: gait, body, stage times."""
+    history = game.history
+    imgui.set_next_window_pos(imgui.ImVec2(x, y), imgui.Cond_.always.value)
+    imgui.set_next_window_size(imgui.ImVec2(width, height), imgui.Cond_.always.value)
+    imgui.set_next_window_bg_alpha(0.85)
+    flags = (imgui.WindowFlags_.no_move.value | imgui.WindowFlags_.no_resize.value
+             | imgui.WindowFlags_.no_collapse.value | imgui.WindowFlags_.no_scrollbar.value)
+    imgui.begin(f"Live plots: spider {min(game.selected, max(game.sim.crowd.n_spiders - 1, 0)) + 1}", None, flags)
+    h = height - 40
+    w = (width - 32) / 3.0
+    t = history.series("t")
+    _gait_plot(history, imgui.ImVec2(w * 1.2, h))
+    imgui.same_line()
+    _line_plot("body", t, {"height over ground (m)": history.series("height"),
+                           "tilt (deg/10)": history.series("tilt") / 10.0}, imgui.ImVec2(w * 0.9, h), "")
+    imgui.same_line()
+    stage = history.series("stage_ms")
+    _line_plot("ms per stage", t,
+               {name: stage[:, i] for i, name in enumerate(history.stages)
+                if i < stage.shape[1] and name != "render"}, imgui.ImVec2(w * 0.9, h), "ms")
+    imgui.end()
+
+
+def draw_panel(game) -> None:
+    """The inspector window at the right edge of the game's window."""
+    model: Inspector = game.inspector
+    sim = game.sim
+    s = min(game.selected, max(sim.crowd.n_spiders - 1, 0))
+    h = float(game.height)
+    imgui.set_next_window_pos(imgui.ImVec2(game.width - PANEL_WIDTH - 8, 8), imgui.Cond_.always.value)
+    imgui.set_next_window_size(imgui.ImVec2(PANEL_WIDTH, h - 16), imgui.Cond_.always.value)
+    imgui.set_next_window_bg_alpha(0.88)
+    flags = (imgui.WindowFlags_.no_move.value | imgui.WindowFlags_.no_resize.value
+             | imgui.WindowFlags_.no_collapse.value)
+    imgui.begin("Inspector (F1)", None, flags)
+    n = sim.crowd.n_spiders
+    imgui.text(f"spider {s + 1} of {n}" + ("   (Tab or a click picks another)" if n > 1 else ""))
+    imgui.text_colored(DIM, f"Ctrl+S saves to {game.save_path}")
+    if model.message:
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_colored(RED, model.message)
+        imgui.pop_text_wrap_pos()
+    if n:
+        _section(model, "body", "Body", s)
+        _section(model, "legs", "Legs", s, open_=True)
+        _section(model, "mover", "Mover", s)
+    _section(model, "terrain", "Terrain", s, open_=model.terrain_spec.kind == "plane")
+    if model.terrain_spec.kind == "noise":
+        _section(model, "noise", "Terrain noise", s, open_=True)
+    _pipeline(model)
+    imgui.end()
+    plots_h = min(250.0, 0.36 * h)
+    draw_plots(game, 8, h - plots_h - 44, max(300.0, game.width - PANEL_WIDTH - 24), plots_h)
+
+
+def draw_progress(width: int, height: int, fraction: float, text: str) -> None:
+    """A centred window with a progress bar (the first run's kernel compilation)."""
+    w = min(520.0, width - 40.0)
+    imgui.set_next_window_pos(imgui.ImVec2((width - w) / 2, height / 2 - 50), imgui.Cond_.always.value)
+    imgui.set_next_window_size(imgui.ImVec2(w, 0), imgui.Cond_.always.value)
+    flags = (imgui.WindowFlags_.no_decoration.value | imgui.WindowFlags_.no_move.value
+             | imgui.WindowFlags_.no_inputs.value)
+    imgui.begin("progress", None, flags)
+    imgui.text("Arakne")
+    imgui.text_colored(DIM, text)
+    imgui.progress_bar(float(min(max(fraction, 0.0), 1.0)), imgui.ImVec2(-1, 0))
+    imgui.end()

@@ -1,0 +1,158 @@
+"""``arakne plot TRACE --out FILE.png``: pictures of a recorded walk.
+
+For each spider of a ``--trace`` file (one JSON object a line): the gait
+diagram (each leg's stance as a dark bar, swing as a gap, front legs on top,
+the picture biomechanics reads a gait from), the body's height over the
+ground (its legs' grounded step targets) and its tilt, and its speed over time.  matplotlib is an
+optional dependency (the ``plot`` extra).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from arakne.game.errors import UserError
+from arakne.game.inspector.history import height_over_ground, tilt_degrees
+
+__all__ = ["read_trace", "spider_series", "stance_intervals", "plot_trace", "plot_command"]
+
+MAX_SPIDERS = 8  # rows in one picture; the rest are left out (and said so)
+
+
+def read_trace(path: str) -> list[dict]:
+    """The frame records of a trace file; one-line UserErrors for anything unreadable."""
+    if not os.path.isfile(path):
+        raise UserError(path, None, "no such trace file" if not os.path.exists(path) else "not a file")
+    frames = []
+    try:
+        with open(path, encoding="utf-8") as f:
+            for n, line in enumerate(f, 1):
+                if not line.strip():
+                    continue
+                try:
+                    rec = json.loads(line)
+                except json.JSONDecodeError as exc:
+                    raise UserError(path, f"line {n}", f"not JSON: {exc.msg}", got=line.strip()[:30]) from None
+                if not isinstance(rec, dict) or not isinstance(rec.get("spiders"), list) or "t" not in rec:
+                    raise UserError(path, f"line {n}", "not a trace frame (needs t and spiders)",
+                                    got=line.strip()[:30])
+                frames.append(rec)
+    except UnicodeDecodeError:
+        raise UserError(path, None, "not a text file") from None
+    except OSError as exc:
+        raise UserError(path, None, f"cannot read: {exc.strerror}") from None
+    if not frames:
+        raise UserError(path, None, "the trace has no frames")
+    return frames
+
+
+def spider_series(frames: list[dict], s: int) -> dict:
+    """Time series of spider ``s``: t, swing (frames, legs) bool, height over the ground (m), tilt (deg),
+    horizontal speed (m/s)."""
+    rows = [(f["t"], f["spiders"][s]) for f in frames if len(f["spiders"]) > s]
+    legs = min(len(sp["stepping"]) for _, sp in rows)
+    t = np.array([r[0] for r in rows], dtype=np.float64)
+    swing = np.array([sp["stepping"][:legs] for _, sp in rows], dtype=bool).reshape(len(rows), legs)
+    body = np.array([sp["body"] for _, sp in rows], dtype=np.float64)
+    up = np.array([sp.get("up", [0.0, 1.0, 0.0]) for _, sp in rows], dtype=np.float64)
+    height = np.array([height_over_ground(b, u, sp.get("targets", sp["handles"])[:legs])
+                       for b, u, (_, sp) in zip(body, up, rows)])
+    speed = np.zeros(len(t))
+    if len(t) > 1:
+        step = np.linalg.norm(np.diff(body[:, [0, 2]], axis=0), axis=1)
+        speed[1:] = step / np.maximum(np.diff(t), 1e-9)
+        speed[0] = speed[1]
+    return {"t": t, "swing": swing, "height": height, "tilt": tilt_degrees(up), "speed": speed,
+            "legs": legs}
+
+
+def stance_intervals(t: np.ndarray, planted: np.ndarray) -> list[tuple[float, float]]:
+    """(start, width) of each run of ``planted`` frames, in the units of ``t``."""
+    if len(t) == 0:
+        return []
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    edges = np.diff(np.r_[0, planted.astype(np.int8), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(float(t[a]) - 0.5 * dt, float(t[b - 1] - t[a]) + dt) for a, b in zip(starts, ends)]
+
+
+def _gait_axes(ax, data, title: str) -> None:
+    t, swing, legs = data["t"], data["swing"], data["legs"]
+    for i in range(legs):
+        y = legs - 1 - i  # front legs on top
+        ax.broken_barh(stance_intervals(t, ~swing[:, i]), (y + 0.12, 0.76), facecolors="#222831")
+    ax.set_yticks(np.arange(legs) + 0.5)
+    ax.set_yticklabels([f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)][::-1])
+    ax.set_ylim(0, legs)
+    ax.set_xlim(t[0], t[-1])
+    ax.set_xlabel("t (s)")
+    ax.set_title(title, loc="left", fontsize=10)
+    ax.grid(axis="x", alpha=0.3)
+
+
+def plot_trace(frames: list[dict], out: str, title: str = "") -> int:
+    """Draw the pictures of ``frames`` into the PNG ``out``; returns the number of spiders drawn."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise UserError(None, None, "arakne plot needs matplotlib: pip install 'arakne[plot]'") from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = min(max(len(f["spiders"]) for f in frames), MAX_SPIDERS)
+    if n == 0:
+        raise UserError(None, None, "the trace has no spiders")
+    fig, axes = plt.subplots(n, 3, figsize=(15, 2.0 + 2.6 * n), squeeze=False,
+                             gridspec_kw={"width_ratios": [2.4, 1.2, 1.0]})
+    for s in range(n):
+        d = spider_series(frames, s)
+        steps = int(np.sum(np.diff(d["swing"].astype(np.int8), axis=0) == 1))
+        _gait_axes(axes[s, 0], d, f"spider {s + 1}: {d['legs']} legs ({d['legs'] // 2} pairs), "
+                                   f"gait diagram - stance dark, swing blank ({steps} steps)")
+        ax = axes[s, 1]
+        ax.plot(d["t"], d["height"], color="#1f77b4", label="height over the ground")
+        ax.set_ylabel("height (m)", color="#1f77b4")
+        ax.set_xlabel("t (s)")
+        tw = ax.twinx()
+        tw.plot(d["t"], d["tilt"], color="#d62728", label="tilt")
+        tw.set_ylabel("tilt (deg)", color="#d62728")
+        tw.set_ylim(0, max(5.0, 1.15 * float(d["tilt"].max())))
+        lo, hi = float(d["height"].min()), float(d["height"].max())
+        ax.set_ylim(min(0.0, lo), max(hi * 1.15, 0.1))
+        ax.set_title("body height and tilt", loc="left", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax = axes[s, 2]
+        ax.plot(d["t"], d["speed"], color="#2ca02c")
+        ax.set_ylim(0, max(0.1, 1.15 * float(d["speed"].max())))
+        ax.set_ylabel("speed (m/s)")
+        ax.set_xlabel("t (s)")
+        ax.set_title("speed", loc="left", fontsize=10)
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    try:
+        fig.savefig(out, dpi=100)
+    except OSError as exc:
+        raise UserError(out, None, f"--out: cannot write: {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
+    return n
+
+
+def plot_command(args) -> int:
+    """``arakne plot TRACE --out FILE.png``."""
+    from arakne.game.commands.common import check_out_folder
+
+    if not args.out.lower().endswith(".png"):
+        raise UserError(args.out, None, "--out: expected a .png file name")
+    check_out_folder(args.out, "--out")
+    frames = read_trace(args.trace)
+    n = plot_trace(frames, args.out, title=os.path.basename(args.trace))
+    total = max(len(f["spiders"]) for f in frames)
+    more = f" (first {n} of {total} spiders)" if total > n else ""
+    print(f"wrote {args.out}: {len(frames)} frames, {n} spider{'s' if n != 1 else ''}{more}")
+    return 0

@@ -1,0 +1,67 @@
+"""The first run: numba compiles the kernels (10-15 s on a cold cache), then caches them.
+
+``play`` runs :func:`warm_steps` in a thread behind a progress bar; ``sim``
+and ``render`` call :func:`notice_if_cold`, which prints one line on stderr
+while it compiles.  A warm cache loads in well under a second and prints
+nothing.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+import time
+
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "warm_steps", "notice_if_cold"]
+
+#: the modules holding numba kernels, in the order they are warmed
+KERNEL_MODULES = ("arakne.systems.terrain_gen", "arakne.systems.raycast", "arakne.systems.collide",
+                  "arakne.systems.fabrik")
+_LABELS = {"terrain_gen": "terrain", "raycast": "ray casts", "collide": "collisions", "fabrik": "FABRIK"}
+
+
+def _dispatchers():
+    from numba.core.registry import CPUDispatcher
+
+    for name in KERNEL_MODULES:
+        mod = importlib.import_module(name)
+        for value in vars(mod).values():
+            if isinstance(value, CPUDispatcher) and getattr(value, "__module__", None) == mod.__name__:
+                yield value
+
+
+def cache_is_cold() -> bool:
+    """True when some cached kernel has no entry in numba's cache yet (it will be compiled)."""
+    for disp in _dispatchers():
+        cache = getattr(disp, "_cache", None)
+        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+        if index and not os.path.exists(index):
+            return True
+    return False
+
+
+def warm_steps():
+    """(label, callable) pairs that load or compile every kernel module's kernels."""
+    steps = []
+    for name in KERNEL_MODULES:
+        short = name.rsplit(".", 1)[1]
+
+        def run(name=name):
+            importlib.import_module(name).warmup()
+
+        steps.append((_LABELS.get(short, short), run))
+    return steps
+
+
+def notice_if_cold(stream=None) -> None:
+    """On a cold cache, compile now behind one line on stderr; on a warm one, do nothing."""
+    stream = sys.stderr if stream is None else stream
+    if not cache_is_cold():
+        return
+    t0 = time.perf_counter()
+    print("arakne: first run: compiling the numba kernels (cached afterwards, 10-15 s)...",
+          end="", file=stream, flush=True)
+    for _label, run in warm_steps():
+        run()
+    print(f" done in {time.perf_counter() - t0:.0f} s", file=stream, flush=True)
