@@ -419,29 +419,32 @@ def make_overlay():
 
 
 def warm_up_with_progress(overlay, size) -> bool:
-    """Compile (first run) or load the numba kernels in a thread behind a progress bar.
+    """Load the numba kernels in a thread (compiling them on the first run) behind a progress bar.
 
-    Returns False when the user closed the window meanwhile.
+    The window is already open: the bar shows from the first frame, while the
+    kernel modules are still being imported.  Returns False when the user
+    closed the window meanwhile.
     """
     import threading
 
     import pygame
-    from OpenGL import GL
 
-    from arakne.game.warmup import cache_is_cold, warm_steps
-
-    if not cache_is_cold():
-        return True
-    steps = warm_steps()
-    state = {"done": 0, "label": steps[0][0], "error": None}
+    state = {"done": 0, "total": 1, "label": "loading", "cold": False, "error": None}
 
     def work():
         try:
+            from arakne.game.warmup import cache_is_cold, warm_steps
+
+            steps = warm_steps()
+            state["cold"] = cache_is_cold()
+            if not state["cold"]:
+                return
+            state["total"] = len(steps)
             for label, run in steps:
                 state["label"] = label
                 run()
                 state["done"] += 1
-        except BaseException as exc:  # noqa: BLE001 - shown by the main thread
+        except BaseException as exc:  # noqa: BLE001 - raised again by the main thread
             state["error"] = exc
 
     thread = threading.Thread(target=work, name="arakne-warmup", daemon=True)
@@ -454,24 +457,30 @@ def warm_up_with_progress(overlay, size) -> bool:
                 return False
             if ev.type == pygame.VIDEORESIZE:
                 width, height = ev.w, ev.h
-        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
-        GL.glViewport(0, 0, width, height)
-        GL.glClearColor(0.78, 0.85, 0.92, 1.0)
-        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        _clear_window(width, height)
         if overlay is not None:
-            elapsed = time.perf_counter() - t0
-            fraction = (state["done"] + min(0.9, elapsed / 4.0 - int(elapsed / 4.0))) / len(steps)
             from arakne.game.inspector.panel import draw_progress
 
-            overlay.frame(width, height, lambda: draw_progress(
-                width, height, fraction,
-                f"first run: compiling the numba kernels ({state['label']}), {elapsed:.0f} s - "
-                "cached afterwards"))
+            elapsed = time.perf_counter() - t0
+            within = min(0.9, elapsed / 4.0 - int(elapsed / 4.0))  # keeps moving inside a step
+            fraction = (state["done"] + within) / state["total"]
+            text = (f"first run: compiling the numba kernels ({state['label']}), {elapsed:.0f} s; "
+                    "cached afterwards" if state["cold"] else "loading the kernels...")
+            overlay.frame(width, height, lambda: draw_progress(width, height, fraction, text))
         pygame.display.flip()
-        thread.join(0.05)
+        thread.join(0.1)  # a few frames a second: the compiler keeps the CPU
     if state["error"] is not None:
         raise state["error"]
     return True
+
+
+def _clear_window(width: int, height: int) -> None:
+    from OpenGL import GL
+
+    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+    GL.glViewport(0, 0, width, height)
+    GL.glClearColor(0.78, 0.85, 0.92, 1.0)
+    GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
 
 
 def play(args) -> int:
@@ -494,6 +503,9 @@ def play(args) -> int:
         title = f"Arakne \u2014 {level.name}"
         _open_display_window((width, height), title)  # at once: the first run compiles behind it
         import pygame
+
+        _clear_window(width, height)
+        pygame.display.flip()
 
         overlay, why = make_overlay()
         if not warm_up_with_progress(overlay, (width, height)):

@@ -25,6 +25,15 @@ def _label(p: Param) -> str:
     return f"{p.key}##{p.path}"
 
 
+def _tidy(value):
+    """A slider's float32 value as the number it shows (0.5, not 0.5000000074505806)."""
+    if isinstance(value, float):
+        return float(f"{value:.6g}")
+    if isinstance(value, list):
+        return [_tidy(v) for v in value]
+    return value
+
+
 def _edit(model: Inspector, p: Param, s: int) -> None:
     """One widget for one key; an edit goes through the model (which may refuse or clamp it)."""
     v = model.value(p, s)
@@ -68,6 +77,7 @@ def _edit(model: Inspector, p: Param, s: int) -> None:
     if imgui.is_item_hovered() and p.help:
         imgui.set_tooltip(p.help)
     if changed:
+        new = _tidy(new)
         try:
             model.set(p, new, s)
         except Rejected:
