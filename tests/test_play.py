@@ -298,3 +298,109 @@ def test_play_without_any_display_is_a_user_error():
                           capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: cannot open an OpenGL window")
+
+
+# -- inspector, selection, save keys ------------------------------------------------------------
+
+@pytest.mark.parametrize("event, command", [
+    (key(pygame.K_F1), inp.ToggleInspector()),
+    (pygame.event.Event(pygame.KEYDOWN, key=pygame.K_s, mod=pygame.KMOD_LCTRL, unicode="\x13", scancode=0),
+     inp.Save()),
+    (key(pygame.K_TAB), inp.NextSpider()),
+])
+def test_inspector_keys(event, command):
+    assert inp.Input().translate([event]) == [command]
+    assert inp.Input().translate([key(pygame.K_s, "s")]) == []  # a plain S saves nothing
+
+
+def test_f1_without_an_overlay_says_why(game):
+    game.overlay_error = "ImportError: no imgui"
+    game.handle([key(pygame.K_F1)])
+    assert not game.show_inspector
+    assert any("inspector unavailable" in str(line) for line in game.status_lines())
+
+
+def test_a_click_on_a_spider_selects_it():
+    sim = Simulation(load_level("colony"))
+    try:
+        g = Game(sim, CountingRenderer(), 960, 540)
+        g.camera.focus = sim.crowd.pos.mean(axis=0)
+        g.camera.distance = 40.0
+        g.camera.pitch = 1.2
+        xy, _, _ = project(g.camera.view_proj(960, 540), sim.crowd.pos, 960, 540)
+        target = sim.crowd.target[0].copy()
+        k = 5
+        g.handle([mouse("down", tuple(xy[k])), mouse("up", tuple(xy[k]))])
+        assert g.selected == k
+        np.testing.assert_allclose(sim.crowd.target[0], target)  # no target set by that click
+    finally:
+        sim.close()
+
+
+def _gl_or_skip():
+    from arakne.game.errors import UserError
+    from arakne.game.render.window import open_window
+
+    try:
+        open_window((64, 64), "test", hidden=True, samples=0)
+    except UserError as exc:
+        pytest.skip(f"no OpenGL context: {exc}")
+
+
+def test_f1_draws_the_panel_over_the_scene():
+    """Offscreen GL: F1 changes the picture where the panel is and nowhere else (paused)."""
+    from arakne.game.play import make_overlay, make_renderer
+    from arakne.game.render.gl import RenderTarget
+    from arakne.game.render.window import close_window
+
+    _gl_or_skip()
+    sim = Simulation(load_level("playground"))
+    try:
+        install_render_slot(sim)
+        overlay, why = make_overlay()
+        assert overlay is not None, why
+        g = Game(sim, make_renderer(), 800, 450, overlay=overlay)
+        target = RenderTarget(800, 450, 0)
+        for _ in range(20):
+            g.advance(DT + 1e-9)
+        g.handle([key(pygame.K_SPACE, " ")])
+        g.draw(target.fbo)
+        before = target.read().astype(int)
+        g.handle([key(pygame.K_F1)])
+        assert g.show_inspector
+        g.draw(target.fbo)
+        g.draw(target.fbo)  # ImGui lays a new window out over two frames
+        after = target.read().astype(int)
+        changed = np.abs(after - before).sum(axis=2) > 30
+        from arakne.game.inspector.panel import PANEL_WIDTH
+
+        assert changed[:, 800 - PANEL_WIDTH:].mean() > 0.5
+        assert changed[:150, 200:800 - PANEL_WIDTH - 20].mean() < 0.01
+        # a press on the panel is the panel's: no target is set
+        t0 = sim.crowd.target[0].copy()
+        x, y = 800 - PANEL_WIDTH // 2, 300
+        g.handle([mouse("move", (x, y))])
+        g.draw(target.fbo)
+        g.handle([mouse("down", (x, y)), mouse("up", (x, y))])
+        np.testing.assert_allclose(sim.crowd.target[0], t0)
+        overlay.close()
+    finally:
+        sim.close()
+        close_window()
+
+
+def _no_display_env(**kw):
+    env = {k: v for k, v in ENV.items() if k not in ("SDL_VIDEODRIVER", "DISPLAY", "WAYLAND_DISPLAY",
+                                                       "PYOPENGL_PLATFORM")}
+    env.update(kw)
+    return env
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="display variables are Linux's")
+@pytest.mark.parametrize("extra", [{}, {"DISPLAY": ":93"}])
+def test_play_with_no_display_exits_2_and_says_so(extra):
+    proc = subprocess.run([sys.executable, "-m", "arakne.game", "play", "--frames", "1"],
+                          capture_output=True, text=True, cwd=ROOT, env=_no_display_env(**extra), timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("error: no display") and proc.stderr.count("\n") == 1
+    assert "XDG_RUNTIME_DIR" not in proc.stderr
