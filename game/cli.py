@@ -109,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("level")
     p.add_argument("--out", required=True, metavar="FILE")
     p.add_argument("--frames", type=_positive_int("--frames", 1, 100_000), default=None)
-    p.add_argument("--size", type=_size, default=(960, 540))
+    p.add_argument("--size", type=_size, default=None, help="picture size WxH (default 960x540, a GIF 640x360)")
     p.add_argument("--pairs", type=_positive_int("--pairs", 1, 16))
     p.add_argument("--target", type=_xz)
     _add_mod_args(p)

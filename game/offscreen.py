@@ -17,8 +17,16 @@ from arakne.game.errors import UserError
 
 PNG_FRAMES = 90       # simulated frames before the picture
 GIF_FRAMES = 40       # pictures in an animation
+DT = 1.0 / 60.0       # the step of a still (as in play)
+#: an animation is simulated at its own rate so that it plays in real time: two 20 ms steps
+#: per 40 ms GIF frame (GIF delays count in 10 ms units, so 1/60 s frames cannot keep time)
+GIF_DT = 0.02
 STEPS_PER_GIF_FRAME = 2
-DT = 1.0 / 60.0
+GIF_FRAME_MS = round(1000 * GIF_DT * STEPS_PER_GIF_FRAME)
+GIF_SIZE = (640, 360)  # the default size of an animation (a still: the --size default)
+#: most bytes of pictures an animation may hold in memory (one byte a pixel once quantized)
+GIF_MEMORY_LIMIT = 2 * 1024 ** 3
+TRANSPARENT = 255  # the palette entry of "unchanged since the last frame"
 
 
 def _check_out(path: str) -> str:
@@ -88,8 +96,8 @@ def _caption(sim) -> list:
     return [[("Arakne", WHITE), (f"  {sim.level.name}   t {sim.t:5.2f} s", DIM)]]
 
 
-def render_frames(sim, view: Offscreen, frames: int, steps: int, camera=None):
-    """Yield ``frames`` pictures (h, w, 3) uint8, stepping ``steps`` sim frames before each."""
+def render_frames(sim, view: Offscreen, frames: int, steps: int, camera=None, dt: float = DT):
+    """Yield ``frames`` pictures (h, w, 3) uint8, stepping ``steps`` sim frames of ``dt`` before each."""
     from arakne.game.render.camera import OrbitCamera
 
     if camera is None:
@@ -97,38 +105,74 @@ def render_frames(sim, view: Offscreen, frames: int, steps: int, camera=None):
         still_camera(camera, sim.crowd)
     for _ in range(frames):
         for _ in range(steps):
-            sim.step(DT, isolate=True)
-        if sim.crowd.n_spiders:
-            camera.follow(focus_point(sim.crowd), steps * DT)
+            sim.step(dt, isolate=True)
+        if sim.crowd.n_spiders == 1:  # a group is framed once: a still camera keeps the frames small
+            camera.follow(focus_point(sim.crowd), steps * dt)
         view.renderer.draw(sim, camera, view.width, view.height, fbo=view.target.fbo, corner=_caption(sim))
         yield view.read()
 
 
-def save_gif(pictures: list[np.ndarray], path: str, duration_ms: int) -> None:
-    """Write exactly ``len(pictures)`` GIF frames (one shared palette, no merging)."""
-    from PIL import Image
+class GifFrames:
+    """An animation's frames, quantized as they come: one palette for the whole animation.
 
-    if not pictures:
-        raise ValueError("no frames")
-    picks = [pictures[0], pictures[len(pictures) // 2], pictures[-1]]
-    sample = Image.fromarray(np.concatenate(picks, axis=0), "RGB")
-    palette = sample.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-    frames = []
-    previous = None
+    The palette (255 colours, median cut) is taken from the first picture,
+    which shows the whole scene; every picture is mapped to it without
+    dithering, so the terrain's smooth shading stays clean and compresses
+    well.  Entry 255 is transparent: a pixel that did not change since the
+    last frame is left to show through, which is most of them.
+    """
+
+    def __init__(self):
+        self.frames: list = []
+        self.palette = None
+        self._previous = None
+        self._written = None
+
+    def add(self, picture: np.ndarray) -> None:
+        from PIL import Image
+
+        img = Image.fromarray(picture, "RGB")
+        if self.palette is None:
+            self.palette = img.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+        data = np.asarray(img.quantize(palette=self.palette, dither=Image.Dither.NONE))
+        if self._previous is None:
+            frame = data
+        else:
+            # what did not change is left transparent: the frame below shows through (disposal 1),
+            # and long runs of one index cost LZW almost nothing
+            frame = np.where(data == self._previous, TRANSPARENT, data).astype(np.uint8)
+            if np.array_equal(frame, self._written):  # Pillow would merge the two: keep the count
+                frame[-1, -1] = data[-1, -1] if frame[-1, -1] == TRANSPARENT else TRANSPARENT
+        self._written = frame
+        q = Image.fromarray(frame, "P")
+        q.putpalette(self.palette.getpalette()[: 3 * 255] + [0, 0, 0])
+        self.frames.append(q)
+        self._previous = data
+
+    def save(self, path: str, duration_ms: int) -> None:
+        """Write exactly ``len(frames)`` frames of ``duration_ms`` each (10 ms units), looping."""
+        if not self.frames:
+            raise ValueError("no frames")
+        self.frames[0].save(path, save_all=True, append_images=self.frames[1:], duration=int(duration_ms),
+                            loop=0, optimize=False, disposal=1, transparency=TRANSPARENT)
+
+
+def save_gif(pictures: list[np.ndarray], path: str, duration_ms: int) -> None:
+    """Write ``pictures`` (h, w, 3) uint8 as a GIF of exactly ``len(pictures)`` frames."""
+    frames = GifFrames()
     for pic in pictures:
-        q = Image.fromarray(pic, "RGB").quantize(palette=palette, dither=Image.Dither.FLOYDSTEINBERG)
-        data = np.asarray(q)
-        if previous is not None and np.array_equal(data, previous):
-            # Pillow merges identical consecutive frames: keep the count exact by
-            # nudging one corner pixel to palette entry 255 (unused by the picture)
-            data = data.copy()
-            data[-1, -1] = 255 if data[-1, -1] != 255 else 254
-            q = Image.fromarray(data, "P")
-            q.putpalette(palette.getpalette())
-        frames.append(q)
-        previous = np.asarray(q)
-    frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(duration_ms), loop=0,
-                   optimize=False, disposal=1)
+        frames.add(pic)
+    frames.save(path, duration_ms)
+
+
+def check_gif_memory(frames: int, width: int, height: int) -> None:
+    """Refuse an animation whose frames would not fit in memory (they are all kept until written)."""
+    need = frames * width * height
+    if need > GIF_MEMORY_LIMIT:
+        raise UserError(None, "--frames", f"a GIF of {frames} frames at {width}x{height} would hold "
+                        f"{need / 1024 ** 3:.1f} GB of pictures in memory (at most "
+                        f"{GIF_MEMORY_LIMIT / 1024 ** 3:.0f} GB): use fewer --frames or a smaller --size",
+                        got=frames)
 
 
 def render_command(args) -> int:
@@ -142,8 +186,10 @@ def render_command(args) -> int:
     level = load_level(args.level)
     check_target(level, getattr(args, "target", None))
     setups = load_mods(args)
+    width, height = args.size or (GIF_SIZE if ext == ".gif" else (960, 540))
+    if ext == ".gif":
+        check_gif_memory(GIF_FRAMES if args.frames is None else int(args.frames), width, height)
     notice_if_cold()
-    width, height = args.size
     sim = Simulation(level, pairs=getattr(args, "pairs", None), target=getattr(args, "target", None),
                      setups=setups)
     view = None
@@ -168,12 +214,16 @@ def render_command(args) -> int:
             print(f"wrote {args.out}: {width}x{height} PNG after {sim.frame} frames")
         else:
             n = GIF_FRAMES if args.frames is None else int(args.frames)
-            pictures = list(render_frames(sim, view, n, STEPS_PER_GIF_FRAME))
+            frames = GifFrames()
+            for picture in render_frames(sim, view, n, STEPS_PER_GIF_FRAME, dt=GIF_DT):
+                frames.add(picture)
             try:
-                save_gif(pictures, args.out, round(1000 * STEPS_PER_GIF_FRAME * DT))
+                frames.save(args.out, GIF_FRAME_MS)
             except OSError as exc:
                 raise UserError(args.out, None, f"--out: cannot write: {exc}") from None
-            print(f"wrote {args.out}: {width}x{height} GIF, {n} frames ({sim.frame} sim frames)")
+            size = os.path.getsize(args.out)
+            print(f"wrote {args.out}: {width}x{height} GIF, {n} frames of {GIF_FRAME_MS} ms "
+                  f"({n * GIF_FRAME_MS / 1000:g} s, {sim.frame} sim steps of {GIF_DT:g} s), {size / 1e6:.1f} MB")
         for name, why in sim.disabled.items():
             print(f"warning: {sim.pipeline.describe(name)} was disabled: {why}", file=sys.stderr)
         return 0

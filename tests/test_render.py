@@ -494,3 +494,32 @@ def test_render_command_draws_footprints_and_warns_about_disabled_systems(tmp_pa
     with Image.open(out) as a, Image.open(plain) as b:
         pa, pb = np.asarray(a.convert("RGB")).astype(int), np.asarray(b.convert("RGB")).astype(int)
     assert (pb - pa).sum(axis=2).max() > 60  # dark marks on the ground
+
+
+def test_gif_frames_keep_real_time_and_show_through_what_did_not_change(tmp_path):
+    from PIL import Image
+
+    from arakne.game.offscreen import GIF_DT, GIF_FRAME_MS, STEPS_PER_GIF_FRAME, save_gif
+
+    assert GIF_FRAME_MS == round(1000 * GIF_DT * STEPS_PER_GIF_FRAME) and GIF_FRAME_MS % 10 == 0
+    rng = np.random.default_rng(0)
+    base = rng.integers(0, 255, (60, 80, 3), dtype=np.uint8)
+    base[:4] = 0  # black is in the first picture, so in the animation's palette
+    moved = base.copy()
+    moved[10:20, 10:20] = 0
+    path = tmp_path / "delta.gif"
+    save_gif([base, moved, moved, base], str(path), GIF_FRAME_MS)
+    with Image.open(path) as im:
+        assert im.n_frames == 4 and im.info["duration"] == GIF_FRAME_MS
+        shown = []
+        for k in range(4):
+            im.seek(k)
+            shown.append(np.asarray(im.convert("RGB")).astype(int))
+    assert np.abs(shown[1][10:20, 10:20]).max() < 40  # the change is drawn
+    assert np.array_equal(shown[0], shown[3]) and np.array_equal(shown[1], shown[2])
+
+
+def test_a_gif_too_big_for_memory_is_refused_before_rendering():
+    proc = run_cli("render", "playground", "--out", "/tmp/never.gif", "--frames", "200", "--size", "7680x4320")
+    assert proc.returncode == 2 and proc.stderr.startswith("error: --frames: a GIF of 200 frames")
+    assert "GB" in proc.stderr and proc.stderr.count("\n") == 1
