@@ -205,8 +205,11 @@ class Game:
     def follow(self, real_dt: float) -> None:
         c = self.sim.crowd
         if c.n_spiders:
+            from arakne.game.render.camera import follow_clear
+
             self.selected = min(self.selected, c.n_spiders - 1)
             self.camera.follow(c.pos[self.selected], real_dt)
+            follow_clear(self.camera, self.sim.terrain, self.sim.obstacles, real_dt)
 
     def frame(self, real_dt: float, events=(), fbo: int = 0) -> None:
         """One displayed frame: input, steps, camera, one draw."""

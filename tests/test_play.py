@@ -404,3 +404,37 @@ def test_play_with_no_display_exits_2_and_says_so(extra):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.startswith("error: no display") and proc.stderr.count("\n") == 1
     assert "XDG_RUNTIME_DIR" not in proc.stderr
+
+
+def test_the_follow_camera_keeps_the_spider_visible_behind_a_wall():
+    from arakne.game.level import parse_level
+    from arakne.game.render.camera import OrbitCamera, follow_clear
+    from arakne.systems.raycast import cast_rays
+
+    sim = Simulation(parse_level({"format": 1, "terrain": {"kind": "plane", "size": 40},
+                                  "obstacles": [{"shape": "box", "center": [0, 2.5, -4], "size": [12, 5, 0.6]}],
+                                  "spiders": [{"position": [0, 0]}]}))
+    try:
+        g = Game(sim, CountingRenderer(), 640, 360)
+        g.camera.distance, g.camera.pitch = 12.0, 0.3
+
+        def hidden(cam):
+            eye = cam.eye()
+            d = cam.focus - eye
+            t, hit, _ = cast_rays(eye[None], d[None], sim.terrain.heights, sim.terrain.size, sim.obstacles,
+                                  float(np.linalg.norm(d)) - 0.3)
+            return bool(hit[0])
+
+        plain = OrbitCamera(focus=sim.crowd.pos[0].copy(), yaw=g.camera.yaw, pitch=0.3, distance=12.0)
+        assert hidden(plain)  # without the rule the wall is in the way
+        for _ in range(5):
+            g.follow(DT)
+        assert not hidden(g.camera)
+        assert g.camera.distance == 12.0  # the user's zoom is kept for when the view is clear
+        g.camera.yaw += np.pi  # look from the open side: the camera eases back out
+        for _ in range(240):
+            g.follow(DT)
+        assert not hidden(g.camera) and np.linalg.norm(g.camera.eye() - g.camera.focus) > 11.0
+        follow_clear(g.camera, sim.terrain, sim.obstacles, DT)
+    finally:
+        sim.close()

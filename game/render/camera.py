@@ -1,7 +1,8 @@
 """Camera math: projection, view, the follow/orbit camera, project and unproject.
 
 Pure numpy (no OpenGL), so picking and framing are testable without a GL
-context.  Matrices are 4x4 float64 acting on column vectors (``M @ p``);
+context; :func:`follow_clear` casts one or three rays (``systems.raycast``)
+so an obstacle between the camera and the spider never hides it.  Matrices are 4x4 float64 acting on column vectors (``M @ p``);
 the renderer uploads them with ``transpose=True``.  Screen pixels have x to
 the right and y down, (0, 0) at the top-left corner, like pygame's mouse.
 """
@@ -14,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["perspective", "orthographic", "look_at", "OrbitCamera", "project", "unproject_ray",
-           "screen_to_ndc"]
+           "screen_to_ndc", "clear_distance", "follow_clear"]
 
 
 def perspective(fovy: float, aspect: float, near: float, far: float) -> np.ndarray:
@@ -109,15 +110,35 @@ class OrbitCamera:
     max_distance: float = 60.0
     min_pitch: float = math.radians(5.0)
     max_pitch: float = math.radians(85.0)
+    #: the distance and extra pitch actually used, so an obstacle never hides the focus
+    #: (see :meth:`keep_clear`): ``distance`` and ``pitch`` stay what the user chose
+    view_distance: float = math.inf
+    lift: float = 0.0
 
     def behind(self, heading: float) -> None:
         """Put the eye behind a body facing ``heading`` (radians, yaw 0 faces +z)."""
         self.yaw = heading + math.pi
 
+    def direction(self, lift: float | None = None) -> np.ndarray:
+        """Unit vector from the focus toward the eye."""
+        pitch = min(self.max_pitch, self.pitch + (self.lift if lift is None else lift))
+        cp = math.cos(pitch)
+        return np.array([cp * math.sin(self.yaw), math.sin(pitch), cp * math.cos(self.yaw)])
+
     def eye(self) -> np.ndarray:
-        cp = math.cos(self.pitch)
-        offset = np.array([cp * math.sin(self.yaw), math.sin(self.pitch), cp * math.cos(self.yaw)])
-        return self.focus + self.distance * offset
+        return self.focus + min(self.distance, self.view_distance) * self.direction()
+
+    def keep_clear(self, free: float, lift: float, dt: float) -> None:
+        """Pull in to ``free`` metres and raise by ``lift`` radians at once; ease back out when clear.
+
+        ``free`` is how far the eye may be from the focus before something
+        solid is in between (along the lifted direction).
+        """
+        a = 1.0 - math.exp(-2.5 * max(dt, 0.0))
+        self.lift = lift if lift >= self.lift else self.lift + (lift - self.lift) * a
+        want = min(self.distance, max(free, 0.3))
+        current = min(self.view_distance, self.distance)
+        self.view_distance = want if want <= current else current + (want - current) * a
 
     def view(self) -> np.ndarray:
         return look_at(self.eye(), self.focus)
@@ -141,3 +162,27 @@ class OrbitCamera:
     def zoom(self, steps: float) -> None:
         """Wheel steps: positive zooms in."""
         self.distance = min(self.max_distance, max(self.min_distance, self.distance * 0.88 ** steps))
+
+
+def clear_distance(camera: OrbitCamera, terrain, obstacles, lift: float = 0.0, margin: float = 0.35) -> float:
+    """How far from the focus the eye can be, toward the camera, before the ground or an obstacle is in between."""
+    from arakne.systems.raycast import cast_rays
+
+    d = camera.direction(lift)
+    t, hit, _ = cast_rays(camera.focus[None, :] + 0.05 * d, d[None, :], terrain.heights, terrain.size,
+                          obstacles, camera.distance + margin)
+    return float(t[0] - margin) if bool(hit[0]) else math.inf
+
+
+def follow_clear(camera: OrbitCamera, terrain, obstacles, dt: float) -> None:
+    """Keep the focus visible: raise the camera or pull it closer when something is in the way."""
+    free = clear_distance(camera, terrain, obstacles)
+    lift = 0.0
+    if free < 0.7 * camera.distance:
+        for extra in (math.radians(20.0), math.radians(40.0)):
+            higher = clear_distance(camera, terrain, obstacles, extra)
+            if higher > free + 0.5:
+                free, lift = higher, extra
+                if higher >= camera.distance:
+                    break
+    camera.keep_clear(free, lift, dt)
