@@ -143,6 +143,7 @@ def _gait_plot(history, size) -> None:
 def _line_plot(title: str, t, series: dict, size, y_label: str) -> None:
     if implot.begin_plot(title, size, implot.Flags_.no_mouse_text.value | implot.Flags_.no_inputs.value):
         implot.setup_axes("t (s)", y_label, implot.AxisFlags_.auto_fit.value, implot.AxisFlags_.auto_fit.value)
+        implot.setup_legend(implot.Location_.north_west.value, implot.LegendFlags_.no_highlight_item.value)
         if len(t) >= 2:
             step = max(1, len(t) // 200)  # a point every few frames is plenty at this size
             for name, ys in series.items():
