@@ -12,7 +12,6 @@ import os
 import sys
 
 import numpy as np
-
 from arakne.game.errors import UserError
 
 PNG_FRAMES = 90       # simulated frames before the picture

@@ -15,7 +15,7 @@ import os
 import sys
 import time
 
-from arakne.game.commands.common import install_render_slot, make_renderer  # noqa: F401 (public here too)
+from arakne.game.commands.common import install_render_slot, make_renderer
 
 DT = 1.0 / 60.0
 TARGET_FPS = 60
@@ -34,10 +34,10 @@ class Game:
                  max_frames: int | None = None, title: str = "Arakne", overlay=None,
                  save_path: str | None = None, watch: str | None = None, pairs: int | None = None,
                  setups=()):
+        from arakne.game.input import Input
         from arakne.game.inspector.files import LevelWatcher, default_save_path
         from arakne.game.inspector.history import History
         from arakne.game.inspector.model import Inspector
-        from arakne.game.input import Input
         from arakne.game.render.camera import OrbitCamera
         from arakne.game.render.renderer import fit_distance, frame_camera
 
@@ -91,7 +91,6 @@ class Game:
     def pick_spider(self, x: float, y: float, radius: float = 28.0):
         """The spider whose body is drawn under pixel (x, y) (within ``radius`` px or its size), or None."""
         import numpy as np
-
         from arakne.game.render.camera import project
 
         c = self.sim.crowd
@@ -245,9 +244,8 @@ class Game:
         if target is not None:
             target.blit_to(0)
         if self.overlay is not None and self.show_inspector:
-            from OpenGL import GL
-
             from arakne.game.inspector.panel import draw_panel
+            from OpenGL import GL
 
             GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
             self.overlay.frame(self.width, self.height, lambda: draw_panel(self))
@@ -315,10 +313,9 @@ class Game:
 
     # -- screenshots -------------------------------------------------------------------
     def save_screenshot(self, fbo: int = 0, folder: str | None = None) -> str:
+        from arakne.game.render.gl import read_pixels
         from OpenGL import GL
         from PIL import Image
-
-        from arakne.game.render.gl import read_pixels
 
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, fbo)
         if fbo == 0:
@@ -469,7 +466,7 @@ def warm_up_with_progress(overlay, size) -> bool:
             fraction = (state["done"] + within) / state["total"]
             text = (f"first run: compiling the numba kernels ({state['label']}), {elapsed:.0f} s; "
                     "cached afterwards" if state["cold"] else "loading the kernels...")
-            overlay.frame(width, height, lambda: draw_progress(width, height, fraction, text))
+            overlay.frame(width, height, lambda w=width, h=height, f=fraction, t=text: draw_progress(w, h, f, t))
         pygame.display.flip()
         thread.join(0.1)  # a few frames a second: the compiler keeps the CPU
     if state["error"] is not None:

@@ -13,11 +13,10 @@ import json
 import os
 
 import numpy as np
-
 from arakne.game.errors import UserError
 from arakne.game.inspector.history import height_over_ground, tilt_degrees
 
-__all__ = ["read_trace", "spider_series", "stance_intervals", "plot_trace", "plot_command"]
+__all__ = ["plot_command", "plot_trace", "read_trace", "spider_series", "stance_intervals"]
 
 MAX_SPIDERS = 8  # rows in one picture; the rest are left out (and said so)
 

@@ -13,7 +13,7 @@ import os
 import sys
 import time
 
-__all__ = ["KERNEL_MODULES", "cache_is_cold", "warm_steps", "notice_if_cold"]
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
 
 #: the modules holding numba kernels, in the order they are warmed
 KERNEL_MODULES = ("arakne.systems.terrain_gen", "arakne.systems.raycast", "arakne.systems.collide",

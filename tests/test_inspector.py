@@ -6,11 +6,18 @@ import math
 
 import numpy as np
 import pytest
-
 from arakne.game.inspector.history import History, height_over_ground, tilt_degrees
 from arakne.game.inspector.model import Inspector, Rejected, params_of
-from arakne.game.level import (BodySpec, LegsSpec, MoverSpec, NoiseSpec, level_problems, level_to_dict,
-                               load_level, parse_level)
+from arakne.game.level import (
+    BodySpec,
+    LegsSpec,
+    MoverSpec,
+    NoiseSpec,
+    level_problems,
+    level_to_dict,
+    load_level,
+    parse_level,
+)
 from arakne.game.world import Simulation
 
 
@@ -155,9 +162,12 @@ def test_noise_keys_regenerate_the_terrain(hills):
     before, version = hills.terrain.heights.copy(), hills.terrain.version
     assert m.set("noise.amplitude", 3.0) == 3.0
     assert m.set("noise.octaves", 40) == 12
-    assert hills.terrain.dirty
-    hills.step()
     assert hills.terrain.version > version and not np.array_equal(before, hills.terrain.heights)
+    from arakne.systems.terrain_gen import height_at
+
+    c = hills.crowd  # the spiders stand on the new ground at once (no step needed)
+    ground = height_at(hills.terrain.heights, hills.terrain.size, c.pos[:, 0], c.pos[:, 2])
+    assert np.all(c.pos[:, 1] > ground)
     assert hills.terrain.noise.octaves == 12 and hills.terrain.noise.amplitude == 3.0
     m.set("terrain.resolution", 64)
     m.set("noise.offset", [5.0, -3.0])

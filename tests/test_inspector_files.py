@@ -8,7 +8,6 @@ import os
 import numpy as np
 import pygame
 import pytest
-
 from arakne.game.cli import main
 from arakne.game.inspector.files import LevelWatcher, default_save_path, save_level
 from arakne.game.level import load_level, validate_all

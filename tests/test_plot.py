@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import numpy as np
 import pytest
-
 from arakne.game.cli import main
 from arakne.game.plot import read_trace, spider_series, stance_intervals
 

@@ -11,14 +11,14 @@ import sys
 
 from arakne.game.errors import UserError
 
-__all__ = ["load_mods", "check_target", "open_out", "check_out_folder", "install_render_slot", "make_renderer"]
+__all__ = ["check_out_folder", "check_target", "install_render_slot", "load_mods", "make_renderer", "open_out"]
 
 
 def load_mods(args):
     """The ``setup`` callables of the mods named by ``--mod``/``--skip-mod``/``--no-entry-points``."""
     from arakne.game import mods
 
-    warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
+    warn = lambda text: print(f"warning: {text}", file=sys.stderr)
     return mods.setups(mods.load(getattr(args, "mod", []) or [],
                                  entry_points=not getattr(args, "no_entry_points", False),
                                  skip=getattr(args, "skip_mod", []) or [], warn=warn))

@@ -15,7 +15,7 @@ import re
 
 from arakne.game.errors import UserError
 
-__all__ = ["default_save_path", "save_level", "LevelWatcher", "reload_simulation"]
+__all__ = ["LevelWatcher", "default_save_path", "reload_simulation", "save_level"]
 
 
 def default_save_path(level, folder: str | None = None) -> str:

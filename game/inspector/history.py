@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["tilt_degrees", "height_over_ground", "History"]
+__all__ = ["History", "height_over_ground", "tilt_degrees"]
 
 
 def tilt_degrees(up) -> np.ndarray:
@@ -53,7 +53,7 @@ class History:
     """
 
     def __init__(self, seconds: float = 6.0, dt: float = 1.0 / 60.0):
-        self.capacity = max(2, int(round(seconds / dt)))
+        self.capacity = max(2, round(seconds / dt))
         self.spider = -1
         self.legs = 0
         self.stages: tuple[str, ...] = ()

@@ -16,7 +16,6 @@ import typing
 from dataclasses import dataclass
 
 from annotated_types import Ge, Gt, Le, Lt, MaxLen, MinLen
-
 from arakne.game.level import (
     BodySpec,
     LegsSpec,
@@ -27,7 +26,7 @@ from arakne.game.level import (
     level_problems,
 )
 
-__all__ = ["Param", "Inspector", "Rejected", "SPIDER_SECTIONS", "TERRAIN_SECTIONS", "params_of"]
+__all__ = ["SPIDER_SECTIONS", "TERRAIN_SECTIONS", "Inspector", "Param", "Rejected", "params_of"]
 
 #: the spider's parts the panel edits, with the spec class of each
 SPIDER_SECTIONS = {"body": BodySpec, "legs": LegsSpec, "mover": MoverSpec}
@@ -95,7 +94,7 @@ class Param:
             raise Rejected(f"{self.path}: expected a number (got {value!r})")
         if not math.isfinite(value):
             raise Rejected(f"{self.path}: expected a finite number (got {value})")
-        v = int(round(value)) if self.integer else float(value)
+        v = round(value) if self.integer else float(value)
         if self.lo is not None:
             v = max(v, self.lo)
         if self.hi is not None:
@@ -297,6 +296,7 @@ class Inspector:
     def _apply_terrain(self, spec: TerrainSpec) -> None:
         """Copy the terrain spec into the live Terrain and have it regenerated."""
         from arakne.components import NoiseSettings
+        from arakne.systems.terrain import regenerate
 
         t = self.sim.terrain
         n = spec.noise
@@ -304,7 +304,10 @@ class Inspector:
         t.noise = NoiseSettings(amplitude=n.amplitude, frequency=n.frequency, octaves=n.octaves,
                                 persistence=n.persistence, lacunarity=n.lacunarity,
                                 min_value=n.min_value, strength=n.strength, offset=tuple(n.offset))
-        t.dirty = True  # the terrain stage rebuilds it on the next step
+        regenerate(t)  # at once, paused or not
+        c = self.sim.crowd
+        if c.n_spiders:  # stand the spiders on the new ground where they are
+            self.sim.place([(float(p[0]), float(p[2]), float(y)) for p, y in zip(c.pos, c.yaw)])
 
     # -- the pipeline --------------------------------------------------------------
     def systems(self) -> list[tuple[str, str, bool]]:

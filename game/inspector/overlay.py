@@ -13,7 +13,9 @@ import time
 
 import pygame
 from imgui_bundle import imgui, implot
-from imgui_bundle.python_backends.opengl_backend_programmable import ProgrammablePipelineRenderer
+from imgui_bundle.python_backends.opengl_backend_programmable import (
+    ProgrammablePipelineRenderer,
+)
 
 __all__ = ["Overlay"]
 
@@ -114,7 +116,7 @@ class Overlay:
     def close(self) -> None:
         try:
             self.renderer._invalidate_device_objects()
-        except Exception:  # noqa: BLE001 - the GL context may already be gone
+        except Exception:  # noqa: BLE001, S110 - the GL context may already be gone: nothing to free
             pass
         implot.destroy_context(self.plot_context)
         imgui.destroy_context(self.context)

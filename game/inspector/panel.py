@@ -8,11 +8,10 @@ clamped to the schema's range (``always_clamp``, also for Ctrl+click typing).
 from __future__ import annotations
 
 import numpy as np
+from arakne.game.inspector.model import Inspector, Param, Rejected
 from imgui_bundle import imgui, implot
 
-from arakne.game.inspector.model import Inspector, Param, Rejected
-
-__all__ = ["draw_panel", "PANEL_WIDTH", "draw_progress"]
+__all__ = ["PANEL_WIDTH", "draw_panel", "draw_progress"]
 
 PANEL_WIDTH = 430
 CLAMP = imgui.SliderFlags_.always_clamp.value

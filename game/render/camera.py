@@ -14,8 +14,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["perspective", "orthographic", "look_at", "OrbitCamera", "project", "unproject_ray",
-           "screen_to_ndc", "clear_distance", "follow_clear"]
+__all__ = [
+    "OrbitCamera",
+    "clear_distance",
+    "follow_clear",
+    "look_at",
+    "orthographic",
+    "perspective",
+    "project",
+    "screen_to_ndc",
+    "unproject_ray",
+]
 
 
 def perspective(fovy: float, aspect: float, near: float, far: float) -> np.ndarray:
