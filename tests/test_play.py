@@ -438,3 +438,23 @@ def test_the_follow_camera_keeps_the_spider_visible_behind_a_wall():
         follow_clear(g.camera, sim.terrain, sim.obstacles, DT)
     finally:
         sim.close()
+
+
+def test_first_run_notice_is_one_line_and_silent_when_warm(monkeypatch):
+    import io
+
+    from arakne.game import warmup
+
+    quiet = io.StringIO()
+    for _, run in warmup.warm_steps():  # this process has the kernels loaded now
+        run()
+    assert not warmup.cache_is_cold()
+    warmup.notice_if_cold(quiet)
+    assert quiet.getvalue() == ""
+    ran = []
+    monkeypatch.setattr(warmup, "cache_is_cold", lambda: True)
+    monkeypatch.setattr(warmup, "warm_steps", lambda: [("x", lambda: ran.append(1))])
+    loud = io.StringIO()
+    warmup.notice_if_cold(loud)
+    text = loud.getvalue()
+    assert ran == [1] and text.count("\n") == 1 and "compiling the numba kernels" in text and "done in" in text
