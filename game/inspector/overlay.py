@@ -9,8 +9,10 @@ Needs a current OpenGL 3.3 core context.
 
 from __future__ import annotations
 
+import ctypes
 import time
 
+import OpenGL.GL as gl
 import pygame
 from imgui_bundle import imgui, implot
 from imgui_bundle.python_backends.opengl_backend_programmable import (
@@ -40,6 +42,59 @@ _MODS = {
 _BUTTONS = {1: 0, 3: 1, 2: 2}
 
 
+class _LeanRenderer(ProgrammablePipelineRenderer):
+    """imgui-bundle's renderer without its GL state backup (15 ``glGet`` calls a frame).
+
+    Each ``glGet`` waits for a software rasteriser to catch up (about 1 ms
+    apiece on llvmpipe); the scene renderer sets what it needs every frame
+    anyway, so this one only puts back the few switches it changes.
+    """
+
+    def render(self, draw_data) -> None:
+        io = self.io
+        display_width, display_height = io.display_size
+        fb_width = int(display_width * io.display_framebuffer_scale[0])
+        fb_height = int(display_height * io.display_framebuffer_scale[1])
+        self._update_textures()
+        if fb_width == 0 or fb_height == 0:
+            return
+        draw_data.scale_clip_rects(io.display_framebuffer_scale)
+        gl.glEnable(gl.GL_BLEND)
+        gl.glBlendEquation(gl.GL_FUNC_ADD)
+        gl.glBlendFunc(gl.GL_SRC_ALPHA, gl.GL_ONE_MINUS_SRC_ALPHA)
+        gl.glDisable(gl.GL_CULL_FACE)
+        gl.glDisable(gl.GL_DEPTH_TEST)
+        gl.glEnable(gl.GL_SCISSOR_TEST)
+        gl.glActiveTexture(gl.GL_TEXTURE0)
+        gl.glViewport(0, 0, fb_width, fb_height)
+        ortho = (ctypes.c_float * 16)(2.0 / display_width, 0.0, 0.0, 0.0, 0.0, 2.0 / -display_height, 0.0, 0.0,
+                                      0.0, 0.0, -1.0, 0.0, -1.0, 1.0, 0.0, 1.0)
+        gl.glUseProgram(self._shader_handle)
+        gl.glUniform1i(self._attrib_location_tex, 0)
+        gl.glUniformMatrix4fv(self._attrib_proj_mtx, 1, gl.GL_FALSE, ortho)
+        gl.glBindVertexArray(self._vao_handle)
+        index_type = gl.GL_UNSIGNED_SHORT if imgui.INDEX_SIZE == 2 else gl.GL_UNSIGNED_INT
+        for commands in draw_data.cmd_lists:
+            gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._vbo_handle)
+            gl.glBufferData(gl.GL_ARRAY_BUFFER, commands.vtx_buffer.size() * imgui.VERTEX_SIZE,
+                            ctypes.c_void_p(commands.vtx_buffer.data_address()), gl.GL_STREAM_DRAW)
+            gl.glBindBuffer(gl.GL_ELEMENT_ARRAY_BUFFER, self._elements_handle)
+            gl.glBufferData(gl.GL_ELEMENT_ARRAY_BUFFER, commands.idx_buffer.size() * imgui.INDEX_SIZE,
+                            ctypes.c_void_p(commands.idx_buffer.data_address()), gl.GL_STREAM_DRAW)
+            for command in commands.cmd_buffer:
+                gl.glBindTexture(gl.GL_TEXTURE_2D, command.tex_ref.get_tex_id())
+                x, y, z, w = command.clip_rect
+                gl.glScissor(int(x), int(fb_height - w), int(z - x), int(w - y))
+                gl.glDrawElements(gl.GL_TRIANGLES, command.elem_count, index_type,
+                                  ctypes.c_void_p(command.idx_offset * imgui.INDEX_SIZE))
+        # what the scene renderer and the HUD expect to find
+        gl.glDisable(gl.GL_SCISSOR_TEST)
+        gl.glDisable(gl.GL_BLEND)
+        gl.glEnable(gl.GL_DEPTH_TEST)
+        gl.glBindVertexArray(0)
+        gl.glUseProgram(0)
+
+
 class Overlay:
     """One ImGui + ImPlot context and its GL renderer; ``frame(draw)`` draws one UI frame."""
 
@@ -54,7 +109,7 @@ class Overlay:
         style.window_rounding = 6.0
         style.frame_rounding = 3.0
         style.grab_rounding = 3.0
-        self.renderer = ProgrammablePipelineRenderer()
+        self.renderer = _LeanRenderer()
         self._last = None
 
     # -- input ---------------------------------------------------------------------

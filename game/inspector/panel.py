@@ -103,11 +103,17 @@ def _pipeline(model: Inspector) -> None:
             model.set_enabled(name, on)
 
 
-def _intervals(t, planted):
-    """(start, end) times of each run of planted frames."""
-    edges = np.diff(np.r_[0, planted.astype(np.int8), 0])
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return [(float(t[a]), float(t[b - 1])) for a, b in zip(starts, ends)]
+def _stance_runs(t, swing):
+    """For each leg, the (start, end) times of its runs of planted frames; one diff for all legs."""
+    n, legs = swing.shape
+    pad = np.zeros((legs, 1), np.int8)
+    edges = np.diff(np.hstack([pad, (~swing).T.astype(np.int8), pad]), axis=1)
+    s_leg, s_at = np.nonzero(edges == 1)   # sorted by leg, then frame
+    _, e_at = np.nonzero(edges == -1)
+    runs = [[] for _ in range(legs)]
+    for leg, a, b in zip(s_leg.tolist(), t[s_at].tolist(), t[e_at - 1].tolist()):
+        runs[leg].append((a, b))
+    return runs
 
 
 def _gait_plot(history, size) -> None:
@@ -129,9 +135,9 @@ def _gait_plot(history, size) -> None:
             draw = implot.get_plot_draw_list()
             implot.push_plot_clip_rect()
             colour = imgui.get_color_u32(STANCE)
-            for i in range(min(legs, swing.shape[1])):
+            for i, runs in enumerate(_stance_runs(t, swing[:, :legs])):
                 y = float(legs - 1 - i)
-                for a, b in _intervals(t, ~swing[:, i]):
+                for a, b in runs:
                     p0 = implot.plot_to_pixels(a, y + 0.85)
                     p1 = implot.plot_to_pixels(b, y + 0.15)
                     draw.add_rect_filled(p0, p1, colour)
