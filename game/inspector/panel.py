@@ -105,7 +105,7 @@ def _pipeline(model: Inspector) -> None:
 
 def _stance_runs(t, swing):
     """For each leg, the (start, end) times of its runs of planted frames; one diff for all legs."""
-    n, legs = swing.shape
+    legs = swing.shape[1]
     pad = np.zeros((legs, 1), np.int8)
     edges = np.diff(np.hstack([pad, (~swing).T.astype(np.int8), pad]), axis=1)
     s_leg, s_at = np.nonzero(edges == 1)   # sorted by leg, then frame
