@@ -4,16 +4,22 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Callable, Iterable
+import time
+from contextlib import contextmanager
+from typing import Callable, Iterable, Iterator
 
 import esper
 import numpy as np
 
-from arakne.components import Crowd, NoiseSettings, Obstacles, Terrain
+from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
 from arakne.game.pipeline import STAGES, Pipeline
-from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd
+from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd, delete_owned
+from arakne.systems.common import DEFAULT_DT, Home, bound_to
 
-DEFAULT_DT = 1.0 / 60.0
+#: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
+LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
+               ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
+               ("body", "default_height"))
 _world_ids = itertools.count(1)
 
 
@@ -77,7 +83,7 @@ def default_pipeline(with_render: bool = False) -> Pipeline:
 
 
 class Simulation:
-    """One level, in its own esper context, with its pipeline.
+    """One level with its pipeline, living in an esper world.
 
     Parameters
     ----------
@@ -87,34 +93,50 @@ class Simulation:
     target : (x, z), optional
         Sends every spider to this point only (no waypoints).
     setups : callables taking the Pipeline (mods' ``setup``), run in order.
-    context : the esper world to live in; by default a new one of its own.
-        Pass your game's world name to add the spiders to it: Arakne's
-        processors are installed beside yours (see ``Pipeline.install``) and
-        a plain ``esper.process(dt)`` then steps everything.
+    context : the esper world to live in.  By default a new world of
+        Arakne's own, deleted by :meth:`close`.  Pass your game's world name
+        to put the spiders in it: Arakne's processors are installed beside
+        yours (see ``Pipeline.install``) and a plain ``esper.process()`` (or
+        ``esper.process(dt)``) then steps everything.  A world you name is
+        yours: Arakne creates it if it does not exist yet, and ``close()``
+        takes out only its own entities and processors, never the world.
+
+    Every call returns with the caller's esper world current; to query
+    Arakne's entities through esper, use ``with sim.world(): ...``.
     """
 
     def __init__(self, level, *, pairs: int | None = None, target=None,
                  setups: Iterable[Callable[[Pipeline], None]] = (), context: str | None = None):
         self.level = level
-        self.context = context or f"arakne-{next(_world_ids)}"
+        self.owns_context = context is None
+        if context is None:
+            context = f"arakne-{next(_world_ids)}"
+            while context in esper.list_worlds():
+                context = f"arakne-{next(_world_ids)}"
+        self.context = context
+        self.owner = Owner(context)
         self.frame = 0
         self.t = 0.0
+        self.closed = False
         self.disabled: dict[str, str] = {}
-        previous = esper.current_world
-        self.owns_context = self.context not in esper.list_worlds()
-        esper.switch_world(self.context)
+        #: wall time of each system in the last step (s), by name
+        self.stage_seconds: dict[str, float] = {}
+        if context not in esper.list_worlds():  # create it, and stay where the caller is
+            previous = esper.current_world
+            esper.switch_world(context)
+            esper.switch_world(previous)
         try:
-            self._spawn(level, pairs, target)
-            self.pipeline = default_pipeline()
-            self.steering.patrol = bool(level.patrol)
-            self._set_routes(level, target)
-            for setup in setups:
-                setup(self.pipeline)
-            self.pipeline.install()
+            with self.world():
+                self._spawn(level, pairs, target)
+                self.pipeline = default_pipeline()
+                self.pipeline.home = Home(self.crowd_entity, self.ground_entity)
+                self.steering.patrol = bool(level.patrol)
+                self._set_routes(level, target)
+                for setup in setups:
+                    setup(self.pipeline)
+                self.pipeline.install()
         except BaseException:
-            if self.owns_context:
-                esper.switch_world(previous if previous != self.context else "default")
-                esper.delete_world(self.context)
+            self.close()
             raise
 
     # -- set-up --------------------------------------------------------------
@@ -123,7 +145,7 @@ class Simulation:
 
         self.terrain = terrain_from_spec(level.terrain)
         self.obstacles = obstacles_from_specs(level.obstacles)
-        self.ground_entity = esper.create_entity(self.terrain, self.obstacles)
+        self.ground_entity = esper.create_entity(self.terrain, self.obstacles, self.owner)
 
         self.specs = [sp if pairs is None else
                       sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
@@ -134,8 +156,8 @@ class Simulation:
                               yaw=math.radians(sp.heading), target=np.array([x, z]), has_target=False)
                   for sp, (x, z), y in zip(self.specs, xz, ground)]
         self.crowd = build_crowd(self.specs, states)
-        self.crowd_entity = esper.create_entity(self.crowd)
-        bind_entities(self.crowd)
+        self.crowd_entity = esper.create_entity(self.crowd, self.owner)
+        bind_entities(self.crowd, self.owner)
         self._settle()
 
     def _set_routes(self, level, target) -> None:
@@ -178,29 +200,60 @@ class Simulation:
         return self.pipeline.get("steering") if hasattr(self, "pipeline") else None
 
     # -- run time ------------------------------------------------------------
+    @contextmanager
+    def world(self) -> Iterator[None]:
+        """Within the block this simulation's esper world is current; then the caller's again.
+
+        >>> with sim.world():
+        ...     feet = [leg.joints[-1] for _, leg in esper.get_component(Leg)]
+        """
+        if self.closed:
+            raise RuntimeError(f"simulation {self.context!r} is closed")
+        if self.context not in esper.list_worlds():
+            raise RuntimeError(f"the esper world {self.context!r} of this simulation was deleted; "
+                               "close() it and make a new Simulation")
+        previous = esper.current_world
+        esper.switch_world(self.context)
+        try:
+            yield
+        finally:
+            if previous in esper.list_worlds():
+                esper.switch_world(previous)
+
     def activate(self) -> None:
+        """Make this simulation's world current and leave it so (the demo's loop lives there).
+
+        Embedders want ``with sim.world():`` instead, which switches back.
+        """
         esper.switch_world(self.context)
 
     def step(self, dt: float = DEFAULT_DT, *, isolate: bool = False) -> None:
         """Run every system once, in pipeline order.
 
-        With ``isolate`` a failing system is disabled (named in ``disabled``)
-        and the frame goes on; otherwise a :class:`SystemFailure` is raised.
+        With ``isolate`` a failing system that a mod added or replaced is
+        disabled (named in ``disabled``) and the frame goes on; a failing
+        built-in stage, or any failure without ``isolate``, raises
+        :class:`SystemFailure`.
         """
-        esper.switch_world(self.context)
-        esper.clear_dead_entities()
-        frame = self.frame + 1
-        for name, proc in self.pipeline.items():
-            if name in self.disabled:
-                continue
-            try:
-                proc.process(dt)
-            except Exception as exc:  # noqa: BLE001 - reported, not swallowed
-                if not isolate:
-                    raise SystemFailure(name, frame, exc) from exc
-                self.disabled[name] = f"{type(exc).__name__}: {exc}"
-        self.frame = frame
-        self.t = frame * dt
+        with self.world(), bound_to(self.pipeline.home):
+            if self.owns_context:  # in your world, your esper.process() does this
+                esper.clear_dead_entities()
+            frame = self.frame + 1
+            seconds = self.stage_seconds
+            for name, proc in self.pipeline.items():
+                if name in self.disabled:
+                    seconds[name] = 0.0
+                    continue
+                t0 = time.perf_counter()
+                try:
+                    proc.process(dt)
+                except Exception as exc:  # noqa: BLE001 - reported, not swallowed
+                    if not isolate or self.pipeline.owner_of(name) is None:
+                        raise SystemFailure(name, frame, exc) from exc
+                    self.disabled[name] = f"{type(exc).__name__}: {exc}"
+                seconds[name] = time.perf_counter() - t0
+            self.frame = frame
+            self.t = frame * dt
 
     def set_target(self, s: int, xz) -> None:
         """Send spider ``s`` to a point now (a click); it stays its only target."""
@@ -215,8 +268,46 @@ class Simulation:
         sp = self.specs[s]
         if sp.legs.pairs == pairs:
             return pairs
-        esper.switch_world(self.context)
-        self.specs[s] = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})})
+        self.set_spec(s, sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})}))
+        return pairs
+
+    def set_spec(self, s: int, spec) -> bool:
+        """Give spider ``s`` new body, legs and mover settings (a checked ``SpiderSpec``) now.
+
+        Settings the leg layout depends on (:data:`LAYOUT_KEYS`) rebuild the
+        spider's legs as :meth:`set_pairs` does (the body keeps its place);
+        the others are written in place into the Crowd.  ``position``,
+        ``heading`` and ``target`` are start values and are ignored here.
+        Returns True when the legs were rebuilt.
+        """
+        old = self.specs[s]
+        self.specs[s] = spec
+        rebuild = any(getattr(getattr(old, part), key) != getattr(getattr(spec, part), key)
+                      for part, key in LAYOUT_KEYS)
+        if rebuild:
+            with self.world():
+                self._rebuild_legs(s)
+        else:
+            self._write_settings(s, spec)
+        return rebuild
+
+    def _write_settings(self, s: int, spec) -> None:
+        """The per-spider and per-leg settings that need no rebuild, written in place."""
+        c = self.crowd
+        r = slice(int(c.leg_start[s]), int(c.leg_start[s] + c.leg_count[s]))
+        legs, body, mover = spec.legs, spec.body, spec.mover
+        for name in ("step_gap", "step_height", "leg_speed", "max_step_height", "tolerance", "iterations"):
+            getattr(c, name)[r] = getattr(legs, name)
+        c.size[s, 1] = body.thickness
+        c.tilt[s] = body.tilt
+        c.move_speed[s] = mover.move_speed
+        c.slow_distance[s] = mover.slow_distance
+        c.stop_distance[s] = mover.stop_distance
+        c.turn_speed[s] = math.radians(mover.turn_speed)
+        c.navigate[s], c.avoid[s], c.climb[s] = mover.navigate, mover.avoid, mover.climb
+
+    def _rebuild_legs(self, s: int) -> None:
+        """Rebuild the Crowd from ``self.specs``: spider ``s`` gets fresh legs at rest, the others keep theirs."""
         old = self.crowd
         states = [SpiderState(pos=old.pos[i].copy(), yaw=float(old.yaw[i]),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
@@ -224,11 +315,9 @@ class Simulation:
                               blocked_frames=int(old.blocked_frames[i]), up=tuple(old.up[i]))
                   for i in range(old.n_spiders)]
         new = build_crowd(self.specs, states)
-        keep = np.ones(new.n_legs, bool)
         # legs of the other spiders keep their exact state
         for i in range(old.n_spiders):
             if i == s:
-                keep[new.spider == i] = False
                 continue
             o = slice(int(old.leg_start[i]), int(old.leg_start[i] + old.leg_count[i]))
             n_ = slice(int(new.leg_start[i]), int(new.leg_start[i] + new.leg_count[i]))
@@ -237,28 +326,62 @@ class Simulation:
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos
         new.last_yaw[:] = old.last_yaw
+        self._swap_crowd(new, old)
+        self._settle(bodies=False)
+
+    def _swap_crowd(self, new, old) -> None:
         esper.remove_component(self.crowd_entity, Crowd)
         esper.add_component(self.crowd_entity, new)
         self.crowd = new
-        bind_entities(new, old)
-        self._settle(bodies=False)
-        return pairs
+        bind_entities(new, self.owner, old)
+
+    def place(self, poses) -> None:
+        """Put the spiders at ``poses`` [(x, z, yaw radians), ...] (one per spider), legs at rest.
+
+        Used by a hot reload so the spiders keep their place; bodies are set
+        to their height over the ground there.
+        """
+        from arakne.systems.terrain_gen import height_at
+
+        old = self.crowd
+        xz = np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2)
+        ground = height_at(self.terrain.heights, self.terrain.size, xz[:, 0], xz[:, 1])
+        states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]), yaw=float(yaw),
+                              target=old.target[i].copy(), has_target=bool(old.has_target[i]),
+                              waypoint=int(old.waypoint[i]))
+                  for i, (sp, (x, z, yaw), y) in enumerate(zip(self.specs, poses, ground))]
+        new = build_crowd(self.specs, states)
+        with self.world():
+            self._swap_crowd(new, old)
+            self._settle(bodies=True)
 
     def close(self) -> None:
-        """Delete this world's esper context (or, in a world you passed in, only Arakne's part)."""
-        if not self.owns_context:
-            if self.context in esper.list_worlds():
-                esper.switch_world(self.context)
-                self.pipeline.uninstall()
-                for ent in [self.ground_entity, self.crowd_entity, *self.crowd.spider_entity.tolist(),
-                            *self.crowd.leg_entity.tolist()]:
-                    if esper.entity_exists(int(ent)):
-                        esper.delete_entity(int(ent), immediate=True)
+        """Take Arakne out of esper: its own world, or in a world you passed in, only its part.
+
+        In your world that is exactly the entities carrying this simulation's
+        :class:`~arakne.components.Owner` and the processors its pipeline
+        installed; your entities, processors and event handlers stay.  Safe
+        to call twice, and after the world was deleted by someone else.
+        """
+        if self.closed:
             return
-        if self.context in esper.list_worlds():
-            if esper.current_world == self.context:
+        self.closed = True
+        if hasattr(self, "pipeline"):
+            self.pipeline.uninstall()
+        if self.context not in esper.list_worlds():
+            return
+        if self.owns_context:
+            if esper.current_world == self.context:  # called inside sim.world() or after activate()
                 esper.switch_world("default")
             esper.delete_world(self.context)
+            return
+        previous = esper.current_world
+        esper.switch_world(self.context)
+        try:
+            delete_owned([ent for ent, mark in esper.get_component(Owner) if mark is self.owner],
+                         self.owner)
+        finally:
+            esper.switch_world(previous)
 
     def __enter__(self) -> "Simulation":
         return self
