@@ -48,7 +48,13 @@ def warm_steps():
         short = name.rsplit(".", 1)[1]
 
         def run(name=name):
-            importlib.import_module(name).warmup()
+            # kernel modules without a warmup of their own are warmed by systems.warmup
+            fn = getattr(importlib.import_module(name), "warmup", None)
+            if fn is None:
+                from arakne.systems import warmup as kernels
+
+                fn = kernels.ground
+            fn()
 
         steps.append((_LABELS.get(short, short), run))
     return steps
