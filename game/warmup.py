@@ -13,12 +13,9 @@ import os
 import sys
 import time
 
-__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
+from arakne.systems.warmup import KERNEL_MODULES, steps
 
-#: the modules holding numba kernels, in the order they are warmed
-KERNEL_MODULES = ("arakne.systems.terrain_gen", "arakne.systems.raycast", "arakne.systems.collide",
-                  "arakne.systems.fabrik")
-_LABELS = {"terrain_gen": "terrain", "raycast": "ray casts", "collide": "collisions", "fabrik": "FABRIK"}
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
 
 
 def _dispatchers():
@@ -43,15 +40,7 @@ def cache_is_cold() -> bool:
 
 def warm_steps():
     """(label, callable) pairs that load or compile every kernel module's kernels."""
-    steps = []
-    for name in KERNEL_MODULES:
-        short = name.rsplit(".", 1)[1]
-
-        def run(name=name):
-            importlib.import_module(name).warmup()
-
-        steps.append((_LABELS.get(short, short), run))
-    return steps
+    return steps()
 
 
 def notice_if_cold(stream=None) -> None:

@@ -1,43 +1,83 @@
-"""Load (or compile, the first time on a machine) every numba kernel at once.
+"""Load (or compile, the first time on a machine) every numba kernel.
 
 One place for warming up, so that kernel modules never import each other for
-it: ``warmup()`` calls each kernel once on tiny inputs, serial and parallel.
+it.  :func:`steps` gives labelled parts (for a progress bar); :func:`warmup`
+runs them all.  Each part calls its kernels once on tiny inputs, serial and
+parallel, so that every specialisation the simulation uses is loaded.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["warmup", "ground"]
+__all__ = ["KERNEL_MODULES", "steps", "warmup"]
+
+#: every module holding numba kernels
+KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
+                  "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
+                  "arakne.systems.fabrik")
 
 
-def ground() -> None:
-    """The ground kernels: terrain generation and lookup, rays, box overlap, solids."""
-    from arakne.systems import collide, raycast, solids, terrain_gen
+def _inputs():
     from arakne.systems.ground_data import PARALLEL_MIN, sample_obstacles
 
-    ob = sample_obstacles()
-    h = np.zeros((3, 3))
+    return sample_obstacles(), np.zeros((3, 3)), (1, PARALLEL_MIN)
+
+
+def _terrain() -> None:
+    from arakne.systems import terrain_gen
+
     terrain_gen.heightfield("noise", 4.0, 4, 0, None)
-    terrain_gen.height_at(h, 4.0, np.zeros(1), np.zeros(1))
-    down = np.array([0.0, -1.0, 0.0])
-    for n in (1, PARALLEL_MIN):
+    terrain_gen.height_at(np.zeros((3, 3)), 4.0, np.zeros(1), np.zeros(1))
+
+
+def _rays() -> None:
+    from arakne.systems import raycast
+
+    ob, h, sizes = _inputs()
+    for n in sizes:
         o = np.zeros((n, 3))
         o[:, 1] = 2.0
         raycast.cast_down(o, h, 4.0, ob)
-        raycast.cast_rays(o, np.tile(down, (n, 1)), h, 4.0, ob, 10.0)
-        collide.boxes_collide(o, np.zeros(n), np.full((n, 3), 0.5), h, 4.0, ob)
-        solids.cast_rays(o, down, 10.0, h, 4.0, ob)
+        raycast.cast_rays(o, np.tile([0.0, -1.0, 0.0], (n, 1)), h, 4.0, ob, 10.0)
+
+
+def _collide() -> None:
+    from arakne.systems import collide
+
+    ob, h, sizes = _inputs()
+    for n in sizes:
+        collide.boxes_collide(np.zeros((n, 3)) + [0, 2, 0], np.zeros(n), np.full((n, 3), 0.5), h, 4.0, ob)
     collide.terrain_max_in_box(np.zeros((1, 3)), np.zeros(1), np.full((1, 3), 0.5), h, 4.0)
+
+
+def _solids() -> None:
+    from arakne.systems import solids
+
+    ob, h, sizes = _inputs()
+    for n in sizes:
+        o = np.zeros((n, 3))
+        o[:, 1] = 2.0
+        solids.cast_rays(o, [0.0, -1.0, 0.0], 10.0, h, 4.0, ob)
     p = np.array([[0.0, 2.0, 0.0]])
     solids.signed_distance(p, h, 4.0, ob)
     solids.segment_penetration(p, p + 1.0, h, 4.0, ob)
     solids.box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
 
 
-def warmup() -> None:
-    """Every kernel: the ground's and the IK solver's."""
+def _fabrik() -> None:
     from arakne.systems import fabrik
 
-    ground()
     fabrik.warmup()
+
+
+def steps() -> list:
+    """(label, callable) pairs, one per kernel family, in warming order."""
+    return [("terrain", _terrain), ("ray casts", _rays), ("collisions", _collide), ("solids", _solids),
+            ("FABRIK", _fabrik)]
+
+
+def warmup() -> None:
+    """Every kernel: the ground's and the IK solver's."""
+    for _, run in steps():
+        run()
