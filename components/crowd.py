@@ -33,6 +33,15 @@ class Crowd:
     leg_start (S,), leg_count (S,) int: legs of spider s are rows
         leg_start[s] : leg_start[s] + leg_count[s].
     entity (S,) int: esper entity of each spider.
+    path (S,P,2), path_len (S,), path_next (S,) int: the planned corners [x, z];
+        those still ahead of spider s are path[s, path_next[s]:path_len[s]]
+        (none: it walks straight).  Sized by the navigate stage.
+    corner (S,2), corner_final (S,) bool: the point steering heads for and
+        whether it is the last one (arrive slows only there).
+    unreachable (S,) bool: no way to the target; the path ends at the
+        reachable point nearest to it.
+    distance_walked (S,): metres walked in xz up to walk_from (S,2), the
+        position it was last counted at.
 
     Leg arrays (first axis L)
     -------------------------
@@ -77,6 +86,14 @@ class Crowd:
     leg_start: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     leg_count: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     spider_entity: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 2)))
+    path_len: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    path_next: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    corner: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    corner_final: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    unreachable: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    distance_walked: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    walk_from: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     # legs
     spider: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))

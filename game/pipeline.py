@@ -14,7 +14,7 @@ from typing import Any, Iterator
 
 import esper
 
-STAGES = ("steering", "terrain", "grounding", "gait", "body", "ik", "render")
+STAGES = ("navigate", "steering", "terrain", "grounding", "gait", "body", "ik", "render")
 """Default stage order; ``render`` is only present when a window is open."""
 
 OPTIONAL_STAGES = ("render",)

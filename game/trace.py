@@ -7,6 +7,8 @@ from typing import IO
 
 import numpy as np
 
+from arakne.systems.navigate import path_ahead, walked
+
 DIGITS = 6  # 1 micrometre: far below every tolerance that judges a walk
 
 
@@ -37,6 +39,7 @@ def frame_record(sim) -> dict:
             "stepping": c.stepping[r].tolist(),
             "joints": jl,
             "targets": _r(c.target_pos[r]),
+            "path": _r(path_ahead(c, s)),
         })
     return {"frame": sim.frame, "t": round(sim.t, DIGITS), "spiders": spiders}
 
@@ -76,6 +79,8 @@ def summary(sim, frames: int, dt: float, ms_per_frame: float, start: np.ndarray)
             "blocked": bool(c.blocked[s]),
             "waypoint": int(c.waypoint[s]),
             "finite": finite,
+            "unreachable": bool(s < len(c.unreachable) and c.unreachable[s]),
+            "distance_walked": round(walked(c, s), DIGITS),
         })
     return {"level": sim.level.name, "frames": frames, "dt": round(dt, DIGITS),
             "ms_per_frame": round(ms_per_frame, 4), "spiders": spiders}

@@ -62,12 +62,14 @@ def default_pipeline(with_render: bool = False) -> Pipeline:
     from arakne.systems.gait import GaitProcessor
     from arakne.systems.grounding import GroundingProcessor
     from arakne.systems.ik import IKProcessor
+    from arakne.systems.navigate import NavigateProcessor
     from arakne.systems.steering import SteeringProcessor
     from arakne.systems.terrain import TerrainProcessor
 
     p = Pipeline()
-    for name, proc in zip(STAGES, (SteeringProcessor(), TerrainProcessor(), GroundingProcessor(),
-                                   GaitProcessor(), BodyProcessor(), IKProcessor())):
+    for name, proc in zip(STAGES, (NavigateProcessor(), SteeringProcessor(), TerrainProcessor(),
+                                   GroundingProcessor(), GaitProcessor(), BodyProcessor(),
+                                   IKProcessor())):
         p.add(proc, name=name)
     if with_render:
         from arakne.game.render_slot import RenderSlot

@@ -36,7 +36,7 @@ def arrive_speed(dist: np.ndarray, move_speed: np.ndarray, slow_distance: np.nda
 
 def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndarray,
            move_speed: np.ndarray, slow_distance: np.ndarray, stop_distance: np.ndarray,
-           turn_speed: np.ndarray, dt: float):
+           turn_speed: np.ndarray, dt: float, final: np.ndarray | None = None):
     """One arrive step for s spiders: turn toward the target, move along the facing.
 
     The turn is limited to ``turn_speed * dt`` (``turn_speed == 0`` turns at
@@ -58,6 +58,10 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
     move_speed, slow_distance, stop_distance, turn_speed : (s,) float64
     dt : float
         Time step in seconds.
+    final : (s,) bool, optional
+        Whether ``target`` is the last point of the way.  Where it is not (a
+        corner of a planned path) the spider keeps ``move_speed``: arrive
+        slows and stops for the final target only.
 
     Returns
     -------
@@ -73,6 +77,9 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
     dist = np.hypot(delta[:, 0], delta[:, 1])
     speed = arrive_speed(dist, move_speed, slow_distance, stop_distance)
     arrived = active & (dist < stop_distance)
+    if final is not None:
+        speed = np.where(final, speed, move_speed)
+        arrived &= final
     moving = active & (speed > 0.0) & (dist > 1e-9)
 
     desired = np.arctan2(delta[:, 0], delta[:, 1])

@@ -6,6 +6,7 @@ import esper
 import numpy as np
 
 from arakne.systems.arrive import arrive
+from arakne.systems.avoid import keep_clear
 from arakne.systems.common import the_crowd
 
 
@@ -27,9 +28,13 @@ class SteeringProcessor(esper.Processor):
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return
+        planned = len(crowd.corner) == crowd.n_spiders  # the navigate stage ran
         new_xz, new_yaw, speed, arrived = arrive(
-            crowd.pos, crowd.yaw, crowd.target, crowd.has_target, crowd.move_speed,
-            crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt)
+            crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
+            crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt,
+            final=crowd.corner_final if planned else None)
+        if crowd.avoid.any():
+            new_xz = keep_clear(crowd, new_xz, dt)
         crowd.pos[:, 0] = new_xz[:, 0]
         crowd.pos[:, 2] = new_xz[:, 1]
         crowd.yaw[:] = new_yaw

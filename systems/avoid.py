@@ -1,0 +1,238 @@
+"""Local avoidance between spider bodies: predictive separation plus a hard no-overlap rule.
+
+Pure numba kernels over all spiders at once, with a uniform neighbour grid
+(sorted cell keys), so the cost grows with the spiders near each one, not
+with the square of the crowd.
+
+The steering is the time-to-closest-approach rule that game crowds use
+(Reynolds' unaligned collision avoidance; Karamouzas et al.'s predictive
+forces): for each neighbour, where will the two be at their closest within
+``HORIZON`` seconds, walking at their wanted velocities?  If closer than
+their radii and a margin, steer away from that point, harder the sooner and
+the deeper; a head-on meeting (no side to choose) turns right, and every
+turn leans a little right, so crossings become a roundabout, not a deadlock.
+
+Bodies are discs of the footprint's half diagonal (a disc holds the yawed
+box at any yaw), so discs apart means boxes apart.  :func:`keep_apart` then
+takes back the move of any spider that would come closer to another than
+their radii while already that close: moves that are taken back leave the
+last frame's (non-overlapping) positions, so bodies never overlap.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+HORIZON = 2.0
+"""How far ahead (s) meetings are foreseen."""
+MARGIN = 0.15
+"""Room (m) kept between two body discs when steering."""
+STRENGTH = 1.5
+"""Steering gain: velocity change per unit urgency, in move speeds."""
+RIGHT_BIAS = 0.35
+"""Share of each avoidance turned to the walker's right (breaks symmetric meetings)."""
+
+
+def body_radius(size: np.ndarray) -> np.ndarray:
+    """(s,) disc radius of each body footprint: half the diagonal of [width, length]."""
+    return 0.5 * np.hypot(size[:, 0], size[:, 2])
+
+
+@njit(cache=True, nogil=True)
+def _cells(xz, cell):
+    n = xz.shape[0]
+    cx = np.empty(n, np.int64)
+    cz = np.empty(n, np.int64)
+    for i in range(n):
+        cx[i] = int(math.floor(xz[i, 0] / cell))
+        cz[i] = int(math.floor(xz[i, 1] / cell))
+    return cx, cz
+
+
+@njit(cache=True, nogil=True)
+def _key(cx, cz):
+    return (cx + 1048576) * 2097152 + (cz + 1048576)
+
+
+@njit(cache=True, nogil=True)
+def _grid(xz, cell):
+    cx, cz = _cells(xz, cell)
+    n = xz.shape[0]
+    keys = np.empty(n, np.int64)
+    for i in range(n):
+        keys[i] = _key(cx[i], cz[i])
+    order = np.argsort(keys, kind="mergesort")
+    return cx, cz, keys[order], order
+
+
+@njit(cache=True, nogil=True)
+def _steer(xz, vel, radius, max_speed, active, cell, out):
+    n = xz.shape[0]
+    cx, cz, skeys, order = _grid(xz, cell)
+    for i in range(n):
+        vx = vel[i, 0]
+        vz = vel[i, 1]
+        if not active[i]:
+            out[i, 0] = vx
+            out[i, 1] = vz
+            continue
+        sp = math.hypot(vx, vz)
+        if sp > 1e-9:
+            fx, fz = vx / sp, vz / sp
+        else:
+            fx, fz = 0.0, 0.0
+        rx, rz = -fz, fx  # right of the walking direction (y up)
+        ax = 0.0
+        az = 0.0
+        for dx in range(-1, 2):
+            for dz in range(-1, 2):
+                k = _key(cx[i] + dx, cz[i] + dz)
+                a = np.searchsorted(skeys, k)
+                while a < n and skeys[a] == k:
+                    j = order[a]
+                    a += 1
+                    if j == i:
+                        continue
+                    px = xz[i, 0] - xz[j, 0]
+                    pz = xz[i, 1] - xz[j, 1]
+                    wx = vx - vel[j, 0]
+                    wz = vz - vel[j, 1]
+                    reach = radius[i] + radius[j] + MARGIN
+                    w2 = wx * wx + wz * wz
+                    t = 0.0
+                    if w2 > 1e-12:
+                        t = min(max(-(px * wx + pz * wz) / w2, 0.0), HORIZON)
+                    qx = px + wx * t
+                    qz = pz + wz * t
+                    d = math.hypot(qx, qz)
+                    if d >= reach:
+                        continue
+                    urgency = (reach - d) / reach * (1.0 - 0.5 * t / HORIZON)
+                    if d > 1e-6:
+                        ux, uz = qx / d, qz / d
+                    elif sp > 1e-9:
+                        ux, uz = rx, rz
+                    else:
+                        dd = math.hypot(px, pz)
+                        ux, uz = (px / dd, pz / dd) if dd > 1e-9 else (1.0, 0.0)
+                    ax += urgency * ((1.0 - RIGHT_BIAS) * ux + RIGHT_BIAS * rx)
+                    az += urgency * ((1.0 - RIGHT_BIAS) * uz + RIGHT_BIAS * rz)
+        nx = vx + STRENGTH * max_speed[i] * ax
+        nz = vz + STRENGTH * max_speed[i] * az
+        m = math.hypot(nx, nz)
+        if m > max_speed[i]:
+            nx *= max_speed[i] / m
+            nz *= max_speed[i] / m
+        out[i, 0] = nx
+        out[i, 1] = nz
+
+
+def avoid_velocities(xz, vel, radius, max_speed, active, dt: float = 1 / 60):
+    """Wanted velocities bent away from foreseen meetings.
+
+    Parameters
+    ----------
+    xz : (s, 2) float64, body positions [x, z]
+    vel : (s, 2) float64, wanted velocities
+    radius : (s,) float64, body disc radii
+    max_speed : (s,) float64, speed caps (the result never exceeds them)
+    active : (s,) bool, spiders that steer (the others keep ``vel`` but are avoided)
+
+    Returns
+    -------
+    out : (s, 2) float64
+    """
+    xz = np.ascontiguousarray(xz, dtype=np.float64)
+    vel = np.ascontiguousarray(vel, dtype=np.float64)
+    out = np.empty_like(vel)
+    if len(xz) == 0:
+        return out
+    radius = np.ascontiguousarray(radius, dtype=np.float64)
+    top = float(np.max(max_speed, initial=0.0))
+    cell = max(2.0 * float(radius.max()) + MARGIN + 2.0 * top * HORIZON, 1e-3)
+    _steer(xz, vel, radius, np.ascontiguousarray(max_speed, dtype=np.float64),
+           np.ascontiguousarray(active, dtype=np.bool_), cell, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _hold(old, new, radius, cell, out):
+    n = old.shape[0]
+    for i in range(n):
+        out[i, 0] = new[i, 0]
+        out[i, 1] = new[i, 1]
+    held = np.zeros(n, np.bool_)
+    cx, cz, skeys, order = _grid(old, cell)
+    changed = True
+    passes = 0
+    while changed and passes < n + 1:
+        changed = False
+        passes += 1
+        for i in range(n):
+            if held[i]:
+                continue
+            for dx in range(-1, 2):
+                for dz in range(-1, 2):
+                    k = _key(cx[i] + dx, cz[i] + dz)
+                    a = np.searchsorted(skeys, k)
+                    while a < n and skeys[a] == k and not held[i]:
+                        j = order[a]
+                        a += 1
+                        if j == i:
+                            continue
+                        r = radius[i] + radius[j]
+                        dn = math.hypot(out[i, 0] - out[j, 0], out[i, 1] - out[j, 1])
+                        if dn >= r:
+                            continue
+                        do = math.hypot(old[i, 0] - old[j, 0], old[i, 1] - old[j, 1])
+                        if dn >= do:  # too close already, but not closing in
+                            continue
+                        for m in (i, j):
+                            if not held[m]:
+                                held[m] = True
+                                out[m, 0] = old[m, 0]
+                                out[m, 1] = old[m, 1]
+                        changed = True
+    return held
+
+
+def keep_apart(old_xz, new_xz, radius):
+    """New positions with the moves that would bring two bodies into contact taken back.
+
+    Parameters
+    ----------
+    old_xz, new_xz : (s, 2) float64, positions before and after this frame's move
+    radius : (s,) float64, body disc radii
+
+    Returns
+    -------
+    xz : (s, 2) float64
+    held : (s,) bool, spiders whose move was taken back
+    """
+    old = np.ascontiguousarray(old_xz, dtype=np.float64)
+    new = np.ascontiguousarray(new_xz, dtype=np.float64)
+    out = np.empty_like(new)
+    if len(old) == 0:
+        return out, np.zeros(0, bool)
+    radius = np.ascontiguousarray(radius, dtype=np.float64)
+    step = float(np.max(np.hypot(*(new - old).T), initial=0.0))
+    cell = max(2.0 * float(radius.max()) + 2.0 * step, 1e-3)
+    held = _hold(old, new, radius, cell, out)
+    return out, held
+
+
+def keep_clear(crowd, new_xz: np.ndarray, dt: float) -> np.ndarray:
+    """This frame's moves of the crowd, bent round the other spiders and never into them.
+
+    Spiders with ``avoid`` off walk as they want (the others still keep clear
+    of them, and none is let into contact).
+    """
+    old = crowd.pos[:, [0, 2]]
+    radius = body_radius(crowd.size)
+    vel = (new_xz - old) / dt
+    vel = avoid_velocities(old, vel, radius, crowd.move_speed, crowd.avoid)
+    moved, _ = keep_apart(old, old + vel * dt, radius)
+    return moved

@@ -1,0 +1,217 @@
+"""Stage ``navigate``: plan each spider's way to its target and hand steering the next corner.
+
+Walkable maps (:mod:`systems.navgrid`) are built on demand, one per body
+shape, and kept until the terrain is regenerated or the obstacles change.  A
+spider plans again when its target moves, when the map is rebuilt, and when
+it has been ``blocked`` for ``REPLAN_BLOCKED`` frames (the cells in front of
+it are then marked blocked first, so the new plan goes another way).  At most
+``PLANS_PER_FRAME`` plans run in one frame (lowest rows first, so runs stay
+deterministic); the others keep walking their old way meanwhile.
+
+Writes per spider: ``path`` / ``path_len`` / ``path_next`` (corners ahead are
+``path[s, path_next[s]:path_len[s]]``), ``corner`` and ``corner_final`` (what
+``steering`` heads for, and whether arrive may slow there), ``unreachable``
+and ``distance_walked``.  A spider with ``navigate`` off walks straight at its
+target, as the report's agent does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import esper
+import numpy as np
+
+from arakne.systems.common import the_crowd, the_ground
+from arakne.systems.navgrid import NavGrid, build_navgrid
+from arakne.systems.pathplan import plan
+
+PLANS_PER_FRAME = 4
+"""Most plans computed in one frame (the rest wait a frame or more)."""
+REPLAN_BLOCKED = 10
+"""Frames in a row a spider may be blocked before it plans again."""
+CORNER_RADIUS = 0.4
+"""A corner this close (m) is passed: steering turns toward the next one."""
+STAND_MARGIN = 0.1
+"""Room (m) kept between the front feet and a wall where a spider stops short of its target."""
+STUCK_MARK = 0.45
+"""Radius (m) of the patch marked blocked in front of a spider that stays blocked."""
+
+
+def ensure_nav_arrays(crowd, corners: int = 8) -> None:
+    """Size the Crowd's navigation arrays for its spiders (after a build or a rebuild)."""
+    s = crowd.n_spiders
+    if crowd.path.shape[0] == s and len(crowd.corner) == s:
+        return
+    crowd.path = np.zeros((s, corners, 2))
+    crowd.path_len = np.zeros(s, np.int64)
+    crowd.path_next = np.zeros(s, np.int64)
+    crowd.corner = crowd.target.copy()
+    crowd.corner_final = np.ones(s, bool)
+    crowd.unreachable = np.zeros(s, bool)
+    if len(crowd.distance_walked) != s:
+        crowd.distance_walked = np.zeros(s)
+        crowd.walk_from = crowd.pos[:, [0, 2]].copy()
+
+
+def world_key(terrain, obstacles) -> tuple:
+    """Changes whenever the ground a map was built from changes."""
+    ob = b"".join(np.ascontiguousarray(a, dtype=np.float64).tobytes()
+                  for a in (obstacles.boxes, obstacles.ramps, obstacles.spheres, obstacles.cylinders))
+    return (terrain.version, id(terrain.heights), float(terrain.size), obstacles.version, hash(ob))
+
+
+def shape_key(crowd, s: int) -> tuple:
+    """The body and leg figures a walkable map depends on."""
+    legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
+    feet = np.hypot(crowd.rest_local[legs, 0], crowd.rest_local[legs, 2]).max(initial=0.0)
+    return (tuple(np.round(crowd.size[s], 6)), round(float(crowd.default_height[s]), 6),
+            round(float(crowd.max_step_height[legs].max()), 6),
+            round(float(crowd.reach[legs].max()), 6), round(float(feet), 6))
+
+
+def feet_extent(crowd, s: int) -> np.ndarray:
+    """(2,) half extents [side, ahead] of spider ``s``'s resting feet in its body frame."""
+    legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
+    return np.abs(crowd.rest_local[legs][:, [0, 2]]).max(axis=0, initial=0.0)
+
+
+def stand_room(crowd, s: int) -> float:
+    """Room (m) to the map's unwalkable edge that keeps the front feet off a wall it stops facing.
+
+    The edge lies about half the width's diagonal (the map tests a square at
+    45 degrees) from a wall, so that much of the feet's reach is already there.
+    """
+    legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
+    ahead = float(np.abs(crowd.rest_local[legs, 2]).max(initial=0.0))
+    return max(ahead - math.sqrt(0.5) * float(crowd.size[s, 0]), 0.0) + STAND_MARGIN
+
+
+class NavigateProcessor(esper.Processor):
+    """Plans, caches and follows each spider's corners (see the module docstring)."""
+
+    name = "navigate"
+
+    def __init__(self) -> None:
+        self.grids: dict[tuple, NavGrid] = {}
+        self._world: tuple | None = None
+        self._crowd_id: int | None = None
+        self._goal: np.ndarray = np.zeros((0, 2))
+        self._planned: np.ndarray = np.zeros(0, bool)
+        self._blocked_run: np.ndarray = np.zeros(0, np.int64)
+
+    # -- caches ---------------------------------------------------------------
+    def grid_for(self, crowd, s: int, terrain, obstacles) -> NavGrid:
+        """The walkable map for spider ``s``'s shape (built once per shape and ground)."""
+        key = shape_key(crowd, s)
+        grid = self.grids.get(key)
+        if grid is None:
+            size, thickness, dh, step, reach, feet = key[0], key[0][1], *key[1:]
+            del thickness
+            grid = build_navgrid(terrain.heights, terrain.size, obstacles, np.asarray(size) * 0.5,
+                                 dh, step, reach, feet)
+            self.grids[key] = grid
+        return grid
+
+    def _reset(self, crowd) -> None:
+        s = crowd.n_spiders
+        self._crowd_id = id(crowd)
+        self._goal = np.full((s, 2), np.nan)
+        self._planned = np.zeros(s, bool)
+        self._blocked_run = np.zeros(s, np.int64)
+
+    # -- the stage ------------------------------------------------------------
+    def process(self, dt: float) -> None:
+        crowd = the_crowd()
+        if crowd is None or crowd.n_spiders == 0:
+            return
+        terrain, obstacles = the_ground()
+        ensure_nav_arrays(crowd)
+        if self._crowd_id != id(crowd) or len(self._goal) != crowd.n_spiders:
+            self._reset(crowd)
+        key = world_key(terrain, obstacles)
+        if key != self._world:
+            self._world = key
+            self.grids.clear()
+            self._planned[:] = False
+
+        xz = crowd.pos[:, [0, 2]]
+        crowd.distance_walked += np.hypot(*(xz - crowd.walk_from).T)
+        crowd.walk_from[:] = xz
+        self._blocked_run = np.where(crowd.blocked, self._blocked_run + 1, 0)
+
+        nav = crowd.navigate & crowd.has_target
+        moved = ~np.all(self._goal == crowd.target, axis=1)
+        stuck = self._blocked_run >= REPLAN_BLOCKED
+        want = nav & (moved | ~self._planned | stuck)
+        for s in np.flatnonzero(want)[:PLANS_PER_FRAME]:
+            self._plan_one(crowd, int(s), terrain, obstacles, bool(stuck[s] and not moved[s]))
+        # a new target whose plan waits: walk straight at it meanwhile
+        late = want & moved & ~np.isin(np.arange(crowd.n_spiders), np.flatnonzero(want)[:PLANS_PER_FRAME])
+        crowd.path_len[late] = 0
+        crowd.unreachable[late] = False
+        off = ~crowd.navigate
+        crowd.path_len[off] = 0
+        crowd.unreachable[off] = False
+        self._follow(crowd, xz)
+
+    def _plan_one(self, crowd, s: int, terrain, obstacles, stuck: bool) -> None:
+        grid = self.grid_for(crowd, s, terrain, obstacles)
+        if stuck:
+            self._mark_stuck(grid, crowd, s)
+        corners, unreachable = plan(grid, crowd.pos[s, [0, 2]], crowd.target[s],
+                                    float(crowd.stop_distance[s]), stand_room(crowd, s),
+                                    feet=feet_extent(crowd, s), obstacles=obstacles)
+        k = len(corners)
+        if k > crowd.path.shape[1]:
+            grown = np.zeros((crowd.n_spiders, max(k, 2 * crowd.path.shape[1]), 2))
+            grown[:, : crowd.path.shape[1]] = crowd.path
+            crowd.path = grown
+        crowd.path[s, :k] = corners
+        crowd.path_len[s] = k
+        crowd.path_next[s] = 0
+        crowd.unreachable[s] = unreachable
+        self._goal[s] = crowd.target[s]
+        self._planned[s] = True
+        self._blocked_run[s] = 0
+
+    def _mark_stuck(self, grid: NavGrid, crowd, s: int) -> None:
+        """Mark the cells just ahead of a spider that stays blocked as not walkable."""
+        ahead = crowd.pos[s, [0, 2]] + crowd.forward[s, [0, 2]] / max(
+            float(np.hypot(*crowd.forward[s, [0, 2]])), 1e-9) * (0.5 * float(crowd.size[s, 2]) + 0.3)
+        r = int(math.ceil(STUCK_MARK / grid.cell))
+        cr, cc = grid.cell_of(ahead)
+        rows, cols = np.mgrid[max(cr - r, 0): cr + r + 1, max(cc - r, 0): cc + r + 1]
+        rows, cols = rows[rows < grid.n], cols[rows < grid.n]
+        sel = cols < grid.n
+        rows, cols = rows[sel], cols[sel]
+        near = np.hypot(*(grid.centre(np.stack([rows, cols], 1)) - ahead).T) <= STUCK_MARK
+        grid.weights[rows[near], cols[near]] = np.inf
+
+    def _follow(self, crowd, xz) -> None:
+        """Pass corners within CORNER_RADIUS; set what steering heads for."""
+        has = crowd.path_len > 0
+        for s in np.flatnonzero(has):
+            nxt, n = int(crowd.path_next[s]), int(crowd.path_len[s])
+            while nxt < n - 1 and np.hypot(*(crowd.path[s, nxt] - xz[s])) < CORNER_RADIUS:
+                nxt += 1
+            crowd.path_next[s] = nxt
+        rows = np.flatnonzero(has)
+        crowd.corner[:] = crowd.target
+        crowd.corner[rows] = crowd.path[rows, crowd.path_next[rows]]
+        crowd.corner_final[:] = True
+        crowd.corner_final[rows] = crowd.path_next[rows] == crowd.path_len[rows] - 1
+
+
+def path_ahead(crowd, s: int) -> np.ndarray:
+    """(k, 2) the corners still ahead of spider ``s`` ([] when it walks straight)."""
+    if len(getattr(crowd, "path_len", ())) <= s:
+        return np.zeros((0, 2))
+    return crowd.path[s, int(crowd.path_next[s]): int(crowd.path_len[s])]
+
+
+def walked(crowd, s: int) -> float:
+    """Metres spider ``s`` has walked in xz so far (counted up to its current position)."""
+    if len(crowd.distance_walked) <= s:
+        return 0.0
+    return float(crowd.distance_walked[s] + np.hypot(*(crowd.pos[s, [0, 2]] - crowd.walk_from[s])))

@@ -1,0 +1,233 @@
+"""Plan a way over a walkable map: grid A*, then a few corners.
+
+Pure kernels (no esper).  The search is pyastar2d's C A* over the map's cell
+costs (8 neighbours); measured against a numba heap A* (octile costs) it was
+about 3x faster on the same maps (see benchmarks/nav_bench.py).  The cell path is then
+pulled tight (:func:`simplify`): a straight run replaces cells when it is
+walkable and costs no more than the cells it skips, so the corners keep the
+clearance the search paid for.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyastar2d
+from numba import njit
+
+from arakne.systems.navgrid import NavGrid
+
+APPROACH = 1.0
+"""How far (m) before the stop short of an unreachable goal the last turn is made."""
+
+
+@njit(cache=True, nogil=True)
+def _line_cost(weights, r0, c0, r1, c1, cell):
+    """Cost of walking straight between two cell centres (inf if it crosses a blocked cell)."""
+    n0, n1 = weights.shape
+    dr = r1 - r0
+    dc = c1 - c0
+    length = math.hypot(dr, dc) * cell
+    steps = int(3 * max(abs(dr), abs(dc))) + 1
+    total = 0.0
+    for k in range(steps + 1):
+        t = k / steps
+        fr = r0 + dr * t
+        fc = c0 + dc * t
+        # blocked: any cell the body centre brushes near this sample; cost: the cell under it
+        for er in (-0.3, 0.3):
+            for ec in (-0.3, 0.3):
+                r = int(math.floor(fr + er + 0.5))
+                c = int(math.floor(fc + ec + 0.5))
+                if r < 0 or r >= n0 or c < 0 or c >= n1:
+                    return np.inf
+                if not (weights[r, c] < np.inf):
+                    return np.inf
+        worst = weights[int(math.floor(fr + 0.5)), int(math.floor(fc + 0.5))]
+        wk = 0.5 if (k == 0 or k == steps) else 1.0
+        total += wk * worst
+    return total * length / steps
+
+
+@njit(cache=True, nogil=True)
+def _pull(cells, weights, cell):
+    """Indices into ``cells`` of the corners of the pulled-tight path (first and last kept).
+
+    From each corner, the run goes on while the straight line to the next cell
+    costs no more than the cells it replaces (the search's own cost measure),
+    so shortcuts never trade the clearance the search paid for.
+    """
+    m = cells.shape[0]
+    step = np.zeros(m)
+    for k in range(1, m):
+        d = math.hypot(cells[k, 0] - cells[k - 1, 0], cells[k, 1] - cells[k - 1, 1]) * cell
+        step[k] = d * 0.5 * (weights[cells[k, 0], cells[k, 1]] + weights[cells[k - 1, 0], cells[k - 1, 1]])
+    keep = np.empty(m, np.int64)
+    keep[0] = 0
+    nk = 1
+    i = 0
+    while i < m - 1:
+        j = i + 1
+        along = step[j]
+        while j + 1 < m:
+            nxt = along + step[j + 1]
+            if _line_cost(weights, cells[i, 0], cells[i, 1], cells[j + 1, 0], cells[j + 1, 1],
+                          cell) <= nxt * 1.02 + 1e-9:
+                j += 1
+                along = nxt
+            else:
+                break
+        keep[nk] = j
+        nk += 1
+        i = j
+    return keep[:nk]
+
+
+def simplify(cells: np.ndarray, weights: np.ndarray, cell: float = 1.0) -> np.ndarray:
+    """The corners of a cell path, pulled tight.
+
+    Parameters
+    ----------
+    cells : (m, 2) int, (row, col) cells from start to goal
+    weights : (n, n) float32, the map's cell costs
+    cell : float, cell side (m)
+
+    Returns
+    -------
+    corners : (k, 2) int, a subset of ``cells``, first and last included
+    """
+    cells = np.ascontiguousarray(cells, dtype=np.int64)
+    if len(cells) <= 2:
+        return cells
+    return cells[_pull(cells, weights, float(cell))]
+
+
+def grid_path(grid: NavGrid, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
+    """Cheapest 8-neighbour cell path (pyastar2d), or None when there is none."""
+    if start == goal:
+        return np.array([start], dtype=np.int64)
+    path = pyastar2d.astar_path(grid.weights, start, goal, allow_diagonal=True)
+    return None if path is None else np.asarray(path, dtype=np.int64)
+
+
+def nearest_reachable(grid: NavGrid, start: tuple[int, int], goal_xz,
+                      stand_room: float = 0.0) -> tuple[int, int] | None:
+    """The cell connected to ``start`` nearest to ``goal_xz`` (None if start has no component).
+
+    Cells with at least ``stand_room`` metres to the nearest unwalkable cell
+    are preferred (so the feet of a spider that stops there stay off the
+    walls); without any, the nearest connected cell.
+    """
+    lab = grid.label[start]
+    if lab == 0:
+        return None
+    mine = grid.label == lab
+    roomy = mine & (grid.room >= stand_room)
+    rows, cols = np.nonzero(roomy if roomy.any() else mine)
+    xz = grid.centre(np.stack([rows, cols], axis=1))
+    d2 = (xz[:, 0] - goal_xz[0]) ** 2 + (xz[:, 1] - goal_xz[1]) ** 2
+    k = int(np.argmin(d2))  # first of equals: row-major, deterministic
+    return int(rows[k]), int(cols[k])
+
+
+def stand_point(grid: NavGrid, edge, goal_xz, feet, obstacles, stop_distance: float,
+                start: tuple[int, int]) -> np.ndarray:
+    """Where to aim so a spider stopping short of an unreachable goal keeps its feet out of solids.
+
+    Walks back from ``edge`` (the reachable point nearest the goal) away from
+    the goal in 2 cm steps until the feet's footprint, faced at the goal, is
+    clear of every obstacle; returns that point moved ``stop_distance`` back
+    toward the goal (arrive stops about that far short of its aim), after an
+    approach corner ``APPROACH`` m further back, so the spider comes in
+    facing the goal and stops where its feet were checked.  Falls back to
+    ``edge`` when no such point is found within 3 m.
+
+    Returns
+    -------
+    points : (1 or 2, 2) float64, [approach,] aim
+    """
+    from arakne.systems.collide import boxes_collide
+
+    edge = np.asarray(edge, dtype=np.float64)
+    u = goal_xz - edge
+    d = float(np.hypot(*u))
+    if d < 1e-9:
+        return edge
+    u = u / d
+    t = np.arange(0.0, 3.0, 0.02)
+    pts = edge[None, :] - t[:, None] * u[None, :]
+    rc = np.array([grid.cell_of(p) for p in pts])
+    ok = grid.walkable[rc[:, 0], rc[:, 1]] & (grid.label[rc[:, 0], rc[:, 1]] == grid.label[start])
+    g = np.nan_to_num(grid.ground[rc[:, 0], rc[:, 1]], neginf=0.0)
+    centres = np.stack([pts[:, 0], g + 0.045, pts[:, 1]], axis=1)
+    half = np.array([float(feet[0]) + 0.03, 0.015, float(feet[1]) + 0.03])
+    free = ~boxes_collide(centres, math.atan2(u[0], u[1]), half, np.full((2, 2), -1e6),
+                          grid.n * grid.cell + grid.cell, obstacles)
+    good = np.flatnonzero(ok & free)
+    if good.size == 0:
+        return edge[None, :]
+    stand = pts[good[0]]
+    aim = stand + u * max(stop_distance - 0.02, 0.0)
+    back = stand - u * APPROACH
+    br, bc = grid.cell_of(back)
+    if not (grid.walkable[br, bc] and grid.label[br, bc] == grid.label[start]):
+        return aim[None, :]
+    return np.stack([back, aim])
+
+
+def plan(grid: NavGrid, start_xz, goal_xz, stop_distance: float, stand_room: float = 0.0,
+         feet=None, obstacles=None):
+    """The corners from ``start_xz`` to ``goal_xz`` (or to the reachable point nearest it).
+
+    Parameters
+    ----------
+    grid : NavGrid
+    start_xz, goal_xz : (2,) float64
+    stop_distance : float, a goal this close to the nearest reachable point counts as reached
+    stand_room : float, room (m) wanted round the point a spider stops at when
+        the goal is unreachable (see :func:`nearest_reachable`)
+    feet : (2,) float64, optional, half extents [side, ahead] of the feet's
+        footprint; with ``obstacles``, the stop short of an unreachable goal is
+        refined so that no foot stands in a solid (:func:`stand_point`)
+
+    Returns
+    -------
+    corners : (k, 2) float64, world [x, z] corners after the start; the last is the
+        goal itself when reachable, else the nearest reachable point (k >= 1),
+        or an empty array when the start is nowhere near walkable ground
+    unreachable : bool
+    """
+    goal_xz = np.asarray(goal_xz, dtype=np.float64)
+    if not grid.walkable.any():
+        return np.zeros((0, 2)), True
+    s = grid.cell_of(start_xz)
+    s = int(grid.nearest[0][s]), int(grid.nearest[1][s])
+    g = grid.cell_of(goal_xz)
+    inside = abs(goal_xz[0] - grid.x0 - (grid.n - 1) * grid.cell / 2) <= grid.n * grid.cell / 2 and \
+        abs(goal_xz[1] - grid.z0 - (grid.n - 1) * grid.cell / 2) <= grid.n * grid.cell / 2
+    unreachable = False
+    end = goal_xz
+    tail = None
+    if not (inside and grid.walkable[g] and grid.label[g] == grid.label[s]):
+        g = nearest_reachable(grid, s, goal_xz, stand_room)
+        if g is None:
+            return np.zeros((0, 2)), True
+        end = grid.centre(g)
+        gap = float(np.hypot(*(end - goal_xz)))
+        unreachable = gap > max(float(stop_distance), grid.cell)
+        if unreachable and feet is not None:
+            tail = stand_point(grid, end, goal_xz, feet, obstacles, float(stop_distance), s)
+            g = grid.cell_of(tail[0])
+            end = tail[-1]
+    cells = grid_path(grid, s, g)
+    if cells is None:  # cut by cells marked blocked since the map was built
+        return np.zeros((0, 2)), True
+    corners = grid.centre(simplify(cells, grid.weights, grid.cell))[1:]
+    if tail is not None:
+        corners = np.concatenate([corners[:-1], tail])
+    elif len(corners) == 0:
+        corners = end[None, :]
+    else:
+        corners[-1] = end
+    return np.ascontiguousarray(corners), unreachable
