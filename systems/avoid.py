@@ -9,8 +9,11 @@ The steering is the time-to-closest-approach rule that game crowds use
 forces): for each neighbour, where will the two be at their closest within
 ``HORIZON`` seconds, walking at their wanted velocities?  If closer than
 their radii and a margin, steer away from that point, harder the sooner and
-the deeper; a head-on meeting (no side to choose) turns right, and every
-turn leans a little right, so crossings become a roundabout, not a deadlock.
+the deeper; a nearly head-on meeting (no side to choose) leans right, so
+crossings become a roundabout, not a deadlock.  Two bodies already in
+contact never walk further into each other: the closing part of the
+velocity is removed and, if that leaves the walker nearly still, it slides
+along the other to its right.
 
 Bodies are discs of the footprint's half diagonal (a disc holds the yawed
 box at any yaw), so discs apart means boxes apart.  :func:`keep_apart` then
@@ -118,10 +121,38 @@ def _steer(xz, vel, radius, max_speed, active, cell, out):
                     else:
                         dd = math.hypot(px, pz)
                         ux, uz = (px / dd, pz / dd) if dd > 1e-9 else (1.0, 0.0)
-                    ax += urgency * ((1.0 - RIGHT_BIAS) * ux + RIGHT_BIAS * rx)
-                    az += urgency * ((1.0 - RIGHT_BIAS) * uz + RIGHT_BIAS * rz)
+                    # lean right only when the meeting is nearly head-on (no side to choose)
+                    bias = RIGHT_BIAS * max(0.0, 1.0 - d / (0.5 * reach))
+                    ax += urgency * ((1.0 - bias) * ux + bias * rx)
+                    az += urgency * ((1.0 - bias) * uz + bias * rz)
         nx = vx + STRENGTH * max_speed[i] * ax
         nz = vz + STRENGTH * max_speed[i] * az
+        # in contact: never walk further into a neighbour; slide along it (to the right if stuck)
+        for dx in range(-1, 2):
+            for dz in range(-1, 2):
+                k = _key(cx[i] + dx, cz[i] + dz)
+                a = np.searchsorted(skeys, k)
+                while a < n and skeys[a] == k:
+                    j = order[a]
+                    a += 1
+                    if j == i:
+                        continue
+                    px = xz[i, 0] - xz[j, 0]
+                    pz = xz[i, 1] - xz[j, 1]
+                    dd = math.hypot(px, pz)
+                    if dd >= radius[i] + radius[j] + MARGIN or dd < 1e-9:
+                        continue
+                    ex, ez = px / dd, pz / dd  # from j to i
+                    into = nx * ex + nz * ez
+                    if into < 0.0:
+                        nx -= into * ex
+                        nz -= into * ez
+                        if math.hypot(nx, nz) < 0.25 * sp:
+                            tx, tz = ez, -ex  # a tangent; pick the one on the walker's right
+                            if tx * rx + tz * rz < 0.0:
+                                tx, tz = -tx, -tz
+                            nx += 0.5 * sp * tx
+                            nz += 0.5 * sp * tz
         m = math.hypot(nx, nz)
         if m > max_speed[i]:
             nx *= max_speed[i] / m

@@ -153,3 +153,46 @@ def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
     if inside.any():
         fails.append(f"{int(inside.sum())} foot samples are {tol*100:.0f} cm or more inside an obstacle")
     return fails
+
+
+def _box_axes(yaw):
+    """(f, 2, 2) the xz unit axes (local x, local z) of boxes with these yaws."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], axis=1)
+
+
+def bodies_apart(records, sizes, tol=1e-6):
+    """No two spiders' body boxes overlap in any frame (2-D SAT in xz plus the y interval).
+
+    ``sizes`` is (S, 3) [width, thickness, length] per spider; the box is centred on
+    the body with its yaw, as the body stage collides it.
+    """
+    body = np.array([[s["body"] for s in r["spiders"]] for r in records])
+    yaw = np.array([[s["yaw"] for s in r["spiders"]] for r in records])
+    half = np.asarray(sizes, dtype=np.float64) * 0.5
+    n = body.shape[1]
+    fails = []
+    for i in range(n):
+        for j in range(i + 1, n):
+            t = body[:, j, [0, 2]] - body[:, i, [0, 2]]
+            ai, aj = _box_axes(yaw[:, i]), _box_axes(yaw[:, j])
+            apart = np.abs(body[:, j, 1] - body[:, i, 1]) >= half[i, 1] + half[j, 1] - tol
+            for axes in (ai, aj):
+                for k in range(2):
+                    ax = axes[:, k]
+                    ri = half[i, 0] * np.abs(np.sum(ax * ai[:, 0], 1)) + half[i, 2] * np.abs(np.sum(ax * ai[:, 1], 1))
+                    rj = half[j, 0] * np.abs(np.sum(ax * aj[:, 0], 1)) + half[j, 2] * np.abs(np.sum(ax * aj[:, 1], 1))
+                    apart |= np.abs(np.sum(ax * t, 1)) >= ri + rj - tol
+            if not apart.all():
+                fails.append(f"bodies of spiders {i} and {j} overlap at frames {np.flatnonzero(~apart)[:5].tolist()}")
+    return fails
+
+
+def body_out_of_solids(records, s, size, terrain, obstacles):
+    """Spider ``s``'s body box is never inside a solid (frames where it is)."""
+    from arakne.systems.collide import boxes_collide
+
+    a = arrays(records, s)
+    half = np.repeat(np.asarray(size, dtype=np.float64)[None] * 0.5, len(a["body"]), axis=0)
+    hits = boxes_collide(a["body"], a["yaw"], half, terrain.heights, terrain.size, obstacles)
+    return [] if not hits.any() else [f"body of spider {s} inside a solid at frames {np.flatnonzero(hits)[:5].tolist()}"]

@@ -75,3 +75,19 @@ def test_catches_too_fast_a_body_and_low_steps():
     assert judge.step_lifts(a, 0.3)
     a["handles"][4, 0, 1] += 0.2
     assert judge.step_lifts(a, 0.3) == []
+
+
+def _recs(bodies, yaws):
+    return [{"spiders": [{"body": list(b), "yaw": y} for b, y in zip(fb, fy)]}
+            for fb, fy in zip(bodies, yaws)]
+
+
+def test_bodies_apart_catches_overlap_and_passes_clear_bodies():
+    size = [[1.0, 0.3, 1.4]] * 2
+    side_by_side = _recs([[[0, 0.6, 0], [1.05, 0.6, 0]]], [[0.0, 0.0]])
+    assert judge.bodies_apart(side_by_side, size) == []
+    touching_rotated = _recs([[[0, 0.6, 0], [1.05, 0.6, 0]]], [[0.0, np.pi / 2]])  # long side across
+    assert judge.bodies_apart(touching_rotated, size)
+    stacked = _recs([[[0, 0.6, 0], [0.2, 0.95, 0]]], [[0.0, 0.0]])  # above, not inside
+    assert judge.bodies_apart(stacked, size) == []
+    assert judge.bodies_apart(_recs([[[0, 0.6, 0], [0.2, 0.7, 0.3]]], [[0.0, 0.3]]), size)

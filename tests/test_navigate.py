@@ -1,0 +1,288 @@
+"""Navigation: the walkable map, the planner, replanning, avoidance, and walks round walls."""
+
+import json
+
+import numpy as np
+import pytest
+
+import judge
+from conftest import run_records
+from arakne.components import Obstacles
+from arakne.game.trace import summary
+from arakne.systems.avoid import avoid_velocities, body_radius, keep_apart
+from arakne.systems.navgrid import build_navgrid, step_ok
+from arakne.systems.pathplan import plan
+
+HALF = np.array([0.5, 0.15, 0.7])  # the default body
+FLAT = np.zeros((2, 2))
+
+
+def boxes(*rows):
+    """Obstacles from [cx, cy, cz, sx, sy, sz] rows (full sizes, yaw 0)."""
+    b = np.array([[r[0], r[1], r[2], r[3] / 2, r[4] / 2, r[5] / 2, 0.0] for r in rows]).reshape(-1, 7)
+    return Obstacles(boxes=b)
+
+
+def grid_for(obstacles, size=20.0, default_height=0.6, max_step=1.0, feet=1.8, cell=0.25):
+    return build_navgrid(FLAT, size, obstacles, HALF, default_height, max_step, 2.3, feet, cell=cell)
+
+
+def at(grid, x, z):
+    return grid.walkable[grid.cell_of((x, z))]
+
+
+def wall(x, z, sx, sz, h=3.0):
+    return {"shape": "box", "center": [x, h / 2, z], "size": [sx, h, sz]}
+
+
+def level(obstacles, spiders, size=40, **extra):
+    data = {"format": 1, "terrain": {"kind": "plane", "size": size}, "obstacles": obstacles,
+            "spiders": [dict({"position": list(p), "heading": h, "target": list(t)}, **kw)
+                        for p, h, t, *more in spiders for kw in [more[0] if more else {}]]}
+    data.update(extra)
+    return data
+
+
+def path_length(start, corners):
+    pts = np.vstack([start, corners])
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+# -- the walkable map -----------------------------------------------------------
+
+
+def test_step_height_limits_where_it_may_walk():
+    ground = np.zeros((6, 6))
+    ground[:, 3:] = 0.5  # a 0.5 m step between columns 2 and 3
+    ok = np.ones((6, 6), bool)
+    assert step_ok(ground, ok, 0.6).all()
+    low = step_ok(ground, ok, 0.4)
+    assert not low[:, 2:4].any() and low[:, :2].all() and low[:, 4:].all()
+
+
+def test_a_box_it_can_step_onto_is_walkable_one_too_high_is_not():
+    g = grid_for(boxes([0, 0.2, 0, 4, 0.4, 4], [6, 0.5, 0, 3, 1.0, 3]))
+    assert at(g, 0, 0) and g.ground[g.cell_of((0, 0))] == pytest.approx(0.4)  # on top of the low box
+    assert not at(g, 6, 0)  # the 1 m box: a foot ray from the floor never finds its top
+    # a box that a higher body with a longer step reaches is walkable on top
+    tall = grid_for(boxes([6, 0.5, 0, 3, 1.0, 3]), default_height=1.2, max_step=1.1)
+    assert at(tall, 6, 0) and tall.ground[tall.cell_of((6, 0))] == pytest.approx(1.0)
+
+
+def test_it_ducks_under_a_bar_but_not_under_a_low_shelf():
+    bar = grid_for(boxes([0, 0.85, 0, 6, 0.3, 0.4]))  # bottom 0.7: the body ducks (top 0.75 normally)
+    assert at(bar, 0, 0)
+    shelf = grid_for(boxes([0, 1.15, 0, 6, 1.7, 0.4]))  # from 0.3 to 2 m: no room under, too high over
+    assert not at(shelf, 0, 0) and at(shelf, 0, 2.0)
+
+
+def test_edges_of_the_square_and_room_near_walls():
+    g = grid_for(Obstacles(), size=20.0)
+    assert at(g, 0, 0) and at(g, 9.0, 0)
+    assert not at(g, 9.9, 0) and not at(g, 0, -9.9)  # the body would leave the square
+    w = grid_for(boxes([0, 1.5, 0, 8, 3, 0.5]))
+    assert not at(w, 0, 0.5) and at(w, 0, 1.5)  # a 0.5 m half-width body fits 1 m from the face
+    assert w.weights[w.cell_of((0, 1.5))] > w.weights[w.cell_of((0, 4.5))] == 1.0  # near walls cost more
+
+
+# -- the planner ------------------------------------------------------------------
+
+
+def test_open_ground_is_one_straight_leg():
+    g = grid_for(Obstacles())
+    corners, unreachable = plan(g, (-5.0, -5.0), (6.0, 4.0), 0.3)
+    assert not unreachable and corners.tolist() == [[6.0, 4.0]]
+
+
+def test_shortest_way_goes_round_the_nearer_end_of_a_wall():
+    g = grid_for(boxes([-2, 1.5, 0, 12, 3, 0.5]))  # wall from x = -8 to 4: the +x end is nearer
+    start, goal = np.array([0.0, -4.0]), np.array([0.0, 4.0])
+    corners, unreachable = plan(g, start, goal, 0.3)
+    assert not unreachable and corners[-1].tolist() == [0.0, 4.0]
+    assert 2 <= len(corners) <= 5 and corners[:, 0].max() > 4.0  # round the +x end
+    # no shorter than straight lines via the wall end, and not much longer (clearance kept)
+    bound = 2 * np.hypot(4.0, 4.0)
+    assert bound < path_length(start, corners) < 1.25 * bound + 2.0
+    # every leg of the path stays on walkable cells
+    pts = np.vstack([start, corners])
+    for a, b in zip(pts[:-1], pts[1:]):
+        for t in np.linspace(0, 1, 50):
+            assert at(g, *(a + t * (b - a)))
+
+
+def test_no_way_into_a_closed_ring_gives_the_nearest_reachable_point():
+    ring = boxes([0, 1.5, 3, 6.5, 3, 0.5], [0, 1.5, -3, 6.5, 3, 0.5],
+                 [3, 1.5, 0, 0.5, 3, 6.5], [-3, 1.5, 0, 0.5, 3, 6.5])
+    g = grid_for(ring)
+    corners, unreachable = plan(g, (0.0, -8.0), (0.0, 0.0), 0.3)
+    assert unreachable
+    end = corners[-1]
+    assert 3.25 < np.hypot(*end) < 5.5 and end[1] < -3.25  # outside the ring, on the near side
+    # a target on a box too high to climb is unreachable too
+    high = grid_for(boxes([0, 1.0, 0, 3, 2.0, 3]))
+    corners, unreachable = plan(high, (0.0, -8.0), (0.0, 0.0), 0.3)
+    assert unreachable and np.hypot(*corners[-1]) > 1.5
+
+
+# -- avoidance kernels ----------------------------------------------------------
+
+
+def test_head_on_walkers_both_turn_right():
+    xz = np.array([[-3.0, 0.0], [3.0, 0.0]])
+    vel = np.array([[2.0, 0.0], [-2.0, 0.0]])
+    out = avoid_velocities(xz, vel, np.full(2, 0.86), np.full(2, 2.0), np.ones(2, bool))
+    # right of +x (y up, yaw 0 faces +z) is +z; right of -x is -z
+    assert out[0, 1] > 0.1 and out[1, 1] < -0.1
+    assert (np.hypot(*out.T) <= 2.0 + 1e-9).all()
+    far = avoid_velocities(xz * 10, vel, np.full(2, 0.86), np.full(2, 2.0), np.ones(2, bool))
+    assert np.allclose(far, vel)  # nobody near: nothing changes
+
+
+def test_keep_apart_never_lets_discs_into_contact():
+    rng = np.random.default_rng(4)
+    old = rng.uniform(-10, 10, (300, 2))
+    r = np.full(300, 0.3)
+    d = np.linalg.norm(old[:, None] - old[None], axis=2) + np.eye(300) * 9
+    old = old[(d.min(axis=1) > 0.6)]  # start apart
+    r = r[: len(old)]
+    new = old + rng.normal(0, 0.3, old.shape)
+    out, held = keep_apart(old, new, r)
+    dn = np.linalg.norm(out[:, None] - out[None], axis=2) + np.eye(len(old)) * 9
+    assert dn.min() >= 0.6 - 1e-12 and held.any() and not held.all()
+    assert np.array_equal(out[~held], new[~held]) and np.array_equal(out[held], old[held])
+
+
+def test_body_radius_holds_the_box_at_any_yaw():
+    assert body_radius(np.array([[1.0, 0.3, 1.4]]))[0] == pytest.approx(np.hypot(0.5, 0.7))
+
+
+# -- walks ----------------------------------------------------------------------
+
+
+def ctx(sim, s=0):
+    return {"spec": sim.specs[s], "terrain": sim.terrain, "obstacles": sim.obstacles}
+
+
+def walk(make_sim, data, frames):
+    sim = make_sim(data)
+    start = sim.crowd.pos.copy()
+    recs = run_records(sim, frames)
+    info = summary(sim, frames, 1 / 60, 0.0, start)["spiders"]
+    return sim, recs, info
+
+
+def assert_arrives(sim, recs, info, s=0):
+    c = sim.crowd
+    assert info[s]["distance_to_target"] <= c.stop_distance[s] + 0.25, info[s]
+    assert info[s]["blocked_frames"] <= 30 and not info[s]["unreachable"]
+    assert judge.body_out_of_solids(recs, s, c.size[s], sim.terrain, sim.obstacles) == []
+    assert judge.all_walk_checks(recs, ctx(sim, s)) == []
+
+
+@pytest.mark.parametrize("name,obstacles,start,goal,frames", [
+    ("round a 12 m wall", [wall(1, 0, 12, 0.5)], (0, -6), (0, 6), 1300),
+    ("out of a U trap", [wall(0, 3, 8, 0.5), wall(-4, 0, 0.5, 6.5), wall(4, 0, 0.5, 6.5)],
+     (0, 0), (0, 10), 1500),
+    ("through a gap", [wall(-10.5, 0, 17, 0.5), wall(10.5, 0, 17, 0.5)], (-6, -6), (6, 6), 1300),
+])
+def test_goes_round_what_it_cannot_pass(make_sim, name, obstacles, start, goal, frames):
+    sim, recs, info = walk(make_sim, level(obstacles, [(start, 0, goal)]), frames)
+    assert_arrives(sim, recs, info)
+    assert info[0]["distance_walked"] > np.hypot(*np.subtract(goal, start))  # it took a detour
+    assert recs[-1]["spiders"][0]["path"][-1] == list(map(float, goal))
+
+
+def test_walled_in_target_stops_outside_and_says_so(make_sim):
+    ring = [wall(10, 7, 6.5, 0.5), wall(10, 13, 6.5, 0.5), wall(7, 10, 0.5, 6.5), wall(13, 10, 0.5, 6.5)]
+    sim, recs, info = walk(make_sim, level(ring, [((-5, 0), 0, (10, 10))]), 1500)
+    assert info[0]["unreachable"] is True and not info[0]["reached_target"]
+    assert 3.5 <= info[0]["distance_to_target"] <= 5.0
+    a = judge.arrays(recs)
+    assert np.abs(a["body"][-60:, [0, 2]] - a["body"][-1, [0, 2]]).max() < 1e-6  # not moving
+    end = a["body"][-1]
+    assert not (7 < end[0] < 13 and 7 < end[2] < 13)  # outside the walls
+    last = recs[-1]["spiders"][0]["path"]
+    assert len(last) == 1 and np.hypot(*np.subtract(last[0], end[[0, 2]])) <= 0.35
+    assert judge.body_out_of_solids(recs, 0, sim.crowd.size[0], sim.terrain, sim.obstacles) == []
+    assert judge.all_walk_checks(recs, ctx(sim)) == []
+
+
+def test_four_spiders_crossing_all_arrive_and_never_overlap(make_sim):
+    spiders = [((-8, 0), 90, (8, 0)), ((8, 0), -90, (-8, 0)), ((0, -8), 0, (0, 8)), ((0, 8), 180, (0, -8))]
+    sim, recs, info = walk(make_sim, level([], spiders), 1300)
+    assert judge.bodies_apart(recs, sim.crowd.size) == []
+    for s in range(4):
+        assert info[s]["distance_to_target"] <= sim.crowd.stop_distance[s] + 0.25, info[s]
+        assert judge.gait(judge.arrays(recs, s)) == [] and judge.speed(judge.arrays(recs, s), 2.0, 1 / 60) == []
+
+
+def test_two_lanes_head_on_do_not_deadlock(make_sim):
+    spiders = [((-8, 0), 90, (8, 0)), ((8, 0), -90, (-8, 0)), ((-8, 3), 90, (8, 3)), ((8, 3), -90, (-8, 3))]
+    sim, recs, info = walk(make_sim, level([], spiders), 1300)
+    assert judge.bodies_apart(recs, sim.crowd.size) == []
+    assert all(i["distance_to_target"] <= 0.55 for i in info), info
+
+
+def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
+    data = level([wall(0, 0, 12, 0.5)], [((0, -6), 0, (0, 6), {"mover": {"navigate": False}})])
+    sim, recs, info = walk(make_sim, data, 400)
+    a = judge.arrays(recs)
+    assert a["blocked"][-50:].all() and info[0]["blocked"]
+    assert all(r["spiders"][0]["path"] == [] for r in recs)
+    assert a["body"][:, 2].max() < -0.25 - 0.7 + 1e-6
+
+
+# -- replanning -----------------------------------------------------------------
+
+
+def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
+    sim = make_sim(level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))]))
+    nav = sim.pipeline.get("navigate")
+    sim.step()
+    first = sim.crowd.path[0, : sim.crowd.path_len[0]].copy()
+    assert first[-1].tolist() == [0.0, 6.0] and len(first) >= 2
+    sim.set_target(0, (-3.0, -9.0))  # behind it, open ground: one straight leg
+    sim.step()
+    assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[-3.0, -9.0]]
+    # a new wall across that way: the obstacles changed, so it plans again
+    ob = sim.obstacles
+    ob.boxes = np.vstack([ob.boxes, [-2, 1.5, -7.5, 8, 1.5, 0.25, 0.0]])
+    ob.version += 1
+    sim.step()
+    assert sim.crowd.path_len[0] >= 2 and sim.crowd.path[0, sim.crowd.path_len[0] - 1].tolist() == [-3.0, -9.0]
+    grids = dict(nav.grids)
+    sim.terrain.seed += 1
+    sim.terrain.dirty = True
+    sim.step()  # navigate ran on the old terrain; the terrain stage rebuilt it
+    sim.step()
+    assert nav.grids and all(g is not grids.get(k) for k, g in nav.grids.items())
+
+
+def test_a_spider_kept_blocked_plans_another_way(make_sim):
+    from arakne.systems.navigate import REPLAN_BLOCKED
+
+    sim = make_sim(level([], [((0, -6), 0, (0, 6))]))
+    sim.step()
+    nav = sim.pipeline.get("navigate")
+    assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[0.0, 6.0]]
+    for _ in range(REPLAN_BLOCKED):  # as if something the map does not know stopped it
+        sim.crowd.blocked[0] = True
+        nav.process(1 / 60)
+    grid = next(iter(nav.grids.values()))
+    assert np.isinf(grid.weights[grid.cell_of(sim.crowd.pos[0, [0, 2]] + [0, 1.0])])
+    assert sim.crowd.path_len[0] >= 2  # round the marked patch
+
+
+def test_plans_are_spread_over_frames_and_runs_are_deterministic(make_sim):
+    from arakne.systems.navigate import PLANS_PER_FRAME
+
+    spiders = [((-15 + 2.5 * i, -10), 0, (-15 + 2.5 * i, 10)) for i in range(PLANS_PER_FRAME + 3)]
+    data = level([wall(0, 0, 36, 0.5)], spiders)
+    sim = make_sim(data)
+    sim.step()
+    assert (sim.crowd.path_len > 0).sum() == PLANS_PER_FRAME
+    sim.step()
+    assert (sim.crowd.path_len > 0).all()
+    a = [json.dumps(r) for r in run_records(make_sim(data), 120)]
+    b = [json.dumps(r) for r in run_records(make_sim(data), 120)]
+    assert a == b
