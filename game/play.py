@@ -173,7 +173,9 @@ class Game:
         if c.n_spiders:
             legs = int(c.leg_count[s])
             d = math.hypot(*(c.target[s] - c.pos[s, [0, 2]]))
-            if bool(c.blocked[s]):
+            if s < len(c.unreachable) and bool(c.unreachable[s]):
+                state = ("no way there", BAD)
+            elif bool(c.blocked[s]):
                 state = ("BLOCKED", BAD)
             elif c.has_target[s] and d <= float(c.stop_distance[s]) + 0.01:
                 state = ("arrived", GOOD)

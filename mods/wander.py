@@ -3,7 +3,8 @@
     arakne sim procedural --mod mods/wander.py --frames 3000
     arakne play playground --mod mods/wander.py
 
-Adds the system ``wander`` right before ``steering``.  Whenever a spider gets
+Adds the system ``wander`` right before ``navigate`` (which plans the way to
+each new target; ``steering`` if there is no ``navigate``).  Whenever a spider gets
 within ``RADIUS`` metres of its target, or has chased the same target for too
 long (it may be stuck behind an obstacle: twice the time the walk should take,
 plus ``GRACE`` seconds; or every ``PERIOD`` seconds if set), it gets a new target
@@ -121,4 +122,6 @@ class Wander:
 
 def setup(pipeline) -> None:
     steering = pipeline.get("steering") if "steering" in pipeline else None
-    pipeline.add(Wander(steering=steering), before="steering" if steering is not None else None)
+    # before navigate, so a new target is planned in the frame it is picked
+    anchor = "navigate" if "navigate" in pipeline else "steering" if steering is not None else None
+    pipeline.add(Wander(steering=steering), before=anchor)

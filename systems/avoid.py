@@ -1,7 +1,7 @@
 """Local avoidance between spider bodies: predictive separation plus a hard no-overlap rule.
 
 Pure numba kernels over all spiders at once, with a uniform neighbour grid
-(sorted cell keys), so the cost grows with the spiders near each one, not
+(counting sort into cells), so the cost grows with the spiders near each one, not
 with the square of the crowd.
 
 The steering is the time-to-closest-approach rule that game crowds use
@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit
 
-HORIZON = 2.0
+HORIZON = 1.0
 """How far ahead (s) meetings are foreseen."""
 MARGIN = 0.15
 """Room (m) kept between two body discs when steering."""
@@ -45,36 +45,38 @@ def body_radius(size: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _cells(xz, cell):
+def _grid(xz, cell):
+    """Counting-sort neighbour grid: the agents of cell (gx, gz) are
+    ``order[start[k]:start[k + 1]]`` with ``k = gx * nz + gz``."""
     n = xz.shape[0]
     cx = np.empty(n, np.int64)
     cz = np.empty(n, np.int64)
     for i in range(n):
         cx[i] = int(math.floor(xz[i, 0] / cell))
         cz[i] = int(math.floor(xz[i, 1] / cell))
-    return cx, cz
-
-
-@njit(cache=True, nogil=True)
-def _key(cx, cz):
-    return (cx + 1048576) * 2097152 + (cz + 1048576)
-
-
-@njit(cache=True, nogil=True)
-def _grid(xz, cell):
-    cx, cz = _cells(xz, cell)
-    n = xz.shape[0]
-    keys = np.empty(n, np.int64)
+    x0, z0 = cx.min(), cz.min()
+    cx -= x0
+    cz -= z0
+    nx = cx.max() + 1
+    nz = cz.max() + 1
+    start = np.zeros(nx * nz + 1, np.int64)
     for i in range(n):
-        keys[i] = _key(cx[i], cz[i])
-    order = np.argsort(keys, kind="mergesort")
-    return cx, cz, keys[order], order
+        start[cx[i] * nz + cz[i] + 1] += 1
+    for k in range(nx * nz):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        k = cx[i] * nz + cz[i]
+        order[fill[k]] = i
+        fill[k] += 1
+    return cx, cz, nx, nz, start, order
 
 
 @njit(cache=True, nogil=True)
 def _steer(xz, vel, radius, max_speed, active, cell, out):
     n = xz.shape[0]
-    cx, cz, skeys, order = _grid(xz, cell)
+    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
     for i in range(n):
         vx = vel[i, 0]
         vz = vel[i, 1]
@@ -90,13 +92,11 @@ def _steer(xz, vel, radius, max_speed, active, cell, out):
         rx, rz = -fz, fx  # right of the walking direction (y up)
         ax = 0.0
         az = 0.0
-        for dx in range(-1, 2):
-            for dz in range(-1, 2):
-                k = _key(cx[i] + dx, cz[i] + dz)
-                a = np.searchsorted(skeys, k)
-                while a < n and skeys[a] == k:
+        for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+            for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+                k = gx * nz_ + gz
+                for a in range(start[k], start[k + 1]):
                     j = order[a]
-                    a += 1
                     if j == i:
                         continue
                     px = xz[i, 0] - xz[j, 0]
@@ -128,13 +128,11 @@ def _steer(xz, vel, radius, max_speed, active, cell, out):
         nx = vx + STRENGTH * max_speed[i] * ax
         nz = vz + STRENGTH * max_speed[i] * az
         # in contact: never walk further into a neighbour; slide along it (to the right if stuck)
-        for dx in range(-1, 2):
-            for dz in range(-1, 2):
-                k = _key(cx[i] + dx, cz[i] + dz)
-                a = np.searchsorted(skeys, k)
-                while a < n and skeys[a] == k:
+        for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+            for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+                k = gx * nz_ + gz
+                for a in range(start[k], start[k + 1]):
                     j = order[a]
-                    a += 1
                     if j == i:
                         continue
                     px = xz[i, 0] - xz[j, 0]
@@ -196,7 +194,7 @@ def _hold(old, new, radius, cell, out):
         out[i, 0] = new[i, 0]
         out[i, 1] = new[i, 1]
     held = np.zeros(n, np.bool_)
-    cx, cz, skeys, order = _grid(old, cell)
+    cx, cz, nx_, nz_, start, order = _grid(old, cell)
     changed = True
     passes = 0
     while changed and passes < n + 1:
@@ -205,13 +203,13 @@ def _hold(old, new, radius, cell, out):
         for i in range(n):
             if held[i]:
                 continue
-            for dx in range(-1, 2):
-                for dz in range(-1, 2):
-                    k = _key(cx[i] + dx, cz[i] + dz)
-                    a = np.searchsorted(skeys, k)
-                    while a < n and skeys[a] == k and not held[i]:
+            for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+                for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+                    k = gx * nz_ + gz
+                    for a in range(start[k], start[k + 1]):
+                        if held[i]:
+                            break
                         j = order[a]
-                        a += 1
                         if j == i:
                             continue
                         r = radius[i] + radius[j]

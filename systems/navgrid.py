@@ -39,7 +39,7 @@ CELL = 0.25
 """Default cell side (m) of the walkable map."""
 MAX_CELLS = 320
 """Most cells per side: larger squares get coarser cells."""
-CLEARANCE_COST = 4.0
+CLEARANCE_COST = 10.0
 """Extra cost of a cell touching a solid; falls off (squared) to 0 at the wanted clearance."""
 GROUND_PASSES = 8
 """Most passes of the foot-ray propagation (each climbs one ``rise`` further up ramps)."""

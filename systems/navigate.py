@@ -5,8 +5,9 @@ shape, and kept until the terrain is regenerated or the obstacles change.  A
 spider plans again when its target moves, when the map is rebuilt, and when
 it has been ``blocked`` for ``REPLAN_BLOCKED`` frames (the cells in front of
 it are then marked blocked first, so the new plan goes another way).  At most
-``PLANS_PER_FRAME`` plans run in one frame (lowest rows first, so runs stay
-deterministic); the others keep walking their old way meanwhile.
+``PLANS_PER_FRAME`` searches run in one frame (lowest rows first, so runs stay
+deterministic; a straight way over open ground needs no search and is not
+counted); the others walk straight at their target meanwhile.
 
 Writes per spider: ``path`` / ``path_len`` / ``path_next`` (corners ahead are
 ``path[s, path_next[s]:path_len[s]]``), ``corner`` and ``corner_final`` (what
@@ -24,10 +25,10 @@ import numpy as np
 
 from arakne.systems.common import the_crowd, the_ground
 from arakne.systems.navgrid import NavGrid, build_navgrid
-from arakne.systems.pathplan import plan
+from arakne.systems.pathplan import plan, straight_clear
 
 PLANS_PER_FRAME = 4
-"""Most plans computed in one frame (the rest wait a frame or more)."""
+"""Most path searches run in one frame (the rest wait a frame or more)."""
 REPLAN_BLOCKED = 10
 """Frames in a row a spider may be blocked before it plans again."""
 CORNER_RADIUS = 0.4
@@ -144,10 +145,20 @@ class NavigateProcessor(esper.Processor):
         moved = ~np.all(self._goal == crowd.target, axis=1)
         stuck = self._blocked_run >= REPLAN_BLOCKED
         want = nav & (moved | ~self._planned | stuck)
-        for s in np.flatnonzero(want)[:PLANS_PER_FRAME]:
-            self._plan_one(crowd, int(s), terrain, obstacles, bool(stuck[s] and not moved[s]))
+        late = np.zeros(crowd.n_spiders, bool)
+        searches = 0
+        for s in np.flatnonzero(want):
+            s = int(s)
+            grid = self.grid_for(crowd, s, terrain, obstacles)
+            is_stuck = bool(stuck[s] and not moved[s])
+            if not is_stuck and straight_clear(grid, crowd.pos[s, [0, 2]], crowd.target[s]):
+                self._store(crowd, s, crowd.target[s][None, :].copy(), False)  # open ground: no search
+            elif searches < PLANS_PER_FRAME:
+                searches += 1
+                self._plan_one(crowd, s, grid, obstacles, is_stuck)
+            else:
+                late[s] = moved[s]
         # a new target whose plan waits: walk straight at it meanwhile
-        late = want & moved & ~np.isin(np.arange(crowd.n_spiders), np.flatnonzero(want)[:PLANS_PER_FRAME])
         crowd.path_len[late] = 0
         crowd.unreachable[late] = False
         off = ~crowd.navigate
@@ -155,13 +166,15 @@ class NavigateProcessor(esper.Processor):
         crowd.unreachable[off] = False
         self._follow(crowd, xz)
 
-    def _plan_one(self, crowd, s: int, terrain, obstacles, stuck: bool) -> None:
-        grid = self.grid_for(crowd, s, terrain, obstacles)
+    def _plan_one(self, crowd, s: int, grid: NavGrid, obstacles, stuck: bool) -> None:
         if stuck:
             self._mark_stuck(grid, crowd, s)
         corners, unreachable = plan(grid, crowd.pos[s, [0, 2]], crowd.target[s],
                                     float(crowd.stop_distance[s]), stand_room(crowd, s),
                                     feet=feet_extent(crowd, s), obstacles=obstacles)
+        self._store(crowd, s, corners, unreachable)
+
+    def _store(self, crowd, s: int, corners: np.ndarray, unreachable: bool) -> None:
         k = len(corners)
         if k > crowd.path.shape[1]:
             grown = np.zeros((crowd.n_spiders, max(k, 2 * crowd.path.shape[1]), 2))

@@ -54,33 +54,50 @@ def _line_cost(weights, r0, c0, r1, c1, cell):
 def _pull(cells, weights, cell):
     """Indices into ``cells`` of the corners of the pulled-tight path (first and last kept).
 
-    From each corner, the run goes on while the straight line to the next cell
-    costs no more than the cells it replaces (the search's own cost measure),
-    so shortcuts never trade the clearance the search paid for.
+    From each corner, the farthest cell found by galloping out and bisecting
+    back whose straight line costs no more than the cells it replaces (the
+    search's own cost measure; 2 % slack), so shortcuts never trade the
+    clearance the search paid for.
     """
     m = cells.shape[0]
     step = np.zeros(m)
     for k in range(1, m):
         d = math.hypot(cells[k, 0] - cells[k - 1, 0], cells[k, 1] - cells[k - 1, 1]) * cell
         step[k] = d * 0.5 * (weights[cells[k, 0], cells[k, 1]] + weights[cells[k - 1, 0], cells[k - 1, 1]])
+    along = np.cumsum(step)  # cost of the cell path from its start
     keep = np.empty(m, np.int64)
     keep[0] = 0
     nk = 1
     i = 0
     while i < m - 1:
-        j = i + 1
-        along = step[j]
-        while j + 1 < m:
-            nxt = along + step[j + 1]
-            if _line_cost(weights, cells[i, 0], cells[i, 1], cells[j + 1, 0], cells[j + 1, 1],
-                          cell) <= nxt * 1.02 + 1e-9:
-                j += 1
-                along = nxt
+        # gallop out (1, 2, 4, ... cells) while the shortcut pays, then bisect back
+        good = i + 1
+        bad = m
+        k = 2
+        while i + k < m:
+            j = i + k
+            if _line_cost(weights, cells[i, 0], cells[i, 1], cells[j, 0], cells[j, 1], cell) \
+                    <= (along[j] - along[i]) * 1.02 + 1e-9:
+                good = j
+                k *= 2
             else:
+                bad = j
                 break
-        keep[nk] = j
+        if bad == m and good < m - 1:
+            j = m - 1
+            if _line_cost(weights, cells[i, 0], cells[i, 1], cells[j, 0], cells[j, 1], cell) \
+                    <= (along[j] - along[i]) * 1.02 + 1e-9:
+                good = j
+        while bad - good > 1:
+            j = (good + bad) // 2
+            if _line_cost(weights, cells[i, 0], cells[i, 1], cells[j, 0], cells[j, 1], cell) \
+                    <= (along[j] - along[i]) * 1.02 + 1e-9:
+                good = j
+            else:
+                bad = j
+        keep[nk] = good
         nk += 1
-        i = j
+        i = good
     return keep[:nk]
 
 
@@ -101,6 +118,19 @@ def simplify(cells: np.ndarray, weights: np.ndarray, cell: float = 1.0) -> np.nd
     if len(cells) <= 2:
         return cells
     return cells[_pull(cells, weights, float(cell))]
+
+
+def straight_clear(grid: NavGrid, start_xz, goal_xz) -> bool:
+    """Whether walking straight from start to goal crosses only walkable cells of base cost.
+
+    Open ground needs no search: the plan is then the goal itself.
+    """
+    s = grid.cell_of(start_xz)
+    g = grid.cell_of(goal_xz)
+    if not (grid.walkable[s] and grid.walkable[g]):
+        return False
+    cost = _line_cost(grid.weights, s[0], s[1], g[0], g[1], 1.0)
+    return bool(cost <= np.hypot(g[0] - s[0], g[1] - s[1]) * (1.0 + 1e-6) + 1e-9)
 
 
 def grid_path(grid: NavGrid, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
@@ -201,6 +231,8 @@ def plan(grid: NavGrid, start_xz, goal_xz, stop_distance: float, stand_room: flo
     goal_xz = np.asarray(goal_xz, dtype=np.float64)
     if not grid.walkable.any():
         return np.zeros((0, 2)), True
+    if straight_clear(grid, start_xz, goal_xz):
+        return goal_xz[None, :].copy(), False
     s = grid.cell_of(start_xz)
     s = int(grid.nearest[0][s]), int(grid.nearest[1][s])
     g = grid.cell_of(goal_xz)

@@ -28,7 +28,8 @@ def test_bounds_respected_per_row():
 
 def _crowd_sim(make_sim, obstacles, target=(0, 8)):
     return make_sim({"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": obstacles,
-                     "spiders": [{"position": [0, -6], "heading": 0, "target": list(target)}]})
+                     "spiders": [{"position": [0, -6], "heading": 0, "target": list(target),
+                                  "mover": {"navigate": False}}]})  # the body stage alone
 
 
 def test_free_body_sits_at_mean_feet_plus_default_height(make_sim):

@@ -86,7 +86,7 @@ def test_schema_is_json_schema(capsys):
 
 def test_systems_prints_the_stage_order(capsys):
     code, out, _ = run(["systems", "--no-entry-points"], capsys)
-    assert out.split() == ["steering", "terrain", "grounding", "gait", "body", "ik", "render"]
+    assert out.split() == ["navigate", "steering", "terrain", "grounding", "gait", "body", "ik", "render"]
 
 
 def test_terrain_export(tmp_path, capsys):

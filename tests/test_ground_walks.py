@@ -9,10 +9,12 @@ from arakne.systems.collide import boxes_collide
 from arakne.systems.stepping import gait_violations
 
 
-def level(obstacles=(), target=(0, 8), pos=(0, -6), terrain=None, **extra):
+def level(obstacles=(), target=(0, 8), pos=(0, -6), terrain=None, spiders_mover=None, **extra):
+    spider = {"position": list(pos), "heading": 0, "target": list(target)}
+    if spiders_mover:
+        spider["mover"] = spiders_mover
     data = {"format": 1, "terrain": terrain or {"kind": "plane", "size": 30},
-            "obstacles": list(obstacles),
-            "spiders": [{"position": list(pos), "heading": 0, "target": list(target)}]}
+            "obstacles": list(obstacles), "spiders": [spider]}
     data.update(extra)
     return data
 
@@ -65,7 +67,8 @@ def test_ducks_under_a_floating_bar(make_sim):
 def test_stops_blocked_at_a_wall_it_cannot_pass(make_sim):
     from arakne.game.trace import summary
 
-    sim = make_sim(level([{"shape": "box", "center": [0, 1.5, 0], "size": [8, 3, 0.4]}]))
+    sim = make_sim(level([{"shape": "box", "center": [0, 1.5, 0], "size": [8, 3, 0.4]}],
+                         spiders_mover={"navigate": False}))  # the report's straight walk
     start = sim.crowd.pos.copy()
     recs = run_records(sim, 600)
     a = judge.arrays(recs)

@@ -114,7 +114,8 @@ def test_mod_after_gait_is_listed_right_after_gait(tmp_path, capsys):
     mod = write(tmp_path, "counter.py", COUNTER.format(log=str(tmp_path / "log")))
     code, out, err = cli(capsys, "systems", "--mod", mod)
     assert code == 0, err
-    assert out.split() == ["steering", "terrain", "grounding", "gait", "counter", "body", "ik", "render"]
+    assert out.split() == ["navigate", "steering", "terrain", "grounding", "gait", "counter", "body", "ik",
+                           "render"]
 
 
 def test_mod_runs_once_a_frame_and_sees_one_leg_per_leg(tmp_path, capsys, level_file):
@@ -397,7 +398,7 @@ def test_examples_are_listed_where_they_say(capsys):
     code, out, err = cli(capsys, "systems", *sum((["--mod", example(m)] for m in
                                                    ("footprints", "wander", "wave_gait", "stats")), []))
     assert code == 0, err
-    assert out.split() == ["wander", "steering", "terrain", "grounding", "gait", "footprints",
+    assert out.split() == ["wander", "navigate", "steering", "terrain", "grounding", "gait", "footprints",
                            "body", "ik", "stats", "render"]
 
 

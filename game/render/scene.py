@@ -43,6 +43,8 @@ FLAG = (0.95, 0.28, 0.15, g.MATTE)
 FLAG_DONE = (0.30, 0.80, 0.30, g.MATTE)
 POLE_STICK = (0.92, 0.92, 0.88, g.MATTE)
 WAYPOINT = (0.55, 0.75, 1.00, g.MATTE)
+PATH = (0.20, 0.85, 1.00, g.UNLIT)
+FLAG_NO_WAY = (0.45, 0.45, 0.50, g.MATTE)
 SLOW = (1.00, 0.88, 0.15, g.UNLIT)
 STOP = (1.00, 0.18, 0.12, g.UNLIT)
 LEG_TARGET = (0.25, 1.00, 0.35, g.UNLIT)
@@ -143,8 +145,9 @@ def target_marker(crowd, s: int, terrain, obstacles, t: float, out: dict) -> Non
     wave = 0.25 * math.sin(3.0 * t)
     flag_yaw = float(crowd.yaw[s]) + math.pi / 2 + wave
     centre = top + np.array([math.sin(flag_yaw) * 0.22, -0.15, math.cos(flag_yaw) * 0.22])
+    no_way = s < len(crowd.unreachable) and bool(crowd.unreachable[s])
     out["box"].append(g.boxes(centre[None], np.array([[0.012, 0.13, 0.22]]),
-                              FLAG_DONE if done else FLAG, flag_yaw))
+                              FLAG_NO_WAY if no_way else FLAG_DONE if done else FLAG, flag_yaw))
 
 
 def waypoints(sim, s: int, out: dict) -> None:
@@ -187,6 +190,25 @@ def gizmos(sim, s: int, out: dict) -> None:
     out["tube"].append(g.segments(top, c.target_pos[r], 0.008, RAY))
     out["tube"].append(g.box_edges(c.pos[s], c.size[s] / 2.0, float(c.yaw[s]), 0.008,
                                    STOP if bool(c.blocked[s]) else BOX_EDGE))
+
+
+def planned_path(sim, s: int, out: dict) -> None:
+    """The corners still ahead of spider ``s`` as a line over the ground (gizmos)."""
+    from arakne.systems.navigate import path_ahead
+
+    ahead = path_ahead(sim.crowd, s)
+    if len(ahead) == 0:
+        return
+    p = np.vstack([sim.crowd.pos[s, [0, 2]], ahead])
+    # sample each leg so the line follows the ground
+    t = np.linspace(0.0, 1.0, 12)[:-1]
+    pts = np.vstack([a + t[:, None] * (b - a) for a, b in zip(p[:-1], p[1:])] + [p[-1:]])
+    y = ground_y(sim.terrain, sim.obstacles, pts[:, 0], pts[:, 1]) + 0.06
+    line = np.stack([pts[:, 0], y, pts[:, 1]], 1)
+    out["tube"].append(g.polyline(line, 0.03, PATH, closed=False))
+    corners = np.stack([ahead[:, 0], ground_y(sim.terrain, sim.obstacles, ahead[:, 0], ahead[:, 1]) + 0.06,
+                        ahead[:, 1]], 1)
+    out["ball"].append(g.spheres(corners, np.full(len(corners), 0.08), PATH))
 
 
 def footprint_marks(sim):
@@ -258,4 +280,5 @@ def build(sim, t: float, show_gizmos: bool = False) -> tuple[dict, dict]:
         waypoints(sim, s, solid)
         if show_gizmos:
             gizmos(sim, s, overlay)
+            planned_path(sim, s, overlay)
     return ({k: g.concat(v) for k, v in solid.items()}, {k: g.concat(v) for k, v in overlay.items()})
