@@ -35,6 +35,8 @@ MARGIN = 0.15
 """Room (m) kept between two body discs when steering."""
 STRENGTH = 1.5
 """Steering gain: velocity change per unit urgency, in move speeds."""
+CROWD_RINGS = 3.0
+"""How many body widths round a shared final target a waiting crowd may fill."""
 RIGHT_BIAS = 0.35
 """Share of each avoidance turned to the walker's right (breaks symmetric meetings)."""
 
@@ -253,15 +255,84 @@ def keep_apart(old_xz, new_xz, radius):
     return out, held
 
 
-def keep_clear(crowd, new_xz: np.ndarray, dt: float) -> np.ndarray:
+@njit(cache=True, nogil=True)
+def _crowded(xz, goal, wants, radius, near, settled, cell, out):
+    n = xz.shape[0]
+    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
+    for i in range(n):
+        out[i] = False
+        if not wants[i] or settled[i]:
+            continue
+        di = math.hypot(xz[i, 0] - goal[i, 0], xz[i, 1] - goal[i, 1])
+        if di > near[i]:
+            continue
+        for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+            for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+                k = gx * nz_ + gz
+                for a in range(start[k], start[k + 1]):
+                    j = order[a]
+                    if j == i or out[i]:
+                        continue
+                    dij = math.hypot(xz[i, 0] - xz[j, 0], xz[i, 1] - xz[j, 1])
+                    dj = math.hypot(xz[j, 0] - goal[i, 0], xz[j, 1] - goal[i, 1])
+                    if settled[j] and dij < radius[i] + radius[j] + 2.0 * MARGIN and dj < di:
+                        out[i] = True
+
+
+def crowded_arrivals(xz, goal, wants, radius, stop_distance) -> np.ndarray:
+    """Spiders that cannot get nearer their final target because others stand there.
+
+    A spider counts as there when it is within ``stop_distance`` plus
+    ``CROWD_RINGS`` body widths of its goal and touches a settled spider
+    (one at its own target, or itself stopped this way) that is nearer to
+    that goal: a crowd sent to one point fills the space round it ring by
+    ring instead of pushing for ever (the waypoint after it can then be taken).
+
+    Parameters
+    ----------
+    xz, goal : (s, 2) float64; wants : (s,) bool, spiders heading for a final target
+    radius, stop_distance : (s,) float64
+
+    Returns
+    -------
+    crowded : (s,) bool
+    """
+    out = np.zeros(len(xz), bool)
+    if len(xz) < 2 or not np.any(wants):
+        return out
+    xz = np.ascontiguousarray(xz, dtype=np.float64)
+    goal = np.ascontiguousarray(goal, dtype=np.float64)
+    wants = np.ascontiguousarray(wants, dtype=np.bool_)
+    radius = np.ascontiguousarray(radius, dtype=np.float64)
+    near = stop_distance + CROWD_RINGS * (2.0 * radius + MARGIN)
+    cell = max(2.0 * float(radius.max()) + 2.0 * MARGIN, 1e-3)
+    there = np.hypot(*(xz - goal).T) < stop_distance + 0.05
+    for _ in range(int(CROWD_RINGS) + 1):  # one ring further out each pass
+        settled = there | out
+        nxt = np.zeros(len(xz), bool)
+        _crowded(xz, goal, wants, radius, near, settled, cell, nxt)
+        if np.array_equal(nxt, out):
+            break
+        out = nxt
+    return out
+
+
+def keep_clear(crowd, new_xz: np.ndarray, dt: float, goal=None, final=None):
     """This frame's moves of the crowd, bent round the other spiders and never into them.
 
     Spiders with ``avoid`` off walk as they want (the others still keep clear
-    of them, and none is let into contact).
+    of them, and none is let into contact).  Returns the new [x, z] (s, 2) and
+    which spiders are stopped by a crowd at their final target
+    (:func:`crowded_arrivals`; ``goal`` is what each heads for, ``final``
+    whether that is its last point).
     """
     old = crowd.pos[:, [0, 2]]
     radius = body_radius(crowd.size)
     vel = (new_xz - old) / dt
     vel = avoid_velocities(old, vel, radius, crowd.move_speed, crowd.avoid)
     moved, _ = keep_apart(old, old + vel * dt, radius)
-    return moved
+    crowded = np.zeros(len(old), bool)
+    if goal is not None:
+        wants = crowd.has_target & crowd.avoid & (np.ones(len(old), bool) if final is None else final)
+        crowded = crowded_arrivals(old, goal, wants, radius, crowd.stop_distance)
+    return moved, crowded

@@ -34,7 +34,9 @@ class SteeringProcessor(esper.Processor):
             crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt,
             final=crowd.corner_final if planned else None)
         if crowd.avoid.any():
-            new_xz = keep_clear(crowd, new_xz, dt)
+            aim = crowd.corner if planned else crowd.target
+            new_xz, crowded = keep_clear(crowd, new_xz, dt, aim, crowd.corner_final if planned else None)
+            arrived |= crowded  # others stand on the target: this is as near as it gets
         crowd.pos[:, 0] = new_xz[:, 0]
         crowd.pos[:, 2] = new_xz[:, 1]
         crowd.yaw[:] = new_yaw

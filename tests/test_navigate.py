@@ -128,7 +128,7 @@ def test_no_way_into_a_closed_ring_gives_the_nearest_reachable_point():
 
 
 def test_head_on_walkers_both_turn_right():
-    xz = np.array([[-3.0, 0.0], [3.0, 0.0]])
+    xz = np.array([[-2.0, 0.0], [2.0, 0.0]])  # meeting in half a second
     vel = np.array([[2.0, 0.0], [-2.0, 0.0]])
     out = avoid_velocities(xz, vel, np.full(2, 0.86), np.full(2, 2.0), np.ones(2, bool))
     # right of +x (y up, yaw 0 faces +z) is +z; right of -x is -z
