@@ -23,6 +23,8 @@ GOALS = [
     ("terrain regeneration 256x256, 5 octaves", "ms", 10.0, "<="),
     ("down-rays/s, heightfield + 50 obstacles", "/s", 1e7, ">="),
     ("arakne sim first frame, warm", "s", 1.5, "<="),
+    ("plan across a walled 40 m level (median)", "ms", 5.0, "<="),
+    ("avoidance kernels at 1000 spiders", "ms", 2.0, "<="),
 ]
 
 
@@ -44,7 +46,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
     a = ap.parse_args(argv)
 
-    from arakne.benchmarks import fabrik_bench, frame_bench, ground_bench, render_bench, startup_bench
+    from arakne.benchmarks import (fabrik_bench, frame_bench, ground_bench, nav_bench, render_bench,
+                                   startup_bench)
 
     print(f"machine: {machine()}\n")
     counts = (8, 1000, 10000) if a.quick else (8, 1000, 10000, 100000)
@@ -60,6 +63,12 @@ def main(argv=None) -> int:
     ground = ground_bench.run(repeats=5 if a.quick else 15)
     for r in ground:
         print(f"  {r['name']:60} {r['value']:>14,.3f} {r['unit']}")
+    print(flush=True)
+
+    print("Navigation (walkable map, plans, avoidance)", flush=True)
+    nav = nav_bench.run(quick=a.quick)
+    for r in nav:
+        print(f"  {r['name']:60} {r['value']:>14,.2f} {r['unit']}")
     print(flush=True)
 
     print("Start-up", flush=True)
@@ -88,7 +97,9 @@ def main(argv=None) -> int:
     got = [frame_ms(100), frame_ms(1000),
            (frame_ms(100) / frame_ms(1)) if frame_ms(100) and frame_ms(1) else None,
            fab10k and fab10k.get("arakne_per_s"), fab10k and fab10k.get("ratio_ikpy"),
-           regen, rays, start[1]["value"]]
+           regen, rays, start[1]["value"],
+           next((r["value"] for r in nav if r["name"].startswith("plan 40")), None),
+           next((r["value"] for r in nav if r["name"].startswith("avoidance kernels")), None)]
     print("Goals")
     for (name, unit, goal, op), value in zip(GOALS, got):
         if value is None:

@@ -74,8 +74,8 @@ def test_same_level_same_frames_byte_identical_trace(tmp_path, capsys):
 
 
 def test_shipped_levels_load_by_name(capsys):
-    code, out, _ = run(["validate", "playground", "procedural", "colony"], capsys)
-    assert code == 0 and out.count("ok") == 3
+    code, out, _ = run(["validate", "playground", "procedural", "colony", "maze"], capsys)
+    assert code == 0 and out.count("ok") == 4
 
 
 def test_schema_is_json_schema(capsys):
