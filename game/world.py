@@ -239,6 +239,7 @@ class Simulation:
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos
         new.last_yaw[:] = old.last_yaw
+        new.distance_walked, new.walk_from = old.distance_walked.copy(), old.walk_from.copy()
         esper.remove_component(self.crowd_entity, Crowd)
         esper.add_component(self.crowd_entity, new)
         self.crowd = new

@@ -37,6 +37,8 @@ STRENGTH = 1.5
 """Steering gain: velocity change per unit urgency, in move speeds."""
 CROWD_RINGS = 3.0
 """How many body widths round a shared final target a waiting crowd may fill."""
+JAMMED = 0.3
+"""A spider let walk less than this share of its wanted move is jammed."""
 RIGHT_BIAS = 0.35
 """Share of each avoidance turned to the walker's right (breaks symmetric meetings)."""
 
@@ -261,7 +263,7 @@ def _crowded(xz, goal, wants, radius, near, settled, cell, out):
     cx, cz, nx_, nz_, start, order = _grid(xz, cell)
     for i in range(n):
         out[i] = False
-        if not wants[i] or settled[i]:
+        if not wants[i]:
             continue
         di = math.hypot(xz[i, 0] - goal[i, 0], xz[i, 1] - goal[i, 1])
         if di > near[i]:
@@ -279,19 +281,22 @@ def _crowded(xz, goal, wants, radius, near, settled, cell, out):
                         out[i] = True
 
 
-def crowded_arrivals(xz, goal, wants, radius, stop_distance) -> np.ndarray:
+def crowded_arrivals(xz, goal, wants, radius, stop_distance, jammed=None) -> np.ndarray:
     """Spiders that cannot get nearer their final target because others stand there.
 
-    A spider counts as there when it is within ``stop_distance`` plus
-    ``CROWD_RINGS`` body widths of its goal and touches a settled spider
-    (one at its own target, or itself stopped this way) that is nearer to
-    that goal: a crowd sent to one point fills the space round it ring by
-    ring instead of pushing for ever (the waypoint after it can then be taken).
+    A spider counts as there when it is jammed (the others took most of its
+    move), within ``stop_distance`` plus ``CROWD_RINGS`` body widths of its
+    goal, and touches a settled spider (one at its own target, jammed, or
+    itself stopped this way) that is nearer to that goal: a crowd sent to
+    one point fills the space round it ring by ring instead of pushing for
+    ever (the waypoint after it can then be taken); the one nearest the
+    point keeps going.
 
     Parameters
     ----------
     xz, goal : (s, 2) float64; wants : (s,) bool, spiders heading for a final target
     radius, stop_distance : (s,) float64
+    jammed : (s,) bool, optional, spiders whose move the crowd took (default: all)
 
     Returns
     -------
@@ -306,9 +311,11 @@ def crowded_arrivals(xz, goal, wants, radius, stop_distance) -> np.ndarray:
     radius = np.ascontiguousarray(radius, dtype=np.float64)
     near = stop_distance + CROWD_RINGS * (2.0 * radius + MARGIN)
     cell = max(2.0 * float(radius.max()) + 2.0 * MARGIN, 1e-3)
+    jammed = np.ones(len(xz), bool) if jammed is None else np.asarray(jammed, dtype=bool)
+    wants = wants & jammed
     there = np.hypot(*(xz - goal).T) < stop_distance + 0.05
     for _ in range(int(CROWD_RINGS) + 1):  # one ring further out each pass
-        settled = there | out
+        settled = there | jammed | out
         nxt = np.zeros(len(xz), bool)
         _crowded(xz, goal, wants, radius, near, settled, cell, nxt)
         if np.array_equal(nxt, out):
@@ -334,5 +341,7 @@ def keep_clear(crowd, new_xz: np.ndarray, dt: float, goal=None, final=None):
     crowded = np.zeros(len(old), bool)
     if goal is not None:
         wants = crowd.has_target & crowd.avoid & (np.ones(len(old), bool) if final is None else final)
-        crowded = crowded_arrivals(old, goal, wants, radius, crowd.stop_distance)
+        wanted = np.hypot(*(new_xz - old).T)
+        jammed = (wanted > 1e-9) & (np.hypot(*(moved - old).T) < JAMMED * wanted)
+        crowded = crowded_arrivals(old, goal, wants, radius, crowd.stop_distance, jammed)
     return moved, crowded

@@ -204,11 +204,13 @@ class NavigateProcessor(esper.Processor):
     def _follow(self, crowd, xz) -> None:
         """Pass corners within CORNER_RADIUS; set what steering heads for."""
         has = crowd.path_len > 0
-        for s in np.flatnonzero(has):
-            nxt, n = int(crowd.path_next[s]), int(crowd.path_len[s])
-            while nxt < n - 1 and np.hypot(*(crowd.path[s, nxt] - xz[s])) < CORNER_RADIUS:
-                nxt += 1
-            crowd.path_next[s] = nxt
+        rows = np.flatnonzero(has)
+        while rows.size:  # batched: usually no corner or one is passed in a frame
+            nxt = crowd.path_next[rows]
+            near = np.hypot(*(crowd.path[rows, nxt] - xz[rows]).T) < CORNER_RADIUS
+            step = rows[near & (nxt < crowd.path_len[rows] - 1)]
+            crowd.path_next[step] += 1
+            rows = step
         rows = np.flatnonzero(has)
         crowd.corner[:] = crowd.target
         crowd.corner[rows] = crowd.path[rows, crowd.path_next[rows]]
