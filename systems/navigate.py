@@ -23,7 +23,7 @@ import math
 import esper
 import numpy as np
 
-from arakne.systems.common import the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import NavGrid, build_navgrid
 from arakne.systems.pathplan import plan, straight_clear
 
@@ -122,7 +122,7 @@ class NavigateProcessor(esper.Processor):
         self._blocked_run = np.zeros(s, np.int64)
 
     # -- the stage ------------------------------------------------------------
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return
