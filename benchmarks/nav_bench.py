@@ -159,10 +159,11 @@ def avoid_rows(n: int = 1000, frames: int = 60) -> list[dict]:
                     t = time.perf_counter()
                     keep_clear(c, want, 1 / 60)
                     ts.append(time.perf_counter() - t)
-                kernel = statistics.median(ts) * 1e3
+                kernel = min(ts) * 1e3  # best of 20: a shared machine's time slices are 20 ms
         finally:
             sim.close()
-    return [{"name": f"avoidance kernels, {n} spiders (keep_clear)", "value": kernel, "unit": "ms"},
+    return [{"name": f"avoidance kernels, {n} spiders (keep_clear, best of 20)", "value": kernel,
+             "unit": "ms"},
             {"name": f"whole frame, {n} spiders (2 pairs), avoid on", "value": out[True], "unit": "ms"},
             {"name": f"whole frame, {n} spiders (2 pairs), avoid off", "value": out[False], "unit": "ms"}]
 

@@ -265,9 +265,10 @@ def test_a_spider_kept_blocked_plans_another_way(make_sim):
     sim.step()
     nav = sim.pipeline.get("navigate")
     assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[0.0, 6.0]]
-    for _ in range(REPLAN_BLOCKED):  # as if something the map does not know stopped it
-        sim.crowd.blocked[0] = True
-        nav.process(1 / 60)
+    with sim.world():
+        for _ in range(REPLAN_BLOCKED):  # as if something the map does not know stopped it
+            sim.crowd.blocked[0] = True
+            nav.process(1 / 60)
     grid = next(iter(nav.grids.values()))
     assert np.isinf(grid.weights[grid.cell_of(sim.crowd.pos[0, [0, 2]] + [0, 1.0])])
     assert sim.crowd.path_len[0] >= 2  # round the marked patch
@@ -286,3 +287,15 @@ def test_plans_are_spread_over_frames_and_runs_are_deterministic(make_sim):
     a = [json.dumps(r) for r in run_records(make_sim(data), 120)]
     b = [json.dumps(r) for r in run_records(make_sim(data), 120)]
     assert a == b
+
+
+def test_a_crowd_sent_to_one_point_fills_round_it_and_goes_on(make_sim):
+    import math
+
+    spiders = [{"position": [10 * math.sin(a), 10 * math.cos(a)], "heading": math.degrees(a) + 180}
+               for a in np.linspace(0, 2 * math.pi, 9)[:-1]]
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 50}, "spiders": spiders,
+                    "targets": [[0, 0], [0, 20]]})
+    recs = run_records(sim, 1500)
+    assert (sim.crowd.waypoint == 1).all()  # nobody pushes for ever at the shared first point
+    assert judge.bodies_apart(recs, sim.crowd.size) == []
