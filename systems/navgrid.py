@@ -208,7 +208,7 @@ def build_navgrid(heights, size, obstacles, half, default_height, max_step, reac
 
     # clearance: distance to the nearest cell where the body does not fit
     blocked = ~walkable
-    dist, idx = ndimage.distance_transform_edt(blocked, return_indices=True)  # to nearest walkable
+    _, idx = ndimage.distance_transform_edt(blocked, return_indices=True)  # to the nearest walkable cell
     room = ndimage.distance_transform_edt(walkable) * cell  # from the nearest non-walkable
     want = max(float(foot_radius) - half[0], cell) + 0.2
     short = np.clip(1.0 - (room - cell) / want, 0.0, 1.0)

@@ -225,7 +225,7 @@ def test_two_lanes_head_on_do_not_deadlock(make_sim):
 
 def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
     data = level([wall(0, 0, 12, 0.5)], [((0, -6), 0, (0, 6), {"mover": {"navigate": False}})])
-    sim, recs, info = walk(make_sim, data, 400)
+    _, recs, info = walk(make_sim, data, 400)
     a = judge.arrays(recs)
     assert a["blocked"][-50:].all() and info[0]["blocked"]
     assert all(r["spiders"][0]["path"] == [] for r in recs)
