@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["warmup", "ground"]
+__all__ = ["warmup", "ground", "navigation"]
 
 
 def ground() -> None:
@@ -35,9 +35,24 @@ def ground() -> None:
     solids.box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
 
 
+def navigation() -> None:
+    """The navigation kernels: path pulling and the avoidance grid."""
+    from arakne.systems import avoid, pathplan
+
+    w = np.ones((4, 4), np.float32)
+    pathplan.simplify(np.array([[0, 0], [1, 1], [2, 2], [3, 3]]), w, 0.25)
+    pathplan._line_cost(w, 0, 0, 3, 3, 0.25)
+    xz = np.array([[0.0, 0.0], [1.0, 0.0]])
+    r = np.full(2, 0.5)
+    avoid.avoid_velocities(xz, np.array([[1.0, 0.0], [-1.0, 0.0]]), r, np.ones(2), np.ones(2, bool))
+    avoid.keep_apart(xz, xz + 0.01, r)
+    avoid.crowded_arrivals(xz, xz[::-1].copy(), np.ones(2, bool), r, np.full(2, 0.3))
+
+
 def warmup() -> None:
-    """Every kernel: the ground's and the IK solver's."""
+    """Every kernel: the ground's, the IK solver's and navigation's."""
     from arakne.systems import fabrik
 
     ground()
     fabrik.warmup()
+    navigation()
