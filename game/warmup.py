@@ -13,11 +13,9 @@ import os
 import sys
 import time
 
-__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
+from arakne.systems.warmup import KERNEL_MODULES, steps
 
-#: the modules holding numba kernels, in the order they are warmed
-KERNEL_MODULES = ("arakne.systems.terrain_gen", "arakne.systems.raycast", "arakne.systems.collide",
-                  "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid")
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
 
 
 def _dispatchers():
@@ -42,10 +40,7 @@ def cache_is_cold() -> bool:
 
 def warm_steps():
     """(label, callable) pairs that load or compile every kernel module's kernels."""
-    from arakne.systems import fabrik
-    from arakne.systems import warmup as kernels
-
-    return [("ground", kernels.ground), ("FABRIK", fabrik.warmup), ("navigation", kernels.navigation)]
+    return steps()
 
 
 def notice_if_cold(stream=None) -> None:
