@@ -34,6 +34,8 @@ GOALS = [
     ("terrain regeneration 256x256, 5 octaves", "ms", 10.0, "<=", 4.5),
     ("down-rays/s, heightfield + 50 obstacles", "/s", 1e7, ">=", 2.2e7),
     ("arakne sim first frame, warm", "s", 1.5, "<=", 0.83),
+    ("plan across a walled 40 m level (median)", "ms", 5.0, "<=", None),
+    ("avoidance kernels at 1000 spiders", "ms", 2.0, "<=", None),
 ]
 RENDER_LEVELS = ("playground", "procedural", "colony", "crowd:100", "swarm")
 
@@ -56,7 +58,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
     a = ap.parse_args(argv)
 
-    from arakne.benchmarks import fabrik_bench, frame_bench, ground_bench, render_bench, startup_bench
+    from arakne.benchmarks import (fabrik_bench, frame_bench, ground_bench, nav_bench, render_bench,
+                                   startup_bench)
 
     print(f"machine: {machine()}\n")
     counts = (8, 1000, 10000) if a.quick else (8, 1000, 10000, 100000)
@@ -81,6 +84,12 @@ def main(argv=None) -> int:
     ground = ground_bench.run(repeats=5 if a.quick else 15)
     for r in ground:
         print(f"  {r['name']:60} {r['value']:>14,.3f} {r['unit']}")
+    print(flush=True)
+
+    print("Navigation (walkable map, plans, avoidance)", flush=True)
+    nav = nav_bench.run(quick=a.quick)
+    for r in nav:
+        print(f"  {r['name']:60} {r['value']:>14,.2f} {r['unit']}")
     print(flush=True)
 
     print("Start-up", flush=True)
@@ -118,7 +127,9 @@ def main(argv=None) -> int:
            (frame_ms(100) / frame_ms(1)) if frame_ms(100) and frame_ms(1) else None,
            tr["ratio"], fps("Colony"), fps("100 spiders on noise"), fps("Swarm"),
            fab10k and fab10k.get("arakne_per_s"), fab10k and fab10k.get("ratio_ikpy"),
-           regen, rays, start[1]["value"]]
+           regen, rays, start[1]["value"],
+           next((r["value"] for r in nav if r["name"].startswith("plan 40")), None),
+           next((r["value"] for r in nav if r["name"].startswith("avoidance kernels")), None)]
     before = [g[4] for g in GOALS]
     before[5] = tr["legacy_ratio"]  # measured in this run
     baseline = play.get("Playground")

@@ -16,6 +16,8 @@ from typing import IO
 import numpy as np
 import orjson
 
+from arakne.systems.navigate import path_ahead, walked
+
 DIGITS = 6  # 1 micrometre: far below every tolerance that judges a walk
 
 _OPTS = orjson.OPT_SERIALIZE_NUMPY
@@ -67,7 +69,8 @@ def frame_line(sim) -> bytes:
     spiders = [
         {"body": body[s], "yaw": yaw[s], "up": up[s], "forward": fwd[s],
          "blocked": blocked[s], "target": tgt[s], "handles": handles[s],
-         "stepping": stepping[s], "joints": joints[s], "targets": targets[s]}
+         "stepping": stepping[s], "joints": joints[s], "targets": targets[s],
+         "path": _r(path_ahead(c, s))}
         for s in range(c.n_spiders)
     ]
     rec = {"frame": sim.frame, "t": _num(sim.t), "spiders": spiders}
@@ -135,6 +138,8 @@ def summary(sim, frames: int, dt: float, ms_per_frame: float, start: np.ndarray,
             "blocked": bool(c.blocked[s]),
             "waypoint": int(c.waypoint[s]),
             "finite": finite,
+            "unreachable": bool(s < len(c.unreachable) and c.unreachable[s]),
+            "distance_walked": round(walked(c, s), DIGITS),
         })
     info = {"level": sim.level.name, "frames": frames, "dt": round(dt, DIGITS),
             "ms_per_frame": round(ms_per_frame, 4)}

@@ -68,12 +68,14 @@ def default_pipeline(with_render: bool = False) -> Pipeline:
     from arakne.systems.gait import GaitProcessor
     from arakne.systems.grounding import GroundingProcessor
     from arakne.systems.ik import IKProcessor
+    from arakne.systems.navigate import NavigateProcessor
     from arakne.systems.steering import SteeringProcessor
     from arakne.systems.terrain import TerrainProcessor
 
     p = Pipeline()
-    for name, proc in zip(STAGES, (SteeringProcessor(), TerrainProcessor(), GroundingProcessor(),
-                                   GaitProcessor(), BodyProcessor(), IKProcessor())):
+    for name, proc in zip(STAGES, (NavigateProcessor(), SteeringProcessor(), TerrainProcessor(),
+                                   GroundingProcessor(), GaitProcessor(), BodyProcessor(),
+                                   IKProcessor())):
         p.add(proc, name=name)
     if with_render:
         from arakne.game.render_slot import RenderSlot
@@ -326,6 +328,7 @@ class Simulation:
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos
         new.last_yaw[:] = old.last_yaw
+        new.distance_walked, new.walk_from = old.distance_walked.copy(), old.walk_from.copy()
         self._swap_crowd(new, old)
         self._settle(bodies=False)
 

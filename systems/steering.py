@@ -6,6 +6,7 @@ import esper
 import numpy as np
 
 from arakne.systems.arrive import arrive
+from arakne.systems.avoid import keep_clear
 from arakne.systems.common import DEFAULT_DT, the_crowd
 
 
@@ -27,9 +28,15 @@ class SteeringProcessor(esper.Processor):
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return
+        planned = len(crowd.corner) == crowd.n_spiders  # the navigate stage ran
         new_xz, new_yaw, speed, arrived = arrive(
-            crowd.pos, crowd.yaw, crowd.target, crowd.has_target, crowd.move_speed,
-            crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt)
+            crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
+            crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt,
+            final=crowd.corner_final if planned else None)
+        if crowd.avoid.any():
+            aim = crowd.corner if planned else crowd.target
+            new_xz, crowded = keep_clear(crowd, new_xz, dt, aim, crowd.corner_final if planned else None)
+            arrived |= crowded  # others stand on the target: this is as near as it gets
         crowd.pos[:, 0] = new_xz[:, 0]
         crowd.pos[:, 2] = new_xz[:, 1]
         crowd.yaw[:] = new_yaw

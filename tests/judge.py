@@ -165,29 +165,53 @@ def _where(depth, names):
     return fails
 
 
-def bodies_apart(records, sizes, tol=0.01):
-    """No two bodies overlap, at any frame (conservative: the circles inscribed in the
-    body boxes' footprints, radius min(width, length) / 2, must not intersect by more
-    than ``tol``).  ``sizes`` (S, 3) [width, thickness, length]."""
-    r = 0.5 * np.minimum(np.asarray(sizes)[:, 0], np.asarray(sizes)[:, 2])
+def _box_axes(yaw):
+    """(f, 2, 2) the xz unit axes (local x, local z) of boxes with these yaws."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], axis=1)
+
+
+def bodies_apart(records, sizes, tol=1e-6):
+    """No two spiders' body boxes overlap in any frame (2-D SAT in xz plus the y interval).
+
+    ``sizes`` is (S, 3) [width, thickness, length] per spider; the box is centred on
+    the body with its yaw, as the body stage collides it.  Pairs are first found
+    with a k-d tree on the circumscribed circles, so a swarm stays cheap.
+    """
+    from scipy.spatial import cKDTree
+
+    body = np.array([[s["body"] for s in r["spiders"]] for r in records], dtype=np.float64)
+    yaw = np.array([[s.get("yaw", 0.0) for s in r["spiders"]] for r in records], dtype=np.float64)
+    half = np.asarray(sizes, dtype=np.float64) * 0.5
+    reach = 2.0 * float(np.hypot(half[:, 0], half[:, 2]).max()) if len(half) else 0.0
+    pairs = set()
+    for f in range(len(body)):
+        pairs |= cKDTree(body[f][:, [0, 2]]).query_pairs(reach)
     fails = []
-    for rec in records:
-        p = np.array([s["body"] for s in rec["spiders"]])[:, [0, 2]]
-        order = np.argsort(p[:, 0])
-        ps, rs = p[order], r[order]
-        reach = 2.0 * r.max()
-        for k in range(1, len(ps)):  # sweep: compare each body with those within reach in x
-            d = np.hypot(*(ps[k:] - ps[:-k]).T)
-            gap = d - (rs[k:] + rs[:-k])
-            near = (ps[k:, 0] - ps[:-k, 0]) <= reach
-            if not near.any():
-                break
-            if (gap[near] < -tol).any():
-                fails.append(f"two bodies overlap by {-gap[near].min()*100:.1f} cm at frame {rec['frame']}")
-                break
-        if fails:
-            break
+    for i, j in sorted(pairs):
+        t = body[:, j, [0, 2]] - body[:, i, [0, 2]]
+        ai, aj = _box_axes(yaw[:, i]), _box_axes(yaw[:, j])
+        apart = np.abs(body[:, j, 1] - body[:, i, 1]) >= half[i, 1] + half[j, 1] - tol
+        for axes in (ai, aj):
+            for k in range(2):
+                ax = axes[:, k]
+                ri = half[i, 0] * np.abs(np.sum(ax * ai[:, 0], 1)) + half[i, 2] * np.abs(np.sum(ax * ai[:, 1], 1))
+                rj = half[j, 0] * np.abs(np.sum(ax * aj[:, 0], 1)) + half[j, 2] * np.abs(np.sum(ax * aj[:, 1], 1))
+                apart |= np.abs(np.sum(ax * t, 1)) >= ri + rj - tol
+        if not apart.all():
+            frames = [records[f].get("frame", f) for f in np.flatnonzero(~apart)[:5]]
+            fails.append(f"bodies of spiders {i} and {j} overlap at frame {frames[0]} (frames {frames})")
     return fails
+
+
+def body_out_of_solids(records, s, size, terrain, obstacles):
+    """Spider ``s``'s body box is never inside a solid (frames where it is)."""
+    from arakne.systems.collide import boxes_collide
+
+    a = arrays(records, s)
+    half = np.repeat(np.asarray(size, dtype=np.float64)[None] * 0.5, len(a["body"]), axis=0)
+    hits = boxes_collide(a["body"], a["yaw"], half, terrain.heights, terrain.size, obstacles)
+    return [] if not hits.any() else [f"body of spider {s} inside a solid at frames {np.flatnonzero(hits)[:5].tolist()}"]
 
 
 

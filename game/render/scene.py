@@ -45,6 +45,8 @@ FLAG = (0.95, 0.28, 0.15, g.MATTE)
 FLAG_DONE = (0.30, 0.80, 0.30, g.MATTE)
 POLE_STICK = (0.92, 0.92, 0.88, g.MATTE)
 WAYPOINT = (0.55, 0.75, 1.00, g.MATTE)
+PATH = (0.20, 0.85, 1.00, g.UNLIT)
+FLAG_NO_WAY = (0.45, 0.45, 0.50, g.MATTE)
 SLOW = (1.00, 0.88, 0.15, g.UNLIT)
 STOP = (1.00, 0.18, 0.12, g.UNLIT)
 LEG_TARGET = (0.25, 1.00, 0.35, g.UNLIT)
@@ -251,20 +253,23 @@ def target_marker(crowd, s: int, terrain, obstacles, t: float, out: dict, done: 
     if done is None:
         d = math.hypot(*(crowd.target[s] - crowd.pos[s, [0, 2]]))
         done = d <= float(crowd.stop_distance[s]) + 0.01
-    flags(crowd.target[s][None], crowd.yaw[s:s + 1], np.array([done]), terrain, obstacles, t, out)
+    no_way = np.array([s < len(crowd.unreachable) and bool(crowd.unreachable[s])])
+    flags(crowd.target[s][None], crowd.yaw[s:s + 1], np.array([done]), terrain, obstacles, t, out, no_way)
 
 
 RING_SEGMENTS = 32
 
 
-def flags(xz, yaw, done, terrain, obstacles, t: float, out: dict) -> None:
+def flags(xz, yaw, done, terrain, obstacles, t: float, out: dict, no_way=None) -> None:
     """Flags on the ground at ``xz`` (n,2), each with a ring, in a few batched calls.
 
-    ``yaw`` (n,) turns each flag cloth, ``done`` (n,) bool makes it green.
+    ``yaw`` (n,) turns each flag cloth, ``done`` (n,) bool makes it green,
+    ``no_way`` (n,) bool grey (no way there).
     """
     n = len(xz)
     if not n:
         return
+    no_way = np.zeros(n, bool) if no_way is None else np.asarray(no_way, bool)
     tx, tz = xz[:, 0], xz[:, 1]
     pulse = 0.45 * (1.0 + 0.08 * math.sin(4.0 * t))
     a = np.linspace(0.0, 2.0 * math.pi, RING_SEGMENTS, endpoint=False)
@@ -283,7 +288,8 @@ def flags(xz, yaw, done, terrain, obstacles, t: float, out: dict) -> None:
     flag_yaw = np.asarray(yaw, np.float64) + math.pi / 2 + 0.25 * math.sin(3.0 * t)
     centre = top + np.stack([np.sin(flag_yaw) * 0.22, np.full(n, -0.15), np.cos(flag_yaw) * 0.22], 1)
     out["box"].append(g.boxes(centre, np.broadcast_to([0.012, 0.13, 0.22], (n, 3)),
-                              np.where(done[:, None], np.array(FLAG_DONE), np.array(FLAG)), flag_yaw))
+                              np.where(no_way[:, None], np.array(FLAG_NO_WAY),
+                                       np.where(done[:, None], np.array(FLAG_DONE), np.array(FLAG))), flag_yaw))
 
 
 #: at most this many distinct targets get a flag (the nearest to the eye)
@@ -306,6 +312,9 @@ def target_markers(crowd, terrain, obstacles, t: float, out: dict, view: View | 
     arrived = d <= crowd.stop_distance[has] + 0.01
     all_in = np.ones(len(first), bool)
     np.logical_and.at(all_in, group, arrived)
+    no_way = np.zeros(len(first), bool)
+    if len(crowd.unreachable) == crowd.n_spiders:
+        np.logical_or.at(no_way, group, crowd.unreachable[has])
     lead = has[first]  # the first spider heading to each target: its yaw turns the flag
     xz = crowd.target[lead]
     sel = np.argsort(first)
@@ -317,7 +326,7 @@ def target_markers(crowd, terrain, obstacles, t: float, out: dict, view: View | 
         dist = np.linalg.norm(p[sel] - view.eye, axis=1)
         sel = sel[np.argsort(dist, kind="stable")]
     sel = np.sort(sel[:MAX_FLAGS])
-    flags(xz[sel], crowd.yaw[lead[sel]], all_in[sel], terrain, obstacles, t, out)
+    flags(xz[sel], crowd.yaw[lead[sel]], all_in[sel], terrain, obstacles, t, out, no_way[sel])
 
 
 def waypoints(sim, s: int | None, out: dict) -> None:
@@ -366,6 +375,25 @@ def gizmos(sim, s: int, out: dict) -> None:
     out["tube"].append(g.segments(top, c.target_pos[r], 0.008, RAY))
     out["tube"].append(g.box_edges(c.pos[s], c.size[s] / 2.0, float(c.yaw[s]), 0.008,
                                    STOP if bool(c.blocked[s]) else BOX_EDGE))
+
+
+def planned_path(sim, s: int, out: dict) -> None:
+    """The corners still ahead of spider ``s`` as a line over the ground (gizmos)."""
+    from arakne.systems.navigate import path_ahead
+
+    ahead = path_ahead(sim.crowd, s)
+    if len(ahead) == 0:
+        return
+    p = np.vstack([sim.crowd.pos[s, [0, 2]], ahead])
+    # sample each leg so the line follows the ground
+    t = np.linspace(0.0, 1.0, 12)[:-1]
+    pts = np.vstack([a + t[:, None] * (b - a) for a, b in zip(p[:-1], p[1:])] + [p[-1:]])
+    y = ground_y(sim.terrain, sim.obstacles, pts[:, 0], pts[:, 1]) + 0.06
+    line = np.stack([pts[:, 0], y, pts[:, 1]], 1)
+    out["tube"].append(g.polyline(line, 0.03, PATH, closed=False))
+    corners = np.stack([ahead[:, 0], ground_y(sim.terrain, sim.obstacles, ahead[:, 0], ahead[:, 1]) + 0.06,
+                        ahead[:, 1]], 1)
+    out["ball"].append(g.spheres(corners, np.full(len(corners), 0.08), PATH))
 
 
 def footprint_marks(sim):
@@ -459,4 +487,5 @@ def build_parts(sim, t: float, show_gizmos: bool = False, view: View | None = No
         near = np.arange(c.n_spiders) if dist is None else np.argsort(dist, kind="stable")
         for s in np.sort(near[:MAX_GIZMO_SPIDERS]):
             gizmos(sim, int(s), overlay)
+            planned_path(sim, int(s), overlay)
     return solid, lit, overlay, drawn
