@@ -7,13 +7,18 @@ never a traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
 import os
+import re
+import signal
+import stat
 import sys
 import time
 
-from arakne.game.errors import UserError
+from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
+from arakne.game.errors import UserError, printable
 
 EXIT_USAGE = 2
 
@@ -23,15 +28,30 @@ class _Parser(argparse.ArgumentParser):
         raise UserError(None, None, message)
 
 
-def _positive_int(flag: str, lo: int = 1, hi: int = 10_000_000):
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, ended like Ctrl+C: the trace keeps every finished frame."""
+
+
+def _whole(flag: str, lo: int = 1, hi: int = 10_000_000):
+    """A type for a count: plain digits only (no spaces, no ``5_0``), in lo..hi."""
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise UserError(None, flag, "expected a whole number", got=text) from None
+        if not re.fullmatch(r"[0-9]+", text):
+            raise UserError(None, flag, "expected a whole number", got=text)
+        value = int(text)
         if not lo <= value <= hi:
             raise UserError(None, flag, f"must be between {lo} and {hi}", got=value)
         return value
+    return parse
+
+
+_positive_int = _whole  # the old name, for callers outside this module
+
+
+def _file_name(flag: str):
+    def parse(text: str) -> str:
+        if not text.strip():
+            raise UserError(None, flag, "expected a file name", got=text)
+        return text
     return parse
 
 
@@ -59,71 +79,187 @@ def _xz(text: str) -> tuple[float, float]:
 
 
 def _size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(p) for p in text.lower().split("x"))
-    except ValueError:
-        raise UserError(None, "--size", "expected WIDTHxHEIGHT, e.g. 640x360", got=text) from None
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(re.fullmatch(r"[0-9]+", p) for p in parts):
+        raise UserError(None, "--size", "expected WIDTHxHEIGHT, e.g. 640x360", got=text)
+    w, h = (int(p) for p in parts)
     if not (16 <= w <= 7680 and 16 <= h <= 4320):
         raise UserError(None, "--size", "width and height must be 16..7680 x 16..4320", got=text)
     return w, h
 
 
+NEGATIVE_VALUE_OPTIONS = ("--target",)
+"""Options whose value may start with ``-`` (``--target -5,3``)."""
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """``--target -5,3`` -> ``--target=-5,3``: argparse would take ``-5,3`` for an option."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if (arg in NEGATIVE_VALUE_OPTIONS and i + 1 < len(argv)
+                and re.fullmatch(r"-[0-9.]", argv[i + 1][:2])):
+            out.append(f"{arg}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
+
+
+# -- the parser ---------------------------------------------------------------
+# One small function a subcommand; a new subcommand adds one function, one
+# line in SUBCOMMANDS and one entry in COMMANDS.
+
+def _add_level(p, default=None) -> None:
+    if default is None:
+        p.add_argument("level", metavar="LEVEL", help="a level file or the name of a shipped level")
+    else:
+        p.add_argument("level", metavar="LEVEL", nargs="?", default=default,
+                       help=f"a level file or the name of a shipped level (default: {default})")
+
+
+def _add_pairs(p) -> None:
+    p.add_argument("--pairs", type=_whole("--pairs", 1, MAX_PAIRS), metavar="N",
+                   help=f"leg pairs of every spider, 1..{MAX_PAIRS} (default: each spider's own)")
+
+
+def _add_target(p) -> None:
+    p.add_argument("--target", type=_xz, metavar="X,Z",
+                   help="send every spider to this point only (default: the level's waypoints)")
+
+
+def _add_trace(p) -> None:
+    p.add_argument("--trace", type=_file_name("--trace"), metavar="FILE",
+                   help="write one JSON line a frame to FILE (default: no trace)")
+
+
 def _add_mod_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mod", action="append", default=[], metavar="M",
-                   help="add a mod: a dotted module name or a path to a .py file (repeatable)")
+                   help="add a mod: a dotted module name or a path to a .py file (repeatable; default: none)")
     p.add_argument("--no-entry-points", action="store_true",
-                   help="do not load mods offered by installed packages (group arakne.mods)")
+                   help="do not load mods offered by installed packages, group arakne.mods (default: load them)")
     p.add_argument("--skip-mod", action="append", default=[], metavar="NAME",
-                   help="skip one entry-point mod by name (repeatable)")
+                   help="skip one entry-point mod by name (repeatable; default: none)")
+
+
+def _sub_play(sub) -> None:
+    p = sub.add_parser("play", help="open the demo window")
+    _add_level(p, default="playground")
+    _add_trace(p)
+    p.add_argument("--size", type=_size, default=(1280, 720), metavar="WxH",
+                   help="window size (default: 1280x720)")
+    _add_pairs(p)
+    p.add_argument("--frames", type=_whole("--frames"), metavar="N",
+                   help="quit after N simulation frames (default: run until closed)")
+    _add_mod_args(p)
+
+
+def _sub_sim(sub) -> None:
+    p = sub.add_parser("sim", help="headless fixed-step run")
+    _add_level(p)
+    p.add_argument("--frames", type=_whole("--frames"), default=600, metavar="N",
+                   help="frames to run (default: 600)")
+    p.add_argument("--dt", type=_dt, default=DEFAULT_DT, metavar="S",
+                   help=f"time step in seconds, 0 < S <= 0.1 (default: 1/60 = {DEFAULT_DT:.6f})")
+    _add_target(p)
+    _add_pairs(p)
+    _add_trace(p)
+    p.add_argument("--json", action="store_true", help="print the run summary as JSON (default: text)")
+    _add_mod_args(p)
+
+
+def _sub_render(sub) -> None:
+    p = sub.add_parser("render", help="offscreen picture (.png) or animation (.gif)")
+    _add_level(p)
+    p.add_argument("--out", required=True, type=_file_name("--out"), metavar="FILE",
+                   help="FILE.png (a still) or FILE.gif (an animation); required")
+    p.add_argument("--frames", type=_whole("--frames", 1, 100_000), default=None, metavar="N",
+                   help="PNG: sim frames before the picture; GIF: animation frames (default: 60 / 90)")
+    p.add_argument("--size", type=_size, default=(960, 540), metavar="WxH",
+                   help="picture size (default: 960x540)")
+    _add_pairs(p)
+    _add_target(p)
+    _add_mod_args(p)
+
+
+def _sub_validate(sub) -> None:
+    p = sub.add_parser("validate", help="check level files")
+    p.add_argument("levels", nargs="+", metavar="LEVEL", help="level files or shipped level names")
+
+
+def _sub_systems(sub) -> None:
+    p = sub.add_parser("systems", help="print the pipeline order")
+    _add_mod_args(p)
+
+
+def _sub_terrain(sub) -> None:
+    p = sub.add_parser("terrain", help="write the ground heightfield as .npy")
+    _add_level(p)
+    p.add_argument("--out", required=True, type=_file_name("--out"), metavar="FILE.npy",
+                   help="the .npy file to write (resolution x resolution float32); required")
+
+
+def _sub_schema(sub) -> None:
+    sub.add_parser("schema", help="print the level JSON Schema")
+
+
+def _sub_bench(sub) -> None:
+    p = sub.add_parser("bench", help="run the benchmarks and print the table")
+    p.add_argument("--quick", action="store_true", help="fewer repeats and sizes (default: the full table)")
+
+
+SUBCOMMANDS = [_sub_play, _sub_sim, _sub_render, _sub_validate, _sub_systems, _sub_terrain,
+               _sub_schema, _sub_bench]
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="arakne", description="Procedural spider locomotion: demo and tools.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-
-    p = sub.add_parser("play", help="open the demo window")
-    p.add_argument("level", nargs="?", default="playground")
-    p.add_argument("--trace", metavar="FILE")
-    p.add_argument("--size", type=_size, default=(1280, 720), help="window size WxH")
-    p.add_argument("--pairs", type=_positive_int("--pairs", 1, 16))
-    p.add_argument("--frames", type=_positive_int("--frames"), help="quit after N simulation frames")
-    _add_mod_args(p)
-
-    p = sub.add_parser("sim", help="headless fixed-step run")
-    p.add_argument("level")
-    p.add_argument("--frames", type=_positive_int("--frames"), default=600)
-    p.add_argument("--dt", type=_dt, default=1.0 / 60.0)
-    p.add_argument("--target", type=_xz)
-    p.add_argument("--pairs", type=_positive_int("--pairs", 1, 16))
-    p.add_argument("--trace", metavar="FILE")
-    p.add_argument("--json", action="store_true", help="print the run summary as JSON")
-    _add_mod_args(p)
-
-    p = sub.add_parser("render", help="offscreen picture (.png) or animation (.gif)")
-    p.add_argument("level")
-    p.add_argument("--out", required=True, metavar="FILE")
-    p.add_argument("--frames", type=_positive_int("--frames", 1, 100_000), default=None)
-    p.add_argument("--size", type=_size, default=(960, 540))
-    p.add_argument("--pairs", type=_positive_int("--pairs", 1, 16))
-    p.add_argument("--target", type=_xz)
-    _add_mod_args(p)
-
-    p = sub.add_parser("validate", help="check level files")
-    p.add_argument("levels", nargs="+", metavar="LEVEL")
-
-    p = sub.add_parser("systems", help="print the pipeline order")
-    _add_mod_args(p)
-
-    p = sub.add_parser("terrain", help="write the ground heightfield as .npy")
-    p.add_argument("level")
-    p.add_argument("--out", required=True, metavar="FILE.npy")
-
-    sub.add_parser("schema", help="print the level JSON Schema")
-
-    p = sub.add_parser("bench", help="run the benchmarks and print the table")
-    p.add_argument("--quick", action="store_true")
+    for add in SUBCOMMANDS:
+        add(sub)
     return parser
+
+
+# -- output -------------------------------------------------------------------
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so Python's exit-time flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def say(text: str = "") -> None:
+    """Print one line on stdout; a write error becomes a UserError (a full disk, ...)."""
+    try:
+        print(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        _silence_stdout()
+        raise UserError(None, None, f"cannot write to standard output: {exc.strerror or exc}") from None
+
+
+def warn(text: str) -> None:
+    print(f"warning: {printable(text)}", file=sys.stderr)
+
+
+def json_safe(value):
+    """``value`` with every non-finite float as None, so ``json.dumps`` writes valid JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
 
 
 # -- commands -----------------------------------------------------------------
@@ -131,7 +267,6 @@ def build_parser() -> argparse.ArgumentParser:
 def _load_mods(args):
     from arakne.game import mods
 
-    warn = lambda text: print(f"warning: {text}", file=sys.stderr)  # noqa: E731
     return mods.setups(mods.load(args.mod, entry_points=not args.no_entry_points,
                                  skip=args.skip_mod, warn=warn))
 
@@ -145,19 +280,93 @@ def _check_target(level, target) -> None:
                         got=f"{target[0]:g},{target[1]:g}")
 
 
-def _open_out(path: str, flag: str):
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise UserError(path, None, f"{flag}: folder does not exist")
+def _same_file(a: str, b: str | None) -> bool:
     try:
-        return open(path, "w", encoding="utf-8")
+        return b is not None and os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
+def _open_out(path: str, flag: str, keep: tuple = ()):
+    """Open ``path`` for writing text, or raise one UserError line.
+
+    Refuses a folder, a socket and the files in ``keep`` (the level being
+    run); a FIFO is opened without blocking, so one nobody reads is an error,
+    not a hang.
+    """
+    if not path.strip():
+        raise UserError(None, flag, "expected a file name", got=path)
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        info = None
     except OSError as exc:
-        raise UserError(path, None, f"{flag}: cannot write: {exc.strerror}")
+        raise UserError(path, None, f"{flag}: cannot write: {exc.strerror or exc}") from None
+    if info is not None:
+        if stat.S_ISDIR(info.st_mode):
+            raise UserError(path, None, f"{flag}: is a directory")
+        if stat.S_ISSOCK(info.st_mode):
+            raise UserError(path, None, f"{flag}: is a socket, not a file")
+        if any(_same_file(path, k) for k in keep):
+            raise UserError(path, None, f"{flag}: is the level file itself; choose another file name")
+    else:
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise UserError(path, None, f"{flag}: folder does not exist")
+    flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC
+    fifo = info is not None and stat.S_ISFIFO(info.st_mode)
+    try:
+        fd = os.open(path, flags | (os.O_NONBLOCK if fifo else 0), 0o666)
+    except OSError as exc:
+        if exc.errno == errno.ENXIO:
+            raise UserError(path, None, f"{flag}: a FIFO that nobody reads") from None
+        raise UserError(path, None, f"{flag}: cannot write: {exc.strerror or exc}") from None
+    if fifo:
+        os.set_blocking(fd, True)
+    return os.fdopen(fd, "w", encoding="utf-8")
+
+
+class _Trace:
+    """The ``--trace`` file of a run: write errors become one UserError line."""
+
+    def __init__(self, path: str, keep: tuple):
+        from arakne.game.trace import TraceWriter
+
+        self.path = path
+        self.writer = TraceWriter(_open_out(path, "--trace", keep))
+
+    def _failed(self, exc: OSError) -> UserError:
+        return UserError(self.path, None, f"--trace: cannot write: {exc.strerror or exc}")
+
+    def write(self, sim) -> None:
+        try:
+            self.writer.write(sim)
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def close(self) -> None:
+        stream = self.writer.stream
+        try:
+            stream.close()
+        except OSError as exc:
+            try:  # the buffer is lost; close the descriptor without flushing again
+                os.close(stream.fileno())
+            except (OSError, ValueError):
+                pass
+            raise self._failed(exc) from None
+
+
+def _report_failure(sim, exc) -> None:
+    from arakne.game.mods import describe_failure
+
+    print(f"error: {printable(describe_failure(sim.pipeline, exc.name, exc.frame, exc.error))}",
+          file=sys.stderr)
 
 
 def cmd_sim(args) -> int:
+    from arakne.game.health import crowd_problem
     from arakne.game.level import load_level
-    from arakne.game.trace import TraceWriter, summary
+    from arakne.game.trace import summary
     from arakne.game.world import Simulation, SystemFailure
 
     level = load_level(args.level)
@@ -165,7 +374,7 @@ def cmd_sim(args) -> int:
     setups = _load_mods(args)
     sim = Simulation(level, pairs=args.pairs, target=args.target, setups=setups)
     try:  # opened after the mods' setups, so a failing mod does not truncate an old trace
-        trace = TraceWriter(_open_out(args.trace, "--trace")) if args.trace else None
+        trace = _Trace(args.trace, keep=(level.source,)) if args.trace else None
     except UserError:
         sim.close()
         raise
@@ -178,35 +387,46 @@ def cmd_sim(args) -> int:
             try:
                 sim.step(args.dt)
             except SystemFailure as exc:  # trace holds every frame before this one
-                from arakne.game.mods import describe_failure
-
-                print(f"error: {describe_failure(sim.pipeline, exc.name, exc.frame, exc.error)}",
-                      file=sys.stderr)
+                _report_failure(sim, exc)
                 status = 1
                 break
             if trace:
                 trace.write(sim)
             if show and i % 500 == 0:
                 print(f"\r{i}/{args.frames} frames", end="", file=sys.stderr)
+    except BaseException:
+        sim.close()
+        raise
     finally:
         if trace:
-            trace.stream.close()
+            trace.close()
     elapsed = time.perf_counter() - t0
     if show:
         print("\r", end="", file=sys.stderr)
     ms = 1000.0 * elapsed / max(sim.frame, 1)
-    info = summary(sim, sim.frame, args.dt, ms, start)
+    broken = crowd_problem(sim.crowd)
+    if broken:  # a mod replaced a Crowd array: the summary cannot be read from it
+        sim.close()
+        print(f"error: {printable(broken)}; no summary", file=sys.stderr)
+        return 1
+    info = json_safe(summary(sim, sim.frame, args.dt, ms, start))
     sim.close()
     if args.json:
-        print(json.dumps(info))
+        say(json.dumps(info, allow_nan=False))
     else:
-        print(f"{info['level']}: {info['frames']} frames at dt {info['dt']:g} s, "
-              f"{info['ms_per_frame']:.3f} ms/frame")
+        say(f"{printable(str(info['level']))}: {info['frames']} frames at dt {info['dt']:g} s, "
+            f"{info['ms_per_frame']:.3f} ms/frame")
         for i, s in enumerate(info["spiders"]):
-            print(f"  spider {i}: {s['legs']} legs, {s['steps']} steps, "
-                  f"{'reached' if s['reached_target'] else 'not at'} target {s['target']} "
-                  f"(distance {s['distance_to_target']:.2f} m), blocked {s['blocked_frames']} frames")
+            dist = s["distance_to_target"]
+            say(f"  spider {i}: {s['legs']} legs, {s['steps']} steps, "
+                f"{'reached' if s['reached_target'] else 'not at'} target {s['target']} "
+                f"(distance {'unknown' if dist is None else f'{dist:.2f}'} m), "
+                f"blocked {s['blocked_frames']} frames")
     return status
+
+
+VALIDATE_SHOWN = 20
+"""``validate`` prints at most this many errors a file, then a count of the rest."""
 
 
 def cmd_validate(args) -> int:
@@ -217,17 +437,20 @@ def cmd_validate(args) -> int:
         errors = validate_file(ref)
         if errors:
             bad += 1
-            for e in errors:
+            for e in errors[:VALIDATE_SHOWN]:
                 print(f"error: {e}", file=sys.stderr)
+            if len(errors) > VALIDATE_SHOWN:
+                print(f"error: {printable(ref)}: ... and {len(errors) - VALIDATE_SHOWN} more errors",
+                      file=sys.stderr)
         else:
-            print(f"{ref}: ok")
+            say(f"{printable(ref)}: ok")
     return EXIT_USAGE if bad else 0
 
 
 def cmd_schema(args) -> int:
     from arakne.game.level import level_schema
 
-    print(json.dumps(level_schema(), indent=2))
+    say(json.dumps(level_schema(), indent=2))
     return 0
 
 
@@ -237,13 +460,12 @@ def cmd_systems(args) -> int:
     pipeline = default_pipeline(with_render=True)
     for setup in _load_mods(args):
         setup(pipeline)
-    print("\n".join(pipeline.names()))
+    say("\n".join(printable(n) for n in pipeline.names()))
     return 0
 
 
 def cmd_terrain(args) -> int:
     import numpy as np
-
     from arakne.game.level import load_level
     from arakne.game.world import terrain_from_spec
     from arakne.systems.terrain_gen import grid_coords, height_at
@@ -251,9 +473,13 @@ def cmd_terrain(args) -> int:
     level = load_level(args.level)
     if not args.out.endswith(".npy"):
         raise UserError(args.out, None, "--out: expected a .npy file name")
+    if os.path.isdir(args.out):
+        raise UserError(args.out, None, "--out: is a directory")
     folder = os.path.dirname(os.path.abspath(args.out))
     if not os.path.isdir(folder):
         raise UserError(args.out, None, "--out: folder does not exist")
+    if _same_file(args.out, level.source):
+        raise UserError(args.out, None, "--out: is the level file itself; choose another file name")
     t = terrain_from_spec(level.terrain)
     heights = t.heights
     r = int(level.terrain.resolution)
@@ -261,8 +487,12 @@ def cmd_terrain(args) -> int:
         xs, zs = grid_coords(t.size, r)
         gx, gz = np.meshgrid(xs, zs)
         heights = height_at(heights, t.size, gx.ravel(), gz.ravel()).reshape(r, r)
-    np.save(args.out, heights.astype(np.float32))
-    print(f"wrote {args.out}: {r}x{r} heights, {heights.min():.3f}..{heights.max():.3f} m")
+    try:
+        with open(args.out, "wb") as f:
+            np.save(f, heights.astype(np.float32))
+    except OSError as exc:
+        raise UserError(args.out, None, f"--out: cannot write: {exc.strerror or exc}") from None
+    say(f"wrote {args.out}: {r}x{r} heights, {heights.min():.3f}..{heights.max():.3f} m")
     return 0
 
 
@@ -276,6 +506,8 @@ def cmd_render(args) -> int:
     ext = os.path.splitext(args.out)[1].lower()
     if ext not in (".png", ".gif"):
         raise UserError(args.out, None, "--out: expected a .png (still) or .gif (animation) file name")
+    if os.path.isdir(args.out):
+        raise UserError(args.out, None, "--out: is a directory")
     if not os.path.isdir(os.path.dirname(os.path.abspath(args.out))):
         raise UserError(args.out, None, "--out: folder does not exist")
     from arakne.game.offscreen import render_command
@@ -295,18 +527,35 @@ COMMANDS = {"sim": cmd_sim, "validate": cmd_validate, "schema": cmd_schema, "sys
             "terrain": cmd_terrain, "play": cmd_play, "render": cmd_render, "bench": cmd_bench}
 
 
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    previous = None
     try:
-        args = build_parser().parse_args(argv)
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave signals alone
+        pass
+    try:
+        args = build_parser().parse_args(_join_negative_values(argv))
         return COMMANDS[args.command](args)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except Terminated:
+        print("error: terminated (SIGTERM)", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
+        _silence_stdout()
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

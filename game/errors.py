@@ -3,17 +3,39 @@
 from __future__ import annotations
 
 import json
+import re
 from typing import Any
 
 _MISSING = object()
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def printable(text: str) -> str:
+    """``text`` with control characters (ANSI escapes, NUL, ...) spelled ``\\x1b``.
+
+    A level name or a path can hold anything; printed raw, an escape sequence
+    would repaint the user's terminal.
+    """
+    return _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text)
+
+
+def exception_text(exc: BaseException) -> str:
+    """``str(exc)``, or a stand-in when the exception's own ``__str__`` raises."""
+    try:
+        return str(exc)
+    except BaseException:  # noqa: BLE001 - a mod's broken __str__ must not end the run
+        return f"<{type(exc).__name__} whose message cannot be printed>"
 
 
 def _short(value: Any, limit: int = 60) -> str:
     """The value as the user wrote it (JSON spelling where possible), shortened."""
     try:
         text = json.dumps(value, allow_nan=True)
-    except (TypeError, ValueError):
-        text = repr(value)
+    except (TypeError, ValueError, RecursionError):
+        try:
+            text = repr(value)
+        except RecursionError:
+            text = f"a {type(value).__name__} nested too deeply"
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -36,4 +58,4 @@ class UserError(Exception):
         text = ": ".join(parts + [self.message])
         if self.got is not _MISSING:
             text += f" (got {_short(self.got)})"
-        return " ".join(text.split())
+        return printable(" ".join(text.split()))

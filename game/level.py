@@ -20,9 +20,10 @@ path of the offending value (``terrain.noise.octaves``,
 :func:`load_level` raises the first one (deterministically);
 :func:`validate_all` returns them all.
 
-Sane caps (documented in the schema too): ``legs.pairs`` 1..16,
-``legs.segments`` 1..8 bones, ``terrain.resolution`` 2..1024,
-``noise.octaves`` 1..12, ``legs.iterations`` 1..100, at most 256 spiders,
+Sane caps (documented in the schema too; the first three live in
+:mod:`game.constants`): ``legs.pairs`` 1..MAX_PAIRS (16), ``legs.segments``
+1..MAX_SEGMENTS (8) bones, at most MAX_SPIDERS (16 384) spiders,
+``terrain.resolution`` 2..1024, ``noise.octaves`` 1..12, ``legs.iterations`` 1..100,
 coordinates within +-100 km (``COORD_LIMIT``), lengths up to 10 km
 (``SIZE_LIMIT``).
 
@@ -43,6 +44,9 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
+from arakne.game.constants import MAX_PAIRS, MAX_SEGMENTS, MAX_SPIDERS
+from arakne.game.errors import UserError
+from arakne.systems.layout import rest_layout
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -52,9 +56,6 @@ from pydantic import (
     field_validator,
 )
 from pydantic.fields import FieldInfo
-
-from arakne.game.errors import UserError
-from arakne.systems.layout import rest_layout
 
 __all__ = [
     "FORMAT",
@@ -88,9 +89,6 @@ __all__ = [
 ]
 
 FORMAT = 1
-MAX_PAIRS = 16
-MAX_SEGMENTS = 8
-MAX_SPIDERS = 4096
 COORD_LIMIT = 1.0e5
 SIZE_LIMIT = 1.0e4
 REACH_MARGIN = 0.98
@@ -427,7 +425,12 @@ def _read(ref: str | os.PathLike) -> tuple[str, Any]:
     path = Path(text)
     source: Any = None
     label = text
-    if path.is_file():
+    try:
+        is_file = path.is_file()
+    except (OSError, ValueError) as err:  # a name too long, a NUL byte, ...
+        why = getattr(err, "strerror", None) or str(err)
+        raise UserError(text, None, f"cannot read the file: {why}") from None
+    if is_file:
         source = path
     else:
         shipped = _shipped()
@@ -749,15 +752,17 @@ def reach_problem(spider: SpiderSpec) -> str | None:
     dist = float(np.max(np.linalg.norm(rests - roots, axis=1)))
     if dist + legs.step_gap <= REACH_MARGIN * chain:
         return None
+    fix = (f"lower legs.handle_distance ({legs.handle_distance:g}) or body.default_height "
+           f"({body.default_height:g}), or lengthen legs.segments")
     if dist > chain:
         return (
             f"rest foot at {dist:.2f} m from the root is out of reach of the leg "
-            f"(chain length {chain:.2f} m)"
+            f"(chain length {chain:.2f} m): {fix}"
         )
     return (
         f"rest foot at {dist:.2f} m from the root leaves no room for a step gap of "
         f"{legs.step_gap:g} m (needs at most {REACH_MARGIN * chain:.2f} m in all, "
-        f"{REACH_MARGIN:.0%} of the chain length {chain:.2f} m)"
+        f"{REACH_MARGIN:.0%} of the chain length {chain:.2f} m): {fix}, or lower legs.step_gap"
     )
 
 

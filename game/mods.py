@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Callable, Iterable
 
-from arakne.game.errors import UserError
+from arakne.game.errors import UserError, exception_text
 from arakne.game.pipeline import Pipeline, PipelineError
 
 ENTRY_POINT_GROUP = "arakne.mods"
@@ -80,7 +80,8 @@ def _cause(exc: BaseException, prefer: Iterable[str] = ()) -> str:
         return f"SyntaxError at {where}line {exc.lineno}: {exc.msg}"
     if isinstance(exc, SystemExit):
         return f"called exit({exc.code!r})"
-    text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    message = exception_text(exc)
+    text = f"{type(exc).__name__}: {message}" if message else type(exc).__name__
     loc = _location(exc.__traceback__, prefer)
     return " ".join(text.split()) + (f" (at {loc})" if loc else "")
 

@@ -18,7 +18,7 @@ from arakne.game.errors import UserError
 PNG_FRAMES = 90       # simulated frames before the picture
 GIF_FRAMES = 40       # pictures in an animation
 STEPS_PER_GIF_FRAME = 2
-DT = 1.0 / 60.0
+from arakne.game.constants import DEFAULT_DT as DT
 
 
 def _check_out(path: str) -> str:

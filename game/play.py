@@ -15,7 +15,7 @@ import os
 import sys
 import time
 
-DT = 1.0 / 60.0
+from arakne.game.constants import DEFAULT_DT as DT
 TARGET_FPS = 60
 MAX_CATCH_UP = 5          # steps per displayed frame at most (then the sim slows down)
 MAX_FRAME_TIME = 0.25     # a longer hitch is not caught up

@@ -15,7 +15,7 @@ from arakne.components import Body, Crowd, Leg, LegTarget, Mover, Pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.layout import pole_offsets, rest_layout
 
-MAX_PAIRS = 16
+from arakne.game.constants import MAX_PAIRS
 
 
 @dataclass

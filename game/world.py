@@ -8,12 +8,13 @@ from typing import Callable, Iterable
 
 import esper
 import numpy as np
-
 from arakne.components import Crowd, NoiseSettings, Obstacles, Terrain
+from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
+from arakne.game.errors import exception_text
+from arakne.game.health import nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
-from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd
+from arakne.game.spawn import SpiderState, bind_entities, build_crowd
 
-DEFAULT_DT = 1.0 / 60.0
 _world_ids = itertools.count(1)
 
 
@@ -22,7 +23,8 @@ class SystemFailure(RuntimeError):
 
     def __init__(self, name: str, frame: int, error: BaseException):
         self.name, self.frame, self.error = name, frame, error
-        super().__init__(f"system {name!r} failed at frame {frame}: {type(error).__name__}: {error}")
+        super().__init__(f"system {name!r} failed at frame {frame}: {type(error).__name__}: "
+                         f"{exception_text(error)}")
 
 
 def terrain_from_spec(spec) -> Terrain:
@@ -100,6 +102,7 @@ class Simulation:
         self.frame = 0
         self.t = 0.0
         self.disabled: dict[str, str] = {}
+        self._tainted = False  # the crowd holds inf/NaN (its writer was already named)
         previous = esper.current_world
         self.owns_context = self.context not in esper.list_worlds()
         esper.switch_world(self.context)
@@ -186,6 +189,8 @@ class Simulation:
 
         With ``isolate`` a failing system is disabled (named in ``disabled``)
         and the frame goes on; otherwise a :class:`SystemFailure` is raised.
+        A system fails when it raises anything but KeyboardInterrupt (also
+        ``sys.exit()``) or leaves an inf/NaN in the crowd's pose, feet or chains.
         """
         esper.switch_world(self.context)
         esper.clear_dead_entities()
@@ -193,14 +198,27 @@ class Simulation:
         for name, proc in self.pipeline.items():
             if name in self.disabled:
                 continue
+            tainted = self._tainted
             try:
                 proc.process(dt)
-            except Exception as exc:  # noqa: BLE001 - reported, not swallowed
-                if not isolate:
-                    raise SystemFailure(name, frame, exc) from exc
-                self.disabled[name] = f"{type(exc).__name__}: {exc}"
+                error = self._nonfinite_error()
+            except KeyboardInterrupt:  # Ctrl+C and SIGTERM end the run, they are no failure
+                raise
+            except BaseException as exc:  # noqa: BLE001 - reported, not swallowed
+                error = exc
+            if error is not None and not (isolate and tainted):  # a failure on inf/NaN input is
+                if not isolate:                                   # the writer's, already named
+                    raise SystemFailure(name, frame, error) from error
+                self.disabled[name] = f"{type(error).__name__}: {exception_text(error)}"
         self.frame = frame
         self.t = frame * dt
+
+    def _nonfinite_error(self) -> FloatingPointError | None:
+        """An error for the system that just left inf/NaN in the crowd (only the first one)."""
+        bad = nonfinite_field(self.crowd)
+        blame = bad is not None and not self._tainted
+        self._tainted = bad is not None
+        return FloatingPointError(f"wrote inf or NaN into crowd.{bad}") if blame else None
 
     def set_target(self, s: int, xz) -> None:
         """Send spider ``s`` to a point now (a click); it stays its only target."""

@@ -9,6 +9,8 @@ import pytest
 import judge
 from conftest import run_records
 
+from arakne.game.constants import MAX_PAIRS
+
 
 def flat_level(pairs=4, heading=90, target=(-6, 10), **spider):
     sp = {"position": [0, 0], "heading": heading, "target": list(target), "legs": {"pairs": pairs}}
@@ -53,7 +55,7 @@ def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
 def test_pairs_are_clamped(make_sim):
     sim = make_sim(flat_level(4))
     assert sim.set_pairs(0, 0) == 1
-    assert sim.set_pairs(0, 99) == 16
+    assert sim.set_pairs(0, 99) == MAX_PAIRS
 
 
 def test_components_are_views_of_the_batched_state(make_sim):
