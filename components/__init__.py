@@ -11,6 +11,7 @@ from arakne.components.crowd import Crowd
 from arakne.components.spider import Body, Mover
 from arakne.components.leg import Leg, LegTarget, Pole
 from arakne.components.ground import NoiseSettings, Obstacles, Terrain
+from arakne.components.route import Route
 
 __all__ = [
     "Body",
@@ -21,5 +22,6 @@ __all__ = [
     "NoiseSettings",
     "Obstacles",
     "Pole",
+    "Route",
     "Terrain",
 ]

@@ -8,7 +8,7 @@ from typing import Callable, Iterable
 
 import esper
 import numpy as np
-from arakne.components import Crowd, NoiseSettings, Obstacles, Terrain
+from arakne.components import Crowd, NoiseSettings, Obstacles, Route, Terrain
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import exception_text
 from arakne.game.health import nonfinite_field
@@ -109,7 +109,6 @@ class Simulation:
         try:
             self._spawn(level, pairs, target)
             self.pipeline = default_pipeline()
-            self.steering.patrol = bool(level.patrol)
             self._set_routes(level, target)
             for setup in setups:
                 setup(self.pipeline)
@@ -142,21 +141,21 @@ class Simulation:
         self._settle()
 
     def _set_routes(self, level, target) -> None:
-        c = self.crowd
+        """The level's waypoints as the world's Route (on the crowd's entity)."""
+        from arakne.systems.waypoints import empty_route, set_route
+
+        self.route = empty_route(self.crowd.n_spiders)
+        self.route.patrol[:] = bool(level.patrol)
         for s, sp in enumerate(self.specs):
             if target is not None:
-                route = [tuple(map(float, target))]
-                loop_from = 0
+                points, loop_from = [target], 0
             else:
-                own = [tuple(map(float, sp.target))] if sp.target is not None else []
-                route = own + [tuple(map(float, t)) for t in level.targets]
+                own = [sp.target] if sp.target is not None else []
+                points = own + list(level.targets)
                 loop_from = len(own) if len(level.targets) > 1 else 0
-            self.steering.routes[s] = route
-            self.steering.loop_from[s] = loop_from
-            if route:
-                c.target[s] = route[0]
-                c.has_target[s] = True
-                c.waypoint[s] = 0
+            set_route(self.route, self.crowd, s, np.array(points, dtype=np.float64).reshape(-1, 2),
+                      loop_from)
+        esper.add_component(self.crowd_entity, self.route)
 
     def _settle(self, bodies: bool = True) -> None:
         """Ground fresh legs and bend the chains; with ``bodies``, also set the body heights.
@@ -222,10 +221,9 @@ class Simulation:
 
     def set_target(self, s: int, xz) -> None:
         """Send spider ``s`` to a point now (a click); it stays its only target."""
-        self.crowd.target[s] = np.asarray(xz, dtype=np.float64)
-        self.crowd.has_target[s] = True
-        self.crowd.waypoint[s] = 0
-        self.steering.routes[s] = [tuple(map(float, xz))]
+        from arakne.systems.waypoints import set_route
+
+        set_route(self.route, self.crowd, s, np.asarray(xz, dtype=np.float64).reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
         """Change spider ``s`` to ``pairs`` pairs of legs (clamped 1..MAX_PAIRS); rebuilds the legs."""

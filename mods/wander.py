@@ -13,8 +13,8 @@ per spider (``numpy.random.default_rng([SEED, spider_row])``), so a run is
 the same every time and does not change when other spiders are added.
 Set ``ARAKNE_WANDER_SEED`` in the environment to get another walk.
 
-The mod takes over the level's waypoints: it hands each new target to the
-``steering`` stage as that spider's only waypoint.  A target set from outside
+The mod takes over the level's waypoints: each new target becomes that
+spider's only waypoint in the world's ``Route`` (so any steering stage follows it).  A target set from outside
 (a click in ``play``) is followed until the spider gets there, then the
 wandering goes on.  Per-frame work is batched numpy over the Crowd; the
 Python loop runs only for the spiders that pick a target this frame.
@@ -25,8 +25,8 @@ from __future__ import annotations
 import os
 
 import numpy as np
-
-from arakne.systems.common import the_crowd, the_ground
+from arakne.systems.common import the_crowd, the_ground, the_route
+from arakne.systems.waypoints import set_route
 
 SEED = int(os.environ.get("ARAKNE_WANDER_SEED", "0") or 0)
 RADIUS = 1.0
@@ -48,12 +48,11 @@ class Wander:
     name = "wander"
 
     def __init__(self, seed: int = SEED, *, radius: float = RADIUS, period: float | None = PERIOD,
-                 margin: float = MARGIN, min_hop: float = MIN_HOP, steering=None) -> None:
+                 margin: float = MARGIN, min_hop: float = MIN_HOP) -> None:
         self.seed = int(seed)
         self.radius = float(radius)
         self.period = None if period is None else float(period)
         self.margin, self.min_hop = float(margin), float(min_hop)
-        self.steering = steering  # the steering stage, whose waypoints we replace
         self.picks = 0  # targets picked so far
         self._rngs: list[np.random.Generator] = []
         self._clock = np.zeros(0)  # seconds on the current target, per spider
@@ -94,6 +93,7 @@ class Wander:
         self._grow(n)
         clock, mine, patience = self._clock[:n], self._mine[:n], self._patience[:n]
         terrain, _ = the_ground()
+        route = the_route()
         half = max(terrain.size / 2.0 - self.margin, 0.0)
 
         xz = crowd.pos[:, [0, 2]]
@@ -108,11 +108,12 @@ class Wander:
 
         for s in np.flatnonzero(due):  # only the spiders that pick now
             new = self._draw(int(s), xz[s], half)
-            crowd.target[s] = new
-            crowd.has_target[s] = True
-            crowd.waypoint[s] = 0
-            if self.steering is not None and hasattr(self.steering, "routes"):
-                self.steering.routes[int(s)] = [(float(new[0]), float(new[1]))]
+            if route is not None:  # the new target becomes the spider's only waypoint
+                set_route(route, crowd, int(s), new.reshape(1, 2))
+            else:
+                crowd.target[s] = new
+                crowd.has_target[s] = True
+                crowd.waypoint[s] = 0
             mine[s] = new
             clock[s] = 0.0
             patience[s] = self._patience_for(np.hypot(*(new - xz[s])), crowd.move_speed[s])
@@ -120,5 +121,4 @@ class Wander:
 
 
 def setup(pipeline) -> None:
-    steering = pipeline.get("steering") if "steering" in pipeline else None
-    pipeline.add(Wander(steering=steering), before="steering" if steering is not None else None)
+    pipeline.add(Wander(), before="steering" if "steering" in pipeline else None)

@@ -4,14 +4,20 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
-from arakne.components import Crowd, Obstacles, Terrain
+from arakne.components import Crowd, Obstacles, Route, Terrain
 
 
 def the_crowd() -> Crowd | None:
     """The world's batched spider/leg store (one per world), or None."""
     for _, crowd in esper.get_component(Crowd):
         return crowd
+    return None
+
+
+def the_route() -> Route | None:
+    """The world's waypoint routes (on the crowd's entity), or None."""
+    for _, route in esper.get_component(Route):
+        return route
     return None
 
 

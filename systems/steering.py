@@ -4,24 +4,20 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
 from arakne.systems.arrive import arrive
-from arakne.systems.common import the_crowd
+from arakne.systems.common import the_crowd, the_route
+from arakne.systems.waypoints import next_waypoints
 
 
 class SteeringProcessor(esper.Processor):
     """Moves every body toward its target (xz and yaw only; ``body`` sets y).
 
-    ``routes`` maps a spider row to its list of waypoints and ``patrol`` loops
-    them; the simulation fills both from the level.
+    The waypoints are data, the world's :class:`~components.Route` (filled
+    from the level), so a steering stage a mod puts in this one's place reads
+    the same routes with :func:`systems.waypoints.next_waypoints`.
     """
 
     name = "steering"
-
-    def __init__(self) -> None:
-        self.routes: dict[int, list[tuple[float, float]]] = {}
-        self.loop_from: dict[int, int] = {}
-        self.patrol = False
 
     def process(self, dt: float) -> None:
         crowd = the_crowd()
@@ -35,15 +31,6 @@ class SteeringProcessor(esper.Processor):
         crowd.yaw[:] = new_yaw
         crowd.forward[:, 0], crowd.forward[:, 1], crowd.forward[:, 2] = np.sin(new_yaw), 0.0, np.cos(new_yaw)
         crowd.speed[:] = speed
-        for s in np.flatnonzero(arrived):  # rare: only on arrival
-            self._next_waypoint(crowd, int(s))
-
-    def _next_waypoint(self, crowd, s: int) -> None:
-        route = self.routes.get(s, [])
-        nxt = int(crowd.waypoint[s]) + 1
-        if nxt >= len(route):
-            if not self.patrol or len(route) <= 1:
-                return  # stay at the last target (has_target stays True: it holds position)
-            nxt = self.loop_from.get(s, 0)
-        crowd.waypoint[s] = nxt
-        crowd.target[s] = route[nxt]
+        route = the_route()
+        if route is not None and arrived.any():
+            next_waypoints(route, crowd.waypoint, crowd.target, arrived)

@@ -456,7 +456,9 @@ def test_wander_keeps_picking_targets_inside_the_terrain(make_sim):
     half = 20 - 3.0
     assert np.all(np.abs(targets) <= half + 1e-9)
     # the steering stage keeps the mod's target as its only waypoint
-    assert sim.steering.routes[0] == [tuple(sim.crowd.target[0])]
+    from arakne.systems.waypoints import route_points
+
+    assert route_points(sim.route, 0).tolist() == [sim.crowd.target[0].tolist()]
 
 
 def test_wander_retargets_on_arrival_and_is_deterministic(make_sim):
@@ -568,3 +570,49 @@ def test_all_examples_together_in_sim(capsys, tmp_path, level_file):
     assert summary["frames"] == 700 and summary["spiders"][0]["finite"]
     recs = [json.loads(x) for x in (tmp_path / "t.jsonl").read_text().splitlines()]
     assert len(recs) == 700 and judge.gait(judge.arrays(recs)) == []
+
+
+REPLACED_STEERING = '''
+import numpy as np
+from arakne.systems.common import the_crowd, the_route
+from arakne.systems.waypoints import next_waypoints
+
+
+class Hop:
+    """A steering of its own: jumps a tenth of the way each frame, same waypoints."""
+
+    name = "steering"
+
+    def process(self, dt):
+        crowd = the_crowd()
+        xz = crowd.pos[:, [0, 2]]
+        new = xz + 0.1 * (crowd.target - xz) * crowd.has_target[:, None]
+        crowd.pos[:, 0], crowd.pos[:, 2] = new[:, 0], new[:, 1]
+        arrived = crowd.has_target & (np.hypot(*(crowd.target - new).T) < crowd.stop_distance)
+        next_waypoints(the_route(), crowd.waypoint, crowd.target, arrived)
+
+
+def setup(pipeline):
+    pipeline.replace("steering", Hop())
+'''
+
+
+def test_a_replaced_steering_keeps_the_level_waypoints_and_set_target_works(tmp_path, make_sim):
+    path = tmp_path / "hop.py"
+    path.write_text(REPLACED_STEERING)
+    level = {"format": 1, "terrain": {"kind": "plane", "size": 30},
+             "targets": [[0, 4], [4, 4], [4, 0]], "patrol": True,
+             "spiders": [{"position": [0, 0], "heading": 0}]}
+    sim = make_sim(level, setups=mods.setups(mods.load([str(path)], entry_points=False)))
+    assert type(sim.pipeline.get("steering")).__name__ == "Hop"
+    seen = []
+    for _ in range(400):
+        sim.step(1 / 60)
+        seen.append(tuple(sim.crowd.target[0]))
+    order = [t for i, t in enumerate(seen) if i == 0 or t != seen[i - 1]]
+    assert order[:4] == [(0.0, 4.0), (4.0, 4.0), (4.0, 0.0), (0.0, 4.0)]  # a patrol: loops to the first
+    sim.set_target(0, (-3.0, 2.0))
+    for _ in range(120):
+        sim.step(1 / 60)
+    assert tuple(sim.crowd.target[0]) == (-3.0, 2.0) and sim.crowd.waypoint[0] == 0
+    assert np.hypot(*(sim.crowd.pos[0, [0, 2]] - [-3.0, 2.0])) < 0.5

@@ -161,7 +161,7 @@ def test_click_on_the_ground_sets_the_target_and_the_sky_does_not(game):
     (px, py), = project(game.camera.view_proj(game.width, game.height), goal[None], game.width, game.height)[0]
     game.handle([mouse("down", (px, py)), mouse("up", (px, py))])
     assert np.allclose(c.target[0], goal[[0, 2]], atol=1e-6)
-    assert game.sim.steering.routes[0] == [tuple(c.target[0])]
+    assert game.sim.route.points[0, : game.sim.route.count[0]].tolist() == [c.target[0].tolist()]
     before = c.target[0].copy()
     game.camera.pitch = game.camera.min_pitch
     game.handle([mouse("down", (320, 1)), mouse("up", (320, 1))])  # top edge: sky

@@ -149,10 +149,10 @@ def target_marker(crowd, s: int, terrain, obstacles, t: float, out: dict) -> Non
 
 def waypoints(sim, s: int, out: dict) -> None:
     """Small posts on the waypoints still ahead of spider ``s``."""
-    steering = sim.steering
-    route = getattr(steering, "routes", {}).get(s, []) if steering is not None else []
-    ahead = route[int(sim.crowd.waypoint[s]) + 1:]
-    if not ahead:
+    from arakne.systems.waypoints import route_points
+
+    ahead = route_points(getattr(sim, "route", None), s)[int(sim.crowd.waypoint[s]) + 1:]
+    if not len(ahead):
         return
     p = np.asarray(ahead, np.float64).reshape(-1, 2)
     y = ground_y(sim.terrain, sim.obstacles, p[:, 0], p[:, 1])
