@@ -17,24 +17,24 @@ this one is the slow, stable metachronal "wave" of many-legged animals:
   air and its opposite leg is planted.  If both legs of a pair would start
   together, the one lagging more goes (ties: the left one).
 
-So the gait invariant of DESIGN §2 always holds: no pair and no same-side
-neighbours are in the air together.  The step motion itself (arc, speed-up
-when a foot lags) is the built-in one, ``arakne.systems.stepping.advance_steps``.
+So the gait invariant always holds: no pair and no same-side neighbours are
+in the air together.  Only the choice is this mod's: ``WaveGait`` subclasses
+the built-in ``GaitProcessor`` and overrides ``choose``, so lift-off, the step
+count, the arc (speed-up when a foot lags) and keeping a swinging foot above
+the ground are the built-in ones (``arakne.systems.gait.step_legs``).
 Everything is batched numpy over all legs of all spiders (no per-leg loop).
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from arakne.systems.common import the_crowd
-from arakne.systems.stepping import advance_steps
+from arakne.systems.gait import GaitProcessor
 
 EAGER = 0.6
 """The leg whose turn it is may start at this fraction of its step gap."""
 
 
-class WaveGait:
+class WaveGait(GaitProcessor):
     """Drop-in replacement of the ``gait`` stage (see the module docstring)."""
 
     name = "gait"
@@ -80,20 +80,6 @@ class WaveGait:
         rows = np.flatnonzero(start)
         self._ptr[group[rows]] = (pair[rows] - 1) % pairs[rows]  # next one forward, wraps to the back
         return start
-
-    def process(self, dt: float) -> None:
-        crowd = the_crowd()
-        if crowd is None or crowd.n_legs == 0:
-            return
-        lag = np.linalg.norm(crowd.handle - crowd.target_pos, axis=1)
-        start = self.choose(crowd, lag)
-        if start.any():
-            crowd.stepping |= start
-            crowd.step_from[start] = crowd.handle[start]
-            crowd.step_t[start] = 0.0
-            np.add.at(crowd.steps, crowd.spider[start], 1)
-        advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
-                      crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt)
 
 
 def setup(pipeline) -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
 from arakne.systems.common import ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
 from arakne.systems.stepping import advance_steps, choose_steps
@@ -30,12 +29,23 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     crowd.handle[rows[low], 1] = ground[low, 1]
 
 
-def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
-    """Decide and advance the steps of all legs; returns the legs that started."""
+def default_choice(crowd, lag: np.ndarray) -> np.ndarray:
+    """The built-in choice of the legs that start a step (:func:`choose_steps`)."""
+    return choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back)
+
+
+def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_choice) -> np.ndarray:
+    """Decide and advance the steps of all legs; returns the legs that started.
+
+    ``choose(crowd, lag) -> (L,) bool`` picks the legs that start (``lag`` is
+    each handle's distance to its target); everything else (lift-off, the step
+    count, the arc, keeping a swinging foot above the ground) is shared by
+    every gait, the built-in one and a mod's (``mods/wave_gait.py``).
+    """
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
     lag = np.linalg.norm(crowd.handle - crowd.target_pos, axis=1)
-    start = choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back)
+    start = choose(crowd, lag)
     if start.any():
         crowd.stepping |= start
         crowd.step_from[start] = crowd.handle[start]
@@ -49,9 +59,14 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
 
 
 class GaitProcessor(esper.Processor):
+    """The built-in gait; a gait of a mod subclasses it and overrides :meth:`choose` only."""
+
     name = "gait"
+
+    def choose(self, crowd, lag: np.ndarray) -> np.ndarray:
+        return default_choice(crowd, lag)
 
     def process(self, dt: float) -> None:
         crowd = the_crowd()
         if crowd is not None:
-            step_legs(crowd, dt, *the_ground())
+            step_legs(crowd, dt, *the_ground(), choose=self.choose)

@@ -616,3 +616,18 @@ def test_a_replaced_steering_keeps_the_level_waypoints_and_set_target_works(tmp_
         sim.step(1 / 60)
     assert tuple(sim.crowd.target[0]) == (-3.0, 2.0) and sim.crowd.waypoint[0] == 0
     assert np.hypot(*(sim.crowd.pos[0, [0, 2]] - [-3.0, 2.0])) < 0.5
+
+
+def test_wave_gait_shares_the_built_in_step_start(make_sim, monkeypatch):
+    """Only the choice is the mod's: lift-off, counting and the swing's ground check are shared."""
+    import arakne.systems.gait as gait
+
+    calls = []
+    real = gait.keep_swing_above_ground
+    monkeypatch.setattr(gait, "keep_swing_above_ground", lambda *a: (calls.append(1), real(*a)))
+    sim = load_sim(make_sim, [example("wave_gait")], flat_level(pairs=4, target=(-6, 8), heading=90))
+    wave = sim.pipeline.get("gait")
+    assert isinstance(wave, gait.GaitProcessor) and type(wave).process is gait.GaitProcessor.process
+    for _ in range(120):
+        sim.step(1 / 60)
+    assert len(calls) == 120 and int(sim.crowd.steps[0]) > 0
