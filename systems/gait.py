@@ -31,7 +31,8 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
 
 def default_choice(crowd, lag: np.ndarray) -> np.ndarray:
     """The built-in choice of the legs that start a step (:func:`choose_steps`)."""
-    return choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back)
+    return choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back,
+                        crowd.reach)
 
 
 def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_choice) -> np.ndarray:

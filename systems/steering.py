@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 from arakne.systems.arrive import arrive
-from arakne.systems.common import the_crowd, the_route
+from arakne.systems.common import the_crowd, the_ground, the_route
 from arakne.systems.waypoints import next_waypoints
 
 
@@ -26,8 +26,9 @@ class SteeringProcessor(esper.Processor):
         new_xz, new_yaw, speed, arrived = arrive(
             crowd.pos, crowd.yaw, crowd.target, crowd.has_target, crowd.move_speed,
             crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt)
-        crowd.pos[:, 0] = new_xz[:, 0]
-        crowd.pos[:, 2] = new_xz[:, 1]
+        half = the_ground()[0].size / 2.0  # the body never leaves the terrain square
+        crowd.pos[:, 0] = np.clip(new_xz[:, 0], -half, half)
+        crowd.pos[:, 2] = np.clip(new_xz[:, 1], -half, half)
         crowd.yaw[:] = new_yaw
         crowd.forward[:, 0], crowd.forward[:, 1], crowd.forward[:, 2] = np.sin(new_yaw), 0.0, np.cos(new_yaw)
         crowd.speed[:] = speed

@@ -15,6 +15,9 @@ LAG_ACCEL = 2.0
 """A foot lagging more than this many step gaps behind its target speeds up."""
 LAG_EXTREME = 4.0
 """Past this many step gaps (or the leg's reach) the step is as fast as allowed."""
+OVERDUE_REACH = 0.75
+"""A planted foot lagging more than this share of its reach (or ``LAG_EXTREME``
+step gaps) is overdue: it holds its neighbours back until it has stepped."""
 
 
 def _gather(values: np.ndarray, rows: np.ndarray, fill) -> np.ndarray:
@@ -52,14 +55,21 @@ def gait_violations(stepping: np.ndarray, opp: np.ndarray, front: np.ndarray) ->
 
 
 def choose_steps(lag: np.ndarray, step_gap: np.ndarray, stepping: np.ndarray,
-                 opp: np.ndarray, front: np.ndarray, back: np.ndarray) -> np.ndarray:
+                 opp: np.ndarray, front: np.ndarray, back: np.ndarray,
+                 reach: np.ndarray | None = None) -> np.ndarray:
     """Legs that start a step this frame.
 
     A planted leg wants to step when its handle is more than ``step_gap`` from
     its target.  It may only start when its opposite and both same-side
-    neighbours are planted (the report's rules, checked both ways), and when
-    no neighbour that also wants to start has a larger lag (ties go to the
-    front leg).  The chosen set never breaks the gait invariant.
+    neighbours are planted (checked both ways), and when no neighbour that
+    also wants to start has a larger lag (ties go to the front leg).  The
+    chosen set never breaks the gait invariant.
+
+    A leg that is *overdue* (lag over ``LAG_EXTREME`` step gaps or
+    ``OVERDUE_REACH`` of its reach) but has a neighbour in the air holds back
+    its planted neighbours of lower priority, so it steps as soon as that
+    neighbour lands: with a tiny ``step_gap`` the others would otherwise keep
+    stepping in turn and starve it until its foot is far out of reach.
 
     Parameters
     ----------
@@ -68,20 +78,25 @@ def choose_steps(lag: np.ndarray, step_gap: np.ndarray, stepping: np.ndarray,
     step_gap : (n,) float64
     stepping : (n,) bool
     opp, front, back : (n,) int
+    reach : (n,) float64, optional
+        Chain lengths; without them only the step-gap rule makes a leg overdue.
 
     Returns
     -------
     start : (n,) bool
     """
     n = len(lag)
+    gap = np.maximum(step_gap, 1e-9)
     want = ~stepping & (lag > step_gap)
     eligible = want & ~neighbours_stepping(stepping, opp, front, back)
+    limit = LAG_EXTREME * gap if reach is None else np.minimum(LAG_EXTREME * gap, OVERDUE_REACH * reach)
+    holds = eligible | (want & (lag > limit))
     # priority: relative lag, ties broken toward lower rows (front legs first)
-    prio = np.where(eligible, lag / np.maximum(step_gap, 1e-9), -np.inf)
-    prio = prio - np.arange(n) * 1e-12
+    prio = lag / gap - np.arange(n) * 1e-12
+    rival = np.where(holds, prio, -np.inf)
     start = eligible.copy()
     for rows in (opp, front, back):
-        start &= _gather(prio, rows, -np.inf) < prio
+        start &= _gather(rival, rows, -np.inf) < prio
     return start
 
 
