@@ -16,6 +16,9 @@ from arakne.systems.common import the_crowd, the_ground
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""
+MAX_SEARCH = 64
+"""Most heights tried each way (down, up); a longer span is searched in coarser steps,
+so huge legs cannot make a frame try ~10^5 heights a spider."""
 MIN_CLEARANCE = 0.05
 """Lowest the body goes: its bottom this far over the mean foot height (m)."""
 
@@ -37,15 +40,16 @@ def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
     -------
     heights : (m, j) float64
         Column 0 is the candidate, then ``candidate - step*k`` while >= lower,
-        then ``candidate + step*k`` while <= upper.
+        then ``candidate + step*k`` while <= upper; j <= 1 + 2 * MAX_SEARCH
+        (a spider whose span needs more takes a longer step).
     valid : (m, j) bool
         Which entries are inside the bounds.
     """
-    span = max(float(np.max(candidate - lower, initial=0.0)),
-               float(np.max(upper - candidate, initial=0.0)))
-    k = np.arange(1, int(np.floor(span / step + 1e-9)) + 1)
-    down = candidate[:, None] - step * k[None, :]
-    up = candidate[:, None] + step * k[None, :]
+    span = np.maximum(np.maximum(candidate - lower, upper - candidate), 0.0)
+    steps = np.maximum(step, span / MAX_SEARCH)[:, None]  # each spider's own, coarser for huge legs
+    k = np.arange(1, int(np.floor(np.max(span / steps[:, 0], initial=0.0) + 1e-9)) + 1)
+    down = candidate[:, None] - steps * k[None, :]
+    up = candidate[:, None] + steps * k[None, :]
     heights = np.concatenate([candidate[:, None], down, up], axis=1)
     valid = np.concatenate([np.ones((len(candidate), 1), bool),
                             down >= lower[:, None] - 1e-9, up <= upper[:, None] + 1e-9], axis=1)

@@ -89,3 +89,21 @@ def test_a_hundred_spiders_keep_every_rule_on_hills(make_sim):
             assert np.abs(pts[:, 1] - g[:, 1])[hit].max() < 0.03
         prev_h, prev_st = c.handle.copy(), c.stepping.copy()
     assert (c.pos[:, 2] > np.array([s["position"][1] for s in spiders]) + 4).all()
+
+
+def test_huge_legs_bound_the_height_search(make_sim):
+    from arakne.systems.body import MAX_SEARCH
+
+    h, valid = search_heights(np.array([1.0, 5.0]), np.array([0.5, 0.0]), np.array([2.0, 20_000.0]))
+    assert h.shape[1] <= 1 + 2 * MAX_SEARCH
+    assert h[1, valid[1]].max() == pytest.approx(20_000.0)  # the whole span, in coarser steps
+    assert h[0, 1] == pytest.approx(1.0 - AVOID_STEP)  # the other spider keeps its fine step
+    h, _ = search_heights(np.array([1.0]), np.array([0.6]), np.array([1.5]))
+    assert np.allclose(np.diff(h[0, :3]), -AVOID_STEP)  # ordinary spans keep the report's step
+    # spiders with 800 m legs inside a slab: built and stepped without 10^5 heights each
+    spiders = [{"position": [i - 5.0, 0.0], "legs": {"segments": [400, 400], "max_step_height": 500}}
+               for i in range(10)]
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 30}, "spiders": spiders,
+                    "obstacles": [{"shape": "box", "center": [0, 0.3, 0], "size": [30, 0.6, 30]}]})
+    sim.step(1 / 60)
+    assert np.isfinite(sim.crowd.pos).all()
