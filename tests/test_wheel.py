@@ -1,0 +1,169 @@
+"""The wheel as a user installs it: one import name, the README snippet beside the user's own modules.
+
+The wheel is built from the checkout (``pip wheel``, the build backend from the
+package index or pip's cache) and installed with ``pip install --no-deps`` into
+a fresh venv made without pip.  The runtime dependencies are not downloaded
+again: a ``.pth`` file in the new venv appends *this* venv's site-packages to
+``sys.path``, after the new venv's own.  ``arakne`` itself therefore comes from
+the wheel (checked), only the third-party libraries are shared; this venv's
+editable hook is a ``.pth`` file too, and ``.pth`` files in an appended folder
+are not run, so the checkout never leaks in.
+
+Set ``ARAKNE_SLOW_TESTS=1`` to also run the whole ``arakne bench --quick`` from
+the installed wheel (minutes).
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib.metadata
+import os
+import re
+import subprocess
+import sys
+import sysconfig
+import textwrap
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from conftest import ENV, ROOT
+
+PACKAGES = ("components", "systems", "game", "levels", "mods", "benchmarks")
+
+
+def _run(argv, **kw):
+    kw.setdefault("timeout", 600)
+    return subprocess.run(argv, capture_output=True, text=True, check=False, **kw)
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(venv folder, its site-packages, the files pip put there) for a fresh wheel install."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    dist = tmp / "dist"
+    build = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)],
+                 env=dict(os.environ, PIP_DISABLE_PIP_VERSION_CHECK="1"))
+    if build.returncode != 0:
+        if re.search(r"connection|resolve|network|No matching distribution", build.stderr, re.I):
+            pytest.skip(f"cannot fetch the build backend: {build.stderr.strip().splitlines()[-1]}")
+        pytest.fail(f"pip wheel failed:\n{build.stderr}")
+    (wheel,) = dist.glob("arakne-*.whl")
+
+    venv = tmp / "venv"
+    made = _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])
+    assert made.returncode == 0, made.stderr
+    python = venv / "bin" / "python"
+    site = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
+                .stdout.strip())
+    before_bin = set(os.listdir(venv / "bin"))
+    (site / "_arakne_test_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    inst = _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps",
+                 "--no-index", "-q", str(wheel)], env=dict(os.environ, PIP_DISABLE_PIP_VERSION_CHECK="1"))
+    assert inst.returncode == 0, inst.stderr
+    landed = set(os.listdir(site)) - {"_arakne_test_deps.pth"}
+    new_bin = set(os.listdir(venv / "bin")) - before_bin
+    return venv, site, landed, new_bin
+
+
+@pytest.fixture
+def user_folder(tmp_path):
+    """A user's game folder with its own ``game/`` package, ``components.py`` and more."""
+    (tmp_path / "game").mkdir()
+    (tmp_path / "game" / "__init__.py").write_text("OWNER = 'user'\n")
+    (tmp_path / "components.py").write_text('"""The user\'s own components."""\nPosition = tuple\n')
+    (tmp_path / "systems.py").write_text("OWNER = 'user'\n")
+    (tmp_path / "levels").mkdir()
+    (tmp_path / "mods.py").write_text("OWNER = 'user'\n")
+    return tmp_path
+
+
+def user_env():
+    env = {k: v for k, v in ENV.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["ARAKNE_NO_ENTRY_POINT_MODS"] = "1"
+    return env
+
+
+def test_only_arakne_lands_in_site_packages(installed):
+    venv, site, landed, new_bin = installed
+    dist_info = [n for n in landed if n.endswith(".dist-info")]
+    assert dist_info and all(re.fullmatch(r"arakne-[0-9][^/]*\.dist-info", n) for n in dist_info)
+    assert landed - set(dist_info) == {"arakne"}, sorted(landed)
+    assert new_bin == {"arakne"}
+    for name in PACKAGES:
+        assert (site / "arakne" / name / "__init__.py").is_file(), name
+    assert list((site / "arakne" / "levels").glob("*.json"))
+
+
+def test_readme_snippets_run_beside_the_users_own_modules(installed, user_folder):
+    venv, site, _, _ = installed
+    readme = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert blocks, "README.md has no python snippet"
+    for i, code in enumerate(blocks):
+        script = user_folder / f"snippet_{i}.py"
+        script.write_text(textwrap.dedent(code) + textwrap.dedent(f"""
+            import sys
+            import arakne, components, game
+            assert components.__file__.startswith({str(user_folder)!r}), components.__file__
+            assert game.OWNER == "user"
+            assert arakne.__file__.startswith({str(site)!r}), arakne.__file__
+            assert not any(name.split(".")[0] in ("systems", "mods", "levels", "benchmarks")
+                           and not name.startswith("arakne") and getattr(sys.modules[name], "OWNER", "") != "user"
+                           for name in sys.modules)
+            print("snippet ok")
+            """))
+        r = _run([str(venv / "bin" / "python"), script.name], cwd=user_folder, env=user_env())
+        assert r.returncode == 0 and "snippet ok" in r.stdout, f"README snippet {i}:\n{r.stdout}\n{r.stderr}"
+
+
+def test_console_script_runs_from_the_wheel(installed, user_folder):
+    venv, site, _, _ = installed
+    r = _run([str(venv / "bin" / "arakne"), "sim", "playground", "--frames", "3", "--json"],
+             cwd=user_folder, env=user_env())
+    assert r.returncode == 0, r.stderr
+    assert '"frames": 3' in r.stdout
+    r = _run([str(venv / "bin" / "arakne"), "validate", "playground", "procedural", "colony"],
+             cwd=user_folder, env=user_env())
+    assert r.returncode == 0, r.stderr
+
+
+def _third_party_imports(folder: Path) -> set[str]:
+    names = set()
+    for path in folder.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names.update(a.name.split(".")[0] for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module.split(".")[0])
+    return {n for n in names if n not in sys.stdlib_module_names and n not in ("arakne", "__future__")}
+
+
+def _canonical(requirement: str) -> str:
+    return re.split(r"[<>=!~;\[ ]", requirement, maxsplit=1)[0].lower().replace("_", "-")
+
+
+def test_bench_extra_holds_what_the_benchmarks_import():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    declared = {_canonical(r) for r in project["dependencies"] + project["optional-dependencies"]["bench"]}
+    owners = importlib.metadata.packages_distributions()
+    for module in _third_party_imports(ROOT / "benchmarks"):
+        dists = {d.lower().replace("_", "-") for d in owners.get(module, [])}
+        assert dists & declared, f"benchmarks import {module} ({dists or 'not installed'}): not in the bench extra"
+
+
+def test_bench_from_the_wheel(installed, user_folder):
+    venv, site, _, _ = installed
+    python = str(venv / "bin" / "python")
+    imports = "; ".join(f"import arakne.benchmarks.{m}" for m in
+                        ("run", "fabrik_bench", "frame_bench", "ground_bench", "startup_bench", "render_bench"))
+    r = _run([python, "-c", imports + "; import ikpy, pyfabrik; print('ok')"], cwd=user_folder, env=user_env())
+    assert r.returncode == 0 and "ok" in r.stdout, r.stderr
+    r = _run([str(venv / "bin" / "arakne"), "bench", "--help"], cwd=user_folder, env=user_env())
+    assert r.returncode == 0 and "--quick" in r.stdout
+    if os.environ.get("ARAKNE_SLOW_TESTS") != "1":
+        return
+    r = _run([str(venv / "bin" / "arakne"), "bench", "--quick"], cwd=user_folder, env=user_env(), timeout=3600)
+    assert r.returncode == 0, r.stderr
+    assert "Goals" in r.stdout
