@@ -4,7 +4,8 @@ All legs of all spiders live in one set of arrays (rows grouped by spider,
 pair-major front to back), so every stage runs one kernel call per frame.
 The per-entity components (:class:`~components.Body`, :class:`~components.Leg`,
 ...) are views into these arrays.  Rebuilt whole when a spider's leg count
-changes; the views are then re-bound.
+changes; the views are then re-bound.  The waypoint routes are a separate
+component, :class:`~components.Route`, on the same entity.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ class Crowd:
     move_speed, slow_distance, stop_distance, turn_speed (S,) (turn in rad/s).
     leg_start (S,), leg_count (S,) int: legs of spider s are rows
         leg_start[s] : leg_start[s] + leg_count[s].
-    entity (S,) int: esper entity of each spider.
+    spider_entity (S,) int: esper entity of each spider.
 
     Leg arrays (first axis L)
     -------------------------
@@ -41,12 +42,12 @@ class Crowd:
     root_local, rest_local, pole_local (L,3): body-frame offsets (x left,
         y up, z forward) of the root, the rest foot target and the pole.
     joints (L,K+1,3), lengths (L,K), nbones (L,) int (bones past nbones are 0).
-    handle, target, pole (L,3): world IK target, grounded step target, pole.
+    handle, target_pos, pole (L,3): world IK target, grounded step target, pole.
     stepping (L,) bool; step_from (L,3); step_t (L,) progress 0..1.
     reach (L,): chain length (sum of the bones), derived once at build.
     step_gap, step_height, leg_speed, max_step_height, tolerance (L,);
         iterations (L,) int.
-    entity (L,) int: esper entity of each leg.
+    leg_entity (L,) int: esper entity of each leg.
     """
 
     # spiders

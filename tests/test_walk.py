@@ -106,3 +106,17 @@ def test_no_target_stands_still(make_sim):
     run_records(sim, 120)
     assert np.allclose(sim.crowd.pos[:, [0, 2]], start[:, [0, 2]])
     assert sim.crowd.steps[0] == 0
+
+
+def test_crowd_docstring_lists_exactly_its_fields():
+    import dataclasses
+    import re
+
+    from arakne.components import Crowd
+
+    doc = Crowd.__doc__
+    fields = {f.name for f in dataclasses.fields(Crowd)}
+    listed = set(re.findall(r"\b[a-z_]+\b", doc)) & fields
+    shaped = set(re.findall(r"\b([a-z_]+) \((?:S|L)\b", doc))  # "name (S,3)", "name (L,)"
+    assert fields - listed == set(), f"fields missing from the docstring: {fields - listed}"
+    assert shaped - fields == set(), f"docstring names that are no fields: {shaped - fields}"
