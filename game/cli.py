@@ -1,4 +1,4 @@
-"""The ``arakne`` command line (DESIGN §5).
+"""The ``arakne`` command line (the commands: README; outputs and exit statuses: docs/outputs.md).
 
 Every bad input ends as one ``error: ...`` line on stderr and exit status 2,
 never a traceback.

@@ -1,6 +1,6 @@
 """Level files, format 1: models, strict loading, one-line errors, JSON Schema.
 
-A level is a JSON object (see ``DESIGN.md`` section 4). Loading is strict:
+A level is a JSON object (the format: docs/levels.md). Loading is strict:
 
 * unknown keys are errors, with a did-you-mean suggestion;
 * numbers must be JSON numbers (no strings, no ``true``/``false``), finite
@@ -121,7 +121,7 @@ class _Spec(BaseModel):
 
 
 class NoiseSpec(_Spec):
-    """Noise parameters of a ``noise`` terrain (the report's NoiseTuner)."""
+    """Noise parameters of a ``noise`` terrain (layered simplex noise, see docs/algorithms.md)."""
 
     amplitude: NonNegative = Field(1.0, description="Vertical scale of the noise (m).")
     frequency: Annotated[float, Field(gt=0, le=100.0)] = Field(

@@ -301,3 +301,18 @@ def test_sigterm_ends_like_ctrl_c(tmp_path):
     assert text.endswith("\n")
     frames = [json.loads(line)["frame"] for line in text.splitlines()]
     assert frames == list(range(1, len(frames) + 1))
+
+
+def test_docs_stand_alone():
+    """The project's docs point at no file outside the repository (no DESIGN.md, no "the report")."""
+    import pathlib
+
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    for page in pages:
+        text = page.read_text()
+        assert "DESIGN" not in text and "the report" not in text.lower(), page.name
+        for link in re.findall(r"\]\(([^)#]+)\)", text):
+            if "://" not in link:
+                assert (page.parent / link).exists(), f"{page.name} links to a missing {link}"
+        for ref in re.findall(r"`((?:docs|game|systems|components|mods|levels|benchmarks)/[\w./-]+)`", text):
+            assert pathlib.Path(ROOT, ref.rstrip("/")).exists() or "*" in ref, f"{page.name}: {ref}"
