@@ -10,6 +10,7 @@ import math
 import time
 
 
+from arakne.game.constants import DEFAULT_DT  # noqa: E402
 from arakne.game.level import parse_level  # noqa: E402
 from arakne.game.world import Simulation  # noqa: E402
 
@@ -41,7 +42,7 @@ def measure(n: int, terrain: str, frames: int = 200, warmup: int = 30) -> dict:
         for _ in range(frames):
             for name, proc in sim.pipeline.items():
                 s = time.perf_counter()
-                proc.process(1 / 60)
+                proc.process(DEFAULT_DT)
                 stages[name] += time.perf_counter() - s
         total = time.perf_counter() - t0
     finally:

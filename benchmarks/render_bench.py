@@ -40,7 +40,7 @@ def measure(level: str, frames: int = 300, warmup: int = 30, size=SIZE) -> dict:
     from OpenGL import GL
 
     game = Game(sim, make_renderer(), width, height)
-    dt = 1.0 / 60.0
+    from arakne.game.constants import DEFAULT_DT as dt
     for _ in range(warmup):
         game.frame(dt, [])
         pygame.display.flip()

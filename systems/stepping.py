@@ -49,7 +49,8 @@ def gait_violations(stepping: np.ndarray, opp: np.ndarray, front: np.ndarray) ->
     Returns
     -------
     bad : (n,) bool
-        The gait invariant (no pair, no same-side neighbours in the air together) holds when no entry is True.
+        The gait invariant (no pair, no same-side neighbours in the air
+        together) holds when no entry is True.
     """
     return stepping & (_gather(stepping, opp, False) | _gather(stepping, front, False))
 
