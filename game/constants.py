@@ -1,9 +1,10 @@
-"""Limits and the fixed time step, each defined once (levels, spawn, CLI, demo read them here)."""
+"""Limits and the fixed time step (1/60 s), each defined once: levels, spawn, CLI and demo read them here."""
 
 from __future__ import annotations
 
-DEFAULT_DT = 1.0 / 60.0
-"""The fixed simulation step in seconds (60 steps a second) of ``sim``, ``play`` and ``render``."""
+from arakne.systems.common import DEFAULT_DT  # defined once, where the processors need it
+
+__all__ = ["DEFAULT_DT", "MAX_PAIRS", "MAX_SEGMENTS", "MAX_SPIDERS"]
 
 MAX_PAIRS = 16
 """Most leg pairs a spider may have (level key ``legs.pairs``, ``--pairs``, play's ``+``)."""

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+
+from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
 from arakne.systems.stepping import advance_steps, choose_steps
 
@@ -67,7 +68,7 @@ class GaitProcessor(esper.Processor):
     def choose(self, crowd, lag: np.ndarray) -> np.ndarray:
         return default_choice(crowd, lag)
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
             step_legs(crowd, dt, *the_ground(), choose=self.choose)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 from arakne.systems.arrive import arrive
-from arakne.systems.common import the_crowd, the_ground, the_route
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground, the_route
 from arakne.systems.waypoints import next_waypoints
 
 
@@ -19,7 +19,7 @@ class SteeringProcessor(esper.Processor):
 
     name = "steering"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return

@@ -19,6 +19,7 @@ import ast
 import importlib.metadata
 import os
 import re
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -43,7 +44,10 @@ def installed(tmp_path_factory):
     """(venv folder, its site-packages, the files pip put there) for a fresh wheel install."""
     tmp = tmp_path_factory.mktemp("wheel")
     dist = tmp / "dist"
-    build = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT)],
+    source = tmp / "source"  # a copy: setuptools builds in the source tree (build/, *.egg-info)
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", "tests", "*.nbi", "*.nbc"))
+    build = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(source)],
                  env=dict(os.environ, PIP_DISABLE_PIP_VERSION_CHECK="1"))
     if build.returncode != 0:
         if re.search(r"connection|resolve|network|No matching distribution", build.stderr, re.I):
