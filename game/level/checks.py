@@ -1,0 +1,95 @@
+"""Checks a schema cannot express: legs in reach, points on the terrain square."""
+
+from __future__ import annotations
+
+import numpy as np
+from arakne.game.errors import UserError
+from arakne.game.level.messages import _num
+from arakne.game.level.models import REACH_MARGIN, Level, SpiderSpec
+from arakne.systems.layout import rest_layout
+
+
+def reach_problem(spider: SpiderSpec) -> str | None:
+    """Why the rest pose of ``spider`` is out of reach, or None if it is fine.
+
+    For every leg, the distance from its root to its rest foot point
+    (:func:`systems.layout.rest_layout`) plus ``step_gap`` must be at most
+    ``REACH_MARGIN`` (98 %) of the chain length (the sum of the segments), so
+    the leg still reaches at the end of a step gap.
+    """
+    body, legs = spider.body, spider.legs
+    chain = float(sum(legs.segments))
+    roots, rests = rest_layout(
+        legs.pairs, body.width, body.length, legs.handle_distance, legs.delta_z, body.default_height
+    )
+    dist = float(np.max(np.linalg.norm(rests - roots, axis=1)))
+    if dist + legs.step_gap <= REACH_MARGIN * chain:
+        return None
+    fix = (f"lower legs.handle_distance ({legs.handle_distance:g}) or body.default_height "
+           f"({body.default_height:g}), or lengthen legs.segments")
+    if dist > chain:
+        return (
+            f"rest foot at {dist:.2f} m from the root is out of reach of the leg "
+            f"(chain length {chain:.2f} m): {fix}"
+        )
+    return (
+        f"rest foot at {dist:.2f} m from the root leaves no room for a step gap of "
+        f"{legs.step_gap:g} m (needs at most {REACH_MARGIN * chain:.2f} m in all, "
+        f"{REACH_MARGIN:.0%} of the chain length {chain:.2f} m): {fix}, or lower legs.step_gap"
+    )
+
+
+def _inside(point: list[float], half: float) -> bool:
+    return abs(point[0]) <= half and abs(point[1]) <= half
+
+
+def level_problems(level: Level, file: str | None = None) -> list[UserError]:
+    """The semantic problems of an already well-typed level, in document order."""
+    file = level.source if file is None else file
+    out: list[UserError] = []
+    half = level.terrain.size / 2.0
+    where = f"outside the terrain square (|x| and |z| must be <= {_num(half)})"
+    for i, spider in enumerate(level.spiders):
+        p = f"spiders[{i}]"
+        if not _inside(spider.position, half):
+            out.append(UserError(file, f"{p}.position", where, got=spider.position))
+        chain = float(sum(spider.legs.segments))
+        if spider.body.default_height >= chain:
+            out.append(
+                UserError(
+                    file,
+                    f"{p}.body.default_height",
+                    f"must be below the leg chain length {chain:.2f} m (the sum of legs.segments)",
+                    got=spider.body.default_height,
+                )
+            )
+        problem = reach_problem(spider)
+        if problem is not None:
+            out.append(UserError(file, f"{p}.legs", problem))
+        mover = spider.mover
+        if mover.stop_distance > mover.slow_distance:
+            out.append(
+                UserError(
+                    file,
+                    f"{p}.mover.stop_distance",
+                    f"must not exceed slow_distance ({_num(mover.slow_distance)})",
+                    got=mover.stop_distance,
+                )
+            )
+        if spider.target is not None and not _inside(spider.target, half):
+            out.append(UserError(file, f"{p}.target", where, got=spider.target))
+    for j, target in enumerate(level.targets):
+        if not _inside(target, half):
+            out.append(UserError(file, f"targets[{j}]", where, got=target))
+    return out
+
+
+def check_level(level: Level, file: str | None = None) -> Level:
+    """Raise the first semantic problem of ``level`` as a :class:`UserError`;
+    return the level when it has none."""
+    problems = level_problems(level, file)
+    if problems:
+        raise problems[0]
+    return level
+
+

@@ -1,0 +1,257 @@
+"""The level models (pydantic): field types, terrain, obstacles, spiders, the level; the caps."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Union
+
+from arakne.game.constants import MAX_PAIRS, MAX_SEGMENTS, MAX_SPIDERS
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    field_validator,
+)
+
+FORMAT = 1
+COORD_LIMIT = 1.0e5
+SIZE_LIMIT = 1.0e4
+REACH_MARGIN = 0.98
+
+Number = Annotated[float, Field(allow_inf_nan=False)]
+Coord = Annotated[float, Field(ge=-COORD_LIMIT, le=COORD_LIMIT, allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0, le=SIZE_LIMIT, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, le=SIZE_LIMIT, allow_inf_nan=False)]
+Vec2 = Annotated[list[Coord], Field(min_length=2, max_length=2)]
+Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3)]
+Size3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        allow_inf_nan=False,
+        validate_default=False,
+    )
+
+
+# ---------------------------------------------------------------------------
+# terrain
+# ---------------------------------------------------------------------------
+
+
+class NoiseSpec(_Spec):
+    """Noise parameters of a ``noise`` terrain (layered simplex noise, see docs/algorithms.md)."""
+
+    amplitude: NonNegative = Field(1.0, description="Vertical scale of the noise (m).")
+    frequency: Annotated[float, Field(gt=0, le=100.0)] = Field(
+        0.08, description="Base frequency (1/m): how rough the ground is."
+    )
+    octaves: Annotated[int, Field(ge=1, le=12)] = Field(
+        4, description="Number of noise layers summed per point (1..12)."
+    )
+    persistence: Annotated[float, Field(ge=0, le=1.0)] = Field(
+        0.5, description="Amplitude factor per extra octave (0..1)."
+    )
+    lacunarity: Annotated[float, Field(ge=1.0, le=16.0)] = Field(
+        2.0, description="Frequency factor per extra octave (1..16)."
+    )
+    min_value: Annotated[float, Field(ge=-SIZE_LIMIT, le=SIZE_LIMIT)] = Field(
+        0.0, description="Noise values below this are clamped, for flat low regions."
+    )
+    strength: NonNegative = Field(1.0, description="Overall multiplier of the height.")
+    offset: Vec2 = Field(
+        default_factory=lambda: [0.0, 0.0], description="[x, z] shift of the noise pattern."
+    )
+
+
+class TerrainSpec(_Spec):
+    """The ground: a square centred on the origin."""
+
+    kind: Literal["plane", "noise"] = Field(description='"plane" (flat) or "noise" (heightfield).')
+    size: Positive = Field(40.0, description="Side of the terrain square (m), centred on the origin.")
+    resolution: Annotated[int, Field(ge=2, le=1024)] = Field(
+        128, description="Heightfield vertices per side (2..1024)."
+    )
+    seed: Annotated[int, Field(ge=-(2**63), le=2**63 - 1)] = Field(0, description="Noise seed.")
+    noise: NoiseSpec = Field(default_factory=NoiseSpec, description="Noise parameters (noise only).")
+
+
+# ---------------------------------------------------------------------------
+# obstacles
+# ---------------------------------------------------------------------------
+
+
+class BoxSpec(_Spec):
+    """An oriented box; feet may stand on it."""
+
+    shape: Literal["box"]
+    center: Vec3 = Field(description="[x, y, z] of the box centre (m).")
+    size: Size3 = Field(description="[sx, sy, sz] full extents (m), all > 0.")
+    yaw: Coord = Field(0.0, description="Turn about +y (degrees).")
+
+
+class RampSpec(_Spec):
+    """A ramp filling its box's footprint, rising along local +z from the
+    bottom face to the top face."""
+
+    shape: Literal["ramp"]
+    center: Vec3 = Field(description="[x, y, z] of the ramp's box centre (m).")
+    size: Size3 = Field(description="[sx, sy, sz] full extents of the ramp's box (m), all > 0.")
+    yaw: Coord = Field(0.0, description="Turn about +y (degrees).")
+
+
+class SphereSpec(_Spec):
+    """A sphere."""
+
+    shape: Literal["sphere"]
+    center: Vec3 = Field(description="[x, y, z] of the centre (m).")
+    radius: Positive = Field(description="Radius (m), > 0.")
+
+
+class CylinderSpec(_Spec):
+    """An upright cylinder (axis along +y), centred on ``center``."""
+
+    shape: Literal["cylinder"]
+    center: Vec3 = Field(description="[x, y, z] of the centre (m).")
+    radius: Positive = Field(description="Radius (m), > 0.")
+    height: Positive = Field(description="Height along y (m), > 0.")
+
+
+Obstacle = Annotated[
+    Union[BoxSpec, RampSpec, SphereSpec, CylinderSpec],
+    Field(discriminator="shape"),
+]
+
+_SHAPES: dict[str, type[_Spec]] = {
+    "box": BoxSpec,
+    "ramp": RampSpec,
+    "sphere": SphereSpec,
+    "cylinder": CylinderSpec,
+}
+
+# ---------------------------------------------------------------------------
+# spiders
+# ---------------------------------------------------------------------------
+
+
+class BodySpec(_Spec):
+    """The spider's body; its collision box is [width, thickness, length]."""
+
+    width: Positive = Field(1.0, description="Body width, x (m).")
+    length: Positive = Field(1.4, description="Body length, z (m).")
+    thickness: Positive = Field(0.3, description="Body thickness, y (m).")
+    default_height: Positive = Field(0.6, description="Rest height of the body centre above the ground (m).")
+    tilt: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = Field(
+        1.0, description="How far the body's up follows the plane of its planted feet: 0 level, 1 fully (0..1)."
+    )
+
+
+class LegsSpec(_Spec):
+    """The legs: ``pairs`` pairs of FABRIK chains, front to back."""
+
+    pairs: Annotated[int, Field(ge=1, le=MAX_PAIRS)] = Field(
+        4, description=f"Number of leg pairs (1..{MAX_PAIRS})."
+    )
+    segments: Annotated[list[Positive], Field(min_length=1, max_length=MAX_SEGMENTS)] = Field(
+        default_factory=lambda: [0.6, 0.8, 0.9],
+        description=f"Bone lengths root to tip (m), 1..{MAX_SEGMENTS} bones, each > 0.",
+    )
+    handle_distance: Positive = Field(
+        1.6, description="Horizontal distance of a rest foot from the body centre (m)."
+    )
+    pole_delta: Vec3 = Field(
+        default_factory=lambda: [0.5, 1.5, 0.0],
+        description="Pole offset from the leg root, [outward, up, forward] in the body frame (m).",
+    )
+    step_gap: Positive = Field(0.5, description="A foot steps when its target is this far from it (m).")
+    step_height: NonNegative = Field(0.3, description="Arc height of a step (m).")
+    leg_speed: Positive = Field(6.0, description="Foot speed during a step (m/s).")
+    delta_z: Annotated[float, Field(ge=-SIZE_LIMIT, le=SIZE_LIMIT)] = Field(
+        0.25, description="Zig-zag offset of the rest feet along z (m)."
+    )
+    max_step_height: Positive = Field(
+        1.0, description="Highest rise a foot may step onto from the body's ground (m)."
+    )
+    iterations: Annotated[int, Field(ge=1, le=100)] = Field(10, description="FABRIK iterations (1..100).")
+    tolerance: Annotated[float, Field(gt=0, le=1.0)] = Field(
+        0.001, description="FABRIK tolerance (m), > 0."
+    )
+
+
+class MoverSpec(_Spec):
+    """Arrive steering."""
+
+    move_speed: NonNegative = Field(2.0, description="Top speed (m/s).")
+    slow_distance: Positive = Field(3.0, description="Start slowing down this far from the target (m).")
+    stop_distance: NonNegative = Field(
+        0.3, description="Stop this close to the target (m); <= slow_distance."
+    )
+    turn_speed: Annotated[float, Field(ge=0, le=1.0e6)] = Field(
+        180.0, description="Turn rate (degrees/s); 0 = turn at once."
+    )
+    navigate: bool = Field(
+        True, description="Plan a path round what the spider cannot step over or duck under; false walks straight."
+    )
+    avoid: bool = Field(True, description="Keep the body clear of the other spiders.")
+    climb: bool = Field(False, description="Walk up walls, over edges and under overhangs instead of stopping.")
+
+
+class SpiderSpec(_Spec):
+    """One spider agent."""
+
+    position: Vec2 = Field(
+        default_factory=lambda: [0.0, 0.0], description="[x, z] start, inside the terrain square (m)."
+    )
+    heading: Coord = Field(0.0, description="Start yaw (degrees); 0 faces +z.")
+    body: BodySpec = Field(default_factory=BodySpec)
+    legs: LegsSpec = Field(default_factory=LegsSpec)
+    mover: MoverSpec = Field(default_factory=MoverSpec)
+    target: Vec2 | None = Field(None, description="[x, z] of this spider's own first target.")
+
+
+# ---------------------------------------------------------------------------
+# level
+# ---------------------------------------------------------------------------
+
+
+class Level(_Spec):
+    """An Arakne level, format 1."""
+
+    format: Literal[1] = Field(description="Level format version; must be 1.")
+    name: Annotated[str, Field(min_length=1, max_length=200)] = Field(
+        "Untitled", description="Display name (defaults to the file name)."
+    )
+    terrain: TerrainSpec
+    obstacles: list[Obstacle] = Field(
+        default_factory=list, description="Solid shapes; feet may stand on them."
+    )
+    spiders: Annotated[list[SpiderSpec], Field(max_length=MAX_SPIDERS)] = Field(
+        default_factory=lambda: [SpiderSpec()],
+        description=f"The agents (default: one default spider at [0, 0]; at most {MAX_SPIDERS}).",
+    )
+    targets: list[Vec2] = Field(
+        default_factory=list, description="[x, z] waypoints, visited in order by every spider."
+    )
+    patrol: bool = Field(False, description="Start again at the first waypoint after the last.")
+
+    _source: str | None = PrivateAttr(default=None)
+
+    @field_validator("format", mode="before")
+    @classmethod
+    def _exact_format(cls, value: Any) -> Any:
+        if type(value) is not int:
+            raise ValueError(f"expected the integer {FORMAT}")
+        return value
+
+    @property
+    def source(self) -> str | None:
+        """Path of the file this level was loaded from (None if built in code)."""
+        return self._source
+
+    @source.setter
+    def source(self, value: str | None) -> None:
+        self._source = value
+
+
