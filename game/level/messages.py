@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import functools
 import json
 import types
 import typing
@@ -64,18 +65,27 @@ def _walk(loc: tuple) -> tuple[list, Any, Any]:
 
     Returns the JSON path parts (union tags removed), the type found there
     (or None) and the declaration (FieldInfo or annotated type) that holds
-    the constraints of the value there.
+    the constraints of the value there.  The walk depends only on where the
+    list indices are, not on their values, so it is cached on that shape: a
+    file with 10^5 bad obstacles is one walk, not 10^5.
     """
+    shape = tuple(0 if isinstance(p, int) else p for p in loc)
+    keep, tp, decl = _walk_shape(shape)
+    return [loc[i] for i in keep], tp, decl
+
+
+@functools.lru_cache(maxsize=1024)
+def _walk_shape(loc: tuple) -> tuple[tuple, Any, Any]:
     tp: Any = Level
     decl: Any = None
-    parts: list = []
-    for part in loc:
+    keep: list = []
+    for i, part in enumerate(loc):
         plain = _unwrap(tp)
         tags = _union_tags(plain)
         if tags and isinstance(part, str) and part in tags:
             tp = tags[part]
             continue
-        parts.append(part)
+        keep.append(i)
         if isinstance(part, int) and typing.get_origin(plain) is list:
             tp = decl = typing.get_args(plain)[0]
         elif isinstance(part, str) and isinstance(plain, type) and issubclass(plain, BaseModel):
@@ -84,7 +94,7 @@ def _walk(loc: tuple) -> tuple[list, Any, Any]:
             decl = field
         else:
             tp = decl = None
-    return parts, tp, decl
+    return tuple(keep), tp, decl
 
 
 def _metadata(decl: Any) -> list:
@@ -99,7 +109,17 @@ def _metadata(decl: Any) -> list:
     return out
 
 
+_CONSTRAINTS: dict = {}
+
+
 def _constraint(decl: Any, name: str) -> Any:
+    key = (id(decl), name)  # declarations are the models' own, alive as long as they are
+    if key not in _CONSTRAINTS:
+        _CONSTRAINTS[key] = _find_constraint(decl, name)
+    return _CONSTRAINTS[key]
+
+
+def _find_constraint(decl: Any, name: str) -> Any:
     for item in _metadata(decl):
         value = getattr(item, name, None)
         if value is not None:
