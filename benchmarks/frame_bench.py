@@ -13,6 +13,7 @@ import time
 from arakne.game.constants import DEFAULT_DT  # noqa: E402
 from arakne.game.level import parse_level  # noqa: E402
 from arakne.game.world import Simulation  # noqa: E402
+from arakne.systems.common import bound_to  # noqa: E402
 
 
 def crowd_level(n: int, terrain: str) -> dict:
@@ -38,13 +39,15 @@ def measure(n: int, terrain: str, frames: int = 200, warmup: int = 30) -> dict:
         for _ in range(warmup):
             sim.step()
         stages = {name: 0.0 for name, _ in sim.pipeline.items()}
-        t0 = time.perf_counter()
-        for _ in range(frames):
-            for name, proc in sim.pipeline.items():
-                s = time.perf_counter()
-                proc.process(DEFAULT_DT)
-                stages[name] += time.perf_counter() - s
-        total = time.perf_counter() - t0
+        with sim.world(), bound_to(sim.pipeline.home):  # as sim.step runs them, timed one by one
+            t0 = time.perf_counter()
+            for _ in range(frames):
+                for name, proc in sim.pipeline.items():
+                    s = time.perf_counter()
+                    proc.process(DEFAULT_DT)
+                    stages[name] += time.perf_counter() - s
+            total = time.perf_counter() - t0
+        assert sim.crowd.steps.sum() > 0, "the stages did not run"
     finally:
         sim.close()
     ms = 1000 * total / frames
