@@ -7,16 +7,18 @@ never a traceback.
 from __future__ import annotations
 
 import argparse
-import errno
 import json
 import math
 import os
 import re
 import signal
-import stat
 import sys
 import time
 
+from arakne.game.commands.common import check_target as _check_target
+from arakne.game.commands.common import load_mods as _load_mods
+from arakne.game.commands.common import open_out as _open_out
+from arakne.game.commands.common import same_file as _same_file
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import UserError, printable
 
@@ -153,6 +155,8 @@ def _sub_play(sub) -> None:
     _add_pairs(p)
     p.add_argument("--frames", type=_whole("--frames"), metavar="N",
                    help="quit after N simulation frames (default: run until closed)")
+    p.add_argument("--save", type=_file_name("--save"), metavar="FILE",
+                   help="where Ctrl+S writes the tuned level (default: <level name>-tuned.json in the working folder)")
     _add_mod_args(p)
 
 
@@ -177,8 +181,8 @@ def _sub_render(sub) -> None:
                    help="FILE.png (a still) or FILE.gif (an animation); required")
     p.add_argument("--frames", type=_whole("--frames", 1, 100_000), default=None, metavar="N",
                    help="PNG: sim frames before the picture; GIF: animation frames (default: 60 / 90)")
-    p.add_argument("--size", type=_size, default=(960, 540), metavar="WxH",
-                   help="picture size (default: 960x540)")
+    p.add_argument("--size", type=_size, default=None, metavar="WxH",
+                   help="picture size (default: 960x540, a GIF 640x360)")
     _add_pairs(p)
     _add_target(p)
     _add_mod_args(p)
@@ -205,13 +209,20 @@ def _sub_schema(sub) -> None:
     sub.add_parser("schema", help="print the level JSON Schema")
 
 
+def _sub_plot(sub) -> None:
+    p = sub.add_parser("plot", help="gait diagram, body height, tilt and speed of a --trace file as a PNG")
+    p.add_argument("trace", metavar="TRACE", help="a file written by sim --trace or play --trace")
+    p.add_argument("--out", required=True, type=_file_name("--out"), metavar="FILE.png",
+                   help="the picture to write; required")
+
+
 def _sub_bench(sub) -> None:
     p = sub.add_parser("bench", help="run the benchmarks and print the table")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes (default: the full table)")
 
 
 SUBCOMMANDS = [_sub_play, _sub_sim, _sub_render, _sub_validate, _sub_systems, _sub_terrain,
-               _sub_schema, _sub_bench]
+               _sub_schema, _sub_plot, _sub_bench]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -264,68 +275,6 @@ def json_safe(value):
 
 # -- commands -----------------------------------------------------------------
 
-def _load_mods(args):
-    from arakne.game import mods
-
-    return mods.setups(mods.load(args.mod, entry_points=not args.no_entry_points,
-                                 skip=args.skip_mod, warn=warn))
-
-
-def _check_target(level, target) -> None:
-    if target is None:
-        return
-    half = level.terrain.size / 2.0
-    if abs(target[0]) > half or abs(target[1]) > half:
-        raise UserError(None, "--target", f"outside the terrain square of side {level.terrain.size:g}",
-                        got=f"{target[0]:g},{target[1]:g}")
-
-
-def _same_file(a: str, b: str | None) -> bool:
-    try:
-        return b is not None and os.path.samefile(a, b)
-    except (OSError, ValueError):
-        return False
-
-
-def _open_out(path: str, flag: str, keep: tuple = ()):
-    """Open ``path`` for writing text, or raise one UserError line.
-
-    Refuses a folder, a socket and the files in ``keep`` (the level being
-    run); a FIFO is opened without blocking, so one nobody reads is an error,
-    not a hang.
-    """
-    if not path.strip():
-        raise UserError(None, flag, "expected a file name", got=path)
-    try:
-        info = os.stat(path)
-    except FileNotFoundError:
-        info = None
-    except OSError as exc:
-        raise UserError(path, None, f"{flag}: cannot write: {exc.strerror or exc}") from None
-    if info is not None:
-        if stat.S_ISDIR(info.st_mode):
-            raise UserError(path, None, f"{flag}: is a directory")
-        if stat.S_ISSOCK(info.st_mode):
-            raise UserError(path, None, f"{flag}: is a socket, not a file")
-        if any(_same_file(path, k) for k in keep):
-            raise UserError(path, None, f"{flag}: is the level file itself; choose another file name")
-    else:
-        folder = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(folder):
-            raise UserError(path, None, f"{flag}: folder does not exist")
-    flags = os.O_WRONLY | os.O_CREAT | os.O_TRUNC
-    fifo = info is not None and stat.S_ISFIFO(info.st_mode)
-    try:
-        fd = os.open(path, flags | (os.O_NONBLOCK if fifo else 0), 0o666)
-    except OSError as exc:
-        if exc.errno == errno.ENXIO:
-            raise UserError(path, None, f"{flag}: a FIFO that nobody reads") from None
-        raise UserError(path, None, f"{flag}: cannot write: {exc.strerror or exc}") from None
-    if fifo:
-        os.set_blocking(fd, True)
-    return os.fdopen(fd, "w", encoding="utf-8")
-
-
 class _Trace:
     """The ``--trace`` file of a run: write errors become one UserError line."""
 
@@ -367,11 +316,13 @@ def cmd_sim(args) -> int:
     from arakne.game.health import crowd_problem
     from arakne.game.level import load_level
     from arakne.game.trace import summary
+    from arakne.game.warmup import notice_if_cold
     from arakne.game.world import Simulation, SystemFailure
 
     level = load_level(args.level)
     _check_target(level, args.target)
     setups = _load_mods(args)
+    notice_if_cold()
     sim = Simulation(level, pairs=args.pairs, target=args.target, setups=setups)
     try:  # opened after the mods' setups, so a failing mod does not truncate an old trace
         trace = _Trace(args.trace, keep=(level.source,)) if args.trace else None
@@ -515,6 +466,12 @@ def cmd_render(args) -> int:
     return render_command(args)
 
 
+def cmd_plot(args) -> int:
+    from arakne.game.plot import plot_command
+
+    return plot_command(args)
+
+
 def cmd_bench(args) -> int:
     try:
         from arakne.benchmarks.run import main as bench_main
@@ -524,7 +481,8 @@ def cmd_bench(args) -> int:
 
 
 COMMANDS = {"sim": cmd_sim, "validate": cmd_validate, "schema": cmd_schema, "systems": cmd_systems,
-            "terrain": cmd_terrain, "play": cmd_play, "render": cmd_render, "bench": cmd_bench}
+            "terrain": cmd_terrain, "play": cmd_play, "render": cmd_render, "plot": cmd_plot,
+            "bench": cmd_bench}
 
 
 def _on_sigterm(signum, frame):
