@@ -17,8 +17,7 @@ __all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
 
 #: the modules holding numba kernels, in the order they are warmed
 KERNEL_MODULES = ("arakne.systems.terrain_gen", "arakne.systems.raycast", "arakne.systems.collide",
-                  "arakne.systems.fabrik")
-_LABELS = {"terrain_gen": "terrain", "raycast": "ray casts", "collide": "collisions", "fabrik": "FABRIK"}
+                  "arakne.systems.solids", "arakne.systems.fabrik")
 
 
 def _dispatchers():
@@ -43,15 +42,9 @@ def cache_is_cold() -> bool:
 
 def warm_steps():
     """(label, callable) pairs that load or compile every kernel module's kernels."""
-    steps = []
-    for name in KERNEL_MODULES:
-        short = name.rsplit(".", 1)[1]
+    from arakne.systems import fabrik, warmup  # one warm-up home (systems/warmup.py)
 
-        def run(name=name):
-            importlib.import_module(name).warmup()
-
-        steps.append((_LABELS.get(short, short), run))
-    return steps
+    return [("ground kernels", warmup.ground), ("FABRIK", fabrik.warmup)]
 
 
 def notice_if_cold(stream=None) -> None:

@@ -161,7 +161,7 @@ def test_readme_command_table_matches_the_cli():
         cell = line.split("`")[1]
         sub = subs[cell.split()[1]]
         known = {s for a in sub._actions for s in a.option_strings} - {"-h", "--help"}
-        named = set(re.findall(r"--[a-z][a-z-]*", line))
+        named = set(re.findall(r"--[a-z][a-z-]*", cell))  # the description may name other commands' flags
         assert named <= known, f"README names {named - known} for {cell.split()[1]}"
         shown = known - {"--no-entry-points", "--skip-mod"}  # the mod flags are listed below the table
         assert shown <= set(re.findall(r"--[a-z][a-z-]*", cell)), f"{cell.split()[1]}: {shown}"
