@@ -13,11 +13,9 @@ import os
 import sys
 import time
 
-__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
+from arakne.systems.warmup import KERNEL_MODULES, steps
 
-#: the modules holding numba kernels, in the order they are warmed
-KERNEL_MODULES = ("arakne.systems.terrain_gen", "arakne.systems.raycast", "arakne.systems.collide",
-                  "arakne.systems.solids", "arakne.systems.fabrik")
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
 
 
 def _dispatchers():
@@ -42,9 +40,7 @@ def cache_is_cold() -> bool:
 
 def warm_steps():
     """(label, callable) pairs that load or compile every kernel module's kernels."""
-    from arakne.systems import fabrik, warmup  # one warm-up home (systems/warmup.py)
-
-    return [("ground kernels", warmup.ground), ("FABRIK", fabrik.warmup)]
+    return steps()
 
 
 def notice_if_cold(stream=None) -> None:
