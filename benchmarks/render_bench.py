@@ -50,7 +50,7 @@ def measure(level: str, frames: int = 300, warmup: int | None = None, size=SIZE)
     from OpenGL import GL
 
     game = Game(sim, make_renderer(), width, height)
-    dt = 1.0 / 60.0
+    from arakne.game.constants import DEFAULT_DT as dt
     warmup = min(30, max(5, frames // 4)) if warmup is None else warmup
     for _ in range(warmup):
         game.frame(dt, [])

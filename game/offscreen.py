@@ -16,7 +16,7 @@ from arakne.game.errors import UserError
 
 PNG_FRAMES = 90       # simulated frames before the picture
 GIF_FRAMES = 40       # pictures in an animation
-DT = 1.0 / 60.0       # the step of a still (as in play)
+from arakne.game.constants import DEFAULT_DT as DT  # the step of a still (as in play)
 #: an animation is simulated at its own rate so that it plays in real time: two 20 ms steps
 #: per 40 ms GIF frame (GIF delays count in 10 ms units, so 1/60 s frames cannot keep time)
 GIF_DT = 0.02

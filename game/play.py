@@ -17,7 +17,7 @@ import time
 
 from arakne.game.commands.common import install_render_slot, make_renderer
 
-DT = 1.0 / 60.0
+from arakne.game.constants import DEFAULT_DT as DT
 TARGET_FPS = 60
 MAX_CATCH_UP = 5          # steps per displayed frame at most (then the sim slows down)
 MAX_FRAME_TIME = 0.25     # a longer hitch is not caught up
@@ -497,7 +497,7 @@ def play(args) -> int:
     if save:
         check_out_folder(save, "--save")
     check_display()
-    trace_stream = open_out(args.trace, "--trace", binary=True) if getattr(args, "trace", None) else None
+    trace_stream = open_out(args.trace, "--trace", (level.source,), binary=True) if getattr(args, "trace", None) else None
     trace = TraceWriter(trace_stream) if trace_stream else None
     game = sim = None
     try:

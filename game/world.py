@@ -11,10 +11,13 @@ from typing import Callable, Iterable, Iterator
 import esper
 import numpy as np
 
-from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
+from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Route, Terrain
+from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
+from arakne.game.errors import exception_text
+from arakne.game.health import nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
-from arakne.game.spawn import MAX_PAIRS, SpiderState, bind_entities, build_crowd, delete_owned
-from arakne.systems.common import DEFAULT_DT, Home, bound_to
+from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
+from arakne.systems.common import Home, bound_to
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
@@ -28,7 +31,8 @@ class SystemFailure(RuntimeError):
 
     def __init__(self, name: str, frame: int, error: BaseException):
         self.name, self.frame, self.error = name, frame, error
-        super().__init__(f"system {name!r} failed at frame {frame}: {type(error).__name__}: {error}")
+        super().__init__(f"system {name!r} failed at frame {frame}: {type(error).__name__}: "
+                         f"{exception_text(error)}")
 
 
 def terrain_from_spec(spec) -> Terrain:
@@ -121,6 +125,7 @@ class Simulation:
         self.t = 0.0
         self.closed = False
         self.disabled: dict[str, str] = {}
+        self._tainted = False  # the crowd holds inf/NaN (its writer was already named)
         #: wall time of each system in the last step (s), by name
         self.stage_seconds: dict[str, float] = {}
         if context not in esper.list_worlds():  # create it, and stay where the caller is
@@ -132,7 +137,6 @@ class Simulation:
                 self._spawn(level, pairs, target)
                 self.pipeline = default_pipeline()
                 self.pipeline.home = Home(self.crowd_entity, self.ground_entity)
-                self.steering.patrol = bool(level.patrol)
                 self._set_routes(level, target)
                 for setup in setups:
                     setup(self.pipeline)
@@ -163,21 +167,21 @@ class Simulation:
         self._settle()
 
     def _set_routes(self, level, target) -> None:
-        c = self.crowd
+        """The level's waypoints as the world's Route (on the crowd's entity)."""
+        from arakne.systems.waypoints import empty_route, set_route
+
+        self.route = empty_route(self.crowd.n_spiders)
+        self.route.patrol[:] = bool(level.patrol)
         for s, sp in enumerate(self.specs):
             if target is not None:
-                route = [tuple(map(float, target))]
-                loop_from = 0
+                points, loop_from = [target], 0
             else:
-                own = [tuple(map(float, sp.target))] if sp.target is not None else []
-                route = own + [tuple(map(float, t)) for t in level.targets]
+                own = [sp.target] if sp.target is not None else []
+                points = own + list(level.targets)
                 loop_from = len(own) if len(level.targets) > 1 else 0
-            self.steering.routes[s] = route
-            self.steering.loop_from[s] = loop_from
-            if route:
-                c.target[s] = route[0]
-                c.has_target[s] = True
-                c.waypoint[s] = 0
+            set_route(self.route, self.crowd, s, np.array(points, dtype=np.float64).reshape(-1, 2),
+                      loop_from)
+        esper.add_component(self.crowd_entity, self.route)
 
     def _settle(self, bodies: bool = True) -> None:
         """Ground fresh legs and bend the chains; with ``bodies``, also set the body heights.
@@ -235,7 +239,10 @@ class Simulation:
         With ``isolate`` a failing system that a mod added or replaced is
         disabled (named in ``disabled``) and the frame goes on; a failing
         built-in stage, or any failure without ``isolate``, raises
-        :class:`SystemFailure`.
+        :class:`SystemFailure`. A system fails when it raises anything but
+        KeyboardInterrupt (``sys.exit()`` too) or leaves an inf/NaN in the
+        crowd's pose, feet or chains; under ``isolate`` a failure on inf/NaN
+        input is the writer's, already named, and nobody else's.
         """
         with self.world(), bound_to(self.pipeline.home):
             if self.owns_context:  # in your world, your esper.process() does this
@@ -247,22 +254,35 @@ class Simulation:
                     seconds[name] = 0.0
                     continue
                 t0 = time.perf_counter()
+                tainted = self._tainted
                 try:
                     proc.process(dt)
-                except Exception as exc:  # noqa: BLE001 - reported, not swallowed
-                    if not isolate or self.pipeline.owner_of(name) is None:
-                        raise SystemFailure(name, frame, exc) from exc
-                    self.disabled[name] = f"{type(exc).__name__}: {exc}"
+                    error = self._nonfinite_error()
+                except KeyboardInterrupt:  # Ctrl+C and SIGTERM end the run, they are no failure
+                    raise
+                except BaseException as exc:  # noqa: BLE001 - reported, not swallowed
+                    error = exc
                 seconds[name] = time.perf_counter() - t0
+                if error is None or (isolate and tainted):
+                    continue
+                if not isolate or self.pipeline.owner_of(name) is None:
+                    raise SystemFailure(name, frame, error) from error
+                self.disabled[name] = f"{type(error).__name__}: {exception_text(error)}"
             self.frame = frame
             self.t = frame * dt
 
+    def _nonfinite_error(self) -> FloatingPointError | None:
+        """An error for the system that just left inf/NaN in the crowd (only the first one)."""
+        bad = nonfinite_field(self.crowd)
+        blame = bad is not None and not self._tainted
+        self._tainted = bad is not None
+        return FloatingPointError(f"wrote inf or NaN into crowd.{bad}") if blame else None
+
     def set_target(self, s: int, xz) -> None:
         """Send spider ``s`` to a point now (a click); it stays its only target."""
-        self.crowd.target[s] = np.asarray(xz, dtype=np.float64)
-        self.crowd.has_target[s] = True
-        self.crowd.waypoint[s] = 0
-        self.steering.routes[s] = [tuple(map(float, xz))]
+        from arakne.systems.waypoints import set_route
+
+        set_route(self.route, self.crowd, s, np.asarray(xz, dtype=np.float64).reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
         """Change spider ``s`` to ``pairs`` pairs of legs (clamped 1..MAX_PAIRS); rebuilds the legs."""

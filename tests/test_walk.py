@@ -9,6 +9,8 @@ import pytest
 import judge
 from conftest import run_records
 
+from arakne.game.constants import MAX_PAIRS
+
 
 def flat_level(pairs=4, heading=90, target=(-6, 10), **spider):
     sp = {"position": [0, 0], "heading": heading, "target": list(target), "legs": {"pairs": pairs}}
@@ -54,7 +56,7 @@ def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
 def test_pairs_are_clamped(make_sim):
     sim = make_sim(flat_level(4))
     assert sim.set_pairs(0, 0) == 1
-    assert sim.set_pairs(0, 99) == 16
+    assert sim.set_pairs(0, 99) == MAX_PAIRS
 
 
 def test_components_are_views_of_the_batched_state(make_sim):
@@ -106,3 +108,17 @@ def test_no_target_stands_still(make_sim):
     run_records(sim, 120)
     assert np.allclose(sim.crowd.pos[:, [0, 2]], start[:, [0, 2]])
     assert sim.crowd.steps[0] == 0
+
+
+def test_crowd_docstring_lists_exactly_its_fields():
+    import dataclasses
+    import re
+
+    from arakne.components import Crowd
+
+    doc = Crowd.__doc__
+    fields = {f.name for f in dataclasses.fields(Crowd)}
+    listed = set(re.findall(r"\b[a-z_]+\b", doc)) & fields
+    shaped = set(re.findall(r"\b([a-z_]+) \((?:S|L)\b", doc))  # "name (S,3)", "name (L,)"
+    assert fields - listed == set(), f"fields missing from the docstring: {fields - listed}"
+    assert shaped - fields == set(), f"docstring names that are no fields: {shaped - fields}"

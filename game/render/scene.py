@@ -331,14 +331,15 @@ def target_markers(crowd, terrain, obstacles, t: float, out: dict, view: View | 
 
 def waypoints(sim, s: int | None, out: dict) -> None:
     """Small posts on the waypoints still ahead (of spider ``s``, or of every spider, each once)."""
-    steering = sim.steering
-    routes = getattr(steering, "routes", {}) if steering is not None else {}
-    if not routes:
+    from arakne.systems.waypoints import route_points
+
+    route = getattr(sim, "route", None)
+    if route is None:
         return
     wp = sim.crowd.waypoint
     ahead = set()
-    for k in ([s] if s is not None else routes):
-        for p in routes.get(k, [])[int(wp[k]) + 1:]:
+    for k in ([s] if s is not None else range(min(route.n_spiders, len(wp)))):
+        for p in route_points(route, k)[int(wp[k]) + 1:]:
             ahead.add((round(float(p[0]), 3), round(float(p[1]), 3)))
     if not ahead:
         return
