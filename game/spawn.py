@@ -15,7 +15,6 @@ from arakne.components import Body, Crowd, Leg, LegTarget, Mover, Owner, Pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.layout import pole_offsets, rest_layout
 
-from arakne.game.constants import MAX_PAIRS
 
 
 @dataclass

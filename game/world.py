@@ -11,7 +11,7 @@ from typing import Callable, Iterable, Iterator
 import esper
 import numpy as np
 
-from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Route, Terrain
+from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import exception_text
 from arakne.game.health import nonfinite_field

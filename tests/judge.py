@@ -154,16 +154,6 @@ def _where(depth, names):
     parts = [f"{n} {i}" for n, i in zip(names, idx[1:])]
     return (" of ".join(reversed(parts)) + " " if parts else "") + f"at frame {idx[0]}"
 
-    h = a["handles"].reshape(-1, 3)
-    depth = height_at(terrain.heights, terrain.size, h[:, 0], h[:, 2]) - h[:, 1]
-    fails = [] if depth.max() < tol else [f"a foot is {depth.max()*100:.1f} cm into the terrain"]
-    probe = h + np.array([0.0, tol, 0.0])
-    inside = boxes_collide(probe, np.zeros(len(h)), np.full((len(h), 3), 1e-4),
-                           np.full((2, 2), -1e6), terrain.size, obstacles)
-    if inside.any():
-        fails.append(f"{int(inside.sum())} foot samples are {tol*100:.0f} cm or more inside an obstacle")
-    return fails
-
 
 def _box_axes(yaw):
     """(f, 2, 2) the xz unit axes (local x, local z) of boxes with these yaws."""

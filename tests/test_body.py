@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from arakne.components import Obstacles
 from arakne.systems.body import AVOID_STEP, search_heights
 from arakne.systems.collide import boxes_collide
 

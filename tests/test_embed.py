@@ -1,7 +1,6 @@
 """Arakne inside a user's own esper world, stepped by plain esper.process()."""
 
 import esper
-import numpy as np
 
 from arakne.components import Body, Leg
 from arakne.game.level import parse_level

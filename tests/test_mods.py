@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 import judge
-from conftest import run_records
 from arakne.game import mods
 from arakne.game.cli import main
 from arakne.game.errors import UserError

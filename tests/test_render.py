@@ -9,8 +9,6 @@ from __future__ import annotations
 import ast
 import json
 import math
-import os
-import pathlib
 import subprocess
 import sys
 
