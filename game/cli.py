@@ -18,6 +18,7 @@ import time
 from arakne.game.commands.common import check_target as _check_target
 from arakne.game.commands.common import load_mods as _load_mods
 from arakne.game.commands.common import open_out as _open_out
+from arakne.game.commands.common import report_failure
 from arakne.game.commands.common import same_file as _same_file
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import UserError, printable
@@ -294,13 +295,6 @@ class _Trace:
             raise self._failed(exc) from None
 
 
-def _report_failure(sim, exc) -> None:
-    from arakne.game.mods import describe_failure
-
-    print(f"error: {printable(describe_failure(sim.pipeline, exc.name, exc.frame, exc.error))}",
-          file=sys.stderr)
-
-
 def cmd_sim(args) -> int:
     from arakne.game.health import crowd_problem
     from arakne.game.level import load_level
@@ -329,7 +323,7 @@ def cmd_sim(args) -> int:
             try:
                 sim.step(args.dt)
             except SystemFailure as exc:  # trace holds every frame before this one
-                _report_failure(sim, exc)
+                report_failure(sim, exc)
                 status = 1
                 break
             t1 = clock()

@@ -176,10 +176,10 @@ def check_gif_memory(frames: int, width: int, height: int) -> None:
 
 def render_command(args) -> int:
     """``arakne render LEVEL --out FILE.png|FILE.gif [--frames N] [--size WxH]``."""
-    from arakne.game.commands.common import check_target, install_render_slot, load_mods
+    from arakne.game.commands.common import check_target, install_render_slot, load_mods, report_failure
     from arakne.game.level import load_level
     from arakne.game.warmup import notice_if_cold
-    from arakne.game.world import Simulation
+    from arakne.game.world import Simulation, SystemFailure
 
     ext = _check_out(args.out)
     level = load_level(args.level)
@@ -226,6 +226,9 @@ def render_command(args) -> int:
         for name, why in sim.disabled.items():
             print(f"warning: {sim.pipeline.describe(name)} was disabled: {why}", file=sys.stderr)
         return 0
+    except SystemFailure as exc:  # a built-in stage failed: nothing to draw after it
+        report_failure(sim, exc)
+        return 1
     finally:
         sim.close()
         if view is not None:

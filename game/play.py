@@ -487,7 +487,7 @@ def _clear_window(width: int, height: int) -> None:
 
 def play(args) -> int:
     """The demo window (``arakne play``); returns the exit status."""
-    from arakne.game.commands.common import check_out_folder, load_mods, open_out
+    from arakne.game.commands.common import check_out_folder, load_mods, open_out, report_failure
     from arakne.game.level import load_level
     from arakne.game.trace import TraceWriter
 
@@ -524,12 +524,18 @@ def play(args) -> int:
         game.overlay_error = why
         clock = pygame.time.Clock()
         clock.tick()
-        while True:
-            real_dt = clock.tick(TARGET_FPS) / 1000.0
-            game.frame(real_dt, pygame.event.get())
-            pygame.display.flip()
-            if game.done():
-                break
+        from arakne.game.world import SystemFailure
+
+        try:
+            while True:
+                real_dt = clock.tick(TARGET_FPS) / 1000.0
+                game.frame(real_dt, pygame.event.get())
+                pygame.display.flip()
+                if game.done():
+                    break
+        except SystemFailure as exc:  # a built-in stage failed (a mod's is disabled and shown in the HUD)
+            report_failure(game.sim, exc)
+            return 1
         return 0
     finally:
         if trace_stream is not None:

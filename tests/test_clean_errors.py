@@ -283,6 +283,26 @@ def test_failing_mod_in_render_is_named(tmp_path, capsys, kind):
     assert code == 0 and out.exists()
 
 
+
+BREAK_STEERING = ("import numpy as np\nfrom arakne.systems.common import the_crowd\n\n"
+                  "class P:\n    def process(self, dt):\n        the_crowd().target = np.zeros((0, 2))\n"
+                  "\n\ndef setup(pipeline):\n    pipeline.add(P(), name='breaker', before='navigate')\n")
+
+
+def test_failing_builtin_stage_in_render_is_one_line_and_status_1(tmp_path, capsys):
+    """A mod breaks the crowd so that a built-in stage raises: no traceback."""
+    pytest.importorskip("OpenGL")
+    mod = tmp_path / "breaker_mod.py"
+    mod.write_text(BREAK_STEERING)
+    out = tmp_path / "pic.png"
+    code, _, err = run(["render", write(tmp_path, FLAT), "--out", str(out), "--frames", "3",
+                        "--size", "64x64", "--mod", str(mod)], capsys)
+    assert "Traceback" not in err
+    line = one_error(err)
+    assert code == 1 and re.search(r"system '(navigate|steering)' failed at frame \d", line), line
+    assert "(mod" not in line.split(":")[1]  # a built-in stage, not the mod, is named
+
+
 # -- signals ---------------------------------------------------------------------------
 
 def test_sigterm_ends_like_ctrl_c(tmp_path):

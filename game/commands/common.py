@@ -114,3 +114,11 @@ def make_renderer(quality: str = "auto", hud_size: int = 18):
         raise UserError(None, None, f"cannot open an OpenGL window: {exc}") from None
     except Exception as exc:  # noqa: BLE001 - PyOpenGL raises its own error types
         raise UserError(None, None, f"cannot open an OpenGL window: {type(exc).__name__}: {exc}") from None
+
+
+def report_failure(sim, exc) -> None:
+    """One ``error:`` line for a system that failed while stepping (a SystemFailure)."""
+    from arakne.game.mods import describe_failure
+
+    print(f"error: {printable(describe_failure(sim.pipeline, exc.name, exc.frame, exc.error))}",
+          file=sys.stderr)
