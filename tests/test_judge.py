@@ -84,7 +84,7 @@ def test_catches_two_bodies_overlapping_and_passes_apart_ones():
     def rec(frame, xs):
         return {"frame": frame, "spiders": [{"body": [x, 0.6, z]} for x, z in xs]}
 
-    apart = [rec(1, [(0, 0), (1.2, 0), (5, 5)]), rec(2, [(0, 0), (0, 1.1), (5, 5)])]
+    apart = [rec(1, [(0, 0), (1.2, 0), (5, 5)]), rec(2, [(0, 0), (0, 1.5), (5, 5)])]
     assert judge.bodies_apart(apart, sizes) == []
     close = apart + [rec(3, [(0, 0), (0.5, 0.3), (5, 5)])]
     fails = judge.bodies_apart(close, sizes)

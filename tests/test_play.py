@@ -136,7 +136,7 @@ def test_legs_stay_within_bounds(game):
     assert int(game.sim.crowd.leg_count[0]) == 2
     for _ in range(40):
         game.handle([key(pygame.K_PLUS, "+")])
-    from arakne.game.spawn import MAX_PAIRS
+    from arakne.game.constants import MAX_PAIRS
 
     assert int(game.sim.crowd.leg_count[0]) == 2 * MAX_PAIRS
 

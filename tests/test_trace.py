@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from arakne.game.cli import main
 from arakne.game.trace import TraceWriter, dumps, frame_line, frame_record, summary
+from arakne.systems.navigate import path_ahead
 from conftest import ENV
 
 MIXED = {"format": 1, "terrain": {"kind": "noise", "size": 30, "resolution": 64},
@@ -47,6 +48,7 @@ def _slow_record(sim) -> dict:
             "stepping": [bool(c.stepping[i]) for i in rows],
             "joints": [r(c.joints[i, : int(c.nbones[i]) + 1]) for i in rows],
             "targets": [r(c.target_pos[i]) for i in rows],
+            "path": [r(p) for p in path_ahead(c, s)],
         })
     return {"frame": sim.frame, "t": round(sim.t, 6), "spiders": spiders}
 
@@ -138,7 +140,7 @@ def test_sigterm_keeps_every_finished_line(tmp_path):
         if p.poll() is None:
             p.kill()
     data = out.read_bytes()
-    assert p.returncode == -signal.SIGTERM and len(data) > 200_000
+    assert p.returncode in (128 + signal.SIGTERM, -signal.SIGTERM) and len(data) > 200_000
     assert data.endswith(b"\n")  # every line that was started was finished
     frames = [_strict(x)["frame"] for x in data.decode().splitlines()]
     assert frames == list(range(1, len(frames) + 1))

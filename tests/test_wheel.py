@@ -15,6 +15,7 @@ the installed wheel (minutes).
 
 from __future__ import annotations
 
+import json
 import ast
 import importlib.metadata
 import os
@@ -146,7 +147,7 @@ def test_console_script_runs_from_the_wheel(installed, user_folder):
     r = _run([str(venv / "bin" / "arakne"), "sim", "playground", "--frames", "3", "--json"],
              cwd=user_folder, env=user_env())
     assert r.returncode == 0, r.stderr
-    assert '"frames": 3' in r.stdout
+    assert json.loads(r.stdout)["frames"] == 3
     r = _run([str(venv / "bin" / "arakne"), "validate", "playground", "procedural", "colony"],
              cwd=user_folder, env=user_env())
     assert r.returncode == 0, r.stderr
