@@ -12,7 +12,7 @@ import esper
 import numpy as np
 
 from arakne.components import Body, Crowd, Leg, LegTarget, Mover, Pole
-from arakne.systems.frames import body_to_world
+from arakne.systems.frames import body_to_world, forward_on
 from arakne.systems.layout import pole_offsets, rest_layout
 
 MAX_PAIRS = 16
@@ -52,8 +52,7 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     c.last_pos = c.pos.copy()
     c.last_yaw = c.yaw.copy()
     c.up = np.array([st.up for st in states], dtype=np.float64).reshape(s_count, 3)
-    c.forward = np.zeros((s_count, 3))
-    c.forward[:, 0], c.forward[:, 2] = np.sin(c.yaw), np.cos(c.yaw)
+    c.forward = forward_on(c.up, c.yaw)
     c.last_up = c.up.copy()
     c.tilt = np.array([sp.body.tilt for sp in specs], dtype=np.float64)
     c.navigate = np.array([sp.mover.navigate for sp in specs], dtype=bool)
@@ -110,10 +109,10 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     for name, values in per_leg.items():
         setattr(c, name, values)
 
-    c.handle = body_to_world(c.pos, c.yaw, handle_local, c.spider) if n else np.zeros((0, 3))
-    c.target_pos = body_to_world(c.pos, c.yaw, c.rest_local, c.spider) if n else np.zeros((0, 3))
-    c.pole = body_to_world(c.pos, c.yaw, c.root_local + c.pole_local, c.spider) if n else np.zeros((0, 3))
-    roots_w = body_to_world(c.pos, c.yaw, c.root_local, c.spider) if n else np.zeros((0, 3))
+    c.handle = body_to_world(c.pos, c.up, c.forward, handle_local, c.spider) if n else np.zeros((0, 3))
+    c.target_pos = body_to_world(c.pos, c.up, c.forward, c.rest_local, c.spider) if n else np.zeros((0, 3))
+    c.pole = body_to_world(c.pos, c.up, c.forward, c.root_local + c.pole_local, c.spider) if n else np.zeros((0, 3))
+    roots_w = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider) if n else np.zeros((0, 3))
     c.joints = np.zeros((n, k + 1, 3))
     direction = c.handle - roots_w
     direction /= np.maximum(np.linalg.norm(direction, axis=1, keepdims=True), 1e-9)

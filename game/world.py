@@ -168,7 +168,8 @@ class Simulation:
         ground_legs(c, self.terrain, self.obstacles)
         if bodies:
             c.last_pos[:] = c.pos
-            place_bodies(c, self.terrain, self.obstacles)
+            place_bodies(c, self.terrain, self.obstacles)  # snaps the frame to the feet
+            ground_legs(c, self.terrain, self.obstacles)  # targets in that frame
             c.blocked[:] = False
             c.blocked_frames[:] = 0
         solve_legs(c)
@@ -237,6 +238,8 @@ class Simulation:
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos
         new.last_yaw[:] = old.last_yaw
+        new.last_up[:] = old.last_up
+        new.forward[:] = old.forward
         esper.remove_component(self.crowd_entity, Crowd)
         esper.add_component(self.crowd_entity, new)
         self.crowd = new

@@ -1,9 +1,14 @@
-"""Stage ``body``: keep the body's height over its feet, duck or climb past obstacles.
+"""Stage ``body``: turn the body to the ground under its feet, keep its height, dodge.
 
-The report's avoidance: try the height over the mean foot; if the body box
-collides there, search downward, then upward, in ``AVOID_STEP`` increments for
-free space; if there is none, put the body back to its last valid pose and
-flag it ``blocked`` (which stops the mover).
+First the frame: the body's up turns toward the normal of the plane through
+its planted feet (blended with +y by ``tilt``), smoothed and capped so it
+never turns more than ``frames.MAX_TURN`` a frame; forward keeps the heading.
+Then the report's avoidance, measured along up: try ``default_height`` over
+the mean foot; if the body box collides there, search lower, then higher, in
+``AVOID_STEP`` increments for free space; if there is none, put the body back
+to its last valid pose and flag it ``blocked`` (which stops the mover).
+The body only moves vertically here (its x, z are the mover's), by as much as
+it takes to change its height along up by the wanted amount.
 """
 
 from __future__ import annotations
@@ -13,25 +18,119 @@ import numpy as np
 
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import the_crowd, the_ground
+from arakne.systems.frames import Y, blend_up, forward_on, plane_normals, turn_toward
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""
 MIN_CLEARANCE = 0.05
 """Lowest the body goes: its bottom this far over the mean foot height (m)."""
+UP_TIME = 0.12
+"""Time constant (s) of the up's low-pass: steps do not make it shiver."""
+SLICES = (2, 4)
+"""Pieces (across, along) a tilted body box is tested as."""
+MIN_UP_Y = 0.2
+"""Heights along up are realised by vertical moves; up_y is kept at least this."""
+
+
+def mean_feet(crowd) -> np.ndarray:
+    """(s, 3) mean handle of each spider's legs (rows are contiguous per spider)."""
+    return np.add.reduceat(crowd.handle, crowd.leg_start) / crowd.leg_count[:, None]
 
 
 def mean_feet_height(crowd) -> np.ndarray:
-    """(s,) mean handle height of each spider's legs (rows are contiguous per spider)."""
-    return np.add.reduceat(crowd.handle[:, 1], crowd.leg_start) / crowd.leg_count
+    """(s,) mean handle height of each spider's legs."""
+    return mean_feet(crowd)[:, 1]
+
+
+def orient_bodies(crowd, dt: float | None) -> None:
+    """Turn each body's up toward the plane of its planted feet, then set forward.
+
+    ``dt`` None snaps (no smoothing, no cap: used when settling a new spider).
+    Fewer than 3 usable planted feet keep the current up; ``tilt`` 0 keeps
+    +y exactly.
+    """
+    if crowd.n_spiders == 0:
+        return
+    normal, ok = plane_normals(crowd.handle, ~crowd.stepping, crowd.leg_start,
+                               crowd.leg_count, crowd.up)
+    goal = np.where(ok[:, None], blend_up(normal, crowd.tilt), crowd.up)
+    if dt is None:
+        up = goal
+    else:
+        up = turn_toward(crowd.up, goal, 1.0 - np.exp(-max(dt, 0.0) / UP_TIME))
+    up[crowd.tilt <= 0.0] = Y
+    crowd.up[:] = up
+    crowd.forward[:] = forward_on(up, crowd.yaw, crowd.forward)
+
+
+def _yaw_axes(yaw: np.ndarray) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    z = np.zeros_like(c)
+    return np.stack([np.stack([c, z, -s], 1), np.stack([z, z + 1.0, z], 1),
+                     np.stack([s, z, c], 1)], axis=1)  # (s, 3 axes, 3)
+
+
+def body_pieces(crowd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The body box as yaw-only boxes the collision kernel can test.
+
+    A level body is its own box.  A tilted one is cut into ``SLICES`` pieces
+    (across x along z), each replaced by the smallest yaw-turned box around
+    it, so the test stays close to the tilted box (and never misses a contact).
+
+    Returns
+    -------
+    offsets : (s, p, 3) float64
+        World offsets of the piece centres from the body position.
+    half : (s, p, 3) float64
+        Half sizes of the yaw boxes.
+    tilted : (s,) bool
+    """
+    nx, nz = SLICES
+    half = crowd.size * 0.5
+    axes = np.stack([np.cross(crowd.up, crowd.forward), crowd.up, crowd.forward], axis=1)
+    m = np.abs(np.einsum("sid,sjd->sij", _yaw_axes(crowd.yaw), axes))
+    fx = (2 * np.arange(nx) + 1) / nx - 1.0
+    fz = (2 * np.arange(nz) + 1) / nz - 1.0
+    gx, gz = np.meshgrid(fx, fz, indexing="ij")
+    local = np.zeros((len(half), nx * nz, 3))
+    local[:, :, 0] = gx.ravel()[None] * half[:, 0:1]
+    local[:, :, 2] = gz.ravel()[None] * half[:, 2:3]
+    offsets = np.einsum("spj,sjd->spd", local, axes)
+    piece = half / np.array([nx, 1.0, nz])
+    ph = np.einsum("sij,sj->si", m, piece)
+    tilted = np.abs(crowd.up[:, 1] - 1.0) > 0.0
+    whole = ~tilted
+    offsets[whole] = 0.0
+    ph = np.repeat(ph[:, None, :], nx * nz, axis=1)
+    ph[whole] = half[whole][:, None, :]
+    return offsets, ph, tilted
+
+
+def bodies_collide(crowd, rows: np.ndarray, heights: np.ndarray, pieces, terrain,
+                   obstacles) -> np.ndarray:
+    """(m, j) which bodies ``rows`` collide with their centre at y = ``heights`` (m, j)."""
+    offsets, half, _ = pieces
+    m, j = heights.shape
+    p = offsets.shape[1]
+    centres = np.repeat(crowd.pos[rows], j, axis=0)
+    centres[:, 1] = heights.ravel()
+    c = centres[:, None, :] + np.repeat(offsets[rows], j, axis=0)
+    h = np.repeat(half[rows], j, axis=0)
+    yaw = np.repeat(np.repeat(crowd.yaw[rows], j), p)
+    hits = boxes_collide(c.reshape(-1, 3), yaw, h.reshape(-1, 3), terrain.heights, terrain.size,
+                         obstacles)
+    return hits.reshape(m, j, p).any(axis=2)
 
 
 def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                   step: float = AVOID_STEP) -> tuple[np.ndarray, np.ndarray]:
+                   step=AVOID_STEP) -> tuple[np.ndarray, np.ndarray]:
     """Heights to try, in the report's order: down from the candidate, then up.
 
     Parameters
     ----------
     candidate, lower, upper : (m,) float64
+    step : float or (m,) float64
+        Search increment of each row.
 
     Returns
     -------
@@ -41,45 +140,52 @@ def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
     valid : (m, j) bool
         Which entries are inside the bounds.
     """
-    span = max(float(np.max(candidate - lower, initial=0.0)),
-               float(np.max(upper - candidate, initial=0.0)))
-    k = np.arange(1, int(np.floor(span / step + 1e-9)) + 1)
-    down = candidate[:, None] - step * k[None, :]
-    up = candidate[:, None] + step * k[None, :]
+    step = np.broadcast_to(np.asarray(step, dtype=np.float64), candidate.shape)
+    span = max(float(np.max((candidate - lower) / step, initial=0.0)),
+               float(np.max((upper - candidate) / step, initial=0.0)))
+    k = np.arange(1, int(np.floor(span + 1e-9)) + 1)
+    down = candidate[:, None] - step[:, None] * k[None, :]
+    up = candidate[:, None] + step[:, None] * k[None, :]
     heights = np.concatenate([candidate[:, None], down, up], axis=1)
     valid = np.concatenate([np.ones((len(candidate), 1), bool),
                             down >= lower[:, None] - 1e-9, up <= upper[:, None] + 1e-9], axis=1)
     return heights, valid
 
 
-def place_bodies(crowd, terrain, obstacles) -> None:
-    """Set each body's height; restore and flag the ones that cannot move."""
+def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """Orient each body, set its height along up; restore and flag the ones that cannot move.
+
+    Heights (along up over the mean foot) are searched as in the report and
+    realised as body y values: ``y = base + h / up_y`` keeps x, z.
+    """
     s = crowd.n_spiders
     if s == 0:
         return
-    feet = mean_feet_height(crowd)
-    candidate = feet + crowd.default_height
-    half = crowd.size * 0.5
+    orient_bodies(crowd, dt)
+    feet = mean_feet(crowd)
+    up = crowd.up
+    uy = np.maximum(up[:, 1], MIN_UP_Y)
+    off = crowd.pos - feet
+    base = feet[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy  # y of height 0
+    pieces = body_pieces(crowd)
     reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)
-    lower = feet + half[:, 1] + MIN_CLEARANCE
-    upper = np.minimum(candidate + crowd.max_step_height[crowd.leg_start],
-                       feet + 0.9 * reach)
-    lower = np.minimum(lower, candidate)
-    upper = np.maximum(upper, candidate)
+    h0 = crowd.default_height
+    lower = np.minimum(crowd.size[:, 1] * 0.5 + MIN_CLEARANCE, h0)
+    upper = np.maximum(np.minimum(h0 + crowd.max_step_height[crowd.leg_start], 0.9 * reach), h0)
+    # the search runs in y; along up a step of AVOID_STEP is AVOID_STEP / up_y in y
+    candidate = base + h0 / uy
+    lower = base + lower / uy
+    upper = base + upper / uy
 
-    centers = crowd.pos.copy()
-    centers[:, 1] = candidate
-    hits = boxes_collide(centers, crowd.yaw, half, terrain.heights, terrain.size, obstacles)
+    every = np.arange(s)
+    hits = bodies_collide(crowd, every, candidate[:, None], pieces, terrain, obstacles)[:, 0]
     height = candidate.copy()
     free = ~hits
     rows = np.flatnonzero(hits)
     if rows.size:
-        heights, valid = search_heights(candidate[rows], lower[rows], upper[rows])
-        j = heights.shape[1]
-        c = np.repeat(crowd.pos[rows], j, axis=0)
-        c[:, 1] = heights.ravel()
-        hit_grid = boxes_collide(c, np.repeat(crowd.yaw[rows], j), np.repeat(half[rows], j, axis=0),
-                                 terrain.heights, terrain.size, obstacles).reshape(len(rows), j)
+        heights, valid = search_heights(candidate[rows], lower[rows], upper[rows],
+                                        AVOID_STEP / uy[rows])
+        hit_grid = bodies_collide(crowd, rows, heights, pieces, terrain, obstacles)
         ok = valid & ~hit_grid
         found = ok.any(axis=1)
         first = np.argmax(ok, axis=1)
@@ -90,7 +196,7 @@ def place_bodies(crowd, terrain, obstacles) -> None:
     crowd.pos[blocked] = crowd.last_pos[blocked]
     crowd.yaw[blocked] = crowd.last_yaw[blocked]
     crowd.up[blocked] = crowd.last_up[blocked]
-    crowd.forward[blocked, 0], crowd.forward[blocked, 2] = np.sin(crowd.yaw[blocked]), np.cos(crowd.yaw[blocked])
+    crowd.forward[blocked] = forward_on(crowd.up[blocked], crowd.yaw[blocked], crowd.forward[blocked])
     crowd.speed[blocked] = 0.0
     crowd.last_pos[free] = crowd.pos[free]
     crowd.last_yaw[free] = crowd.yaw[free]
@@ -107,4 +213,4 @@ class BodyProcessor(esper.Processor):
         if crowd is None:
             return
         terrain, obstacles = the_ground()
-        place_bodies(crowd, terrain, obstacles)
+        place_bodies(crowd, terrain, obstacles, dt)

@@ -1,53 +1,207 @@
-"""Body-frame to world-frame transforms, batched over all legs."""
+"""The body frame: orientation math and body <-> world transforms, batched.
+
+The body frame has x = left, y = up, z = forward (left = up x forward).  It
+is stored as two world-space unit vectors per spider, ``up`` and
+``forward``; ``yaw`` is only the heading of ``forward`` about +y.  This is
+the one place that turns body-frame points into world points (and back):
+every stage, the renderer and the judge go through :func:`body_to_world`.
+
+On the ground (``up_y`` well above 0) ``forward`` is kept in the vertical
+plane of the heading, so the heading stays exactly ``yaw`` while the body
+pitches; where ``up`` is near horizontal (a wall) ``forward`` is the heading
+projected into the body plane and may point up or down the wall.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["body_to_world", "world_to_body", "rotation", "level_frame", "forward_on",
+           "plane_normals", "turn_toward", "blend_up", "angle_between", "MAX_TURN"]
 
-def body_to_world(pos: np.ndarray, yaw: np.ndarray, local: np.ndarray,
-                  owner: np.ndarray | None = None) -> np.ndarray:
-    """Place body-frame points in the world.
+Y = np.array([0.0, 1.0, 0.0])
+MAX_TURN = np.radians(3.5)
+"""Most the body's up turns in one frame (radians); the rule allows 4 degrees."""
+VERTICAL_PLANE_MIN_UP_Y = 0.2
+"""Below this ``up_y`` the forward vector is a projection, not a vertical-plane tilt."""
 
-    Body frame: x left, y up, z forward; yaw turns about +y and yaw 0 faces +z.
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.maximum(n, 1e-300)
+
+
+def rotation(up: np.ndarray, forward: np.ndarray) -> np.ndarray:
+    """Body->world rotations, columns (left, up, forward).
 
     Parameters
     ----------
-    pos : (s, 3) float64
-        Body positions.
-    yaw : (s,) float64
-        Body headings (radians).
+    up, forward : (s, 3) float64
+        Unit, orthogonal.
+
+    Returns
+    -------
+    rot : (s, 3, 3) float64
+        ``world = rot @ local`` for a body-frame offset ``local``.
+    """
+    return np.stack([np.cross(up, forward), up, forward], axis=-1)
+
+
+def body_to_world(pos: np.ndarray, up: np.ndarray, forward: np.ndarray, local: np.ndarray,
+                  owner: np.ndarray | None = None) -> np.ndarray:
+    """Place body-frame points (x left, y up, z forward) in the world.
+
+    Parameters
+    ----------
+    pos, up, forward : (s, 3) float64
+        Body positions and frames.
     local : (n, 3) float64
         Points in the frame of their body.
     owner : (n,) int, optional
-        Row in ``pos``/``yaw`` of each point's body; defaults to ``arange(n)``
-        (then s == n).
+        Row of each point's body; defaults to ``arange(n)`` (then s == n).
 
     Returns
     -------
     world : (n, 3) float64
     """
     if owner is not None:
-        pos = pos[owner]
-        yaw = yaw[owner]
-    c, s = np.cos(yaw), np.sin(yaw)
-    out = np.empty_like(local, dtype=np.float64)
-    out[:, 0] = pos[:, 0] + local[:, 0] * c + local[:, 2] * s
-    out[:, 1] = pos[:, 1] + local[:, 1]
-    out[:, 2] = pos[:, 2] - local[:, 0] * s + local[:, 2] * c
-    return out
+        pos, up, forward = pos[owner], up[owner], forward[owner]
+    left = np.cross(up, forward)
+    return (pos + local[:, 0:1] * left + local[:, 1:2] * up + local[:, 2:3] * forward)
 
 
-def world_to_body(pos: np.ndarray, yaw: np.ndarray, world: np.ndarray,
+def world_to_body(pos: np.ndarray, up: np.ndarray, forward: np.ndarray, world: np.ndarray,
                   owner: np.ndarray | None = None) -> np.ndarray:
     """Inverse of :func:`body_to_world` (same shapes)."""
     if owner is not None:
-        pos = pos[owner]
-        yaw = yaw[owner]
-    c, s = np.cos(yaw), np.sin(yaw)
+        pos, up, forward = pos[owner], up[owner], forward[owner]
     d = world - pos
-    out = np.empty_like(d)
-    out[:, 0] = d[:, 0] * c - d[:, 2] * s
-    out[:, 1] = d[:, 1]
-    out[:, 2] = d[:, 0] * s + d[:, 2] * c
+    left = np.cross(up, forward)
+    return np.stack([np.sum(d * left, axis=1), np.sum(d * up, axis=1),
+                     np.sum(d * forward, axis=1)], axis=1)
+
+
+def level_frame(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(up, forward)`` of level bodies facing ``yaw``: up +y exactly."""
+    yaw = np.asarray(yaw, dtype=np.float64)
+    up = np.zeros(yaw.shape + (3,))
+    up[..., 1] = 1.0
+    fwd = np.zeros(yaw.shape + (3,))
+    fwd[..., 0], fwd[..., 2] = np.sin(yaw), np.cos(yaw)
+    return up, fwd
+
+
+def forward_on(up: np.ndarray, yaw: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+    """Unit forward vectors orthogonal to ``up`` that keep the heading ``yaw``.
+
+    Where ``up_y >= VERTICAL_PLANE_MIN_UP_Y`` forward is ``h + a*y``
+    normalised, ``h = (sin yaw, 0, cos yaw)`` and ``a`` chosen so it is
+    orthogonal to ``up``: the heading of forward about +y is exactly ``yaw``
+    (and for ``up == +y`` forward is exactly ``h``).  Elsewhere (walls) it is
+    ``previous`` (or ``h``) projected into the plane orthogonal to ``up``.
+
+    Parameters
+    ----------
+    up : (s, 3) float64, unit
+    yaw : (s,) float64
+    previous : (s, 3) float64, optional
+
+    Returns
+    -------
+    forward : (s, 3) float64
+    """
+    h = np.zeros_like(up)
+    h[:, 0], h[:, 2] = np.sin(yaw), np.cos(yaw)
+    uy = up[:, 1]
+    steep = uy < VERTICAL_PLANE_MIN_UP_Y
+    a = -np.sum(h * up, axis=1) / np.where(steep, 1.0, uy)
+    fwd = h.copy()
+    fwd[:, 1] = np.where(steep, 0.0, a)
+    if steep.any():
+        base = h[steep] if previous is None else previous[steep]
+        proj = base - np.sum(base * up[steep], axis=1, keepdims=True) * up[steep]
+        fwd[steep] = proj
+    return _unit(fwd)
+
+
+def plane_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count: np.ndarray,
+                  reference: np.ndarray, min_points: int = 3,
+                  min_spread: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Normals of the least-squares planes through groups of points.
+
+    The normal is the eigenvector of the smallest eigenvalue of each group's
+    covariance, turned to the side of ``reference``.  A group is usable with
+    at least ``min_points`` used points that are not on a line (second
+    eigenvalue at least ``min_spread`` times the largest).
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    use : (n,) bool
+        Points that take part (planted feet).
+    start, count : (s,) int
+        Group g is rows ``start[g] : start[g] + count[g]`` (contiguous).
+    reference : (s, 3) float64
+        Side the normal points to (the current up).
+
+    Returns
+    -------
+    normals : (s, 3) float64
+        Unit; ``reference`` where unusable.
+    ok : (s,) bool
+    """
+    w = use.astype(np.float64)
+    m = np.add.reduceat(w, start)
+    mean = np.add.reduceat(points * w[:, None], start) / np.maximum(m, 1.0)[:, None]
+    group = np.repeat(np.arange(len(start)), count)
+    d = (points - mean[group]) * w[:, None]
+    cov = np.add.reduceat(d[:, :, None] * d[:, None, :], start)
+    vals, vecs = np.linalg.eigh(cov)  # ascending
+    normal = vecs[:, :, 0]
+    flip = np.sum(normal * reference, axis=1) < 0.0
+    normal[flip] *= -1.0
+    ok = (m >= min_points) & (vals[:, 1] > min_spread * np.maximum(vals[:, 2], 1e-300))
+    ok &= vals[:, 2] > 1e-12
+    return np.where(ok[:, None], normal, reference), ok
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(s,) angles between unit vectors (radians), robust near 0 and pi."""
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.sum(a * b, axis=1))
+
+
+def _rotate_toward(a: np.ndarray, b: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotate unit ``a`` toward unit ``b`` by ``angle`` (in their common plane)."""
+    full = angle_between(a, b)
+    perp = b - np.sum(a * b, axis=1, keepdims=True) * a
+    pn = np.linalg.norm(perp, axis=1, keepdims=True)
+    ok = (pn[:, 0] > 1e-12) & (full > 0.0)
+    perp = perp / np.maximum(pn, 1e-300)
+    ang = np.minimum(angle, full)[:, None]
+    out = np.cos(ang) * a + np.sin(ang) * perp
+    return np.where(ok[:, None], _unit(out), a)
+
+
+def blend_up(target: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+    """Up that turns from +y toward ``target`` by ``tilt`` of the angle (0: +y exactly)."""
+    ys = np.broadcast_to(Y, target.shape)
+    out = _rotate_toward(np.ascontiguousarray(ys), target, tilt * angle_between(ys, target))
+    out[tilt <= 0.0] = Y
     return out
+
+
+def turn_toward(up: np.ndarray, target: np.ndarray, fraction: np.ndarray,
+                max_angle: float = MAX_TURN) -> np.ndarray:
+    """Smooth ``up`` toward ``target``: a ``fraction`` of the angle, at most ``max_angle``.
+
+    Parameters
+    ----------
+    up, target : (s, 3) float64, unit
+    fraction : (s,) or () float64, 0..1
+
+    Returns
+    -------
+    up : (s, 3) float64, unit
+    """
+    full = angle_between(up, target)
+    return _rotate_toward(up, target, np.minimum(full * fraction, max_angle))

@@ -62,8 +62,8 @@ def solve_legs(crowd) -> None:
     if n == 0:
         return
     every = np.arange(n)
-    roots = body_to_world(crowd.pos, crowd.yaw, crowd.root_local, crowd.spider)
-    crowd.pole[:] = body_to_world(crowd.pos, crowd.yaw, crowd.root_local + crowd.pole_local,
+    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, crowd.spider)
+    crowd.pole[:] = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local + crowd.pole_local,
                                   crowd.spider)
     fresh = _solve_rows(crowd, pole_start(roots, crowd.pole, crowd.lengths), every)
     err = _misses(crowd, fresh, every)

@@ -7,6 +7,7 @@ import numpy as np
 
 from arakne.systems.arrive import arrive
 from arakne.systems.common import the_crowd
+from arakne.systems.frames import forward_on
 
 
 class SteeringProcessor(esper.Processor):
@@ -33,7 +34,7 @@ class SteeringProcessor(esper.Processor):
         crowd.pos[:, 0] = new_xz[:, 0]
         crowd.pos[:, 2] = new_xz[:, 1]
         crowd.yaw[:] = new_yaw
-        crowd.forward[:, 0], crowd.forward[:, 1], crowd.forward[:, 2] = np.sin(new_yaw), 0.0, np.cos(new_yaw)
+        crowd.forward[:] = forward_on(crowd.up, new_yaw, crowd.forward)  # the heading, in the body plane
         crowd.speed[:] = speed
         for s in np.flatnonzero(arrived):  # rare: only on arrival
             self._next_waypoint(crowd, int(s))

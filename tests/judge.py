@@ -18,6 +18,8 @@ def arrays(records, s=0):
     return {
         "body": np.array([x["body"] for x in sp]),
         "yaw": np.array([x["yaw"] for x in sp]),
+        "up": np.array([x["up"] for x in sp]),
+        "forward": np.array([x["forward"] for x in sp]),
         "blocked": np.array([x["blocked"] for x in sp]),
         "handles": np.array([x["handles"] for x in sp]),
         "stepping": np.array([x["stepping"] for x in sp]),
@@ -59,8 +61,8 @@ def bone_lengths(a, lengths, rtol=1e-3):
 def roots_fixed(a, tol=1e-3):
     roots = a["joints"][:, :, 0]
     f, n = roots.shape[:2]
-    local = world_to_body(np.repeat(a["body"], n, axis=0), np.repeat(a["yaw"], n),
-                          roots.reshape(-1, 3)).reshape(f, n, 3)
+    local = world_to_body(np.repeat(a["body"], n, axis=0), np.repeat(a["up"], n, axis=0),
+                          np.repeat(a["forward"], n, axis=0), roots.reshape(-1, 3)).reshape(f, n, 3)
     dev = np.linalg.norm(local - local[0], axis=2).max()
     return [] if dev <= tol else [f"leg root moved {dev*1000:.2f} mm relative to the body"]
 
@@ -108,10 +110,15 @@ def step_lifts(a, step_height, frac=0.4, share=0.9):
     return [] if good >= share else [f"only {good*100:.0f} % of {len(lifts)} steps lift the foot enough"]
 
 
+def height_along_up(a):
+    """(f,) height of the body over its mean foot, measured along its up."""
+    return np.sum((a["body"] - a["handles"].mean(axis=1)) * a["up"], axis=1)
+
+
 def body_height(a, default_height, tol=0.05):
-    mean = a["handles"][:, :, 1].mean(axis=1)
-    err = np.abs(a["body"][:, 1] - (mean + default_height))
-    return [] if err.max() <= tol else [f"body {err.max()*100:.1f} cm off mean feet + default height"]
+    """The body is default_height along up over its mean foot (DESIGN §6), at every frame."""
+    err = np.abs(height_along_up(a) - default_height)
+    return [] if err.max() <= tol else [f"body {err.max()*100:.1f} cm off mean feet + default height along up"]
 
 
 def speed(a, move_speed, dt, tol=1e-3):

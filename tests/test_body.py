@@ -59,7 +59,8 @@ def test_search_finds_the_gap_under_a_low_bar(make_sim):
     sim.step()
     # normal height 0.6 (top 0.75) hits the bar bottom at 0.7: the body went down a step or more
     assert c.pos[0, 1] + 0.15 <= 0.7 + 1e-9 and not c.blocked[0]
-    assert c.pos[0, 1] == pytest.approx(0.6 - AVOID_STEP * round((0.6 - c.pos[0, 1]) / AVOID_STEP))
+    rise = c.pos[0, 1] - c.handle[:, 1].mean()  # feet lead the body: some are already lifting
+    assert rise == pytest.approx(0.6 - AVOID_STEP * round((0.6 - rise) / AVOID_STEP))
 
 
 def test_a_hundred_spiders_keep_every_rule_on_hills(make_sim):

@@ -16,7 +16,10 @@ def walk(frames=5, legs=4):
             root = np.array([0.5 * side, 0.6, 0.5 - (i // 2)])
             joints[f, i] = [root, root + [0.3 * side, 0.0, 0.0], root + [0.3 * side, -0.6, 0.0]]
     handles = joints[:, :, -1].copy()
-    return {"body": body, "yaw": np.zeros(frames), "blocked": np.zeros(frames, bool),
+    up = np.tile([0.0, 1.0, 0.0], (frames, 1))
+    forward = np.tile([0.0, 0.0, 1.0], (frames, 1))
+    return {"body": body, "yaw": np.zeros(frames), "up": up, "forward": forward,
+            "blocked": np.zeros(frames, bool),
             "handles": handles, "stepping": np.zeros((frames, legs), bool), "joints": joints,
             "target": np.zeros((frames, 2))}
 

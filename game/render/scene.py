@@ -181,7 +181,7 @@ def gizmos(sim, s: int, out: dict) -> None:
     out["ball"].append(g.spheres(c.target_pos[r], np.full(len(r), 0.05), LEG_TARGET))
     out["ball"].append(g.spheres(c.pole[r], np.full(len(r), 0.045), POLE))
     out["tube"].append(g.segments(c.joints[r, 0], c.pole[r], 0.008, POLE))
-    ride = body_to_world(c.pos, c.yaw, c.rest_local[r], c.spider[r])
+    ride = body_to_world(c.pos, c.up, c.forward, c.rest_local[r], c.spider[r])
     top = c.target_pos[r].copy()
     top[:, 1] = ray_origins_y(c, ride[:, 1], r)
     out["tube"].append(g.segments(top, c.target_pos[r], 0.008, RAY))
