@@ -43,6 +43,8 @@ class Crowd:
     joints (L,K+1,3), lengths (L,K), nbones (L,) int (bones past nbones are 0).
     handle, target, pole (L,3): world IK target, grounded step target, pole.
     stepping (L,) bool; step_from (L,3); step_t (L,) progress 0..1.
+    ground_normal (L,3): unit surface normal under each planted foot (from the
+        grounding rays; +y until first grounded).
     reach (L,): chain length (sum of the bones), derived once at build.
     step_gap, step_height, leg_speed, max_step_height, tolerance (L,);
         iterations (L,) int.
@@ -95,6 +97,7 @@ class Crowd:
     stepping: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     step_from: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     step_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ground_normal: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     reach: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step_gap: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step_height: np.ndarray = field(default_factory=lambda: np.zeros(0))

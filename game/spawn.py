@@ -121,6 +121,7 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     c.stepping = np.zeros(n, bool)
     c.step_from = c.handle.copy()
     c.step_t = np.zeros(n)
+    c.ground_normal = np.tile([0.0, 1.0, 0.0], (n, 1))
     c.reach = c.lengths.sum(axis=1)
     c.leg_entity = np.full(n, -1, dtype=np.int64)
     return c

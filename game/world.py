@@ -172,7 +172,7 @@ class Simulation:
             ground_legs(c, self.terrain, self.obstacles)  # targets in that frame
             c.blocked[:] = False
             c.blocked_frames[:] = 0
-        solve_legs(c)
+        solve_legs(c, self.terrain, self.obstacles)
 
     @property
     def steering(self):
@@ -233,7 +233,8 @@ class Simulation:
                 continue
             o = slice(int(old.leg_start[i]), int(old.leg_start[i] + old.leg_count[i]))
             n_ = slice(int(new.leg_start[i]), int(new.leg_start[i] + new.leg_count[i]))
-            for name in ("handle", "target_pos", "pole", "stepping", "step_from", "step_t"):
+            for name in ("handle", "target_pos", "pole", "stepping", "step_from", "step_t",
+                         "ground_normal"):
                 getattr(new, name)[n_] = getattr(old, name)[o]
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos

@@ -18,7 +18,8 @@ import numpy as np
 
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import the_crowd, the_ground
-from arakne.systems.frames import Y, blend_up, forward_on, plane_normals, turn_toward
+from arakne.systems.frames import (Y, blend_up, forward_on, line_normals, plane_normals,
+                                   turn_toward)
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""
@@ -46,13 +47,20 @@ def orient_bodies(crowd, dt: float | None) -> None:
     """Turn each body's up toward the plane of its planted feet, then set forward.
 
     ``dt`` None snaps (no smoothing, no cap: used when settling a new spider).
-    Fewer than 3 usable planted feet keep the current up; ``tilt`` 0 keeps
-    +y exactly.
+    With fewer than 3 usable planted feet the plane is only known up to a turn
+    about the feet's line: the one nearest the ground's normal under them is
+    taken; with fewer than 2 the current up is kept.  ``tilt`` 0 keeps +y
+    exactly.
     """
     if crowd.n_spiders == 0:
         return
-    normal, ok = plane_normals(crowd.handle, ~crowd.stepping, crowd.leg_start,
-                               crowd.leg_count, crowd.up)
+    planted = ~crowd.stepping
+    normal, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
+    if not ok.all():  # two feet (or a line of them): the plane through them nearest the ground's
+        line, ok2 = line_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count,
+                                 crowd.ground_normal, crowd.up)
+        normal = np.where(ok[:, None], normal, line)
+        ok = ok | ok2
     goal = np.where(ok[:, None], blend_up(normal, crowd.tilt), crowd.up)
     if dt is None:
         up = goal

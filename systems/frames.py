@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["body_to_world", "world_to_body", "rotation", "level_frame", "forward_on",
-           "plane_normals", "turn_toward", "blend_up", "angle_between", "MAX_TURN"]
+           "plane_normals", "line_normals", "turn_toward", "blend_up", "angle_between", "MAX_TURN"]
 
 Y = np.array([0.0, 1.0, 0.0])
 MAX_TURN = np.radians(3.5)
@@ -163,6 +163,48 @@ def plane_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count:
     ok = (m >= min_points) & (vals[:, 1] > min_spread * np.maximum(vals[:, 2], 1e-300))
     ok &= vals[:, 2] > 1e-12
     return np.where(ok[:, None], normal, reference), ok
+
+
+def line_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count: np.ndarray,
+                 ground: np.ndarray, reference: np.ndarray,
+                 min_length: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Up for groups with too few feet for a plane: the ground normal made orthogonal to the feet's line.
+
+    For two (or more, nearly collinear) feet the plane through them is only
+    fixed up to a turn about their line; the one closest to the mean surface
+    normal under them is taken.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    use : (n,) bool
+    start, count : (s,) int
+    ground : (n, 3) float64
+        Surface normal under each point.
+    reference : (s, 3) float64
+        Used where a group has fewer than 2 used points spread ``min_length`` apart.
+
+    Returns
+    -------
+    normals : (s, 3) float64
+    ok : (s,) bool
+    """
+    w = use.astype(np.float64)
+    m = np.add.reduceat(w, start)
+    mean = np.add.reduceat(points * w[:, None], start) / np.maximum(m, 1.0)[:, None]
+    g = _unit(np.add.reduceat(ground * w[:, None], start))
+    group = np.repeat(np.arange(len(start)), count)
+    d = (points - mean[group]) * w[:, None]
+    cov = np.add.reduceat(d[:, :, None] * d[:, None, :], start)
+    vals, vecs = np.linalg.eigh(cov)
+    line = vecs[:, :, 2]
+    n = g - np.sum(g * line, axis=1, keepdims=True) * line
+    nn = np.linalg.norm(n, axis=1)
+    ok = (m >= 2) & (vals[:, 2] > (0.5 * min_length) ** 2) & (nn > 0.1)
+    n = n / np.maximum(nn, 1e-300)[:, None]
+    flip = np.sum(n * reference, axis=1) < 0.0
+    n[flip] *= -1.0
+    return np.where(ok[:, None], n, reference), ok
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

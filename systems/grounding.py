@@ -112,8 +112,9 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     if planted.size:
         o = crowd.handle[planted].copy()
         o[:, 1] = ray_origins_y(crowd, o[:, 1], planted)
-        p, h, _ = cast_down(o, terrain.heights, terrain.size, obstacles)
+        p, h, normal = cast_down(o, terrain.heights, terrain.size, obstacles)
         crowd.handle[planted[h], 1] = p[h, 1]
+        crowd.ground_normal[planted[h]] = normal[h]
 
 
 class GroundingProcessor(esper.Processor):

@@ -1,17 +1,19 @@
-"""Stage ``ik``: place roots and poles on the body, solve every leg with FABRIK."""
+"""Stage ``ik``: place roots and poles on the body, solve every leg with FABRIK, keep legs out of solids."""
 
 from __future__ import annotations
 
 import esper
 import numpy as np
 
-from arakne.systems.common import the_crowd
+from arakne.systems.common import the_crowd, the_ground
 from arakne.systems.fabrik import solve
 from arakne.systems.frames import body_to_world
 
 
 EXTRA_ROUNDS = 8
 """At most this many further rounds of ``iterations`` for a chain that still misses."""
+CLEARANCE = 0.01
+"""A chain whose bones go deeper than this into a solid (m) looks for another pose."""
 
 
 def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -45,42 +47,147 @@ def _misses(crowd, joints: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return np.linalg.norm(tips - crowd.handle[rows], axis=1)
 
 
-def _solve_rows(crowd, joints: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    return solve(joints, crowd.lengths[rows], crowd.handle[rows], crowd.pole[rows],
+def _solve_rows(crowd, joints: np.ndarray, rows: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    return solve(joints, crowd.lengths[rows], crowd.handle[rows], poles,
                  crowd.iterations[rows], crowd.tolerance[rows])
 
 
-def solve_legs(crowd) -> None:
-    """One batched FABRIK call for every leg of every spider.
+def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """Solve legs ``rows`` from the pole pose, with the straggler retries.
 
     The rare chains that miss their handle after ``iterations`` from the pole
     pose are retried from last frame's pose, and if still short (near full
     stretch, where FABRIK crawls) continued for up to ``EXTRA_ROUNDS`` more
     rounds of iterations.
+
+    Parameters
+    ----------
+    rows : (m,) int
+    roots, poles : (m, 3) float64
+
+    Returns
+    -------
+    joints : (m, k+1, 3) float64
+    """
+    fresh = _solve_rows(crowd, pole_start(roots, poles, crowd.lengths[rows]), rows, poles)
+    err = _misses(crowd, fresh, rows)
+    idx = np.flatnonzero(err > crowd.tolerance[rows])
+    if idx.size:  # rare: also try from last frame's pose (moved with the root), keep the closer
+        r = rows[idx]
+        warm = crowd.joints[r] + (roots[idx] - crowd.joints[r, 0])[:, None, :]
+        again = _solve_rows(crowd, warm, r, poles[idx])
+        e_again = _misses(crowd, again, r)
+        better = e_again < err[idx]
+        fresh[idx[better]] = again[better]
+        idx = idx[np.minimum(err[idx], e_again) > crowd.tolerance[r]]
+        for _ in range(EXTRA_ROUNDS):  # near full stretch FABRIK crawls: more rounds
+            if idx.size == 0:
+                break
+            fresh[idx] = _solve_rows(crowd, fresh[idx], rows[idx], poles[idx])
+            idx = idx[_misses(crowd, fresh[idx], rows[idx]) > crowd.tolerance[rows[idx]]]
+    return fresh
+
+
+def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
+    """(m,) deepest any bone of legs ``rows`` goes into the terrain or an obstacle (m)."""
+    from arakne.systems.solids import segment_penetration
+
+    k = joints.shape[1] - 1
+    real = (np.arange(k)[None, :] < crowd.nbones[rows][:, None]).ravel()
+    a = joints[:, :-1].reshape(-1, 3)[real]
+    b = joints[:, 1:].reshape(-1, 3)[real]
+    depth = np.zeros(len(rows) * k)
+    if real.any():
+        depth[real] = segment_penetration(a, b, terrain.heights, terrain.size, obstacles)
+    return depth.reshape(len(rows), k).max(axis=1, initial=0.0)
+
+
+def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
+    """(a, m, 3) other poles to try for legs ``rows`` whose chain hits a solid.
+
+    In the body frame, scaled by the leg's reach: the knee higher, higher and
+    further out, the other way (the pole mirrored through the root-foot line),
+    forward, back, and out and low (under a bar).
+    """
+    sp = crowd.spider[rows]
+    side = np.where(crowd.index[rows] % 2 == 0, 1.0, -1.0)
+    reach = crowd.reach[rows]
+    base = crowd.pole_local[rows]
+    z = np.zeros_like(reach)
+    shifts = [np.stack([z, 0.6 * reach, z], 1),
+              np.stack([0.5 * side * reach, 0.5 * reach, z], 1),
+              np.stack([z, z, 0.6 * reach], 1),
+              np.stack([z, z, -0.6 * reach], 1)]
+    out = [body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows] + base + d, sp)
+           for d in shifts]
+    low = np.stack([side * reach, -0.1 * reach, z], 1)
+    out.append(body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows] + low, sp))
+    # the knee the other way: the pole mirrored through the root -> handle line
+    pole = crowd.pole[rows]
+    u = crowd.handle[rows] - roots
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+    foot = roots + np.sum((pole - roots) * u, axis=1, keepdims=True) * u
+    out.append(2.0 * foot - pole)
+    return np.stack(out)
+
+
+def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles) -> np.ndarray:
+    """Re-solve the legs whose bones go into a solid, with other poles; keep the clearest.
+
+    A candidate only counts if its foot is on its handle as well as the
+    plain solve's; among those the least deep wins (ties keep the plain
+    solve, then the earlier alternative).  Bone lengths are exact in every
+    candidate (each is a full FABRIK solve).
+
+    Returns
+    -------
+    rows : (m,) int
+        The legs that were in a solid before this pass.
+    """
+    try:  # TEMP until systems/solids.py lands (wt/geom)
+        import arakne.systems.solids  # noqa: F401
+    except ImportError:
+        return np.zeros(0, np.int64)
+    every = np.arange(crowd.n_legs)
+    depth = chain_penetration(crowd, joints, every, terrain, obstacles)
+    rows = np.flatnonzero(depth > CLEARANCE)
+    if rows.size == 0:
+        return rows
+    alt = alternative_poles(crowd, rows, roots[rows])
+    a, m = alt.shape[:2]
+    rr = np.tile(rows, a)
+    cand = solve_rows(crowd, rr, np.tile(roots[rows], (a, 1)), alt.reshape(-1, 3))
+    d = chain_penetration(crowd, cand, rr, terrain, obstacles).reshape(a, m)
+    miss = _misses(crowd, cand, rr).reshape(a, m)
+    base_miss = _misses(crowd, joints[rows], rows)
+    ok = miss <= np.maximum(base_miss, crowd.tolerance[rows])[None, :] + 1e-9
+    score = np.where(ok, d, np.inf)
+    best = np.argmin(score, axis=0)
+    pick = score[best, np.arange(m)] < depth[rows] - 1e-9
+    cand = cand.reshape(a, m, *cand.shape[1:])
+    sel = rows[pick]
+    joints[sel] = cand[best[pick], np.flatnonzero(pick)]
+    crowd.pole[sel] = alt[best[pick], np.flatnonzero(pick)]
+    return rows
+
+
+def solve_legs(crowd, terrain=None, obstacles=None) -> None:
+    """One batched FABRIK call for every leg of every spider, then the clearance pass.
+
+    With a ground given, the chains that go more than ``CLEARANCE`` into a
+    solid are solved again with other poles (:func:`clear_legs`).
     """
     n = crowd.n_legs
     if n == 0:
         return
     every = np.arange(n)
     roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, crowd.spider)
-    crowd.pole[:] = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local + crowd.pole_local,
-                                  crowd.spider)
-    fresh = _solve_rows(crowd, pole_start(roots, crowd.pole, crowd.lengths), every)
-    err = _misses(crowd, fresh, every)
-    rows = np.flatnonzero(err > crowd.tolerance)
-    if rows.size:  # rare: also try from last frame's pose (moved with the root), keep the closer
-        warm = crowd.joints[rows] + (roots[rows] - crowd.joints[rows, 0])[:, None, :]
-        again = _solve_rows(crowd, warm, rows)
-        e_again = _misses(crowd, again, rows)
-        better = e_again < err[rows]
-        fresh[rows[better]] = again[better]
-        rows = rows[np.minimum(err[rows], e_again) > crowd.tolerance[rows]]
-        for _ in range(EXTRA_ROUNDS):  # near full stretch FABRIK crawls: more rounds
-            if rows.size == 0:
-                break
-            fresh[rows] = _solve_rows(crowd, fresh[rows], rows)
-            rows = rows[_misses(crowd, fresh[rows], rows) > crowd.tolerance[rows]]
-    crowd.joints[:] = fresh
+    crowd.pole[:] = body_to_world(crowd.pos, crowd.up, crowd.forward,
+                                  crowd.root_local + crowd.pole_local, crowd.spider)
+    joints = solve_rows(crowd, every, roots, crowd.pole)
+    if terrain is not None:
+        clear_legs(crowd, joints, roots, terrain, obstacles)
+    crowd.joints[:] = joints
 
 
 class IKProcessor(esper.Processor):
@@ -89,4 +196,4 @@ class IKProcessor(esper.Processor):
     def process(self, dt: float) -> None:
         crowd = the_crowd()
         if crowd is not None:
-            solve_legs(crowd)
+            solve_legs(crowd, *the_ground())

@@ -160,3 +160,97 @@ def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
     if inside.any():
         fails.append(f"{int(inside.sum())} foot samples are {tol*100:.0f} cm or more inside an obstacle")
     return fails
+
+
+# -- the body frame (DESIGN §6, issue 9) --------------------------------------------------
+
+def _angles(a, b):
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+
+
+def feet_plane_normals(a, min_spread=0.02):
+    """(f,3) normal of the least-squares plane of each frame's planted feet, (f,) usable.
+
+    Usable: 3 or more planted feet, not on a line.  Computed here from the
+    trace alone (not with the simulation's own kernel).
+    """
+    h, st, up = a["handles"], a["stepping"], a["up"]
+    f = len(h)
+    normals = np.tile([0.0, 1.0, 0.0], (f, 1))
+    ok = np.zeros(f, bool)
+    for i in range(f):
+        p = h[i][~st[i]]
+        if len(p) < 3:
+            continue
+        _, sv, vt = np.linalg.svd(p - p.mean(axis=0))
+        if len(sv) < 3 or sv[1] ** 2 <= min_spread * sv[0] ** 2:
+            continue
+        n = vt[2] if np.dot(vt[2], up[i]) >= 0 else -vt[2]
+        normals[i], ok[i] = n, True
+    return normals, ok
+
+
+def frame_orthonormal(a, tol=1e-5):
+    """up and forward are unit and orthogonal; yaw is forward's heading."""
+    up, fw = a["up"], a["forward"]
+    bad = []
+    worst = max(np.abs(np.linalg.norm(up, axis=1) - 1).max(), np.abs(np.linalg.norm(fw, axis=1) - 1).max(),
+                np.abs(np.sum(up * fw, axis=1)).max())
+    if worst > tol:
+        bad.append(f"body frame not orthonormal (off by {worst:.2e})")
+    horiz = np.hypot(fw[:, 0], fw[:, 2]) > 1e-3
+    err = np.abs((np.arctan2(fw[:, 0], fw[:, 2]) - a["yaw"] + np.pi) % (2 * np.pi) - np.pi)[horiz]
+    if err.max(initial=0.0) > 1e-4:
+        bad.append(f"yaw is {np.degrees(err.max()):.3f} deg off forward's heading")
+    return bad
+
+
+def up_follows_feet(a, median_deg=5.0, p95_deg=12.0):
+    """With tilt 1 the body's up is near the planted-feet plane's normal."""
+    n, ok = feet_plane_normals(a)
+    if not ok.any():  # one pair: up must at least be square to the line of its planted feet
+        h, st = a["handles"], a["stepping"]
+        two = st.shape[1] == 2 and (~st).all(axis=1)
+        if not two.any():
+            return ["no frame with 2 planted feet"]
+        line = h[two, 0] - h[two, 1]
+        line /= np.linalg.norm(line, axis=1, keepdims=True)
+        off = np.degrees(np.arcsin(np.abs(np.sum(line * a["up"][two], axis=1)).clip(0, 1)))
+        return [] if np.median(off) <= median_deg else [f"up is {np.median(off):.1f} deg off square to the feet's line"]
+    err = _angles(a["up"][ok], n[ok])
+    med, p95 = np.median(err), np.percentile(err, 95)
+    bad = []
+    if med > median_deg:
+        bad.append(f"up is {med:.1f} deg (median) off the planted-feet plane")
+    if p95 > p95_deg:
+        bad.append(f"up is {p95:.1f} deg (95th percentile) off the planted-feet plane")
+    return bad
+
+
+def up_turn_rate(a, max_deg=4.0):
+    """The body's up turns at most ``max_deg`` a frame."""
+    d = _angles(a["up"][1:], a["up"][:-1])
+    return [] if d.max(initial=0.0) <= max_deg else [f"up turned {d.max():.2f} deg in one frame"]
+
+
+def stays_level(a, tol_deg=0.1):
+    """With tilt 0 the body's up is +y."""
+    d = _angles(a["up"], np.array([0.0, 1.0, 0.0]))
+    return [] if d.max() <= tol_deg else [f"a level body tilted {d.max():.3f} deg"]
+
+
+def height_along_up_median(a, default_height, tol=0.05):
+    """The median (over frames) distance along up from the mean foot to the body is default_height."""
+    err = np.median(np.abs(height_along_up(a) - default_height))
+    return [] if err <= tol else [f"body {err*100:.1f} cm (median) off default height along up"]
+
+
+def frame_checks(records, s=0, tilt=1.0, default_height=0.6):
+    """Every frame rule for spider ``s``; returns the failures."""
+    a = arrays(records, s)
+    fails = frame_orthonormal(a) + up_turn_rate(a) + height_along_up_median(a, default_height)
+    if tilt <= 0.0:
+        fails += stays_level(a)
+    elif tilt >= 1.0:
+        fails += up_follows_feet(a)
+    return fails
