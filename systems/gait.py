@@ -7,7 +7,12 @@ import numpy as np
 
 from arakne.systems.common import ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
+from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps
+
+
+SURFACE_GAP = 1e-3
+"""A swinging foot found inside a solid is put this far (m) outside its nearest surface."""
 
 
 def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
@@ -16,7 +21,9 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     The arc is a straight lift over the line from lift-off to landing, so over
     a platform edge or a bump it can dip into a solid; one batched down ray
     from above each swinging foot (never from above the hip) finds the surface
-    under it, and the foot is kept on or over it.
+    under it, and the foot is kept on or over it.  A foot still inside a solid
+    (a step's top higher than the hip, the side of a post) is pushed out to
+    that solid's nearest surface.
     """
     rows = np.flatnonzero(crowd.stepping)
     if rows.size == 0:
@@ -28,6 +35,12 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     ground, hit, _ = cast_down(origins, terrain.heights, terrain.size, obstacles)
     low = hit & (ground[:, 1] > pos[:, 1])
     crowd.handle[rows[low], 1] = ground[low, 1]
+    # what the down ray cannot see (a step's top over the hip, the side of a post): push out
+    sd, normal = signed_distance(crowd.handle[rows], terrain.heights, terrain.size, obstacles,
+                                 with_normal=True)
+    inside = sd < 0.0
+    if inside.any():
+        crowd.handle[rows[inside]] += normal[inside] * (SURFACE_GAP - sd[inside])[:, None]
 
 
 def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:

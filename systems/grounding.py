@@ -4,7 +4,9 @@ Targets ride with the body frame, led by the body's velocity (and turn) so
 feet land ahead instead of lagging, and are found by a ray along the body's
 down direction from the body side.  A target whose way from the leg root is
 cut by a solid (a wall, a hill steeper than the leg can see over) is pulled
-back in front of that solid, so no target lies inside or behind it.
+back in front of that solid, so no target lies inside or behind it, and a
+target the leg could only reach through a solid (past a drop, beyond a
+crest) is pulled nearer the body.
 Planted handles are re-cast vertically in place (only their height changes)
 so a foot follows ground that changes under it.  A miss keeps the last point.
 """
@@ -17,13 +19,20 @@ import numpy as np
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
-from arakne.systems.raycast import cast_down, cast_rays
+from arakne.systems.raycast import cast_down
+from arakne.systems.solids import cast_rays, segment_penetration
 from arakne.systems.terrain_gen import height_at
 
 LEAD_STEPS = 1.0
 """Targets lead by the body's velocity times this many step durations."""
 MAX_LEAD_TURN = 0.6
 """Largest lead of a turn (radians), so a turn at once does not fling the targets."""
+FOOT_RECAST = 0.05
+"""A planted foot is re-cast from at least this far (m) over itself."""
+TARGET_CLEAR = 0.05
+"""A target whose straight line from the root goes deeper than this into a solid is pulled in."""
+PULL_BACK = (0.75, 0.5)
+"""Fractions of the root-to-target way tried, in order, for such a target."""
 WALL_MARGIN = 0.12
 """A target cut off by a solid is put this far (m) in front of it."""
 
@@ -74,7 +83,8 @@ def cast_along_down(origins, down, terrain, obstacles):
     if tilted.size:
         o = origins[tilted]
         under = height_at(terrain.heights, terrain.size, o[:, 0], o[:, 2]) > o[:, 1]
-        _, h, p = cast_rays(o, down[tilted], terrain.heights, terrain.size, obstacles)
+        t, _, h = cast_rays(o, down[tilted], np.inf, terrain.heights, terrain.size, obstacles)
+        p = o + down[tilted] * np.where(h, t, 0.0)[:, None]
         good = h & ~under
         flat = down[tilted[good]].copy()
         flat[:, 1] = 0.0
@@ -100,18 +110,31 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, sp)
     way = origins - roots
     dist = np.linalg.norm(way, axis=1)
-    t, cut, _ = cast_rays(roots, way, terrain.heights, terrain.size, obstacles, max_dist=1e9)
-    cut &= t < dist
+    t, _, cut = cast_rays(roots, way, dist, terrain.heights, terrain.size, obstacles)
     if cut.any():
         back = np.maximum(t[cut] - WALL_MARGIN, 0.0) / np.maximum(dist[cut], 1e-12)
         origins[cut] = roots[cut] + way[cut] * back[:, None]
     points, hit = cast_along_down(origins, -up, terrain, obstacles)
+    # a foothold the leg could only reach through a solid (past a drop, over a crest): nearer
+    bad = np.flatnonzero(hit & (segment_penetration(roots, points, terrain.heights, terrain.size,
+                                                    obstacles) > TARGET_CLEAR))
+    flat = way - np.sum(way * up, axis=1, keepdims=True) * up
+    for keep in PULL_BACK:
+        if bad.size == 0:
+            break
+        o = origins[bad] - flat[bad] * (1.0 - keep)
+        p, h = cast_along_down(o, -up[bad], terrain, obstacles)
+        d = segment_penetration(roots[bad], p, terrain.heights, terrain.size, obstacles)
+        better = h & (d < TARGET_CLEAR)
+        points[bad[better]] = p[better]
+        bad = bad[~better]
     crowd.target_pos[hit] = points[hit]
 
     planted = np.flatnonzero(~crowd.stepping)
     if planted.size:
         o = crowd.handle[planted].copy()
-        o[:, 1] = ray_origins_y(crowd, o[:, 1], planted)
+        # never from inside what the foot stands on (a hip lower than a step's top)
+        o[:, 1] = np.maximum(ray_origins_y(crowd, o[:, 1], planted), o[:, 1] + FOOT_RECAST)
         p, h, normal = cast_down(o, terrain.heights, terrain.size, obstacles)
         crowd.handle[planted[h], 1] = p[h, 1]
         crowd.ground_normal[planted[h]] = normal[h]

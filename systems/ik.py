@@ -8,6 +8,7 @@ import numpy as np
 from arakne.systems.common import the_crowd, the_ground
 from arakne.systems.fabrik import solve
 from arakne.systems.frames import body_to_world
+from arakne.systems.solids import segment_penetration
 
 
 EXTRA_ROUNDS = 8
@@ -90,8 +91,6 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) ->
 
 def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
     """(m,) deepest any bone of legs ``rows`` goes into the terrain or an obstacle (m)."""
-    from arakne.systems.solids import segment_penetration
-
     k = joints.shape[1] - 1
     real = (np.arange(k)[None, :] < crowd.nbones[rows][:, None]).ravel()
     a = joints[:, :-1].reshape(-1, 3)[real]
@@ -144,10 +143,6 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
     rows : (m,) int
         The legs that were in a solid before this pass.
     """
-    try:  # TEMP until systems/solids.py lands (wt/geom)
-        import arakne.systems.solids  # noqa: F401
-    except ImportError:
-        return np.zeros(0, np.int64)
     every = np.arange(crowd.n_legs)
     depth = chain_penetration(crowd, joints, every, terrain, obstacles)
     rows = np.flatnonzero(depth > CLEARANCE)

@@ -254,3 +254,28 @@ def frame_checks(records, s=0, tilt=1.0, default_height=0.6):
     elif tilt >= 1.0:
         fails += up_follows_feet(a)
     return fails
+
+
+def bones_clear(a, terrain, obstacles, tol=0.02):
+    """No part of a leg is more than ``tol`` inside a solid (terrain or obstacle), at any frame."""
+    from arakne.systems.solids import segment_penetration
+
+    j = a["joints"]
+    d = segment_penetration(j[:, :, :-1].reshape(-1, 3), j[:, :, 1:].reshape(-1, 3),
+                            terrain.heights, terrain.size, obstacles)
+    worst = d.max(initial=0.0)
+    return [] if worst <= tol else [f"a bone is {worst*100:.1f} cm inside a solid"]
+
+
+def feet_clear(a, terrain, obstacles, tol=0.03):
+    """No foot (planted or swinging) is ``tol`` or more inside a solid."""
+    from arakne.systems.solids import signed_distance
+
+    sd = signed_distance(a["handles"].reshape(-1, 3), terrain.heights, terrain.size, obstacles)
+    worst = -sd.min(initial=0.0)
+    return [] if worst < tol else [f"a foot is {worst*100:.1f} cm inside a solid"]
+
+
+def solid_checks(records, terrain, obstacles, s=0):
+    a = arrays(records, s)
+    return bones_clear(a, terrain, obstacles) + feet_clear(a, terrain, obstacles)
