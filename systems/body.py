@@ -56,7 +56,7 @@ def orient_bodies(crowd, dt: float | None) -> None:
         return
     planted = ~crowd.stepping
     normal, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
-    if not ok.all():  # two feet (or a line of them): the plane through them nearest the ground's
+    if not ok[crowd.tilt > 0.0].all():  # two feet (or a line): the plane through them nearest the ground's
         line, ok2 = line_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count,
                                  crowd.ground_normal, crowd.up)
         normal = np.where(ok[:, None], normal, line)

@@ -44,7 +44,11 @@ def rotation(up: np.ndarray, forward: np.ndarray) -> np.ndarray:
     rot : (s, 3, 3) float64
         ``world = rot @ local`` for a body-frame offset ``local``.
     """
-    return np.stack([np.cross(up, forward), up, forward], axis=-1)
+    left = np.empty_like(up)
+    left[..., 0] = up[..., 1] * forward[..., 2] - up[..., 2] * forward[..., 1]
+    left[..., 1] = up[..., 2] * forward[..., 0] - up[..., 0] * forward[..., 2]
+    left[..., 2] = up[..., 0] * forward[..., 1] - up[..., 1] * forward[..., 0]
+    return np.stack([left, up, forward], axis=-1)
 
 
 def body_to_world(pos: np.ndarray, up: np.ndarray, forward: np.ndarray, local: np.ndarray,
@@ -64,21 +68,19 @@ def body_to_world(pos: np.ndarray, up: np.ndarray, forward: np.ndarray, local: n
     -------
     world : (n, 3) float64
     """
+    rot = rotation(up, forward)
     if owner is not None:
-        pos, up, forward = pos[owner], up[owner], forward[owner]
-    left = np.cross(up, forward)
-    return (pos + local[:, 0:1] * left + local[:, 1:2] * up + local[:, 2:3] * forward)
+        pos, rot = pos[owner], rot[owner]
+    return pos + np.einsum("nij,nj->ni", rot, local)
 
 
 def world_to_body(pos: np.ndarray, up: np.ndarray, forward: np.ndarray, world: np.ndarray,
                   owner: np.ndarray | None = None) -> np.ndarray:
     """Inverse of :func:`body_to_world` (same shapes)."""
+    rot = rotation(up, forward)
     if owner is not None:
-        pos, up, forward = pos[owner], up[owner], forward[owner]
-    d = world - pos
-    left = np.cross(up, forward)
-    return np.stack([np.sum(d * left, axis=1), np.sum(d * up, axis=1),
-                     np.sum(d * forward, axis=1)], axis=1)
+        pos, rot = pos[owner], rot[owner]
+    return np.einsum("nji,nj->ni", rot, world - pos)
 
 
 def level_frame(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -6,11 +6,15 @@ import esper
 import numpy as np
 
 from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.collide import boxes_collide
 from arakne.systems.raycast import cast_down
+from arakne.systems.terrain_gen import height_at
 from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps
 
 
+FLOOR = np.full((2, 2), -1e6)
+"""A heightfield far below everything: the box test then sees only the obstacles."""
 SURFACE_GAP = 1e-3
 """A swinging foot found inside a solid is put this far (m) outside its nearest surface."""
 
@@ -36,11 +40,20 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     low = hit & (ground[:, 1] > pos[:, 1])
     crowd.handle[rows[low], 1] = ground[low, 1]
     # what the down ray cannot see (a step's top over the hip, the side of a post): push out
-    sd, normal = signed_distance(crowd.handle[rows], terrain.heights, terrain.size, obstacles,
-                                 with_normal=True)
-    inside = sd < 0.0
-    if inside.any():
-        crowd.handle[rows[inside]] += normal[inside] * (SURFACE_GAP - sd[inside])[:, None]
+    pos = crowd.handle[rows]
+    maybe = np.flatnonzero(point_in_solid(pos, terrain, obstacles))  # cheap test first
+    if maybe.size:
+        sd, normal = signed_distance(pos[maybe], terrain.heights, terrain.size, obstacles,
+                                     with_normal=True)
+        inside = sd < 0.0
+        crowd.handle[rows[maybe[inside]]] += normal[inside] * (SURFACE_GAP - sd[inside])[:, None]
+
+
+def point_in_solid(points, terrain, obstacles) -> np.ndarray:
+    """(n,) True where a point is under the terrain or inside an obstacle (a conservative box test)."""
+    under = height_at(terrain.heights, terrain.size, points[:, 0], points[:, 2]) > points[:, 1]
+    probe = boxes_collide(points, 0.0, np.full(3, 1e-4), FLOOR, terrain.size, obstacles)
+    return under | probe
 
 
 def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:

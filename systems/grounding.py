@@ -19,9 +19,10 @@ import numpy as np
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
+from arakne.systems.gait import point_in_solid
+from arakne.systems.ik import LIFT
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import cast_rays, segment_penetration
-from arakne.systems.terrain_gen import height_at
 
 LEAD_STEPS = 1.0
 """Targets lead by the body's velocity times this many step durations."""
@@ -68,31 +69,33 @@ def led_rest(crowd, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
     return out, lead
 
 
-def cast_along_down(origins, down, terrain, obstacles):
-    """Rays from ``origins`` along ``down`` (L,3 unit): where a foot can stand.
+def cast_along_down(origins, down, terrain, obstacles, extra=None):
+    """Footholds for rays from ``origins`` along ``down`` (L,3 unit), on top surfaces.
 
-    The tilted ray picks the spot (x, z); the foothold there is the top
-    surface under the ray's origin height (the down-ray kernel), so a ray
-    that meets the side of a solid puts the foot at the foot of that side,
-    never on the side itself.  A ray that starts under the terrain, or
-    misses, is a vertical ray from its origin (the heightfield is a floor,
-    found even from below).
+    The spot (x, z) is where the ray meets the surface found under the
+    origin (one refinement: a vertical ray under the origin gives the
+    distance along the ray, a second one under that point the foothold), so
+    a tilted body looks for its feet along its own down direction; the
+    foothold is always the top surface under the origin's height there
+    (never the side of a solid).  Level rays are one vertical ray.
+    ``extra`` (m,3) origins of plain vertical rays ride along in the first
+    batch; their ``(points, hit, normals)`` are returned third.
     """
-    spot = origins.copy()
-    tilted = np.flatnonzero((down[:, 0] != 0.0) | (down[:, 2] != 0.0))
+    n = len(origins)
+    both = origins if extra is None else np.concatenate([origins, extra])
+    all_points, all_hit, all_normals = cast_down(both, terrain.heights, terrain.size, obstacles)
+    points, hit = all_points[:n], all_hit[:n]
+    tilted = np.flatnonzero(hit & ((down[:, 0] != 0.0) | (down[:, 2] != 0.0)))
     if tilted.size:
+        d = down[tilted]
         o = origins[tilted]
-        under = height_at(terrain.heights, terrain.size, o[:, 0], o[:, 2]) > o[:, 1]
-        t, _, h = cast_rays(o, down[tilted], np.inf, terrain.heights, terrain.size, obstacles)
-        p = o + down[tilted] * np.where(h, t, 0.0)[:, None]
-        good = h & ~under
-        flat = down[tilted[good]].copy()
-        flat[:, 1] = 0.0
-        flat /= np.maximum(np.linalg.norm(flat, axis=1, keepdims=True), 1e-12)
-        spot[tilted[good], 0] = p[good, 0] - 1e-3 * flat[:, 0]  # the side the ray came from
-        spot[tilted[good], 2] = p[good, 2] - 1e-3 * flat[:, 2]
-    points, hit, _ = cast_down(spot, terrain.heights, terrain.size, obstacles)
-    return points, hit
+        t = (o[:, 1] - points[tilted, 1]) / np.maximum(-d[:, 1], 0.2)  # along the ray to that height
+        spot = o + d * t[:, None]
+        spot[:, 1] = o[:, 1]
+        p, h, _ = cast_down(spot, terrain.heights, terrain.size, obstacles)
+        points[tilted[h]] = p[h]
+    rest = (all_points[n:], all_hit[n:], all_normals[n:])
+    return points, hit, rest
 
 
 def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
@@ -106,38 +109,48 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     up = crowd.up[sp]
     rise = np.minimum(crowd.max_step_height, crowd.default_height[sp])
     origins = ride + up * rise[:, None]
-    # the way from the root to the ray's origin must be free: else stand in front of what cuts it
     roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, sp)
-    way = origins - roots
-    dist = np.linalg.norm(way, axis=1)
-    t, _, cut = cast_rays(roots, way, dist, terrain.heights, terrain.size, obstacles)
-    if cut.any():
-        back = np.maximum(t[cut] - WALL_MARGIN, 0.0) / np.maximum(dist[cut], 1e-12)
-        origins[cut] = roots[cut] + way[cut] * back[:, None]
-    points, hit = cast_along_down(origins, -up, terrain, obstacles)
-    # a foothold the leg could only reach through a solid (past a drop, over a crest): nearer
-    bad = np.flatnonzero(hit & (segment_penetration(roots, points, terrain.heights, terrain.size,
-                                                    obstacles) > TARGET_CLEAR))
-    flat = way - np.sum(way * up, axis=1, keepdims=True) * up
-    for keep in PULL_BACK:
-        if bad.size == 0:
-            break
-        o = origins[bad] - flat[bad] * (1.0 - keep)
-        p, h = cast_along_down(o, -up[bad], terrain, obstacles)
-        d = segment_penetration(roots[bad], p, terrain.heights, terrain.size, obstacles)
-        better = h & (d < TARGET_CLEAR)
-        points[bad[better]] = p[better]
-        bad = bad[~better]
+    planted = np.flatnonzero(~crowd.stepping)
+    feet = crowd.handle[planted].copy()
+    # never from inside what the foot stands on (a hip lower than a step's top)
+    feet[:, 1] = np.maximum(ray_origins_y(crowd, feet[:, 1], planted), feet[:, 1] + FOOT_RECAST)
+    points, hit, (p, h, normal) = cast_along_down(origins, -up, terrain, obstacles, feet)
+    crowd.handle[planted[h], 1] = p[h, 1]
+    crowd.ground_normal[planted[h]] = normal[h]
+    # a foothold the leg reaches only through a solid (behind or in a wall, past a drop)
+    deep = segment_penetration(roots, points + LIFT, terrain.heights, terrain.size, obstacles)
+    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | point_in_solid(points + LIFT, terrain,
+                                                                       obstacles)))
+    if bad.size:
+        _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points)
     crowd.target_pos[hit] = points[hit]
 
-    planted = np.flatnonzero(~crowd.stepping)
-    if planted.size:
-        o = crowd.handle[planted].copy()
-        # never from inside what the foot stands on (a hip lower than a step's top)
-        o[:, 1] = np.maximum(ray_origins_y(crowd, o[:, 1], planted), o[:, 1] + FOOT_RECAST)
-        p, h, normal = cast_down(o, terrain.heights, terrain.size, obstacles)
-        crowd.handle[planted[h], 1] = p[h, 1]
-        crowd.ground_normal[planted[h]] = normal[h]
+
+def _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points) -> None:
+    """Re-ground the targets ``bad`` in front of what cuts them off (in place in ``points``).
+
+    The ray's origin moves in front of the first solid on the way from the
+    root to it; then nearer the body (``PULL_BACK``) until the straight
+    root-to-foot line is clear.  A target that stays cut off keeps the nearest try.
+    """
+    r, o = roots[bad], origins[bad].copy()
+    way = o - r
+    dist = np.linalg.norm(way, axis=1)
+    t, _, cut = cast_rays(r, way, dist, terrain.heights, terrain.size, obstacles)
+    back = np.maximum(np.where(cut, t, dist) - WALL_MARGIN, 0.0) / np.maximum(dist, 1e-12)
+    o = r + way * back[:, None]
+    u = up[bad]
+    flat = way - np.sum(way * u, axis=1, keepdims=True) * u
+    left = np.arange(bad.size)
+    for keep in (1.0,) + PULL_BACK:
+        tries = o[left] - flat[left] * (1.0 - keep) * back[left, None]
+        p, h, _ = cast_along_down(tries, -u[left], terrain, obstacles)
+        d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
+        points[bad[left[h]]] = p[h]
+        inside = point_in_solid(p + LIFT, terrain, obstacles)
+        left = left[~(h & (d <= TARGET_CLEAR) & ~inside)]
+        if left.size == 0:
+            break
 
 
 class GroundingProcessor(esper.Processor):

@@ -15,6 +15,9 @@ EXTRA_ROUNDS = 8
 """At most this many further rounds of ``iterations`` for a chain that still misses."""
 CLEARANCE = 0.01
 """A chain whose bones go deeper than this into a solid (m) looks for another pose."""
+SURFACE_LIFT = 1e-3
+"""Bones are tested this much (m) higher, so a foot on the surface is not a contact."""
+LIFT = np.array([0.0, SURFACE_LIFT, 0.0])
 
 
 def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -90,11 +93,16 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) ->
 
 
 def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
-    """(m,) deepest any bone of legs ``rows`` goes into the terrain or an obstacle (m)."""
+    """(m,) deepest any bone of legs ``rows`` goes into the terrain or an obstacle (m).
+
+    Bones are measured ``SURFACE_LIFT`` higher: a foot stands exactly on the
+    surface, and a bone that only touches it is then cheaply found clear
+    (the depth is under-read by at most that lift).
+    """
     k = joints.shape[1] - 1
     real = (np.arange(k)[None, :] < crowd.nbones[rows][:, None]).ravel()
-    a = joints[:, :-1].reshape(-1, 3)[real]
-    b = joints[:, 1:].reshape(-1, 3)[real]
+    a = joints[:, :-1].reshape(-1, 3)[real] + LIFT
+    b = joints[:, 1:].reshape(-1, 3)[real] + LIFT
     depth = np.zeros(len(rows) * k)
     if real.any():
         depth[real] = segment_penetration(a, b, terrain.heights, terrain.size, obstacles)

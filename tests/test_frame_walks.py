@@ -1,0 +1,177 @@
+"""The body follows the surface and no part of a leg goes into a solid (issue 9).
+
+Every walk is judged from its trace, as an outside tool would: the frame
+rules (up against the planted-feet plane, turn per frame, height along up,
+orthonormal frame), the walk rules, and bones and feet against the solids.
+"""
+
+import numpy as np
+import pytest
+
+import judge
+from conftest import run_records
+
+SEGMENTS = {2: [1.0, 1.3], 3: [0.6, 0.8, 0.9], 4: [0.5, 0.6, 0.6, 0.6]}
+RAMP_17 = [{"shape": "ramp", "center": [0, 0.9, 0], "size": [8, 1.8, 5.9]},  # atan(1.8/5.9) = 17 deg
+           {"shape": "box", "center": [0, 0.9, 5.45], "size": [8, 1.8, 5]}]
+SOLIDS = {
+    "bar": [{"shape": "box", "center": [0, 0.85, 0], "size": [6, 0.3, 0.4]}],
+    "wall": [{"shape": "box", "center": [0, 1.5, 0], "size": [8, 3, 0.4]}],
+    "stairs": [{"shape": "box", "center": [0, 0.1 + 0.1 * i, -2 + 0.8 * i], "size": [4, 0.2 + 0.2 * i, 0.8]}
+               for i in range(5)],
+    "yawed boxes": [{"shape": "box", "center": [0.8, 0.2, -2], "size": [1.2, 0.4, 1.2], "yaw": 30},
+                    {"shape": "box", "center": [-1, 0.3, 1], "size": [1.5, 0.6, 0.8], "yaw": 45},
+                    {"shape": "box", "center": [0.5, 0.15, 3], "size": [2, 0.3, 0.6], "yaw": -20}],
+    "spheres": [{"shape": "sphere", "center": [0.6, 0.0, -2], "radius": 0.6},
+                {"shape": "sphere", "center": [-0.7, 0.2, 1], "radius": 0.5},
+                {"shape": "sphere", "center": [0.2, -0.3, 3.5], "radius": 0.8}],
+    "cylinders": [{"shape": "cylinder", "center": [0.7, 0.25, -2], "radius": 0.4, "height": 0.5},
+                  {"shape": "cylinder", "center": [-0.8, 0.4, 1], "radius": 0.3, "height": 0.8},
+                  {"shape": "cylinder", "center": [0.3, 0.15, 3.5], "radius": 0.8, "height": 0.3}],
+}
+
+
+def spider(pairs=4, bones=3, tilt=1.0, pos=(0, -7), target=(0, 6), **more):
+    sp = {"position": list(pos), "heading": 0, "target": list(target),
+          "legs": {"pairs": pairs, "segments": SEGMENTS[bones]}, "body": {"tilt": tilt}}
+    sp.update(more)
+    return sp
+
+
+def ramp_level(**kw):
+    return {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": RAMP_17,
+            "spiders": [spider(**kw)]}
+
+
+def hills_level(**kw):
+    return {"format": 1, "terrain": {"kind": "noise", "size": 40, "resolution": 96, "seed": 3,
+                                     "noise": {"amplitude": 1.5}},
+            "spiders": [spider(pos=(-8, -8), target=(8, 8), **kw)]}
+
+
+def playground_level(pairs, bones):
+    from arakne.game.level import load_level
+
+    level = load_level("playground")
+    sp = level.spiders[0]
+    legs = sp.legs.model_copy(update={"pairs": pairs, "segments": SEGMENTS[bones]})
+    return level.model_copy(update={"spiders": [sp.model_copy(update={"legs": legs})]})
+
+
+def judge_all(sim, recs, tilt=1.0):
+    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
+    return (judge.all_walk_checks(recs, ctx, skip_height=True)
+            + judge.frame_checks(recs, tilt=tilt, default_height=sim.specs[0].body.default_height)
+            + judge.solid_checks(recs, sim.terrain, sim.obstacles))
+
+
+@pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 2), (4, 3), (8, 4)])
+def test_up_follows_a_17_degree_ramp(make_sim, pairs, bones):
+    sim = make_sim(ramp_level(pairs=pairs, bones=bones))
+    recs = run_records(sim, 900)
+    assert judge_all(sim, recs) == []
+    a = judge.arrays(recs)
+    on_slope = np.abs(a["body"][:, 2]) < 1.5
+    tilt = judge._angles(a["up"][on_slope], np.array([0.0, 1.0, 0.0]))
+    assert np.median(tilt) == pytest.approx(17.0, abs=1.5)  # it really leans with the ramp
+    assert a["forward"][on_slope, 1].mean() > 0.2  # and pitches nose-up going up
+    assert a["body"][-1, 2] > 5.0
+
+
+@pytest.mark.parametrize("pairs,bones", [(2, 3), (3, 4), (6, 2)])
+def test_up_follows_noise_hills(make_sim, pairs, bones):
+    sim = make_sim(hills_level(pairs=pairs, bones=bones))
+    recs = run_records(sim, 1100)
+    assert judge_all(sim, recs) == []
+    assert np.hypot(*(sim.crowd.pos[0, [0, 2]] - 8)) < 0.6
+
+
+@pytest.mark.parametrize("pairs,bones", [(1, 2), (4, 3)])
+def test_playground_keeps_every_frame_rule(make_sim, pairs, bones):
+    sim = make_sim(playground_level(pairs, bones))
+    recs = run_records(sim, 900)
+    assert judge_all(sim, recs) == []
+
+
+def test_tilt_zero_stays_exactly_level_on_the_ramp(make_sim):
+    sim = make_sim(ramp_level(tilt=0.0))
+    recs = run_records(sim, 900)
+    assert judge_all(sim, recs, tilt=0.0) == []
+    a = judge.arrays(recs)
+    assert np.array_equal(a["up"], np.tile([0.0, 1.0, 0.0], (len(a["up"]), 1)))
+    assert np.allclose(a["forward"], np.stack([np.sin(a["yaw"]), 0 * a["yaw"], np.cos(a["yaw"])], 1),
+                       atol=1e-6)
+
+
+def test_half_tilt_leans_half_way(make_sim):
+    sim = make_sim(ramp_level(tilt=0.5))
+    recs = run_records(sim, 700)
+    a = judge.arrays(recs)
+    on_slope = np.abs(a["body"][:, 2]) < 1.5
+    tilt = judge._angles(a["up"][on_slope], np.array([0.0, 1.0, 0.0]))
+    assert np.median(tilt) == pytest.approx(8.5, abs=1.0)
+    assert judge.up_turn_rate(a) == [] and judge.frame_orthonormal(a) == []
+
+
+@pytest.mark.parametrize("name", list(SOLIDS))
+def test_no_bone_or_foot_goes_into_a_solid(make_sim, name):
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS[name],
+            "spiders": [spider(pos=(0, -6), target=(0, 7))]}
+    sim = make_sim(data)
+    recs = run_records(sim, 700)
+    a = judge.arrays(recs)
+    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
+    fails = judge.solid_checks(recs, sim.terrain, sim.obstacles) + judge.feet_not_in_ground(
+        a, sim.terrain, sim.obstacles) + judge.gait(a) + judge.bone_lengths(a, SEGMENTS[3])
+    fails += judge.feet_on_handles(a, SEGMENTS[3]) + judge.planted_slide(a) + judge.roots_fixed(a)
+    fails += judge.frame_orthonormal(a) + judge.up_turn_rate(a)
+    assert fails == []
+    if name != "wall":
+        assert a["body"][-1, 2] > 6.0 and judge.all_walk_checks(recs, ctx, skip_height=True) == []
+
+
+def test_wall_targets_stand_in_front_of_it(make_sim):
+    from arakne.systems.solids import signed_distance
+
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
+            "spiders": [spider(pos=(0, -6), target=(0, 7))]}
+    sim = make_sim(data)
+    c = sim.crowd
+    worst = 0.0
+    for _ in range(400):
+        sim.step()
+        worst = min(worst, signed_distance(c.target_pos, sim.terrain.heights, sim.terrain.size,
+                                           sim.obstacles).min())
+        assert (c.target_pos[:, 2] < -0.2 + 1e-6).all()  # never in (or behind) the wall's footprint
+    assert worst > -0.01 and c.blocked[0]
+
+
+def test_feet_lead_with_the_body_velocity(make_sim):
+    """Walking straight at full speed, the planted feet stand around their rest points, not behind."""
+    from arakne.systems.frames import world_to_body
+
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 60},
+            "spiders": [spider(pos=(0, -20), target=(0, 25))]}
+    sim = make_sim(data)
+    c = sim.crowd
+    lag = []
+    for f in range(600):
+        sim.step()
+        if f > 120:
+            local = world_to_body(c.pos, c.up, c.forward, c.handle, c.spider)
+            lag.append((local[:, 2] - c.rest_local[:, 2])[~c.stepping].mean())
+    assert abs(np.mean(lag)) < 0.15  # without the lead the feet trail by about a step gap
+
+
+def test_a_fast_turn_on_the_spot_leaves_no_foot_behind(make_sim):
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 30},
+            "spiders": [spider(pos=(0, 0), target=(0, -0.5), mover={"turn_speed": 0})]}
+    data["spiders"][0]["heading"] = 0
+    sim = make_sim(data)  # the target is behind it: it turns 180 degrees at once, on the spot
+    c = sim.crowd
+    worst = []
+    for f in range(90):
+        sim.step()
+        worst.append(np.linalg.norm(c.handle - c.target_pos, axis=1).max())
+    assert worst[-1] < 0.6  # every foot caught up with its target
+    assert max(worst[30:]) < 1.0
