@@ -14,7 +14,7 @@ from arakne.game.level import parse_level  # noqa: E402
 from arakne.game.world import Simulation  # noqa: E402
 
 
-def crowd_level(n: int, terrain: str) -> dict:
+def crowd_level(n: int, terrain: str, tilt: float = 1.0) -> dict:
     """n spiders of 4 pairs on a grid 3.2 m apart, all walking across the map."""
     side = math.ceil(math.sqrt(n))
     size = max(30.0, side * 3.2 + 16.0)
@@ -23,7 +23,7 @@ def crowd_level(n: int, terrain: str) -> dict:
         x = -side * 1.6 + 3.2 * (i % side) + 1.6
         z = -side * 1.6 + 3.2 * (i // side) + 1.6
         lim = size / 2 - 1.0
-        spiders.append({"position": [x, z], "heading": 0,
+        spiders.append({"position": [x, z], "heading": 0, "body": {"tilt": tilt},
                         "target": [x, max(-lim, min(lim, z + size * 0.25))]})
     t = {"kind": terrain, "size": size, "resolution": 256 if terrain == "noise" else 2}
     if terrain == "noise":
@@ -51,6 +51,42 @@ def measure(n: int, terrain: str, frames: int = 200, warmup: int = 30) -> dict:
     return {"spiders": n, "legs": 8 * n, "terrain": terrain, "ms_per_frame": ms, "share": share}
 
 
+def frame_cost(n: int = 1000, terrain: str = "noise", frames: int = 40, warmup: int = 10) -> list[dict]:
+    """ms/frame with the body level or tilted, the IK clearance pass off or on (issue 9's cost)."""
+    from arakne.systems import ik
+
+    rows = []
+    real = ik.the_ground
+    try:
+        for tilt in (0.0, 1.0):
+            for clear in (False, True):
+                ik.the_ground = real if clear else (lambda: (None, None))
+                sim = Simulation(parse_level(crowd_level(n, terrain, tilt)))
+                try:
+                    for _ in range(warmup):
+                        sim.step()
+                    t0 = time.perf_counter()
+                    for _ in range(frames):
+                        sim.step()
+                    ms = 1000 * (time.perf_counter() - t0) / frames
+                finally:
+                    sim.close()
+                rows.append({"spiders": n, "terrain": terrain, "tilt": tilt, "clearance": clear,
+                             "ms_per_frame": ms})
+    finally:
+        ik.the_ground = real
+    return rows
+
+
+def format_cost(rows: list[dict]) -> str:
+    base = rows[0]["ms_per_frame"]
+    lines = [f"{'terrain':8} {'spiders':>7} {'tilt':>5} {'clearance':>9} {'ms/frame':>9} {'vs level, no clearance':>23}"]
+    for r in rows:
+        lines.append(f"{r['terrain']:8} {r['spiders']:>7} {r['tilt']:>5.1f} {str(r['clearance']):>9} "
+                     f"{r['ms_per_frame']:>9.2f} {100 * (r['ms_per_frame'] / base - 1):>+22.1f}%")
+    return "\n".join(lines)
+
+
 def run(counts=(1, 10, 100, 1000), terrains=("plane", "noise")) -> list[dict]:
     rows = []
     for terrain in terrains:
@@ -73,5 +109,9 @@ def format_table(rows: list[dict]) -> str:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--counts", type=int, nargs="+", default=[1, 10, 100, 1000])
+    ap.add_argument("--cost", action="store_true", help="only the tilt / leg-clearance cost at 1000 spiders")
     a = ap.parse_args()
-    print(format_table(run(tuple(a.counts))))
+    if a.cost:
+        print(format_cost(frame_cost()))
+    else:
+        print(format_table(run(tuple(a.counts))))

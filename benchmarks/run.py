@@ -56,6 +56,9 @@ def main(argv=None) -> int:
     frames = frame_bench.run(counts=(1, 10, 100) if a.quick else (1, 10, 100, 1000))
     print(frame_bench.format_table(frames), "\n", flush=True)
 
+    print("Body tilt and leg clearance, 1000 spiders on hills", flush=True)
+    print(frame_bench.format_cost(frame_bench.frame_cost(frames=20 if a.quick else 40)), "\n", flush=True)
+
     print("Ground kernels", flush=True)
     ground = ground_bench.run(repeats=5 if a.quick else 15)
     for r in ground:

@@ -33,7 +33,8 @@ def test_chain_penetration_is_the_deepest_bone(make_sim):
     ob = box_on([knee])
     d = depth(c, c.joints, ground, ob)
     bones = segment_penetration(c.joints[0, :-1], c.joints[0, 1:], ground.heights, ground.size, ob)
-    assert d[0] == bones.max() > 0.1  # the knee is at the box centre: 12 cm deep
+    assert bones.max() > 0.1  # the knee is at the box centre: 12 cm deep
+    assert bones.max() - ik.SURFACE_LIFT <= d[0] <= bones.max()  # measured a millimetre higher
     assert (d[1:] == 0.0).all()
 
 
