@@ -17,7 +17,7 @@ import esper
 import numpy as np
 
 from arakne.systems.arrive import wrap_angle
-from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
 from arakne.systems.gait import point_in_solid
 from arakne.systems.ik import LIFT
@@ -156,7 +156,7 @@ def _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points)
 class GroundingProcessor(esper.Processor):
     name = "grounding"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None:
             return
