@@ -78,6 +78,12 @@ def _yaw_axes(yaw: np.ndarray) -> np.ndarray:
                      np.stack([s, z, c], 1)], axis=1)  # (s, 3 axes, 3)
 
 
+def _tilt_cover(crowd) -> np.ndarray:
+    """(s, 3, 3) |yaw axes . body axes|: half sizes in the body frame -> enclosing yaw-box half sizes."""
+    axes = np.stack([np.cross(crowd.up, crowd.forward), crowd.up, crowd.forward], axis=1)
+    return np.abs(np.einsum("sid,sjd->sij", _yaw_axes(crowd.yaw), axes))
+
+
 def body_pieces(crowd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The body box as yaw-only boxes the collision kernel can test.
 
@@ -96,7 +102,7 @@ def body_pieces(crowd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     nx, nz = SLICES
     half = crowd.size * 0.5
     axes = np.stack([np.cross(crowd.up, crowd.forward), crowd.up, crowd.forward], axis=1)
-    m = np.abs(np.einsum("sid,sjd->sij", _yaw_axes(crowd.yaw), axes))
+    m = _tilt_cover(crowd)
     fx = (2 * np.arange(nx) + 1) / nx - 1.0
     fz = (2 * np.arange(nz) + 1) / nz - 1.0
     gx, gz = np.meshgrid(fx, fz, indexing="ij")
@@ -185,8 +191,14 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     lower = base + lower / uy
     upper = base + upper / uy
 
+    # one enclosing yaw box per body first; only the bodies it touches are tested in pieces
+    whole = (np.zeros((s, 1, 3)), np.einsum("sij,sj->si", _tilt_cover(crowd), crowd.size * 0.5)[:, None, :],
+             None)
     every = np.arange(s)
-    hits = bodies_collide(crowd, every, candidate[:, None], pieces, terrain, obstacles)[:, 0]
+    hits = bodies_collide(crowd, every, candidate[:, None], whole, terrain, obstacles)[:, 0]
+    near = np.flatnonzero(hits & pieces[2])
+    if near.size:
+        hits[near] = bodies_collide(crowd, near, candidate[near, None], pieces, terrain, obstacles)[:, 0]
     height = candidate.copy()
     free = ~hits
     rows = np.flatnonzero(hits)

@@ -60,9 +60,8 @@ def playground_level(pairs, bones):
 
 def judge_all(sim, recs, tilt=1.0):
     ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
-    return (judge.all_walk_checks(recs, ctx, skip_height=True)
-            + judge.frame_checks(recs, tilt=tilt, default_height=sim.specs[0].body.default_height)
-            + judge.solid_checks(recs, sim.terrain, sim.obstacles))
+    return (judge.all_walk_checks(recs, ctx, skip_height=True)  # bones, feet and body in solids too
+            + judge.frame_checks(recs, tilt=tilt, default_height=sim.specs[0].body.default_height))
 
 
 @pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 2), (4, 3), (8, 4)])

@@ -62,7 +62,7 @@ def test_ducks_under_a_floating_bar(make_sim):
     recs = run_records(sim, 900)
     a = judge.arrays(recs)
     # the legs' bones are judged on their own below (a known failure)
-    assert judge.all_walk_checks(recs, ctx(sim), skip_height=True, skip_bones=True) == []
+    assert judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
     under = np.abs(a["body"][:, 2]) < 0.2
     assert under.any() and a["body"][under, 1].max() + 0.15 <= 0.7 + 1e-6
     assert not body_hits(sim, a).any()

@@ -72,30 +72,42 @@ def ground_circle(terrain, obstacles, centre_xz, radius: float, n: int = 48, lif
     return np.stack([x, y, z], axis=1)
 
 
-def _body_point(pos, yaw, local):
-    c, s = math.cos(yaw), math.sin(yaw)
-    x, y, z = local
-    return np.array([pos[0] + x * c + z * s, pos[1] + y, pos[2] - x * s + z * c])
+def _body_point(crowd, s, local):
+    """Body-frame points of spider ``s`` in the world (the body's own frame: it tilts)."""
+    from arakne.systems.frames import body_to_world
+
+    local = np.asarray(local, np.float64).reshape(-1, 3)
+    owner = np.full(len(local), s)
+    return body_to_world(crowd.pos, crowd.up, crowd.forward, local, owner)
+
+
+def _framed(inst, crowd, s, radii):
+    """Turn instances built level (yaw 0) into the body's frame: columns left, up, forward."""
+    from arakne.systems.frames import rotation
+
+    rot = rotation(crowd.up[s:s + 1], crowd.forward[s:s + 1])[0]
+    r = np.asarray(radii, np.float64).reshape(-1, 3)
+    for k in range(3):
+        inst[:, 4 * k:4 * k + 3] = (rot[:, k][None, :] * r[:, k:k + 1]).astype(np.float32)
+    return inst
 
 
 def spider(crowd, s: int, out: dict) -> None:
-    """Body, legs (tapered bones, knees), feet of spider ``s``."""
-    pos = crowd.pos[s]
-    yaw = float(crowd.yaw[s])
+    """Body (in its tilted frame), legs (tapered bones, knees), feet of spider ``s``."""
     w, t, length = (float(v) for v in crowd.size[s])
     scale = max(0.5, min(2.0, math.sqrt(w * length / 1.4)))
     blocked = bool(crowd.blocked[s])
 
     # body: an ellipsoid of the body box's size, a raised carapace, a marking, eyes
-    out["sphere"].append(g.spheres(pos, np.array([[w / 2, t / 2, length / 2]]),
-                                   BODY_BLOCKED if blocked else BODY, yaw))
-    out["sphere"].append(g.spheres(_body_point(pos, yaw, (0.0, 0.22 * t, 0.16 * length)),
-                                   np.array([[0.30 * w, 0.42 * t, 0.26 * length]]), CARAPACE, yaw))
-    out["sphere"].append(g.spheres(_body_point(pos, yaw, (0.0, 0.18 * t, -0.20 * length)),
-                                   np.array([[0.045 * w, 0.34 * t, 0.24 * length]]), MARKING, yaw))
+    parts = (((0.0, 0.0, 0.0), (w / 2, t / 2, length / 2), BODY_BLOCKED if blocked else BODY),
+             ((0.0, 0.22 * t, 0.16 * length), (0.30 * w, 0.42 * t, 0.26 * length), CARAPACE),
+             ((0.0, 0.18 * t, -0.20 * length), (0.045 * w, 0.34 * t, 0.24 * length), MARKING))
+    for local, radii, colour in parts:
+        radii = np.array([radii])
+        out["sphere"].append(_framed(g.spheres(_body_point(crowd, s, local), radii, colour), crowd, s, radii))
     eyes = [(sx * 0.07 * w, 0.38 * t, 0.40 * length) for sx in (-1, 1)]
     eyes += [(sx * 0.15 * w, 0.30 * t, 0.36 * length) for sx in (-1, 1)]
-    out["ball"].append(g.spheres(np.array([_body_point(pos, yaw, e) for e in eyes]),
+    out["ball"].append(g.spheres(_body_point(crowd, s, eyes),
                                    np.array([0.045, 0.045, 0.032, 0.032]) * scale, EYE))
 
     r = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
