@@ -114,7 +114,8 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
 
     In the body frame, scaled by the leg's reach: the knee higher, higher and
     further out, the other way (the pole mirrored through the root-foot line),
-    forward, back, and out and low (under a bar).
+    forward, back, out and low (under a bar), out and level far forward or back
+    (the knee beyond a bar it stands under).
     """
     sp = crowd.spider[rows]
     side = np.where(crowd.index[rows] % 2 == 0, 1.0, -1.0)
@@ -127,8 +128,10 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
               np.stack([z, z, -0.6 * reach], 1)]
     out = [body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows] + base + d, sp)
            for d in shifts]
-    low = np.stack([side * reach, -0.1 * reach, z], 1)
-    out.append(body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows] + low, sp))
+    for low in (np.stack([side * reach, -0.1 * reach, z], 1),
+                np.stack([0.5 * side * reach, z, 0.8 * reach], 1),
+                np.stack([0.5 * side * reach, z, -0.8 * reach], 1)):
+        out.append(body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows] + low, sp))
     # the knee the other way: the pole mirrored through the root -> handle line
     pole = crowd.pole[rows]
     u = crowd.handle[rows] - roots

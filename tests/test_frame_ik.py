@@ -62,13 +62,13 @@ def test_alternatives_are_the_named_poses(make_sim):
     rows = np.array([0, 1])
     roots = c.joints[rows, 0]
     alt = ik.alternative_poles(c, rows, roots)
-    assert alt.shape == (6, 2, 3)
+    assert alt.shape == (8, 2, 3)
     assert (alt[0, :, 1] > c.pole[rows, 1]).all()  # knee higher
     assert alt[1, 0, 0] > c.pole[0, 0] and alt[1, 1, 0] < c.pole[1, 0]  # further out on each side
     # the knee the other way: the mirror image through the root -> foot line
     u = c.handle[rows] - roots
     u /= np.linalg.norm(u, axis=1, keepdims=True)
-    mid = 0.5 * (alt[5] + c.pole[rows])
+    mid = 0.5 * (alt[-1] + c.pole[rows])
     off = (mid - roots) - np.sum((mid - roots) * u, axis=1, keepdims=True) * u
     assert np.abs(off).max() < 1e-9
 
