@@ -15,11 +15,16 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.frames import (Y, blend_up, forward_on, line_normals, plane_normals,
-                                   turn_toward)
+from arakne.systems.frames import (
+    Y,
+    blend_up,
+    forward_on,
+    line_normals,
+    plane_normals,
+    turn_toward,
+)
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""

@@ -16,8 +16,19 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["body_to_world", "world_to_body", "rotation", "level_frame", "forward_on",
-           "plane_normals", "line_normals", "turn_toward", "blend_up", "angle_between", "MAX_TURN"]
+__all__ = [
+    "MAX_TURN",
+    "angle_between",
+    "blend_up",
+    "body_to_world",
+    "forward_on",
+    "level_frame",
+    "line_normals",
+    "plane_normals",
+    "rotation",
+    "turn_toward",
+    "world_to_body",
+]
 
 Y = np.array([0.0, 1.0, 0.0])
 MAX_TURN = np.radians(3.5)

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
-from arakne.systems.terrain_gen import height_at
 from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps
-
+from arakne.systems.terrain_gen import height_at
 
 FLOOR = np.full((2, 2), -1e6)
 """A heightfield far below everything: the box test then sees only the obstacles."""

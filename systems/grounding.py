@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world

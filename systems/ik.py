@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve
 from arakne.systems.frames import body_to_world
 from arakne.systems.solids import segment_penetration
-
 
 EXTRA_ROUNDS = 8
 """At most this many further rounds of ``iterations`` for a chain that still misses."""

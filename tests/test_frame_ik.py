@@ -1,7 +1,6 @@
 """The IK clearance pass: chains that hit a solid find another pose, still exact."""
 
 import numpy as np
-
 from arakne.components import Obstacles, Terrain
 from arakne.systems import ik
 from arakne.systems.fabrik import chain_lengths_error

@@ -2,10 +2,20 @@
 
 import numpy as np
 import pytest
-
-from arakne.systems.frames import (MAX_TURN, Y, angle_between, blend_up, body_to_world,
-                                   forward_on, level_frame, line_normals, plane_normals,
-                                   rotation, turn_toward, world_to_body)
+from arakne.systems.frames import (
+    MAX_TURN,
+    Y,
+    angle_between,
+    blend_up,
+    body_to_world,
+    forward_on,
+    level_frame,
+    line_normals,
+    plane_normals,
+    rotation,
+    turn_toward,
+    world_to_body,
+)
 
 
 def unit(v):

@@ -5,10 +5,9 @@ rules (up against the planted-feet plane, turn per frame, height along up,
 orthonormal frame), the walk rules, and bones and feet against the solids.
 """
 
+import judge
 import numpy as np
 import pytest
-
-import judge
 from conftest import run_records
 
 SEGMENTS = {2: [1.0, 1.3], 3: [0.6, 0.8, 0.9], 4: [0.5, 0.6, 0.6, 0.6]}
