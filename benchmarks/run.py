@@ -80,6 +80,9 @@ def main(argv=None) -> int:
           f"-> {tr['ratio']:.2f} x; the old encoder (json.dumps of lists) {tr['legacy_trace_ms']:.3f} ms "
           f"-> {tr['legacy_ratio']:.2f} x\n", flush=True)
 
+    print("Body tilt and leg clearance, 1000 spiders on hills", flush=True)
+    print(frame_bench.format_cost(frame_bench.frame_cost(frames=20 if a.quick else 40)), "\n", flush=True)
+
     print("Ground kernels", flush=True)
     ground = ground_bench.run(repeats=5 if a.quick else 15)
     for r in ground:

@@ -196,10 +196,11 @@ class Simulation:
         ground_legs(c, self.terrain, self.obstacles)
         if bodies:
             c.last_pos[:] = c.pos
-            place_bodies(c, self.terrain, self.obstacles)
+            place_bodies(c, self.terrain, self.obstacles)  # snaps the frame to the feet
+            ground_legs(c, self.terrain, self.obstacles)  # targets in that frame
             c.blocked[:] = False
             c.blocked_frames[:] = 0
-        solve_legs(c)
+        solve_legs(c, self.terrain, self.obstacles)
 
     @property
     def steering(self):
@@ -343,12 +344,15 @@ class Simulation:
                 continue
             o = slice(int(old.leg_start[i]), int(old.leg_start[i] + old.leg_count[i]))
             n_ = slice(int(new.leg_start[i]), int(new.leg_start[i] + new.leg_count[i]))
-            for name in ("handle", "target_pos", "pole", "stepping", "step_from", "step_t"):
+            for name in ("handle", "target_pos", "pole", "stepping", "step_from", "step_t",
+                         "ground_normal"):
                 getattr(new, name)[n_] = getattr(old, name)[o]
             new.joints[n_, : old.joints.shape[1]] = old.joints[o, : new.joints.shape[1]]
         new.last_pos[:] = old.last_pos
         new.last_yaw[:] = old.last_yaw
         new.distance_walked, new.walk_from = old.distance_walked.copy(), old.walk_from.copy()
+        new.last_up[:] = old.last_up
+        new.forward[:] = old.forward
         self._swap_crowd(new, old)
         self._settle(bodies=False)
 

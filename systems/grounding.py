@@ -1,40 +1,160 @@
-"""Stage ``grounding``: one batched down-ray query for every leg target and planted foot."""
+"""Stage ``grounding``: put every leg target (and planted foot) on a surface a foot can stand on.
+
+Targets ride with the body frame, led by the body's velocity (and turn) so
+feet land ahead instead of lagging, and are found by a ray along the body's
+down direction from the body side.  A target whose way from the leg root is
+cut by a solid (a wall, a hill steeper than the leg can see over) is pulled
+back in front of that solid, so no target lies inside or behind it, and a
+target the leg could only reach through a solid (past a drop, beyond a
+crest) is pulled nearer the body.
+Planted handles are re-cast vertically in place (only their height changes)
+so a foot follows ground that changes under it.  Past the edge of the
+terrain square the ground goes on at the height of the nearest edge point, so
+a target there still rides with the body (a foot stays within reach of its
+root); a miss keeps the last point.
+"""
 
 from __future__ import annotations
 
 import esper
 import numpy as np
-
+from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
+from arakne.systems.gait import point_in_solid
+from arakne.systems.ik import LIFT
 from arakne.systems.raycast import cast_down
+from arakne.systems.solids import cast_rays, segment_penetration
+
+LEAD_STEPS = 1.0
+"""Targets lead by the body's velocity times this many step durations."""
+MAX_LEAD_TURN = 0.6
+"""Largest lead of a turn (radians), so a turn at once does not fling the targets."""
+FOOT_RECAST = 0.05
+"""A planted foot is re-cast from at least this far (m) over itself."""
+TARGET_CLEAR = 0.05
+"""A target whose straight line from the root goes deeper than this into a solid is pulled in."""
+PULL_BACK = (0.75, 0.5)
+"""Fractions of the root-to-target way tried, in order, for such a target."""
+WALL_MARGIN = 0.12
+"""A target cut off by a solid is put this far (m) in front of it."""
 
 
-def ground_legs(crowd, terrain, obstacles) -> None:
-    """Ride the leg targets with the body and put them (and planted feet) on the ground.
+def step_time(crowd) -> np.ndarray:
+    """(L,) rough duration of one step: two gaps at the leg's speed."""
+    return 2.0 * crowd.step_gap / np.maximum(crowd.leg_speed, 1e-6)
 
-    Targets follow the body frame and are cast down from ``max_step_height``
-    over the body's ground level; planted handles are re-cast in place (only
-    their height changes) so a foot follows ground that changes under it.
-    Past the edge of the terrain square the ground goes on at the height of
-    the nearest edge point, so a target there still rides with the body (a
-    foot stays within reach of its root); a miss keeps the last valid point.
+
+def led_rest(crowd, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """(L,3) body-frame rest points turned by the lead of the turn, (L,3) world lead of the motion.
+
+    Velocity and turn rate come from this frame's move (``pos - last_pos``,
+    ``yaw - last_yaw``): the mover has moved, the body stage has not yet run.
     """
+    local = crowd.rest_local
+    if dt is None or dt <= 0.0:
+        return local, np.zeros_like(local)
+    sp = crowd.spider
+    lead_t = LEAD_STEPS * step_time(crowd)
+    vel = (crowd.pos - crowd.last_pos) / dt
+    vel[:, 1] = 0.0
+    lead = vel[sp] * lead_t[:, None]
+    cap = 0.25 * crowd.reach
+    ln = np.linalg.norm(lead, axis=1)
+    lead *= (np.minimum(ln, cap) / np.maximum(ln, 1e-12))[:, None]
+    turn = np.clip(wrap_angle(crowd.yaw - crowd.last_yaw)[sp] / dt * lead_t,
+                   -MAX_LEAD_TURN, MAX_LEAD_TURN)
+    c, s = np.cos(turn), np.sin(turn)  # about the body's up: x' = x c + z s, z' = -x s + z c
+    out = local.copy()
+    out[:, 0] = local[:, 0] * c + local[:, 2] * s
+    out[:, 2] = -local[:, 0] * s + local[:, 2] * c
+    return out, lead
+
+
+def cast_along_down(origins, down, terrain, obstacles, extra=None):
+    """Footholds for rays from ``origins`` along ``down`` (L,3 unit), on top surfaces.
+
+    The spot (x, z) is where the ray meets the surface found under the
+    origin (one refinement: a vertical ray under the origin gives the
+    distance along the ray, a second one under that point the foothold), so
+    a tilted body looks for its feet along its own down direction; the
+    foothold is always the top surface under the origin's height there
+    (never the side of a solid).  Level rays are one vertical ray.
+    ``extra`` (m,3) origins of plain vertical rays ride along in the first
+    batch; their ``(points, hit, normals)`` are returned third.
+    """
+    n = len(origins)
+    both = origins if extra is None else np.concatenate([origins, extra])
+    all_points, all_hit, all_normals = cast_down(both, terrain.heights, terrain.size, obstacles)
+    if not all_hit.all():  # past the square's edge the ground goes on at the edge's height
+        _beyond_edge(both, all_points, all_hit, terrain, obstacles)
+    points, hit = all_points[:n], all_hit[:n]
+    tilted = np.flatnonzero(hit & ((down[:, 0] != 0.0) | (down[:, 2] != 0.0)))
+    if tilted.size:
+        d = down[tilted]
+        o = origins[tilted]
+        t = (o[:, 1] - points[tilted, 1]) / np.maximum(-d[:, 1], 0.2)  # along the ray to that height
+        spot = o + d * t[:, None]
+        spot[:, 1] = o[:, 1]
+        p, h, _ = cast_down(spot, terrain.heights, terrain.size, obstacles)
+        points[tilted[h]] = p[h]
+    rest = (all_points[n:], all_hit[n:], all_normals[n:])
+    return points, hit, rest
+
+
+def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """Ride the leg targets with the body frame and ground them (and the planted feet)."""
     n = crowd.n_legs
     if n == 0:
         return
-    ride = body_to_world(crowd.pos, crowd.yaw, crowd.rest_local, crowd.spider)
-    planted = ~crowd.stepping
-    origins = np.concatenate([ride, crowd.handle[planted]])
-    origins[:n, 1] = ray_origins_y(crowd, ride[:, 1])
-    origins[n:, 1] = ray_origins_y(crowd, crowd.handle[planted, 1], np.flatnonzero(planted))
-    points, hit, _ = cast_down(origins, terrain.heights, terrain.size, obstacles)
-    if not hit.all():
-        _beyond_edge(origins, points, hit, terrain, obstacles)
-    t_hit = hit[:n]
-    crowd.target_pos[t_hit] = points[:n][t_hit]
-    rows = np.flatnonzero(planted)[hit[n:]]
-    crowd.handle[rows, 1] = points[n:][hit[n:], 1]
+    sp = crowd.spider
+    local, lead = led_rest(crowd, dt)
+    ride = body_to_world(crowd.pos, crowd.up, crowd.forward, local, sp) + lead
+    up = crowd.up[sp]
+    rise = np.minimum(crowd.max_step_height, crowd.default_height[sp])
+    origins = ride + up * rise[:, None]
+    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, sp)
+    planted = np.flatnonzero(~crowd.stepping)
+    feet = crowd.handle[planted].copy()
+    # never from inside what the foot stands on (a hip lower than a step's top)
+    feet[:, 1] = np.maximum(ray_origins_y(crowd, feet[:, 1], planted), feet[:, 1] + FOOT_RECAST)
+    points, hit, (p, h, normal) = cast_along_down(origins, -up, terrain, obstacles, feet)
+    crowd.handle[planted[h], 1] = p[h, 1]
+    crowd.ground_normal[planted[h]] = normal[h]
+    # a foothold the leg reaches only through a solid (behind or in a wall, past a drop)
+    deep = segment_penetration(roots, points + LIFT, terrain.heights, terrain.size, obstacles)
+    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | point_in_solid(points + LIFT, terrain,
+                                                                       obstacles)))
+    if bad.size:
+        _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points)
+    crowd.target_pos[hit] = points[hit]
+
+
+def _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points) -> None:
+    """Re-ground the targets ``bad`` in front of what cuts them off (in place in ``points``).
+
+    The ray's origin moves in front of the first solid on the way from the
+    root to it; then nearer the body (``PULL_BACK``) until the straight
+    root-to-foot line is clear.  A target that stays cut off keeps the nearest try.
+    """
+    r, o = roots[bad], origins[bad].copy()
+    way = o - r
+    dist = np.linalg.norm(way, axis=1)
+    t, _, cut = cast_rays(r, way, dist, terrain.heights, terrain.size, obstacles)
+    back = np.maximum(np.where(cut, t, dist) - WALL_MARGIN, 0.0) / np.maximum(dist, 1e-12)
+    o = r + way * back[:, None]
+    u = up[bad]
+    flat = way - np.sum(way * u, axis=1, keepdims=True) * u
+    left = np.arange(bad.size)
+    for keep in (1.0,) + PULL_BACK:
+        tries = o[left] - flat[left] * (1.0 - keep) * back[left, None]
+        p, h, _ = cast_along_down(tries, -u[left], terrain, obstacles)
+        d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
+        points[bad[left[h]]] = p[h]
+        inside = point_in_solid(p + LIFT, terrain, obstacles)
+        left = left[~(h & (d <= TARGET_CLEAR) & ~inside)]
+        if left.size == 0:
+            break
 
 
 def _beyond_edge(origins, points, hit, terrain, obstacles) -> None:
@@ -57,4 +177,4 @@ class GroundingProcessor(esper.Processor):
         if crowd is None:
             return
         terrain, obstacles = the_ground()
-        ground_legs(crowd, terrain, obstacles)
+        ground_legs(crowd, terrain, obstacles, dt)

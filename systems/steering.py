@@ -8,6 +8,7 @@ from arakne.systems.arrive import arrive
 from arakne.systems.avoid import keep_clear
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground, the_route
 from arakne.systems.waypoints import next_waypoints
+from arakne.systems.frames import forward_on
 
 
 class SteeringProcessor(esper.Processor):
@@ -37,7 +38,7 @@ class SteeringProcessor(esper.Processor):
         crowd.pos[:, 0] = np.clip(new_xz[:, 0], -half, half)
         crowd.pos[:, 2] = np.clip(new_xz[:, 1], -half, half)
         crowd.yaw[:] = new_yaw
-        crowd.forward[:, 0], crowd.forward[:, 1], crowd.forward[:, 2] = np.sin(new_yaw), 0.0, np.cos(new_yaw)
+        crowd.forward[:] = forward_on(crowd.up, new_yaw, crowd.forward)  # the heading, in the body plane
         crowd.speed[:] = speed
         route = the_route()
         if route is not None and arrived.any():

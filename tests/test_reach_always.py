@@ -16,7 +16,7 @@ def worst_reach(sim, frames):
         sim.step(1 / 60)
         c = sim.crowd
         assert not gait_violations(c.stepping, c.opp, c.front).any()
-        roots = body_to_world(c.pos, c.yaw, c.root_local, c.spider)
+        roots = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider)
         worst = max(worst, float((np.linalg.norm(c.handle - roots, axis=1) / c.reach).max()))
         outside = max(outside, float(np.abs(c.pos[:, [0, 2]]).max() - half))
     return worst, outside
