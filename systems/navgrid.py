@@ -41,8 +41,8 @@ MAX_CELLS = 320
 """Most cells per side: larger squares get coarser cells."""
 CLEARANCE_COST = 10.0
 """Extra cost of a cell touching a solid; falls off (squared) to 0 at the wanted clearance."""
-GROUND_PASSES = 8
-"""Most passes of the foot-ray propagation (each climbs one ``rise`` further up ramps)."""
+GROUND_PASSES = 64
+"""Most passes of the foot-ray propagation: each pass climbs a ramp by at least one cell (it stops once nothing changes)."""
 
 
 @dataclass(slots=True)

@@ -69,6 +69,15 @@ def test_a_box_it_can_step_onto_is_walkable_one_too_high_is_not():
     assert at(tall, 6, 0) and tall.ground[tall.cell_of((6, 0))] == pytest.approx(1.0)
 
 
+def test_a_long_ramp_up_to_a_high_platform_is_walkable_all_the_way():
+    """A 1.8 m platform reached by a 17 degree ramp (24 cells long): every cell of the way is found."""
+    ramp = np.array([[0, 0.9, 0, 4, 0.9, 2.95, 0.0]])
+    g = grid_for(Obstacles(boxes=boxes([0, 0.9, 5.45, 8, 1.8, 5]).boxes, ramps=ramp), size=30.0)
+    for z in (-2.5, 0.0, 2.5, 5.0):
+        assert at(g, 0, z), z
+    assert g.ground[g.cell_of((0, 5.0))] == pytest.approx(1.8)
+
+
 def test_it_ducks_under_a_bar_but_not_under_a_low_shelf():
     bar = grid_for(boxes([0, 0.85, 0, 6, 0.3, 0.4]))  # bottom 0.7: the body ducks (top 0.75 normally)
     assert at(bar, 0, 0)
