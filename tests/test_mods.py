@@ -542,9 +542,10 @@ def test_wave_gait_after_a_leg_rebuild(make_sim):
 def test_stats_collect_and_report(make_sim, tmp_path, monkeypatch):
     sim = load_sim(make_sim, [example("stats")])
     stats = sim.pipeline.get("stats")
-    steps0 = int(sim.crowd.steps[0])
-    for _ in range(300):
+    for i in range(300):
         sim.step(1 / 60)
+        if i == 0:  # the mod starts counting after its first frame (frame 1 counts as still)
+            steps0 = int(sim.crowd.steps[0])
     info = stats.summary()
     s = info["spiders"][0]
     assert info["frames"] == 300 and abs(info["seconds"] - 5.0) < 1e-9
