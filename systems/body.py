@@ -16,6 +16,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
+from arakne.systems import climb
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import the_crowd, the_ground
 from arakne.systems.frames import (Y, blend_up, forward_on, line_normals, plane_normals,
@@ -169,6 +170,8 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     s = crowd.n_spiders
     if s == 0:
         return
+    climbers = np.flatnonzero(crowd.climb)  # climbing spiders: systems.climb sets them again
+    saved = climb.save_bodies(crowd, climbers) if climbers.size else None
     orient_bodies(crowd, dt)
     feet = mean_feet(crowd)
     up = crowd.up
@@ -211,6 +214,10 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     crowd.last_up[free] = crowd.up[free]
     crowd.blocked[:] = blocked
     crowd.blocked_frames += blocked
+    if saved is not None:
+        climb.restore_bodies(crowd, climbers, saved)
+        climb.place(crowd, climbers, terrain, obstacles, dt)
+        crowd.blocked_frames[climbers] += crowd.blocked[climbers]
 
 
 class BodyProcessor(esper.Processor):

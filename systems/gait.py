@@ -5,6 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
+from arakne.systems import climb
 from arakne.systems.common import ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
 from arakne.systems.stepping import advance_steps, choose_steps
@@ -18,7 +19,7 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     from above each swinging foot (never from above the hip) finds the surface
     under it, and the foot is kept on or over it.
     """
-    rows = np.flatnonzero(crowd.stepping)
+    rows = np.flatnonzero(crowd.stepping & ~crowd.climb[crowd.spider])  # climbers: climb.swing
     if rows.size == 0:
         return
     pos = crowd.handle[rows]
@@ -42,9 +43,11 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
         crowd.step_t[start] = 0.0
         crowd.steps += np.bincount(crowd.spider[start], minlength=crowd.n_spiders)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
-                  crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt)
+                  crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt,
+                  lift_dir=climb.lift_directions(crowd))
     if terrain is not None:
         keep_swing_above_ground(crowd, terrain, obstacles)
+        climb.swing(crowd, terrain, obstacles)
     return start
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
+from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
@@ -90,6 +91,8 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     n = crowd.n_legs
     if n == 0:
         return
+    _, climbing = climb.rows_of(crowd)  # climbing legs: systems.climb grounds them on any face
+    held = crowd.handle[climbing].copy(), crowd.ground_normal[climbing].copy()
     sp = crowd.spider
     local, lead = led_rest(crowd, dt)
     ride = body_to_world(crowd.pos, crowd.up, crowd.forward, local, sp) + lead
@@ -115,6 +118,9 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
         p, h, normal = cast_down(o, terrain.heights, terrain.size, obstacles)
         crowd.handle[planted[h], 1] = p[h, 1]
         crowd.ground_normal[planted[h]] = normal[h]
+    if climbing.size:
+        crowd.handle[climbing], crowd.ground_normal[climbing] = held
+        climb.ground(crowd, climbing, terrain, obstacles, dt)
 
 
 class GroundingProcessor(esper.Processor):

@@ -342,6 +342,21 @@ def _sd_many(P, H, size, data, D, N):
         N[r, 2] = c
 
 
+@njit(cache=True, nogil=True)
+def _sd_serial(P, H, size, data, D, N):
+    R = H.shape[0]
+    for r in range(P.shape[0]):
+        d, a, b, c = _sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
+        D[r] = d
+        N[r, 0] = a
+        N[r, 1] = b
+        N[r, 2] = c
+
+
+PARALLEL_MIN = 8192
+"""Fewer queries than this run serially: a parallel launch costs more than it saves."""
+
+
 def signed_distance(points, heights, size, obstacles, with_normal=False):
     """Signed distance of each point to the ground's solids (negative inside).
 
@@ -369,7 +384,7 @@ def signed_distance(points, heights, size, obstacles, with_normal=False):
     n = P.shape[0]
     D = np.empty(n)
     N = np.empty((n, 3))
-    _sd_many(P, H, float(size), po.data, D, N)
+    (_sd_many if n >= PARALLEL_MIN else _sd_serial)(P, H, float(size), po.data, D, N)
     return (D, N) if with_normal else D
 
 
@@ -591,6 +606,13 @@ def _segments_many(A, B, H, size, data, tol, out):
         out[r] = _segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
 
 
+@njit(cache=True, nogil=True)
+def _segments_serial(A, B, H, size, data, tol, out):
+    R = H.shape[0]
+    for r in range(A.shape[0]):
+        out[r] = _segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
+
+
 def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
     """Deepest penetration of each segment ``a[i] -> b[i]`` into the ground's solids.
 
@@ -618,7 +640,8 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
     H = _as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(A.shape[0])
-    _segments_many(A, B, H, float(size), po.data, float(tol), out)
+    fn = _segments_many if A.shape[0] >= PARALLEL_MIN else _segments_serial
+    fn(A, B, H, float(size), po.data, float(tol), out)
     return out
 
 
@@ -767,7 +790,9 @@ def warmup() -> None:
     ob = sample_obstacles()
     h = np.zeros((3, 3))
     p = np.array([[0.0, 2.0, 0.0]])
-    signed_distance(p, h, 4.0, ob)
-    segment_penetration(p, p + 1.0, h, 4.0, ob)
+    for n in (1, PARALLEL_MIN):
+        q = np.repeat(p, n, axis=0)
+        signed_distance(q, h, 4.0, ob)
+        segment_penetration(q, q + 1.0, h, 4.0, ob)
     for n in (1, 256):
         cast_rays(np.repeat(p, n, axis=0), np.array([0.0, -1.0, 0.0]), 10.0, h, 4.0, ob)

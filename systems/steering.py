@@ -5,6 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
+from arakne.systems import climb
 from arakne.systems.arrive import arrive
 from arakne.systems.common import the_crowd
 from arakne.systems.frames import forward_on
@@ -28,6 +29,8 @@ class SteeringProcessor(esper.Processor):
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return
+        climbers = np.flatnonzero(crowd.climb)  # climbing spiders: systems.climb steers them
+        saved = climb.save_bodies(crowd, climbers) if climbers.size else None
         new_xz, new_yaw, speed, arrived = arrive(
             crowd.pos, crowd.yaw, crowd.target, crowd.has_target, crowd.move_speed,
             crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt)
@@ -36,6 +39,10 @@ class SteeringProcessor(esper.Processor):
         crowd.yaw[:] = new_yaw
         crowd.forward[:] = forward_on(crowd.up, new_yaw, crowd.forward)  # the heading, in the body plane
         crowd.speed[:] = speed
+        if saved is not None:
+            climb.restore_bodies(crowd, climbers, saved)
+            arrived = arrived.copy()
+            arrived[climbers] = climb.steer(crowd, climbers, dt)
         for s in np.flatnonzero(arrived):  # rare: only on arrival
             self._next_waypoint(crowd, int(s))
 

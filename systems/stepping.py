@@ -93,7 +93,7 @@ def step_arc_height(step_height: np.ndarray, from_y: np.ndarray, to_y: np.ndarra
 def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
                   step_t: np.ndarray, stepping: np.ndarray, leg_speed: np.ndarray,
                   step_gap: np.ndarray, step_height: np.ndarray, reach: np.ndarray,
-                  dt: float) -> np.ndarray:
+                  dt: float, lift_dir: np.ndarray | None = None) -> np.ndarray:
     """Move every foot in a step along its arc; land the ones that arrive.
 
     The foot follows ``lerp(step_from, target, t)`` lifted by ``h * 4t(1-t)``
@@ -112,6 +112,8 @@ def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
     stepping : (n,) bool
     leg_speed, step_gap, step_height, reach : (n,) float64
     dt : float
+    lift_dir : (n, 3) float64, optional
+        Unit direction each foot lifts along (default +y; a climber's body up).
 
     Returns
     -------
@@ -130,9 +132,14 @@ def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
     extreme = span > np.minimum(LAG_EXTREME * gap, reach[rows])
     dp = np.where(extreme, MAX_STEP_FRACTION, np.minimum(dp, MAX_STEP_FRACTION))
     t = np.minimum(step_t[rows] + dp, 1.0)
-    lift = step_arc_height(step_height[rows], start[:, 1], goal[:, 1])
     pos = start + (goal - start) * t[:, None]
-    pos[:, 1] += lift * 4.0 * t * (1.0 - t)
+    if lift_dir is None:
+        lift = step_arc_height(step_height[rows], start[:, 1], goal[:, 1])
+        pos[:, 1] += lift * 4.0 * t * (1.0 - t)
+    else:
+        d = lift_dir[rows]
+        lift = step_arc_height(step_height[rows], np.sum(start * d, axis=1), np.sum(goal * d, axis=1))
+        pos += d * (lift * 4.0 * t * (1.0 - t))[:, None]
     done = t >= 1.0
     pos[done] = goal[done]
     handle[rows] = pos

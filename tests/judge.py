@@ -254,3 +254,92 @@ def frame_checks(records, s=0, tilt=1.0, default_height=0.6):
     elif tilt >= 1.0:
         fails += up_follows_feet(a)
     return fails
+
+
+# -- any face (climbing, issue 11) ----------------------------------------------------------
+
+def _sd(points, terrain, obstacles):
+    from arakne.systems.solids import signed_distance
+
+    return signed_distance(np.asarray(points, dtype=np.float64).reshape(-1, 3), terrain.heights,
+                           terrain.size, obstacles)
+
+
+def feet_on_surface(a, terrain, obstacles, tol=0.03):
+    """Planted feet stand on a surface of any face: within ``tol`` of a solid, not ``tol`` inside."""
+    pts = a["handles"][~a["stepping"]]
+    if len(pts) == 0:
+        return []
+    d = np.abs(_sd(pts, terrain, obstacles))
+    return [] if d.max() <= tol else [f"a planted foot is {d.max()*100:.1f} cm off every surface"]
+
+
+def feet_out_of_solids(a, terrain, obstacles, tol=0.03):
+    """No foot, planted or stepping, is ``tol`` or more inside a solid (any face)."""
+    d = _sd(a["handles"], terrain, obstacles)
+    return [] if -d.min() < tol else [f"a foot is {-d.min()*100:.1f} cm inside a solid"]
+
+
+def legs_out_of_solids(a, terrain, obstacles, tol=0.02):
+    """No bone passes more than ``tol`` into a solid."""
+    from arakne.systems.solids import segment_penetration
+
+    j = a["joints"]
+    depth = segment_penetration(j[:, :, :-1].reshape(-1, 3), j[:, :, 1:].reshape(-1, 3),
+                                terrain.heights, terrain.size, obstacles)
+    return [] if depth.max(initial=0.0) <= tol else [f"a bone is {depth.max()*100:.1f} cm inside a solid"]
+
+
+def body_samples(a, size, spacing=0.05):
+    """(f, m, 3) points on the surface of each frame's body box (in its own frame)."""
+    half = np.asarray(size, dtype=np.float64) * 0.5
+    grids = [np.linspace(-h, h, max(2, int(np.ceil(2 * h / spacing)) + 1)) for h in half]
+    pts = []
+    for axis in range(3):
+        o1, o2 = [i for i in range(3) if i != axis]
+        u, v = np.meshgrid(grids[o1], grids[o2], indexing="ij")
+        for sign in (-1.0, 1.0):
+            p = np.zeros((u.size, 3))
+            p[:, axis] = sign * half[axis]
+            p[:, o1], p[:, o2] = u.ravel(), v.ravel()
+            pts.append(p)
+    local = np.concatenate(pts)
+    up, fw = a["up"], a["forward"]
+    left = np.cross(up, fw)
+    return (a["body"][:, None] + local[None, :, 0:1] * left[:, None] + local[None, :, 1:2] * up[:, None]
+            + local[None, :, 2:3] * fw[:, None])
+
+
+def body_out_of_solids(a, size, terrain, obstacles, tol=0.01):
+    """The body box (any orientation) is never ``tol`` inside a solid (DESIGN §6)."""
+    d = _sd(body_samples(a, size), terrain, obstacles)
+    return [] if -d.min() <= tol else [f"the body is {-d.min()*100:.1f} cm inside a solid"]
+
+
+def speed_3d(a, move_speed, dt, tol=1e-3):
+    """The body moves no faster than move_speed in any direction."""
+    d = np.linalg.norm(np.diff(a["body"], axis=0), axis=1) / dt
+    return [] if d.max(initial=0) <= move_speed + tol else [f"body moved at {d.max():.3f} m/s"]
+
+
+def climb_checks(records, sim_like, s=0, dt=1 / 60):
+    """Every §6 rule on whatever face spider ``s`` is on; returns the failures."""
+    a = arrays(records, s)
+    sp = sim_like["spec"]
+    seg = list(sp.legs.segments)
+    size = [sp.body.width, sp.body.thickness, sp.body.length]
+    t, ob = sim_like["terrain"], sim_like["obstacles"]
+    fails = []
+    fails += gait(a)
+    fails += planted_slide(a)
+    fails += bone_lengths(a, seg)
+    fails += roots_fixed(a)
+    fails += feet_on_handles(a, seg)
+    fails += feet_on_surface(a, t, ob)
+    fails += feet_out_of_solids(a, t, ob)
+    fails += legs_out_of_solids(a, t, ob)
+    fails += body_out_of_solids(a, size, t, ob)
+    fails += frame_orthonormal(a)
+    fails += up_turn_rate(a)
+    fails += speed_3d(a, sp.mover.move_speed, dt)
+    return fails

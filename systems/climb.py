@@ -1,0 +1,265 @@
+"""Climbing spiders (``mover.climb``): the stages' call-outs for walking on any face.
+
+The built-in stages run for every spider; for the climbing ones these
+functions then set the result again, on whatever face the spider is on:
+
+* :func:`steer` moves the body along its own forward in the face's plane,
+  heading over the faces toward the [x, z] target (up a wall when the target
+  is behind it, down the far side when it is in front);
+* :func:`ground` finds each leg's target with the corner, down and bent rays
+  of :func:`systems.surface.footholds`; planted feet stay where they are;
+* :func:`swing` lifts stepping feet along the body's up and keeps them out of
+  solids;
+* :func:`place` turns up toward the face under the feet (the planted-feet
+  plane and the faces' normals, and a forward probe that starts rolling onto
+  a face ahead), keeps ``default_height`` along up over the mean foot, and
+  lifts the body out of any solid (an edge it wraps round).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arakne.systems.arrive import arrive_speed
+from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
+from arakne.systems.solids import signed_distance
+from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
+                                    probe_normal, push_out, rotate_in_plane, transport)
+
+ARRIVE_UP_Y = 0.5
+"""A climbing spider arrives only standing on a face this level (up_y above it)."""
+CEILING_UP_Y = -0.3
+"""Below this up_y a spider is upside down: near the target it walks on to the rim."""
+UP_TIME = 0.12
+"""Time constant (s) of the up's low-pass (as the body stage's)."""
+BODY_MARGIN = 0.03
+"""The body box is kept this far (m) from every solid."""
+BODY_SPACING = 0.1
+"""Grid spacing (m) of the body-box samples tested against the solids."""
+SWING_MARGIN = 0.02
+"""A stepping foot is kept this far (m) out of every solid."""
+GUARD_ROUNDS = 4
+"""Most push-outs a frame for a body that touches a solid."""
+HEIGHT_RATE = 0.5
+"""The body's height along up comes back to default_height at most this times move_speed."""
+LEAD_STEPS = 1.0
+"""Targets lead by the body's velocity times this many step durations."""
+
+
+def rows_of(crowd) -> tuple[np.ndarray, np.ndarray]:
+    """(spider rows, leg rows) of the climbing spiders."""
+    s = np.flatnonzero(crowd.climb)
+    if s.size == 0:
+        return s, s
+    return s, np.flatnonzero(crowd.climb[crowd.spider])
+
+
+def _yaw_of(forward: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    horiz = np.hypot(forward[:, 0], forward[:, 2]) > 1e-6
+    return np.where(horiz, np.arctan2(forward[:, 0], forward[:, 2]), yaw)
+
+
+# -- steering -----------------------------------------------------------------------------
+
+def steer(crowd, rows: np.ndarray, dt: float) -> np.ndarray:
+    """Move climbing spiders ``rows`` along their forward over the faces; (m,) arrived."""
+    pos, up, fwd = crowd.pos[rows], crowd.up[rows], crowd.forward[rows]
+    tgt = crowd.target[rows]
+    dxz = np.hypot(tgt[:, 0] - pos[:, 0], tgt[:, 1] - pos[:, 2])
+    keep = (up[:, 1] < CEILING_UP_Y) & (dxz < 1.5 * crowd.size[rows, 2])
+    heading = face_heading(pos, up, fwd, tgt, keep)
+    ts = crowd.turn_speed[rows]
+    max_turn = np.where(ts > 0.0, ts * dt, np.pi)
+    onto = up[:, 1] > ARRIVE_UP_Y
+    dist = np.where(onto, dxz, np.maximum(dxz, crowd.slow_distance[rows]))
+    speed = arrive_speed(dist, crowd.move_speed[rows], crowd.slow_distance[rows],
+                         crowd.stop_distance[rows])
+    active = crowd.has_target[rows]
+    moving = active & (speed > 0.0)
+    new_fwd, err = rotate_in_plane(fwd, heading, up, max_turn)
+    new_fwd = np.where(moving[:, None], new_fwd, fwd)
+    speed = np.where(moving, speed * np.maximum(np.cos(err), 0.0), 0.0)
+    crowd.forward[rows] = new_fwd
+    crowd.yaw[rows] = _yaw_of(new_fwd, crowd.yaw[rows])
+    crowd.pos[rows] = pos + new_fwd * (speed * dt)[:, None]
+    crowd.speed[rows] = speed
+    return active & onto & (dxz < crowd.stop_distance[rows])
+
+
+# -- grounding ------------------------------------------------------------------------------
+
+def ground(crowd, legs: np.ndarray, terrain, obstacles, dt: float | None) -> None:
+    """Targets of the climbing legs ``legs`` on any face (planted feet are left alone)."""
+    if legs.size == 0:
+        return
+    sp = crowd.spider[legs]
+    pos, up, fwd = crowd.pos, crowd.up, crowd.forward
+    rest = body_to_world(pos, up, fwd, crowd.rest_local[legs], sp)
+    if dt is not None and dt > 0.0:
+        vel = (pos[sp] - crowd.last_pos[sp]) / dt
+        vel -= np.sum(vel * up[sp], axis=1, keepdims=True) * up[sp]
+        lead = vel * (LEAD_STEPS * 2.0 * crowd.step_gap[legs] / np.maximum(crowd.leg_speed[legs], 1e-6))[:, None]
+        cap = 0.25 * crowd.reach[legs]
+        ln = np.linalg.norm(lead, axis=1)
+        rest = rest + lead * (np.minimum(ln, cap) / np.maximum(ln, 1e-12))[:, None]
+    roots = body_to_world(pos, up, fwd, crowd.root_local[legs], sp)
+    h0 = crowd.default_height[sp]
+    centre = pos[sp] - up[sp] * h0[:, None]
+    back = centre - rest
+    back -= np.sum(back * up[sp], axis=1, keepdims=True) * up[sp]
+    across = np.linalg.norm(back, axis=1)
+    inward = back / np.maximum(across, 1e-9)[:, None]
+    rise = np.minimum(crowd.max_step_height[legs], h0)
+    depth = crowd.max_step_height[legs]
+    points, _, hit = footholds(roots, rest, up[sp], inward, rise, depth, across, terrain, obstacles)
+    crowd.target_pos[legs[hit]] = points[hit]
+
+
+# -- gait -----------------------------------------------------------------------------------
+
+def lift_directions(crowd) -> np.ndarray | None:
+    """(L, 3) direction a stepping foot lifts along: the body's up for climbers, +y else."""
+    if not crowd.climb.any():
+        return None
+    out = np.zeros((crowd.n_legs, 3))
+    out[:, 1] = 1.0
+    c = crowd.climb[crowd.spider]
+    out[c] = crowd.up[crowd.spider[c]]
+    return out
+
+
+def swing(crowd, terrain, obstacles) -> None:
+    """Keep the stepping feet of climbers out of every solid."""
+    legs = np.flatnonzero(crowd.stepping & crowd.climb[crowd.spider])
+    if legs.size:
+        crowd.handle[legs] = push_out(crowd.handle[legs], SWING_MARGIN, terrain, obstacles)
+
+
+# -- body -----------------------------------------------------------------------------------
+
+COARSE_SPACING = 0.35
+"""Grid spacing (m) of the first, coarse body-box test."""
+_SAMPLES: dict[tuple, tuple] = {}
+
+
+def _samples(size: np.ndarray) -> tuple:
+    key = tuple(np.round(size.max(axis=0), 3))
+    if key not in _SAMPLES:
+        big = np.asarray(key)
+        _SAMPLES[key] = (box_surface_samples(COARSE_SPACING, big), box_surface_samples(BODY_SPACING, big))
+    return _SAMPLES[key]
+
+
+def _face_normals(crowd, terrain, obstacles, legs):
+    """(S, 3) mean outward normal of the faces under each spider's planted feet (climbers)."""
+    normals = np.zeros((crowd.n_legs, 3))
+    planted = legs[~crowd.stepping[legs]]
+    if planted.size:
+        _, n = signed_distance(crowd.handle[planted], terrain.heights, terrain.size, obstacles,
+                               with_normal=True)
+        normals[planted] = n
+    g = np.add.reduceat(normals, crowd.leg_start)
+    gn = np.linalg.norm(g, axis=1, keepdims=True)
+    return np.where(gn > 1e-9, g / np.maximum(gn, 1e-300), crowd.up)
+
+
+def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
+    """(m, 3) the up climbing spiders ``rows`` turn toward.
+
+    The planted-feet plane and the faces' own normals under those feet,
+    averaged; then turned toward a face a forward probe meets ahead, the more
+    the nearer it is (the front legs are already on it when the body gets there).
+    """
+    planted = ~crowd.stepping
+    plane, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
+    faces = _face_normals(crowd, terrain, obstacles, legs)
+    plane, ok, faces = plane[rows], ok[rows], faces[rows]
+    goal = np.where(ok[:, None], plane + faces, faces)
+    goal /= np.maximum(np.linalg.norm(goal, axis=1, keepdims=True), 1e-12)
+    reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)[rows]
+    half_len = 0.5 * crowd.size[rows, 2]
+    span = half_len + 0.5 * reach
+    t, nf, hit = probe_normal(crowd.pos[rows], crowd.forward[rows], span, terrain, obstacles)
+    ahead = hit & (np.sum(nf * crowd.up[rows], axis=1) < 0.95)
+    if ahead.any():
+        w = np.clip((span - t) / np.maximum(span - 0.5 * half_len, 1e-6), 0.0, 1.0)
+        w = np.where(ahead, 0.5 * w, 0.0)
+        goal = turn_toward(goal, np.where(ahead[:, None], nf, goal), w, max_angle=np.pi)
+    return goal
+
+
+def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None:
+    """Orient climbing spiders ``rows``, set their height along up, keep them out of solids."""
+    if rows.size == 0:
+        return
+    legs = np.flatnonzero(crowd.climb[crowd.spider])
+    goal = up_goal(crowd, rows, legs, terrain, obstacles)
+    up0 = crowd.up[rows]
+    if dt is None:
+        up = goal
+    else:
+        up = turn_toward(up0, goal, 1.0 - np.exp(-max(dt, 0.0) / UP_TIME), MAX_TURN)
+    fwd = transport(crowd.forward[rows], up)
+    feet = (np.add.reduceat(crowd.handle, crowd.leg_start) / crowd.leg_count[:, None])[rows]
+    pos = crowd.pos[rows]
+    h0 = crowd.default_height[rows]
+    dh = h0 - np.sum((pos - feet) * up, axis=1)
+    if dt is not None:  # back to default_height gently: a body lifted over an edge does not drop
+        cap = HEIGHT_RATE * crowd.move_speed[rows] * dt
+        dh = np.clip(dh, -cap, cap)
+    pos = pos + dh[:, None] * up
+    half = 0.5 * crowd.size[rows]
+    coarse, fine = _samples(crowd.size)
+    for _ in range(GUARD_ROUNDS):
+        clr, nrm = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
+        low = clr < BODY_MARGIN
+        if not low.any():
+            break
+        # straight out, less any push back along forward (that would undo the walk); where
+        # that leaves nothing (a face square ahead) out along up, unless the solid is above
+        along = np.minimum(np.sum(nrm * fwd, axis=1), 0.0)
+        way = nrm - along[:, None] * fwd
+        wn = np.linalg.norm(way, axis=1)
+        cos_up = np.sum(nrm * up, axis=1)
+        square = wn < 0.3
+        way = np.where(square[:, None], np.where((cos_up > -0.3)[:, None], up, nrm),
+                       way / np.maximum(wn, 1e-12)[:, None])
+        amount = (BODY_MARGIN - clr) / np.maximum(np.sum(way * nrm, axis=1), 0.3)
+        pos[low] += way[low] * amount[low, None]
+    if dt is not None:  # never faster than move_speed: the walk along the face gives way first
+        last = crowd.last_pos[rows]
+        d = pos - last
+        n = np.sum(d * up, axis=1)
+        t = d - n[:, None] * up
+        tn = np.linalg.norm(t, axis=1)
+        vmax = crowd.move_speed[rows] * dt
+        allowed = np.sqrt(np.maximum(vmax * vmax - n * n, 0.0))
+        scale = np.where(tn > allowed, allowed / np.maximum(tn, 1e-12), 1.0)
+        nn = np.clip(n, -vmax, vmax)
+        pos = last + nn[:, None] * up + t * scale[:, None]
+    clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
+    free = clr > 0.0
+    crowd.pos[rows] = np.where(free[:, None], pos, crowd.last_pos[rows])
+    crowd.up[rows] = np.where(free[:, None], up, crowd.last_up[rows])
+    crowd.forward[rows] = transport(np.where(free[:, None], fwd, crowd.forward[rows]), crowd.up[rows])
+    crowd.yaw[rows] = _yaw_of(crowd.forward[rows], np.where(free, crowd.yaw[rows], crowd.last_yaw[rows]))
+    blocked = ~free
+    crowd.speed[rows[blocked]] = 0.0
+    crowd.blocked[rows] = blocked
+    crowd.last_pos[rows] = crowd.pos[rows]
+    crowd.last_yaw[rows] = crowd.yaw[rows]
+    crowd.last_up[rows] = crowd.up[rows]
+
+
+_BODY_STATE = ("pos", "yaw", "up", "forward", "last_pos", "last_yaw", "last_up", "blocked",
+               "blocked_frames", "speed")
+
+
+def save_bodies(crowd, rows: np.ndarray) -> dict:
+    """Copy the body state of spiders ``rows`` (the built-in stage then runs on every spider)."""
+    return {k: getattr(crowd, k)[rows].copy() for k in _BODY_STATE}
+
+
+def restore_bodies(crowd, rows: np.ndarray, saved: dict) -> None:
+    for k, v in saved.items():
+        getattr(crowd, k)[rows] = v

@@ -1,0 +1,266 @@
+"""Surface-walking kernels: footholds, body clearance and headings on any face.
+
+Pure batched numpy over every leg (or body) of every climbing spider; the
+rays and distances come from :mod:`systems.solids` (exact on every shape and
+the heightfield).  Used by the stages only for spiders with ``mover.climb``.
+
+Footholds are found the way wall-walking spiders probe, in this order:
+
+1. **corner ray** from the leg root to the point over the rest target: if
+   a solid cuts it, the foot goes where it enters that face (a concave
+   corner: floor to wall, wall to ceiling);
+2. **down ray** along the body's down from over the rest target;
+3. **bent ray** round a convex edge: on from the end of the down ray back
+   toward the body, then up again (a U round the rim of a wall or a slab).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arakne.systems.solids import cast_rays, signed_distance
+
+__all__ = ["footholds", "box_surface_samples", "body_clearance", "push_out",
+           "face_heading", "transport", "rotate_in_plane", "probe_normal"]
+
+Y = np.array([0.0, 1.0, 0.0])
+CORNER_MIN_T = 0.05
+"""A corner ray cut closer than this (m) to its root is the root grazing a face: ignored."""
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.maximum(n, 1e-300)
+
+
+def _segment(origins, dirs, length, terrain, obstacles):
+    """Rays along unit ``dirs`` up to ``length``: (points, normals, hit)."""
+    t, n, h = cast_rays(origins, dirs, length, terrain.heights, terrain.size, obstacles)
+    p = origins + dirs * np.where(h, t, 0.0)[:, None]
+    return p, n, h
+
+
+def footholds(roots, rest, up, inward, rise, depth, across, terrain, obstacles):
+    """Where each foot can stand on any face near its rest point.
+
+    Parameters
+    ----------
+    roots, rest : (n, 3) float64
+        Leg roots and rest targets in the world.
+    up : (n, 3) float64
+        Body up of each leg's spider (unit).
+    inward : (n, 3) float64
+        Unit direction in the body plane from the rest target toward the
+        body (the bent ray's second leg).
+    rise : (n,) float64
+        Height over the rest target the down ray starts from.
+    depth : (n,) float64
+        How far under the rest target the down ray looks (and the bent ray
+        dips before turning).
+    across : (n,) float64
+        Length of the bent ray's leg back toward the body.
+    terrain : components.Terrain
+    obstacles : components.Obstacles
+
+    Returns
+    -------
+    points : (n, 3) float64
+    normals : (n, 3) float64
+        Outward unit normal of the face under each foothold.
+    hit : (n,) bool
+        False where every ray missed (keep the old target).
+    """
+    n = len(roots)
+    points = rest.copy()
+    normals = np.zeros((n, 3))
+    hit = np.zeros(n, bool)
+    if n == 0:
+        return points, normals, hit
+    over = rest + up * rise[:, None]
+    # 1. corner: root -> over the rest point
+    way = over - roots
+    dist = np.linalg.norm(way, axis=1)
+    t, nrm, h = cast_rays(roots, way, dist, terrain.heights, terrain.size, obstacles)
+    corner = h & (t > CORNER_MIN_T)
+    points[corner] = roots[corner] + _unit(way[corner]) * t[corner, None]
+    normals[corner] = nrm[corner]
+    hit |= corner
+    # an origin inside a solid (a root grazing it) starts the down ray from the root's side
+    start = np.where((h & ~corner)[:, None], roots, over)
+    # 2. down along -up
+    rows = np.flatnonzero(~hit)
+    if rows.size:
+        p, nn, hh = _segment(start[rows], -up[rows], (rise + depth)[rows], terrain, obstacles)
+        points[rows[hh]], normals[rows[hh]] = p[hh], nn[hh]
+        hit[rows[hh]] = True
+    # 3. bent round a convex edge: back toward the body, then up
+    rows = np.flatnonzero(~hit)
+    if rows.size:
+        a = start[rows] - up[rows] * (rise + depth)[rows, None]
+        p, nn, hh = _segment(a, inward[rows], across[rows], terrain, obstacles)
+        points[rows[hh]], normals[rows[hh]] = p[hh], nn[hh]
+        hit[rows[hh]] = True
+        rest_rows = ~hh
+        if rest_rows.any():
+            r2 = rows[rest_rows]
+            b = a[rest_rows] + inward[r2] * across[r2, None]
+            p, nn, hh = _segment(b, up[r2], (rise + depth)[r2], terrain, obstacles)
+            points[r2[hh]], normals[r2[hh]] = p[hh], nn[hh]
+            hit[r2[hh]] = True
+    return points, normals, hit
+
+
+def box_surface_samples(spacing: float, size_max: np.ndarray) -> tuple[np.ndarray, float]:
+    """Points on the surface of the cube [-1, 1]^3, a grid per face.
+
+    Scaled by a body's half size the grid spacing is at most ``spacing`` for a
+    box as large as ``size_max`` (the largest body).
+
+    Returns
+    -------
+    samples : (m, 3) float64
+    radius : float
+        Every point of such a box's surface lies within this distance (m)
+        of a sample (half the diagonal of a grid cell).
+    """
+    counts = [max(2, int(np.ceil(float(s) / spacing)) + 1) for s in size_max]
+    g = [np.linspace(-1.0, 1.0, c) for c in counts]
+    cells = sorted(float(s) / (c - 1) for s, c in zip(size_max, counts))
+    out = []
+    for axis in range(3):
+        o1, o2 = [i for i in range(3) if i != axis]
+        u, v = np.meshgrid(g[o1], g[o2], indexing="ij")
+        for sign in (-1.0, 1.0):
+            p = np.zeros((u.size, 3))
+            p[:, axis] = sign
+            p[:, o1], p[:, o2] = u.ravel(), v.ravel()
+            out.append(p)
+    return np.unique(np.concatenate(out), axis=0), 0.5 * float(np.hypot(cells[-1], cells[-2]))
+
+
+def _least_distance(pos, up, forward, half, unit_samples, terrain, obstacles):
+    s, m = len(pos), len(unit_samples)
+    left = np.cross(up, forward)
+    local = unit_samples[None, :, :] * half[:, None, :]
+    world = (pos[:, None, :] + local[:, :, 0:1] * left[:, None, :] + local[:, :, 1:2] * up[:, None, :]
+             + local[:, :, 2:3] * forward[:, None, :])
+    d, nrm = signed_distance(world.reshape(-1, 3), terrain.heights, terrain.size, obstacles,
+                             with_normal=True)
+    d = d.reshape(s, m)
+    worst = np.argmin(d, axis=1)
+    return d[np.arange(s), worst], nrm.reshape(s, m, 3)[np.arange(s), worst]
+
+
+def body_clearance(pos, up, forward, half, coarse, fine, margin, terrain, obstacles):
+    """Least signed distance of each body box's surface to the solids, and the normal there.
+
+    A coarse grid first: where every coarse sample is further than its cell's
+    radius plus ``margin`` from the solids the whole box is (the distance is
+    1-Lipschitz), and that bound is returned; the other boxes are tested on
+    the fine grid.
+
+    Parameters
+    ----------
+    pos, up, forward : (s, 3) float64
+    half : (s, 3) float64
+        Half sizes [width, thickness, length] / 2 (body frame x, y, z).
+    coarse, fine : ((m, 3) float64, float)
+        From :func:`box_surface_samples`.
+    margin : float
+
+    Returns
+    -------
+    clearance : (s,) float64
+        Negative when a sample is inside a solid; a lower bound >= ``margin``
+        for the boxes cleared by the coarse grid.
+    normal : (s, 3) float64
+        Outward normal of the solid nearest the worst sample.
+    """
+    d, nrm = _least_distance(pos, up, forward, half, coarse[0], terrain, obstacles)
+    d = d - coarse[1]
+    rows = np.flatnonzero(d < margin)
+    if rows.size:
+        d[rows], nrm[rows] = _least_distance(pos[rows], up[rows], forward[rows], half[rows], fine[0],
+                                             terrain, obstacles)
+    return d, nrm
+
+
+def push_out(points, margin, terrain, obstacles):
+    """Move points that are closer than ``margin`` to (or inside) a solid out along its normal.
+
+    Returns
+    -------
+    points : (n, 3) float64
+    """
+    if len(points) == 0:
+        return points
+    d, nrm = signed_distance(points, terrain.heights, terrain.size, obstacles, with_normal=True)
+    low = d < margin
+    out = points.copy()
+    out[low] += nrm[low] * (margin - d[low])[:, None]
+    return out
+
+
+def face_heading(pos, up, forward, target, keep):
+    """Unit direction in the body plane that leads over the faces toward ``target`` [x, z].
+
+    The way to the target seen in the face's plane, plus the face's own
+    uphill when the target lies behind the face (into the solid: climb) or
+    its downhill when it lies in front of it (the far side: go down).
+    Where ``keep`` is set (upside down near the target's x, z) forward is
+    kept, so the spider walks on to the rim instead of stopping under it.
+
+    Parameters
+    ----------
+    pos, up, forward : (s, 3) float64
+    target : (s, 2) float64
+    keep : (s,) bool
+
+    Returns
+    -------
+    heading : (s, 3) float64
+    """
+    d = np.zeros_like(pos)
+    d[:, 0] = target[:, 0] - pos[:, 0]
+    d[:, 2] = target[:, 1] - pos[:, 2]
+    d = _unit(d)
+    into = np.sum(d * up, axis=1)
+    dp = d - into[:, None] * up
+    yp = Y[None, :] - up[:, 1:2] * up
+    h = dp - into[:, None] * yp
+    hn = np.linalg.norm(h, axis=1)
+    out = np.where((hn > 1e-6)[:, None], h / np.maximum(hn, 1e-300)[:, None], forward)
+    out[keep] = forward[keep]
+    return out
+
+
+def transport(forward, up):
+    """Forward made orthogonal to a (slightly turned) up, kept unit: (s, 3)."""
+    f = forward - np.sum(forward * up, axis=1, keepdims=True) * up
+    bad = np.linalg.norm(f, axis=1) < 1e-9
+    if bad.any():  # forward along up: any direction in the plane
+        alt = np.cross(up[bad], np.array([1.0, 0.0, 0.0]))
+        alt2 = np.cross(up[bad], np.array([0.0, 0.0, 1.0]))
+        f[bad] = np.where((np.linalg.norm(alt, axis=1) > 1e-6)[:, None], alt, alt2)
+    return _unit(f)
+
+
+def rotate_in_plane(forward, goal, up, max_angle):
+    """Turn ``forward`` about ``up`` toward ``goal`` by at most ``max_angle`` (s,) radians.
+
+    Returns
+    -------
+    forward : (s, 3) float64
+    err : (s,) float64
+        The angle left between the new forward and ``goal``.
+    """
+    left = np.cross(up, forward)
+    ang = np.arctan2(np.sum(goal * left, axis=1), np.sum(goal * forward, axis=1))
+    turn = np.clip(ang, -max_angle, max_angle)
+    out = _unit(np.cos(turn)[:, None] * forward + np.sin(turn)[:, None] * left)
+    return out, np.abs(ang - turn)
+
+
+def probe_normal(origins, dirs, length, terrain, obstacles):
+    """A probe ray per body: (t, normal, hit), ``t`` inf on a miss."""
+    return cast_rays(origins, dirs, length, terrain.heights, terrain.size, obstacles)
