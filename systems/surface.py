@@ -24,6 +24,8 @@ __all__ = ["footholds", "box_surface_samples", "body_clearance", "push_out",
            "face_heading", "transport", "rotate_in_plane", "probe_normal"]
 
 Y = np.array([0.0, 1.0, 0.0])
+VIEW_SLACK = 0.05
+"""A foothold is seen from its root when the ray there is cut no earlier than this (m) before it."""
 CORNER_MIN_T = 0.05
 """A corner ray cut closer than this (m) to its root is the root grazing a face: ignored."""
 
@@ -107,6 +109,16 @@ def footholds(roots, rest, up, inward, rise, depth, across, terrain, obstacles):
             p, nn, hh = _segment(b, up[r2], (rise + depth)[r2], terrain, obstacles)
             points[r2[hh]], normals[r2[hh]] = p[hh], nn[hh]
             hit[r2[hh]] = True
+    # a foothold the leg cannot see from its root (round an edge) moves to where the view is cut
+    rows = np.flatnonzero(hit)
+    if rows.size:
+        way = points[rows] - roots[rows]
+        dist = np.linalg.norm(way, axis=1)
+        t, nrm, h = cast_rays(roots[rows], way, dist, terrain.heights, terrain.size, obstacles)
+        cut = h & (t < dist - VIEW_SLACK) & (t > CORNER_MIN_T)
+        r = rows[cut]
+        points[r] = roots[r] + way[cut] * (t[cut] / dist[cut])[:, None]
+        normals[r] = nrm[cut]
     return points, normals, hit
 
 
