@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from arakne.systems.arrive import arrive_speed
+from arakne.systems.raycast import cast_down
 from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
 from arakne.systems.solids import signed_distance
 from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
@@ -29,7 +30,9 @@ from arakne.systems.surface import (body_clearance, box_surface_samples, face_he
 ARRIVE_UP_Y = 0.5
 """A climbing spider arrives only standing on a face this level (up_y above it)."""
 CEILING_UP_Y = -0.3
-"""Below this up_y a spider is upside down: near the target it walks on to the rim."""
+"""Below this up_y a spider is upside down: it walks straight on to the rim."""
+TOP_PROBE_Y = 1e4
+"""Height the ray that finds the surface at a target starts from (m)."""
 UP_TIME = 0.12
 """Time constant (s) of the up's low-pass (as the body stage's)."""
 BODY_MARGIN = 0.03
@@ -61,12 +64,25 @@ def _yaw_of(forward: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 
 # -- steering -----------------------------------------------------------------------------
 
-def steer(crowd, rows: np.ndarray, dt: float) -> np.ndarray:
-    """Move climbing spiders ``rows`` along their forward over the faces; (m,) arrived."""
+def target_tops(crowd, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
+    """(m,) height of the topmost surface at each target's [x, z]: where the target is."""
+    tgt = crowd.target[rows]
+    o = np.stack([tgt[:, 0], np.full(len(rows), TOP_PROBE_Y), tgt[:, 1]], axis=1)
+    p, hit, _ = cast_down(o, terrain.heights, terrain.size, obstacles)
+    return np.where(hit, p[:, 1], -np.inf)
+
+
+def steer(crowd, rows: np.ndarray, dt: float, terrain=None, obstacles=None) -> np.ndarray:
+    """Move climbing spiders ``rows`` along their forward over the faces; (m,) arrived.
+
+    Upside down the spider walks straight on to the rim (the target lies on
+    a face above).  It arrives only standing on a face level with the top
+    surface at the target's [x, z].
+    """
     pos, up, fwd = crowd.pos[rows], crowd.up[rows], crowd.forward[rows]
     tgt = crowd.target[rows]
     dxz = np.hypot(tgt[:, 0] - pos[:, 0], tgt[:, 1] - pos[:, 2])
-    keep = (up[:, 1] < CEILING_UP_Y) & (dxz < 1.5 * crowd.size[rows, 2])
+    keep = up[:, 1] < CEILING_UP_Y
     heading = face_heading(pos, up, fwd, tgt, keep)
     ts = crowd.turn_speed[rows]
     max_turn = np.where(ts > 0.0, ts * dt, np.pi)
@@ -83,7 +99,12 @@ def steer(crowd, rows: np.ndarray, dt: float) -> np.ndarray:
     crowd.yaw[rows] = _yaw_of(new_fwd, crowd.yaw[rows])
     crowd.pos[rows] = pos + new_fwd * (speed * dt)[:, None]
     crowd.speed[rows] = speed
-    return active & onto & (dxz < crowd.stop_distance[rows])
+    arrived = active & onto & (dxz < crowd.stop_distance[rows])
+    if terrain is not None and arrived.any():
+        top = target_tops(crowd, rows, terrain, obstacles)
+        level = pos[:, 1] - crowd.default_height[rows] - top
+        arrived &= np.abs(level) < crowd.max_step_height[crowd.leg_start[rows]]
+    return arrived
 
 
 # -- grounding ------------------------------------------------------------------------------

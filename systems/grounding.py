@@ -92,7 +92,8 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     if n == 0:
         return
     _, climbing = climb.rows_of(crowd)  # climbing legs: systems.climb grounds them on any face
-    held = crowd.handle[climbing].copy(), crowd.ground_normal[climbing].copy()
+    held = (crowd.handle[climbing].copy(), crowd.ground_normal[climbing].copy(),
+            crowd.target_pos[climbing].copy())
     sp = crowd.spider
     local, lead = led_rest(crowd, dt)
     ride = body_to_world(crowd.pos, crowd.up, crowd.forward, local, sp) + lead
@@ -119,7 +120,7 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
         crowd.handle[planted[h], 1] = p[h, 1]
         crowd.ground_normal[planted[h]] = normal[h]
     if climbing.size:
-        crowd.handle[climbing], crowd.ground_normal[climbing] = held
+        crowd.handle[climbing], crowd.ground_normal[climbing], crowd.target_pos[climbing] = held
         climb.ground(crowd, climbing, terrain, obstacles, dt)
 
 

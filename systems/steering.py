@@ -7,7 +7,7 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.arrive import arrive
-from arakne.systems.common import the_crowd
+from arakne.systems.common import the_crowd, the_ground
 from arakne.systems.frames import forward_on
 
 
@@ -42,7 +42,7 @@ class SteeringProcessor(esper.Processor):
         if saved is not None:
             climb.restore_bodies(crowd, climbers, saved)
             arrived = arrived.copy()
-            arrived[climbers] = climb.steer(crowd, climbers, dt)
+            arrived[climbers] = climb.steer(crowd, climbers, dt, *the_ground())
         for s in np.flatnonzero(arrived):  # rare: only on arrival
             self._next_waypoint(crowd, int(s))
 

@@ -106,7 +106,7 @@ def footholds(roots, rest, up, inward, rise, depth, across, terrain, obstacles):
         if rest_rows.any():
             r2 = rows[rest_rows]
             b = a[rest_rows] + inward[r2] * across[r2, None]
-            p, nn, hh = _segment(b, up[r2], (rise + depth)[r2], terrain, obstacles)
+            p, nn, hh = _segment(b, up[r2], 2.0 * (rise + depth)[r2], terrain, obstacles)
             points[r2[hh]], normals[r2[hh]] = p[hh], nn[hh]
             hit[r2[hh]] = True
     # a foothold the leg cannot see from its root (round an edge) moves to where the view is cut
