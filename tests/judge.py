@@ -256,6 +256,31 @@ def frame_checks(records, s=0, tilt=1.0, default_height=0.6):
     return fails
 
 
+def bones_clear(a, terrain, obstacles, tol=0.02):
+    """No part of a leg is more than ``tol`` inside a solid (terrain or obstacle), at any frame."""
+    from arakne.systems.solids import segment_penetration
+
+    j = a["joints"]
+    d = segment_penetration(j[:, :, :-1].reshape(-1, 3), j[:, :, 1:].reshape(-1, 3),
+                            terrain.heights, terrain.size, obstacles)
+    worst = d.max(initial=0.0)
+    return [] if worst <= tol else [f"a bone is {worst*100:.1f} cm inside a solid"]
+
+
+def feet_clear(a, terrain, obstacles, tol=0.03):
+    """No foot (planted or swinging) is ``tol`` or more inside a solid."""
+    from arakne.systems.solids import signed_distance
+
+    sd = signed_distance(a["handles"].reshape(-1, 3), terrain.heights, terrain.size, obstacles)
+    worst = -sd.min(initial=0.0)
+    return [] if worst < tol else [f"a foot is {worst*100:.1f} cm inside a solid"]
+
+
+def solid_checks(records, terrain, obstacles, s=0):
+    a = arrays(records, s)
+    return bones_clear(a, terrain, obstacles) + feet_clear(a, terrain, obstacles)
+
+
 # -- any face (climbing, issue 11) ----------------------------------------------------------
 
 def _sd(points, terrain, obstacles):
@@ -272,22 +297,6 @@ def feet_on_surface(a, terrain, obstacles, tol=0.03):
         return []
     d = np.abs(_sd(pts, terrain, obstacles))
     return [] if d.max() <= tol else [f"a planted foot is {d.max()*100:.1f} cm off every surface"]
-
-
-def feet_out_of_solids(a, terrain, obstacles, tol=0.03):
-    """No foot, planted or stepping, is ``tol`` or more inside a solid (any face)."""
-    d = _sd(a["handles"], terrain, obstacles)
-    return [] if -d.min() < tol else [f"a foot is {-d.min()*100:.1f} cm inside a solid"]
-
-
-def legs_out_of_solids(a, terrain, obstacles, tol=0.02):
-    """No bone passes more than ``tol`` into a solid."""
-    from arakne.systems.solids import segment_penetration
-
-    j = a["joints"]
-    depth = segment_penetration(j[:, :, :-1].reshape(-1, 3), j[:, :, 1:].reshape(-1, 3),
-                                terrain.heights, terrain.size, obstacles)
-    return [] if depth.max(initial=0.0) <= tol else [f"a bone is {depth.max()*100:.1f} cm inside a solid"]
 
 
 def body_samples(a, size, spacing=0.05):
@@ -336,8 +345,8 @@ def climb_checks(records, sim_like, s=0, dt=1 / 60):
     fails += roots_fixed(a)
     fails += feet_on_handles(a, seg)
     fails += feet_on_surface(a, t, ob)
-    fails += feet_out_of_solids(a, t, ob)
-    fails += legs_out_of_solids(a, t, ob)
+    fails += feet_clear(a, t, ob)
+    fails += bones_clear(a, t, ob)
     fails += body_out_of_solids(a, size, t, ob)
     fails += frame_orthonormal(a)
     fails += up_turn_rate(a)
