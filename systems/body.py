@@ -18,7 +18,7 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.collide import boxes_collide
-from arakne.systems.common import the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.frames import (Y, blend_up, forward_on, line_normals, plane_normals,
                                    turn_toward)
 
@@ -223,7 +223,7 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
 class BodyProcessor(esper.Processor):
     name = "body"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None:
             return

@@ -6,7 +6,7 @@ import esper
 import numpy as np
 
 from arakne.systems import climb
-from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps
@@ -67,7 +67,7 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
 class GaitProcessor(esper.Processor):
     name = "gait"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
             step_legs(crowd, dt, *the_ground())

@@ -18,7 +18,7 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
-from arakne.systems.common import ray_origins_y, the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import cast_rays, segment_penetration
@@ -150,7 +150,7 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
 class GroundingProcessor(esper.Processor):
     name = "grounding"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is None:
             return

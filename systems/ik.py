@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from arakne.systems.common import the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve
 from arakne.systems.frames import body_to_world
 from arakne.systems.solids import segment_penetration
@@ -188,7 +188,7 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
 class IKProcessor(esper.Processor):
     name = "ik"
 
-    def process(self, dt: float) -> None:
+    def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
             solve_legs(crowd, *the_ground())
