@@ -100,6 +100,8 @@ def render_frames(sim, view: Offscreen, frames: int, steps: int, camera=None):
             sim.step(DT, isolate=True)
         if sim.crowd.n_spiders:
             camera.follow(focus_point(sim.crowd), steps * DT)
+            if sim.crowd.n_spiders == 1 and sim.crowd.climb[0]:
+                camera.face(sim.crowd.up[0], steps * DT)
         view.renderer.draw(sim, camera, view.width, view.height, fbo=view.target.fbo, corner=_caption(sim))
         yield view.read()
 

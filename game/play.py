@@ -117,6 +117,8 @@ class Game:
         if c.n_spiders:
             self.selected = min(self.selected, c.n_spiders - 1)
             self.camera.follow(c.pos[self.selected], real_dt)
+            if c.climb[self.selected]:
+                self.camera.face(c.up[self.selected], real_dt)
 
     def frame(self, real_dt: float, events=(), fbo: int = 0) -> None:
         """One displayed frame: input, steps, camera, one draw."""

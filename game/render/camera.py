@@ -134,6 +134,19 @@ class OrbitCamera:
         a = 1.0 - math.exp(-self.follow_rate * max(dt, 0.0))
         self.focus = self.focus + (np.asarray(point, dtype=np.float64) - self.focus) * a
 
+    def face(self, up, dt: float) -> None:
+        """Ease the eye round to the side a body's ``up`` points to (a spider on a wall stays in view).
+
+        Only where ``up`` leans well off +y (a wall, an underside); on the
+        ground the user's orbit is left alone.
+        """
+        up = np.asarray(up, dtype=np.float64)
+        if math.hypot(up[0], up[2]) < 0.5:
+            return
+        want = math.atan2(up[0], up[2])
+        err = (want - self.yaw + math.pi) % (2.0 * math.pi) - math.pi
+        self.yaw += err * (1.0 - math.exp(-self.follow_rate * 0.5 * max(dt, 0.0)))
+
     def orbit(self, dx_pixels: float, dy_pixels: float, speed: float = 0.006) -> None:
         self.yaw -= dx_pixels * speed
         self.pitch = min(self.max_pitch, max(self.min_pitch, self.pitch + dy_pixels * speed))
