@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
     a = ap.parse_args(argv)
 
-    from arakne.benchmarks import fabrik_bench, frame_bench, ground_bench, render_bench, startup_bench
+    from arakne.benchmarks import climb_bench, fabrik_bench, frame_bench, ground_bench, render_bench, startup_bench
 
     print(f"machine: {machine()}\n")
     counts = (8, 1000, 10000) if a.quick else (8, 1000, 10000, 100000)
@@ -55,6 +55,11 @@ def main(argv=None) -> int:
     print("Whole frame, headless, 4 pairs a spider (share of each stage)", flush=True)
     frames = frame_bench.run(counts=(1, 10, 100) if a.quick else (1, 10, 100, 1000))
     print(frame_bench.format_table(frames), "\n", flush=True)
+
+    print("Climbing: each spider walks up a 3 m block, over its edge, onto its top (frames 30-230)",
+          flush=True)
+    climbs = climb_bench.run(counts=(1, 100) if a.quick else (1, 10, 100))
+    print(climb_bench.format_table(climbs), "\n", flush=True)
 
     print("Ground kernels", flush=True)
     ground = ground_bench.run(repeats=5 if a.quick else 15)

@@ -43,6 +43,8 @@ SWING_MARGIN = 0.02
 """A stepping foot is kept this far (m) out of every solid."""
 GUARD_ROUNDS = 4
 """Most push-outs a frame for a body that touches a solid."""
+STRETCH = 0.9
+"""A climber's planted foot further than this share of its reach from the root steps."""
 HEIGHT_RATE = 0.5
 """The body's height along up comes back to default_height at most this times move_speed."""
 LEAD_STEPS = 1.0
@@ -132,8 +134,11 @@ def ground(crowd, legs: np.ndarray, terrain, obstacles, dt: float | None) -> Non
     inward = back / np.maximum(across, 1e-9)[:, None]
     rise = np.minimum(crowd.max_step_height[legs], h0)
     depth = crowd.max_step_height[legs]
-    points, _, hit = footholds(roots, rest, up[sp], inward, rise, depth, across, terrain, obstacles)
+    points, normals, hit = footholds(roots, rest, up[sp], inward, rise, depth, across, terrain, obstacles)
     crowd.target_pos[legs[hit]] = points[hit]
+    if dt is None:  # settling a new spider: the feet stand on their footholds
+        crowd.handle[legs[hit]] = points[hit]
+        crowd.ground_normal[legs[hit]] = normals[hit]
 
 
 # -- gait -----------------------------------------------------------------------------------
@@ -146,6 +151,25 @@ def lift_directions(crowd) -> np.ndarray | None:
     out[:, 1] = 1.0
     c = crowd.climb[crowd.spider]
     out[c] = crowd.up[crowd.spider[c]]
+    return out
+
+
+def stretched_lag(crowd, lag: np.ndarray) -> np.ndarray:
+    """(L,) lag with the planted feet of climbers that are nearly out of reach made due a step.
+
+    Round an edge a foot's new target can lie close to the old foothold
+    (both on the rim) while the body has gone on down the far side: the lag
+    alone would leave it behind until the leg is torn through the edge.
+    """
+    if not crowd.climb.any():
+        return lag
+    legs = np.flatnonzero(crowd.climb[crowd.spider] & ~crowd.stepping)
+    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[legs], crowd.spider[legs])
+    far = np.linalg.norm(crowd.handle[legs] - roots, axis=1) > STRETCH * crowd.reach[legs]
+    far &= lag[legs] > 0.02
+    out = lag.copy()
+    r = legs[far]
+    out[r] = np.maximum(out[r], 1.01 * crowd.step_gap[r])
     return out
 
 
@@ -192,8 +216,9 @@ def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
     the nearer it is (the front legs are already on it when the body gets there).
     """
     planted = ~crowd.stepping
-    plane, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
     faces = _face_normals(crowd, terrain, obstacles, legs)
+    # the plane's side is the faces' (round a rim the body's up can be more than 90 deg off it)
+    plane, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, faces)
     plane, ok, faces = plane[rows], ok[rows], faces[rows]
     goal = np.where(ok[:, None], plane + faces, faces)
     goal /= np.maximum(np.linalg.norm(goal, axis=1, keepdims=True), 1e-12)
@@ -207,6 +232,25 @@ def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
         w = np.where(ahead, 0.5 * w, 0.0)
         goal = turn_toward(goal, np.where(ahead[:, None], nf, goal), w, max_angle=np.pi)
     return goal
+
+
+def holding(crowd, rows, pos, up, fwd) -> np.ndarray:
+    """(m,) the body at ``pos`` still holds on: most of its planted feet are within reach.
+
+    A climber never lets go: a move that would leave it hanging by fewer
+    than half its feet is refused (the body stays, the legs catch up).
+    """
+    legs = np.flatnonzero(crowd.climb[crowd.spider])
+    full = np.zeros((crowd.n_spiders, 3))
+    full[rows] = pos
+    u = crowd.up.copy()
+    f = crowd.forward.copy()
+    u[rows], f[rows] = up, fwd
+    roots = body_to_world(full, u, f, crowd.root_local[legs], crowd.spider[legs])
+    ok = np.zeros(crowd.n_legs)
+    ok[legs] = (np.linalg.norm(crowd.handle[legs] - roots, axis=1) <= crowd.reach[legs]) | crowd.stepping[legs]
+    held = np.add.reduceat(ok, crowd.leg_start)[rows]
+    return held >= 0.5 * crowd.leg_count[rows]
 
 
 def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None:
@@ -259,7 +303,7 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
         nn = np.clip(n, -vmax, vmax)
         pos = last + nn[:, None] * up + t * scale[:, None]
     clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
-    free = clr > 0.0
+    free = (clr > 0.0) & holding(crowd, rows, pos, up, fwd)
     crowd.pos[rows] = np.where(free[:, None], pos, crowd.last_pos[rows])
     crowd.up[rows] = np.where(free[:, None], up, crowd.last_up[rows])
     crowd.forward[rows] = transport(np.where(free[:, None], fwd, crowd.forward[rows]), crowd.up[rows])

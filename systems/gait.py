@@ -49,6 +49,7 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None) -> np.ndarray:
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
     lag = np.linalg.norm(crowd.handle - crowd.target_pos, axis=1)
+    lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps
     start = choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back)
     if start.any():
         crowd.stepping |= start
