@@ -216,9 +216,8 @@ def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
     the nearer it is (the front legs are already on it when the body gets there).
     """
     planted = ~crowd.stepping
+    plane, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
     faces = _face_normals(crowd, terrain, obstacles, legs)
-    # the plane's side is the faces' (round a rim the body's up can be more than 90 deg off it)
-    plane, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, faces)
     plane, ok, faces = plane[rows], ok[rows], faces[rows]
     goal = np.where(ok[:, None], plane + faces, faces)
     goal /= np.maximum(np.linalg.norm(goal, axis=1, keepdims=True), 1e-12)
@@ -232,25 +231,6 @@ def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
         w = np.where(ahead, 0.5 * w, 0.0)
         goal = turn_toward(goal, np.where(ahead[:, None], nf, goal), w, max_angle=np.pi)
     return goal
-
-
-def holding(crowd, rows, pos, up, fwd) -> np.ndarray:
-    """(m,) the body at ``pos`` still holds on: most of its planted feet are within reach.
-
-    A climber never lets go: a move that would leave it hanging by fewer
-    than half its feet is refused (the body stays, the legs catch up).
-    """
-    legs = np.flatnonzero(crowd.climb[crowd.spider])
-    full = np.zeros((crowd.n_spiders, 3))
-    full[rows] = pos
-    u = crowd.up.copy()
-    f = crowd.forward.copy()
-    u[rows], f[rows] = up, fwd
-    roots = body_to_world(full, u, f, crowd.root_local[legs], crowd.spider[legs])
-    ok = np.zeros(crowd.n_legs)
-    ok[legs] = (np.linalg.norm(crowd.handle[legs] - roots, axis=1) <= crowd.reach[legs]) | crowd.stepping[legs]
-    held = np.add.reduceat(ok, crowd.leg_start)[rows]
-    return held >= 0.5 * crowd.leg_count[rows]
 
 
 def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None:
@@ -275,22 +255,26 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
     pos = pos + dh[:, None] * up
     half = 0.5 * crowd.size[rows]
     coarse, fine = _samples(crowd.size)
-    for _ in range(GUARD_ROUNDS):
-        clr, nrm = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
+    todo = np.arange(len(rows))
+    for _ in range(GUARD_ROUNDS):  # only the bodies still touching are tested again
+        clr, nrm = body_clearance(pos[todo], up[todo], fwd[todo], half[todo], coarse, fine, BODY_MARGIN,
+                                  terrain, obstacles)
         low = clr < BODY_MARGIN
         if not low.any():
             break
+        todo, clr, nrm = todo[low], clr[low], nrm[low]
+        u, f = up[todo], fwd[todo]
         # straight out, less any push back along forward (that would undo the walk); where
         # that leaves nothing (a face square ahead) out along up, unless the solid is above
-        along = np.minimum(np.sum(nrm * fwd, axis=1), 0.0)
-        way = nrm - along[:, None] * fwd
+        along = np.minimum(np.sum(nrm * f, axis=1), 0.0)
+        way = nrm - along[:, None] * f
         wn = np.linalg.norm(way, axis=1)
-        cos_up = np.sum(nrm * up, axis=1)
+        cos_up = np.sum(nrm * u, axis=1)
         square = wn < 0.3
-        way = np.where(square[:, None], np.where((cos_up > -0.3)[:, None], up, nrm),
+        way = np.where(square[:, None], np.where((cos_up > -0.3)[:, None], u, nrm),
                        way / np.maximum(wn, 1e-12)[:, None])
         amount = (BODY_MARGIN - clr) / np.maximum(np.sum(way * nrm, axis=1), 0.3)
-        pos[low] += way[low] * amount[low, None]
+        pos[todo] += way * amount[:, None]
     if dt is not None:  # never faster than move_speed: the walk along the face gives way first
         last = crowd.last_pos[rows]
         d = pos - last
@@ -303,7 +287,7 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
         nn = np.clip(n, -vmax, vmax)
         pos = last + nn[:, None] * up + t * scale[:, None]
     clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
-    free = (clr > 0.0) & holding(crowd, rows, pos, up, fwd)
+    free = clr > 0.0
     crowd.pos[rows] = np.where(free[:, None], pos, crowd.last_pos[rows])
     crowd.up[rows] = np.where(free[:, None], up, crowd.last_up[rows])
     crowd.forward[rows] = transport(np.where(free[:, None], fwd, crowd.forward[rows]), crowd.up[rows])
