@@ -56,6 +56,9 @@ def main(argv=None) -> int:
     frames = frame_bench.run(counts=(1, 10, 100) if a.quick else (1, 10, 100, 1000))
     print(frame_bench.format_table(frames), "\n", flush=True)
 
+    print("Body tilt and leg clearance, 1000 spiders on hills", flush=True)
+    print(frame_bench.format_cost(frame_bench.frame_cost(frames=20 if a.quick else 40)), "\n", flush=True)
+
     print("Climbing: each spider walks up a 3 m block, over its edge, onto its top (frames 30-230)",
           flush=True)
     climbs = climb_bench.run(counts=(1, 100) if a.quick else (1, 10, 100))

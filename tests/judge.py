@@ -21,8 +21,6 @@ def arrays(records, s=0):
     return {
         "body": np.array([x["body"] for x in sp]),
         "yaw": np.array([x["yaw"] for x in sp]),
-        "up": np.array([x["up"] for x in sp]),
-        "forward": np.array([x["forward"] for x in sp]),
         "blocked": np.array([x["blocked"] for x in sp]),
         "handles": np.array([x["handles"] for x in sp]),
         "stepping": np.array([x["stepping"] for x in sp]),
@@ -161,6 +159,7 @@ def _where(depth, names):
     parts = [f"{n} {i}" for n, i in zip(names, idx[1:])]
     return (" of ".join(reversed(parts)) + " " if parts else "") + f"at frame {idx[0]}"
 
+
 def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
     """No foot (handle), planted or swinging, is ``tol`` or more inside the terrain or an obstacle.
 
@@ -295,29 +294,10 @@ def frame_checks(records, s=0, tilt=1.0, default_height=0.6):
     return fails
 
 
-def bones_clear(a, terrain, obstacles, tol=0.02):
-    """No part of a leg is more than ``tol`` inside a solid (terrain or obstacle), at any frame."""
-    from arakne.systems.solids import segment_penetration
-
-    j = a["joints"]
-    d = segment_penetration(j[:, :, :-1].reshape(-1, 3), j[:, :, 1:].reshape(-1, 3),
-                            terrain.heights, terrain.size, obstacles)
-    worst = d.max(initial=0.0)
-    return [] if worst <= tol else [f"a bone is {worst*100:.1f} cm inside a solid"]
-
-
-def feet_clear(a, terrain, obstacles, tol=0.03):
-    """No foot (planted or swinging) is ``tol`` or more inside a solid."""
-    from arakne.systems.solids import signed_distance
-
-    sd = signed_distance(a["handles"].reshape(-1, 3), terrain.heights, terrain.size, obstacles)
-    worst = -sd.min(initial=0.0)
-    return [] if worst < tol else [f"a foot is {worst*100:.1f} cm inside a solid"]
-
-
 def solid_checks(records, terrain, obstacles, s=0):
+    """Bones (2 cm) and feet (3 cm) against every solid, for spider ``s``."""
     a = arrays(records, s)
-    return bones_clear(a, terrain, obstacles) + feet_clear(a, terrain, obstacles)
+    return bones_in_solids(a, terrain, obstacles) + feet_not_in_ground(a, terrain, obstacles)
 
 
 # -- any face (climbing, issue 11) ----------------------------------------------------------
@@ -358,8 +338,8 @@ def climb_checks(records, sim_like, s=0, dt=1 / 60):
     fails += roots_fixed(a)
     fails += feet_on_handles(a, seg)
     fails += feet_on_surface(a, t, ob)
-    fails += feet_clear(a, t, ob)
-    fails += bones_clear(a, t, ob)
+    fails += feet_not_in_ground(a, t, ob)
+    fails += bones_in_solids(a, t, ob)
     fails += body_in_solids(a, t, ob, sp.body)
     fails += frame_orthonormal(a)
     fails += up_turn_rate(a)

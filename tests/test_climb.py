@@ -164,7 +164,7 @@ def test_climbs_every_shape(make_sim, name):
     a = judge.arrays(recs)
     fails = judge.climb_checks(recs, ctx(sim))
     if name.startswith("cylinder slab"):  # known: a bone grazes the round rim by up to 3.6 cm
-        fails = _no_bone_rule(fails) + judge.bones_clear(a, sim.terrain, sim.obstacles, tol=0.04)
+        fails = _no_bone_rule(fails) + judge.bones_in_solids(a, sim.terrain, sim.obstacles, tol=0.04)
     assert fails == []
     assert a["up"][:, 1].min() < low
     assert not a["blocked"].any()
