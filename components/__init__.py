@@ -12,6 +12,7 @@ from arakne.components.spider import Body, Mover
 from arakne.components.leg import Leg, LegTarget, Pole
 from arakne.components.ground import NoiseSettings, Obstacles, Terrain
 from arakne.components.owner import Owner
+from arakne.components.route import Route
 
 __all__ = [
     "Body",
@@ -23,5 +24,6 @@ __all__ = [
     "Obstacles",
     "Owner",
     "Pole",
+    "Route",
     "Terrain",
 ]

@@ -4,7 +4,8 @@ All legs of all spiders live in one set of arrays (rows grouped by spider,
 pair-major front to back), so every stage runs one kernel call per frame.
 The per-entity components (:class:`~components.Body`, :class:`~components.Leg`,
 ...) are views into these arrays.  Rebuilt whole when a spider's leg count
-changes; the views are then re-bound.
+changes; the views are then re-bound.  The waypoint routes are a separate
+component, :class:`~components.Route`, on the same entity.
 """
 
 from __future__ import annotations
@@ -32,7 +33,16 @@ class Crowd:
     move_speed, slow_distance, stop_distance, turn_speed (S,) (turn in rad/s).
     leg_start (S,), leg_count (S,) int: legs of spider s are rows
         leg_start[s] : leg_start[s] + leg_count[s].
-    entity (S,) int: esper entity of each spider.
+    spider_entity (S,) int: esper entity of each spider.
+    path (S,P,2), path_len (S,), path_next (S,) int: the planned corners [x, z];
+        those still ahead of spider s are path[s, path_next[s]:path_len[s]]
+        (none: it walks straight).  Sized by the navigate stage.
+    corner (S,2), corner_final (S,) bool: the point steering heads for and
+        whether it is the last one (arrive slows only there).
+    unreachable (S,) bool: no way to the target; the path ends at the
+        reachable point nearest to it.
+    distance_walked (S,): metres walked in xz up to walk_from (S,2), the
+        position it was last counted at.
 
     Leg arrays (first axis L)
     -------------------------
@@ -41,14 +51,14 @@ class Crowd:
     root_local, rest_local, pole_local (L,3): body-frame offsets (x left,
         y up, z forward) of the root, the rest foot target and the pole.
     joints (L,K+1,3), lengths (L,K), nbones (L,) int (bones past nbones are 0).
-    handle, target, pole (L,3): world IK target, grounded step target, pole.
+    handle, target_pos, pole (L,3): world IK target, grounded step target, pole.
     stepping (L,) bool; step_from (L,3); step_t (L,) progress 0..1.
     ground_normal (L,3): unit surface normal under each planted foot (from the
         grounding rays; +y until first grounded).
     reach (L,): chain length (sum of the bones), derived once at build.
     step_gap, step_height, leg_speed, max_step_height, tolerance (L,);
         iterations (L,) int.
-    entity (L,) int: esper entity of each leg.
+    leg_entity (L,) int: esper entity of each leg.
     """
 
     # spiders
@@ -79,6 +89,14 @@ class Crowd:
     leg_start: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     leg_count: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     spider_entity: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 2)))
+    path_len: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    path_next: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    corner: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    corner_final: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    unreachable: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    distance_walked: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    walk_from: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     # legs
     spider: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))

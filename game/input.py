@@ -69,6 +69,7 @@ class Save:
 class Click:
     x: float
     y: float
+    crowd: bool = False  # Shift held: the whole crowd goes there, keeping its formation
 
 
 @dataclass(frozen=True)
@@ -91,7 +92,7 @@ class Resize:
 PLUS_KEYS = {pygame.K_PLUS, pygame.K_EQUALS, pygame.K_KP_PLUS}
 MINUS_KEYS = {pygame.K_MINUS, pygame.K_KP_MINUS, pygame.K_UNDERSCORE}
 
-HELP = ("[click] walk there / pick a spider   [drag] orbit   [wheel] zoom   [+/-] legs   [R] new ground   "
+HELP = ("[click] walk there / pick a spider   [Shift+click] all go   [drag] orbit   [wheel] zoom   [+/-] legs   [R] new ground   "
         "[G] gizmos   [Space] pause   [Tab] next spider   [F1] inspector   [Ctrl+S] save level   "
         "[F12] screenshot   [Esc] quit")
 
@@ -137,7 +138,7 @@ class Input:
             dragged = ev.button in self._dragged
             self._dragged.discard(ev.button)
             if ev.button == 1 and start is not None and not dragged:
-                return [Click(float(ev.pos[0]), float(ev.pos[1]))]
+                return [Click(float(ev.pos[0]), float(ev.pos[1]), crowd=_shift_held())]
             return []
         if t == pygame.MOUSEWHEEL:
             return [Zoom(float(ev.y))] if ev.y else []
@@ -171,6 +172,27 @@ class Input:
         if key == pygame.K_TAB:
             return [NextSpider()]
         return []
+
+
+def _shift_held() -> bool:
+    """Whether Shift is down now (False where pygame's keyboard is not initialised)."""
+    try:
+        return bool(pygame.key.get_mods() & pygame.KMOD_SHIFT)
+    except pygame.error:
+        return False
+
+
+def formation_targets(sim, xz):
+    """(S, 2) targets that move the whole crowd to ``xz`` in its present formation.
+
+    Each spider keeps its offset from the crowd's centre (so a swarm does not
+    pile up on one point), clamped into the terrain square.
+    """
+    import numpy as np
+
+    p = sim.crowd.pos[:, [0, 2]]
+    half = 0.5 * float(sim.terrain.size) - 1.0
+    return np.clip(np.asarray(xz, np.float64) + (p - p.mean(axis=0)), -half, half)
 
 
 def apply(game, commands) -> None:
@@ -214,13 +236,19 @@ def _apply_one(game, cmd) -> None:
     elif isinstance(cmd, Save):
         game.save_level()
     elif isinstance(cmd, Click):
-        picked = game.pick_spider(cmd.x, cmd.y) if hasattr(game, "pick_spider") else None
+        picked = (game.pick_spider(cmd.x, cmd.y)
+                  if hasattr(game, "pick_spider") and not cmd.crowd else None)
         if picked is not None and picked != game.selected:
             game.selected = picked
             game.notify(f"spider {picked + 1} of {sim.crowd.n_spiders}")
             return
         point = game.pick(cmd.x, cmd.y)
-        if point is not None:
+        if point is not None and cmd.crowd and sim.crowd.n_spiders > 1:
+            targets = formation_targets(sim, (float(point[0]), float(point[2])))
+            for s, xz in enumerate(targets):
+                sim.set_target(s, (float(xz[0]), float(xz[1])))
+            game.notify(f"all {len(targets)} spiders: target ({point[0]:.1f}, {point[2]:.1f})")
+        elif point is not None:
             sim.set_target(game.selected, (float(point[0]), float(point[2])))
             game.notify(f"target ({point[0]:.1f}, {point[2]:.1f})")
     elif isinstance(cmd, Orbit):

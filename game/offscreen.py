@@ -16,7 +16,7 @@ from arakne.game.errors import UserError
 
 PNG_FRAMES = 90       # simulated frames before the picture
 GIF_FRAMES = 40       # pictures in an animation
-DT = 1.0 / 60.0       # the step of a still (as in play)
+from arakne.game.constants import DEFAULT_DT as DT  # the step of a still (as in play)
 #: an animation is simulated at its own rate so that it plays in real time: two 20 ms steps
 #: per 40 ms GIF frame (GIF delays count in 10 ms units, so 1/60 s frames cannot keep time)
 GIF_DT = 0.02
@@ -178,10 +178,10 @@ def check_gif_memory(frames: int, width: int, height: int) -> None:
 
 def render_command(args) -> int:
     """``arakne render LEVEL --out FILE.png|FILE.gif [--frames N] [--size WxH]``."""
-    from arakne.game.commands.common import check_target, install_render_slot, load_mods
+    from arakne.game.commands.common import check_target, install_render_slot, load_mods, report_failure
     from arakne.game.level import load_level
     from arakne.game.warmup import notice_if_cold
-    from arakne.game.world import Simulation
+    from arakne.game.world import Simulation, SystemFailure
 
     ext = _check_out(args.out)
     level = load_level(args.level)
@@ -228,6 +228,9 @@ def render_command(args) -> int:
         for name, why in sim.disabled.items():
             print(f"warning: {sim.pipeline.describe(name)} was disabled: {why}", file=sys.stderr)
         return 0
+    except SystemFailure as exc:  # a built-in stage failed: nothing to draw after it
+        report_failure(sim, exc)
+        return 1
     finally:
         sim.close()
         if view is not None:

@@ -16,7 +16,7 @@ import esper
 import numpy as np
 from arakne.systems.common import DEFAULT_DT, bound_to
 
-STAGES = ("steering", "terrain", "grounding", "gait", "body", "ik", "render")
+STAGES = ("navigate", "steering", "terrain", "grounding", "gait", "body", "ik", "render")
 """Default stage order; ``render`` is only present when a window is open."""
 
 OPTIONAL_STAGES = ("render",)

@@ -17,7 +17,7 @@ import time
 
 from arakne.game.commands.common import install_render_slot, make_renderer
 
-DT = 1.0 / 60.0
+from arakne.game.constants import DEFAULT_DT as DT
 TARGET_FPS = 60
 MAX_CATCH_UP = 5          # steps per displayed frame at most (then the sim slows down)
 MAX_FRAME_TIME = 0.25     # a longer hitch is not caught up
@@ -274,7 +274,9 @@ class Game:
         if c.n_spiders:
             legs = int(c.leg_count[s])
             d = math.hypot(*(c.target[s] - c.pos[s, [0, 2]]))
-            if bool(c.blocked[s]):
+            if s < len(c.unreachable) and bool(c.unreachable[s]):
+                state = ("no way there", BAD)
+            elif bool(c.blocked[s]):
                 state = ("BLOCKED", BAD)
             elif c.has_target[s] and d <= float(c.stop_distance[s]) + 0.01:
                 state = ("arrived", GOOD)
@@ -487,7 +489,7 @@ def _clear_window(width: int, height: int) -> None:
 
 def play(args) -> int:
     """The demo window (``arakne play``); returns the exit status."""
-    from arakne.game.commands.common import check_out_folder, load_mods, open_out
+    from arakne.game.commands.common import check_out_folder, load_mods, open_out, report_failure
     from arakne.game.level import load_level
     from arakne.game.trace import TraceWriter
 
@@ -497,7 +499,7 @@ def play(args) -> int:
     if save:
         check_out_folder(save, "--save")
     check_display()
-    trace_stream = open_out(args.trace, "--trace") if getattr(args, "trace", None) else None
+    trace_stream = open_out(args.trace, "--trace", (level.source,), binary=True) if getattr(args, "trace", None) else None
     trace = TraceWriter(trace_stream) if trace_stream else None
     game = sim = None
     try:
@@ -524,12 +526,18 @@ def play(args) -> int:
         game.overlay_error = why
         clock = pygame.time.Clock()
         clock.tick()
-        while True:
-            real_dt = clock.tick(TARGET_FPS) / 1000.0
-            game.frame(real_dt, pygame.event.get())
-            pygame.display.flip()
-            if game.done():
-                break
+        from arakne.game.world import SystemFailure
+
+        try:
+            while True:
+                real_dt = clock.tick(TARGET_FPS) / 1000.0
+                game.frame(real_dt, pygame.event.get())
+                pygame.display.flip()
+                if game.done():
+                    break
+        except SystemFailure as exc:  # a built-in stage failed (a mod's is disabled and shown in the HUD)
+            report_failure(game.sim, exc)
+            return 1
         return 0
     finally:
         if trace_stream is not None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import esper
 import numpy as np
-from arakne.components import Crowd, Obstacles, Terrain
+from arakne.components import Crowd, Obstacles, Route, Terrain
 
 DEFAULT_DT = 1.0 / 60.0
 """The fixed time step (s) a processor uses when called without one,
@@ -51,6 +51,16 @@ def the_crowd() -> Crowd | None:
         return esper.try_component(home.crowd_entity, Crowd)
     for _, crowd in esper.get_component(Crowd):
         return crowd
+    return None
+
+
+def the_route() -> Route | None:
+    """The waypoint routes of the running simulation (on its crowd's entity), or None."""
+    home = _home.get()
+    if home is not None:
+        return esper.try_component(home.crowd_entity, Route)
+    for _, route in esper.get_component(Route):
+        return route
     return None
 
 

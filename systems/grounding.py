@@ -8,7 +8,10 @@ back in front of that solid, so no target lies inside or behind it, and a
 target the leg could only reach through a solid (past a drop, beyond a
 crest) is pulled nearer the body.
 Planted handles are re-cast vertically in place (only their height changes)
-so a foot follows ground that changes under it.  A miss keeps the last point.
+so a foot follows ground that changes under it.  Past the edge of the
+terrain square the ground goes on at the height of the nearest edge point, so
+a target there still rides with the body (a foot stays within reach of its
+root); a miss keeps the last point.
 """
 
 from __future__ import annotations
@@ -85,6 +88,8 @@ def cast_along_down(origins, down, terrain, obstacles, extra=None):
     n = len(origins)
     both = origins if extra is None else np.concatenate([origins, extra])
     all_points, all_hit, all_normals = cast_down(both, terrain.heights, terrain.size, obstacles)
+    if not all_hit.all():  # past the square's edge the ground goes on at the edge's height
+        _beyond_edge(both, all_points, all_hit, terrain, obstacles)
     points, hit = all_points[:n], all_hit[:n]
     tilted = np.flatnonzero(hit & ((down[:, 0] != 0.0) | (down[:, 2] != 0.0)))
     if tilted.size:
@@ -158,6 +163,18 @@ def _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points)
         left = left[~(h & (d <= TARGET_CLEAR) & ~inside)]
         if left.size == 0:
             break
+
+
+def _beyond_edge(origins, points, hit, terrain, obstacles) -> None:
+    """Re-cast the rays that missed (outside the square) from the nearest edge point, in place."""
+    miss = np.flatnonzero(~hit)
+    half = terrain.size / 2.0
+    edge = origins[miss].copy()
+    edge[:, [0, 2]] = np.clip(edge[:, [0, 2]], -half, half)
+    again, found, _ = cast_down(edge, terrain.heights, terrain.size, obstacles)
+    points[miss, 1] = np.where(found, again[:, 1], points[miss, 1])
+    points[miss, 0], points[miss, 2] = origins[miss, 0], origins[miss, 2]
+    hit[miss] = found
 
 
 class GroundingProcessor(esper.Processor):

@@ -15,7 +15,7 @@ __all__ = ["KERNEL_MODULES", "steps", "warmup"]
 #: every module holding numba kernels
 KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
                   "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
-                  "arakne.systems.fabrik")
+                  "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid")
 
 
 def _inputs():
@@ -71,13 +71,27 @@ def _fabrik() -> None:
     fabrik.warmup()
 
 
+def _navigation() -> None:
+    """Path pulling and the avoidance grid."""
+    from arakne.systems import avoid, pathplan
+
+    w = np.ones((4, 4), np.float32)
+    pathplan.simplify(np.array([[0, 0], [1, 1], [2, 2], [3, 3]]), w, 0.25)
+    pathplan._line_cost(w, 0, 0, 3, 3, 0.25)
+    xz = np.array([[0.0, 0.0], [1.0, 0.0]])
+    r = np.full(2, 0.5)
+    avoid.avoid_velocities(xz, np.array([[1.0, 0.0], [-1.0, 0.0]]), r, np.ones(2), np.ones(2, bool))
+    avoid.keep_apart(xz, xz + 0.01, r)
+    avoid.crowded_arrivals(xz, xz[::-1].copy(), np.ones(2, bool), r, np.full(2, 0.3))
+
+
 def steps() -> list:
     """(label, callable) pairs, one per kernel family, in warming order."""
     return [("terrain", _terrain), ("ray casts", _rays), ("collisions", _collide), ("solids", _solids),
-            ("FABRIK", _fabrik)]
+            ("FABRIK", _fabrik), ("navigation", _navigation)]
 
 
 def warmup() -> None:
-    """Every kernel: the ground's and the IK solver's."""
+    """Every kernel: the ground's, the IK solver's and navigation's."""
     for _, run in steps():
         run()

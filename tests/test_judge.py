@@ -81,6 +81,35 @@ def test_catches_too_fast_a_body_and_low_steps():
     assert judge.step_lifts(a, 0.3) == []
 
 
+def test_catches_two_bodies_overlapping_and_passes_apart_ones():
+    sizes = np.array([[1.0, 0.3, 1.4], [1.0, 0.3, 1.4], [0.6, 0.2, 0.8]])
+
+    def rec(frame, xs):
+        return {"frame": frame, "spiders": [{"body": [x, 0.6, z]} for x, z in xs]}
+
+    apart = [rec(1, [(0, 0), (1.2, 0), (5, 5)]), rec(2, [(0, 0), (0, 1.5), (5, 5)])]
+    assert judge.bodies_apart(apart, sizes) == []
+    close = apart + [rec(3, [(0, 0), (0.5, 0.3), (5, 5)])]
+    fails = judge.bodies_apart(close, sizes)
+    assert len(fails) == 1 and "frame 3" in fails[0]
+
+
+def _recs(bodies, yaws):
+    return [{"spiders": [{"body": list(b), "yaw": y} for b, y in zip(fb, fy)]}
+            for fb, fy in zip(bodies, yaws)]
+
+
+def test_bodies_apart_catches_overlap_and_passes_clear_bodies():
+    size = [[1.0, 0.3, 1.4]] * 2
+    side_by_side = _recs([[[0, 0.6, 0], [1.05, 0.6, 0]]], [[0.0, 0.0]])
+    assert judge.bodies_apart(side_by_side, size) == []
+    touching_rotated = _recs([[[0, 0.6, 0], [1.05, 0.6, 0]]], [[0.0, np.pi / 2]])  # long side across
+    assert judge.bodies_apart(touching_rotated, size)
+    stacked = _recs([[[0, 0.6, 0], [0.2, 0.95, 0]]], [[0.0, 0.0]])  # above, not inside
+    assert judge.bodies_apart(stacked, size) == []
+    assert judge.bodies_apart(_recs([[[0, 0.6, 0], [0.2, 0.7, 0.3]]], [[0.0, 0.3]]), size)
+
+
 def test_catches_a_bone_through_a_bar():
     a = walk()
     flat = Terrain(heights=np.zeros((2, 2)), size=20.0)

@@ -136,7 +136,7 @@ def test_legs_stay_within_bounds(game):
     assert int(game.sim.crowd.leg_count[0]) == 2
     for _ in range(40):
         game.handle([key(pygame.K_PLUS, "+")])
-    from arakne.game.spawn import MAX_PAIRS
+    from arakne.game.constants import MAX_PAIRS
 
     assert int(game.sim.crowd.leg_count[0]) == 2 * MAX_PAIRS
 
@@ -161,7 +161,7 @@ def test_click_on_the_ground_sets_the_target_and_the_sky_does_not(game):
     (px, py), = project(game.camera.view_proj(game.width, game.height), goal[None], game.width, game.height)[0]
     game.handle([mouse("down", (px, py)), mouse("up", (px, py))])
     assert np.allclose(c.target[0], goal[[0, 2]], atol=1e-6)
-    assert game.sim.steering.routes[0] == [tuple(c.target[0])]
+    assert game.sim.route.points[0, : game.sim.route.count[0]].tolist() == [c.target[0].tolist()]
     before = c.target[0].copy()
     game.camera.pitch = game.camera.min_pitch
     game.handle([mouse("down", (320, 1)), mouse("up", (320, 1))])  # top edge: sky
@@ -298,6 +298,23 @@ def test_play_without_any_display_is_a_user_error():
                           capture_output=True, text=True, cwd=ROOT, env=env, timeout=300)
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: cannot open an OpenGL window")
+
+
+def test_shift_click_sends_the_whole_crowd_keeping_its_formation():
+    from arakne.game import input as inp2
+
+    sim = Simulation(load_level("colony"))
+    try:
+        game = Game(sim, CountingRenderer(), 320, 180)
+        before = sim.crowd.pos[:, [0, 2]].copy()
+        game.pick = lambda x, y: np.array([3.0, 0.0, -2.0])
+        inp2.apply(game, [inp2.Click(10.0, 10.0, crowd=True)])
+        t = sim.crowd.target
+        assert np.allclose(t.mean(axis=0), [3.0, -2.0], atol=1.0)
+        assert np.allclose(t - t.mean(axis=0), before - before.mean(axis=0), atol=1.0)
+        assert sim.crowd.has_target.all()
+    finally:
+        sim.close()
 
 
 # -- inspector, selection, save keys ------------------------------------------------------------
