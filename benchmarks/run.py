@@ -58,8 +58,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
     a = ap.parse_args(argv)
 
-    from arakne.benchmarks import (fabrik_bench, frame_bench, ground_bench, nav_bench, render_bench,
-                                   startup_bench)
+    from arakne.benchmarks import (climb_bench, fabrik_bench, frame_bench, ground_bench, nav_bench,
+                                   render_bench, startup_bench)
 
     print(f"machine: {machine()}\n")
     counts = (8, 1000, 10000) if a.quick else (8, 1000, 10000, 100000)
@@ -82,6 +82,11 @@ def main(argv=None) -> int:
 
     print("Body tilt and leg clearance, 1000 spiders on hills", flush=True)
     print(frame_bench.format_cost(frame_bench.frame_cost(frames=20 if a.quick else 40)), "\n", flush=True)
+
+    print("Climbing: each spider walks up a 3 m block, over its edge, onto its top (frames 30-230)",
+          flush=True)
+    climbs = climb_bench.run(counts=(1, 100) if a.quick else (1, 10, 100))
+    print(climb_bench.format_table(climbs), "\n", flush=True)
 
     print("Ground kernels", flush=True)
     ground = ground_bench.run(repeats=5 if a.quick else 15)

@@ -107,6 +107,8 @@ def render_frames(sim, view: Offscreen, frames: int, steps: int, camera=None, dt
             sim.step(dt, isolate=True)
         if sim.crowd.n_spiders == 1:  # a group is framed once: a still camera keeps the frames small
             camera.follow(focus_point(sim.crowd), steps * dt)
+            if sim.crowd.climb[0]:
+                camera.face(sim.crowd.up[0], steps * dt)
         view.renderer.draw(sim, camera, view.width, view.height, fbo=view.target.fbo, corner=_caption(sim))
         yield view.read()
 

@@ -208,6 +208,8 @@ class Game:
 
             self.selected = min(self.selected, c.n_spiders - 1)
             self.camera.follow(c.pos[self.selected], real_dt)
+            if c.climb[self.selected]:
+                self.camera.face(c.up[self.selected], real_dt)
             follow_clear(self.camera, self.sim.terrain, self.sim.obstacles, real_dt)
 
     def frame(self, real_dt: float, events=(), fbo: int = 0) -> None:

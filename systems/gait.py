@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import esper
 import numpy as np
+
+from arakne.systems import climb
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.raycast import cast_down
@@ -27,7 +29,7 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     (a step's top higher than the hip, the side of a post) is pushed out to
     that solid's nearest surface.
     """
-    rows = np.flatnonzero(crowd.stepping)
+    rows = np.flatnonzero(crowd.stepping & ~crowd.climb[crowd.spider])  # climbers: climb.swing
     if rows.size == 0:
         return
     pos = crowd.handle[rows]
@@ -71,6 +73,7 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
     lag = np.linalg.norm(crowd.handle - crowd.target_pos, axis=1)
+    lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps
     start = choose(crowd, lag)
     if start.any():
         crowd.stepping |= start
@@ -78,9 +81,11 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
         crowd.step_t[start] = 0.0
         crowd.steps += np.bincount(crowd.spider[start], minlength=crowd.n_spiders)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
-                  crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt)
+                  crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt,
+                  lift_dir=climb.lift_directions(crowd))
     if terrain is not None:
         keep_swing_above_ground(crowd, terrain, obstacles)
+        climb.swing(crowd, terrain, obstacles)
     return start
 
 

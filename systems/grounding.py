@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import esper
 import numpy as np
+
+from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
@@ -107,6 +109,9 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     n = crowd.n_legs
     if n == 0:
         return
+    _, climbing = climb.rows_of(crowd)  # climbing legs: systems.climb grounds them on any face
+    held = (crowd.handle[climbing].copy(), crowd.ground_normal[climbing].copy(),
+            crowd.target_pos[climbing].copy())
     sp = crowd.spider
     local, lead = led_rest(crowd, dt)
     ride = body_to_world(crowd.pos, crowd.up, crowd.forward, local, sp) + lead
@@ -128,6 +133,9 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     if bad.size:
         _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points)
     crowd.target_pos[hit] = points[hit]
+    if climbing.size:
+        crowd.handle[climbing], crowd.ground_normal[climbing], crowd.target_pos[climbing] = held
+        climb.ground(crowd, climbing, terrain, obstacles, dt)
 
 
 def _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points) -> None:

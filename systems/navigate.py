@@ -141,7 +141,8 @@ class NavigateProcessor(esper.Processor):
         crowd.walk_from[:] = xz
         self._blocked_run = np.where(crowd.blocked, self._blocked_run + 1, 0)
 
-        nav = crowd.navigate & crowd.has_target
+        walking = crowd.navigate & ~crowd.climb  # a climbing spider goes straight over, not round
+        nav = walking & crowd.has_target
         moved = ~np.all(self._goal == crowd.target, axis=1)
         stuck = self._blocked_run >= REPLAN_BLOCKED
         want = nav & (moved | ~self._planned | stuck)
@@ -161,7 +162,7 @@ class NavigateProcessor(esper.Processor):
         # a new target whose plan waits: walk straight at it meanwhile
         crowd.path_len[late] = 0
         crowd.unreachable[late] = False
-        off = ~crowd.navigate
+        off = ~walking
         crowd.path_len[off] = 0
         crowd.unreachable[off] = False
         self._follow(crowd, xz)

@@ -330,6 +330,21 @@ def _sd_many(P, H, size, data, D, N):
         N[r, 2] = c
 
 
+@njit(cache=True, nogil=True)
+def _sd_serial(P, H, size, data, D, N):
+    R = H.shape[0]
+    for r in range(P.shape[0]):
+        d, a, b, c = _sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
+        D[r] = d
+        N[r, 0] = a
+        N[r, 1] = b
+        N[r, 2] = c
+
+
+PARALLEL_MIN = 8192
+"""Fewer queries than this run serially: a parallel launch costs more than it saves."""
+
+
 def signed_distance(points, heights, size, obstacles, with_normal=False):
     """Signed distance of each point to the ground's solids (negative inside).
 
@@ -357,7 +372,7 @@ def signed_distance(points, heights, size, obstacles, with_normal=False):
     n = P.shape[0]
     D = np.empty(n)
     N = np.empty((n, 3))
-    _sd_many(P, H, float(size), po.data, D, N)
+    (_sd_many if n >= PARALLEL_MIN else _sd_serial)(P, H, float(size), po.data, D, N)
     return (D, N) if with_normal else D
 
 
@@ -594,6 +609,13 @@ def _segments_many(A, B, H, size, data, tol, out):
         out[r] = _segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
 
 
+@njit(cache=True, nogil=True)
+def _segments_serial(A, B, H, size, data, tol, out):
+    R = H.shape[0]
+    for r in range(A.shape[0]):
+        out[r] = _segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
+
+
 def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
     """Deepest penetration of each segment ``a[i] -> b[i]`` into the ground's solids.
 
@@ -621,7 +643,8 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
     H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(A.shape[0])
-    _segments_many(A, B, H, float(size), po.data, float(tol), out)
+    fn = _segments_many if A.shape[0] >= PARALLEL_MIN else _segments_serial
+    fn(A, B, H, float(size), po.data, float(tol), out)
     return out
 
 

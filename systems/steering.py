@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import esper
 import numpy as np
+
+from arakne.systems import climb
 from arakne.systems.arrive import arrive
 from arakne.systems.avoid import keep_clear
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground, the_route
@@ -25,6 +27,8 @@ class SteeringProcessor(esper.Processor):
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return
+        climbers = np.flatnonzero(crowd.climb)  # climbing spiders: systems.climb steers them
+        saved = climb.save_bodies(crowd, climbers) if climbers.size else None
         planned = len(crowd.corner) == crowd.n_spiders  # the navigate stage ran
         new_xz, new_yaw, speed, arrived = arrive(
             crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
@@ -40,6 +44,10 @@ class SteeringProcessor(esper.Processor):
         crowd.yaw[:] = new_yaw
         crowd.forward[:] = forward_on(crowd.up, new_yaw, crowd.forward)  # the heading, in the body plane
         crowd.speed[:] = speed
+        if saved is not None:
+            climb.restore_bodies(crowd, climbers, saved)
+            arrived = arrived.copy()
+            arrived[climbers] = climb.steer(crowd, climbers, dt, *the_ground())
         route = the_route()
         if route is not None and arrived.any():
             next_waypoints(route, crowd.waypoint, crowd.target, arrived)

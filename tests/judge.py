@@ -348,3 +348,50 @@ def solid_checks(records, terrain, obstacles, s=0):
     """Bones (2 cm) and feet (3 cm) against every solid, for spider ``s``."""
     a = arrays(records, s)
     return bones_in_solids(a, terrain, obstacles) + feet_not_in_ground(a, terrain, obstacles)
+
+
+# -- any face (climbing, issue 11) ----------------------------------------------------------
+
+def _sd(points, terrain, obstacles):
+    from arakne.systems.solids import signed_distance
+
+    return signed_distance(np.asarray(points, dtype=np.float64).reshape(-1, 3), terrain.heights,
+                           terrain.size, obstacles)
+
+
+def feet_on_surface(a, terrain, obstacles, tol=0.03):
+    """Planted feet stand on a surface of any face: within ``tol`` of a solid, not ``tol`` inside."""
+    pts = a["handles"][~a["stepping"]]
+    if len(pts) == 0:
+        return []
+    d = np.abs(_sd(pts, terrain, obstacles))
+    return [] if d.max() <= tol else [f"a planted foot is {d.max()*100:.1f} cm off every surface"]
+
+
+def speed_3d(a, move_speed, dt, tol=1e-3):
+    """The body moves no faster than move_speed in any direction."""
+    d = np.linalg.norm(np.diff(a["body"], axis=0), axis=1) / dt
+    return [] if d.max(initial=0) <= move_speed + tol else [f"body moved at {d.max():.3f} m/s"]
+
+
+def climb_checks(records, sim_like, s=0, dt=1 / 60):
+    """Every §6 rule on whatever face spider ``s`` is on; returns the failures."""
+    a = arrays(records, s)
+    sp = sim_like["spec"]
+    seg = list(sp.legs.segments)
+    size = [sp.body.width, sp.body.thickness, sp.body.length]
+    t, ob = sim_like["terrain"], sim_like["obstacles"]
+    fails = []
+    fails += gait(a)
+    fails += planted_slide(a)
+    fails += bone_lengths(a, seg)
+    fails += roots_fixed(a)
+    fails += feet_on_handles(a, seg)
+    fails += feet_on_surface(a, t, ob)
+    fails += feet_not_in_ground(a, t, ob)
+    fails += bones_in_solids(a, t, ob)
+    fails += body_in_solids(a, t, ob, sp.body)
+    fails += frame_orthonormal(a)
+    fails += up_turn_rate(a)
+    fails += speed_3d(a, sp.mover.move_speed, dt)
+    return fails
