@@ -59,9 +59,12 @@ def _solids() -> None:
         o = np.zeros((n, 3))
         o[:, 1] = 2.0
         solids.cast_rays(o, [0.0, -1.0, 0.0], 10.0, h, 4.0, ob)
+    for n in (1, solids.PARALLEL_MIN):  # the serial kernels and the parallel ones
+        p = np.zeros((n, 3))
+        p[:, 1] = 2.0
+        solids.signed_distance(p, h, 4.0, ob, with_normal=True)
+        solids.segment_penetration(p, p + 1.0, h, 4.0, ob)
     p = np.array([[0.0, 2.0, 0.0]])
-    solids.signed_distance(p, h, 4.0, ob)
-    solids.segment_penetration(p, p + 1.0, h, 4.0, ob)
     solids.box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
 
 

@@ -50,3 +50,16 @@ def run_records(sim, frames, dt=1 / 60):
         sim.step(dt)
         recs.append(json.loads(json.dumps(frame_record(sim))))
     return recs
+
+
+def pytest_sessionstart(session):
+    """Compile (or load) every numba kernel once, before any test reads a command's stderr.
+
+    On a cold cache (a fresh checkout, CI) the first command would otherwise
+    print the one-line first-run notice into whichever test ran first.
+    """
+    import io
+
+    from arakne.game.warmup import notice_if_cold
+
+    notice_if_cold(io.StringIO())
