@@ -1,4 +1,4 @@
-"""The first run: numba compiles the kernels (10-15 s on a cold cache), then caches them.
+"""The first run: numba compiles the kernels (about a minute on a cold cache on 2 cores), then caches them.
 
 ``play`` runs :func:`warm_steps` in a thread behind a progress bar; ``sim``
 and ``render`` call :func:`notice_if_cold`, which prints one line on stderr
@@ -49,7 +49,7 @@ def notice_if_cold(stream=None) -> None:
     if not cache_is_cold():
         return
     t0 = time.perf_counter()
-    print("arakne: first run: compiling the numba kernels (cached afterwards, 10-15 s)...",
+    print("arakne: first run: compiling the numba kernels (cached afterwards, about a minute)...",
           end="", file=stream, flush=True)
     for _label, run in warm_steps():
         run()
