@@ -44,24 +44,24 @@ def bound_to(home: Home | None) -> Iterator[None]:
         _home.reset(token)
 
 
-def the_crowd() -> Crowd | None:
-    """The batched spider/leg store of the running simulation (or the world's first), or None."""
+def _on_crowd_entity(kind):
+    """The running simulation's ``kind`` component on its crowd's entity (else the world's first), or None."""
     home = _home.get()
     if home is not None:
-        return esper.try_component(home.crowd_entity, Crowd)
-    for _, crowd in esper.get_component(Crowd):
-        return crowd
+        return esper.try_component(home.crowd_entity, kind)
+    for _, found in esper.get_component(kind):
+        return found
     return None
+
+
+def the_crowd() -> Crowd | None:
+    """The batched spider/leg store of the running simulation (or the world's first), or None."""
+    return _on_crowd_entity(Crowd)
 
 
 def the_route() -> Route | None:
     """The waypoint routes of the running simulation (on its crowd's entity), or None."""
-    home = _home.get()
-    if home is not None:
-        return esper.try_component(home.crowd_entity, Route)
-    for _, route in esper.get_component(Route):
-        return route
-    return None
+    return _on_crowd_entity(Route)
 
 
 def the_ground() -> tuple[Terrain, Obstacles]:

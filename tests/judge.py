@@ -130,17 +130,17 @@ def speed(a, move_speed, dt, tol=1e-3):
     return [] if d.max(initial=0) <= move_speed + tol else [f"body moved at {d.max():.3f} m/s"]
 
 
+def chain_checks(a, seg):
+    """The rules that hold on any ground: gait, planted feet still, bones, roots, feet on handles."""
+    return gait(a) + planted_slide(a) + bone_lengths(a, seg) + roots_fixed(a) + feet_on_handles(a, seg)
+
+
 def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False, skip_bones=False):
     """Every walker check of issue 2 and DESIGN §6 for spider ``s``; returns the failures."""
     a = arrays(records, s)
     sp = sim_like["spec"]
     seg = list(sp.legs.segments)
-    fails = []
-    fails += gait(a)
-    fails += planted_slide(a)
-    fails += bone_lengths(a, seg)
-    fails += roots_fixed(a)
-    fails += feet_on_handles(a, seg)
+    fails = chain_checks(a, seg)
     fails += feet_on_ground(a, sim_like["terrain"], sim_like["obstacles"])
     fails += feet_not_in_ground(a, sim_like["terrain"], sim_like["obstacles"])
     if not skip_bones:
@@ -381,12 +381,7 @@ def climb_checks(records, sim_like, s=0, dt=1 / 60):
     seg = list(sp.legs.segments)
     size = [sp.body.width, sp.body.thickness, sp.body.length]
     t, ob = sim_like["terrain"], sim_like["obstacles"]
-    fails = []
-    fails += gait(a)
-    fails += planted_slide(a)
-    fails += bone_lengths(a, seg)
-    fails += roots_fixed(a)
-    fails += feet_on_handles(a, seg)
+    fails = chain_checks(a, seg)
     fails += feet_on_surface(a, t, ob)
     fails += feet_not_in_ground(a, t, ob)
     fails += bones_in_solids(a, t, ob)
