@@ -24,9 +24,10 @@ class Panel:
     def __init__(self, font: "pygame.font.Font", pad: int = 8):
         self.font = font
         self.pad = pad
-        # two textures used in turn: re-filling the one drawn last frame would make a
-        # (software) driver finish that frame first
-        self._texs = [Texture2D(), Texture2D()]
+        # textures used in turn: re-filling one that a frame still being rasterised
+        # reads makes a (software) driver wait for that frame; with three, the one
+        # re-filled was last drawn two frames ago
+        self._texs = [Texture2D() for _ in range(3)]
         self.tex = self._texs[0]
         self.key = None
         self.size = (0, 0)
@@ -56,7 +57,7 @@ class Panel:
                 surf.blit(s, (x, y))
                 x += s.get_width()
             y += lh
-        self.tex = self._texs[1] if self.tex is self._texs[0] else self._texs[0]
+        self.tex = self._texs[(self._texs.index(self.tex) + 1) % len(self._texs)]
         self.tex.upload(pygame.image.tobytes(surf, "RGBA", False), w, h)
         self.size = (w, h)
 

@@ -90,8 +90,10 @@ float fog_factor(vec3 p) {
 
 # -- static meshes (terrain, obstacles): world-space vertices with colours -----------
 # Lit per vertex (smooth terrain normals, flat obstacle faces: the same picture
-# as per-pixel lighting, at a fraction of the fill cost on a CPU rasteriser);
-# the fragment adds the sun's shadow, the grid lines and the fog.
+# as per-pixel lighting, at a fraction of the fill cost on a CPU rasteriser),
+# with the fog folded in: the fragment only looks the sun's shadow up, adds
+# the two terms and draws the grid lines.  Every operation per pixel counts
+# on llvmpipe (a full-screen mat4 product costs it ~10 ms a frame).
 STATIC_VS = HEADER + FOG_VS + """
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec3 a_nrm;
@@ -102,19 +104,24 @@ uniform vec3 u_sun_dir;
 uniform vec3 u_sun_col;
 uniform vec3 u_sky_col;
 uniform vec3 u_bounce_col;
-out vec3 v_ambient;   // colour lit by the sky
-out vec3 v_sun;       // what the sun adds where it is not shadowed
-out vec3 v_lpos;      // shadow map coordinates (the sun's projection is orthographic)
-out vec4 v_misc;      // world x, world z, fog amount, 1 on upward faces
+uniform vec3 u_fog_col;
+uniform float u_grid;  // grid line strength
+out vec3 v_lit;     // the colour where the sun is shadowed (sky light, fogged)
+out vec3 v_sun;     // what the sun adds where it is not shadowed (fogged)
+out vec3 v_lpos;    // shadow map coordinates (the sun's projection is orthographic)
+out vec3 v_grid;    // world x, world z, grid strength (upward faces, fades in the fog)
 void main() {
     vec3 N = normalize(a_nrm);
     float ndl = max(dot(N, u_sun_dir), 0.0);
-    v_ambient = a_col.rgb * mix(u_bounce_col, u_sky_col, N.y * 0.5 + 0.5);
-    v_sun = a_col.rgb * u_sun_col * ndl;
+    float fog = fog_factor(a_pos);
+    vec3 sun = a_col.rgb * u_sun_col * ndl;
+    vec3 ambient = a_col.rgb * mix(u_bounce_col, u_sky_col, N.y * 0.5 + 0.5);
+    v_lit = (1.0 - fog) * (ambient + 0.18 * sun) + fog * u_fog_col;
+    v_sun = (1.0 - fog) * 0.82 * sun;
     vec3 lp = (u_light_vp * vec4(a_pos, 1.0)).xyz * 0.5 + 0.5;
     lp.z = min(lp.z, 1.0) - (0.0008 + 0.0025 * (1.0 - ndl));  // slope-scaled bias
     v_lpos = lp;
-    v_misc = vec4(a_pos.x, a_pos.z, fog_factor(a_pos), step(0.5, N.y));
+    v_grid = vec3(a_pos.x, a_pos.z, u_grid * (1.0 - fog) * step(0.5, N.y));
     gl_Position = u_vp * vec4(a_pos, 1.0);
 }
 """
@@ -127,14 +134,12 @@ STATIC_FS = HEADER + """
 #ifndef SHADOW_TAPS
 #define SHADOW_TAPS 1
 #endif
-in vec3 v_ambient;
+in vec3 v_lit;
 in vec3 v_sun;
 in vec3 v_lpos;
-in vec4 v_misc;
+in vec3 v_grid;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
-uniform vec3 u_fog_col;
-uniform float u_grid;    // grid line strength
 out vec4 frag;
 
 void main() {
@@ -152,17 +157,18 @@ void main() {
                      + texture(u_shadow, p + vec3(0.6, 0.6, 0.0) * t));
 #endif
 #endif
-    vec3 col = v_ambient + v_sun * (0.18 + 0.82 * sh);
+    vec3 col = v_lit + v_sun * sh;
 #if GRID
-    vec2 c = v_misc.xy;
-    vec2 fw = max(fwidth(c), vec2(1e-4));
-    vec2 g1 = abs(fract(c - 0.5) - 0.5) / fw;
-    vec2 g5 = abs(fract(c * 0.2 - 0.5) - 0.5) / (fw * 0.2);
-    float minor = 1.0 - min(min(g1.x, g1.y), 1.0);
-    float major = 1.0 - min(min(g5.x, g5.y), 1.0);
-    col *= 1.0 - u_grid * (1.0 - v_misc.z) * v_misc.w * (0.10 * minor + 0.22 * major);
+    // lines 1 m apart, every fifth darker; about one pixel wide at any distance
+    vec2 c = v_grid.xy;
+    vec2 inv = 1.0 / max(fwidth(c), vec2(1e-4));
+    vec2 g1 = abs(fract(c - 0.5) - 0.5) * inv;
+    vec2 g5 = abs(fract(c * 0.2 - 0.5) - 0.5) * (5.0 * inv);
+    float minor = max(1.0 - min(g1.x, g1.y), 0.0);
+    float major = max(1.0 - min(g5.x, g5.y), 0.0);
+    col *= 1.0 - v_grid.z * (0.10 * minor + 0.22 * major);
 #endif
-    frag = vec4(mix(col, u_fog_col, v_misc.z), 1.0);
+    frag = vec4(col, 1.0);
 }
 """
 
@@ -212,7 +218,7 @@ void main() {
 }
 """
 
-# -- instanced, lit per vertex (software GL): the fragment only adds the shadow and fog --------
+# -- instanced, lit per vertex (software GL): the fragment only adds the shadow -------------
 # A CPU rasteriser pays for every shaded pixel; crowds of spiders cover many.
 # Lighting the vertices (ambient, sun, specular, rim) and keeping one shadow
 # lookup per pixel is the same picture on meshes this fine, at a fraction of
@@ -231,10 +237,10 @@ uniform vec3 u_sun_dir;
 uniform vec3 u_sun_col;
 uniform vec3 u_sky_col;
 uniform vec3 u_bounce_col;
-out vec3 v_ambient;   // what is lit by the sky (and unlit colours)
-out vec3 v_sun;       // what the sun adds where it is not shadowed
+uniform vec3 u_fog_col;
+out vec3 v_ambient;   // what is lit by the sky (and unlit colours), fogged
+out vec3 v_sun;       // what the sun adds where it is not shadowed, fogged
 out vec3 v_lpos;
-out float v_fog;
 void main() {
     mat4 m = mat4(i_m0, i_m1, i_m2, i_m3);
     vec4 w = m * vec4(a_pos, 1.0);
@@ -258,12 +264,12 @@ void main() {
         float rim = 1.0 - max(dot(N, V), 0.0);
         ambient += u_sky_col * (rim * rim * rim * 0.35);
     }
-    v_ambient = ambient + 0.18 * sun;
-    v_sun = 0.82 * sun;
+    float fog = fog_factor(w.xyz);
+    v_ambient = (1.0 - fog) * (ambient + 0.18 * sun) + fog * u_fog_col;
+    v_sun = (1.0 - fog) * 0.82 * sun;
     vec3 lp = (u_light_vp * w).xyz * 0.5 + 0.5;
     lp.z = min(lp.z, 1.0) - (0.0008 + 0.0025 * (1.0 - ndl));
     v_lpos = lp;
-    v_fog = fog_factor(w.xyz);
     gl_Position = u_vp * w;
 }
 """
@@ -276,9 +282,7 @@ INSTANCED_VERTEX_LIT_FS = HEADER + """
 in vec3 v_ambient;
 in vec3 v_sun;
 in vec3 v_lpos;
-in float v_fog;
 uniform sampler2DShadow u_shadow;
-uniform vec3 u_fog_col;
 out vec4 frag;
 void main() {
 #if SHADOW_TAPS == 0
@@ -286,7 +290,7 @@ void main() {
 #else
     float sh = texture(u_shadow, v_lpos);
 #endif
-    frag = vec4(mix(v_ambient + v_sun * sh, u_fog_col, v_fog), 1.0);
+    frag = vec4(v_ambient + v_sun * sh, 1.0);
 }
 """
 
@@ -332,27 +336,30 @@ void main() {}
 """
 
 # -- sky: a full-screen triangle behind everything --------------------------------------
+# The view direction is interpolated from the triangle's corners (on the far
+# plane w = 1, so the interpolation is linear and exact): no matrix product
+# per pixel.
 SKY_VS = HEADER + """
-out vec2 v_ndc;
+uniform mat4 u_inv_vp;
+uniform vec3 u_eye;
+out vec3 v_dir;   // toward the far plane (not unit)
 void main() {
     vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2)) * 2.0 - 1.0;
-    v_ndc = p;
+    vec4 w = u_inv_vp * vec4(p, 1.0, 1.0);
+    v_dir = (w.xyz - u_eye * w.w) * sign(w.w);   // (w.xyz / w.w - eye), scaled by |w.w|
     gl_Position = vec4(p, 1.0, 1.0);
 }
 """
 
 SKY_FS = HEADER + """
-in vec2 v_ndc;
-uniform mat4 u_inv_vp;
-uniform vec3 u_eye;
+in vec3 v_dir;
 uniform vec3 u_sun_dir;
 uniform vec3 u_horizon;
 uniform vec3 u_zenith;
 uniform vec3 u_below;
 out vec4 frag;
 void main() {
-    vec4 w = u_inv_vp * vec4(v_ndc, 1.0, 1.0);
-    vec3 dir = normalize(w.xyz / w.w - u_eye);
+    vec3 dir = normalize(v_dir);
     float h = dir.y;
     vec3 up = mix(u_horizon, u_zenith, sqrt(clamp(h, 0.0, 1.0)));
     vec3 down = mix(u_horizon, u_below, clamp(-h * 4.0, 0.0, 1.0));
