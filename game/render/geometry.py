@@ -413,12 +413,10 @@ def boxes_visible(planes: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndar
 
 def merge_ranges(first: np.ndarray, count: np.ndarray, keep: np.ndarray) -> list[tuple[int, int]]:
     """Visible chunks as few ``(first, count)`` draws (neighbours in the buffer merged)."""
-    out: list[list[int]] = []
-    for f, c, k in zip(first.tolist(), count.tolist(), keep.tolist()):
-        if not k or not c:
-            continue
-        if out and out[-1][0] + out[-1][1] == f:
-            out[-1][1] += c
-        else:
-            out.append([f, c])
-    return [(f, c) for f, c in out]
+    sel = np.asarray(keep, bool) & (np.asarray(count) > 0)
+    f, c = np.asarray(first)[sel], np.asarray(count)[sel]
+    if not len(f):
+        return []
+    starts = np.flatnonzero(np.r_[True, f[1:] != f[:-1] + c[:-1]])
+    ends = np.r_[starts[1:], len(f)] - 1
+    return list(zip(f[starts].tolist(), (f[ends] + c[ends] - f[starts]).tolist()))

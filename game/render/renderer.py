@@ -236,8 +236,15 @@ class Renderer:
                 self.terrain_mesh.draw()
             self.inst_depth.use()
             self.inst_depth.set("u_vp", light_vp)
-            for k in scene.MESHES:  # silhouettes in a shadow map: coarser meshes do
+            # silhouettes in a shadow map: coarser meshes do, and their far sides alone
+            # (a closed mesh's, or an open tube's, back faces cover its whole outline):
+            # half the triangles to set up
+            GL.glEnable(GL.GL_CULL_FACE)
+            GL.glCullFace(GL.GL_FRONT)
+            for k in scene.MESHES:
                 self.batch.draw(("solid", k), limit=self._casters[k], mesh=SHADOW_MESH.get(k))
+            GL.glCullFace(GL.GL_BACK)
+            GL.glDisable(GL.GL_CULL_FACE)
             GL.glDisable(GL.GL_POLYGON_OFFSET_FILL)
 
         # main pass

@@ -457,6 +457,27 @@ def footprints(sim) -> np.ndarray | None:
 
 #: gizmos are drawn for at most this many spiders, the nearest to the eye
 MAX_GIZMO_SPIDERS = 32
+#: ``(mesh, coarser mesh, pixels)``: a round instance (body, knee, foot, eye) whose radius on
+#: screen is under ``pixels`` is drawn with the coarser sphere, whose outline is still within
+#: about 2 px of a circle at that size (a software rasteriser pays for every triangle)
+ROUND_LOD = (("sphere", "ball", 18.0), ("ball", "dot", 10.0))
+
+
+def simplify_round(parts: dict, view: View) -> None:
+    """Move the instances of :data:`ROUND_LOD` meshes small on screen to the coarser mesh (in place)."""
+    per_metre = view.height / (2.0 * math.tan(0.5 * view.fovy))
+    for fine, coarse, pixels in ROUND_LOD:
+        blocks = [b for b in parts[fine] if len(b)]
+        if not blocks:
+            continue
+        rows = np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
+        axes = rows[:, :12].reshape(-1, 3, 4)[:, :, :3]
+        radius = np.sqrt(np.max(np.sum(axes * axes, axis=2), axis=1))
+        dist = np.maximum(np.linalg.norm(rows[:, 12:15] - view.eye, axis=1), 1e-6)
+        small = radius * per_metre < pixels * dist
+        if small.any():
+            parts[fine] = [rows[~small]]
+            parts[coarse].append(rows[small])
 
 
 def build(sim, t: float, show_gizmos: bool = False, view: View | None = None) -> tuple[dict, dict]:
@@ -484,6 +505,9 @@ def build_parts(sim, t: float, show_gizmos: bool = False, view: View | None = No
              + spiders(c, lit, keep & ~casts, pixels, dist, frames))
     target_markers(c, sim.terrain, sim.obstacles, t, solid, view)
     waypoints(sim, None, solid)
+    if view is not None:
+        simplify_round(solid, view)
+        simplify_round(lit, view)
     if show_gizmos:
         near = np.arange(c.n_spiders) if dist is None else np.argsort(dist, kind="stable")
         for s in np.sort(near[:MAX_GIZMO_SPIDERS]):
