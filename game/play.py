@@ -422,12 +422,29 @@ def make_overlay():
         return None, f"{type(exc).__name__}: {exc}"
 
 
-def warm_up_with_progress(overlay, size) -> bool:
+def _draw_plain_bar(width: int, height: int, fraction: float) -> None:
+    """A progress bar from two scissored clears: shown before ImGui has loaded (about 1 s)."""
+    from OpenGL import GL
+
+    bar_w, bar_h = min(480, width - 40), 18
+    x, y = (width - bar_w) // 2, height // 2 - bar_h // 2
+    GL.glEnable(GL.GL_SCISSOR_TEST)
+    for (cx, cy, cw, ch), rgb in (((x - 4, y - 4, bar_w + 8, bar_h + 8), (0.16, 0.16, 0.17)),
+                                   ((x, y, max(1, int(bar_w * fraction)), bar_h), (0.90, 0.70, 0.05))):
+        GL.glScissor(cx, cy, cw, ch)
+        GL.glClearColor(*rgb, 1.0)
+        GL.glClear(GL.GL_COLOR_BUFFER_BIT)
+    GL.glDisable(GL.GL_SCISSOR_TEST)
+
+
+def warm_up_with_progress(size, title: str):
     """Load the numba kernels in a thread (compiling them on the first run) behind a progress bar.
 
-    The window is already open: the bar shows from the first frame, while the
-    kernel modules are still being imported.  Returns False when the user
-    closed the window meanwhile.
+    The window is already open.  The warm-up thread starts at once; a plain
+    bar is drawn before the ImGui overlay is made (importing imgui-bundle
+    takes about a second), then the overlay's bar with its text.  Returns
+    ``(ok, overlay, why)``: ok is False when the user closed the window
+    meanwhile; overlay is None (with why) when imgui-bundle cannot be used.
     """
     import threading
 
@@ -455,27 +472,36 @@ def warm_up_with_progress(overlay, size) -> bool:
     t0 = time.perf_counter()
     thread.start()
     width, height = size
+    _clear_window(width, height)
+    _draw_plain_bar(width, height, 0.02)
+    pygame.display.set_caption(f"{title} (starting)")
+    pygame.display.flip()
+    overlay, why = make_overlay()
     while thread.is_alive():
         for ev in pygame.event.get():
             if ev.type == pygame.QUIT or (ev.type == pygame.KEYDOWN and ev.key == pygame.K_ESCAPE):
-                return False
+                return False, overlay, why
             if ev.type == pygame.VIDEORESIZE:
                 width, height = ev.w, ev.h
         _clear_window(width, height)
+        elapsed = time.perf_counter() - t0
+        within = min(0.9, elapsed / 4.0 - int(elapsed / 4.0))  # keeps moving inside a step
+        fraction = (state["done"] + within) / state["total"]
+        text = (f"first run: compiling the numba kernels ({state['label']}), {elapsed:.0f} s; "
+                "cached afterwards" if state["cold"] else "loading the kernels...")
+        pygame.display.set_caption(f"{title} ({fraction:.0%} compiled)" if state["cold"] else title)
         if overlay is not None:
             from arakne.game.inspector.panel import draw_progress
 
-            elapsed = time.perf_counter() - t0
-            within = min(0.9, elapsed / 4.0 - int(elapsed / 4.0))  # keeps moving inside a step
-            fraction = (state["done"] + within) / state["total"]
-            text = (f"first run: compiling the numba kernels ({state['label']}), {elapsed:.0f} s; "
-                    "cached afterwards" if state["cold"] else "loading the kernels...")
             overlay.frame(width, height, lambda w=width, h=height, f=fraction, t=text: draw_progress(w, h, f, t))
+        else:
+            _draw_plain_bar(width, height, fraction)
         pygame.display.flip()
         thread.join(0.1)  # a few frames a second: the compiler keeps the CPU
+    pygame.display.set_caption(title)
     if state["error"] is not None:
         raise state["error"]
-    return True
+    return True, overlay, why
 
 
 def _clear_window(width: int, height: int) -> None:
@@ -491,7 +517,6 @@ def play(args) -> int:
     """The demo window (``arakne play``); returns the exit status."""
     from arakne.game.commands.common import check_out_folder, load_mods, open_out, report_failure
     from arakne.game.level import load_level
-    from arakne.game.trace import TraceWriter
 
     level = load_level(args.level)
     setups = load_mods(args)
@@ -500,8 +525,7 @@ def play(args) -> int:
         check_out_folder(save, "--save")
     check_display()
     trace_stream = open_out(args.trace, "--trace", (level.source,), binary=True) if getattr(args, "trace", None) else None
-    trace = TraceWriter(trace_stream) if trace_stream else None
-    game = sim = None
+    trace = game = sim = None
     try:
         width, height = getattr(args, "size", None) or (1280, 720)
         title = f"Arakne \u2014 {level.name}"
@@ -510,9 +534,14 @@ def play(args) -> int:
 
         _clear_window(width, height)
         pygame.display.flip()
+        from arakne.game.trace import TraceWriter  # after the window: it imports the simulation (1.5 s cold)
 
-        overlay, why = make_overlay()
-        if not warm_up_with_progress(overlay, (width, height)):
+        trace = TraceWriter(trace_stream) if trace_stream else None
+
+        ok, overlay, why = warm_up_with_progress((width, height), title)
+        if not ok:
+            if overlay is not None:
+                overlay.close()
             return 0
         from arakne.game.world import Simulation
 

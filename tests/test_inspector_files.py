@@ -96,6 +96,25 @@ def test_editing_the_level_file_reloads_it_in_place(game, level_file):
     assert sim.frame == frame + 1
 
 
+def test_a_reload_keeps_a_clicked_target_unless_the_edit_moves_the_targets(game, level_file):
+    game.sim.set_target(0, (-6.0, 3.0))
+    for _ in range(30):
+        game.advance(DT + 1e-9)
+    data = json.loads(level_file.read_text())
+    data["spiders"][1]["legs"] = {"pairs": 3, "step_height": 0.6}  # not about targets
+    level_file.write_text(json.dumps(data))
+    assert game.poll_reload(force=True)
+    np.testing.assert_allclose(game.sim.crowd.target, [[-6.0, 3.0], [4.0, 10.0]])
+    before = game.sim.crowd.pos[0, [0, 2]].copy()
+    for _ in range(30):
+        game.advance(DT + 1e-9)
+    assert np.hypot(*(game.sim.crowd.pos[0, [0, 2]] - [-6, 3])) < np.hypot(*(before - [-6, 3]))  # still going there
+    data["spiders"][0]["target"] = [2, -8]  # the edit moves a target: the file wins
+    level_file.write_text(json.dumps(data))
+    assert game.poll_reload(force=True)
+    np.testing.assert_allclose(game.sim.crowd.target, [[2.0, -8.0], [4.0, 10.0]])
+
+
 def test_a_bad_edit_keeps_the_last_good_level_and_shows_the_error(game, level_file):
     before = game.sim
     level_file.write_text('{"format": 1, "terrain": {"kind": "plane"}, "spiders": [{"legs": {"pairs": 40}}]}')

@@ -79,8 +79,17 @@ class LevelWatcher:
         self.stamp = self._stamp()
 
 
+def _routing(level) -> tuple:
+    """What a level says about where its spiders go (compared across a reload)."""
+    return (level.targets, level.patrol, [sp.target for sp in level.spiders])
+
+
 def reload_simulation(old, level, *, pairs=None, setups=()):
     """A new Simulation of ``level`` that carries on from ``old`` (same clock; spiders in place if they fit).
+
+    Spiders keep their place when the count is the same and they stand inside
+    the new terrain; they also keep where they were going (a clicked target,
+    the waypoint reached so far) unless the edit changed the level's targets.
 
     Raises what building the new one raises (a mod's setup may fail); ``old``
     is left untouched in that case.  The caller closes ``old`` on success.
@@ -96,8 +105,19 @@ def reload_simulation(old, level, *, pairs=None, setups=()):
         if oc.n_spiders and oc.n_spiders == new.crowd.n_spiders and \
                 (abs(oc.pos[:, [0, 2]]) <= half).all():
             new.place([(float(p[0]), float(p[2]), float(y)) for p, y in zip(oc.pos, oc.yaw)])
+            if _routing(old.level) == _routing(level):
+                _carry_routes(old, new)
         new.frame, new.t = old.frame, old.t
     except BaseException:
         new.close()
         raise
     return new
+
+
+def _carry_routes(old, new) -> None:
+    """Copy the routes, targets and waypoint progress of ``old``'s spiders into ``new``."""
+    new.route.points = old.route.points.copy()
+    for name in ("count", "loop_from", "patrol"):
+        getattr(new.route, name)[:] = getattr(old.route, name)
+    for name in ("target", "has_target", "waypoint"):
+        getattr(new.crowd, name)[:] = getattr(old.crowd, name)
