@@ -14,6 +14,7 @@ projected into the body plane and may point up or down the wall.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "blend_up",
     "body_to_world",
     "forward_on",
+    "group_eigh",
     "level_frame",
     "line_normals",
     "plane_normals",
@@ -79,19 +81,65 @@ def body_to_world(pos: np.ndarray, up: np.ndarray, forward: np.ndarray, local: n
     -------
     world : (n, 3) float64
     """
-    rot = rotation(up, forward)
-    if owner is not None:
-        pos, rot = pos[owner], rot[owner]
-    return pos + np.einsum("nij,nj->ni", rot, local)
+    pos, up, forward, local, owner = _frame_args(pos, up, forward, local, owner)
+    return _to_world(pos, up, forward, local, owner)
 
 
 def world_to_body(pos: np.ndarray, up: np.ndarray, forward: np.ndarray, world: np.ndarray,
                   owner: np.ndarray | None = None) -> np.ndarray:
     """Inverse of :func:`body_to_world` (same shapes)."""
-    rot = rotation(up, forward)
-    if owner is not None:
-        pos, rot = pos[owner], rot[owner]
-    return np.einsum("nji,nj->ni", rot, world - pos)
+    pos, up, forward, world, owner = _frame_args(pos, up, forward, world, owner)
+    return _to_body(pos, up, forward, world, owner)
+
+
+def _frame_args(pos, up, forward, points, owner):
+    """Contiguous float64 (s, 3) frames and (n, 3) points, and an owner row per point."""
+    f8 = np.float64
+    pos, up, forward = (np.ascontiguousarray(v, f8).reshape(-1, 3) for v in (pos, up, forward))
+    points = np.asarray(points, f8).reshape(-1, 3)
+    if owner is None:
+        if len(points) == 1 and len(pos) != 1:  # one offset for every body
+            points = np.broadcast_to(points, pos.shape)
+        owner = np.arange(len(points), dtype=np.int64)
+    return pos, up, forward, np.ascontiguousarray(points), np.ascontiguousarray(owner, np.int64).reshape(-1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _to_world(pos, up, fwd, local, owner):  # pragma: no cover - compiled
+    out = np.empty_like(local)
+    for i in range(local.shape[0]):
+        o = owner[i]
+        ux, uy, uz = up[o, 0], up[o, 1], up[o, 2]
+        fx, fy, fz = fwd[o, 0], fwd[o, 1], fwd[o, 2]
+        lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx  # left = up x forward
+        a, b, c = local[i, 0], local[i, 1], local[i, 2]
+        out[i, 0] = pos[o, 0] + (lx * a + ux * b + fx * c)
+        out[i, 1] = pos[o, 1] + (ly * a + uy * b + fy * c)
+        out[i, 2] = pos[o, 2] + (lz * a + uz * b + fz * c)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _to_body(pos, up, fwd, world, owner):  # pragma: no cover - compiled
+    out = np.empty_like(world)
+    for i in range(world.shape[0]):
+        o = owner[i]
+        ux, uy, uz = up[o, 0], up[o, 1], up[o, 2]
+        fx, fy, fz = fwd[o, 0], fwd[o, 1], fwd[o, 2]
+        lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx
+        dx, dy, dz = world[i, 0] - pos[o, 0], world[i, 1] - pos[o, 1], world[i, 2] - pos[o, 2]
+        out[i, 0] = lx * dx + ly * dy + lz * dz
+        out[i, 1] = ux * dx + uy * dy + uz * dz
+        out[i, 2] = fx * dx + fy * dy + fz * dz
+    return out
+
+
+def warmup() -> None:
+    """Load (or compile) the frame kernels."""
+    z = np.zeros((1, 3))
+    body_to_world(z, z + [0.0, 1.0, 0.0], z + [0.0, 0.0, 1.0], z)
+    world_to_body(z, z + [0.0, 1.0, 0.0], z + [0.0, 0.0, 1.0], z, np.zeros(1, np.int64))
+    group_eigh(np.eye(3), np.ones(3, bool), np.zeros(1, np.int64), np.full(1, 3))
 
 
 def level_frame(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -163,13 +211,7 @@ def plane_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count:
         Unit; ``reference`` where unusable.
     ok : (s,) bool
     """
-    w = use.astype(np.float64)
-    m = np.add.reduceat(w, start)
-    mean = np.add.reduceat(points * w[:, None], start) / np.maximum(m, 1.0)[:, None]
-    group = np.repeat(np.arange(len(start)), count)
-    d = (points - mean[group]) * w[:, None]
-    cov = np.add.reduceat(d[:, :, None] * d[:, None, :], start)
-    vals, vecs = np.linalg.eigh(cov)  # ascending
+    m, vals, vecs = group_eigh(points, use, start, count)  # ascending
     normal = vecs[:, :, 0]
     flip = np.sum(normal * reference, axis=1) < 0.0
     normal[flip] *= -1.0
@@ -203,13 +245,8 @@ def line_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count: 
     ok : (s,) bool
     """
     w = use.astype(np.float64)
-    m = np.add.reduceat(w, start)
-    mean = np.add.reduceat(points * w[:, None], start) / np.maximum(m, 1.0)[:, None]
     g = _unit(np.add.reduceat(ground * w[:, None], start))
-    group = np.repeat(np.arange(len(start)), count)
-    d = (points - mean[group]) * w[:, None]
-    cov = np.add.reduceat(d[:, :, None] * d[:, None, :], start)
-    vals, vecs = np.linalg.eigh(cov)
+    m, vals, vecs = group_eigh(points, use, start, count)
     line = vecs[:, :, 2]
     n = g - np.sum(g * line, axis=1, keepdims=True) * line
     nn = np.linalg.norm(n, axis=1)
@@ -218,6 +255,114 @@ def line_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count: 
     flip = np.sum(n * reference, axis=1) < 0.0
     n[flip] *= -1.0
     return np.where(ok[:, None], n, reference), ok
+
+
+def group_eigh(points: np.ndarray, use: np.ndarray, start: np.ndarray,
+               count: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigen-decomposition of each group's scatter matrix (the used points about their mean).
+
+    One pass per group and a cyclic Jacobi solve of the 3x3 matrix, instead
+    of a batched LAPACK call on (s, 3, 3) temporaries: the tilt reads this
+    every frame for every spider.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    use : (n,) bool
+    start, count : (s,) int
+        Group g is rows ``start[g] : start[g] + count[g]``.
+
+    Returns
+    -------
+    m : (s,) float64
+        Used points in each group.
+    vals : (s, 3) float64
+        Eigenvalues, ascending.
+    vecs : (s, 3, 3) float64
+        Unit eigenvectors in the columns, in the order of ``vals``.
+    """
+    return _group_eigh(np.ascontiguousarray(points, np.float64).reshape(-1, 3),
+                       np.ascontiguousarray(use, np.bool_).reshape(-1),
+                       np.ascontiguousarray(start, np.int64).reshape(-1),
+                       np.ascontiguousarray(count, np.int64).reshape(-1))
+
+
+@numba.njit(cache=True, nogil=True)
+def _group_eigh(points, use, start, count):  # pragma: no cover - compiled
+    s = start.shape[0]
+    m_out = np.zeros(s)
+    vals_out = np.zeros((s, 3))
+    vecs_out = np.zeros((s, 3, 3))
+    a = np.empty((3, 3))
+    v = np.empty((3, 3))
+    for g in range(s):
+        lo, hi = start[g], start[g] + count[g]
+        m = 0.0
+        cx = cy = cz = 0.0
+        for i in range(lo, hi):
+            if use[i]:
+                m += 1.0
+                cx += points[i, 0]
+                cy += points[i, 1]
+                cz += points[i, 2]
+        k = max(m, 1.0)
+        cx, cy, cz = cx / k, cy / k, cz / k
+        a[:, :] = 0.0
+        for i in range(lo, hi):
+            if use[i]:
+                d0, d1, d2 = points[i, 0] - cx, points[i, 1] - cy, points[i, 2] - cz
+                a[0, 0] += d0 * d0
+                a[0, 1] += d0 * d1
+                a[0, 2] += d0 * d2
+                a[1, 1] += d1 * d1
+                a[1, 2] += d1 * d2
+                a[2, 2] += d2 * d2
+        a[1, 0], a[2, 0], a[2, 1] = a[0, 1], a[0, 2], a[1, 2]
+        v[:, :] = 0.0
+        v[0, 0] = v[1, 1] = v[2, 2] = 1.0
+        scale = abs(a[0, 0]) + abs(a[1, 1]) + abs(a[2, 2])
+        for _sweep in range(32):
+            off = a[0, 1] * a[0, 1] + a[0, 2] * a[0, 2] + a[1, 2] * a[1, 2]
+            if off <= 1e-36 * scale * scale or off == 0.0:
+                break
+            for pair in range(3):
+                p = 0 if pair < 2 else 1
+                q = 1 if pair == 0 else 2
+                apq = a[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+                t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / np.sqrt(t * t + 1.0)
+                sn = t * c
+                a[p, p] -= t * apq
+                a[q, q] += t * apq
+                a[p, q] = 0.0
+                a[q, p] = 0.0
+                r = 3 - p - q
+                arp, arq = a[r, p], a[r, q]
+                a[r, p] = a[p, r] = c * arp - sn * arq
+                a[r, q] = a[q, r] = sn * arp + c * arq
+                for j in range(3):
+                    vjp, vjq = v[j, p], v[j, q]
+                    v[j, p] = c * vjp - sn * vjq
+                    v[j, q] = sn * vjp + c * vjq
+        e0, e1, e2 = 0, 1, 2  # sort the diagonal ascending (stable)
+        if a[e1, e1] < a[e0, e0]:
+            e0, e1 = e1, e0
+        if a[e2, e2] < a[e1, e1]:
+            e1, e2 = e2, e1
+            if a[e1, e1] < a[e0, e0]:
+                e0, e1 = e1, e0
+        m_out[g] = m
+        for col in range(3):
+            e = e0 if col == 0 else (e1 if col == 1 else e2)
+            vals_out[g, col] = a[e, e]
+            for j in range(3):
+                vecs_out[g, j, col] = v[j, e]
+    return m_out, vals_out, vecs_out
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:

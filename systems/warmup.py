@@ -15,7 +15,8 @@ __all__ = ["KERNEL_MODULES", "steps", "warmup"]
 #: every module holding numba kernels
 KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
                   "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
-                  "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid")
+                  "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid",
+                  "arakne.systems.frames")
 
 
 def _inputs():
@@ -69,9 +70,10 @@ def _solids() -> None:
 
 
 def _fabrik() -> None:
-    from arakne.systems import fabrik
+    from arakne.systems import fabrik, frames
 
     fabrik.warmup()
+    frames.warmup()
 
 
 def _navigation() -> None:

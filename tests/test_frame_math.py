@@ -166,3 +166,23 @@ def test_smoothing_does_not_shiver_with_a_jumping_plane():
     step = np.degrees(angle_between(out[1:], out[:-1]))
     assert step.max() < 0.2 * jump  # the body turns a fraction of each jump a frame
     assert np.degrees(angle_between(out, np.tile(base, (600, 1)))).mean() < 1.5
+
+
+def test_group_eigh_matches_lapack_on_the_scatter_of_each_group():
+    from arakne.systems.frames import group_eigh
+
+    rng = np.random.default_rng(7)
+    count = rng.integers(2, 12, size=300)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    pts = rng.normal(size=(count.sum(), 3)) * rng.uniform(0.01, 2.0, size=3)
+    use = rng.random(count.sum()) > 0.25
+    m, vals, vecs = group_eigh(pts, use, start, count)
+    for g in range(300):
+        p = pts[start[g]:start[g] + count[g]][use[start[g]:start[g] + count[g]]]
+        assert m[g] == len(p)
+        d = p - p.mean(axis=0) if len(p) else np.zeros((0, 3))
+        scatter = d.T @ d
+        ev = np.linalg.eigvalsh(scatter)
+        np.testing.assert_allclose(vals[g], ev, atol=1e-12)
+        np.testing.assert_allclose(vecs[g] @ np.diag(vals[g]) @ vecs[g].T, scatter, atol=1e-12)
+        np.testing.assert_allclose(vecs[g].T @ vecs[g], np.eye(3), atol=1e-12)
