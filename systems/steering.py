@@ -7,10 +7,45 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.arrive import arrive
-from arakne.systems.avoid import keep_clear
+from arakne.systems.avoid import avoid_velocities, body_radius, keep_apart, keep_clear
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground, the_route
 from arakne.systems.waypoints import next_waypoints
 from arakne.systems.frames import forward_on
+
+
+GROUND_UP_Y = 0.9
+"""A climber whose up is this close to +y walks on level ground: it steers round others as walkers do."""
+
+
+def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None:
+    """Climbers keep clear of the other spiders too (after :func:`systems.climb.steer` moved them).
+
+    On level ground a climber's move is bent round the others like a
+    walker's; anywhere, a move that would bring two bodies into contact is
+    taken back (a climber then keeps its whole pose of the frame before,
+    ``before`` as saved by :func:`systems.climb.save_bodies`), so a climber
+    never walks into a walker, nor a walker into a climber that has just moved.
+    """
+    old = crowd.last_pos[:, [0, 2]]
+    new = crowd.pos[:, [0, 2]]
+    radius = body_radius(crowd.size)
+    ground = np.zeros(crowd.n_spiders, bool)
+    ground[climbers] = crowd.avoid[climbers] & (crowd.up[climbers, 1] > GROUND_UP_Y)
+    if ground.any():
+        vel = avoid_velocities(old, (new - old) / dt, radius, crowd.move_speed, ground)
+        new = np.where(ground[:, None], old + vel * dt, new)
+    moved, held = keep_apart(old, new, radius)
+    is_climber = np.zeros(crowd.n_spiders, bool)
+    is_climber[climbers] = True
+    go = ground & ~held
+    crowd.pos[go, 0], crowd.pos[go, 2] = moved[go, 0], moved[go, 1]
+    walkers = held & ~is_climber
+    crowd.pos[walkers, 0], crowd.pos[walkers, 2] = old[walkers, 0], old[walkers, 1]
+    crowd.speed[walkers] = 0.0
+    back = held[climbers]
+    if back.any():
+        climb.restore_bodies(crowd, climbers[back], {k: v[back] for k, v in before.items()})
+        crowd.speed[climbers[back]] = 0.0
 
 
 class SteeringProcessor(esper.Processor):
@@ -48,6 +83,8 @@ class SteeringProcessor(esper.Processor):
             climb.restore_bodies(crowd, climbers, saved)
             arrived = arrived.copy()
             arrived[climbers] = climb.steer(crowd, climbers, dt, *the_ground())
+            if crowd.avoid.any() and crowd.n_spiders > 1:
+                clear_climbers(crowd, climbers, saved, dt)
         route = the_route()
         if route is not None and arrived.any():
             next_waypoints(route, crowd.waypoint, crowd.target, arrived)
