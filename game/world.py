@@ -157,7 +157,7 @@ class Simulation:
                       sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
                       for sp in level.spiders]
         xz = np.array([sp.position for sp in self.specs], dtype=np.float64).reshape(-1, 2)
-        ground = height_at(self.terrain.heights, self.terrain.size, xz[:, 0], xz[:, 1])
+        ground = self._spawn_ground(xz, [math.radians(sp.heading) for sp in self.specs])
         states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]),
                               yaw=math.radians(sp.heading), target=np.array([x, z]), has_target=False)
                   for sp, (x, z), y in zip(self.specs, xz, ground)]
@@ -165,6 +165,33 @@ class Simulation:
         self.crowd_entity = esper.create_entity(self.crowd, self.owner)
         bind_entities(self.crowd, self.owner)
         self._settle()
+
+    def _spawn_ground(self, xz: np.ndarray, yaw) -> np.ndarray:
+        """(s,) ground y under each spawn point: the terrain, or the top of the obstacle it stands in.
+
+        A spider whose level body over the terrain would be inside an
+        obstacle (its position is on a box, a rock...) starts on the highest
+        surface there instead; one that fits (under a table) stays below.
+        """
+        from arakne.systems.raycast import cast_down
+        from arakne.systems.solids import box_penetration
+        from arakne.systems.terrain_gen import height_at
+
+        t = self.terrain
+        ground = height_at(t.heights, t.size, xz[:, 0], xz[:, 1])
+        if len(xz) == 0 or self.obstacles is None:
+            return ground
+        sizes = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in self.specs], np.float64)
+        centers = np.column_stack([xz[:, 0], ground + [sp.body.default_height for sp in self.specs], xz[:, 1]])
+        up = np.tile([0.0, 1.0, 0.0], (len(xz), 1))
+        yaw = np.asarray(yaw, np.float64)
+        fwd = np.column_stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)])
+        inside = box_penetration(centers, up, fwd, sizes * 0.5, t.heights, t.size, self.obstacles) > 0.01
+        if inside.any():
+            origins = np.column_stack([xz[:, 0], np.full(len(xz), 1e4), xz[:, 1]])  # above every solid
+            hit_pts, hit, _ = cast_down(origins[inside], t.heights, t.size, self.obstacles)
+            ground[inside] = np.where(hit, hit_pts[:, 1], ground[inside])
+        return ground
 
     def _set_routes(self, level, target) -> None:
         """The level's waypoints as the world's Route (on the crowd's entity)."""
@@ -372,7 +399,7 @@ class Simulation:
 
         old = self.crowd
         xz = np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2)
-        ground = height_at(self.terrain.heights, self.terrain.size, xz[:, 0], xz[:, 1])
+        ground = self._spawn_ground(xz, [p[2] for p in poses])
         states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]), yaw=float(yaw),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
                               waypoint=int(old.waypoint[i]))

@@ -1,0 +1,33 @@
+"""Where a spider starts: over the terrain, or on top of the obstacle its position is in."""
+
+from __future__ import annotations
+
+import judge
+import numpy as np
+
+
+def one(obstacles, pos=(0.0, 0.0), **spider):
+    return {"format": 1, "terrain": {"kind": "plane", "size": 20}, "obstacles": obstacles,
+            "spiders": [dict({"position": list(pos)}, **spider)]}
+
+
+def test_a_spider_placed_in_a_box_starts_on_its_top(make_sim):
+    sim = make_sim(one([{"shape": "box", "center": [0, 0.75, 0], "size": [4, 1.5, 4], "yaw": 30}]))
+    c = sim.crowd
+    assert c.pos[0, 1] > 1.5 + 0.3  # the body over the top, not in the box
+    sd = judge._sd(c.joints[:, -1], sim.terrain, sim.obstacles)
+    assert np.abs(sd).max() < 0.03  # every foot on a surface
+    assert (c.joints[:, -1, 1] > 1.5 - 0.03).all()  # on the box's top, well inside its footprint
+    for _ in range(30):
+        sim.step()
+    assert not c.blocked[0]
+
+
+def test_a_spider_under_a_table_stays_under_it(make_sim):
+    sim = make_sim(one([{"shape": "box", "center": [0, 2.5, 0], "size": [4, 0.3, 4]}]))
+    assert abs(sim.crowd.pos[0, 1] - 0.6) < 0.05
+
+
+def test_a_spider_in_a_sphere_starts_on_it(make_sim):
+    sim = make_sim(one([{"shape": "sphere", "center": [0, 0.0, 0], "radius": 1.0}]))
+    assert sim.crowd.pos[0, 1] > 1.0
