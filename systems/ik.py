@@ -7,7 +7,7 @@ import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve
 from arakne.systems.frames import body_to_world
-from arakne.systems.solids import segment_penetration
+from arakne.systems.solids import chain_penetration as chain_depths
 
 EXTRA_ROUNDS = 8
 """At most this many further rounds of ``iterations`` for a chain that still misses."""
@@ -97,14 +97,7 @@ def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obst
     surface, and a bone that only touches it is then cheaply found clear
     (the depth is under-read by at most that lift).
     """
-    k = joints.shape[1] - 1
-    real = (np.arange(k)[None, :] < crowd.nbones[rows][:, None]).ravel()
-    a = joints[:, :-1].reshape(-1, 3)[real] + LIFT
-    b = joints[:, 1:].reshape(-1, 3)[real] + LIFT
-    depth = np.zeros(len(rows) * k)
-    if real.any():
-        depth[real] = segment_penetration(a, b, terrain.heights, terrain.size, obstacles)
-    return depth.reshape(len(rows), k).max(axis=1, initial=0.0)
+    return chain_depths(joints, crowd.nbones[rows], terrain.heights, terrain.size, obstacles, SURFACE_LIFT)
 
 
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:

@@ -648,6 +648,63 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
     return out
 
 
+@njit(cache=True, nogil=True)
+def _chain_depth(H, R, size, data, joints, nbones, lift, tol, c):
+    best = 0.0
+    for i in range(nbones[c]):
+        best = max(best, _segment_depth(H, R, size, data,
+                                        joints[c, i, 0], joints[c, i, 1] + lift, joints[c, i, 2],
+                                        joints[c, i + 1, 0], joints[c, i + 1, 1] + lift, joints[c, i + 1, 2], tol))
+    return best
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _chains_many(joints, nbones, lift, H, size, data, tol, out):
+    R = H.shape[0]
+    for c in prange(joints.shape[0]):
+        out[c] = _chain_depth(H, R, size, data, joints, nbones, lift, tol, c)
+
+
+@njit(cache=True, nogil=True)
+def _chains_serial(joints, nbones, lift, H, size, data, tol, out):
+    R = H.shape[0]
+    for c in range(joints.shape[0]):
+        out[c] = _chain_depth(H, R, size, data, joints, nbones, lift, tol, c)
+
+
+def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
+    """Deepest penetration of any bone of each chain into the ground's solids.
+
+    The same depth as :func:`segment_penetration` over the chain's real bones,
+    in one pass over the joints (no per-bone arrays).
+
+    Parameters
+    ----------
+    joints : (n, k+1, 3) float64
+        Chains, root to tip; bones past ``nbones`` are padding and ignored.
+    nbones : (n,) int
+    heights, size, obstacles : as :func:`signed_distance`.
+    lift : float
+        Every bone is tested this much higher (m).
+    tol : float
+        Terrain accuracy, as :func:`segment_penetration`.
+
+    Returns
+    -------
+    depth : (n,) float64
+    """
+    J = np.ascontiguousarray(joints, dtype=np.float64)
+    nb = np.ascontiguousarray(nbones, dtype=np.int64).reshape(-1)
+    if J.ndim != 3 or J.shape[2] != 3 or len(nb) != J.shape[0] or (nb > J.shape[1] - 1).any():
+        raise ValueError(f"joints {J.shape} and nbones {nb.shape} do not match")
+    H = as_heights(heights)
+    po = pack_obstacles(obstacles)
+    out = np.empty(J.shape[0])
+    fn = _chains_many if J.shape[0] * max(J.shape[1] - 1, 1) >= PARALLEL_MIN else _chains_serial
+    fn(J, nb, float(lift), H, float(size), po.data, float(tol), out)
+    return out
+
+
 # --------------------------------------------------------------------------
 # oriented boxes (spider bodies)
 

@@ -65,6 +65,7 @@ def _solids() -> None:
         p[:, 1] = 2.0
         solids.signed_distance(p, h, 4.0, ob, with_normal=True)
         solids.segment_penetration(p, p + 1.0, h, 4.0, ob)
+        solids.chain_penetration(np.stack([p, p + 1.0], axis=1), np.ones(n, np.int64), h, 4.0, ob, 1e-3)
     p = np.array([[0.0, 2.0, 0.0]])
     solids.box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
 
