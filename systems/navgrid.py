@@ -1,9 +1,9 @@
 """The walkable map: where a spider's body fits and its feet can step, on a grid.
 
 Pure kernels (numpy / scipy.ndimage / the project's numba ray and box
-queries); no esper.  :func:`build_navgrid` samples the terrain square on a
-regular grid of cell centres (row = z, column = x, like the heightfield) and
-marks a cell walkable when
+queries); no esper.  The map samples the terrain square on a regular grid of
+cell centres (row = z, column = x, like the heightfield) and marks a cell
+walkable when
 
 * the ground there is a surface a foot ray would find from a neighbouring
   cell (rays start ``min(max_step_height, default_height)`` over the highest
@@ -18,8 +18,17 @@ marks a cell walkable when
 * the body stays inside the terrain square.
 
 It also stores a clearance cost (cells near a solid cost more, so plans keep
-the long body and the legs off walls where there is room), the connected
-components (8-neighbour) and, for every cell, the nearest walkable cell.
+the long body and the legs off walls where there is room) and the connected
+components (8-neighbour).
+
+A map is built by :class:`NavGridBuild` a slice at a time, so a rebuild
+(new terrain, edited obstacles) can be spread over frames without a hitch:
+:meth:`NavGridBuild.step` spends at most a budget of *work units* (one unit
+= one down ray or one box overlap test of one cell) and ends its frame after
+each whole-map pass (the end of a foot-ray pass, the step / component pass,
+the clearance pass).  Progress depends only on the data and the budget,
+never on the clock, so a run stays deterministic.  :func:`build_navgrid`
+runs the same steps with no budget: a map built over frames equals it.
 """
 
 from __future__ import annotations
@@ -28,10 +37,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from arakne.systems.body import MIN_CLEARANCE, search_heights
 from arakne.systems.collide import boxes_collide
+from arakne.systems.ground_data import MAXX, MAXZ, MINX, MINZ
 from arakne.systems.raycast import cast_down, pack_obstacles
 from arakne.systems.terrain_gen import height_at
 
@@ -43,6 +54,14 @@ CLEARANCE_COST = 10.0
 """Extra cost of a cell touching a solid; falls off (squared) to 0 at the wanted clearance."""
 GROUND_PASSES = 64
 """Most passes of the foot-ray propagation: each pass climbs a ramp by at least one cell (it stops once nothing changes)."""
+WORK_PER_FRAME = 8192
+"""Work units (down rays + box tests, one cell each) a rebuild spends in one frame."""
+PROBE = 1e-3
+"""Half size (m) of the box probed 2 cm over the ground: a foot there must not be inside a solid."""
+END_FRAME = -1
+"""What a build step yields when the next slice does not fit in the frame's work left."""
+WHOLE_MAP = -2
+"""What a build step yields after a whole-map pass (array operations over every cell): it ends the frame."""
 
 
 @dataclass(slots=True)
@@ -54,7 +73,6 @@ class NavGrid:
     walkable : (n, n) bool.
     weights : (n, n) float32, cost of entering a cell (>= 1; inf where not walkable).
     label : (n, n) int32, connected component of each walkable cell (0 = none).
-    nearest : (2, n, n) int, (row, col) of the nearest walkable cell.
     room : (n, n) float64, distance (m) from each cell to the nearest cell that is not walkable.
     """
 
@@ -66,7 +84,6 @@ class NavGrid:
     walkable: np.ndarray
     weights: np.ndarray
     label: np.ndarray
-    nearest: np.ndarray
     room: np.ndarray
 
     def cell_of(self, xz) -> tuple[int, int]:
@@ -80,140 +97,356 @@ class NavGrid:
         rc = np.asarray(rc, dtype=np.float64)
         return np.stack([self.x0 + rc[..., 1] * self.cell, self.z0 + rc[..., 0] * self.cell], axis=-1)
 
+    def nearest_walkable(self, rc) -> tuple[int, int] | None:
+        """The walkable cell nearest to cell ``rc`` (itself if walkable; None if none is).
+
+        Looked up when a plan starts off the map's walkable cells (rare), so it
+        is not stored: ties go to the first cell in row-major order.
+        """
+        r, c = int(rc[0]), int(rc[1])
+        if self.walkable[r, c]:
+            return r, c
+        cells = np.argwhere(self.walkable)
+        if len(cells) == 0:
+            return None
+        k = int(np.argmin((cells[:, 0] - r) ** 2 + (cells[:, 1] - c) ** 2))
+        return int(cells[k, 0]), int(cells[k, 1])
+
 
 def cell_size(size: float, cell: float = CELL, max_cells: int = MAX_CELLS) -> float:
     """The cell side for a terrain square of side ``size``."""
     return max(cell, size / max_cells)
 
 
-def ground_grid(heights, size, packed, xs, zs, rise, passes=GROUND_PASSES) -> np.ndarray:
-    """Ground height per cell as the feet would find it, walking in from the neighbours.
+def fit_heights(ground, default_height, half, max_step, reach):
+    """Body centre heights over each ground point: (candidate, lowest, highest), as the body stage searches.
 
-    Parameters
-    ----------
-    heights : (R, R) float64, the terrain; size : float
-    packed : PackedObstacles
-    xs, zs : (n,) float64, cell centre coordinates
-    rise : float, how far over the ground a foot ray starts
-
-    Returns
-    -------
-    ground : (n, n) float64
+    ground : (m,) float64; returns three (m,) float64.
     """
-    X, Z = np.meshgrid(xs, zs)
-    terrain = height_at(heights, size, X.ravel(), Z.ravel()).reshape(X.shape)
-    ref = terrain.copy()
-    ground = None
-    for _ in range(passes):
-        o = np.stack([X.ravel(), (ref + rise).ravel(), Z.ravel()], axis=1)
-        pts, hit, _ = cast_down(o, heights, size, packed)
-        new = np.where(hit, pts[:, 1], -np.inf).reshape(X.shape)
-        if ground is not None and np.array_equal(new, ground):
-            break
-        ground = new
-        ref = np.maximum(terrain, ndimage.maximum_filter(np.where(np.isfinite(ground), ground, -1e9), 3))
-    return ground
-
-
-def body_fits(centres_xz, ground, heights, size, packed, half, default_height, max_step, reach):
-    """Whether the body fits over each ground point, ducking or rising as the body stage would.
-
-    Parameters
-    ----------
-    centres_xz : (m, 2) float64; ground : (m,) float64
-    half : (3,) float64, body half sizes [width, thickness, length] / 2
-    default_height, max_step, reach : float
-
-    Returns
-    -------
-    fits : (m,) bool, at both test yaws (0 and 45 degrees), as a width x width square.
-    """
-    m = len(ground)
-    sq = np.array([half[0], half[1], half[0]])
     candidate = ground + default_height
     lower = np.minimum(ground + half[1] + MIN_CLEARANCE, candidate)
     upper = np.maximum(np.minimum(candidate + max_step, ground + 0.9 * reach), candidate)
-    fits = np.ones(m, bool)
-    for yaw in (0.0, math.pi / 4):
-        c = np.stack([centres_xz[:, 0], candidate, centres_xz[:, 1]], axis=1)
-        hit = boxes_collide(c, yaw, sq, heights, size, packed)
-        rows = np.flatnonzero(hit & fits)
-        if rows.size:
-            hs, valid = search_heights(candidate[rows], lower[rows], upper[rows])
-            j = hs.shape[1]
-            cc = np.repeat(c[rows], j, axis=0)
-            cc[:, 1] = hs.ravel()
-            free = ~boxes_collide(cc, yaw, sq, heights, size, packed).reshape(len(rows), j)
-            fits[rows] = (free & valid).any(axis=1)
-    return fits
+    return candidate, lower, upper
+
+
+@njit(cache=True, nogil=True)
+def _step_ok(ground, ok, max_step, out):
+    """out[r, c]: ok there and within max_step of every ok 8-neighbour."""
+    n0, n1 = ground.shape
+    for r in range(n0):
+        for c in range(n1):
+            good = ok[r, c]
+            if good:
+                g = ground[r, c]
+                for dr in range(-1, 2):
+                    rr = r + dr
+                    if rr < 0 or rr >= n0:
+                        continue
+                    for dc in range(-1, 2):
+                        cc = c + dc
+                        if cc < 0 or cc >= n1 or not ok[rr, cc]:
+                            continue
+                        if abs(ground[rr, cc] - g) > max_step:
+                            good = False
+            out[r, c] = good
+
+
+@njit(cache=True, nogil=True)
+def _spread(ground, terrain, out):
+    """out = max(terrain, the 3x3 maximum of the finite ground): where the next foot rays start from."""
+    n0, n1 = ground.shape
+    for r in range(n0):
+        for c in range(n1):
+            best = -1e9
+            for rr in range(max(r - 1, 0), min(r + 2, n0)):
+                for cc in range(max(c - 1, 0), min(c + 2, n1)):
+                    g = ground[rr, cc]
+                    if g > best and g < np.inf:
+                        best = g
+            out[r, c] = max(terrain[r, c], best)
+
+
+@njit(cache=True, nogil=True)
+def _mark_boxes(c0, c1, r0, r1, out):
+    """out[r0[k]:r1[k], c0[k]:c1[k]] = True for every k."""
+    for k in range(c0.shape[0]):
+        out[r0[k]:r1[k], c0[k]:c1[k]] = True
+
+
+def near_obstacles(xs: np.ndarray, packed, pad: float) -> np.ndarray:
+    """(n, n) bool: cells whose centre lies within ``pad`` of some obstacle's xz bounding box.
+
+    A box of half size ``pad`` centred on any other cell misses every
+    obstacle (the overlap test rejects it on the same bounds).
+    xs : (n,) float64, the cell centre coordinates (x of columns, z of rows).
+    """
+    d = packed.data
+    out = np.zeros((len(xs), len(xs)), np.bool_)
+    if len(d):
+        c0 = np.searchsorted(xs, d[:, MINX] - pad, side="right")
+        c1 = np.searchsorted(xs, d[:, MAXX] + pad, side="left")
+        r0 = np.searchsorted(xs, d[:, MINZ] - pad, side="right")
+        r1 = np.searchsorted(xs, d[:, MAXZ] + pad, side="left")
+        _mark_boxes(c0, c1, r0, r1, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _edt_1d(f, n, v, z, d):
+    """Felzenszwalb-Huttenlocher lower envelope: d[q] = min_p (q - p)^2 + f[p]."""
+    k = 0
+    v[0] = 0
+    z[0] = -np.inf
+    z[1] = np.inf
+    for q in range(1, n):
+        if f[q] == np.inf:
+            continue
+        if f[v[k]] == np.inf:
+            v[k] = q
+            continue
+        s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        while s <= z[k]:
+            k -= 1
+            s = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * q - 2.0 * v[k])
+        k += 1
+        v[k] = q
+        z[k] = s
+        z[k + 1] = np.inf
+    k = 0
+    for q in range(n):
+        while z[k + 1] < q:
+            k += 1
+        d[q] = (q - v[k]) ** 2 + f[v[k]]
+
+
+@njit(cache=True, nogil=True)
+def _room_sq(walkable):
+    """Squared distance (cells) from each cell to the nearest False cell: exact, separable (columns, then rows)."""
+    n0, n1 = walkable.shape
+    big = np.inf
+    col = np.empty((n0, n1))
+    nmax = max(n0, n1)
+    f = np.empty(nmax)
+    d = np.empty(nmax)
+    v = np.empty(nmax, np.int64)
+    z = np.empty(nmax + 1)
+    for c in range(n1):
+        for r in range(n0):
+            f[r] = big if walkable[r, c] else 0.0
+        _edt_1d(f, n0, v, z, d)
+        for r in range(n0):
+            col[r, c] = d[r]
+    out = np.empty((n0, n1))
+    for r in range(n0):
+        for c in range(n1):
+            f[c] = col[r, c]
+        _edt_1d(f, n1, v, z, d)
+        for c in range(n1):
+            out[r, c] = d[c]
+    return out
 
 
 def step_ok(ground: np.ndarray, ok: np.ndarray, max_step: float) -> np.ndarray:
-    """Cells whose ground differs by at most ``max_step`` from every ``ok`` 8-neighbour."""
-    g = np.where(ok, ground, np.nan)
-    pad = np.pad(g, 1, constant_values=np.nan)
-    n0, n1 = g.shape
-    worst = np.zeros_like(g)
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if dr or dc:
-                nb = pad[1 + dr: 1 + dr + n0, 1 + dc: 1 + dc + n1]
-                worst = np.fmax(worst, np.abs(nb - g))
-    return ok & ~(worst > max_step)
+    """Cells whose ground differs by at most ``max_step`` from every ``ok`` 8-neighbour.
+
+    ground : (n0, n1) float64; ok : (n0, n1) bool; returns (n0, n1) bool.
+    """
+    out = np.empty(np.shape(ok), np.bool_)
+    _step_ok(np.ascontiguousarray(ground, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
+             float(max_step), out)
+    return out
 
 
-def build_navgrid(heights, size, obstacles, half, default_height, max_step, reach, foot_radius,
-                  cell: float | None = None) -> NavGrid:
-    """The walkable map of the terrain square for one body shape.
+def room(walkable: np.ndarray, cell: float) -> np.ndarray:
+    """(n0, n1) float64: distance (m) from each cell to the nearest cell that is not walkable.
+
+    The exact Euclidean distance transform (as ``scipy.ndimage.distance_transform_edt``
+    gives), by the separable lower-envelope method; about 5x faster here.
+    """
+    return np.sqrt(_room_sq(np.ascontiguousarray(walkable, dtype=np.bool_))) * cell
+
+
+class NavGridBuild:
+    """A walkable map under construction, advanced a budget of work at a time.
 
     Parameters
     ----------
-    heights : (R, R) float64; size : float, the terrain square
-    obstacles : components.Obstacles (or PackedObstacles)
+    heights : (R, R) float64; size : float, the terrain square (copied: later
+        edits of the live terrain do not reach a build under way)
+    obstacles : components.Obstacles (or PackedObstacles), packed once here
     half : (3,) float64, body half sizes
     default_height, max_step, reach : float, body height, step limit, longest leg
     foot_radius : float, how far from the body centre the feet stand (xz);
         plans keep this much room from solids where they can
     cell : float, optional, cell side (default :func:`cell_size`)
 
-    Returns
-    -------
-    NavGrid
+    ``step(budget)`` spends at most ``budget`` work units and returns how many
+    it spent; ``grid`` is the finished :class:`NavGrid` (None until then),
+    ``frames`` how many steps it took, ``passes`` how many whole-map passes
+    the last step ran (never more than one with a finite budget).
     """
-    size = float(size)
+
+    def __init__(self, heights, size, obstacles, half, default_height, max_step, reach, foot_radius,
+                 cell: float | None = None) -> None:
+        self.grid: NavGrid | None = None
+        self.frames = 0
+        self.passes = 0
+        self._steps = _build_steps(np.array(heights, dtype=np.float64), float(size),
+                                   pack_obstacles(obstacles), np.asarray(half, dtype=np.float64),
+                                   float(default_height), float(max_step), float(reach),
+                                   float(foot_radius), cell)
+        next(self._steps)
+
+    @property
+    def done(self) -> bool:
+        return self.grid is not None
+
+    def step(self, budget: float = WORK_PER_FRAME) -> int:
+        """Advance by at most ``budget`` work units (a frame's share); returns the units spent."""
+        if self.grid is not None:
+            return 0
+        self.frames += 1
+        self.passes = 0
+        spent = 0
+        while True:
+            try:
+                used = self._steps.send(budget - spent)
+            except StopIteration as stop:
+                self.grid = stop.value
+                return spent
+            if used < 0:
+                self.passes += used == WHOLE_MAP
+                if math.isfinite(budget):
+                    return spent
+                continue
+            spent += used
+            if spent >= budget:
+                return spent
+
+
+def _share(left: float, per: int, remaining: int) -> int:
+    """How many items costing ``per`` units each fit in ``left`` (at least one, at most ``remaining``)."""
+    if not math.isfinite(left):
+        return remaining
+    return int(min(max(1, left // per), remaining))
+
+
+def _build_steps(heights, size, packed, half, default_height, max_step, reach, foot_radius, cell):
+    """The build as a generator: receives the work left in the frame, yields the units each slice used."""
     cell = cell_size(size) if cell is None else float(cell)
     n = max(2, int(math.floor(size / cell)))
     x0 = -0.5 * (n - 1) * cell
     xs = x0 + cell * np.arange(n)
-    packed = pack_obstacles(obstacles)
-    half = np.asarray(half, dtype=np.float64)
-    rise = min(float(max_step), float(default_height))
-    ground = ground_grid(heights, size, packed, xs, xs, rise)
     X, Z = np.meshgrid(xs, xs)
-    xz = np.stack([X.ravel(), Z.ravel()], axis=1)
-    g = ground.ravel()
-    found = np.isfinite(g)
-    g0 = np.where(found, g, 0.0)
-    # a foot just over the ground must not be inside a solid (the ray started in one)
-    probe = np.stack([xz[:, 0], g0 + 0.02, xz[:, 1]], axis=1)
-    inside = boxes_collide(probe, 0.0, np.full(3, 1e-3), np.full((2, 2), -1e6), size, packed)
-    ok = found & ~inside
-    rows = np.flatnonzero(ok)
-    ok[rows] = body_fits(xz[rows], g0[rows], heights, size, packed, half, default_height,
-                         max_step, reach)
-    ok = ok.reshape(n, n)
+    xf, zf = X.ravel(), Z.ravel()
+    m = n * n
+    rise = min(max_step, default_height)
+    left = yield 0
+
+    # -- ground: foot rays from over the highest neighbouring ground, repeated
+    # until nothing changes; a pass re-casts only the cells whose ray start moved
+    terrain = np.empty(m)
+    ground = np.full(m, -np.inf)
+    ref = terrain
+    todo = np.arange(m)
+    for p in range(GROUND_PASSES):
+        new = ground.copy()
+        i = 0
+        while i < len(todo):
+            if left < 1:
+                left = yield END_FRAME
+            rows = todo[i: i + _share(left, 1, len(todo) - i)]
+            if p == 0:
+                terrain[rows] = height_at(heights, size, xf[rows], zf[rows])
+            o = np.stack([xf[rows], ref[rows] + rise, zf[rows]], axis=1)
+            pts, hit, _ = cast_down(o, heights, size, packed)
+            new[rows] = np.where(hit, pts[:, 1], -np.inf)
+            i += len(rows)
+            left = yield len(rows)
+        if p > 0 and np.array_equal(new, ground):
+            break
+        ground = new
+        moved = np.empty(m)
+        _spread(ground.reshape(n, n), terrain.reshape(n, n), moved.reshape(n, n))
+        todo = np.flatnonzero(moved != ref)
+        ref = moved
+        left = yield WHOLE_MAP
+        if len(todo) == 0:
+            break
+
+    # -- body fit: a probe just over the ground (a foot must not stand in a
+    # solid), the body square at both yaws, then the height search where it hits
+    found = np.isfinite(ground)
+    g0 = np.where(found, ground, 0.0)
+    candidate, lower, upper = fit_heights(g0, default_height, half, max_step, reach)
+    sq = np.array([half[0], half[1], half[0]])
+    yaws = (0.0, math.pi / 4)
+    depth = search_heights(candidate[:1], lower[:1], upper[:1])[0].shape[1]  # heights a search tries
+    fits = np.zeros(m, bool)
+    near = near_obstacles(xs, packed, PROBE).ravel()  # where a foot could be inside an obstacle
+    cost = np.cumsum(np.where(found, 2 + near, 0))  # units up to and including each cell
+    i = 0
+    while i < m:
+        if left < 3:
+            left = yield END_FRAME
+        done = cost[i - 1] if i else 0
+        end = m if not math.isfinite(left) else max(int(np.searchsorted(cost, done + left, side="right")), i + 1)
+        rows = np.arange(i, end)
+        ok = rows[found[rows]]
+        test = ok[near[ok]]
+        probe = np.stack([xf[test], g0[test] + 0.02, zf[test]], axis=1)
+        inside = boxes_collide(probe, 0.0, np.full(3, PROBE), np.full((2, 2), -1e6), size, packed)
+        ok = np.setdiff1d(ok, test[inside], assume_unique=True)
+        c = np.stack([xf[ok], candidate[ok], zf[ok]], axis=1)
+        hits = [ok[boxes_collide(c, yaw, sq, heights, size, packed)] for yaw in yaws]
+        fits[ok] = True
+        i = rows[-1] + 1
+        left = yield len(test) + 2 * len(ok)
+        for yaw, hit in zip(yaws, hits):
+            hit = hit[fits[hit]]  # one failed yaw is enough
+            k = 0
+            while k < len(hit):
+                if left < depth:
+                    left = yield END_FRAME
+                sel = hit[k: k + _share(left, depth, len(hit) - k)]
+                hs, valid = search_heights(candidate[sel], lower[sel], upper[sel])
+                j = hs.shape[1]
+                cc = np.repeat(np.stack([xf[sel], candidate[sel], zf[sel]], axis=1), j, axis=0)
+                cc[:, 1] = hs.ravel()
+                free = ~boxes_collide(cc, yaw, sq, heights, size, packed).reshape(len(sel), j)
+                fits[sel] = (free & valid).any(axis=1)
+                k += len(sel)
+                left = yield len(sel) * j
+    left = yield END_FRAME
+
+    # -- steps between neighbours, the square's edge, components
+    ground = ground.reshape(n, n)
     margin = half[0] + 0.5 * cell
     inner = (np.abs(X) <= 0.5 * size - margin) & (np.abs(Z) <= 0.5 * size - margin)
-    walkable = step_ok(np.where(np.isfinite(ground), ground, 0.0), ok, max_step) & inner
-
-    # clearance: distance to the nearest cell where the body does not fit
-    blocked = ~walkable
-    _, idx = ndimage.distance_transform_edt(blocked, return_indices=True)  # to the nearest walkable cell
-    room = ndimage.distance_transform_edt(walkable) * cell  # from the nearest non-walkable
-    want = max(float(foot_radius) - half[0], cell) + 0.2
-    short = np.clip(1.0 - (room - cell) / want, 0.0, 1.0)
-    weights = (1.0 + CLEARANCE_COST * short * short).astype(np.float32)
-    weights[blocked] = np.inf
+    walkable = step_ok(np.where(found.reshape(n, n), ground, 0.0), fits.reshape(n, n), max_step) & inner
     label, _ = ndimage.label(walkable, structure=np.ones((3, 3), bool))
+    left = yield WHOLE_MAP
+
+    # -- clearance: distance to the nearest cell where the body does not fit
+    clear = room(walkable, cell)
+    want = max(foot_radius - half[0], cell) + 0.2
+    short = np.clip(1.0 - (clear - cell) / want, 0.0, 1.0)
+    weights = (1.0 + CLEARANCE_COST * short * short).astype(np.float32)
+    weights[~walkable] = np.inf
     return NavGrid(x0=x0, z0=x0, cell=cell, n=n, ground=ground, walkable=walkable, weights=weights,
-                   label=label.astype(np.int32), nearest=idx, room=room)
+                   label=label.astype(np.int32), room=clear)
+
+
+def build_navgrid(heights, size, obstacles, half, default_height, max_step, reach, foot_radius,
+                  cell: float | None = None) -> NavGrid:
+    """The walkable map of the terrain square for one body shape, built at once.
+
+    Parameters as :class:`NavGridBuild`.
+
+    Returns
+    -------
+    NavGrid
+    """
+    build = NavGridBuild(heights, size, obstacles, half, default_height, max_step, reach, foot_radius, cell)
+    build.step(math.inf)
+    return build.grid

@@ -1,8 +1,14 @@
 """Stage ``navigate``: plan each spider's way to its target and hand steering the next corner.
 
 Walkable maps (:mod:`systems.navgrid`) are built on demand, one per body
-shape, and kept until the terrain is regenerated or the obstacles change.  A
-spider plans again when its target moves, when the map is rebuilt, and when
+shape.  When the terrain is regenerated or the obstacles change, each map is
+rebuilt over the next frames (at most ``navgrid.WORK_PER_FRAME`` work units a
+frame, counted in ray casts and box tests, never timed, so runs stay
+deterministic); spiders keep planning on the old map until the new one is
+complete, then all plan again.  A map for a shape that has none yet (the
+first frame, a spider given more legs) or for a square of another size is
+built at once.  A spider plans again when its target moves, when a map is
+swapped in, and when
 it has been ``blocked`` for ``REPLAN_BLOCKED`` frames (the cells in front of
 it are then marked blocked first, so the new plan goes another way).  At most
 ``PLANS_PER_FRAME`` searches run in one frame (lowest rows first, so runs stay
@@ -24,7 +30,7 @@ import esper
 import numpy as np
 
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.navgrid import NavGrid, build_navgrid
+from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
 from arakne.systems.pathplan import plan, straight_clear
 
 PLANS_PER_FRAME = 4
@@ -95,7 +101,11 @@ class NavigateProcessor(esper.Processor):
 
     def __init__(self) -> None:
         self.grids: dict[tuple, NavGrid] = {}
+        self.builds: dict[tuple, NavGridBuild] = {}
+        self.build_work = 0
+        """Work units the last frame spent rebuilding maps (<= WORK_PER_FRAME)."""
         self._world: tuple | None = None
+        self._size: float | None = None
         self._crowd_id: int | None = None
         self._goal: np.ndarray = np.zeros((0, 2))
         self._planned: np.ndarray = np.zeros(0, bool)
@@ -103,16 +113,46 @@ class NavigateProcessor(esper.Processor):
 
     # -- caches ---------------------------------------------------------------
     def grid_for(self, crowd, s: int, terrain, obstacles) -> NavGrid:
-        """The walkable map for spider ``s``'s shape (built once per shape and ground)."""
+        """The walkable map for spider ``s``'s shape (the old one while a rebuild is under way)."""
         key = shape_key(crowd, s)
         grid = self.grids.get(key)
         if grid is None:
-            size, thickness, dh, step, reach, feet = key[0], key[0][1], *key[1:]
-            del thickness
-            grid = build_navgrid(terrain.heights, terrain.size, obstacles, np.asarray(size) * 0.5,
-                                 dh, step, reach, feet)
-            self.grids[key] = grid
+            build = self._build(key, terrain, obstacles)
+            build.step(math.inf)
+            grid = self.grids[key] = build.grid
         return grid
+
+    @staticmethod
+    def _build(key: tuple, terrain, obstacles) -> NavGridBuild:
+        size, dh, step, reach, feet = key
+        return NavGridBuild(terrain.heights, terrain.size, obstacles, np.asarray(size) * 0.5, dh, step,
+                            reach, feet)
+
+    def _world_changed(self, terrain, obstacles) -> None:
+        """Start rebuilding every map; a map of another square is of no use meanwhile."""
+        if self._size != float(terrain.size):
+            self.grids.clear()
+        self._size = float(terrain.size)
+        self.builds = {k: self._build(k, terrain, obstacles) for k in self.grids}
+
+    def _advance_builds(self) -> None:
+        """Spend this frame's share of work on the rebuilds; swap finished maps in."""
+        self.build_work = 0
+        for key in list(self.builds):
+            left = WORK_PER_FRAME - self.build_work
+            if left <= 0:
+                break
+            build = self.builds[key]
+            self.build_work += build.step(left)
+            if build.done:
+                self.grids[key] = build.grid
+                del self.builds[key]
+                self._planned[:] = False  # every spider plans again on the new map
+
+    @property
+    def rebuilding(self) -> bool:
+        """Whether a map rebuild is under way (the spiders plan on the old maps meanwhile)."""
+        return bool(self.builds)
 
     def _reset(self, crowd) -> None:
         s = crowd.n_spiders
@@ -133,8 +173,8 @@ class NavigateProcessor(esper.Processor):
         key = world_key(terrain, obstacles)
         if key != self._world:
             self._world = key
-            self.grids.clear()
-            self._planned[:] = False
+            self._world_changed(terrain, obstacles)
+        self._advance_builds()
 
         xz = crowd.pos[:, [0, 2]]
         crowd.distance_walked += np.hypot(*(xz - crowd.walk_from).T)

@@ -234,7 +234,7 @@ def plan(grid: NavGrid, start_xz, goal_xz, stop_distance: float, stand_room: flo
     if straight_clear(grid, start_xz, goal_xz):
         return goal_xz[None, :].copy(), False
     s = grid.cell_of(start_xz)
-    s = int(grid.nearest[0][s]), int(grid.nearest[1][s])
+    s = grid.nearest_walkable(s)
     g = grid.cell_of(goal_xz)
     inside = abs(goal_xz[0] - grid.x0 - (grid.n - 1) * grid.cell / 2) <= grid.n * grid.cell / 2 and \
         abs(goal_xz[1] - grid.z0 - (grid.n - 1) * grid.cell / 2) <= grid.n * grid.cell / 2

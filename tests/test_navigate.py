@@ -244,7 +244,23 @@ def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
 # -- replanning -----------------------------------------------------------------
 
 
+def until_rebuilt(sim, nav, most=60):
+    """Step until the navigate stage's rebuild is over; the work each frame spent on it."""
+    work = []
+    while nav.rebuilding:
+        assert len(work) < most, "the rebuild takes too many frames"
+        sim.step()
+        work.append(nav.build_work)
+    return work
+
+
+def same_grid(a, b):
+    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("ground", "walkable", "weights", "label", "room"))
+
+
 def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
+    from arakne.systems.navgrid import WORK_PER_FRAME
+
     sim = make_sim(level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))]))
     nav = sim.pipeline.get("navigate")
     sim.step()
@@ -253,18 +269,84 @@ def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
     sim.set_target(0, (-3.0, -9.0))  # behind it, open ground: one straight leg
     sim.step()
     assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[-3.0, -9.0]]
-    # a new wall across that way: the obstacles changed, so it plans again
+    # a new wall across that way: the obstacles changed, so the map is rebuilt over a few
+    # frames (the old one is planned on meanwhile), then it plans again
     ob = sim.obstacles
     ob.boxes = np.vstack([ob.boxes, [-2, 1.5, -7.5, 8, 1.5, 0.25, 0.0]])
     ob.version += 1
     sim.step()
+    assert nav.rebuilding and 0 < nav.build_work <= WORK_PER_FRAME
+    assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[-3.0, -9.0]]
+    work = until_rebuilt(sim, nav)
+    assert len(work) >= 2 and max(work) <= WORK_PER_FRAME
     assert sim.crowd.path_len[0] >= 2 and sim.crowd.path[0, sim.crowd.path_len[0] - 1].tolist() == [-3.0, -9.0]
+    # the map built over frames is the one a build from scratch gives
+    (key, grid), = nav.grids.items()
+    fresh = build_navgrid(sim.terrain.heights, sim.terrain.size, ob, np.asarray(key[0]) / 2, *key[1:])
+    assert same_grid(grid, fresh)
     grids = dict(nav.grids)
     sim.terrain.seed += 1
     sim.terrain.dirty = True
     sim.step()  # navigate ran on the old terrain; the terrain stage rebuilt it
     sim.step()
+    assert nav.rebuilding
+    until_rebuilt(sim, nav)
     assert nav.grids and all(g is not grids.get(k) for k, g in nav.grids.items())
+
+
+def test_a_map_built_over_frames_equals_one_built_at_once():
+    """Ducking, ramps climbed cell by cell, ledges, rough ground: small slices give the same map."""
+    from arakne.systems.navgrid import NavGridBuild
+
+    rng = np.random.default_rng(3)
+    rough = np.cumsum(np.cumsum(rng.normal(0, 0.02, (48, 48)), 0), 1)
+    ramp = np.array([[0, 0.9, 0, 4, 0.9, 2.95, 0.3]])
+    ob = Obstacles(boxes=boxes([0, 0.9, 5.45, 8, 1.8, 5], [5, 0.85, -6, 6, 0.3, 0.4], [-6, 0.3, -5, 3, 0.6, 3]).boxes,
+                   ramps=ramp, spheres=np.array([[-5, 0.0, 5, 1.5]]))
+    for heights in (FLAT, rough):
+        whole = build_navgrid(heights, 24.0, ob, HALF, 0.6, 1.0, 2.3, 1.8)
+        build = NavGridBuild(heights, 24.0, ob, HALF, 0.6, 1.0, 2.3, 1.8)
+        work = []
+        while not build.done:
+            work.append(build.step(700))
+            assert build.passes <= 1
+        assert max(work) <= 700 and build.frames > 40
+        assert same_grid(build.grid, whole)
+
+
+def test_a_100_m_map_is_ready_within_a_second_of_frames():
+    from arakne.benchmarks.nav_bench import walled
+    from arakne.systems.navgrid import WORK_PER_FRAME, NavGridBuild
+
+    build = NavGridBuild(FLAT, 100.0, walled(100.0), HALF, 0.6, 1.0, 2.3, 1.8)
+    while not build.done:
+        assert build.step() <= WORK_PER_FRAME and build.passes <= 1
+    assert build.frames <= 60 and build.grid.n == 320
+
+
+def test_room_is_the_exact_distance_to_the_nearest_unwalkable_cell():
+    from scipy import ndimage
+
+    from arakne.systems.navgrid import room
+
+    rng = np.random.default_rng(5)
+    for p in (0.02, 0.5, 0.97):
+        walkable = rng.random((37, 53)) > p
+        assert np.array_equal(room(walkable, 0.25), ndimage.distance_transform_edt(walkable) * 0.25)
+
+
+def test_a_rebuild_in_a_run_is_deterministic(make_sim):
+    data = level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))])
+
+    def run():
+        sim = make_sim(data)
+        out = run_records(sim, 10)
+        ob = sim.obstacles
+        ob.boxes = np.vstack([ob.boxes, [6, 1.5, 0, 0.25, 1.5, 4, 0.0]])  # closes the +x way round
+        ob.version += 1
+        return [json.dumps(r) for r in out + run_records(sim, 80)]
+
+    assert run() == run()
 
 
 def test_a_spider_kept_blocked_plans_another_way(make_sim):
