@@ -1,7 +1,9 @@
-"""Navigation benchmark: walkable-map build, plan time, avoidance cost.
+"""Navigation benchmark: walkable-map build and rebuild, plan time, avoidance cost.
 
 Run: ``python -m arakne.benchmarks.nav_bench [--quick]``.  ``run()`` returns rows
-as dicts.  Plans go between seeded random pairs of walkable cells of walled
+as dicts.  The map is built at once (the first map of a level) and over frames
+(a rebuild: ``NavGridBuild.step`` with ``WORK_PER_FRAME``), reporting the
+frames it takes and the worst and median time one frame spends on it.  Plans go between seeded random pairs of walkable cells of walled
 levels of 40 m and 100 m; the search is pyastar2d (what the planner uses),
 measured beside a numba binary-heap A* with octile costs on the same maps.
 Avoidance is the steering stage's ``keep_clear`` for 1 000 spiders walking
@@ -22,7 +24,7 @@ import pyastar2d
 from numba import njit
 
 from arakne.components import Obstacles
-from arakne.systems.navgrid import build_navgrid
+from arakne.systems.navgrid import WORK_PER_FRAME, NavGridBuild, build_navgrid
 from arakne.systems.pathplan import plan
 
 HALF = np.array([0.5, 0.15, 0.7])
@@ -90,9 +92,21 @@ def plan_rows(size: float, count: int) -> list[dict]:
     ob = walled(size)
     heights = np.zeros((2, 2))
     build_navgrid(heights, 8.0, ob, HALF, 0.6, 1.0, 2.3, 1.8)  # warm the kernels
-    t = time.perf_counter()
-    grid = build_navgrid(heights, size, ob, HALF, 0.6, 1.0, 2.3, 1.8)
-    build = time.perf_counter() - t
+    builds = []
+    for _ in range(3):
+        t = time.perf_counter()
+        grid = build_navgrid(heights, size, ob, HALF, 0.6, 1.0, 2.3, 1.8)
+        builds.append(time.perf_counter() - t)
+    build = min(builds)  # best of 3: a shared machine's time slices are 20 ms
+    frames = []
+    for _ in range(3):
+        rebuild, ts = NavGridBuild(heights, size, ob, HALF, 0.6, 1.0, 2.3, 1.8), []
+        while not rebuild.done:
+            t = time.perf_counter()
+            rebuild.step(WORK_PER_FRAME)
+            ts.append(time.perf_counter() - t)
+        frames.append(ts)
+    per_frame = [min(f[k] for f in frames) for k in range(len(frames[0]))]  # best of 3, frame by frame
     pairs = _pairs(grid, count)
     numba_astar(grid.weights, 0, 0, 0, 0)
     plan(grid, grid.centre(pairs[0][0]), grid.centre(pairs[0][1]), 0.3)  # warm (numba cache)
@@ -110,8 +124,12 @@ def plan_rows(size: float, count: int) -> list[dict]:
         times["numba"].append(time.perf_counter() - t)
     ms = {k: 1e3 * statistics.median(v) for k, v in times.items()}
     worst = 1e3 * max(times["plan"])
-    return [{"name": f"walkable map {size:.0f} m ({grid.n}x{grid.n} cells of {grid.cell:.2f} m)",
+    return [{"name": f"walkable map {size:.0f} m ({grid.n}x{grid.n} cells of {grid.cell:.2f} m), at once",
              "value": build * 1e3, "unit": "ms"},
+            {"name": f"  rebuild over frames {size:.0f} m: frames until ready", "value": len(per_frame),
+             "unit": "frames"},
+            {"name": f"  rebuild {size:.0f} m: worst frame (median {1e3 * statistics.median(per_frame):.1f} ms)",
+             "value": 1e3 * max(per_frame), "unit": "ms"},
             {"name": f"plan {size:.0f} m, across the level (median of {len(pairs)}; worst {worst:.1f} ms)",
              "value": ms["plan"], "unit": "ms"},
             {"name": f"  search only: pyastar2d {size:.0f} m", "value": ms["pyastar2d"], "unit": "ms"},
