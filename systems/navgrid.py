@@ -8,7 +8,10 @@ walkable when
 * the ground there is a surface a foot ray would find from a neighbouring
   cell (rays start ``min(max_step_height, default_height)`` over the highest
   neighbouring ground, as the grounding stage casts them) and is not inside a
-  solid;
+  solid; a top up to ``max_step_height`` over that ground counts too when
+  the column under it is solid down to the lower ground (a step: the body
+  bumps into its face, rises, and its feet find the top), while a bar
+  overhead does not (the body ducks under it);
 * the body fits over it, at its default height or ducked / raised the way
   the ``body`` stage searches (``systems.body.search_heights``), tested as a
   ``width x width`` square at yaw 0 and 45 degrees (nearly a disc, so the
@@ -54,6 +57,8 @@ CLEARANCE_COST = 10.0
 """Extra cost of a cell touching a solid; falls off (squared) to 0 at the wanted clearance."""
 GROUND_PASSES = 64
 """Most passes of the foot-ray propagation: each pass climbs a ramp by at least one cell (it stops once nothing changes)."""
+STEP_PROBES = np.array([0.0, 1 / 3, 2 / 3, 1.0])
+"""Where (fractions of the way up, the ends 2 cm inside) a step's column is probed for a solid."""
 WORK_PER_FRAME = 8192
 """Work units (down rays + box tests, one cell each) a rebuild spends in one frame."""
 PROBE = 1e-3
@@ -324,6 +329,17 @@ class NavGridBuild:
                 return spent
 
 
+def _solid_below(x, z, low, top, size, packed) -> np.ndarray:
+    """(m,) bool: whether the column from ``low`` up to ``top`` is solid at every probe (a step, not a bar overhead)."""
+    y = low[:, None] + (top - low)[:, None] * STEP_PROBES[None, :]
+    y[:, 0] = np.minimum(low + 0.02, top)
+    y[:, -1] = np.maximum(top - 0.02, low)
+    m = len(x)
+    pts = np.stack([np.repeat(x, len(STEP_PROBES)), y.ravel(), np.repeat(z, len(STEP_PROBES))], axis=1)
+    inside = boxes_collide(pts, 0.0, np.full(3, 1e-4), np.full((2, 2), -1e6), size, packed)
+    return inside.reshape(m, len(STEP_PROBES)).all(axis=1)
+
+
 def _share(left: float, per: int, remaining: int) -> int:
     """How many items costing ``per`` units each fit in ``left`` (at least one, at most ``remaining``)."""
     if not math.isfinite(left):
@@ -349,20 +365,34 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     ground = np.full(m, -np.inf)
     ref = terrain
     todo = np.arange(m)
+    rays = 2 if max_step > rise else 1  # a low ray (what a foot finds) and a high one (a step up)
     for p in range(GROUND_PASSES):
         new = ground.copy()
         i = 0
         while i < len(todo):
-            if left < 1:
+            if left < rays:
                 left = yield END_FRAME
-            rows = todo[i: i + _share(left, 1, len(todo) - i)]
+            rows = todo[i: i + _share(left, rays, len(todo) - i)]
             if p == 0:
                 terrain[rows] = height_at(heights, size, xf[rows], zf[rows])
-            o = np.stack([xf[rows], ref[rows] + rise, zf[rows]], axis=1)
+            starts = [rise, max_step][:rays]
+            o = np.concatenate([np.stack([xf[rows], ref[rows] + r, zf[rows]], axis=1) for r in starts])
             pts, hit, _ = cast_down(o, heights, size, packed)
-            new[rows] = np.where(hit, pts[:, 1], -np.inf)
+            tops = np.where(hit, pts[:, 1], -np.inf).reshape(rays, len(rows))
+            new[rows] = tops[0]
             i += len(rows)
-            left = yield len(rows)
+            left = yield rays * len(rows)
+            if rays == 2:
+                up = np.flatnonzero(tops[1] > tops[0])
+                k = 0
+                while k < len(up):
+                    if left < len(STEP_PROBES):
+                        left = yield END_FRAME
+                    sel = up[k: k + _share(left, len(STEP_PROBES), len(up) - k)]
+                    step = _solid_below(xf[rows[sel]], zf[rows[sel]], tops[0, sel], tops[1, sel], size, packed)
+                    new[rows[sel[step]]] = tops[1, sel[step]]
+                    k += len(sel)
+                    left = yield len(STEP_PROBES) * len(sel)
         if p > 0 and np.array_equal(new, ground):
             break
         ground = new

@@ -61,12 +61,25 @@ def test_step_height_limits_where_it_may_walk():
 
 
 def test_a_box_it_can_step_onto_is_walkable_one_too_high_is_not():
-    g = grid_for(boxes([0, 0.2, 0, 4, 0.4, 4], [6, 0.5, 0, 3, 1.0, 3]))
+    g = grid_for(boxes([0, 0.2, 0, 4, 0.4, 4], [6, 0.5, 0, 3, 1.0, 3], [-6, 0.6, 0, 3, 1.2, 3]))
     assert at(g, 0, 0) and g.ground[g.cell_of((0, 0))] == pytest.approx(0.4)  # on top of the low box
-    assert not at(g, 6, 0)  # the 1 m box: a foot ray from the floor never finds its top
-    # a box that a higher body with a longer step reaches is walkable on top
+    # a 1 m box (over default_height, within max_step_height): the body bumps into it and
+    # rises, its feet find the top, as the walker does
+    assert at(g, 6, 0) and g.ground[g.cell_of((6, 0))] == pytest.approx(1.0)
+    assert not at(g, -6, 0)  # 1.2 m: higher than a step
+    # a spider with a shorter step does not climb the 1 m box
+    short = grid_for(boxes([6, 0.5, 0, 3, 1.0, 3]), max_step=0.9)
+    assert not at(short, 6, 0)
+    # a body that stands higher reaches a 1 m top with its feet directly
     tall = grid_for(boxes([6, 0.5, 0, 3, 1.0, 3]), default_height=1.2, max_step=1.1)
     assert at(tall, 6, 0) and tall.ground[tall.cell_of((6, 0))] == pytest.approx(1.0)
+
+
+def test_a_bar_overhead_is_not_taken_for_a_step():
+    """A top within a step's height but with air under it is something to duck under, not stand on."""
+    g = grid_for(boxes([0, 0.85, 0, 6, 0.3, 0.4], [5, 0.5, 5, 3, 0.8, 3]))  # the bar from 0.7 to 1 m; a slab from 0.1 to 0.9 m
+    assert at(g, 0, 0) and g.ground[g.cell_of((0, 0))] == 0.0
+    assert g.ground[g.cell_of((5, 5))] == 0.0
 
 
 def test_a_long_ramp_up_to_a_high_platform_is_walkable_all_the_way():
@@ -230,6 +243,20 @@ def test_two_lanes_head_on_do_not_deadlock(make_sim):
     sim, recs, info = walk(make_sim, level([], spiders), 1300)
     assert judge.bodies_apart(recs, sim.crowd.size) == []
     assert all(i["distance_to_target"] <= 0.55 for i in info), info
+
+
+def test_it_plans_onto_a_box_higher_than_its_body_but_within_a_step(make_sim):
+    """A 0.8 m box (default_height 0.6, max_step_height 1): the target on top is reached."""
+    box = {"shape": "box", "center": [0, 0.4, 0], "size": [4, 0.8, 4]}
+    sim, recs, info = walk(make_sim, level([box], [((0, -7), 0, (0, 0.5))]), 900)
+    assert info[0]["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info[0]
+    assert info[0]["blocked_frames"] <= 30 and not info[0]["unreachable"]
+    assert judge.body_out_of_solids(recs, 0, sim.crowd.size[0], sim.terrain, sim.obstacles) == []
+    # the body rises over the box's edge (as it ducks under a bar): its height is checked on top
+    assert judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
+    a = judge.arrays(recs)
+    assert judge.body_height({k: v[-60:] for k, v in a.items()}, 0.6) == []
+    assert (a["handles"][-1, :, 1] == pytest.approx(0.8)) and a["body"][-1, 1] == pytest.approx(1.4, abs=0.05)
 
 
 def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
