@@ -214,6 +214,20 @@ def test_goes_round_what_it_cannot_pass(make_sim, name, obstacles, start, goal, 
     assert recs[-1]["spiders"][0]["path"][-1] == list(map(float, goal))
 
 
+def test_through_a_gap_narrower_than_its_feet_no_foot_target_enters_a_wall(make_sim):
+    """A 2.6 m gap in a 1 m thick wall: the feet (3.2 m apart at rest) are pulled in, never into the wall."""
+    from arakne.systems.solids import signed_distance
+
+    walls = [wall(-8.8, 0, 15, 1.0, h=2.0), wall(8.8, 0, 15, 1.0, h=2.0)]
+    sim, recs, info = walk(make_sim, level(walls, [((-6, -6), 0, (6, 6))], size=30), 1300)
+    assert_arrives(sim, recs, info)
+    a = judge.arrays(recs)
+    cross = int(np.argmin(np.abs(a["body"][:, 2])))
+    assert abs(a["body"][cross, 0]) < 0.8  # it went through the gap
+    h = a["handles"].reshape(-1, 3)
+    assert signed_distance(h, sim.terrain.heights, sim.terrain.size, sim.obstacles).min() > -0.005
+
+
 def test_walled_in_target_stops_outside_and_says_so(make_sim):
     ring = [wall(10, 7, 6.5, 0.5), wall(10, 13, 6.5, 0.5), wall(7, 10, 0.5, 6.5), wall(13, 10, 0.5, 6.5)]
     sim, recs, info = walk(make_sim, level(ring, [((-5, 0), 0, (10, 10))]), 1500)
