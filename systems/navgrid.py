@@ -347,6 +347,17 @@ def _share(left: float, per: int, remaining: int) -> int:
     return int(min(max(1, left // per), remaining))
 
 
+def _chunk_end(cost: np.ndarray, i: int, left: float) -> int:
+    """End of the slice from item ``i`` whose units fit in ``left`` (at least one item).
+
+    cost : (k,) int, cumulative units up to and including each item.
+    """
+    if not math.isfinite(left):
+        return len(cost)
+    done = cost[i - 1] if i else 0
+    return max(int(np.searchsorted(cost, done + left, side="right")), i + 1)
+
+
 def _build_steps(heights, size, packed, half, default_height, max_step, reach, foot_radius, cell):
     """The build as a generator: receives the work left in the frame, yields the units each slice used."""
     cell = cell_size(size) if cell is None else float(cell)
@@ -365,34 +376,40 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     ground = np.full(m, -np.inf)
     ref = terrain
     todo = np.arange(m)
-    rays = 2 if max_step > rise else 1  # a low ray (what a foot finds) and a high one (a step up)
+    # a second, higher ray (a step up) only where an obstacle could hold a top: the terrain is
+    # found alike from any height
+    high = near_obstacles(xs, packed, 1e-6).ravel() if max_step > rise else np.zeros(m, bool)
     for p in range(GROUND_PASSES):
         new = ground.copy()
+        cost = np.cumsum(1 + high[todo])
         i = 0
         while i < len(todo):
-            if left < rays:
+            if left < 2:
                 left = yield END_FRAME
-            rows = todo[i: i + _share(left, rays, len(todo) - i)]
+            rows = todo[i: _chunk_end(cost, i, left)]
             if p == 0:
                 terrain[rows] = height_at(heights, size, xf[rows], zf[rows])
-            starts = [rise, max_step][:rays]
-            o = np.concatenate([np.stack([xf[rows], ref[rows] + r, zf[rows]], axis=1) for r in starts])
+            up = rows[high[rows]]
+            o = np.stack([np.concatenate([xf[rows], xf[up]]),
+                          np.concatenate([ref[rows] + rise, ref[up] + max_step]),
+                          np.concatenate([zf[rows], zf[up]])], axis=1)
             pts, hit, _ = cast_down(o, heights, size, packed)
-            tops = np.where(hit, pts[:, 1], -np.inf).reshape(rays, len(rows))
-            new[rows] = tops[0]
+            tops = np.where(hit, pts[:, 1], -np.inf)
+            low, top = tops[: len(rows)], tops[len(rows):]
+            new[rows] = low
             i += len(rows)
-            left = yield rays * len(rows)
-            if rays == 2:
-                up = np.flatnonzero(tops[1] > tops[0])
-                k = 0
-                while k < len(up):
-                    if left < len(STEP_PROBES):
-                        left = yield END_FRAME
-                    sel = up[k: k + _share(left, len(STEP_PROBES), len(up) - k)]
-                    step = _solid_below(xf[rows[sel]], zf[rows[sel]], tops[0, sel], tops[1, sel], size, packed)
-                    new[rows[sel[step]]] = tops[1, sel[step]]
-                    k += len(sel)
-                    left = yield len(STEP_PROBES) * len(sel)
+            left = yield len(o)
+            below = low[high[rows]]
+            climb = np.flatnonzero(top > below)
+            k = 0
+            while k < len(climb):
+                if left < len(STEP_PROBES):
+                    left = yield END_FRAME
+                sel = climb[k: k + _share(left, len(STEP_PROBES), len(climb) - k)]
+                step = _solid_below(xf[up[sel]], zf[up[sel]], below[sel], top[sel], size, packed)
+                new[up[sel[step]]] = top[sel[step]]
+                k += len(sel)
+                left = yield len(STEP_PROBES) * len(sel)
         if p > 0 and np.array_equal(new, ground):
             break
         ground = new
@@ -419,9 +436,7 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     while i < m:
         if left < 3:
             left = yield END_FRAME
-        done = cost[i - 1] if i else 0
-        end = m if not math.isfinite(left) else max(int(np.searchsorted(cost, done + left, side="right")), i + 1)
-        rows = np.arange(i, end)
+        rows = np.arange(i, _chunk_end(cost, i, left))
         ok = rows[found[rows]]
         test = ok[near[ok]]
         probe = np.stack([xf[test], g0[test] + 0.02, zf[test]], axis=1)
