@@ -5,11 +5,11 @@ shape.  When the terrain is regenerated or the obstacles change, each map is
 rebuilt over the next frames (at most ``navgrid.WORK_PER_FRAME`` work units a
 frame, counted in ray casts and box tests, never timed, so runs stay
 deterministic); spiders keep planning on the old map until the new one is
-complete, then all plan again.  A map for a shape that has none yet (the
-first frame, a spider given more legs) or for a square of another size is
-built at once.  A spider plans again when its target moves, when a map is
-swapped in, and when
-it has been ``blocked`` for ``REPLAN_BLOCKED`` frames (the cells in front of
+complete, then all plan again.  A spider given more or fewer legs plans on
+the map of its old shape (the same body, other feet) while its own is built
+over frames.  The first map of a body (the first frame) and a map of a
+square of another size are built at once.  A spider plans again when its
+target moves, when a map is swapped in, and when it has been ``blocked`` for ``REPLAN_BLOCKED`` frames (the cells in front of
 it are then marked blocked first, so the new plan goes another way).  At most
 ``PLANS_PER_FRAME`` searches run in one frame (lowest rows first, so runs stay
 deterministic; a straight way over open ground needs no search and is not
@@ -116,10 +116,18 @@ class NavigateProcessor(esper.Processor):
         """The walkable map for spider ``s``'s shape (the old one while a rebuild is under way)."""
         key = shape_key(crowd, s)
         grid = self.grids.get(key)
-        if grid is None:
-            build = self._build(key, terrain, obstacles)
-            build.step(math.inf)
-            grid = self.grids[key] = build.grid
+        if grid is not None:
+            return grid
+        # the same body with other feet (legs added or removed): its map differs only in the
+        # clearance costs, so it stands in while this shape's own map is built over frames
+        like = next((g for k, g in self.grids.items() if k[:4] == key[:4]), None)
+        if like is not None:
+            if key not in self.builds:
+                self.builds[key] = self._build(key, terrain, obstacles)
+            return like
+        build = self._build(key, terrain, obstacles)
+        build.step(math.inf)
+        grid = self.grids[key] = build.grid
         return grid
 
     @staticmethod

@@ -335,6 +335,21 @@ def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
     assert nav.grids and all(g is not grids.get(k) for k, g in nav.grids.items())
 
 
+def test_a_spider_given_more_legs_plans_on_its_old_map_while_its_own_is_built(make_sim):
+    from arakne.systems.navgrid import WORK_PER_FRAME
+
+    sim = make_sim(level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))]))
+    nav = sim.pipeline.get("navigate")
+    sim.step()
+    (old,) = nav.grids
+    sim.set_pairs(0, 1)  # one pair: its feet stand closer in (more pairs keep the outermost)
+    sim.step()
+    assert not nav.grids.keys() - {old} and nav.rebuilding and nav.build_work <= WORK_PER_FRAME
+    assert sim.crowd.path_len[0] >= 2  # still going round, on the old map
+    until_rebuilt(sim, nav)
+    assert len(nav.grids) == 2 and sim.crowd.path[0, sim.crowd.path_len[0] - 1].tolist() == [0.0, 6.0]
+
+
 def test_a_map_built_over_frames_equals_one_built_at_once():
     """Ducking, ramps climbed cell by cell, ledges, rough ground: small slices give the same map."""
     from arakne.systems.navgrid import NavGridBuild
