@@ -355,7 +355,7 @@ def _chunk_end(cost: np.ndarray, i: int, left: float) -> int:
     if not math.isfinite(left):
         return len(cost)
     done = cost[i - 1] if i else 0
-    return max(int(np.searchsorted(cost, done + left, side="right")), i + 1)
+    return max(int(np.searchsorted(cost, int(done + left), side="right")), i + 1)
 
 
 def _build_steps(heights, size, packed, half, default_height, max_step, reach, foot_radius, cell):
@@ -425,10 +425,13 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     # solid), the body square at both yaws, then the height search where it hits
     found = np.isfinite(ground)
     g0 = np.where(found, ground, 0.0)
-    candidate, lower, upper = fit_heights(g0, default_height, half, max_step, reach)
+
+    def heights_over(rows):
+        return fit_heights(g0[rows], default_height, half, max_step, reach)
+
     sq = np.array([half[0], half[1], half[0]])
     yaws = (0.0, math.pi / 4)
-    depth = search_heights(candidate[:1], lower[:1], upper[:1])[0].shape[1]  # heights a search tries
+    depth = search_heights(*heights_over(slice(0, 1)))[0].shape[1]  # heights a search tries
     fits = np.zeros(m, bool)
     near = near_obstacles(xs, packed, PROBE).ravel()  # where a foot could be inside an obstacle
     cost = np.cumsum(np.where(found, 2 + near, 0))  # units up to and including each cell
@@ -442,7 +445,7 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
         probe = np.stack([xf[test], g0[test] + 0.02, zf[test]], axis=1)
         inside = boxes_collide(probe, 0.0, np.full(3, PROBE), np.full((2, 2), -1e6), size, packed)
         ok = np.setdiff1d(ok, test[inside], assume_unique=True)
-        c = np.stack([xf[ok], candidate[ok], zf[ok]], axis=1)
+        c = np.stack([xf[ok], heights_over(ok)[0], zf[ok]], axis=1)
         hits = [ok[boxes_collide(c, yaw, sq, heights, size, packed)] for yaw in yaws]
         fits[ok] = True
         i = rows[-1] + 1
@@ -454,10 +457,9 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
                 if left < depth:
                     left = yield END_FRAME
                 sel = hit[k: k + _share(left, depth, len(hit) - k)]
-                hs, valid = search_heights(candidate[sel], lower[sel], upper[sel])
+                hs, valid = search_heights(*heights_over(sel))
                 j = hs.shape[1]
-                cc = np.repeat(np.stack([xf[sel], candidate[sel], zf[sel]], axis=1), j, axis=0)
-                cc[:, 1] = hs.ravel()
+                cc = np.stack([np.repeat(xf[sel], j), hs.ravel(), np.repeat(zf[sel], j)], axis=1)
                 free = ~boxes_collide(cc, yaw, sq, heights, size, packed).reshape(len(sel), j)
                 fits[sel] = (free & valid).any(axis=1)
                 k += len(sel)
