@@ -9,8 +9,9 @@ complete, then all plan again.  A spider given more or fewer legs plans on
 the map of its old shape (the same body, other feet) while its own is built
 over frames.  The first map of a body (the first frame) and a map of a
 square of another size are built at once.  A spider plans again when its
-target moves, when a map is swapped in, and when it has been ``blocked`` for ``REPLAN_BLOCKED`` frames (the cells in front of
-it are then marked blocked first, so the new plan goes another way).  At most
+target moves, when a map is swapped in, and when it has been ``blocked`` for
+``REPLAN_BLOCKED`` frames (the cells in front of it are then marked blocked
+first, so the new plan goes another way).  At most
 ``PLANS_PER_FRAME`` searches run in one frame (lowest rows first, so runs stay
 deterministic; a straight way over open ground needs no search and is not
 counted); the others walk straight at their target meanwhile.
