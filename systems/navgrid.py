@@ -329,6 +329,23 @@ class NavGridBuild:
                 return spent
 
 
+def terrain_bound(heights, size, x, z, r) -> np.ndarray:
+    """(m,) an upper bound of the terrain under a footprint within ``r`` (xz, square) of each point.
+
+    The highest heightfield vertex of every triangle such a footprint can
+    touch (the surface is piecewise linear: its maximum over a region is at
+    most that); a sliding maximum over the vertices, read at the nearest one.
+    """
+    R = heights.shape[0]
+    half = 0.5 * size
+    step = size / (R - 1)
+    k = math.ceil(r / step + 1.5)
+    top = ndimage.maximum_filter(heights, size=2 * k + 1, mode="nearest")
+    j = np.clip(np.rint((x + half) / step).astype(np.int64), 0, R - 1)
+    i = np.clip(np.rint((z + half) / step).astype(np.int64), 0, R - 1)
+    return top[i, j]
+
+
 def _solid_below(x, z, low, top, size, packed) -> np.ndarray:
     """(m,) bool: whether the column from ``low`` up to ``top`` is solid at every probe (a step, not a bar overhead)."""
     y = low[:, None] + (top - low)[:, None] * STEP_PROBES[None, :]
@@ -434,13 +451,20 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     depth = search_heights(*heights_over(slice(0, 1)))[0].shape[1]  # heights a search tries
     fits = np.zeros(m, bool)
     near = near_obstacles(xs, packed, PROBE).ravel()  # where a foot could be inside an obstacle
-    cost = np.cumsum(np.where(found, 2 + near, 0))  # units up to and including each cell
+    # where the body square (at either yaw) is clear of every obstacle's bounds and over a
+    # terrain that stays below its bottom, no box test can hit: one unit, no test
+    reach_xz = half[0] * math.sqrt(2.0)
+    clear = found & ~near_obstacles(xs, packed, reach_xz + 1e-6).ravel()
+    clear[clear] = terrain_bound(heights, size, xf[clear], zf[clear], reach_xz) <= heights_over(clear)[0] - half[1]
+    left = yield WHOLE_MAP
+    cost = np.cumsum(np.where(found, np.where(clear, 1, 2 + near), 0))  # units up to and including each cell
     i = 0
     while i < m:
         if left < 3:
             left = yield END_FRAME
         rows = np.arange(i, _chunk_end(cost, i, left))
-        ok = rows[found[rows]]
+        fits[rows[clear[rows]]] = True
+        ok = rows[found[rows] & ~clear[rows]]
         test = ok[near[ok]]
         probe = np.stack([xf[test], g0[test] + 0.02, zf[test]], axis=1)
         inside = boxes_collide(probe, 0.0, np.full(3, PROBE), np.full((2, 2), -1e6), size, packed)
@@ -449,7 +473,7 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
         hits = [ok[boxes_collide(c, yaw, sq, heights, size, packed)] for yaw in yaws]
         fits[ok] = True
         i = rows[-1] + 1
-        left = yield len(test) + 2 * len(ok)
+        left = yield int(clear[rows].sum()) + len(test) + 2 * len(ok)
         for yaw, hit in zip(yaws, hits):
             hit = hit[fits[hit]]  # one failed yaw is enough
             k = 0
