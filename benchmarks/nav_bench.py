@@ -99,14 +99,14 @@ def plan_rows(size: float, count: int) -> list[dict]:
         builds.append(time.perf_counter() - t)
     build = min(builds)  # best of 3: a shared machine's time slices are 20 ms
     frames = []
-    for _ in range(3):
+    for _ in range(5):
         rebuild, ts = NavGridBuild(heights, size, ob, HALF, 0.6, 1.0, 2.3, 1.8), []
         while not rebuild.done:
             t = time.perf_counter()
             rebuild.step(WORK_PER_FRAME)
             ts.append(time.perf_counter() - t)
         frames.append(ts)
-    per_frame = [min(f[k] for f in frames) for k in range(len(frames[0]))]  # best of 3, frame by frame
+    per_frame = [min(f[k] for f in frames) for k in range(len(frames[0]))]  # best of 5, frame by frame
     pairs = _pairs(grid, count)
     numba_astar(grid.weights, 0, 0, 0, 0)
     plan(grid, grid.centre(pairs[0][0]), grid.centre(pairs[0][1]), 0.3)  # warm (numba cache)
