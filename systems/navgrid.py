@@ -27,8 +27,9 @@ components (8-neighbour).
 A map is built by :class:`NavGridBuild` a slice at a time, so a rebuild
 (new terrain, edited obstacles) can be spread over frames without a hitch:
 :meth:`NavGridBuild.step` spends at most a budget of *work units* (one unit
-= one down ray or one box overlap test of one cell) and ends its frame after
-each whole-map pass (the end of a foot-ray pass, the step / component pass,
+= one down ray, one box overlap test of one cell, or one cell the bounds
+clear of any test) and ends its frame after each whole-map pass (the end of
+a foot-ray pass, the body-fit set-up, the step / component pass, each half of
 the clearance pass).  Progress depends only on the data and the budget,
 never on the clock, so a run stays deterministic.  :func:`build_navgrid`
 runs the same steps with no budget: a map built over frames equals it.
@@ -60,7 +61,7 @@ GROUND_PASSES = 64
 STEP_PROBES = np.array([0.0, 1 / 3, 2 / 3, 1.0])
 """Where (fractions of the way up, the ends 2 cm inside) a step's column is probed for a solid."""
 WORK_PER_FRAME = 8192
-"""Work units (down rays + box tests, one cell each) a rebuild spends in one frame."""
+"""Work units (down rays + box tests, one cell each; a cell that needs no test is one too) a rebuild spends in one frame."""
 PROBE = 1e-3
 """Half size (m) of the box probed 2 cm over the ground: a foot there must not be inside a solid."""
 END_FRAME = -1
@@ -225,23 +226,32 @@ def _edt_1d(f, n, v, z, d):
 
 
 @njit(cache=True, nogil=True)
-def _room_sq(walkable):
-    """Squared distance (cells) from each cell to the nearest False cell: exact, separable (columns, then rows)."""
+def _room_cols(walkable):
+    """Squared distance (cells) down each column to the nearest False cell (the first half of the transform)."""
     n0, n1 = walkable.shape
-    big = np.inf
     col = np.empty((n0, n1))
-    nmax = max(n0, n1)
-    f = np.empty(nmax)
-    d = np.empty(nmax)
-    v = np.empty(nmax, np.int64)
-    z = np.empty(nmax + 1)
+    f = np.empty(n0)
+    d = np.empty(n0)
+    v = np.empty(n0, np.int64)
+    z = np.empty(n0 + 1)
     for c in range(n1):
         for r in range(n0):
-            f[r] = big if walkable[r, c] else 0.0
+            f[r] = np.inf if walkable[r, c] else 0.0
         _edt_1d(f, n0, v, z, d)
         for r in range(n0):
             col[r, c] = d[r]
+    return col
+
+
+@njit(cache=True, nogil=True)
+def _room_rows(col):
+    """Squared distance (cells) to the nearest False cell, from the columns' (the second half)."""
+    n0, n1 = col.shape
     out = np.empty((n0, n1))
+    f = np.empty(n1)
+    d = np.empty(n1)
+    v = np.empty(n1, np.int64)
+    z = np.empty(n1 + 1)
     for r in range(n0):
         for c in range(n1):
             f[c] = col[r, c]
@@ -268,7 +278,7 @@ def room(walkable: np.ndarray, cell: float) -> np.ndarray:
     The exact Euclidean distance transform (as ``scipy.ndimage.distance_transform_edt``
     gives), by the separable lower-envelope method; about 5x faster here.
     """
-    return np.sqrt(_room_sq(np.ascontiguousarray(walkable, dtype=np.bool_))) * cell
+    return np.sqrt(_room_rows(_room_cols(np.ascontiguousarray(walkable, dtype=np.bool_)))) * cell
 
 
 class NavGridBuild:
@@ -498,14 +508,16 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     label, _ = ndimage.label(walkable, structure=np.ones((3, 3), bool))
     left = yield WHOLE_MAP
 
-    # -- clearance: distance to the nearest cell where the body does not fit
-    clear = room(walkable, cell)
+    # -- clearance: distance to the nearest cell where the body does not fit (columns, then rows)
+    cols = _room_cols(walkable)
+    left = yield WHOLE_MAP
+    space = np.sqrt(_room_rows(cols)) * cell
     want = max(foot_radius - half[0], cell) + 0.2
-    short = np.clip(1.0 - (clear - cell) / want, 0.0, 1.0)
+    short = np.clip(1.0 - (space - cell) / want, 0.0, 1.0)
     weights = (1.0 + CLEARANCE_COST * short * short).astype(np.float32)
     weights[~walkable] = np.inf
     return NavGrid(x0=x0, z0=x0, cell=cell, n=n, ground=ground, walkable=walkable, weights=weights,
-                   label=label.astype(np.int32), room=clear)
+                   label=label.astype(np.int32), room=space)
 
 
 def build_navgrid(heights, size, obstacles, half, default_height, max_step, reach, foot_radius,
