@@ -350,6 +350,31 @@ def test_a_spider_given_more_legs_plans_on_its_old_map_while_its_own_is_built(ma
     assert len(nav.grids) == 2 and sim.crowd.path[0, sim.crowd.path_len[0] - 1].tolist() == [0.0, 6.0]
 
 
+def test_new_ground_as_r_in_play_makes_is_mapped_over_frames(make_sim):
+    """A noise terrain regenerated with another seed: no frame does more than its share, the
+    spider keeps its plan meanwhile, and the new map is the one a build from scratch gives."""
+    from arakne.systems.navgrid import WORK_PER_FRAME
+
+    data = level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))], size=30)
+    data["terrain"] = {"kind": "noise", "size": 30, "resolution": 96, "seed": 3,
+                       "noise": {"amplitude": 1.5, "frequency": 0.08, "min_value": 0.5}}
+    sim = make_sim(data)
+    nav = sim.pipeline.get("navigate")
+    sim.step()
+    plan = sim.crowd.path[0, : sim.crowd.path_len[0]].copy()
+    sim.terrain.seed = 99
+    sim.terrain.dirty = True  # what R does
+    sim.step()  # the terrain stage regenerates it after navigate
+    sim.step()
+    assert nav.rebuilding and 0 < nav.build_work <= WORK_PER_FRAME
+    assert np.array_equal(sim.crowd.path[0, : sim.crowd.path_len[0]], plan)  # the old plan, meanwhile
+    work = until_rebuilt(sim, nav)
+    assert max(work) <= WORK_PER_FRAME and len(work) >= 3
+    (key, grid), = nav.grids.items()
+    fresh = build_navgrid(sim.terrain.heights, sim.terrain.size, sim.obstacles, np.asarray(key[0]) / 2, *key[1:])
+    assert same_grid(grid, fresh)
+
+
 def test_a_map_built_over_frames_equals_one_built_at_once():
     """Ducking, ramps climbed cell by cell, ledges, rough ground: small slices give the same map."""
     from arakne.systems.navgrid import NavGridBuild
