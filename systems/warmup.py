@@ -16,7 +16,7 @@ __all__ = ["KERNEL_MODULES", "steps", "warmup"]
 KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
                   "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
                   "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid",
-                  "arakne.systems.frames")
+                  "arakne.systems.frames", "arakne.systems.navgrid")
 
 
 def _inputs():
@@ -79,7 +79,10 @@ def _fabrik() -> None:
 
 def _navigation() -> None:
     """Path pulling and the avoidance grid."""
-    from arakne.systems import avoid, pathplan
+    from arakne.systems import avoid, navgrid, pathplan
+
+    ob, h, _ = _inputs()
+    navgrid.build_navgrid(h, 4.0, ob, np.array([0.5, 0.15, 0.7]), 0.6, 1.0, 1.7, 0.05)
 
     w = np.ones((4, 4), np.float32)
     pathplan.simplify(np.array([[0, 0], [1, 1], [2, 2], [3, 3]]), w, 0.25)

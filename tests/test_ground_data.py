@@ -102,3 +102,15 @@ def test_ground_kernels_import_no_private_names_and_no_cycle():
 
     for m in ground:
         reach(m)
+
+
+def test_every_kernel_module_is_warmed_up():
+    """A module with numba kernels missing from the warm-up would compile silently mid-game on a first run."""
+    import pathlib
+
+    from arakne.systems.warmup import KERNEL_MODULES
+
+    root = pathlib.Path(__file__).resolve().parents[1] / "systems"
+    with_kernels = {f"arakne.systems.{p.stem}" for p in root.glob("*.py") if "@njit" in p.read_text()
+                    or "@numba.njit" in p.read_text()}
+    assert with_kernels - set(KERNEL_MODULES) == set()
