@@ -104,18 +104,22 @@ def _frame_args(pos, up, forward, points, owner):
     return pos, up, forward, np.ascontiguousarray(points), np.ascontiguousarray(owner, np.int64).reshape(-1)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _left(up, fwd, o):  # pragma: no cover - compiled
+    """left = up x forward of body ``o``."""
+    return (up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1], up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2],
+            up[o, 0] * fwd[o, 1] - up[o, 1] * fwd[o, 0])
+
+
 @numba.njit(cache=True, nogil=True)
 def _to_world(pos, up, fwd, local, owner):  # pragma: no cover - compiled
     out = np.empty_like(local)
     for i in range(local.shape[0]):
         o = owner[i]
-        ux, uy, uz = up[o, 0], up[o, 1], up[o, 2]
-        fx, fy, fz = fwd[o, 0], fwd[o, 1], fwd[o, 2]
-        lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx  # left = up x forward
+        lx, ly, lz = _left(up, fwd, o)
         a, b, c = local[i, 0], local[i, 1], local[i, 2]
-        out[i, 0] = pos[o, 0] + (lx * a + ux * b + fx * c)
-        out[i, 1] = pos[o, 1] + (ly * a + uy * b + fy * c)
-        out[i, 2] = pos[o, 2] + (lz * a + uz * b + fz * c)
+        for d, ld in ((0, lx), (1, ly), (2, lz)):
+            out[i, d] = pos[o, d] + (ld * a + up[o, d] * b + fwd[o, d] * c)
     return out
 
 
@@ -124,13 +128,11 @@ def _to_body(pos, up, fwd, world, owner):  # pragma: no cover - compiled
     out = np.empty_like(world)
     for i in range(world.shape[0]):
         o = owner[i]
-        ux, uy, uz = up[o, 0], up[o, 1], up[o, 2]
-        fx, fy, fz = fwd[o, 0], fwd[o, 1], fwd[o, 2]
-        lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx
+        lx, ly, lz = _left(up, fwd, o)
         dx, dy, dz = world[i, 0] - pos[o, 0], world[i, 1] - pos[o, 1], world[i, 2] - pos[o, 2]
         out[i, 0] = lx * dx + ly * dy + lz * dz
-        out[i, 1] = ux * dx + uy * dy + uz * dz
-        out[i, 2] = fx * dx + fy * dy + fz * dz
+        out[i, 1] = up[o, 0] * dx + up[o, 1] * dy + up[o, 2] * dz
+        out[i, 2] = fwd[o, 0] * dx + fwd[o, 1] * dy + fwd[o, 2] * dz
     return out
 
 
