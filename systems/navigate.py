@@ -71,11 +71,17 @@ def world_key(terrain, obstacles) -> tuple:
 
 def shape_key(crowd, s: int) -> tuple:
     """The body and leg figures a walkable map depends on."""
-    legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
-    feet = np.hypot(crowd.rest_local[legs, 0], crowd.rest_local[legs, 2]).max(initial=0.0)
-    return (tuple(np.round(crowd.size[s], 6)), round(float(crowd.default_height[s]), 6),
-            round(float(crowd.max_step_height[legs].max()), 6),
-            round(float(crowd.reach[legs].max()), 6), round(float(feet), 6))
+    return shape_keys(crowd)[s]
+
+
+def shape_keys(crowd) -> list[tuple]:
+    """:func:`shape_key` of every spider, in one batched pass."""
+    start = crowd.leg_start
+    feet = np.maximum.reduceat(np.hypot(crowd.rest_local[:, 0], crowd.rest_local[:, 2]), start)
+    figures = np.round(np.column_stack([crowd.size, crowd.default_height,
+                                        np.maximum.reduceat(crowd.max_step_height, start),
+                                        np.maximum.reduceat(crowd.reach, start), feet]), 6)
+    return [(tuple(f[:3]), *f[3:]) for f in figures.tolist()]
 
 
 def feet_extent(crowd, s: int) -> np.ndarray:
@@ -113,9 +119,9 @@ class NavigateProcessor(esper.Processor):
         self._blocked_run: np.ndarray = np.zeros(0, np.int64)
 
     # -- caches ---------------------------------------------------------------
-    def grid_for(self, crowd, s: int, terrain, obstacles) -> NavGrid:
+    def grid_for(self, crowd, s: int, terrain, obstacles, key: tuple | None = None) -> NavGrid:
         """The walkable map for spider ``s``'s shape (the old one while a rebuild is under way)."""
-        key = shape_key(crowd, s)
+        key = shape_key(crowd, s) if key is None else key
         grid = self.grids.get(key)
         if grid is not None:
             return grid
@@ -197,9 +203,10 @@ class NavigateProcessor(esper.Processor):
         want = nav & (moved | ~self._planned | stuck)
         late = np.zeros(crowd.n_spiders, bool)
         searches = 0
+        keys = shape_keys(crowd) if want.any() else []
         for s in np.flatnonzero(want):
             s = int(s)
-            grid = self.grid_for(crowd, s, terrain, obstacles)
+            grid = self.grid_for(crowd, s, terrain, obstacles, keys[s])
             is_stuck = bool(stuck[s] and not moved[s])
             if not is_stuck and straight_clear(grid, crowd.pos[s, [0, 2]], crowd.target[s]):
                 self._store(crowd, s, crowd.target[s][None, :].copy(), False)  # open ground: no search
