@@ -49,6 +49,10 @@ HEIGHT_RATE = 0.5
 """The body's height along up comes back to default_height at most this times move_speed."""
 LEAD_STEPS = 1.0
 """Targets lead by the body's velocity times this many step durations."""
+REACH_SLACK = 0.005
+"""A climber's body waits rather than pull a planted foot nearer than this (m) to its reach."""
+ROLL_REACH = 2.0
+"""A body whose down ray (along -up) meets nothing within this times default_height is off a rim."""
 
 
 def rows_of(crowd) -> tuple[np.ndarray, np.ndarray]:
@@ -230,6 +234,25 @@ def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
         w = np.clip((span - t) / np.maximum(span - 0.5 * half_len, 1e-6), 0.0, 1.0)
         w = np.where(ahead, 0.5 * w, 0.0)
         goal = turn_toward(goal, np.where(ahead[:, None], nf, goal), w, max_angle=np.pi)
+    return roll_round_rims(crowd, rows, goal, terrain, obstacles)
+
+
+def roll_round_rims(crowd, rows, goal, terrain, obstacles) -> np.ndarray:
+    """(m, 3) ``goal`` with the bodies that have walked out past a convex rim rolled round it.
+
+    Past a rim (the top of a wall, a slab's edge met at any slant, a box's
+    corner) the body's down ray meets nothing: its up then turns toward the
+    normal of the nearest surface, which points from the rim to the body, so
+    the body keeps default_height round the rim instead of walking on in
+    the old face's plane out into the air.
+    """
+    pos, up = crowd.pos[rows], crowd.up[rows]
+    _, _, under = probe_normal(pos, -up, ROLL_REACH * crowd.default_height[rows], terrain, obstacles)
+    off = np.flatnonzero(~under)
+    if off.size:
+        _, n = signed_distance(pos[off], terrain.heights, terrain.size, obstacles, with_normal=True)
+        goal = goal.copy()
+        goal[off] = n
     return goal
 
 
@@ -288,16 +311,43 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
         pos = last + nn[:, None] * up + t * scale[:, None]
     clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
     free = clr > 0.0
-    crowd.pos[rows] = np.where(free[:, None], pos, crowd.last_pos[rows])
-    crowd.up[rows] = np.where(free[:, None], up, crowd.last_up[rows])
-    crowd.forward[rows] = transport(np.where(free[:, None], fwd, crowd.forward[rows]), crowd.up[rows])
-    crowd.yaw[rows] = _yaw_of(crowd.forward[rows], np.where(free, crowd.yaw[rows], crowd.last_yaw[rows]))
+    if dt is not None:
+        wait = free & _lets_go(crowd, rows, legs, pos, up, fwd)
+    else:
+        wait = np.zeros(len(rows), bool)
+    move = free & ~wait
+    crowd.pos[rows] = np.where(move[:, None], pos, crowd.last_pos[rows])
+    crowd.up[rows] = np.where(move[:, None], up, crowd.last_up[rows])
+    crowd.forward[rows] = transport(np.where(move[:, None], fwd, crowd.forward[rows]), crowd.up[rows])
+    crowd.yaw[rows] = _yaw_of(crowd.forward[rows], np.where(move, crowd.yaw[rows], crowd.last_yaw[rows]))
     blocked = ~free
-    crowd.speed[rows[blocked]] = 0.0
+    crowd.speed[rows[~move]] = 0.0
     crowd.blocked[rows] = blocked
     crowd.last_pos[rows] = crowd.pos[rows]
     crowd.last_yaw[rows] = crowd.yaw[rows]
     crowd.last_up[rows] = crowd.up[rows]
+
+
+def _lets_go(crowd, rows, legs, pos, up, fwd) -> np.ndarray:
+    """(m,) the new poses that would pull a planted foot out of its leg's reach.
+
+    Such a body waits (keeps its last pose) for that foot to step: it never
+    lets go.  A pose that brings an out-of-reach foot nearer is let through.
+    """
+    planted = legs[~crowd.stepping[legs]]
+    if planted.size == 0:
+        return np.zeros(len(rows), bool)
+    owner = np.searchsorted(rows, crowd.spider[planted])
+    local = crowd.root_local[planted]
+    new = np.linalg.norm(crowd.handle[planted] - body_to_world(pos, up, fwd, local, owner), axis=1)
+    last_fwd = transport(crowd.forward[rows], crowd.last_up[rows])
+    old = np.linalg.norm(crowd.handle[planted] - body_to_world(crowd.last_pos[rows], crowd.last_up[rows], last_fwd,
+                                                               local, owner), axis=1)
+    limit = crowd.reach[planted] - REACH_SLACK
+    pulls = (new > limit) & (new > old)
+    out = np.zeros(len(rows), bool)
+    out[owner[pulls]] = True
+    return out
 
 
 _BODY_STATE = ("pos", "yaw", "up", "forward", "last_pos", "last_yaw", "last_up", "blocked",

@@ -11,7 +11,10 @@ Footholds are found the way wall-walking spiders probe, in this order:
    corner: floor to wall, wall to ceiling);
 2. **down ray** along the body's down from over the rest target;
 3. **bent ray** round a convex edge: on from the end of the down ray back
-   toward the body, then up again (a U round the rim of a wall or a slab).
+   toward the body, then up again (a U round the rim of a wall or a slab);
+4. **nearest surface point** of the rest target, when every ray passes by
+   (a rest point out past a rim met at a slant, or past a box's corner):
+   the foot stays on the solid it walks round instead of being left behind.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 
 from arakne.systems.solids import cast_rays, signed_distance
 
-__all__ = ["footholds", "box_surface_samples", "body_clearance", "push_out",
+__all__ = ["footholds", "box_surface_samples", "body_clearance", "solid_corners", "push_out",
            "face_heading", "transport", "rotate_in_plane", "probe_normal"]
 
 Y = np.array([0.0, 1.0, 0.0])
@@ -109,6 +112,15 @@ def footholds(roots, rest, up, inward, rise, depth, across, terrain, obstacles):
             p, nn, hh = _segment(b, up[r2], 2.0 * (rise + depth)[r2], terrain, obstacles)
             points[r2[hh]], normals[r2[hh]] = p[hh], nn[hh]
             hit[r2[hh]] = True
+    # 4. the nearest surface point (a rest point out past a rim or a corner, every ray over it)
+    rows = np.flatnonzero(~hit)
+    if rows.size:
+        d, nn = signed_distance(rest[rows], terrain.heights, terrain.size, obstacles, with_normal=True)
+        near = d < (rise + depth)[rows]
+        r = rows[near]
+        points[r] = rest[r] - nn[near] * d[near, None]
+        normals[r] = nn[near]
+        hit[r] = True
     # a foothold the leg cannot see from its root (round an edge) moves to where the view is cut
     rows = np.flatnonzero(hit)
     if rows.size:
@@ -169,7 +181,8 @@ def body_clearance(pos, up, forward, half, coarse, fine, margin, terrain, obstac
     A coarse grid first: where every coarse sample is further than its cell's
     radius plus ``margin`` from the solids the whole box is (the distance is
     1-Lipschitz), and that bound is returned; the other boxes are tested on
-    the fine grid.
+    the fine grid and against the corners of the boxes and ramps (exactly:
+    a corner can poke in between fine samples).
 
     Parameters
     ----------
@@ -194,7 +207,61 @@ def body_clearance(pos, up, forward, half, coarse, fine, margin, terrain, obstac
     if rows.size:
         d[rows], nrm[rows] = _least_distance(pos[rows], up[rows], forward[rows], half[rows], fine[0],
                                              terrain, obstacles)
+        corners = solid_corners(obstacles)
+        if len(corners):
+            dc, nc = _corner_distance(pos[rows], up[rows], forward[rows], half[rows], corners)
+            worse = dc < d[rows]
+            d[rows[worse]], nrm[rows[worse]] = dc[worse], nc[worse]
     return d, nrm
+
+
+def solid_corners(obstacles) -> np.ndarray:
+    """(v, 3) the corners of every box and ramp: the points that poke deepest between samples."""
+    out = [np.zeros((0, 3))]
+    for name, local in (("boxes", _BOX_CORNERS), ("ramps", _RAMP_CORNERS)):
+        a = getattr(obstacles, name, None)
+        if a is None or len(a) == 0:
+            continue
+        a = np.asarray(a, dtype=np.float64)
+        lp = local[None, :, :] * np.abs(a[:, None, 3:6])
+        c, s = np.cos(a[:, 6])[:, None], np.sin(a[:, 6])[:, None]
+        w = np.empty_like(lp)
+        w[..., 0] = a[:, None, 0] + c * lp[..., 0] + s * lp[..., 2]
+        w[..., 1] = a[:, None, 1] + lp[..., 1]
+        w[..., 2] = a[:, None, 2] - s * lp[..., 0] + c * lp[..., 2]
+        out.append(w.reshape(-1, 3))
+    return np.concatenate(out)
+
+
+_BOX_CORNERS = np.array([[x, y, z] for x in (-1.0, 1.0) for y in (-1.0, 1.0) for z in (-1.0, 1.0)])
+_RAMP_CORNERS = np.array([[x, -1.0, z] for x in (-1.0, 1.0) for z in (-1.0, 1.0)]
+                         + [[x, 1.0, 1.0] for x in (-1.0, 1.0)])
+
+
+def _corner_distance(pos, up, forward, half, corners):
+    """Least signed distance of the solids' corners to each body box, and the way out (as a normal).
+
+    A corner of a box or ramp can poke between the body's surface samples
+    (up to a few cm on the fine grid); tested exactly here.
+    """
+    left = np.cross(up, forward)
+    rel = corners[None, :, :] - pos[:, None, :]
+    local = np.stack([np.sum(rel * left[:, None], -1), np.sum(rel * up[:, None], -1),
+                      np.sum(rel * forward[:, None], -1)], axis=-1)
+    q = np.abs(local) - half[:, None, :]
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    sd = outside + np.minimum(q.max(axis=-1), 0.0)
+    worst = np.argmin(sd, axis=1)
+    r = np.arange(len(pos))
+    qw, lw = q[r, worst], local[r, worst]
+    grad = np.where((outside[r, worst] > 1e-12)[:, None], np.maximum(qw, 0.0), 0.0)
+    inside = outside[r, worst] <= 1e-12
+    k = np.argmax(qw, axis=1)
+    grad[inside, k[inside]] = 1.0
+    grad *= np.sign(lw)
+    g = grad[:, 0:1] * left + grad[:, 1:2] * up + grad[:, 2:3] * forward
+    # the body moves away from the corner: against the box's outward normal there
+    return sd[r, worst], -_unit(g)
 
 
 def push_out(points, margin, terrain, obstacles):

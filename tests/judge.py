@@ -368,6 +368,21 @@ def feet_on_surface(a, terrain, obstacles, tol=0.03):
     return [] if d.max() <= tol else [f"a planted foot is {d.max()*100:.1f} cm off every surface"]
 
 
+def planted_feet_in_reach(a, lengths, tol=0.01):
+    """Every planted foot's handle is within its chain's length (plus ``tol``) of its root.
+
+    A planted handle out of reach leaves the drawn foot hanging in the air
+    while the handle still stands on a face: the body has walked away from
+    its feet (the spider let go), which the foot-on-handle rule cannot see.
+    """
+    j, h, st = a["joints"], a["handles"], a["stepping"]
+    over = np.linalg.norm(h - j[:, :, 0], axis=2) - sum(lengths)
+    over = np.where(st, 0.0, np.maximum(over, 0.0))
+    if over.max(initial=0.0) <= tol:
+        return []
+    return [f"a planted foot is {over.max()*100:.1f} cm out of its leg's reach ({_where(over, ['leg'])})"]
+
+
 def speed_3d(a, move_speed, dt, tol=1e-3):
     """The body moves no faster than move_speed in any direction."""
     d = np.linalg.norm(np.diff(a["body"], axis=0), axis=1) / dt
@@ -382,6 +397,7 @@ def climb_checks(records, sim_like, s=0, dt=1 / 60):
     size = [sp.body.width, sp.body.thickness, sp.body.length]
     t, ob = sim_like["terrain"], sim_like["obstacles"]
     fails = chain_checks(a, seg)
+    fails += planted_feet_in_reach(a, seg)
     fails += feet_on_surface(a, t, ob)
     fails += feet_not_in_ground(a, t, ob)
     fails += bones_in_solids(a, t, ob)

@@ -66,6 +66,12 @@ def test_bent_ray_wraps_round_the_top_edge():
     assert n == pytest.approx([0, 1, 0])
 
 
+def test_a_rest_point_out_past_a_corner_takes_the_nearest_surface_point():
+    # on the wall (up = -z) beside its vertical edge x = 2: every ray passes the block by
+    p, n, hit = _one(root=[1.6, 1.5, 0.9], rest=[2.5, 2.0, 1.5], up=[0, 0, -1], inward=[0, -1, 0])
+    assert hit and p == pytest.approx([2.0, 2.0, 1.5])
+
+
 def test_face_heading_climbs_a_wall_and_goes_down_the_far_side():
     fwd = np.array([[0, 1.0, 0]])
     up_wall = np.array([[0, 0, -1.0]])  # near face of a wall, target beyond it
@@ -107,12 +113,10 @@ def test_climbs_onto_a_3m_block_and_arrives_on_top(make_sim):
     assert sim.crowd.waypoint[0] == 0 and not a["blocked"].any()
 
 
-def _no_bone_rule(fails):
-    return [f for f in fails if not f.startswith("a bone is")]
-
-
-def test_goes_over_a_wall_spanning_the_level(make_sim):
-    sim = make_sim(level([{"shape": "box", "center": [0, 1.25, 0], "size": [30, 2.5, 0.5]}], (0, 6), pos=(0, -5)))
+@pytest.mark.parametrize("yaw", [0, 30])
+def test_goes_over_a_wall_spanning_the_level(make_sim, yaw):
+    wall = {"shape": "box", "center": [0, 1.25, 0], "size": [30, 2.5, 0.5], "yaw": yaw}
+    sim = make_sim(level([wall], (0, 6), pos=(0, -5)))
     recs = run_records(sim, 800)
     a = judge.arrays(recs)
     assert judge.climb_checks(recs, ctx(sim)) == []
@@ -140,6 +144,8 @@ SHAPES = {
     # name: (obstacles, target, start, frames, lowest up.y wanted, top y the body ends over)
     "box with yaw: corner, wall, edge": (
         [{"shape": "box", "center": [0, 1.5, 3], "size": [4, 3, 3], "yaw": 30}], (0, 3.2), (0, -4), 800, 0.3, 3.0),
+    "box turned 45: up its vertical corner edge, onto its top": (
+        [{"shape": "box", "center": [0, 1.5, 3], "size": [4, 3, 3], "yaw": 45}], (0, 3.2), (0, -4), 800, 0.3, 3.0),
     "cylinder side: corner, wall, edge onto its top": (
         [{"shape": "cylinder", "center": [0, 1.5, 2.5], "radius": 1.5, "height": 3}], (0, 2.5), (0, -4), 800, 0.3, 3.0),
     "sphere: up its side and down the far side": (
@@ -162,10 +168,7 @@ def test_climbs_every_shape(make_sim, name):
     sim = make_sim(level(obstacles, target, pos=start))
     recs = run_records(sim, frames)
     a = judge.arrays(recs)
-    fails = judge.climb_checks(recs, ctx(sim))
-    if name.startswith("cylinder slab"):  # known: a bone grazes the round rim by up to 3.6 cm
-        fails = _no_bone_rule(fails) + judge.bones_in_solids(a, sim.terrain, sim.obstacles, tol=0.04)
-    assert fails == []
+    assert judge.climb_checks(recs, ctx(sim)) == []
     assert a["up"][:, 1].min() < low
     assert not a["blocked"].any()
     if top is not None:
@@ -185,11 +188,16 @@ def test_climbs_over_hills(make_sim):
     assert np.hypot(*(a["body"][-1, [0, 2]] - [0, 8])) < 0.8
 
 
-@pytest.mark.xfail(strict=True, reason="a slab turned 20 deg: the spider hangs at the rim's corner and is held "
-                   "(blocked) instead of wrapping onto the top")
-def test_yawed_slab_rim(make_sim):
-    obstacles = [dict(PILLAR, yaw=20), {"shape": "box", "center": [0, 2.75, 0], "size": [4, 0.5, 4], "yaw": 20}]
+@pytest.mark.parametrize("pillar_yaw, slab_yaw", [(20, 20), (0, 20), (35, 35), (45, 45)])
+def test_yawed_slab_rim(make_sim, pillar_yaw, slab_yaw):
+    # the rim is met at a slant, near the slab's corner: the body rolls round it onto the top
+    obstacles = [dict(PILLAR, yaw=pillar_yaw),
+                 {"shape": "box", "center": [0, 2.75, 0], "size": [4, 0.5, 4], "yaw": slab_yaw}]
     sim = make_sim(level(obstacles, (0, 0.8), pos=(0, -6)))
     recs = run_records(sim, 1100)
     a = judge.arrays(recs)
-    assert a["body"][-1, 1] > 3.3 and np.hypot(*(a["body"][-1, [0, 2]] - [0, 0.8])) < 0.45
+    assert judge.climb_checks(recs, ctx(sim)) == []
+    assert a["up"][:, 1].min() < -0.5  # upside down under the slab
+    assert not a["blocked"].any()
+    assert a["body"][-1, 1] > 3.0 + 0.5  # on top, default height over it
+    assert np.hypot(*(a["body"][-1, [0, 2]] - [0, 0.8])) < 0.45

@@ -44,6 +44,16 @@ def test_catches_a_pair_and_a_side_in_the_air_together():
     assert judge.gait(a)
 
 
+def test_catches_a_planted_foot_the_body_walked_away_from():
+    a = walk()
+    ln = lengths(a)
+    assert judge.planted_feet_in_reach(a, ln) == []
+    a["handles"][3, 2] = a["joints"][3, 2, 0] + [0.0, -sum(ln) - 0.05, 0.0]  # planted, out of reach
+    assert judge.planted_feet_in_reach(a, ln)
+    a["stepping"][3, 2] = True  # a foot in the air may be out of reach
+    assert judge.planted_feet_in_reach(a, ln) == []
+
+
 def test_catches_a_sliding_planted_foot():
     a = walk()
     a["handles"][3:, 0, 0] += 0.002
