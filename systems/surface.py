@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from scipy.spatial import cKDTree
+
+from arakne.systems.ground_data import ground_key
 from arakne.systems.solids import cast_rays, signed_distance
 
 __all__ = ["footholds", "box_surface_samples", "body_clearance", "solid_corners", "push_out",
@@ -207,11 +210,9 @@ def body_clearance(pos, up, forward, half, coarse, fine, margin, terrain, obstac
     if rows.size:
         d[rows], nrm[rows] = _least_distance(pos[rows], up[rows], forward[rows], half[rows], fine[0],
                                              terrain, obstacles)
-        corners = solid_corners(obstacles)
-        if len(corners):
-            dc, nc = _corner_distance(pos[rows], up[rows], forward[rows], half[rows], corners)
-            worse = dc < d[rows]
-            d[rows[worse]], nrm[rows[worse]] = dc[worse], nc[worse]
+        dc, nc = _corner_distance(pos[rows], up[rows], forward[rows], half[rows], margin, obstacles)
+        worse = dc < d[rows]
+        d[rows[worse]], nrm[rows[worse]] = dc[worse], nc[worse]
     return d, nrm
 
 
@@ -238,19 +239,49 @@ _RAMP_CORNERS = np.array([[x, -1.0, z] for x in (-1.0, 1.0) for z in (-1.0, 1.0)
                          + [[x, 1.0, 1.0] for x in (-1.0, 1.0)])
 
 
-def _corner_distance(pos, up, forward, half, corners):
+CORNERS_NEAR = 16
+"""Most solid corners tested against one body box (the nearest ones, within its reach)."""
+_CORNER_TREES: dict = {}
+
+
+def _corner_tree(obstacles):
+    """(corners, k-d tree over them) of ``obstacles``, cached on its ground key."""
+    key = ground_key(obstacles)
+    if key not in _CORNER_TREES:
+        if len(_CORNER_TREES) > 8:
+            _CORNER_TREES.clear()
+        corners = solid_corners(obstacles)
+        _CORNER_TREES[key] = (corners, cKDTree(corners) if len(corners) else None)
+    return _CORNER_TREES[key]
+
+
+def _corner_distance(pos, up, forward, half, margin, obstacles):
     """Least signed distance of the solids' corners to each body box, and the way out (as a normal).
 
     A corner of a box or ramp can poke between the body's surface samples
-    (up to a few cm on the fine grid); tested exactly here.
+    (up to a few cm on the fine grid); tested exactly here, for the corners
+    near each box (a k-d tree query).  ``inf`` where no corner is near.
     """
+    s = len(pos)
+    d, nrm = np.full(s, np.inf), np.zeros((s, 3))
+    corners, tree = _corner_tree(obstacles)
+    if tree is None or s == 0:
+        return d, nrm
+    reach = np.linalg.norm(half, axis=1).max() + margin
+    k = min(CORNERS_NEAR, len(corners))
+    _, idx = tree.query(pos, k=k, distance_upper_bound=reach)
+    idx = np.asarray(idx).reshape(s, k)
+    near = idx < len(corners)
+    if not near.any():
+        return d, nrm
+    pts = corners[np.where(near, idx, 0)]  # (s, k, 3)
     left = np.cross(up, forward)
-    rel = corners[None, :, :] - pos[:, None, :]
+    rel = pts - pos[:, None, :]
     local = np.stack([np.sum(rel * left[:, None], -1), np.sum(rel * up[:, None], -1),
                       np.sum(rel * forward[:, None], -1)], axis=-1)
     q = np.abs(local) - half[:, None, :]
     outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    sd = outside + np.minimum(q.max(axis=-1), 0.0)
+    sd = np.where(near, outside + np.minimum(q.max(axis=-1), 0.0), np.inf)
     worst = np.argmin(sd, axis=1)
     r = np.arange(len(pos))
     qw, lw = q[r, worst], local[r, worst]
@@ -261,7 +292,7 @@ def _corner_distance(pos, up, forward, half, corners):
     grad *= np.sign(lw)
     g = grad[:, 0:1] * left + grad[:, 1:2] * up + grad[:, 2:3] * forward
     # the body moves away from the corner: against the box's outward normal there
-    return sd[r, worst], -_unit(g)
+    return sd[r, worst], np.where(np.isfinite(sd[r, worst])[:, None], -_unit(g), 0.0)
 
 
 def push_out(points, margin, terrain, obstacles):
