@@ -12,8 +12,10 @@ functions then set the result again, on whatever face the spider is on:
   solids;
 * :func:`place` turns up toward the face under the feet (the planted-feet
   plane and the faces' normals, and a forward probe that starts rolling onto
-  a face ahead), keeps ``default_height`` along up over the mean foot, and
-  lifts the body out of any solid (an edge it wraps round).
+  a face ahead; past a rim, the nearest surface's normal: it rolls round),
+  keeps ``default_height`` along up over the mean foot, lifts the body out
+  of any solid (an edge it wraps round), and holds a body that would pull a
+  planted foot out of its leg's reach until that foot has stepped.
 """
 
 from __future__ import annotations
