@@ -342,13 +342,14 @@ def _lets_go(crowd, rows, legs, pos, up, fwd) -> np.ndarray:
     owner = np.searchsorted(rows, crowd.spider[planted])
     local = crowd.root_local[planted]
     new = np.linalg.norm(crowd.handle[planted] - body_to_world(pos, up, fwd, local, owner), axis=1)
-    last_fwd = transport(crowd.forward[rows], crowd.last_up[rows])
-    old = np.linalg.norm(crowd.handle[planted] - body_to_world(crowd.last_pos[rows], crowd.last_up[rows], last_fwd,
-                                                               local, owner), axis=1)
-    limit = crowd.reach[planted] - REACH_SLACK
-    pulls = (new > limit) & (new > old)
+    far = np.flatnonzero(new > crowd.reach[planted] - REACH_SLACK)
     out = np.zeros(len(rows), bool)
-    out[owner[pulls]] = True
+    if far.size == 0:
+        return out
+    last_fwd = transport(crowd.forward[rows], crowd.last_up[rows])
+    old = np.linalg.norm(crowd.handle[planted[far]] - body_to_world(crowd.last_pos[rows], crowd.last_up[rows],
+                                                                    last_fwd, local[far], owner[far]), axis=1)
+    out[owner[far[new[far] > old]]] = True
     return out
 
 
