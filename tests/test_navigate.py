@@ -61,12 +61,25 @@ def test_step_height_limits_where_it_may_walk():
 
 
 def test_a_box_it_can_step_onto_is_walkable_one_too_high_is_not():
-    g = grid_for(boxes([0, 0.2, 0, 4, 0.4, 4], [6, 0.5, 0, 3, 1.0, 3]))
+    g = grid_for(boxes([0, 0.2, 0, 4, 0.4, 4], [6, 0.5, 0, 3, 1.0, 3], [-6, 0.6, 0, 3, 1.2, 3]))
     assert at(g, 0, 0) and g.ground[g.cell_of((0, 0))] == pytest.approx(0.4)  # on top of the low box
-    assert not at(g, 6, 0)  # the 1 m box: a foot ray from the floor never finds its top
-    # a box that a higher body with a longer step reaches is walkable on top
+    # a 1 m box (over default_height, within max_step_height): the body bumps into it and
+    # rises, its feet find the top, as the walker does
+    assert at(g, 6, 0) and g.ground[g.cell_of((6, 0))] == pytest.approx(1.0)
+    assert not at(g, -6, 0)  # 1.2 m: higher than a step
+    # a spider with a shorter step does not climb the 1 m box
+    short = grid_for(boxes([6, 0.5, 0, 3, 1.0, 3]), max_step=0.9)
+    assert not at(short, 6, 0)
+    # a body that stands higher reaches a 1 m top with its feet directly
     tall = grid_for(boxes([6, 0.5, 0, 3, 1.0, 3]), default_height=1.2, max_step=1.1)
     assert at(tall, 6, 0) and tall.ground[tall.cell_of((6, 0))] == pytest.approx(1.0)
+
+
+def test_a_bar_overhead_is_not_taken_for_a_step():
+    """A top within a step's height but with air under it is something to duck under, not stand on."""
+    g = grid_for(boxes([0, 0.85, 0, 6, 0.3, 0.4], [5, 0.5, 5, 3, 0.8, 3]))  # the bar from 0.7 to 1 m; a slab from 0.1 to 0.9 m
+    assert at(g, 0, 0) and g.ground[g.cell_of((0, 0))] == 0.0
+    assert g.ground[g.cell_of((5, 5))] == 0.0
 
 
 def test_a_long_ramp_up_to_a_high_platform_is_walkable_all_the_way():
@@ -201,6 +214,20 @@ def test_goes_round_what_it_cannot_pass(make_sim, name, obstacles, start, goal, 
     assert recs[-1]["spiders"][0]["path"][-1] == list(map(float, goal))
 
 
+def test_through_a_gap_narrower_than_its_feet_no_foot_target_enters_a_wall(make_sim):
+    """A 2.6 m gap in a 1 m thick wall: the feet (3.2 m apart at rest) are pulled in, never into the wall."""
+    from arakne.systems.solids import signed_distance
+
+    walls = [wall(-8.8, 0, 15, 1.0, h=2.0), wall(8.8, 0, 15, 1.0, h=2.0)]
+    sim, recs, info = walk(make_sim, level(walls, [((-6, -6), 0, (6, 6))], size=30), 1300)
+    assert_arrives(sim, recs, info)
+    a = judge.arrays(recs)
+    cross = int(np.argmin(np.abs(a["body"][:, 2])))
+    assert abs(a["body"][cross, 0]) < 0.8  # it went through the gap
+    h = a["handles"].reshape(-1, 3)
+    assert signed_distance(h, sim.terrain.heights, sim.terrain.size, sim.obstacles).min() > -0.005
+
+
 def test_walled_in_target_stops_outside_and_says_so(make_sim):
     ring = [wall(10, 7, 6.5, 0.5), wall(10, 13, 6.5, 0.5), wall(7, 10, 0.5, 6.5), wall(13, 10, 0.5, 6.5)]
     sim, recs, info = walk(make_sim, level(ring, [((-5, 0), 0, (10, 10))]), 1500)
@@ -232,6 +259,20 @@ def test_two_lanes_head_on_do_not_deadlock(make_sim):
     assert all(i["distance_to_target"] <= 0.55 for i in info), info
 
 
+def test_it_plans_onto_a_box_higher_than_its_body_but_within_a_step(make_sim):
+    """A 0.8 m box (default_height 0.6, max_step_height 1): the target on top is reached."""
+    box = {"shape": "box", "center": [0, 0.4, 0], "size": [4, 0.8, 4]}
+    sim, recs, info = walk(make_sim, level([box], [((0, -7), 0, (0, 0.5))]), 900)
+    assert info[0]["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info[0]
+    assert info[0]["blocked_frames"] <= 30 and not info[0]["unreachable"]
+    assert judge.body_out_of_solids(recs, 0, sim.crowd.size[0], sim.terrain, sim.obstacles) == []
+    # the body rises over the box's edge (as it ducks under a bar): its height is checked on top
+    assert judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
+    a = judge.arrays(recs)
+    assert judge.body_height({k: v[-60:] for k, v in a.items()}, 0.6) == []
+    assert (a["handles"][-1, :, 1] == pytest.approx(0.8)) and a["body"][-1, 1] == pytest.approx(1.4, abs=0.05)
+
+
 def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
     data = level([wall(0, 0, 12, 0.5)], [((0, -6), 0, (0, 6), {"mover": {"navigate": False}})])
     _, recs, info = walk(make_sim, data, 400)
@@ -244,7 +285,23 @@ def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
 # -- replanning -----------------------------------------------------------------
 
 
+def until_rebuilt(sim, nav, most=60):
+    """Step until the navigate stage's rebuild is over; the work each frame spent on it."""
+    work = []
+    while nav.rebuilding:
+        assert len(work) < most, "the rebuild takes too many frames"
+        sim.step()
+        work.append(nav.build_work)
+    return work
+
+
+def same_grid(a, b):
+    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in ("ground", "walkable", "weights", "label", "room"))
+
+
 def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
+    from arakne.systems.navgrid import WORK_PER_FRAME
+
     sim = make_sim(level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))]))
     nav = sim.pipeline.get("navigate")
     sim.step()
@@ -253,18 +310,124 @@ def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
     sim.set_target(0, (-3.0, -9.0))  # behind it, open ground: one straight leg
     sim.step()
     assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[-3.0, -9.0]]
-    # a new wall across that way: the obstacles changed, so it plans again
+    # a new wall across that way: the obstacles changed, so the map is rebuilt over a few
+    # frames (the old one is planned on meanwhile), then it plans again
     ob = sim.obstacles
     ob.boxes = np.vstack([ob.boxes, [-2, 1.5, -7.5, 8, 1.5, 0.25, 0.0]])
     ob.version += 1
     sim.step()
+    assert nav.rebuilding and 0 < nav.build_work <= WORK_PER_FRAME
+    assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[-3.0, -9.0]]
+    work = until_rebuilt(sim, nav)
+    assert len(work) >= 2 and max(work) <= WORK_PER_FRAME
     assert sim.crowd.path_len[0] >= 2 and sim.crowd.path[0, sim.crowd.path_len[0] - 1].tolist() == [-3.0, -9.0]
+    # the map built over frames is the one a build from scratch gives
+    (key, grid), = nav.grids.items()
+    fresh = build_navgrid(sim.terrain.heights, sim.terrain.size, ob, np.asarray(key[0]) / 2, *key[1:])
+    assert same_grid(grid, fresh)
     grids = dict(nav.grids)
     sim.terrain.seed += 1
     sim.terrain.dirty = True
     sim.step()  # navigate ran on the old terrain; the terrain stage rebuilt it
     sim.step()
+    assert nav.rebuilding
+    until_rebuilt(sim, nav)
     assert nav.grids and all(g is not grids.get(k) for k, g in nav.grids.items())
+
+
+def test_a_spider_given_more_legs_plans_on_its_old_map_while_its_own_is_built(make_sim):
+    from arakne.systems.navgrid import WORK_PER_FRAME
+
+    sim = make_sim(level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))]))
+    nav = sim.pipeline.get("navigate")
+    sim.step()
+    (old,) = nav.grids
+    sim.set_pairs(0, 1)  # one pair: its feet stand closer in (more pairs keep the outermost)
+    sim.step()
+    assert not nav.grids.keys() - {old} and nav.rebuilding and nav.build_work <= WORK_PER_FRAME
+    assert sim.crowd.path_len[0] >= 2  # still going round, on the old map
+    until_rebuilt(sim, nav)
+    assert len(nav.grids) == 2 and sim.crowd.path[0, sim.crowd.path_len[0] - 1].tolist() == [0.0, 6.0]
+
+
+def test_new_ground_as_r_in_play_makes_is_mapped_over_frames(make_sim):
+    """A noise terrain regenerated with another seed: no frame does more than its share, the
+    spider keeps its plan meanwhile, and the new map is the one a build from scratch gives."""
+    from arakne.systems.navgrid import WORK_PER_FRAME
+
+    data = level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))], size=30)
+    data["terrain"] = {"kind": "noise", "size": 30, "resolution": 96, "seed": 3,
+                       "noise": {"amplitude": 1.5, "frequency": 0.08, "min_value": 0.5}}
+    sim = make_sim(data)
+    nav = sim.pipeline.get("navigate")
+    sim.step()
+    plan = sim.crowd.path[0, : sim.crowd.path_len[0]].copy()
+    sim.terrain.seed = 99
+    sim.terrain.dirty = True  # what R does
+    sim.step()  # the terrain stage regenerates it after navigate
+    sim.step()
+    assert nav.rebuilding and 0 < nav.build_work <= WORK_PER_FRAME
+    assert np.array_equal(sim.crowd.path[0, : sim.crowd.path_len[0]], plan)  # the old plan, meanwhile
+    work = until_rebuilt(sim, nav)
+    assert max(work) <= WORK_PER_FRAME and len(work) >= 3
+    (key, grid), = nav.grids.items()
+    fresh = build_navgrid(sim.terrain.heights, sim.terrain.size, sim.obstacles, np.asarray(key[0]) / 2, *key[1:])
+    assert same_grid(grid, fresh)
+
+
+def test_a_map_built_over_frames_equals_one_built_at_once():
+    """Ducking, ramps climbed cell by cell, ledges, rough ground: small slices give the same map."""
+    from arakne.systems.navgrid import NavGridBuild
+
+    rng = np.random.default_rng(3)
+    rough = np.cumsum(np.cumsum(rng.normal(0, 0.02, (48, 48)), 0), 1)
+    ramp = np.array([[0, 0.9, 0, 4, 0.9, 2.95, 0.3]])
+    ob = Obstacles(boxes=boxes([0, 0.9, 5.45, 8, 1.8, 5], [5, 0.85, -6, 6, 0.3, 0.4], [-6, 0.3, -5, 3, 0.6, 3]).boxes,
+                   ramps=ramp, spheres=np.array([[-5, 0.0, 5, 1.5]]))
+    for heights in (FLAT, rough):
+        whole = build_navgrid(heights, 24.0, ob, HALF, 0.6, 1.0, 2.3, 1.8)
+        build = NavGridBuild(heights, 24.0, ob, HALF, 0.6, 1.0, 2.3, 1.8)
+        work = []
+        while not build.done:
+            work.append(build.step(700))
+            assert build.passes <= 1
+        assert max(work) <= 700 and build.frames > 40
+        assert same_grid(build.grid, whole)
+
+
+def test_a_100_m_map_is_ready_within_a_second_of_frames():
+    from arakne.benchmarks.nav_bench import walled
+    from arakne.systems.navgrid import WORK_PER_FRAME, NavGridBuild
+
+    build = NavGridBuild(FLAT, 100.0, walled(100.0), HALF, 0.6, 1.0, 2.3, 1.8)
+    while not build.done:
+        assert build.step() <= WORK_PER_FRAME and build.passes <= 1
+    assert build.frames <= 60 and build.grid.n == 320
+
+
+def test_room_is_the_exact_distance_to_the_nearest_unwalkable_cell():
+    from scipy import ndimage
+
+    from arakne.systems.navgrid import room
+
+    rng = np.random.default_rng(5)
+    for p in (0.02, 0.5, 0.97):
+        walkable = rng.random((37, 53)) > p
+        assert np.array_equal(room(walkable, 0.25), ndimage.distance_transform_edt(walkable) * 0.25)
+
+
+def test_a_rebuild_in_a_run_is_deterministic(make_sim):
+    data = level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))])
+
+    def run():
+        sim = make_sim(data)
+        out = run_records(sim, 10)
+        ob = sim.obstacles
+        ob.boxes = np.vstack([ob.boxes, [6, 1.5, 0, 0.25, 1.5, 4, 0.0]])  # closes the +x way round
+        ob.version += 1
+        return [json.dumps(r) for r in out + run_records(sim, 80)]
+
+    assert run() == run()
 
 
 def test_a_spider_kept_blocked_plans_another_way(make_sim):
