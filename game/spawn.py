@@ -98,7 +98,7 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
         _, handles = rest_layout(legs.pairs, body.width, body.length, legs.handle_distance,
                                  0.0, body.default_height)
         c.root_local[r], c.rest_local[r], handle_local[r] = roots, rests, handles
-        c.pole_local[r] = pole_offsets(legs.pairs, legs.pole_delta)
+        c.pole_local[r] = pole_offsets(roots, handles, legs.pole_delta)
         seg = np.asarray(legs.segments, dtype=np.float64)
         c.lengths[r, : len(seg)] = seg
         c.nbones[r] = len(seg)

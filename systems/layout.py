@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rest_layout", "pole_offsets", "leg_sides"]
+__all__ = ["rest_layout", "pole_offsets", "leg_sides", "leg_directions"]
 
 
 def _check_pairs(pairs: int) -> int:
@@ -51,13 +51,22 @@ def rest_layout(
     """Leg roots and rest foot targets of one spider, in the body frame.
 
     Pair k's roots sit at ``z_k = length/2 - k*length/(pairs-1)`` (``z = 0``
-    when ``pairs == 1``), ``x = +-width/2``, ``y = 0``. A leg's rest target is
-    on the ground below the body (``y = -default_height``), at
-    ``handle_distance`` from the body centre along the root's horizontal
-    direction ``normalize([x_root, z_root])`` (``side * x`` axis when the root
-    is on the body centre), then zig-zagged along z: the left leg of pair k
-    moves by ``+delta_z`` when k is even and ``-delta_z`` when k is odd, the
-    right leg the opposite way.
+    when ``pairs == 1``), ``x = +-width/2``, ``y = 0``. Each leg points out
+    along its root's horizontal direction from the body centre,
+    ``normalize([x_root, z_root])`` (``side * x`` when the root is on the
+    centre), and every leg spans the same: its rest target is on the ground
+    below the body (``y = -default_height``), ``handle_distance - width/2``
+    (at least 0) out from its root along that direction, then zig-zagged
+    across it (forward for a side-middle leg, as in the report): the left
+    leg of pair k by ``+delta_z`` when k is even and ``-delta_z`` when k is
+    odd, the right leg the opposite way, along the horizontal perpendicular
+    to the leg whose z is positive. Every foot is then
+    ``hypot(handle_distance - width/2, delta_z)`` from its root. A leg at
+    the middle of a side (one pair) stands ``handle_distance`` from the body
+    centre as in the report; the legs at the ends reach out as far as it
+    does instead of folding up beside their roots (a circle of radius
+    ``handle_distance`` round the centre leaves an end leg of a 1.4 m body
+    only 0.74 m of span, less after its zig-zag).
 
     Parameters
     ----------
@@ -66,7 +75,7 @@ def rest_layout(
     width, length : float
         Body width (x) and length (z), m.
     handle_distance : float
-        Horizontal distance of a rest target from the body centre, m.
+        Horizontal distance of a side-middle rest target from the body centre, m.
     delta_z : float
         Zig-zag offset along z, m.
     default_height : float
@@ -89,35 +98,60 @@ def rest_layout(
     roots[0::2, 2] = z
     roots[1::2, 2] = z
 
+    direction = leg_directions(roots)
+    pair_sign = np.where(np.arange(p) % 2 == 0, 1.0, -1.0)
+    zig = np.repeat(pair_sign, 2) * sides * delta_z  # left: +pair_sign, right: -pair_sign
+    across = np.stack([-direction[:, 1], direction[:, 0]], axis=1) * sides[:, None]  # its z >= 0
+    span = max(handle_distance - width / 2.0, 0.0)
+    rests = np.empty((2 * p, 3))
+    rests[:, 0] = roots[:, 0] + direction[:, 0] * span + across[:, 0] * zig
+    rests[:, 1] = -default_height
+    rests[:, 2] = roots[:, 2] + direction[:, 1] * span + across[:, 1] * zig
+    return roots, rests
+
+
+def leg_directions(roots: np.ndarray) -> np.ndarray:
+    """Horizontal unit direction each leg points out along, in the body frame.
+
+    Parameters
+    ----------
+    roots : ndarray, shape (2*pairs, 3)
+        Leg roots, pair-major (even rows left).
+
+    Returns
+    -------
+    direction : ndarray, shape (2*pairs, 2)
+        ``[x, z]`` of ``normalize([x_root, z_root])``; ``[side, 0]`` for a
+        root on the body centre.
+    """
     xz = roots[:, [0, 2]]
     norm = np.hypot(xz[:, 0], xz[:, 1])
     direction = np.zeros_like(xz)
     ok = norm > 1e-12
     direction[ok] = xz[ok] / norm[ok, None]
-    direction[~ok, 0] = sides[~ok]
-
-    rests = np.empty((2 * p, 3))
-    rests[:, 0] = direction[:, 0] * handle_distance
-    rests[:, 1] = -default_height
-    rests[:, 2] = direction[:, 1] * handle_distance
-    pair_sign = np.where(np.arange(p) % 2 == 0, 1.0, -1.0)
-    zig = np.repeat(pair_sign, 2) * sides  # left: +pair_sign, right: -pair_sign
-    rests[:, 2] += zig * delta_z
-    return roots, rests
+    direction[~ok, 0] = leg_sides(len(roots) // 2)[~ok]
+    return direction
 
 
-def pole_offsets(pairs: int, pole_delta) -> np.ndarray:
+def pole_offsets(roots: np.ndarray, feet: np.ndarray, pole_delta) -> np.ndarray:
     """Pole of each leg, as an offset from its root, in the body frame.
 
-    ``pole = root + [side * outward, up, forward]`` with ``pole_delta =
-    [outward, up, forward]`` and side = +1 for left legs (even index), -1 for
-    right legs (odd index), so "outward" points away from the body on both
-    sides.
+    As in the report, the pole is placed from the leg's rest foot: ``pole =
+    foot + outward * d[0] + up * d[1] + forward * d[2]`` with ``pole_delta =
+    d = [outward, up, forward]``, where outward is the leg's own horizontal
+    direction (:func:`leg_directions`: away from the body on both sides, and
+    forward/back for the end legs). The IK starts each chain aimed at its
+    pole, so a pole over the foot (rather than over the root) gives the
+    first bone a creature's slope, up and out toward the knee, instead of
+    pointing it almost straight up.
 
     Parameters
     ----------
-    pairs : int
-        Number of leg pairs, >= 1.
+    roots : ndarray, shape (2*pairs, 3)
+        Leg roots, body frame (:func:`rest_layout`).
+    feet : ndarray, shape (2*pairs, 3)
+        Rest feet the poles stand over, body frame (the layout without its
+        zig-zag, so the poles of a pair mirror each other).
     pole_delta : array_like, shape (3,)
         [outward, up, forward], m.
 
@@ -127,7 +161,10 @@ def pole_offsets(pairs: int, pole_delta) -> np.ndarray:
         Pole minus root of each leg, body frame.
     """
     delta = np.asarray(pole_delta, dtype=float).reshape(3)
-    sides = leg_sides(pairs)
-    offsets = np.tile(delta, (len(sides), 1))
-    offsets[:, 0] *= sides
+    roots = np.asarray(roots, dtype=float)
+    direction = leg_directions(roots)
+    offsets = np.asarray(feet, dtype=float) - roots
+    offsets[:, 0] += direction[:, 0] * delta[0]
+    offsets[:, 2] += direction[:, 1] * delta[0] + delta[2]
+    offsets[:, 1] += delta[1]
     return offsets

@@ -469,20 +469,28 @@ def test_pairs_evenly_spaced_front_to_back():
     np.testing.assert_allclose(roots[0::2, 0], 0.5)
     np.testing.assert_allclose(roots[1::2, 0], -0.5)
     np.testing.assert_allclose(roots[:, 1], 0.0)
-    # no zig-zag: rest feet at handle_distance from the centre, along the root direction
-    np.testing.assert_allclose(np.hypot(rests[:, 0], rests[:, 2]), 1.6)
+    # no zig-zag: every rest foot spans handle_distance - width/2 from its root, along the
+    # root's direction from the body centre (the end legs reach as far as the middle ones)
+    step = rests[:, [0, 2]] - roots[:, [0, 2]]
+    np.testing.assert_allclose(np.hypot(step[:, 0], step[:, 1]), 1.1)
     np.testing.assert_allclose(rests[:, 1], -0.6)
     direction = roots[:, [0, 2]] / np.linalg.norm(roots[:, [0, 2]], axis=1, keepdims=True)
-    np.testing.assert_allclose(rests[:, [0, 2]] / 1.6, direction)
+    np.testing.assert_allclose(step / 1.1, direction)
+    assert (np.hypot(rests[:, 0], rests[:, 2]) >= 1.6 - 1e-12).all()
 
 
 def test_zig_zag_signs_alternate():
-    _, flat = rest_layout(4, 1.0, 1.4, 1.6, 0.0, 0.6)
+    roots, flat = rest_layout(4, 1.0, 1.4, 1.6, 0.0, 0.6)
     _, zig = rest_layout(4, 1.0, 1.4, 1.6, 0.25, 0.6)
-    shift = zig[:, 2] - flat[:, 2]
-    np.testing.assert_allclose(shift[0::2], [0.25, -0.25, 0.25, -0.25])  # left
-    np.testing.assert_allclose(shift[1::2], [-0.25, 0.25, -0.25, 0.25])  # right
-    np.testing.assert_allclose(zig[:, [0, 1]], flat[:, [0, 1]])
+    shift = zig - flat
+    np.testing.assert_allclose(np.linalg.norm(shift, axis=1), 0.25)
+    np.testing.assert_allclose(np.sign(shift[0::2, 2]), [1, -1, 1, -1])  # left
+    np.testing.assert_allclose(np.sign(shift[1::2, 2]), [-1, 1, -1, 1])  # right
+    # across the leg: every foot is as far from its root as a side-middle foot
+    np.testing.assert_allclose(np.sum(shift * (flat - roots), axis=1), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.hypot(*(zig - roots)[:, [0, 2]].T), np.hypot(1.1, 0.25))
+    _, one = rest_layout(1, 1.0, 1.4, 1.6, 0.25, 0.6)
+    np.testing.assert_allclose(one[:, 2], [0.25, -0.25])  # a side-middle leg zig-zags along z
 
 
 def test_zero_root_uses_the_x_axis():
@@ -496,11 +504,18 @@ def test_rest_layout_rejects_bad_pairs():
         rest_layout(0, 1.0, 1.4, 1.6, 0.25, 0.6)
 
 
-def test_pole_offsets():
-    off = pole_offsets(3, [0.5, 1.5, 0.2])
+def test_pole_offsets_stand_over_the_rest_feet():
+    roots, feet = rest_layout(3, 1.0, 1.4, 1.6, 0.0, 0.6)
+    off = pole_offsets(roots, feet, [0.5, 1.5, 0.2])
     assert off.shape == (6, 3)
-    np.testing.assert_allclose(off[0::2], [[0.5, 1.5, 0.2]] * 3)
-    np.testing.assert_allclose(off[1::2], [[-0.5, 1.5, 0.2]] * 3)
+    poles = roots + off
+    out = (feet - roots)[:, [0, 2]]
+    out /= np.linalg.norm(out, axis=1, keepdims=True)
+    np.testing.assert_allclose(poles[:, [0, 2]], feet[:, [0, 2]] + 0.5 * out + [0.0, 0.2])  # beyond the foot
+    np.testing.assert_allclose(poles[:, 1], feet[:, 1] + 1.5)  # 1.5 over it
+    np.testing.assert_allclose(off[2], [1.6, 0.9, 0.2])  # a middle leg: straight out to the left
+    np.testing.assert_allclose(off[0::2, 0], -off[1::2, 0])  # the poles of a pair mirror each other
+    np.testing.assert_allclose(off[0::2, 1:], off[1::2, 1:])
 
 
 def test_default_spider_rest_pose_is_reachable():
