@@ -6,7 +6,9 @@ never turns more than ``frames.MAX_TURN`` a frame; forward keeps the heading.
 Then the report's avoidance, measured along up: try ``default_height`` over
 the mean foot; if the body box collides there, search lower, then higher, in
 ``AVOID_STEP`` increments for free space; if there is none, put the body back
-to its last valid pose and flag it ``blocked`` (which stops the mover).
+to its last valid pose and flag it ``blocked`` (which stops the mover); the
+targets of a blocked spider are then cast again from that pose (they were
+cast, before this stage, from the pose it refused).
 The body only moves vertically here (its x, z are the mover's), by as much as
 it takes to change its height along up by the wanted amount.
 """
@@ -27,6 +29,7 @@ from arakne.systems.frames import (
     plane_normals,
     turn_toward,
 )
+from arakne.systems.grounding import reground_refused
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""
@@ -235,6 +238,9 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     crowd.last_up[free] = crowd.up[free]
     crowd.blocked[:] = blocked
     crowd.blocked_frames += blocked
+    refused = np.flatnonzero(blocked & ~crowd.climb)
+    if refused.size:  # their targets were cast from the pose just refused: cast from the restored one
+        reground_refused(crowd, refused, terrain, obstacles)
     if saved is not None:
         climb.restore_bodies(crowd, climbers, saved)
         climb.place(crowd, climbers, terrain, obstacles, dt)

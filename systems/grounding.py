@@ -112,33 +112,76 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     _, climbing = climb.rows_of(crowd)  # climbing legs: systems.climb grounds them on any face
     held = (crowd.handle[climbing].copy(), crowd.ground_normal[climbing].copy(),
             crowd.target_pos[climbing].copy())
-    sp = crowd.spider
-    local, lead = led_rest(crowd, dt)
-    ride = body_to_world(crowd.pos, crowd.up, crowd.forward, local, sp) + lead
-    up = crowd.up[sp]
-    rise = np.minimum(crowd.max_step_height, crowd.default_height[sp])
-    origins = ride + up * rise[:, None]
-    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, sp)
     planted = np.flatnonzero(~crowd.stepping)
     feet = crowd.handle[planted].copy()
     # never from inside what the foot stands on (a hip lower than a step's top)
     feet[:, 1] = np.maximum(ray_origins_y(crowd, feet[:, 1], planted), feet[:, 1] + FOOT_RECAST)
-    points, hit, (p, h, normal) = cast_along_down(origins, -up, terrain, obstacles, feet)
+    points, hit, (p, h, normal) = cast_targets(crowd, np.arange(n), terrain, obstacles, dt, feet)
     crowd.handle[planted[h], 1] = p[h, 1]
     crowd.ground_normal[planted[h]] = normal[h]
-    # a foothold the leg reaches only through a solid (behind or in a wall, past a drop)
-    deep = segment_penetration(roots, points + LIFT, terrain.heights, terrain.size, obstacles)
-    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | point_in_solid(points + LIFT, terrain,
-                                                                       obstacles)))
-    if bad.size:
-        _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points)
     crowd.target_pos[hit] = points[hit]
     if climbing.size:
         crowd.handle[climbing], crowd.ground_normal[climbing], crowd.target_pos[climbing] = held
         climb.ground(crowd, climbing, terrain, obstacles, dt)
 
 
-def _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points) -> None:
+def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None = None, extra=None):
+    """Footholds of the targets of legs ``rows`` from the current body poses.
+
+    Each rest point rides with its body frame (led by this frame's move when
+    ``dt`` is given), a ray along the body's down direction grounds it, and a
+    foothold the leg reaches only through a solid is moved in front of it
+    (:func:`_fix_cut_targets`).  ``extra`` (m,3) origins of plain vertical
+    rays ride along in the same batch.
+
+    Returns
+    -------
+    points : (r, 3) float64
+    hit : (r,) bool
+    extra_hits : tuple
+        ``(points, hit, normals)`` of the ``extra`` rays.
+    """
+    sp = crowd.spider[rows]
+    local, lead = led_rest(crowd, dt)
+    ride = body_to_world(crowd.pos, crowd.up, crowd.forward, local[rows], sp) + lead[rows]
+    up = crowd.up[sp]
+    rise = np.minimum(crowd.max_step_height[rows], crowd.default_height[sp])
+    origins = ride + up * rise[:, None]
+    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows], sp)
+    points, hit, rest = cast_along_down(origins, -up, terrain, obstacles, extra)
+    # a foothold the leg reaches only through a solid (behind or in a wall, past a drop)
+    deep = segment_penetration(roots, points + LIFT, terrain.heights, terrain.size, obstacles)
+    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | point_in_solid(points + LIFT, terrain,
+                                                                       obstacles)))
+    if bad.size:
+        _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points)
+    return points, hit, rest
+
+
+def reground_refused(crowd, spiders: np.ndarray, terrain, obstacles) -> None:
+    """Cast again the targets of ``spiders`` whose move the body stage refused (batched).
+
+    Grounding runs before the body stage, so in a frame whose move is then
+    refused (``blocked``) the targets were cast from the refused pose, whose
+    front roots may already be in the wall it met: their footholds would lie
+    in the wall's footprint.  Cast from the restored pose instead (it stands
+    still: no lead).  A foot that landed this frame on one of those targets
+    (its handle is that target exactly) lands on the new one: it is still in
+    the frame of its landing, so it does not slide.
+    """
+    if spiders.size == 0 or crowd.n_legs == 0:
+        return
+    rows = np.flatnonzero(np.isin(crowd.spider, spiders))
+    if rows.size == 0:
+        return
+    points, hit, _ = cast_targets(crowd, rows, terrain, obstacles)
+    old = crowd.target_pos[rows]
+    landed = hit & ~crowd.stepping[rows] & np.all(crowd.handle[rows] == old, axis=1)
+    crowd.handle[rows[landed]] = points[landed]
+    crowd.target_pos[rows[hit]] = points[hit]
+
+
+def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points) -> None:
     """Re-ground the targets ``bad`` in front of what cuts them off (in place in ``points``).
 
     The ray's origin moves in front of the first solid on the way from the

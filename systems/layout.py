@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rest_layout", "pole_offsets", "leg_sides", "leg_directions"]
+__all__ = ["leg_directions", "leg_sides", "pole_offsets", "rest_layout"]
 
 
 def _check_pairs(pairs: int) -> int:

@@ -128,23 +128,46 @@ def test_no_bone_or_foot_goes_into_a_solid(make_sim, name):
         assert a["body"][-1, 2] > 4.0 and judge.all_walk_checks(recs, ctx, skip_height=True) == []
 
 
-@pytest.mark.xfail(strict=False, reason="grounding runs before body: in a frame whose move the body "
-                   "stage refuses (blocked), the targets were cast from the refused pose, whose front "
-                   "roots are 3 cm into the wall; the feet never follow them in (the solids test holds)")
 def test_wall_targets_stand_in_front_of_it(make_sim):
+    """Walking straight into a wall: no target (nor foot) is ever in or behind its footprint.
+
+    The spider is blocked at the wall for most of the walk; grounding runs before the body
+    stage, so in each refused frame the targets were first cast from the refused pose (its
+    front roots in the wall) and are cast again from the restored one.
+    """
     from arakne.systems.solids import signed_distance
 
     data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
-            "spiders": [spider(pos=(0, -6), target=(0, 7))]}
+            "spiders": [spider(pos=(0, -6), target=(0, 7), mover={"navigate": False})]}
     sim = make_sim(data)
     c = sim.crowd
-    worst = 0.0
+    worst, blocked = 0.0, 0
     for _ in range(400):
         sim.step()
         worst = min(worst, signed_distance(c.target_pos, sim.terrain.heights, sim.terrain.size,
                                            sim.obstacles).min())
         assert (c.target_pos[:, 2] < -0.2 + 1e-6).all()  # never in (or behind) the wall's footprint
-    assert worst > -0.01 and c.blocked[0]
+        assert (c.handle[:, 2] < -0.2 + 1e-6).all()
+        blocked += int(c.blocked[0])
+    assert worst > -0.01 and c.blocked[0] and blocked > 100
+
+
+def test_a_refused_move_recasts_only_the_blocked_spiders(make_sim, monkeypatch):
+    """Two spiders, one walking into the wall: only its targets are cast again, in one batch."""
+    from arakne.systems import body, grounding
+
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
+            "spiders": [spider(pos=(0, -6), target=(0, 7), mover={"navigate": False}),
+                        spider(pos=(8, -6), target=(8, 7), mover={"navigate": False})]}
+    sim = make_sim(data)
+    calls = []
+    real = grounding.reground_refused
+    monkeypatch.setattr(body, "reground_refused",
+                        lambda crowd, spiders, *a: calls.append(spiders.tolist()) or real(crowd, spiders, *a))
+    for _ in range(250):
+        sim.step()
+    assert sim.crowd.blocked.tolist() == [True, False]
+    assert calls and all(c == [0] for c in calls)  # one call a refused frame, for spider 0 alone
 
 
 def test_feet_lead_with_the_body_velocity(make_sim):
