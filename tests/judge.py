@@ -390,3 +390,108 @@ def climb_checks(records, sim_like, s=0, dt=1 / 60):
     fails += up_turn_rate(a)
     fails += speed_3d(a, sp.mover.move_speed, dt)
     return fails
+
+
+# -- a natural pose (issue 9: few legs stand and walk like a creature) -----------------------
+
+def _body_local(a, points):
+    """(f, ..., 3) world points of each frame in that frame's body frame (x left, y up, z forward)."""
+    f = len(points)
+    flat = points.reshape(f, -1, 3)
+    m = flat.shape[1]
+    local = world_to_body(np.repeat(a["body"], m, axis=0), np.repeat(a["up"], m, axis=0),
+                          np.repeat(a["forward"], m, axis=0), flat.reshape(-1, 3))
+    return local.reshape(points.shape)
+
+
+def knees_up(a, margin=0.05):
+    """Every first knee (joint 1) stands ``margin`` or more above its root and above its foot, along up.
+
+    A leg drawn knee-down under its root, or with its foot above the knee, reads as a
+    stilt or a broken leg, not as a spider's.
+    """
+    j = a["joints"]
+    if j.shape[2] < 3:
+        return []
+    local = _body_local(a, j)
+    over_root = (local[:, :, 1, 1] - local[:, :, 0, 1]).min()
+    over_foot = (local[:, :, 1, 1] - local[:, :, -1, 1]).min()
+    bad = []
+    if over_root < margin:
+        bad.append(f"a knee is only {over_root*100:.1f} cm above its root")
+    if over_foot < margin:
+        bad.append(f"a knee is only {over_foot*100:.1f} cm above its foot")
+    return bad
+
+
+def first_bone_slope(a, max_deg=60.0):
+    """No first bone points more than ``max_deg`` above the body's plane (toward the body's up)."""
+    j = a["joints"]
+    local = _body_local(a, j[:, :, :2])
+    b = local[:, :, 1] - local[:, :, 0]
+    deg = np.degrees(np.arcsin(np.clip(b[..., 1] / np.maximum(np.linalg.norm(b, axis=-1), 1e-12), -1, 1)))
+    worst = deg.max(initial=-90.0)
+    if worst <= max_deg:
+        return []
+    return [f"a first bone points {worst:.1f} deg up ({_where(np.maximum(deg - max_deg, 0), ['leg'])})"]
+
+
+def feet_both_sides(a, margin=0.1):
+    """Left feet (even legs) stand left of the body's forward axis and right feet right of it, by ``margin``."""
+    local = _body_local(a, a["handles"])
+    x = local[..., 0]
+    side = np.where(np.arange(x.shape[1]) % 2 == 0, 1.0, -1.0)
+    worst = (x * side).min()
+    return [] if worst >= margin else [f"a foot is {worst*100:.1f} cm across to its own side of the body"]
+
+
+def _segment_distance(p, a, b):
+    ab = b - a
+    t = np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-18), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def hull_distance(point, pts):
+    """Distance (m) from a 2-D point to the convex hull of ``pts`` (k, 2); 0 inside."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    pts = np.asarray(pts, dtype=float)
+    if len(pts) == 1:
+        return float(np.linalg.norm(point - pts[0]))
+    try:
+        hull = ConvexHull(pts)
+    except QhullError:  # two feet, or feet on a line: the segment between the outermost
+        d = pts - pts.mean(axis=0)
+        s = d @ np.linalg.svd(d)[2][0]
+        return _segment_distance(point, pts[np.argmin(s)], pts[np.argmax(s)])
+    if (hull.equations[:, :2] @ point + hull.equations[:, 2] <= 1e-12).all():
+        return 0.0
+    v = pts[hull.vertices]
+    return min(_segment_distance(point, v[i], v[(i + 1) % len(v)]) for i in range(len(v)))
+
+
+def body_over_support(a, margin=0.4):
+    """Whenever two or more feet are planted, the body centre is within ``margin`` of their support.
+
+    The support is the convex hull of the planted feet seen along the body's up
+    (two feet: the segment between them).  A body beside its feet (all feet on one
+    side, a one-pair spider hopping on one stilt) fails.
+    """
+    local = _body_local(a, a["handles"])[..., [0, 2]]
+    st = a["stepping"]
+    worst, at = 0.0, -1
+    for f in range(len(local)):
+        feet = local[f][~st[f]]
+        if len(feet) < 2:
+            continue
+        d = hull_distance(np.zeros(2), feet)
+        if d > worst:
+            worst, at = d, f
+    return [] if worst <= margin else [f"the body centre is {worst*100:.0f} cm outside its planted feet at frame {at}"]
+
+
+def pose_checks(records, s=0, max_first_bone_deg=60.0):
+    """Every natural-pose rule for spider ``s``; returns the failures."""
+    a = arrays(records, s)
+    return (knees_up(a) + first_bone_slope(a, max_first_bone_deg) + feet_both_sides(a)
+            + body_over_support(a))

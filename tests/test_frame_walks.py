@@ -199,3 +199,32 @@ def test_a_fast_turn_on_the_spot_leaves_no_foot_behind(make_sim):
         worst.append(np.linalg.norm(c.handle - c.target_pos, axis=1).max())
     assert worst[-1] < 0.6  # every foot caught up with its target
     assert max(worst[30:]) < 1.0
+
+
+def few_legs_level(pairs, bones, target=(4, 5)):
+    return {"format": 1, "terrain": {"kind": "plane", "size": 30},
+            "spiders": [spider(pairs=pairs, bones=bones, pos=(0, -6), target=target)]}
+
+
+@pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 3), (3, 3), (1, 2), (2, 4)])
+def test_few_legs_walk_like_a_creature(make_sim, pairs, bones):
+    """1 to 3 pairs, walking and turning: knees up, first bones sloping, feet either side, body supported."""
+    sim = make_sim(few_legs_level(pairs, bones))
+    recs = run_records(sim, 480)
+    assert judge.pose_checks(recs) == []
+    assert judge_all(sim, recs) == []
+    a = judge.arrays(recs)
+    assert np.hypot(*(a["body"][-1, [0, 2]] - [4, 5])) < 1.0  # it got there (11.7 m, slowing at the end)
+
+
+@pytest.mark.parametrize("pairs", [1, 2, 3])
+def test_few_legs_stand_like_a_creature(make_sim, pairs):
+    sim = make_sim(few_legs_level(pairs, 3, target=(0, -6)))  # its target is where it stands
+    recs = run_records(sim, 60)
+    assert judge.pose_checks(recs, max_first_bone_deg=45.0) == []
+    a = judge.arrays(recs)
+    assert not a["stepping"][-1].any()
+    local = judge._body_local(a, a["joints"])[-1]
+    slope = np.degrees(np.arctan2(local[:, 1, 1] - local[:, 0, 1],
+                                  np.hypot(*(local[:, 1] - local[:, 0])[:, [0, 2]].T)))
+    assert slope.min() > 20.0  # the knees are up, not flat: a spider's stance

@@ -146,3 +146,45 @@ def test_catches_a_body_box_in_a_solid_posed_by_up_and_forward():
     fails = judge.body_in_solids(a, flat, Obstacles(), body)
     assert fails and "frame 2" in fails[0]
     assert judge.body_in_solids(walk(), flat, Obstacles(), body) == []
+
+
+def spider_pose(frames=3, legs=4):
+    """A clean natural pose: knees up and out over the root, feet out on their own side."""
+    a = walk(frames, legs)
+    for i in range(legs):
+        side = 1.0 if i % 2 == 0 else -1.0
+        root = a["joints"][0, i, 0]
+        a["joints"][:, i] = [root, root + [0.3 * side, 0.3, 0.0], root + [0.9 * side, -0.6, 0.0]]
+    a["handles"] = a["joints"][:, :, -1].copy()
+    return a
+
+
+def test_pose_checks_pass_a_natural_pose():
+    a = spider_pose()
+    assert judge.knees_up(a) == [] and judge.first_bone_slope(a) == []
+    assert judge.feet_both_sides(a) == [] and judge.body_over_support(a) == []
+
+
+def test_pose_checks_catch_a_knee_down_a_steep_first_bone_and_a_foot_across():
+    a = spider_pose()
+    a["joints"][1, 0, 1] = a["joints"][1, 0, 0] + [0.3, -0.1, 0.0]
+    assert judge.knees_up(a)
+    a = spider_pose()
+    a["joints"][1, 2, 1] = a["joints"][1, 2, 0] + [0.05, 0.3, 0.0]  # 80 degrees up, at the pole
+    assert judge.first_bone_slope(a) and not judge.first_bone_slope(a, 85.0)
+    a = spider_pose()
+    a["handles"][2, 3, 0] = 0.2  # a right foot on the left of the body
+    assert judge.feet_both_sides(a)
+
+
+def test_body_over_support_catches_a_body_beside_its_feet():
+    a = spider_pose(legs=2)
+    a["handles"][:, :, 2] = 0.0
+    assert judge.body_over_support(a) == []  # one pair: the body on the line between its feet
+    a["handles"][:, :, 2] += 1.0  # both feet a metre ahead of the body
+    assert judge.body_over_support(a)
+    a = spider_pose(legs=2)
+    a["handles"][:, :, 2] = 1.0
+    a["stepping"][:, 1] = True  # one foot planted: nothing to stand between, not judged
+    assert judge.body_over_support(a) == []
+    assert judge.hull_distance(np.zeros(2), np.array([[1.0, 1.0], [-1.0, 1.0], [0.0, 2.0]])) == 1.0
