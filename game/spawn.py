@@ -93,12 +93,13 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     for s, sp in enumerate(specs):
         legs, body = sp.legs, sp.body
         r = slice(int(leg_start[s]), int(leg_start[s] + leg_count[s]))
+        natural = not sp.mover.climb  # climbers keep the report's layout (climb is tuned to it)
         roots, rests = rest_layout(legs.pairs, body.width, body.length, legs.handle_distance,
-                                   legs.delta_z, body.default_height)
+                                   legs.delta_z, body.default_height, even_spans=natural)
         _, handles = rest_layout(legs.pairs, body.width, body.length, legs.handle_distance,
-                                 0.0, body.default_height)
+                                 0.0, body.default_height, even_spans=natural)
         c.root_local[r], c.rest_local[r], handle_local[r] = roots, rests, handles
-        c.pole_local[r] = pole_offsets(roots, handles, legs.pole_delta)
+        c.pole_local[r] = pole_offsets(roots, handles, legs.pole_delta, over_foot=natural)
         seg = np.asarray(legs.segments, dtype=np.float64)
         c.lengths[r, : len(seg)] = seg
         c.nbones[r] = len(seg)

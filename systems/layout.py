@@ -47,6 +47,8 @@ def rest_layout(
     handle_distance: float,
     delta_z: float,
     default_height: float,
+    *,
+    even_spans: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Leg roots and rest foot targets of one spider, in the body frame.
 
@@ -80,6 +82,11 @@ def rest_layout(
         Zig-zag offset along z, m.
     default_height : float
         Height of the body centre above the ground, m.
+    even_spans : bool
+        False gives the report's layout instead: rest targets on a circle of
+        radius ``handle_distance`` round the body centre, along the roots'
+        directions, zig-zagged along z (climbing spiders keep it: the climb
+        stage is tuned to it).
 
     Returns
     -------
@@ -101,11 +108,15 @@ def rest_layout(
     direction = leg_directions(roots)
     pair_sign = np.where(np.arange(p) % 2 == 0, 1.0, -1.0)
     zig = np.repeat(pair_sign, 2) * sides * delta_z  # left: +pair_sign, right: -pair_sign
+    rests = np.empty((2 * p, 3))
+    rests[:, 1] = -default_height
+    if not even_spans:  # the report's circle round the centre, zig-zag along z
+        rests[:, 0] = direction[:, 0] * handle_distance
+        rests[:, 2] = direction[:, 1] * handle_distance + zig
+        return roots, rests
     across = np.stack([-direction[:, 1], direction[:, 0]], axis=1) * sides[:, None]  # its z >= 0
     span = max(handle_distance - width / 2.0, 0.0)
-    rests = np.empty((2 * p, 3))
     rests[:, 0] = roots[:, 0] + direction[:, 0] * span + across[:, 0] * zig
-    rests[:, 1] = -default_height
     rests[:, 2] = roots[:, 2] + direction[:, 1] * span + across[:, 1] * zig
     return roots, rests
 
@@ -133,7 +144,7 @@ def leg_directions(roots: np.ndarray) -> np.ndarray:
     return direction
 
 
-def pole_offsets(roots: np.ndarray, feet: np.ndarray, pole_delta) -> np.ndarray:
+def pole_offsets(roots: np.ndarray, feet: np.ndarray, pole_delta, *, over_foot: bool = True) -> np.ndarray:
     """Pole of each leg, as an offset from its root, in the body frame.
 
     As in the report, the pole is placed from the leg's rest foot: ``pole =
@@ -154,6 +165,9 @@ def pole_offsets(roots: np.ndarray, feet: np.ndarray, pole_delta) -> np.ndarray:
         zig-zag, so the poles of a pair mirror each other).
     pole_delta : array_like, shape (3,)
         [outward, up, forward], m.
+    over_foot : bool
+        False places the pole from the root instead, outward along the body's
+        x (``root + [side * outward, up, forward]``; climbing spiders keep it).
 
     Returns
     -------
@@ -162,6 +176,10 @@ def pole_offsets(roots: np.ndarray, feet: np.ndarray, pole_delta) -> np.ndarray:
     """
     delta = np.asarray(pole_delta, dtype=float).reshape(3)
     roots = np.asarray(roots, dtype=float)
+    if not over_foot:
+        offsets = np.tile(delta, (len(roots), 1))
+        offsets[:, 0] *= leg_sides(len(roots) // 2)
+        return offsets
     direction = leg_directions(roots)
     offsets = np.asarray(feet, dtype=float) - roots
     offsets[:, 0] += direction[:, 0] * delta[0]

@@ -523,3 +523,12 @@ def test_default_spider_rest_pose_is_reachable():
     roots, rests = rest_layout(legs.pairs, 1.0, 1.4, legs.handle_distance, legs.delta_z, 0.6)
     reach = np.linalg.norm(rests - roots, axis=1).max() + legs.step_gap
     assert reach <= 0.98 * sum(legs.segments)
+
+
+def test_climbers_keep_the_report_layout_and_poles():
+    roots, rests = rest_layout(4, 1.0, 1.5, 1.6, 0.0, 0.6, even_spans=False)
+    np.testing.assert_allclose(np.hypot(rests[:, 0], rests[:, 2]), 1.6)  # a circle round the centre
+    _, zig = rest_layout(4, 1.0, 1.5, 1.6, 0.25, 0.6, even_spans=False)
+    np.testing.assert_allclose(zig[:, 2] - rests[:, 2], [0.25, -0.25, -0.25, 0.25] * 2)
+    off = pole_offsets(roots, rests, [0.5, 1.5, 0.2], over_foot=False)
+    np.testing.assert_allclose(off, [[0.5, 1.5, 0.2], [-0.5, 1.5, 0.2]] * 4)  # from the root

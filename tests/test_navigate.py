@@ -205,7 +205,9 @@ def test_walled_in_target_stops_outside_and_says_so(make_sim):
     ring = [wall(10, 7, 6.5, 0.5), wall(10, 13, 6.5, 0.5), wall(7, 10, 0.5, 6.5), wall(13, 10, 0.5, 6.5)]
     sim, recs, info = walk(make_sim, level(ring, [((-5, 0), 0, (10, 10))]), 1500)
     assert info[0]["unreachable"] is True and not info[0]["reached_target"]
-    assert 3.5 <= info[0]["distance_to_target"] <= 5.0
+    # outside the ring (walls 3 m from the target), front feet kept off the wall: its end legs
+    # reach 1.74 m ahead of the body centre
+    assert 3.5 <= info[0]["distance_to_target"] <= 5.3
     a = judge.arrays(recs)
     assert np.abs(a["body"][-60:, [0, 2]] - a["body"][-1, [0, 2]]).max() < 1e-6  # not moving
     end = a["body"][-1]

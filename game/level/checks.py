@@ -20,7 +20,8 @@ def reach_problem(spider: SpiderSpec) -> str | None:
     body, legs = spider.body, spider.legs
     chain = float(sum(legs.segments))
     roots, rests = rest_layout(
-        legs.pairs, body.width, body.length, legs.handle_distance, legs.delta_z, body.default_height
+        legs.pairs, body.width, body.length, legs.handle_distance, legs.delta_z, body.default_height,
+        even_spans=not spider.mover.climb,
     )
     dist = float(np.max(np.linalg.norm(rests - roots, axis=1)))
     if dist + legs.step_gap <= REACH_MARGIN * chain:

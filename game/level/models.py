@@ -159,11 +159,12 @@ class LegsSpec(_Spec):
         description=f"Bone lengths root to tip (m), 1..{MAX_SEGMENTS} bones, each > 0.",
     )
     handle_distance: Positive = Field(
-        1.6, description="Horizontal distance of a rest foot from the body centre (m)."
+        1.6, description="Horizontal distance of a rest foot at the middle of a side from the body centre (m); "
+        "every leg's rest foot is handle_distance - width/2 out from its root."
     )
     pole_delta: Vec3 = Field(
         default_factory=lambda: [0.5, 1.5, 0.0],
-        description="Pole offset from the leg root, [outward, up, forward] in the body frame (m).",
+        description="Pole offset from the leg's rest foot, [outward along the leg, up, forward] in the body frame (m).",
     )
     step_gap: Positive = Field(0.5, description="A foot steps when its target is this far from it (m).")
     step_height: NonNegative = Field(0.3, description="Arc height of a step (m).")
