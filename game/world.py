@@ -170,8 +170,9 @@ class Simulation:
         """(s,) ground y under each spawn point: the terrain, or the top of the obstacle it stands in.
 
         A spider whose level body over the terrain would be inside an
-        obstacle (its position is on a box, a rock...) starts on the highest
-        surface there instead; one that fits (under a table) stays below.
+        obstacle even fully ducked (its position is on a box, a rock...)
+        starts on the highest surface there instead; one that fits (under a
+        table, ducking under a low bar) stays below.
         """
         from arakne.systems.raycast import cast_down
         from arakne.systems.solids import box_penetration
@@ -182,7 +183,10 @@ class Simulation:
         if len(xz) == 0 or self.obstacles is None:
             return ground
         sizes = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in self.specs], np.float64)
-        centers = np.column_stack([xz[:, 0], ground + [sp.body.default_height for sp in self.specs], xz[:, 1]])
+        from arakne.systems.body import MIN_CLEARANCE
+
+        ducked = [min(sp.body.thickness / 2 + MIN_CLEARANCE, sp.body.default_height) for sp in self.specs]
+        centers = np.column_stack([xz[:, 0], ground + ducked, xz[:, 1]])  # as low as the body may duck
         up = np.tile([0.0, 1.0, 0.0], (len(xz), 1))
         yaw = np.asarray(yaw, np.float64)
         fwd = np.column_stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)])
