@@ -7,8 +7,10 @@ cut by a solid (a wall, a hill steeper than the leg can see over) is pulled
 back in front of that solid, so no target lies inside or behind it, and a
 target the leg could only reach through a solid (past a drop, beyond a
 crest) is pulled nearer the body.
-Planted handles are re-cast vertically in place (only their height changes)
-so a foot follows ground that changes under it.  Past the edge of the
+Planted handles are re-cast vertically in place (only their height changes,
+and only within ``FOOT_RECAST`` of where they stand) so a foot follows ground
+that changes under it a little but never jumps onto another surface over it
+(the top of a sphere whose side it stands on).  Past the edge of the
 terrain square the ground goes on at the height of the nearest edge point, so
 a target there still rides with the body (a foot stays within reach of its
 root); a miss keeps the last point.
@@ -21,7 +23,7 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
-from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
 from arakne.systems.gait import point_in_solid
 from arakne.systems.ik import LIFT
@@ -33,7 +35,7 @@ LEAD_STEPS = 1.0
 MAX_LEAD_TURN = 0.6
 """Largest lead of a turn (radians), so a turn at once does not fling the targets."""
 FOOT_RECAST = 0.05
-"""A planted foot is re-cast from at least this far (m) over itself."""
+"""A planted foot is re-cast from this far (m) over itself and moves at most this far."""
 TARGET_CLEAR = 0.05
 """A target whose straight line from the root goes deeper than this into a solid is pulled in."""
 PULL_BACK = (0.75, 0.5)
@@ -114,9 +116,10 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
             crowd.target_pos[climbing].copy())
     planted = np.flatnonzero(~crowd.stepping)
     feet = crowd.handle[planted].copy()
-    # never from inside what the foot stands on (a hip lower than a step's top)
-    feet[:, 1] = np.maximum(ray_origins_y(crowd, feet[:, 1], planted), feet[:, 1] + FOOT_RECAST)
+    # a small window over the foot: a planted foot stays put (no jump onto a surface over it)
+    feet[:, 1] += FOOT_RECAST
     points, hit, (p, h, normal) = cast_targets(crowd, np.arange(n), terrain, obstacles, dt, feet)
+    h &= np.abs(p[:, 1] - crowd.handle[planted, 1]) <= FOOT_RECAST
     crowd.handle[planted[h], 1] = p[h, 1]
     crowd.ground_normal[planted[h]] = normal[h]
     crowd.target_pos[hit] = points[hit]
