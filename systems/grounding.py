@@ -7,10 +7,10 @@ cut by a solid (a wall, a hill steeper than the leg can see over) is pulled
 back in front of that solid, so no target lies inside or behind it, and a
 target the leg could only reach through a solid (past a drop, beyond a
 crest) is pulled nearer the body.
-Planted handles are re-cast vertically in place (only their height changes,
-and only within ``FOOT_RECAST`` of where they stand) so a foot follows ground
-that changes under it a little but never jumps onto another surface over it
-(the top of a sphere whose side it stands on).  Past the edge of the
+Planted handles are re-cast vertically in place (only their height changes)
+so a foot follows ground that changes under it; a foot already on a surface
+only within ``FOOT_RECAST`` of where it stands, so it never jumps onto another
+surface over it (the top of a sphere whose side it stands on).  Past the edge of the
 terrain square the ground goes on at the height of the nearest edge point, so
 a target there still rides with the body (a foot stays within reach of its
 root); a miss keeps the last point.
@@ -23,19 +23,21 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
-from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
+from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
 from arakne.systems.gait import point_in_solid
 from arakne.systems.ik import LIFT
 from arakne.systems.raycast import cast_down
-from arakne.systems.solids import cast_rays, segment_penetration
+from arakne.systems.solids import cast_rays, segment_penetration, signed_distance
 
 LEAD_STEPS = 1.0
 """Targets lead by the body's velocity times this many step durations."""
 MAX_LEAD_TURN = 0.6
 """Largest lead of a turn (radians), so a turn at once does not fling the targets."""
 FOOT_RECAST = 0.05
-"""A planted foot is re-cast from this far (m) over itself and moves at most this far."""
+"""A planted foot on a surface is re-cast from this far (m) over itself and moves at most this far."""
+ON_SURFACE = 0.01
+"""A planted foot this near (m) a surface stands on it (only a small re-cast window)."""
 TARGET_CLEAR = 0.05
 """A target whose straight line from the root goes deeper than this into a solid is pulled in."""
 PULL_BACK = (0.75, 0.5)
@@ -116,10 +118,14 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
             crowd.target_pos[climbing].copy())
     planted = np.flatnonzero(~crowd.stepping)
     feet = crowd.handle[planted].copy()
-    # a small window over the foot: a planted foot stays put (no jump onto a surface over it)
-    feet[:, 1] += FOOT_RECAST
+    # a foot on a surface looks only a small window over itself: it stays put (no jump onto a
+    # surface over it); any other (spawned, or its ground gone) from up to a step over itself,
+    # never from inside what the foot stands on (a hip lower than a step's top)
+    on = np.abs(signed_distance(feet, terrain.heights, terrain.size, obstacles)) <= ON_SURFACE
+    far = np.maximum(ray_origins_y(crowd, feet[:, 1], planted), feet[:, 1] + FOOT_RECAST)
+    feet[:, 1] = np.where(on, feet[:, 1] + FOOT_RECAST, far)
     points, hit, (p, h, normal) = cast_targets(crowd, np.arange(n), terrain, obstacles, dt, feet)
-    h &= np.abs(p[:, 1] - crowd.handle[planted, 1]) <= FOOT_RECAST
+    h &= ~on | (np.abs(p[:, 1] - crowd.handle[planted, 1]) <= FOOT_RECAST)
     crowd.handle[planted[h], 1] = p[h, 1]
     crowd.ground_normal[planted[h]] = normal[h]
     crowd.target_pos[hit] = points[hit]
