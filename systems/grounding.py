@@ -42,6 +42,8 @@ TARGET_CLEAR = 0.05
 """A target whose straight line from the root goes deeper than this into a solid is pulled in."""
 PULL_BACK = (0.75, 0.5)
 """Fractions of the root-to-target way tried, in order, for such a target."""
+FOOT_ROOM = np.array([0.0, 0.2, 0.0])
+"""A foothold needs this much room over it: a solid there makes it one the leg reaches only through it."""
 WALL_MARGIN = 0.12
 """A target cut off by a solid is put this far (m) in front of it."""
 
@@ -160,8 +162,7 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     points, hit, rest = cast_along_down(origins, -up, terrain, obstacles, extra)
     # a foothold the leg reaches only through a solid (behind or in a wall, past a drop)
     deep = segment_penetration(roots, points + LIFT, terrain.heights, terrain.size, obstacles)
-    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | point_in_solid(points + LIFT, terrain,
-                                                                       obstacles)))
+    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | no_room(points, terrain, obstacles)))
     if bad.size:
         _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points)
     return points, hit, rest
@@ -190,6 +191,16 @@ def reground_refused(crowd, spiders: np.ndarray, terrain, obstacles) -> None:
     crowd.target_pos[rows[hit]] = points[hit]
 
 
+def no_room(points, terrain, obstacles) -> np.ndarray:
+    """(n,) True where a foothold has a solid on it or just over it (``FOOT_ROOM``).
+
+    A foothold in the seam between the ground and a solid resting on it (the
+    bottom of a box on the terrain) is reached only through that solid.
+    """
+    over = segment_penetration(points + LIFT, points + FOOT_ROOM, terrain.heights, terrain.size, obstacles)
+    return (over > 1e-3) | point_in_solid(points + LIFT, terrain, obstacles)
+
+
 def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points) -> None:
     """Re-ground the targets ``bad`` in front of what cuts them off (in place in ``points``).
 
@@ -211,7 +222,7 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points) -> Non
         p, h, _ = cast_along_down(tries, -u[left], terrain, obstacles)
         d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
         points[bad[left[h]]] = p[h]
-        inside = point_in_solid(p + LIFT, terrain, obstacles)
+        inside = no_room(p, terrain, obstacles)
         left = left[~(h & (d <= TARGET_CLEAR) & ~inside)]
         if left.size == 0:
             break

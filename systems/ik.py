@@ -106,7 +106,9 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
     In the body frame, scaled by the leg's reach: the knee higher, higher and
     further out, the other way (the pole mirrored through the root-foot line),
     forward, back, out and low (under a bar), out and level far forward or back
-    (the knee beyond a bar it stands under).
+    (the knee beyond a bar it stands under); then the plain pole and each of
+    these mirrored through the root-foot line (the knee the other way); then
+    the plain pole turned round that line in ``RING`` steps (every plane of the knee).
     """
     sp = crowd.spider[rows]
     side = np.where(crowd.index[rows] % 2 == 0, 1.0, -1.0)
@@ -123,13 +125,29 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
                 np.stack([0.5 * side * reach, z, 0.8 * reach], 1),
                 np.stack([0.5 * side * reach, z, -0.8 * reach], 1)):
         out.append(body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows] + low, sp))
-    # the knee the other way: the pole mirrored through the root -> handle line
-    pole = crowd.pole[rows]
+    # the knee the other way: each pole (the plain one too) mirrored through the root -> handle
+    # line (a knee over a slab's edge when the plain side goes through it)
+    poles = np.stack([crowd.pole[rows]] + out)
     u = crowd.handle[rows] - roots
     u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
-    foot = roots + np.sum((pole - roots) * u, axis=1, keepdims=True) * u
-    out.append(2.0 * foot - pole)
-    return np.stack(out)
+    foot = roots + np.sum((poles - roots) * u, axis=2, keepdims=True) * u
+    return np.concatenate([poles[1:], 2.0 * foot - poles, _ring(poles[0], foot[0], u)])
+
+
+RING = 12
+"""The knee's plane is also swept round the root-foot line in this many steps."""
+
+
+def _ring(pole: np.ndarray, foot: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """(RING - 2, m, 3) ``pole`` turned round the line through ``foot`` along ``u`` (unit).
+
+    The turns of 0 and 180 degrees are left out (the plain pole and its mirror).
+    """
+    off = pole - foot
+    side = np.cross(u, off)
+    turns = [k for k in range(1, RING) if 2 * k != RING]
+    a = 2.0 * np.pi * np.array(turns, dtype=np.float64) / RING
+    return foot + np.cos(a)[:, None, None] * off + np.sin(a)[:, None, None] * side
 
 
 def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles) -> np.ndarray:

@@ -61,15 +61,21 @@ def test_alternatives_are_the_named_poses(make_sim):
     rows = np.array([0, 1])
     roots = c.joints[rows, 0]
     alt = ik.alternative_poles(c, rows, roots)
-    assert alt.shape == (8, 2, 3)
+    assert alt.shape == (7 + 8 + ik.RING - 2, 2, 3)
     assert (alt[0, :, 1] > c.pole[rows, 1]).all()  # knee higher
     assert alt[1, 0, 0] > c.pole[0, 0] and alt[1, 1, 0] < c.pole[1, 0]  # further out on each side
     # the knee the other way: the mirror image through the root -> foot line
     u = c.handle[rows] - roots
     u /= np.linalg.norm(u, axis=1, keepdims=True)
-    mid = 0.5 * (alt[-1] + c.pole[rows])
-    off = (mid - roots) - np.sum((mid - roots) * u, axis=1, keepdims=True) * u
-    assert np.abs(off).max() < 1e-9
+    for k, pole in enumerate([c.pole[rows]] + list(alt[:7])):  # each pole and its mirror
+        mid = 0.5 * (alt[7 + k] + pole)
+        off = (mid - roots) - np.sum((mid - roots) * u, axis=1, keepdims=True) * u
+        assert np.abs(off).max() < 1e-9
+    # the ring: the plain pole turned round the root -> foot line (same distance from it)
+    def dist(p):
+        return np.linalg.norm((p - roots) - np.sum((p - roots) * u, axis=1, keepdims=True) * u, axis=1)
+    for pole in alt[15:]:
+        np.testing.assert_allclose(dist(pole), dist(c.pole[rows]), rtol=1e-9)
 
 
 def test_nothing_to_clear_costs_no_resolve(make_sim, monkeypatch):

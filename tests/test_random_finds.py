@@ -38,3 +38,74 @@ def test_a_planted_foot_on_a_spheres_low_side_stays_put(make_sim):
     ground_legs(c, sim.terrain, sim.obstacles, 1 / 60)
     np.testing.assert_allclose(c.handle[0], foot, atol=1e-9)
     assert abs(c.handle[1, 1] - ground[1]) < 1e-6
+
+
+def seam_level():
+    """A thick box floating 3 cm over the plane, a spider beside it (legs reaching under it)."""
+    box = {"shape": "box", "center": [0.0, 0.53, 0.0], "size": [4.0, 1.0, 4.0]}
+    return {"format": 1, "terrain": {"kind": "plane", "size": 20}, "obstacles": [box],
+            "spiders": [{"position": [-2.7, 0.0], "heading": 0, "target": [-2.7, 0.0],
+                         "legs": {"pairs": 4, "segments": [0.5, 0.6, 0.6, 0.6]}}]}
+
+
+def test_no_foothold_in_the_seam_under_a_solid(make_sim):
+    """walk_121: a foot stood in the thin gap between the ground and a box on it.
+
+    The foothold passed the test (the point itself is not in the box) but
+    any leg reaches it only through the box (bone 7 cm inside): a foothold
+    needs room over it, else it is pulled back in front of the solid.
+    """
+    from arakne.systems.grounding import cast_targets
+    from arakne.systems.solids import segment_penetration
+
+    sim = make_sim(seam_level())
+    c, t = sim.crowd, sim.terrain
+    points, hit, _ = cast_targets(c, np.arange(c.n_legs), t, sim.obstacles)
+    assert hit.all()
+    over = segment_penetration(points + [0, 1e-3, 0], points + [0, 0.2, 0], t.heights, t.size, sim.obstacles)
+    assert over.max() <= 1e-3
+    for _ in range(120):
+        sim.step()
+    depth = ik_depth(c, t, sim.obstacles)
+    assert depth.max() <= 0.02
+
+
+def ik_depth(c, t, obstacles):
+    from arakne.systems.solids import chain_penetration
+
+    return chain_penetration(c.joints, c.nbones, t.heights, t.size, obstacles, 1e-3)
+
+
+def test_a_knee_clears_a_floating_slab_over_the_foot(make_sim):
+    """walk_109: a stance leg went 11.7 cm into a floating slab's edge.
+
+    The slab's bottom is 10 cm under the leg's root, its edge 10 cm out from
+    it, and the foot stands on the ground under it: the plain knee and the
+    named alternatives all cut the edge; a knee plane turned round the
+    root-foot line (or a mirrored alternative) clears it.
+    """
+    from arakne.systems import ik
+    from arakne.systems.frames import body_to_world
+    from arakne.systems.fabrik import chain_lengths_error
+
+    level = {"format": 1, "terrain": {"kind": "plane", "size": 20}, "obstacles": [],
+             "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 0],
+                          "legs": {"pairs": 4, "segments": [0.6, 0.8, 0.9]}}]}
+    sim0 = make_sim(level)
+    sim0.step()
+    c = sim0.crowd
+    root = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider)[0]
+    handles = c.handle.copy()
+    side = np.sign(handles[0, 0] - root[0])
+    edge, far, bottom = root[0] + side * 0.1, handles[0, 0] + side * 1.5, root[1] - 0.1
+    level["obstacles"] = [{"shape": "box", "center": [(edge + far) / 2, bottom + 0.25, handles[0, 2]],
+                           "size": [abs(far - edge), 0.5, 3.0]}]
+    sim = make_sim(level)
+    c = sim.crowd
+    c.handle[:] = handles
+    c.stepping[:] = False
+    ik.solve_legs(c, sim.terrain, sim.obstacles)
+    depth = ik.chain_penetration(c, c.joints, np.arange(c.n_legs), sim.terrain, sim.obstacles)
+    assert depth[0] <= ik.CLEARANCE
+    assert np.linalg.norm(c.joints[0, c.nbones[0]] - handles[0]) <= c.tolerance[0]
+    assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
