@@ -85,8 +85,8 @@ def test_a_knee_clears_a_floating_slab_over_the_foot(make_sim):
     root-foot line (or a mirrored alternative) clears it.
     """
     from arakne.systems import ik
-    from arakne.systems.frames import body_to_world
     from arakne.systems.fabrik import chain_lengths_error
+    from arakne.systems.frames import body_to_world
 
     level = {"format": 1, "terrain": {"kind": "plane", "size": 20}, "obstacles": [],
              "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 0],
