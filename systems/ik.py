@@ -87,7 +87,55 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) ->
                 break
             fresh[idx] = _solve_rows(crowd, fresh[idx], rows[idx], poles[idx])
             idx = idx[_misses(crowd, fresh[idx], rows[idx]) > crowd.tolerance[rows[idx]]]
+        idx = idx[crowd.nbones[rows[idx]] == 2]
+        if idx.size:  # a two-bone chain folded tight (FABRIK crawls there too): solve it exactly
+            exact = two_bone(roots[idx], crowd.handle[rows[idx]], poles[idx], crowd.lengths[rows[idx]],
+                             fresh[idx])
+            closer = _misses(crowd, exact, rows[idx]) < _misses(crowd, fresh[idx], rows[idx])
+            fresh[idx[closer]] = exact[closer]
     return fresh
+
+
+def two_bone(roots, handles, poles, lengths, joints):
+    """Exact pose of two-bone chains: the knee on the pole's side of the root-handle line.
+
+    The tip goes as near the handle as the bones allow (distance clamped to
+    ``[|l0 - l1|, l0 + l1]``).  A pole on that line falls back to the knee's
+    side in ``joints``.
+
+    Parameters
+    ----------
+    roots, handles, poles : (m, 3) float64
+    lengths : (m, k) float64
+        Only the first two are used (the rest are zero).
+    joints : (m, k+1, 3) float64
+        The current poses (for a pole on the line).
+
+    Returns
+    -------
+    joints : (m, k+1, 3) float64
+    """
+    l0, l1 = lengths[:, 0], lengths[:, 1]
+    way = handles - roots
+    d = np.linalg.norm(way, axis=1)
+    u = np.where(d[:, None] > 1e-12, way / np.maximum(d, 1e-12)[:, None], np.array([0.0, -1.0, 0.0]))
+    d = np.clip(d, np.abs(l0 - l1), l0 + l1)
+    along = (l0 * l0 - l1 * l1 + d * d) / (2.0 * np.maximum(d, 1e-12))
+    high = np.sqrt(np.maximum(l0 * l0 - along * along, 0.0))
+    w = np.cross(u, np.array([0.0, 1.0, 0.0]))  # last resort: any side across the line
+    w = np.where(np.linalg.norm(w, axis=1, keepdims=True) > 1e-9, w, np.array([1.0, 0.0, 0.0]))
+    for ref in (joints[:, 1], poles):  # the pole's side, else the knee's
+        off = ref - roots
+        off -= np.sum(off * u, axis=1, keepdims=True) * u
+        n = np.linalg.norm(off, axis=1)
+        w = np.where(n[:, None] > 1e-9, off / np.maximum(n, 1e-12)[:, None], w)
+    w -= np.sum(w * u, axis=1, keepdims=True) * u
+    w /= np.linalg.norm(w, axis=1, keepdims=True)
+    out = joints.copy()
+    out[:, 0] = roots
+    out[:, 1] = roots + along[:, None] * u + high[:, None] * w
+    out[:, 2:] = (roots + d[:, None] * u)[:, None, :]
+    return out
 
 
 def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obstacles) -> np.ndarray:

@@ -109,3 +109,30 @@ def test_a_knee_clears_a_floating_slab_over_the_foot(make_sim):
     assert depth[0] <= ik.CLEARANCE
     assert np.linalg.norm(c.joints[0, c.nbones[0]] - handles[0]) <= c.tolerance[0]
     assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
+
+
+def test_a_two_bone_leg_folded_tight_reaches_its_handle(make_sim):
+    """level_58 (climbers, bones [1.0, 1.1]): a foot 13 cm from its root missed its handle by 2.5 cm.
+
+    FABRIK crawls near full fold as it does near full stretch; a two-bone
+    chain that still misses is solved exactly (its bones keep their lengths).
+    """
+    from arakne.systems import ik
+    from arakne.systems.fabrik import chain_lengths_error
+    from arakne.systems.frames import body_to_world
+
+    level = {"format": 1, "terrain": {"kind": "plane", "size": 20},
+             "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 0],
+                          "legs": {"pairs": 2, "segments": [1.0, 1.1]}}]}
+    sim = make_sim(level)
+    c = sim.crowd
+    roots = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider)
+    inner = 1.1 - 1.0
+    for k, rd in enumerate((0.105, 0.13, 0.2, 2.099)):
+        way = np.array([np.cos(k), -0.4, np.sin(k)])
+        c.handle[k] = roots[k] + rd * way / np.linalg.norm(way)
+    ik.solve_legs(c)
+    miss = np.linalg.norm(c.joints[np.arange(c.n_legs), c.nbones] - c.handle, axis=1)
+    assert np.linalg.norm(c.handle - roots, axis=1).min() > inner
+    assert miss.max() <= c.tolerance.max()
+    assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
