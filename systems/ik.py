@@ -13,6 +13,8 @@ EXTRA_ROUNDS = 8
 """At most this many further rounds of ``iterations`` for a chain that still misses."""
 CLEARANCE = 0.01
 """A chain whose bones go deeper than this into a solid (m) looks for another pose."""
+FOLD_OPEN = 0.25
+"""A two-bone chain that cannot reach a foot inside its fold opens this share of its shorter bone."""
 SURFACE_LIFT = 1e-3
 """Bones are tested this much (m) higher, so a foot on the surface is not a contact."""
 LIFT = np.array([0.0, SURFACE_LIFT, 0.0])
@@ -96,7 +98,7 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) ->
     return fresh
 
 
-def two_bone(roots, handles, poles, lengths, joints):
+def two_bone(roots, handles, poles, lengths, joints, least=None):
     """Exact pose of two-bone chains: the knee on the pole's side of the root-handle line.
 
     The tip goes as near the handle as the bones allow (distance clamped to
@@ -110,6 +112,9 @@ def two_bone(roots, handles, poles, lengths, joints):
         Only the first two are used (the rest are zero).
     joints : (m, k+1, 3) float64
         The current poses (for a pole on the line).
+    least : (m,) float64, optional
+        A nearer root-tip distance than this is raised to it (a chain folded
+        flat has one pose only, its knee straight behind the root).
 
     Returns
     -------
@@ -119,7 +124,7 @@ def two_bone(roots, handles, poles, lengths, joints):
     way = handles - roots
     d = np.linalg.norm(way, axis=1)
     u = np.where(d[:, None] > 1e-12, way / np.maximum(d, 1e-12)[:, None], np.array([0.0, -1.0, 0.0]))
-    d = np.clip(d, np.abs(l0 - l1), l0 + l1)
+    d = np.clip(d, np.abs(l0 - l1) if least is None else np.maximum(np.abs(l0 - l1), least), l0 + l1)
     along = (l0 * l0 - l1 * l1 + d * d) / (2.0 * np.maximum(d, 1e-12))
     high = np.sqrt(np.maximum(l0 * l0 - along * along, 0.0))
     w = np.cross(u, np.array([0.0, 1.0, 0.0]))  # last resort: any side across the line
@@ -220,10 +225,28 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
     a, m = alt.shape[:2]
     rr = np.tile(rows, a)
     cand = solve_rows(crowd, rr, np.tile(roots[rows], (a, 1)), alt.reshape(-1, 3))
+    two = np.flatnonzero(crowd.nbones[rr] == 2)
+    if two.size:  # a two-bone knee on each pole's side exactly (FABRIK folded tight ignores the pole)
+        exact = two_bone(np.tile(roots[rows], (a, 1))[two], crowd.handle[rr[two]],
+                         alt.reshape(-1, 3)[two], crowd.lengths[rr[two]], cand[two])
+        closer = _misses(crowd, exact, rr[two]) <= _misses(crowd, cand[two], rr[two]) + 1e-6
+        cand[two[closer]] = exact[closer]
+    # a two-bone foot inside the fold (nearer the root than |l0 - l1|) cannot be reached: a
+    # folded flat chain has one pose, so try the knee on each pole's side with the tip further out
+    folded = np.zeros(a * m, dtype=bool)
+    lens = crowd.lengths[rr]
+    inner = np.abs(lens[:, 0] - lens[:, 1])
+    near = np.linalg.norm(crowd.handle[rr] - np.tile(roots[rows], (a, 1)), axis=1)
+    fold = np.flatnonzero((crowd.nbones[rr] == 2) & (near < inner))
+    if fold.size:
+        least = inner[fold] + FOLD_OPEN * np.minimum(lens[fold, 0], lens[fold, 1])
+        cand[fold] = two_bone(np.tile(roots[rows], (a, 1))[fold], crowd.handle[rr[fold]],
+                              alt.reshape(-1, 3)[fold], lens[fold], cand[fold], least)
+        folded[fold] = True
     d = chain_penetration(crowd, cand, rr, terrain, obstacles).reshape(a, m)
     miss = _misses(crowd, cand, rr).reshape(a, m)
     base_miss = _misses(crowd, joints[rows], rows)
-    ok = miss <= np.maximum(base_miss, crowd.tolerance[rows])[None, :] + 1e-9
+    ok = (miss <= np.maximum(base_miss, crowd.tolerance[rows])[None, :] + 1e-6) | folded.reshape(a, m)
     score = np.where(ok, d, np.inf)
     best = np.argmin(score, axis=0)
     pick = score[best, np.arange(m)] < depth[rows] - 1e-9

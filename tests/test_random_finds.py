@@ -136,3 +136,37 @@ def test_a_two_bone_leg_folded_tight_reaches_its_handle(make_sim):
     assert np.linalg.norm(c.handle - roots, axis=1).min() > inner
     assert miss.max() <= c.tolerance.max()
     assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
+
+
+def test_a_two_bone_leg_folded_flat_keeps_its_knee_out_of_a_wall(make_sim):
+    """level_73 (climber, bones [1.0, 1.1]): a swinging foot 4.5 cm from its root (inside the fold).
+
+    Folded flat a two-bone chain has one pose (the knee straight behind the
+    root), here through a thin wall (18.6 cm); the foot cannot be reached
+    anyway, so the clearance pass opens the fold with the knee on another side.
+    """
+    from arakne.systems import ik
+    from arakne.systems.fabrik import chain_lengths_error
+    from arakne.systems.frames import body_to_world
+
+    level = {"format": 1, "terrain": {"kind": "plane", "size": 20},
+             "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 0],
+                          "legs": {"pairs": 2, "segments": [1.0, 1.1]}}]}
+    c = make_sim(level).crowd
+    roots = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider)
+    handles = c.handle.copy()
+    handles[0] = roots[0] + [0.02, -0.03, 0.03]
+    c.handle[:] = handles
+    ik.solve_legs(c)
+    knee = c.joints[0, 1].copy()
+    mid = roots[0] + 0.5 * (knee - roots[0])  # a thin wall across the flat fold's upper bone
+    way = (knee - roots[0]) / np.linalg.norm(knee - roots[0])
+    yaw = np.degrees(np.arctan2(way[0], way[2]))
+    level["obstacles"] = [{"shape": "box", "center": mid.tolist(), "size": [1.0, 1.0, 0.3], "yaw": float(yaw)}]
+    sim = make_sim(level)
+    c = sim.crowd
+    c.handle[:] = handles
+    ik.solve_legs(c, sim.terrain, sim.obstacles)
+    depth = ik.chain_penetration(c, c.joints, np.arange(c.n_legs), sim.terrain, sim.obstacles)
+    assert depth[0] <= ik.CLEARANCE
+    assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
