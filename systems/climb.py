@@ -21,13 +21,20 @@ functions then set the result again, on whatever face the spider is on:
 from __future__ import annotations
 
 import numpy as np
-
 from arakne.systems.arrive import arrive_speed
-from arakne.systems.raycast import cast_down
 from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
+from arakne.systems.raycast import cast_down
 from arakne.systems.solids import signed_distance
-from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
-                                    probe_normal, push_out, rotate_in_plane, transport)
+from arakne.systems.surface import (
+    body_clearance,
+    box_surface_samples,
+    face_heading,
+    footholds,
+    probe_normal,
+    push_out,
+    rotate_in_plane,
+    transport,
+)
 
 ARRIVE_UP_Y = 0.5
 """A climbing spider arrives only standing on a face this level (up_y above it)."""
@@ -141,6 +148,9 @@ def ground(crowd, legs: np.ndarray, terrain, obstacles, dt: float | None) -> Non
     rise = np.minimum(crowd.max_step_height[legs], h0)
     depth = crowd.max_step_height[legs]
     points, normals, hit = footholds(roots, rest, up[sp], inward, rise, depth, across, terrain, obstacles)
+    # a foothold out of the leg's reach (found past a gap or round a far rim) is no target: a
+    # foot landing there would be let go of at once
+    hit &= np.linalg.norm(points - roots, axis=1) <= crowd.reach[legs]
     crowd.target_pos[legs[hit]] = points[hit]
     if dt is None:  # settling a new spider: the feet stand on their footholds
         crowd.handle[legs[hit]] = points[hit]

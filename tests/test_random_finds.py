@@ -170,3 +170,34 @@ def test_a_two_bone_leg_folded_flat_keeps_its_knee_out_of_a_wall(make_sim):
     depth = ik.chain_penetration(c, c.joints, np.arange(c.n_legs), sim.terrain, sim.obstacles)
     assert depth[0] <= ik.CLEARANCE
     assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
+
+
+def test_a_climbers_target_out_of_reach_is_not_taken(make_sim, monkeypatch):
+    """level_73 (climber): a foot landed on a foothold 2.77 m from its root (reach 2.1 m).
+
+    The face search found a foothold past a gap; the step landed there and
+    the planted foot was at once 67 cm out of reach.  Such a foothold is no
+    target: the leg keeps its last one.
+    """
+    from arakne.systems import climb
+    from arakne.systems.frames import body_to_world
+
+    level = {"format": 1, "terrain": {"kind": "plane", "size": 20},
+             "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 5], "mover": {"climb": True},
+                          "legs": {"pairs": 3, "segments": [1.0, 1.1]}}]}
+    sim = make_sim(level)
+    c = sim.crowd
+    legs = np.arange(c.n_legs)
+    before = c.target_pos.copy()
+    real = climb.footholds
+
+    def far(roots, *a):
+        points, normals, hit = real(roots, *a)
+        points[0] = roots[0] + [0.0, 0.0, 1.3 * c.reach[0]]  # leg 0: a foothold past a gap
+        return points, normals, hit
+
+    monkeypatch.setattr(climb, "footholds", far)
+    climb.ground(c, legs, sim.terrain, sim.obstacles, 1 / 60)
+    roots = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider)
+    assert np.array_equal(c.target_pos[0], before[0])
+    assert (np.linalg.norm(c.target_pos - roots, axis=1) <= c.reach).all()
