@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import esper
 import numpy as np
-
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
@@ -162,7 +161,10 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     points, hit, rest = cast_along_down(origins, -up, terrain, obstacles, extra)
     # a foothold the leg reaches only through a solid (behind or in a wall, past a drop)
     deep = segment_penetration(roots, points + LIFT, terrain.heights, terrain.size, obstacles)
-    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | no_room(points, terrain, obstacles)))
+    # a foothold out of the leg's reach is reached (stretched straight) only along that line
+    far = np.linalg.norm(points - roots, axis=1) > crowd.reach[rows]
+    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | no_room(points, terrain, obstacles)
+                                | (far & (deep > 0.0))))
     if bad.size:
         _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points)
     return points, hit, rest

@@ -201,3 +201,35 @@ def test_a_climbers_target_out_of_reach_is_not_taken(make_sim, monkeypatch):
     roots = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider)
     assert np.array_equal(c.target_pos[0], before[0])
     assert (np.linalg.norm(c.target_pos - roots, axis=1) <= c.reach).all()
+
+
+def test_a_target_out_of_reach_past_a_sphere_is_pulled_in(make_sim):
+    """level_53: a walker on a big sphere's side stretched a leg 6 cm into the sphere.
+
+    Its target lay on the ground past the sphere's bulge, 26 cm out of the
+    leg's reach: the leg, stretched straight at it, went along that line
+    into the sphere (and stepped again every few frames).  A target out of
+    reach whose line from the root touches a solid is pulled in.
+    """
+    from arakne.systems.frames import body_to_world
+    from arakne.systems.grounding import cast_targets
+    from arakne.systems.solids import segment_penetration
+
+    sphere = {"shape": "sphere", "center": [0.0, -0.1, 0.0], "radius": 1.607}
+    level = {"format": 1, "terrain": {"kind": "plane", "size": 20}, "obstacles": [sphere],
+             "spiders": [{"position": [-1.17, 0.8], "heading": 0, "target": [-1.17, 0.8],
+                          "legs": {"pairs": 4, "segments": [0.4, 0.5, 0.6, 0.7]}}]}
+    sim = make_sim(level)
+    c, t = sim.crowd, sim.terrain
+    c.pos[0] = c.last_pos[0] = [-1.1632, 1.5338, 0.7986]  # the pose it stood in on the sphere's side
+    c.up[0] = [-0.315695, 0.911921, 0.262178]
+    c.forward[0] = [0.562701, -0.042550, 0.825565]
+    c.up[0] /= np.linalg.norm(c.up[0])
+    c.forward[0] -= np.dot(c.forward[0], c.up[0]) * c.up[0]
+    c.forward[0] /= np.linalg.norm(c.forward[0])
+    points, hit, _ = cast_targets(c, np.arange(c.n_legs), t, sim.obstacles)
+    roots = body_to_world(c.pos, c.up, c.forward, c.root_local, c.spider)
+    far = np.linalg.norm(points - roots, axis=1) > c.reach
+    deep = segment_penetration(roots, points + [0, 1e-3, 0], t.heights, t.size, sim.obstacles)
+    assert hit.all()
+    assert not (far & (deep > 0.0)).any()
