@@ -19,6 +19,7 @@ import numpy as np
 from arakne.systems import climb
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
+from arakne.systems.ledges import over_drop
 from arakne.systems.frames import (
     Y,
     blend_up,
@@ -224,6 +225,9 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
         height[rows] = np.where(found, heights[np.arange(len(rows)), first], candidate[rows])
         free[rows] = found
     crowd.pos[free, 1] = height[free]
+    # a walker whose centre would go out over a drop deeper than a step stops at the edge
+    free &= ~(over_drop(crowd, feet[:, 1], terrain, obstacles)
+              & ~over_drop(crowd, feet[:, 1], terrain, obstacles, crowd.last_pos))
     blocked = ~free
     crowd.pos[blocked] = crowd.last_pos[blocked]
     crowd.yaw[blocked] = crowd.last_yaw[blocked]

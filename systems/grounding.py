@@ -25,6 +25,7 @@ from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_grou
 from arakne.systems.frames import body_to_world
 from arakne.systems.gait import point_in_solid
 from arakne.systems.ik import LIFT
+from arakne.systems.ledges import keep_targets_on_top
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import cast_rays, segment_penetration
 
@@ -132,6 +133,7 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
                                                                        obstacles)))
     if bad.size:
         _fix_cut_targets(crowd, terrain, obstacles, bad, roots, origins, up, points)
+    keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles)  # a drop is an edge
     crowd.target_pos[hit] = points[hit]
     if climbing.size:
         crowd.handle[climbing], crowd.ground_normal[climbing], crowd.target_pos[climbing] = held

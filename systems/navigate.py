@@ -33,6 +33,7 @@ import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
 from arakne.systems.pathplan import plan, straight_clear
+from arakne.systems.tops import off_map, plan_from_top
 
 PLANS_PER_FRAME = 4
 """Most path searches run in one frame (the rest wait a frame or more)."""
@@ -42,6 +43,8 @@ CORNER_RADIUS = 0.4
 """A corner this close (m) is passed: steering turns toward the next one."""
 STAND_MARGIN = 0.1
 """Room (m) kept between the front feet and a wall where a spider stops short of its target."""
+TOP_MARGIN = 0.15
+"""Room (m), besides half the body's length, kept to a top's edge where a spider on it stops."""
 STUCK_MARK = 0.45
 """Radius (m) of the patch marked blocked in front of a spider that stays blocked."""
 
@@ -201,7 +204,13 @@ class NavigateProcessor(esper.Processor):
             s = int(s)
             grid = self.grid_for(crowd, s, terrain, obstacles)
             is_stuck = bool(stuck[s] and not moved[s])
-            if not is_stuck and straight_clear(grid, crowd.pos[s, [0, 2]], crowd.target[s]):
+            if self._on_top(crowd, s, grid):  # placed on a top the map does not hold
+                if searches < PLANS_PER_FRAME:
+                    searches += 1
+                    self._plan_top(crowd, s, grid, terrain, obstacles)
+                else:
+                    late[s] = moved[s]
+            elif not is_stuck and straight_clear(grid, crowd.pos[s, [0, 2]], crowd.target[s]):
                 self._store(crowd, s, crowd.target[s][None, :].copy(), False)  # open ground: no search
             elif searches < PLANS_PER_FRAME:
                 searches += 1
@@ -222,6 +231,32 @@ class NavigateProcessor(esper.Processor):
         corners, unreachable = plan(grid, crowd.pos[s, [0, 2]], crowd.target[s],
                                     float(crowd.stop_distance[s]), stand_room(crowd, s),
                                     feet=feet_extent(crowd, s), obstacles=obstacles)
+        self._store(crowd, s, corners, unreachable)
+
+    @staticmethod
+    def _feet_y(crowd, s: int) -> float:
+        legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
+        return float(crowd.handle[legs, 1].mean())
+
+    def _on_top(self, crowd, s: int, grid: NavGrid) -> bool:
+        step = float(crowd.max_step_height[crowd.leg_start[s]])
+        return off_map(grid, crowd.pos[s, [0, 2]], self._feet_y(crowd, s), step)
+
+    def _plan_top(self, crowd, s: int, grid: NavGrid, terrain, obstacles) -> None:
+        """Plan from a top off the map: down where a step allows, else to its edge (unreachable)."""
+        step = float(crowd.max_step_height[crowd.leg_start[s]])
+        gap = math.sqrt(0.5) * float(crowd.size[s, 0]) + 2.0 * grid.cell
+        margin = TOP_MARGIN + 0.5 * float(crowd.size[s, 2])
+
+        def on_map(from_xz):
+            return plan(grid, from_xz, crowd.target[s], float(crowd.stop_distance[s]), stand_room(crowd, s),
+                        feet=feet_extent(crowd, s), obstacles=obstacles)
+
+        corners, unreachable = plan_from_top(grid, terrain, obstacles, crowd.pos[s, [0, 2]], crowd.target[s],
+                                             self._feet_y(crowd, s), step, gap, margin, on_map,
+                                             float(crowd.stop_distance[s]))
+        if len(corners) and float(np.hypot(*(corners[-1] - crowd.target[s]))) <= float(crowd.stop_distance[s]):
+            unreachable = False
         self._store(crowd, s, corners, unreachable)
 
     def _store(self, crowd, s: int, corners: np.ndarray, unreachable: bool) -> None:

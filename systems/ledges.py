@@ -1,0 +1,89 @@
+"""Ledges: a drop deeper than ``max_step_height`` is an edge, like a wall.
+
+A walker (``mover.climb`` false) never steps down more than its
+``max_step_height`` and never walks its body off a top: pure helpers the
+``grounding`` and ``body`` stages call (no esper).
+
+* :func:`keep_targets_on_top` moves each foot target that lies more than
+  ``max_step_height`` below where that foot stands now back toward the body
+  until it is on the top again (or keeps the foot where it is).
+* :func:`over_drop` tells which bodies have their centre over a drop, so the
+  body stage restores and flags them ``blocked`` as it does at a wall.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arakne.systems.raycast import cast_down
+
+PULL_IN = (0.8, 0.6, 0.4, 0.2, 0.0)
+"""Fractions of the body-centre-to-target way tried, in order, for a target past a drop."""
+DROP_SLACK = 1e-3
+"""A step down this much (m) deeper than max_step_height still counts as a step."""
+
+
+def foot_ref_y(crowd) -> np.ndarray:
+    """(L,) height each foot stands at now: the planted handle, or where a step started."""
+    return np.where(crowd.stepping, crowd.step_from[:, 1], crowd.handle[:, 1])
+
+
+def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles) -> None:
+    """Pull the foot targets ``points`` (L,3, in place) that lie past a drop back onto the top.
+
+    A target more than ``max_step_height`` below the foot's current height
+    (:func:`foot_ref_y`) is re-cast at ``PULL_IN`` fractions of the way from
+    the body centre to it (same ray height); the first try within a step is
+    taken.  With none, the target is the foot's current point (planted
+    feet) or the step's start (so the foot goes back to where it stood).
+    Climbing spiders' legs are left alone (they go over edges on any face).
+
+    Parameters
+    ----------
+    points : (L, 3) float64, the grounded targets (written in place)
+    hit : (L,) bool, which targets were found (set True for the ones replaced)
+    origins : (L, 3) float64, where their rays started
+    """
+    walker = ~crowd.climb[crowd.spider]
+    ref = foot_ref_y(crowd)
+    limit = crowd.max_step_height + DROP_SLACK
+    bad = np.flatnonzero(walker & hit & (ref - points[:, 1] > limit))
+    if bad.size == 0:
+        return
+    centre = crowd.pos[crowd.spider[bad]]
+    o = origins[bad]
+    left = np.arange(bad.size)
+    for keep in PULL_IN:
+        tries = o[left].copy()
+        tries[:, [0, 2]] = centre[left][:, [0, 2]] + (o[left][:, [0, 2]] - centre[left][:, [0, 2]]) * keep
+        p, h, _ = cast_down(tries, terrain.heights, terrain.size, obstacles)
+        rows = bad[left]
+        ok = h & (np.abs(ref[rows] - p[:, 1]) <= limit[rows])
+        points[bad[left[ok]]] = p[ok]
+        left = left[~ok]
+        if left.size == 0:
+            return
+    rows = bad[left]
+    points[rows] = np.where(crowd.stepping[rows, None], crowd.step_from[rows], crowd.handle[rows])
+    hit[rows] = True
+
+
+def ground_under(xz_y, terrain, obstacles) -> np.ndarray:
+    """(n,) height of the first surface under each point (n,3); -inf where there is none."""
+    p, h, _ = cast_down(xz_y, terrain.heights, terrain.size, obstacles)
+    return np.where(h, p[:, 1], -np.inf)
+
+
+def over_drop(crowd, feet_y, terrain, obstacles, pos=None) -> np.ndarray:
+    """(s,) which walkers have their body centre over a drop deeper than a step below their feet.
+
+    The ground under the centre is found by a ray from ``max_step_height``
+    over the mean foot height ``feet_y`` (s,); a centre over ground more
+    than ``max_step_height`` below the feet (or over nothing) is over a drop.
+    """
+    pos = crowd.pos if pos is None else pos
+    step = crowd.max_step_height[crowd.leg_start]
+    o = pos.copy()
+    o[:, 1] = feet_y + step
+    below = ground_under(o, terrain, obstacles)
+    return ~crowd.climb & (feet_y - below > step + DROP_SLACK)
