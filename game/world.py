@@ -218,10 +218,12 @@ class Simulation:
         from arakne.systems.body import place_bodies
         from arakne.systems.grounding import ground_legs
         from arakne.systems.ik import solve_legs
+        from arakne.systems.ledges import settle_feet_on_top
 
         c = self.crowd
         ground_legs(c, self.terrain, self.obstacles)
-        if bodies:
+        if bodies:  # a walker placed on a top stands on it, no foot down past its edge
+            settle_feet_on_top(c, c.pos[:, 1] - c.default_height, self.terrain, self.obstacles)
             c.last_pos[:] = c.pos
             place_bodies(c, self.terrain, self.obstacles)  # snaps the frame to the feet
             ground_legs(c, self.terrain, self.obstacles)  # targets in that frame

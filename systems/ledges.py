@@ -28,7 +28,7 @@ def foot_ref_y(crowd) -> np.ndarray:
     return np.where(crowd.stepping, crowd.step_from[:, 1], crowd.handle[:, 1])
 
 
-def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles) -> None:
+def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=None) -> None:
     """Pull the foot targets ``points`` (L,3, in place) that lie past a drop back onto the top.
 
     A target more than ``max_step_height`` below the foot's current height
@@ -43,9 +43,10 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles) -> None
     points : (L, 3) float64, the grounded targets (written in place)
     hit : (L,) bool, which targets were found (set True for the ones replaced)
     origins : (L, 3) float64, where their rays started
+    ref : (L,) float64, optional, the height each foot stands at (default :func:`foot_ref_y`)
     """
     walker = ~crowd.climb[crowd.spider]
-    ref = foot_ref_y(crowd)
+    ref = foot_ref_y(crowd) if ref is None else ref
     limit = crowd.max_step_height + DROP_SLACK
     bad = np.flatnonzero(walker & hit & (ref - points[:, 1] > limit))
     if bad.size == 0:
@@ -66,6 +67,28 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles) -> None
     rows = bad[left]
     points[rows] = np.where(crowd.stepping[rows, None], crowd.step_from[rows], crowd.handle[rows])
     hit[rows] = True
+
+
+def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
+    """Put a new walker's feet on the top it was placed on (``ground_y`` (s,), its spawn ground).
+
+    Spawning grounds each foot straight down from where it rests; a foot
+    resting past the top's edge would find the ground a drop below.  Such
+    feet are pulled in onto the top (as :func:`keep_targets_on_top` does),
+    and their handle, step start and target set there.
+    """
+    ref = np.asarray(ground_y, dtype=np.float64)[crowd.spider]
+    low = ~crowd.climb[crowd.spider] & (ref - crowd.handle[:, 1] > crowd.max_step_height + DROP_SLACK)
+    if not low.any():
+        return
+    points = crowd.handle.copy()
+    origins = points.copy()
+    origins[:, 1] = ref + crowd.max_step_height
+    keep_targets_on_top(crowd, points, np.ones(len(points), bool), origins, terrain, obstacles, ref)
+    rows = np.flatnonzero(low)
+    crowd.handle[rows] = points[rows]
+    crowd.step_from[rows] = points[rows]
+    crowd.target_pos[rows] = points[rows]
 
 
 def ground_under(xz_y, terrain, obstacles) -> np.ndarray:

@@ -255,8 +255,6 @@ class NavigateProcessor(esper.Processor):
         corners, unreachable = plan_from_top(grid, terrain, obstacles, crowd.pos[s, [0, 2]], crowd.target[s],
                                              self._feet_y(crowd, s), step, gap, margin, on_map,
                                              float(crowd.stop_distance[s]))
-        if len(corners) and float(np.hypot(*(corners[-1] - crowd.target[s]))) <= float(crowd.stop_distance[s]):
-            unreachable = False
         self._store(crowd, s, corners, unreachable)
 
     def _store(self, crowd, s: int, corners: np.ndarray, unreachable: bool) -> None:

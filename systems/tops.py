@@ -121,6 +121,9 @@ def plan_from_top(grid: NavGrid, terrain, obstacles, start_xz, goal_xz, feet_y: 
         return np.concatenate([np.stack([edge, out]), rest]), unreachable
     # no way down: stop on the top, as near the goal as the edge allows
     inner = region & (room(region, grid.cell) >= margin)
+    gr, gc = grid.cell_of(goal_xz)
+    if region[gr, gc] and np.all(np.abs(grid.centre((gr, gc)) - goal_xz) <= grid.cell):
+        return goal_xz[None, :].copy(), False  # the goal is on this top
     cells = np.argwhere(inner if inner.any() else region)
     xz = grid.centre(cells)
     d = np.hypot(*(xz - goal_xz).T)
