@@ -28,8 +28,8 @@ def foot_ref_y(crowd) -> np.ndarray:
     return np.where(crowd.stepping, crowd.step_from[:, 1], crowd.handle[:, 1])
 
 
-def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=None) -> None:
-    """Pull the foot targets ``points`` (L,3, in place) that lie past a drop back onto the top.
+def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=None, rows=None) -> None:
+    """Pull the foot targets ``points`` (r,3, in place) of legs ``rows`` that lie past a drop back onto the top.
 
     A target more than ``max_step_height`` below the foot's current height
     (:func:`foot_ref_y`) is re-cast at ``PULL_IN`` fractions of the way from
@@ -40,33 +40,35 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
 
     Parameters
     ----------
-    points : (L, 3) float64, the grounded targets (written in place)
-    hit : (L,) bool, which targets were found (set True for the ones replaced)
-    origins : (L, 3) float64, where their rays started
-    ref : (L,) float64, optional, the height each foot stands at (default :func:`foot_ref_y`)
+    points : (r, 3) float64, the grounded targets (written in place)
+    hit : (r,) bool, which targets were found (set True for the ones replaced)
+    origins : (r, 3) float64, where their rays started
+    ref : (r,) float64, optional, the height each foot stands at (default :func:`foot_ref_y`)
+    rows : (r,) int, optional, the legs (default every leg)
     """
-    walker = ~crowd.climb[crowd.spider]
-    ref = foot_ref_y(crowd) if ref is None else ref
-    limit = crowd.max_step_height + DROP_SLACK
+    rows = np.arange(crowd.n_legs) if rows is None else np.asarray(rows)
+    walker = ~crowd.climb[crowd.spider[rows]]
+    ref = foot_ref_y(crowd)[rows] if ref is None else ref
+    limit = crowd.max_step_height[rows] + DROP_SLACK
     bad = np.flatnonzero(walker & hit & (ref - points[:, 1] > limit))
     if bad.size == 0:
         return
-    centre = crowd.pos[crowd.spider[bad]]
+    centre = crowd.pos[crowd.spider[rows[bad]]]
     o = origins[bad]
     left = np.arange(bad.size)
     for keep in PULL_IN:
         tries = o[left].copy()
         tries[:, [0, 2]] = centre[left][:, [0, 2]] + (o[left][:, [0, 2]] - centre[left][:, [0, 2]]) * keep
         p, h, _ = cast_down(tries, terrain.heights, terrain.size, obstacles)
-        rows = bad[left]
-        ok = h & (np.abs(ref[rows] - p[:, 1]) <= limit[rows])
+        k = bad[left]
+        ok = h & (np.abs(ref[k] - p[:, 1]) <= limit[k])
         points[bad[left[ok]]] = p[ok]
         left = left[~ok]
         if left.size == 0:
             return
-    rows = bad[left]
-    points[rows] = np.where(crowd.stepping[rows, None], crowd.step_from[rows], crowd.handle[rows])
-    hit[rows] = True
+    legs = rows[bad[left]]
+    points[bad[left]] = np.where(crowd.stepping[legs, None], crowd.step_from[legs], crowd.handle[legs])
+    hit[bad[left]] = True
 
 
 def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
@@ -84,7 +86,7 @@ def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
     points = crowd.handle.copy()
     origins = points.copy()
     origins[:, 1] = ref + crowd.max_step_height
-    keep_targets_on_top(crowd, points, np.ones(len(points), bool), origins, terrain, obstacles, ref)
+    keep_targets_on_top(crowd, points, np.ones(len(points), bool), origins, terrain, obstacles, ref=ref)
     rows = np.flatnonzero(low)
     crowd.handle[rows] = points[rows]
     crowd.step_from[rows] = points[rows]

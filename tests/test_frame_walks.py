@@ -128,23 +128,46 @@ def test_no_bone_or_foot_goes_into_a_solid(make_sim, name):
         assert a["body"][-1, 2] > 4.0 and judge.all_walk_checks(recs, ctx, skip_height=True) == []
 
 
-@pytest.mark.xfail(strict=False, reason="grounding runs before body: in a frame whose move the body "
-                   "stage refuses (blocked), the targets were cast from the refused pose, whose front "
-                   "roots are 3 cm into the wall; the feet never follow them in (the solids test holds)")
 def test_wall_targets_stand_in_front_of_it(make_sim):
+    """Walking straight into a wall: no target (nor foot) is ever in or behind its footprint.
+
+    The spider is blocked at the wall for most of the walk; grounding runs before the body
+    stage, so in each refused frame the targets were first cast from the refused pose (its
+    front roots in the wall) and are cast again from the restored one.
+    """
     from arakne.systems.solids import signed_distance
 
     data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
-            "spiders": [spider(pos=(0, -6), target=(0, 7))]}
+            "spiders": [spider(pos=(0, -6), target=(0, 7), mover={"navigate": False})]}
     sim = make_sim(data)
     c = sim.crowd
-    worst = 0.0
+    worst, blocked = 0.0, 0
     for _ in range(400):
         sim.step()
         worst = min(worst, signed_distance(c.target_pos, sim.terrain.heights, sim.terrain.size,
                                            sim.obstacles).min())
         assert (c.target_pos[:, 2] < -0.2 + 1e-6).all()  # never in (or behind) the wall's footprint
-    assert worst > -0.01 and c.blocked[0]
+        assert (c.handle[:, 2] < -0.2 + 1e-6).all()
+        blocked += int(c.blocked[0])
+    assert worst > -0.01 and c.blocked[0] and blocked > 100
+
+
+def test_a_refused_move_recasts_only_the_blocked_spiders(make_sim, monkeypatch):
+    """Two spiders, one walking into the wall: only its targets are cast again, in one batch."""
+    from arakne.systems import body, grounding
+
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
+            "spiders": [spider(pos=(0, -6), target=(0, 7), mover={"navigate": False}),
+                        spider(pos=(8, -6), target=(8, 7), mover={"navigate": False})]}
+    sim = make_sim(data)
+    calls = []
+    real = grounding.reground_refused
+    monkeypatch.setattr(body, "reground_refused",
+                        lambda crowd, spiders, *a: calls.append(spiders.tolist()) or real(crowd, spiders, *a))
+    for _ in range(250):
+        sim.step()
+    assert sim.crowd.blocked.tolist() == [True, False]
+    assert calls and all(c == [0] for c in calls)  # one call a refused frame, for spider 0 alone
 
 
 def test_feet_lead_with_the_body_velocity(make_sim):
@@ -176,3 +199,32 @@ def test_a_fast_turn_on_the_spot_leaves_no_foot_behind(make_sim):
         worst.append(np.linalg.norm(c.handle - c.target_pos, axis=1).max())
     assert worst[-1] < 0.6  # every foot caught up with its target
     assert max(worst[30:]) < 1.0
+
+
+def few_legs_level(pairs, bones, target=(4, 5)):
+    return {"format": 1, "terrain": {"kind": "plane", "size": 30},
+            "spiders": [spider(pairs=pairs, bones=bones, pos=(0, -6), target=target)]}
+
+
+@pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 3), (3, 3), (1, 2), (2, 4)])
+def test_few_legs_walk_like_a_creature(make_sim, pairs, bones):
+    """1 to 3 pairs, walking and turning: knees up, first bones sloping, feet either side, body supported."""
+    sim = make_sim(few_legs_level(pairs, bones))
+    recs = run_records(sim, 480)
+    assert judge.pose_checks(recs) == []
+    assert judge_all(sim, recs) == []
+    a = judge.arrays(recs)
+    assert np.hypot(*(a["body"][-1, [0, 2]] - [4, 5])) < 1.0  # it got there (11.7 m, slowing at the end)
+
+
+@pytest.mark.parametrize("pairs", [1, 2, 3])
+def test_few_legs_stand_like_a_creature(make_sim, pairs):
+    sim = make_sim(few_legs_level(pairs, 3, target=(0, -6)))  # its target is where it stands
+    recs = run_records(sim, 60)
+    assert judge.pose_checks(recs, max_first_bone_deg=45.0) == []
+    a = judge.arrays(recs)
+    assert not a["stepping"][-1].any()
+    local = judge._body_local(a, a["joints"])[-1]
+    slope = np.degrees(np.arctan2(local[:, 1, 1] - local[:, 0, 1],
+                                  np.hypot(*(local[:, 1] - local[:, 0])[:, [0, 2]].T)))
+    assert slope.min() > 20.0  # the knees are up, not flat: a spider's stance
