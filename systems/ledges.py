@@ -6,7 +6,7 @@ A walker (``mover.climb`` false) never steps down more than its
 
 * :func:`keep_targets_on_top` moves each foot target that lies more than
   ``max_step_height`` below where that foot stands now back toward the body
-  until it is on the top again (or keeps the foot where it is).
+  until it is on the top again (or keeps its last target, which was).
 * :func:`over_drop` tells which bodies have their centre over a drop, so the
   body stage restores and flags them ``blocked`` as it does at a wall.
 """
@@ -17,8 +17,10 @@ import numpy as np
 
 from arakne.systems.raycast import cast_down
 
-PULL_IN = (0.8, 0.6, 0.4, 0.2, 0.0)
+PULL_IN = (0.8, 0.6, 0.4, 0.2)
 """Fractions of the body-centre-to-target way tried, in order, for a target past a drop."""
+SETTLE_PULL_IN = PULL_IN + (0.0,)
+"""The same at spawn, down to the body centre itself (on the top the spider was placed on)."""
 DROP_SLACK = 1e-3
 """A step down this much (m) deeper than max_step_height still counts as a step."""
 
@@ -28,14 +30,16 @@ def foot_ref_y(crowd) -> np.ndarray:
     return np.where(crowd.stepping, crowd.step_from[:, 1], crowd.handle[:, 1])
 
 
-def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=None, rows=None) -> None:
+def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=None, rows=None,
+                        keeps=PULL_IN) -> None:
     """Pull the foot targets ``points`` (r,3, in place) of legs ``rows`` that lie past a drop back onto the top.
 
     A target more than ``max_step_height`` below the foot's current height
-    (:func:`foot_ref_y`) is re-cast at ``PULL_IN`` fractions of the way from
+    (:func:`foot_ref_y`) is re-cast at ``keeps`` fractions of the way from
     the body centre to it (same ray height); the first try within a step is
-    taken.  With none, the target is the foot's current point (planted
-    feet) or the step's start (so the foot goes back to where it stood).
+    taken.  With none, the leg keeps its last target (never past a drop).
+    (Not the foot's own point: the body stage takes a planted foot standing
+    exactly on its target for one that landed this frame.)
     Climbing spiders' legs are left alone (they go over edges on any face).
 
     Parameters
@@ -45,6 +49,7 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     origins : (r, 3) float64, where their rays started
     ref : (r,) float64, optional, the height each foot stands at (default :func:`foot_ref_y`)
     rows : (r,) int, optional, the legs (default every leg)
+    keeps : fractions tried (default ``PULL_IN``)
     """
     rows = np.arange(crowd.n_legs) if rows is None else np.asarray(rows)
     walker = ~crowd.climb[crowd.spider[rows]]
@@ -56,7 +61,7 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     centre = crowd.pos[crowd.spider[rows[bad]]]
     o = origins[bad]
     left = np.arange(bad.size)
-    for keep in PULL_IN:
+    for keep in keeps:
         tries = o[left].copy()
         tries[:, [0, 2]] = centre[left][:, [0, 2]] + (o[left][:, [0, 2]] - centre[left][:, [0, 2]]) * keep
         p, h, _ = cast_down(tries, terrain.heights, terrain.size, obstacles)
@@ -66,8 +71,7 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
         left = left[~ok]
         if left.size == 0:
             return
-    legs = rows[bad[left]]
-    points[bad[left]] = np.where(crowd.stepping[legs, None], crowd.step_from[legs], crowd.handle[legs])
+    points[bad[left]] = crowd.target_pos[rows[bad[left]]]  # the last target (it was on the top)
     hit[bad[left]] = True
 
 
@@ -86,7 +90,8 @@ def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
     points = crowd.handle.copy()
     origins = points.copy()
     origins[:, 1] = ref + crowd.max_step_height
-    keep_targets_on_top(crowd, points, np.ones(len(points), bool), origins, terrain, obstacles, ref=ref)
+    keep_targets_on_top(crowd, points, np.ones(len(points), bool), origins, terrain, obstacles, ref=ref,
+                        keeps=SETTLE_PULL_IN)
     rows = np.flatnonzero(low)
     crowd.handle[rows] = points[rows]
     crowd.step_from[rows] = points[rows]
