@@ -23,8 +23,8 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from arakne.systems.navgrid import NavGrid, room
-from arakne.systems.raycast import cast_down
+from arakne.systems.navgrid import NavGrid, near_obstacles, room, step_ok
+from arakne.systems.raycast import cast_down, pack_obstacles
 
 STEP_SLACK = 1e-3
 """A step this much (m) more than max_step_height still counts."""
@@ -51,42 +51,57 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
     top : (n, n) float64, the top's height in those cells (nan elsewhere)
     """
     n = grid.n
-    rows, cols = np.mgrid[0:n, 0:n]
-    xzc = grid.centre(np.stack([rows.ravel(), cols.ravel()], axis=1))
+    # a top off the map is an obstacle's: rays only near the obstacles the spider's cell is among
+    packed = pack_obstacles(obstacles)
+    xs = grid.x0 + np.arange(n) * grid.cell  # the map is square: x0 == z0
+    cand = near_obstacles(xs, packed, grid.cell)
+    r, c = grid.cell_of(xz)
+    cand[r, c] = True
+    lab0, _ = ndimage.label(cand, structure=np.ones((3, 3), bool))
+    rows, cols = np.nonzero(lab0 == lab0[r, c])
+    win = (slice(rows.min(), rows.max() + 1), slice(cols.min(), cols.max() + 1))
+    r0, c0 = int(rows.min()), int(cols.min())
+    cells = np.argwhere(cand[win]) + (r0, c0)
+    xzc = grid.centre(cells)
     o = np.column_stack([xzc[:, 0], np.full(len(xzc), feet_y + max_step), xzc[:, 1]])
-    p, h, _ = cast_down(o, terrain.heights, terrain.size, obstacles)
-    top = np.where(h, p[:, 1], np.nan).reshape(n, n)
+    p, h, _ = cast_down(o, terrain.heights, terrain.size, packed)
+    top = np.full(cand[win].shape, np.nan)
+    top[cells[:, 0] - r0, cells[:, 1] - c0] = np.where(h, p[:, 1], np.nan)
     near = np.abs(top - feet_y) <= max_step + STEP_SLACK
     # neighbouring cells of the top differ by at most a step (else an edge)
-    ok = near.copy()
-    t = np.where(near, top, 0.0)
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        a = np.roll(np.roll(t, -dr, 0), -dc, 1)
-        an = np.roll(np.roll(near, -dr, 0), -dc, 1)
-        bad = near & an & (np.abs(a - t) > max_step + STEP_SLACK)
-        ok &= ~bad
+    ok = step_ok(np.where(near, top, 0.0), near, max_step + STEP_SLACK)
     lab, _ = ndimage.label(ok, structure=np.ones((3, 3), bool))
-    r, c = grid.cell_of(xz)
+    r, c = r - r0, c - c0
     if lab[r, c] == 0:
         cells = np.argwhere(ok)
         if len(cells) == 0:
             return np.zeros((n, n), bool), np.full((n, n), np.nan)
         k = int(np.argmin((cells[:, 0] - r) ** 2 + (cells[:, 1] - c) ** 2))
         r, c = int(cells[k, 0]), int(cells[k, 1])
-    region = lab == lab[r, c]
+    region = np.zeros((n, n), bool)
+    region[win] = lab == lab[r, c]
+    full = np.full((n, n), np.nan)
+    full[win] = top
+    top = full
     return region, np.where(region, top, np.nan)
 
 
 def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, gap: float) -> np.ndarray:
     """(n, n) bool: walkable map cells within ``gap`` (m) of a top cell and within a step of it."""
     k = int(math.ceil(gap / grid.cell))
-    hi = np.where(region, top, -np.inf)
-    lo = np.where(region, top, np.inf)
+    out = np.zeros(region.shape, bool)
+    rows, cols = np.nonzero(region)
+    if rows.size == 0:
+        return out
+    win = (slice(max(rows.min() - k, 0), rows.max() + k + 1), slice(max(cols.min() - k, 0), cols.max() + k + 1))
+    hi = np.where(region[win], top[win], -np.inf)
+    lo = np.where(region[win], top[win], np.inf)
     disc = np.hypot(*np.mgrid[-k:k + 1, -k:k + 1]) <= k
     top_hi = ndimage.maximum_filter(hi, footprint=disc, mode="constant", cval=-np.inf)
     top_lo = ndimage.minimum_filter(lo, footprint=disc, mode="constant", cval=np.inf)
-    g = grid.ground
-    return grid.walkable & (g >= top_lo - max_step - STEP_SLACK) & (g <= top_hi + max_step + STEP_SLACK)
+    g = grid.ground[win]
+    out[win] = grid.walkable[win] & (g >= top_lo - max_step - STEP_SLACK) & (g <= top_hi + max_step + STEP_SLACK)
+    return out
 
 
 def plan_from_top(grid: NavGrid, terrain, obstacles, start_xz, goal_xz, feet_y: float, max_step: float,
@@ -120,7 +135,10 @@ def plan_from_top(grid: NavGrid, terrain, obstacles, start_xz, goal_xz, feet_y: 
         rest, unreachable = plan_on_map(out)
         return np.concatenate([np.stack([edge, out]), rest]), unreachable
     # no way down: stop on the top, as near the goal as the edge allows
-    inner = region & (room(region, grid.cell) >= margin)
+    rr, cc = np.nonzero(region)
+    win = (slice(max(rr.min() - 1, 0), rr.max() + 2), slice(max(cc.min() - 1, 0), cc.max() + 2))
+    inner = np.zeros_like(region)
+    inner[win] = region[win] & (room(region[win], grid.cell) >= margin)
     gr, gc = grid.cell_of(goal_xz)
     if region[gr, gc] and np.all(np.abs(grid.centre((gr, gc)) - goal_xz) <= grid.cell):
         return goal_xz[None, :].copy(), False  # the goal is on this top
