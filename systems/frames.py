@@ -104,7 +104,7 @@ def _frame_args(pos, up, forward, points, owner):
     return pos, up, forward, np.ascontiguousarray(points), np.ascontiguousarray(owner, np.int64).reshape(-1)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _left(up, fwd, o):  # pragma: no cover - compiled
     """left = up x forward of body ``o``."""
     return (up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1], up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2],
