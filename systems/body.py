@@ -21,7 +21,6 @@ import numpy as np
 from arakne.systems import climb
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.ledges import over_drop
 from arakne.systems.frames import (
     Y,
     blend_up,
@@ -31,6 +30,7 @@ from arakne.systems.frames import (
     turn_toward,
 )
 from arakne.systems.grounding import reground_refused
+from arakne.systems.ledges import over_drop
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""

@@ -88,7 +88,7 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
 
 def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, gap: float) -> np.ndarray:
     """(n, n) bool: walkable map cells within ``gap`` (m) of a top cell and within a step of it."""
-    k = int(math.ceil(gap / grid.cell))
+    k = math.ceil(gap / grid.cell)
     out = np.zeros(region.shape, bool)
     rows, cols = np.nonzero(region)
     if rows.size == 0:
