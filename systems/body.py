@@ -30,6 +30,7 @@ from arakne.systems.frames import (
     turn_toward,
 )
 from arakne.systems.grounding import reground_refused
+from arakne.systems.ledges import over_drop
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""
@@ -227,6 +228,9 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
         height[rows] = np.where(found, heights[np.arange(len(rows)), first], candidate[rows])
         free[rows] = found
     crowd.pos[free, 1] = height[free]
+    # a walker whose centre would go out over a drop deeper than a step stops at the edge
+    free &= ~(over_drop(crowd, feet[:, 1], terrain, obstacles)
+              & ~over_drop(crowd, feet[:, 1], terrain, obstacles, crowd.last_pos))
     blocked = ~free
     crowd.pos[blocked] = crowd.last_pos[blocked]
     crowd.yaw[blocked] = crowd.last_yaw[blocked]

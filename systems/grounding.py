@@ -26,6 +26,7 @@ from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_grou
 from arakne.systems.frames import body_to_world
 from arakne.systems.gait import point_in_solid
 from arakne.systems.ik import LIFT
+from arakne.systems.ledges import keep_targets_on_top
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import cast_rays, segment_penetration, signed_distance
 
@@ -167,6 +168,7 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
                                 | (far & (deep > 0.0))))
     if bad.size:
         _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points)
+    keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)  # a drop is an edge
     return points, hit, rest
 
 

@@ -1,0 +1,119 @@
+"""Ledges: a drop deeper than ``max_step_height`` is an edge, like a wall.
+
+A walker (``mover.climb`` false) never steps down more than its
+``max_step_height`` and never walks its body off a top: pure helpers the
+``grounding`` and ``body`` stages call (no esper).
+
+* :func:`keep_targets_on_top` moves each foot target that lies more than
+  ``max_step_height`` below where that foot stands now back toward the body
+  until it is on the top again (or keeps its last target, which was).
+* :func:`over_drop` tells which bodies have their centre over a drop, so the
+  body stage restores and flags them ``blocked`` as it does at a wall.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arakne.systems.raycast import cast_down
+
+PULL_IN = (0.8, 0.6, 0.4, 0.2)
+"""Fractions of the body-centre-to-target way tried, in order, for a target past a drop."""
+SETTLE_PULL_IN = PULL_IN + (0.0,)
+"""The same at spawn, down to the body centre itself (on the top the spider was placed on)."""
+DROP_SLACK = 1e-3
+"""A step down this much (m) deeper than max_step_height still counts as a step."""
+
+
+def foot_ref_y(crowd) -> np.ndarray:
+    """(L,) height each foot stands at now: the planted handle, or where a step started."""
+    return np.where(crowd.stepping, crowd.step_from[:, 1], crowd.handle[:, 1])
+
+
+def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=None, rows=None,
+                        keeps=PULL_IN) -> None:
+    """Pull the foot targets ``points`` (r,3, in place) of legs ``rows`` that lie past a drop back onto the top.
+
+    A target more than ``max_step_height`` below the foot's current height
+    (:func:`foot_ref_y`) is re-cast at ``keeps`` fractions of the way from
+    the body centre to it (same ray height); the first try within a step is
+    taken.  With none, the leg keeps its last target (never past a drop).
+    (Not the foot's own point: the body stage takes a planted foot standing
+    exactly on its target for one that landed this frame.)
+    Climbing spiders' legs are left alone (they go over edges on any face).
+
+    Parameters
+    ----------
+    points : (r, 3) float64, the grounded targets (written in place)
+    hit : (r,) bool, which targets were found (set True for the ones replaced)
+    origins : (r, 3) float64, where their rays started
+    ref : (r,) float64, optional, the height each foot stands at (default :func:`foot_ref_y`)
+    rows : (r,) int, optional, the legs (default every leg)
+    keeps : fractions tried (default ``PULL_IN``)
+    """
+    rows = np.arange(crowd.n_legs) if rows is None else np.asarray(rows)
+    walker = ~crowd.climb[crowd.spider[rows]]
+    ref = foot_ref_y(crowd)[rows] if ref is None else ref
+    limit = crowd.max_step_height[rows] + DROP_SLACK
+    bad = np.flatnonzero(walker & hit & (ref - points[:, 1] > limit))
+    if bad.size == 0:
+        return
+    centre = crowd.pos[crowd.spider[rows[bad]]]
+    o = origins[bad]
+    left = np.arange(bad.size)
+    for keep in keeps:
+        tries = o[left].copy()
+        tries[:, [0, 2]] = centre[left][:, [0, 2]] + (o[left][:, [0, 2]] - centre[left][:, [0, 2]]) * keep
+        p, h, _ = cast_down(tries, terrain.heights, terrain.size, obstacles)
+        k = bad[left]
+        ok = h & (np.abs(ref[k] - p[:, 1]) <= limit[k])
+        points[bad[left[ok]]] = p[ok]
+        left = left[~ok]
+        if left.size == 0:
+            return
+    points[bad[left]] = crowd.target_pos[rows[bad[left]]]  # the last target (it was on the top)
+    hit[bad[left]] = True
+
+
+def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
+    """Put a new walker's feet on the top it was placed on (``ground_y`` (s,), its spawn ground).
+
+    Spawning grounds each foot straight down from where it rests; a foot
+    resting past the top's edge would find the ground a drop below.  Such
+    feet are pulled in onto the top (as :func:`keep_targets_on_top` does),
+    and their handle, step start and target set there.
+    """
+    ref = np.asarray(ground_y, dtype=np.float64)[crowd.spider]
+    low = ~crowd.climb[crowd.spider] & (ref - crowd.handle[:, 1] > crowd.max_step_height + DROP_SLACK)
+    if not low.any():
+        return
+    points = crowd.handle.copy()
+    origins = points.copy()
+    origins[:, 1] = ref + crowd.max_step_height
+    keep_targets_on_top(crowd, points, np.ones(len(points), bool), origins, terrain, obstacles, ref=ref,
+                        keeps=SETTLE_PULL_IN)
+    rows = np.flatnonzero(low)
+    crowd.handle[rows] = points[rows]
+    crowd.step_from[rows] = points[rows]
+    crowd.target_pos[rows] = points[rows]
+
+
+def ground_under(xz_y, terrain, obstacles) -> np.ndarray:
+    """(n,) height of the first surface under each point (n,3); -inf where there is none."""
+    p, h, _ = cast_down(xz_y, terrain.heights, terrain.size, obstacles)
+    return np.where(h, p[:, 1], -np.inf)
+
+
+def over_drop(crowd, feet_y, terrain, obstacles, pos=None) -> np.ndarray:
+    """(s,) which walkers have their body centre over a drop deeper than a step below their feet.
+
+    The ground under the centre is found by a ray from ``max_step_height``
+    over the mean foot height ``feet_y`` (s,); a centre over ground more
+    than ``max_step_height`` below the feet (or over nothing) is over a drop.
+    """
+    pos = crowd.pos if pos is None else pos
+    step = crowd.max_step_height[crowd.leg_start]
+    o = pos.copy()
+    o[:, 1] = feet_y + step
+    below = ground_under(o, terrain, obstacles)
+    return ~crowd.climb & (feet_y - below > step + DROP_SLACK)
