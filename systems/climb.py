@@ -21,20 +21,13 @@ functions then set the result again, on whatever face the spider is on:
 from __future__ import annotations
 
 import numpy as np
+
 from arakne.systems.arrive import arrive_speed
-from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
 from arakne.systems.raycast import cast_down
+from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
 from arakne.systems.solids import signed_distance
-from arakne.systems.surface import (
-    body_clearance,
-    box_surface_samples,
-    face_heading,
-    footholds,
-    probe_normal,
-    push_out,
-    rotate_in_plane,
-    transport,
-)
+from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
+                                    probe_normal, push_out, rotate_in_plane, transport)
 
 ARRIVE_UP_Y = 0.5
 """A climbing spider arrives only standing on a face this level (up_y above it)."""

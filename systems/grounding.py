@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import esper
 import numpy as np
+
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
