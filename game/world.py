@@ -10,7 +10,6 @@ from typing import Callable, Iterable, Iterator
 
 import esper
 import numpy as np
-
 from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import exception_text
@@ -147,7 +146,6 @@ class Simulation:
 
     # -- set-up --------------------------------------------------------------
     def _spawn(self, level, pairs, target) -> None:
-        from arakne.systems.terrain_gen import height_at
 
         self.terrain = terrain_from_spec(level.terrain)
         self.obstacles = obstacles_from_specs(level.obstacles)
@@ -183,9 +181,9 @@ class Simulation:
         if len(xz) == 0 or self.obstacles is None:
             return ground
         sizes = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in self.specs], np.float64)
-        from arakne.systems.body import MIN_CLEARANCE
+        from arakne.systems.body import lowest_height
 
-        ducked = [min(sp.body.thickness / 2 + MIN_CLEARANCE, sp.body.default_height) for sp in self.specs]
+        ducked = lowest_height(sizes[:, 1], [sp.body.default_height for sp in self.specs])
         centers = np.column_stack([xz[:, 0], ground + ducked, xz[:, 1]])  # as low as the body may duck
         up = np.tile([0.0, 1.0, 0.0], (len(xz), 1))
         yaw = np.asarray(yaw, np.float64)
@@ -401,7 +399,6 @@ class Simulation:
         Used by a hot reload so the spiders keep their place; bodies are set
         to their height over the ground there.
         """
-        from arakne.systems.terrain_gen import height_at
 
         old = self.crowd
         xz = np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2)

@@ -180,6 +180,11 @@ def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
     return heights, valid
 
 
+def lowest_height(thickness, default_height):
+    """How low (m, along up over the mean foot) a body may duck: its half thickness and a margin."""
+    return np.minimum(np.asarray(thickness) * 0.5 + MIN_CLEARANCE, default_height)
+
+
 def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     """Orient each body, set its height along up; restore and flag the ones that cannot move.
 
@@ -200,7 +205,7 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     pieces = body_pieces(crowd)
     reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)
     h0 = crowd.default_height
-    lower = np.minimum(crowd.size[:, 1] * 0.5 + MIN_CLEARANCE, h0)
+    lower = lowest_height(crowd.size[:, 1], h0)
     upper = np.maximum(np.minimum(h0 + crowd.max_step_height[crowd.leg_start], 0.9 * reach), h0)
     # the search runs in y; along up a step of AVOID_STEP is AVOID_STEP / up_y in y
     candidate = base + h0 / uy

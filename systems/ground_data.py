@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "BOX", "RAMP", "SPHERE", "CYLINDER", "PARALLEL_MIN", "PackedObstacles", "pack_obstacles",
+    "BOX", "RAMP", "SPHERE", "CYLINDER", "PARALLEL_MIN", "PackedObstacles", "pack_obstacles", "points_near_obstacles",
     "as_heights", "as_points", "tri_height", "ground_key", "changed", "sample_obstacles", "HASH_BYTES", "MAX_GRID_ITEMS_PER_OBSTACLE",
 ]
 
@@ -268,6 +268,20 @@ def pack_obstacles(obstacles) -> PackedObstacles:
         _CACHE.pop(next(iter(_CACHE)))
     _CACHE[key] = packed
     return packed
+
+
+def points_near_obstacles(points: np.ndarray, obstacles, margin) -> np.ndarray:
+    """(n,) which points lie within ``margin`` ((3,) or scalar, m) of some obstacle's bounding box (a cheap pre-test)."""
+    d = pack_obstacles(obstacles).data
+    if len(points) == 0 or len(d) == 0:
+        return np.zeros(len(points), bool)
+    lo = np.stack([d[:, MINX], d[:, MINY], d[:, MINZ]], axis=1) - margin
+    hi = np.stack([d[:, MAXX], d[:, MAXY], d[:, MAXZ]], axis=1) + margin
+    inside = np.ones((len(points), len(d)), bool)
+    for axis in range(3):
+        c = points[:, axis, None]
+        inside &= (c >= lo[None, :, axis]) & (c <= hi[None, :, axis])
+    return inside.any(axis=1)
 
 
 def sample_obstacles():

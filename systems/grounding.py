@@ -26,7 +26,7 @@ from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
 from arakne.systems.frames import body_to_world
 from arakne.systems.gait import point_in_solid
-from arakne.systems.ground_data import MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles
+from arakne.systems.ground_data import points_near_obstacles
 from arakne.systems.ik import LIFT
 from arakne.systems.ledges import keep_targets_on_top
 from arakne.systems.raycast import cast_down
@@ -204,26 +204,12 @@ def no_room(points, terrain, obstacles) -> np.ndarray:
     bottom of a box on the terrain) is reached only through that solid.
     """
     out = np.zeros(len(points), bool)
-    near = np.flatnonzero(near_obstacles(points, obstacles, FOOT_ROOM))  # the terrain has no overhangs
+    near = np.flatnonzero(points_near_obstacles(points, obstacles, FOOT_ROOM))  # the terrain has no overhangs
     if near.size:
         p = points[near]
         over = segment_penetration(p + LIFT, p + FOOT_ROOM, terrain.heights, terrain.size, obstacles)
         out[near] = (over > 1e-3) | point_in_solid(p + LIFT, terrain, obstacles)
     return out
-
-
-def near_obstacles(points: np.ndarray, obstacles, margin) -> np.ndarray:
-    """(n,) which points lie within ``margin`` ((3,) or scalar, m) of some obstacle's bounding box (a cheap pre-test)."""
-    d = pack_obstacles(obstacles).data
-    if len(points) == 0 or len(d) == 0:
-        return np.zeros(len(points), bool)
-    lo = np.stack([d[:, MINX], d[:, MINY], d[:, MINZ]], axis=1) - margin
-    hi = np.stack([d[:, MAXX], d[:, MAXY], d[:, MAXZ]], axis=1) + margin
-    inside = np.ones((len(points), len(d)), bool)
-    for axis in range(3):
-        c = points[:, axis, None]
-        inside &= (c >= lo[None, :, axis]) & (c <= hi[None, :, axis])
-    return inside.any(axis=1)
 
 
 def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points) -> None:

@@ -35,11 +35,9 @@ def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None
         vel = avoid_velocities(old, (new - old) / dt, radius, crowd.move_speed, ground)
         new = np.where(ground[:, None], old + vel * dt, new)
     moved, held = keep_apart(old, new, radius)
-    is_climber = np.zeros(crowd.n_spiders, bool)
-    is_climber[climbers] = True
     go = ground & ~held
     crowd.pos[go, 0], crowd.pos[go, 2] = moved[go, 0], moved[go, 1]
-    walkers = held & ~is_climber
+    walkers = held & ~crowd.climb
     crowd.pos[walkers, 0], crowd.pos[walkers, 2] = old[walkers, 0], old[walkers, 1]
     crowd.speed[walkers] = 0.0
     back = held[climbers]

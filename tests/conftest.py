@@ -19,6 +19,18 @@ import pytest  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 ENV = dict(os.environ, SDL_VIDEODRIVER="offscreen", PYGAME_HIDE_SUPPORT_PROMPT="1")
+FLAT = {"format": 1, "terrain": {"kind": "plane", "size": 30},
+        "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 5]}]}
+"""One spider on a plane, walking 5 m: the level the CLI tests start from."""
+
+
+def run_cli(argv, capsys):
+    """``arakne ARGV`` in process: (exit code, stdout, stderr)."""
+    from arakne.game.cli import main
+
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
 
 
 @pytest.fixture

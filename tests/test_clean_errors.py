@@ -9,17 +9,8 @@ import sys
 import time
 
 import pytest
-from arakne.game.cli import main
-from conftest import ENV, ROOT
-
-FLAT = {"format": 1, "terrain": {"kind": "plane", "size": 30},
-        "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 5]}]}
-
-
-def run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
+from conftest import ENV, FLAT, ROOT
+from conftest import run_cli as run
 
 
 def one_error(err: str) -> str:

@@ -8,16 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from arakne.game.cli import main
-
-FLAT = {"format": 1, "terrain": {"kind": "plane", "size": 30},
-        "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 5]}]}
-
-
-def run(argv, capsys):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
+from conftest import FLAT
+from conftest import run_cli as run
 
 
 def write(tmp_path, data, name="lv.json"):
