@@ -98,6 +98,13 @@ class NavGrid:
         r = int(round((float(xz[1]) - self.z0) / self.cell))
         return min(max(r, 0), self.n - 1), min(max(c, 0), self.n - 1)
 
+    def cells_of(self, xz: np.ndarray) -> np.ndarray:
+        """(m, 2) int64 (row, col) of the cells holding world points ``xz`` (m, 2), as :meth:`cell_of`."""
+        xz = np.asarray(xz, dtype=np.float64).reshape(-1, 2)
+        c = np.rint((xz[:, 0] - self.x0) / self.cell)  # round half to even, like round()
+        r = np.rint((xz[:, 1] - self.z0) / self.cell)
+        return np.clip(np.stack([r, c], axis=1), 0, self.n - 1).astype(np.int64)
+
     def centre(self, rc) -> np.ndarray:
         """World [x, z] of cell centres; ``rc`` (..., 2) as (row, col)."""
         rc = np.asarray(rc, dtype=np.float64)

@@ -32,8 +32,8 @@ import numpy as np
 
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
-from arakne.systems.pathplan import plan, straight_clear
-from arakne.systems.tops import off_map, plan_from_top
+from arakne.systems.pathplan import plan, straight_clear_many
+from arakne.systems.tops import STEP_SLACK, off_map, plan_from_top
 
 PLANS_PER_FRAME = 4
 """Most path searches run in one frame (the rest wait a frame or more)."""
@@ -79,12 +79,20 @@ def shape_key(crowd, s: int) -> tuple:
 
 def shape_keys(crowd) -> list[tuple]:
     """:func:`shape_key` of every spider, in one batched pass."""
+    return [_key(f) for f in shape_figures(crowd).tolist()]
+
+
+def shape_figures(crowd) -> np.ndarray:
+    """(s, 7) the figures of :func:`shape_key` per spider, as one array (rounded to 6 places)."""
     start = crowd.leg_start
     feet = np.maximum.reduceat(np.hypot(crowd.rest_local[:, 0], crowd.rest_local[:, 2]), start)
-    figures = np.round(np.column_stack([crowd.size, crowd.default_height,
-                                        np.maximum.reduceat(crowd.max_step_height, start),
-                                        np.maximum.reduceat(crowd.reach, start), feet]), 6)
-    return [(tuple(f[:3]), *f[3:]) for f in figures.tolist()]
+    return np.round(np.column_stack([crowd.size, crowd.default_height,
+                                     np.maximum.reduceat(crowd.max_step_height, start),
+                                     np.maximum.reduceat(crowd.reach, start), feet]), 6)
+
+
+def _key(figures: list) -> tuple:
+    return (tuple(figures[:3]), *figures[3:])
 
 
 def feet_extent(crowd, s: int) -> np.ndarray:
@@ -205,25 +213,9 @@ class NavigateProcessor(esper.Processor):
         stuck = self._blocked_run >= REPLAN_BLOCKED
         want = nav & (moved | ~self._planned | stuck)
         late = np.zeros(crowd.n_spiders, bool)
-        searches = 0
-        keys = shape_keys(crowd) if want.any() else []
-        for s in np.flatnonzero(want):
-            s = int(s)
-            grid = self.grid_for(crowd, s, terrain, obstacles, keys[s])
-            is_stuck = bool(stuck[s] and not moved[s])
-            if self._on_top(crowd, s, grid):  # placed on a top the map does not hold
-                if searches < PLANS_PER_FRAME:
-                    searches += 1
-                    self._plan_top(crowd, s, grid, terrain, obstacles)
-                else:
-                    late[s] = moved[s]
-            elif not is_stuck and straight_clear(grid, crowd.pos[s, [0, 2]], crowd.target[s]):
-                self._store(crowd, s, crowd.target[s][None, :].copy(), False)  # open ground: no search
-            elif searches < PLANS_PER_FRAME:
-                searches += 1
-                self._plan_one(crowd, s, grid, obstacles, is_stuck)
-            else:
-                late[s] = moved[s]
+        rows = np.flatnonzero(want)
+        if rows.size:
+            self._plan_rows(crowd, rows, moved[rows], stuck[rows] & ~moved[rows], late, terrain, obstacles)
         # a new target whose plan waits: walk straight at it meanwhile
         crowd.path_len[late] = 0
         crowd.unreachable[late] = False
@@ -231,6 +223,81 @@ class NavigateProcessor(esper.Processor):
         crowd.path_len[off] = 0
         crowd.unreachable[off] = False
         self._follow(crowd, xz)
+
+    def _plan_rows(self, crowd, rows, moved, stuck, late, terrain, obstacles) -> None:
+        """Plan spiders ``rows`` (ascending): at most PLANS_PER_FRAME searches, lowest rows first.
+
+        Batched per body shape: which spiders stand on a top off the map and
+        which have open ground straight to their target (no search) is found
+        for all at once; only the searches run one by one.  A stuck spider's
+        search marks cells blocked, so the later rows of its map are looked at
+        again after it.  The rows whose search must wait get ``late`` (when
+        their target moved).
+        """
+        figures = shape_figures(crowd)[rows]
+        _, first, group = np.unique(figures, axis=0, return_index=True, return_inverse=True)
+        group = group.reshape(-1)
+        grids = {}
+        for g in np.argsort(first, kind="stable"):  # maps looked up in row order, as one by one
+            g = int(g)
+            s0 = int(rows[first[g]])
+            grids[g] = self.grid_for(crowd, s0, terrain, obstacles, _key(figures[first[g]].tolist()))
+        xz = crowd.pos[rows][:, [0, 2]]
+        top = np.zeros(rows.size, bool)
+        straight = np.zeros(rows.size, bool)
+        for g, grid in grids.items():
+            mine = np.flatnonzero(group == g)
+            top[mine] = self._on_tops(crowd, rows[mine], xz[mine], grid)
+            self._straight(crowd, rows, xz, top, stuck, straight, mine, grid)
+        searches = 0
+        served = np.zeros(rows.size, bool)
+        at = 0
+        while searches < PLANS_PER_FRAME:
+            ahead = np.flatnonzero(~straight[at:])
+            if ahead.size == 0:
+                break
+            j = at + int(ahead[0])
+            s = int(rows[j])
+            grid = grids[int(group[j])]
+            searches += 1
+            served[j] = True
+            if top[j]:
+                self._plan_top(crowd, s, grid, terrain, obstacles)
+            else:
+                self._plan_one(crowd, s, grid, obstacles, bool(stuck[j]))
+                if stuck[j]:  # cells marked blocked: the later ways on this map are looked at again
+                    later = np.flatnonzero(group == group[j])
+                    self._straight(crowd, rows, xz, top, stuck, straight, later[later > j], grid)
+            at = j + 1
+        wait = ~straight & ~served
+        late[rows[wait]] = moved[wait]
+        s = rows[straight]
+        if s.size:  # open ground: the plan is the target itself
+            crowd.path[s, 0] = crowd.target[s]
+            crowd.path_len[s] = 1
+            crowd.path_next[s] = 0
+            crowd.unreachable[s] = False
+            self._goal[s] = crowd.target[s]
+            self._planned[s] = True
+            self._blocked_run[s] = 0
+
+    @staticmethod
+    def _straight(crowd, rows, xz, top, stuck, straight, sel, grid) -> None:
+        """``straight[sel]``: not on a top, not stuck, and open ground straight to the target."""
+        sel = sel[~top[sel] & ~stuck[sel]]
+        straight[sel] = straight_clear_many(grid, xz[sel], crowd.target[rows[sel]])
+
+    @staticmethod
+    def _on_tops(crowd, rows, xz, grid: NavGrid) -> np.ndarray:
+        """(m,) bool: :meth:`_on_top` of spiders ``rows`` at ``xz`` (m, 2), batched."""
+        step = crowd.max_step_height[crowd.leg_start[rows]]
+        feet_y = np.add.reduceat(crowd.handle[:, 1], crowd.leg_start)[rows] / crowd.leg_count[rows]
+        cells = grid.cells_of(xz)
+        walk = grid.walkable[cells[:, 0], cells[:, 1]]
+        out = np.abs(grid.ground[cells[:, 0], cells[:, 1]] - feet_y) > step + STEP_SLACK
+        for i in np.flatnonzero(~walk):  # off the walkable cells (rare): the nearest walkable one
+            out[i] = off_map(grid, xz[i], float(feet_y[i]), float(step[i]))
+        return out
 
     def _plan_one(self, crowd, s: int, grid: NavGrid, obstacles, stuck: bool) -> None:
         if stuck:

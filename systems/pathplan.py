@@ -133,6 +133,37 @@ def straight_clear(grid: NavGrid, start_xz, goal_xz) -> bool:
     return bool(cost <= np.hypot(g[0] - s[0], g[1] - s[1]) * (1.0 + 1e-6) + 1e-9)
 
 
+@njit(cache=True, nogil=True)
+def _straight_many(weights, walkable, cells):
+    """Per row of ``cells`` (m, 4) = (r0, c0, r1, c1): whether the straight line is clear at base cost."""
+    m = cells.shape[0]
+    out = np.zeros(m, np.bool_)
+    for i in range(m):
+        r0, c0, r1, c1 = cells[i, 0], cells[i, 1], cells[i, 2], cells[i, 3]
+        if not (walkable[r0, c0] and walkable[r1, c1]):
+            continue
+        cost = _line_cost(weights, r0, c0, r1, c1, 1.0)
+        out[i] = cost <= math.hypot(r1 - r0, c1 - c0) * (1.0 + 1e-6) + 1e-9
+    return out
+
+
+def straight_clear_many(grid: NavGrid, starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """:func:`straight_clear` of many ways at once.
+
+    Parameters
+    ----------
+    starts, goals : (m, 2) float64, world [x, z]
+
+    Returns
+    -------
+    clear : (m,) bool
+    """
+    if len(starts) == 0:
+        return np.zeros(0, bool)
+    cells = np.concatenate([grid.cells_of(starts), grid.cells_of(goals)], axis=1)
+    return _straight_many(grid.weights, grid.walkable, cells)
+
+
 def grid_path(grid: NavGrid, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
     """Cheapest 8-neighbour cell path (pyastar2d), or None when there is none."""
     if start == goal:
