@@ -19,15 +19,14 @@ import esper
 import numpy as np
 
 from arakne.systems import climb
+from arakne.systems.body_box import body_boxes
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.frames import (
-    Y,
-    blend_up,
     forward_on,
     line_normals,
+    orient,
     plane_normals,
-    turn_toward,
 )
 from arakne.systems.grounding import reground_refused
 from arakne.systems.ledges import over_drop
@@ -75,27 +74,8 @@ def orient_bodies(crowd, dt: float | None) -> None:
                                  crowd.ground_normal, crowd.up)
         normal = np.where(ok[:, None], normal, line)
         ok = ok | ok2
-    goal = np.where(ok[:, None], blend_up(normal, crowd.tilt), crowd.up)
-    if dt is None:
-        up = goal
-    else:
-        up = turn_toward(crowd.up, goal, 1.0 - np.exp(-max(dt, 0.0) / UP_TIME))
-    up[crowd.tilt <= 0.0] = Y
-    crowd.up[:] = up
-    crowd.forward[:] = forward_on(up, crowd.yaw, crowd.forward)
-
-
-def _yaw_axes(yaw: np.ndarray) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    z = np.zeros_like(c)
-    return np.stack([np.stack([c, z, -s], 1), np.stack([z, z + 1.0, z], 1),
-                     np.stack([s, z, c], 1)], axis=1)  # (s, 3 axes, 3)
-
-
-def _tilt_cover(crowd) -> np.ndarray:
-    """(s, 3, 3) |yaw axes . body axes|: half sizes in the body frame -> enclosing yaw-box half sizes."""
-    axes = np.stack([np.cross(crowd.up, crowd.forward), crowd.up, crowd.forward], axis=1)
-    return np.abs(np.einsum("sid,sjd->sij", _yaw_axes(crowd.yaw), axes))
+    fraction = None if dt is None else 1.0 - np.exp(-max(dt, 0.0) / UP_TIME)
+    crowd.up[:], crowd.forward[:] = orient(normal, ok, crowd.tilt, crowd.up, crowd.yaw, crowd.forward, fraction)
 
 
 def body_pieces(crowd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -113,25 +93,8 @@ def body_pieces(crowd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         Half sizes of the yaw boxes.
     tilted : (s,) bool
     """
-    nx, nz = SLICES
-    half = crowd.size * 0.5
-    axes = np.stack([np.cross(crowd.up, crowd.forward), crowd.up, crowd.forward], axis=1)
-    m = _tilt_cover(crowd)
-    fx = (2 * np.arange(nx) + 1) / nx - 1.0
-    fz = (2 * np.arange(nz) + 1) / nz - 1.0
-    gx, gz = np.meshgrid(fx, fz, indexing="ij")
-    local = np.zeros((len(half), nx * nz, 3))
-    local[:, :, 0] = gx.ravel()[None] * half[:, 0:1]
-    local[:, :, 2] = gz.ravel()[None] * half[:, 2:3]
-    offsets = np.einsum("spj,sjd->spd", local, axes)
-    piece = half / np.array([nx, 1.0, nz])
-    ph = np.einsum("sij,sj->si", m, piece)
-    tilted = np.abs(crowd.up[:, 1] - 1.0) > 0.0
-    whole = ~tilted
-    offsets[whole] = 0.0
-    ph = np.repeat(ph[:, None, :], nx * nz, axis=1)
-    ph[whole] = half[whole][:, None, :]
-    return offsets, ph, tilted
+    offsets, half, _, tilted = body_boxes(crowd.up, crowd.forward, crowd.yaw, crowd.size, SLICES)
+    return offsets, half, tilted
 
 
 def bodies_collide(crowd, rows: np.ndarray, heights: np.ndarray, pieces, terrain,
@@ -202,7 +165,8 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     uy = np.maximum(up[:, 1], MIN_UP_Y)
     off = crowd.pos - feet
     base = feet[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy  # y of height 0
-    pieces = body_pieces(crowd)
+    offsets, half, cover, tilted = body_boxes(crowd.up, crowd.forward, crowd.yaw, crowd.size, SLICES)
+    pieces = (offsets, half, tilted)
     reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)
     h0 = crowd.default_height
     lower = lowest_height(crowd.size[:, 1], h0)
@@ -213,8 +177,7 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     upper = base + upper / uy
 
     # one enclosing yaw box per body first; only the bodies it touches are tested in pieces
-    whole = (np.zeros((s, 1, 3)), np.einsum("sij,sj->si", _tilt_cover(crowd), crowd.size * 0.5)[:, None, :],
-             None)
+    whole = (np.zeros((s, 1, 3)), cover[:, None, :], None)
     every = np.arange(s)
     hits = bodies_collide(crowd, every, candidate[:, None], whole, terrain, obstacles)[:, 0]
     near = np.flatnonzero(hits & pieces[2])

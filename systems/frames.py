@@ -26,6 +26,7 @@ __all__ = [
     "group_eigh",
     "level_frame",
     "line_normals",
+    "orient",
     "plane_normals",
     "rotation",
     "turn_toward",
@@ -142,6 +143,10 @@ def warmup() -> None:
     body_to_world(z, z + [0.0, 1.0, 0.0], z + [0.0, 0.0, 1.0], z)
     world_to_body(z, z + [0.0, 1.0, 0.0], z + [0.0, 0.0, 1.0], z, np.zeros(1, np.int64))
     group_eigh(np.eye(3), np.ones(3, bool), np.zeros(1, np.int64), np.full(1, 3))
+    orient(z + [0.0, 1.0, 0.0], np.ones(1, bool), np.ones(1), z + [0.0, 1.0, 0.0], np.zeros(1),
+           z + [0.0, 0.0, 1.0], 0.1)
+    orient(z + [0.0, 1.0, 0.0], np.ones(1, bool), np.ones(1), z + [0.0, 1.0, 0.0], np.zeros(1),
+           z + [0.0, 0.0, 1.0], None)
 
 
 def level_frame(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -407,3 +412,84 @@ def turn_toward(up: np.ndarray, target: np.ndarray, fraction: np.ndarray,
     """
     full = angle_between(up, target)
     return _rotate_toward(up, target, np.minimum(full * fraction, max_angle))
+
+
+@numba.njit(cache=True, nogil=True)
+def _rotate3(ax, ay, az, bx, by, bz, angle):
+    """_rotate_toward for one pair of unit vectors (see there)."""
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    dot = ax * bx + ay * by + az * bz
+    full = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), dot)
+    px, py, pz = bx - dot * ax, by - dot * ay, bz - dot * az
+    pn = np.sqrt(px * px + py * py + pz * pz)
+    if not (pn > 1e-12 and full > 0.0):
+        return ax, ay, az
+    d = max(pn, 1e-300)
+    ang = min(angle, full)
+    c, sn = np.cos(ang), np.sin(ang)
+    ox, oy, oz = c * ax + sn * px / d, c * ay + sn * py / d, c * az + sn * pz / d
+    on = max(np.sqrt(ox * ox + oy * oy + oz * oz), 1e-300)
+    return ox / on, oy / on, oz / on
+
+
+@numba.njit(cache=True, nogil=True)
+def _angle3(ax, ay, az, bx, by, bz):
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    return np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+
+
+@numba.njit(cache=True, nogil=True)
+def _orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
+    for i in range(up.shape[0]):
+        ux, uy, uz = up[i, 0], up[i, 1], up[i, 2]
+        if ok[i]:  # blend_up: from +y toward the normal by tilt of the angle
+            nx, ny, nz = normal[i, 0], normal[i, 1], normal[i, 2]
+            if tilt[i] <= 0.0:
+                gx, gy, gz = 0.0, 1.0, 0.0
+            else:
+                gx, gy, gz = _rotate3(0.0, 1.0, 0.0, nx, ny, nz, tilt[i] * _angle3(0.0, 1.0, 0.0, nx, ny, nz))
+        else:
+            gx, gy, gz = ux, uy, uz
+        if snap:
+            vx, vy, vz = gx, gy, gz
+        else:  # turn_toward
+            full = _angle3(ux, uy, uz, gx, gy, gz)
+            vx, vy, vz = _rotate3(ux, uy, uz, gx, gy, gz, min(full * fraction, max_angle))
+        if tilt[i] <= 0.0:
+            vx, vy, vz = 0.0, 1.0, 0.0
+        up_out[i, 0], up_out[i, 1], up_out[i, 2] = vx, vy, vz
+        # forward_on
+        hx, hz = np.sin(yaw[i]), np.cos(yaw[i])
+        if vy < VERTICAL_PLANE_MIN_UP_Y:
+            bx, by, bz = forward[i, 0], forward[i, 1], forward[i, 2]
+            dot = bx * vx + by * vy + bz * vz
+            fx, fy, fz = bx - dot * vx, by - dot * vy, bz - dot * vz
+        else:
+            fx, fy, fz = hx, -(hx * vx + hz * vz) / vy, hz
+        fn = max(np.sqrt(fx * fx + fy * fy + fz * fz), 1e-300)
+        fwd_out[i, 0], fwd_out[i, 1], fwd_out[i, 2] = fx / fn, fy / fn, fz / fn
+
+
+def orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle=MAX_TURN):
+    """One frame's new body frame: :func:`blend_up`, :func:`turn_toward` and :func:`forward_on` fused.
+
+    Parameters
+    ----------
+    normal : (s, 3) float64, unit, the feet planes' normals
+    ok : (s,) bool, where ``normal`` is known (elsewhere up stays)
+    tilt : (s,) float64, 0..1 (0: +y exactly)
+    up, forward : (s, 3) float64, unit, the current frame
+    yaw : (s,) float64
+    fraction : float or None, share of the angle turned this frame (None: snap to the goal, no cap)
+
+    Returns
+    -------
+    up, forward : (s, 3) float64
+    """
+    up_out = np.empty_like(up)
+    fwd_out = np.empty_like(up)
+    _orient(np.ascontiguousarray(normal, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
+            np.ascontiguousarray(tilt, dtype=np.float64), np.ascontiguousarray(up, dtype=np.float64),
+            np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
+            0.0 if fraction is None else float(fraction), float(max_angle), fraction is None, up_out, fwd_out)
+    return up_out, fwd_out

@@ -16,7 +16,7 @@ __all__ = ["KERNEL_MODULES", "steps", "warmup"]
 KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
                   "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
                   "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid",
-                  "arakne.systems.frames", "arakne.systems.navgrid")
+                  "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box")
 
 
 def _inputs():
@@ -50,6 +50,9 @@ def _collide() -> None:
     for n in sizes:
         collide.boxes_collide(np.zeros((n, 3)) + [0, 2, 0], np.zeros(n), np.full((n, 3), 0.5), h, 4.0, ob)
     collide.terrain_max_in_box(np.zeros((1, 3)), np.zeros(1), np.full((1, 3), 0.5), h, 4.0)
+    from arakne.systems.body_box import body_boxes
+
+    body_boxes(np.array([[0.0, 1.0, 0.0]]), np.array([[0.0, 0.0, 1.0]]), np.zeros(1), np.ones((1, 3)))
 
 
 def _solids() -> None:
