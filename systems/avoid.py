@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 HORIZON = 1.0
 """How far ahead (s) meetings are foreseen."""
@@ -39,6 +39,8 @@ CROWD_RINGS = 3.0
 """How many body widths round a shared final target a waiting crowd may fill."""
 JAMMED = 0.3
 """A spider let walk less than this share of its wanted move is jammed."""
+PARALLEL_STEER = 4096
+"""From this many spiders the steering runs on every core (each spider's velocity is its own)."""
 RIGHT_BIAS = 0.35
 """Share of each avoidance turned to the walker's right (breaks symmetric meetings)."""
 
@@ -78,89 +80,106 @@ def _grid(xz, cell):
 
 
 @njit(cache=True, nogil=True)
-def _steer(xz, vel, radius, max_speed, active, cell, out):
-    n = xz.shape[0]
-    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
-    for i in range(n):
-        vx = vel[i, 0]
-        vz = vel[i, 1]
-        if not active[i]:
-            out[i, 0] = vx
-            out[i, 1] = vz
-            continue
-        sp = math.hypot(vx, vz)
-        if sp > 1e-9:
-            fx, fz = vx / sp, vz / sp
-        else:
-            fx, fz = 0.0, 0.0
-        rx, rz = -fz, fx  # right of the walking direction (y up)
-        ax = 0.0
-        az = 0.0
-        for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
-            for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
-                k = gx * nz_ + gz
-                for a in range(start[k], start[k + 1]):
-                    j = order[a]
-                    if j == i:
-                        continue
-                    px = xz[i, 0] - xz[j, 0]
-                    pz = xz[i, 1] - xz[j, 1]
-                    wx = vx - vel[j, 0]
-                    wz = vz - vel[j, 1]
-                    reach = radius[i] + radius[j] + MARGIN
-                    w2 = wx * wx + wz * wz
-                    t = 0.0
-                    if w2 > 1e-12:
-                        t = min(max(-(px * wx + pz * wz) / w2, 0.0), HORIZON)
-                    qx = px + wx * t
-                    qz = pz + wz * t
-                    d = math.hypot(qx, qz)
-                    if d >= reach:
-                        continue
-                    urgency = (reach - d) / reach * (1.0 - 0.5 * t / HORIZON)
-                    if d > 1e-6:
-                        ux, uz = qx / d, qz / d
-                    elif sp > 1e-9:
-                        ux, uz = rx, rz
-                    else:
-                        dd = math.hypot(px, pz)
-                        ux, uz = (px / dd, pz / dd) if dd > 1e-9 else (1.0, 0.0)
-                    # lean right only when the meeting is nearly head-on (no side to choose)
-                    bias = RIGHT_BIAS * max(0.0, 1.0 - d / (0.5 * reach))
-                    ax += urgency * ((1.0 - bias) * ux + bias * rx)
-                    az += urgency * ((1.0 - bias) * uz + bias * rz)
-        nx = vx + STRENGTH * max_speed[i] * ax
-        nz = vz + STRENGTH * max_speed[i] * az
-        # in contact: never walk further into a neighbour; slide along it (to the right if stuck)
-        for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
-            for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
-                k = gx * nz_ + gz
-                for a in range(start[k], start[k + 1]):
-                    j = order[a]
-                    if j == i:
-                        continue
-                    px = xz[i, 0] - xz[j, 0]
-                    pz = xz[i, 1] - xz[j, 1]
+def _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, order, out):
+    """The avoiding velocity of spider ``i`` (the neighbour grid given)."""
+    vx = vel[i, 0]
+    vz = vel[i, 1]
+    if not active[i]:
+        out[i, 0] = vx
+        out[i, 1] = vz
+        return
+    sp = math.hypot(vx, vz)
+    if sp > 1e-9:
+        fx, fz = vx / sp, vz / sp
+    else:
+        fx, fz = 0.0, 0.0
+    rx, rz = -fz, fx  # right of the walking direction (y up)
+    ax = 0.0
+    az = 0.0
+    for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+        for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+            k = gx * nz_ + gz
+            for a in range(start[k], start[k + 1]):
+                j = order[a]
+                if j == i:
+                    continue
+                px = xz[i, 0] - xz[j, 0]
+                pz = xz[i, 1] - xz[j, 1]
+                wx = vx - vel[j, 0]
+                wz = vz - vel[j, 1]
+                reach = radius[i] + radius[j] + MARGIN
+                w2 = wx * wx + wz * wz
+                t = 0.0
+                if w2 > 1e-12:
+                    t = min(max(-(px * wx + pz * wz) / w2, 0.0), HORIZON)
+                qx = px + wx * t
+                qz = pz + wz * t
+                if qx * qx + qz * qz > reach * reach * (1.0 + 1e-9):  # clearly apart: skip the hypot
+                    continue
+                d = math.hypot(qx, qz)
+                if d >= reach:
+                    continue
+                urgency = (reach - d) / reach * (1.0 - 0.5 * t / HORIZON)
+                if d > 1e-6:
+                    ux, uz = qx / d, qz / d
+                elif sp > 1e-9:
+                    ux, uz = rx, rz
+                else:
                     dd = math.hypot(px, pz)
-                    if dd >= radius[i] + radius[j] + MARGIN or dd < 1e-9:
-                        continue
-                    ex, ez = px / dd, pz / dd  # from j to i
-                    into = nx * ex + nz * ez
-                    if into < 0.0:
-                        nx -= into * ex
-                        nz -= into * ez
-                        if math.hypot(nx, nz) < 0.25 * sp:
-                            tx, tz = ez, -ex  # a tangent; pick the one on the walker's right
-                            if tx * rx + tz * rz < 0.0:
-                                tx, tz = -tx, -tz
-                            nx += 0.5 * sp * tx
-                            nz += 0.5 * sp * tz
-        m = math.hypot(nx, nz)
-        if m > max_speed[i]:
-            nx *= max_speed[i] / m
-            nz *= max_speed[i] / m
-        out[i, 0] = nx
-        out[i, 1] = nz
+                    ux, uz = (px / dd, pz / dd) if dd > 1e-9 else (1.0, 0.0)
+                # lean right only when the meeting is nearly head-on (no side to choose)
+                bias = RIGHT_BIAS * max(0.0, 1.0 - d / (0.5 * reach))
+                ax += urgency * ((1.0 - bias) * ux + bias * rx)
+                az += urgency * ((1.0 - bias) * uz + bias * rz)
+    nx = vx + STRENGTH * max_speed[i] * ax
+    nz = vz + STRENGTH * max_speed[i] * az
+    # in contact: never walk further into a neighbour; slide along it (to the right if stuck)
+    for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+        for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+            k = gx * nz_ + gz
+            for a in range(start[k], start[k + 1]):
+                j = order[a]
+                if j == i:
+                    continue
+                px = xz[i, 0] - xz[j, 0]
+                pz = xz[i, 1] - xz[j, 1]
+                touch = radius[i] + radius[j] + MARGIN
+                if px * px + pz * pz > touch * touch * (1.0 + 1e-9):  # clearly apart
+                    continue
+                dd = math.hypot(px, pz)
+                if dd >= touch or dd < 1e-9:
+                    continue
+                ex, ez = px / dd, pz / dd  # from j to i
+                into = nx * ex + nz * ez
+                if into < 0.0:
+                    nx -= into * ex
+                    nz -= into * ez
+                    if math.hypot(nx, nz) < 0.25 * sp:
+                        tx, tz = ez, -ex  # a tangent; pick the one on the walker's right
+                        if tx * rx + tz * rz < 0.0:
+                            tx, tz = -tx, -tz
+                        nx += 0.5 * sp * tx
+                        nz += 0.5 * sp * tz
+    m = math.hypot(nx, nz)
+    if m > max_speed[i]:
+        nx *= max_speed[i] / m
+        nz *= max_speed[i] / m
+    out[i, 0] = nx
+    out[i, 1] = nz
+
+
+@njit(cache=True, nogil=True)
+def _steer(xz, vel, radius, max_speed, active, cell, out):
+    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
+    for i in range(xz.shape[0]):
+        _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, order, out)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _steer_parallel(xz, vel, radius, max_speed, active, cell, out):
+    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
+    for i in prange(xz.shape[0]):
+        _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, order, out)
 
 
 def avoid_velocities(xz, vel, radius, max_speed, active, dt: float = 1 / 60):
@@ -186,7 +205,8 @@ def avoid_velocities(xz, vel, radius, max_speed, active, dt: float = 1 / 60):
     radius = np.ascontiguousarray(radius, dtype=np.float64)
     top = float(np.max(max_speed, initial=0.0))
     cell = max(2.0 * float(radius.max()) + MARGIN + 2.0 * top * HORIZON, 1e-3)
-    _steer(xz, vel, radius, np.ascontiguousarray(max_speed, dtype=np.float64),
+    steer = _steer_parallel if len(xz) >= PARALLEL_STEER else _steer
+    steer(xz, vel, radius, np.ascontiguousarray(max_speed, dtype=np.float64),
            np.ascontiguousarray(active, dtype=np.bool_), cell, out)
     return out
 

@@ -94,6 +94,9 @@ def _navigation() -> None:
     xz = np.array([[0.0, 0.0], [1.0, 0.0]])
     r = np.full(2, 0.5)
     avoid.avoid_velocities(xz, np.array([[1.0, 0.0], [-1.0, 0.0]]), r, np.ones(2), np.ones(2, bool))
+    many = avoid.PARALLEL_STEER  # the parallel steering kernel too
+    avoid.avoid_velocities(np.arange(2.0 * many).reshape(many, 2), np.zeros((many, 2)), np.full(many, 0.1),
+                           np.ones(many), np.ones(many, bool))
     avoid.keep_apart(xz, xz + 0.01, r)
     avoid.crowded_arrivals(xz, xz[::-1].copy(), np.ones(2, bool), r, np.full(2, 0.3))
 
