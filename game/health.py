@@ -16,9 +16,9 @@ WATCHED = ("pos", "yaw", "handle", "joints", "target_pos")
 """Crowd arrays that must stay finite: the body pose, the feet and the chains."""
 
 
-def nonfinite_field(crowd) -> str | None:
-    """The first watched Crowd array holding an inf or NaN, or None."""
-    for name in WATCHED:
+def nonfinite_field(crowd, names=WATCHED) -> str | None:
+    """The first watched Crowd array (of ``names``) holding an inf or NaN, or None."""
+    for name in names:
         a = getattr(crowd, name, None)
         if isinstance(a, np.ndarray) and a.size and not math.isfinite(float(a.sum())):
             return name

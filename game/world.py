@@ -13,7 +13,7 @@ import numpy as np
 from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import exception_text
-from arakne.game.health import nonfinite_field
+from arakne.game.health import WATCHED, nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
 from arakne.systems.common import Home, bound_to
@@ -289,7 +289,7 @@ class Simulation:
                 tainted = self._tainted
                 try:
                     proc.process(dt)
-                    error = self._nonfinite_error()
+                    error = self._nonfinite_error(self._written(name, proc))
                 except KeyboardInterrupt:  # Ctrl+C and SIGTERM end the run, they are no failure
                     raise
                 except BaseException as exc:  # noqa: BLE001 - reported, not swallowed
@@ -303,9 +303,21 @@ class Simulation:
             self.frame = frame
             self.t = frame * dt
 
-    def _nonfinite_error(self) -> FloatingPointError | None:
+    def _written(self, name: str, proc) -> tuple[str, ...]:
+        """The watched arrays to check after system ``name``: all, unless a built-in stage says which it writes.
+
+        A built-in stage declares ``writes`` (what else it leaves as it was, finite);
+        a mod's system, a stage a mod replaced and a subclass that does not declare
+        its own ``writes`` are checked on every array.
+        """
+        writes = type(proc).__dict__.get("writes")
+        if writes is None or self._tainted or self.pipeline.owner_of(name) is not None:
+            return WATCHED
+        return writes
+
+    def _nonfinite_error(self, names=WATCHED) -> FloatingPointError | None:
         """An error for the system that just left inf/NaN in the crowd (only the first one)."""
-        bad = nonfinite_field(self.crowd)
+        bad = nonfinite_field(self.crowd, names)
         blame = bad is not None and not self._tainted
         self._tainted = bad is not None
         return FloatingPointError(f"wrote inf or NaN into crowd.{bad}") if blame else None

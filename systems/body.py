@@ -221,6 +221,8 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
 
 class BodyProcessor(esper.Processor):
     name = "body"
+    writes = ("pos", "yaw", "handle", "target_pos")
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()

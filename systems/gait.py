@@ -91,6 +91,8 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
 
 class GaitProcessor(esper.Processor):
     """The built-in gait; a gait of a mod subclasses it and overrides :meth:`choose` only."""
+    writes = ("handle", "target_pos")
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     name = "gait"
 

@@ -252,6 +252,8 @@ def _beyond_edge(origins, points, hit, terrain, obstacles) -> None:
 
 
 class GroundingProcessor(esper.Processor):
+    writes = ("pos", "yaw", "handle", "target_pos")
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
     name = "grounding"
 
     def process(self, dt: float = DEFAULT_DT) -> None:

@@ -278,6 +278,8 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
 
 class IKProcessor(esper.Processor):
     name = "ik"
+    writes = ("joints",)
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()

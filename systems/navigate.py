@@ -116,6 +116,8 @@ class NavigateProcessor(esper.Processor):
     """Plans, caches and follows each spider's corners (see the module docstring)."""
 
     name = "navigate"
+    writes = ()
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     def __init__(self) -> None:
         self.grids: dict[tuple, NavGrid] = {}

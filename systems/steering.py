@@ -53,6 +53,8 @@ class SteeringProcessor(esper.Processor):
     from the level), so a steering stage a mod puts in this one's place reads
     the same routes with :func:`systems.waypoints.next_waypoints`.
     """
+    writes = ("pos", "yaw")
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     name = "steering"
 

@@ -25,6 +25,8 @@ class TerrainProcessor(esper.Processor):
     After a rebuild ``version`` is incremented (consumers such as the renderer
     compare it to know when to re-upload the mesh) and ``dirty`` is cleared.
     """
+    writes = ()
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     def process(self, dt: float = DEFAULT_DT) -> None:
         for _ent, terrain in esper.get_component(Terrain):

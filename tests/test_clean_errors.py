@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from conftest import ENV, FLAT, ROOT
 from conftest import run_cli as run
@@ -327,3 +328,22 @@ def test_docs_stand_alone():
                 assert (page.parent / link).exists(), f"{page.name} links to a missing {link}"
         for ref in re.findall(r"`((?:docs|game|systems|components|mods|levels|benchmarks)/[\w./-]+)`", text):
             assert pathlib.Path(ROOT, ref.rstrip("/")).exists() or "*" in ref, f"{page.name}: {ref}"
+
+
+def test_every_array_is_checked_after_a_stage_that_does_not_declare_what_it_writes(make_sim):
+    """Built-in stages declare ``writes`` and only those arrays are checked after them;
+    a subclass of one (user code, not a mod) that leaves NaN in the chains is still caught there."""
+    from arakne.game.world import SystemFailure
+    from arakne.systems.common import the_crowd
+    from arakne.systems.steering import SteeringProcessor
+
+    class Sloppy(SteeringProcessor):  # inherits writes = ("pos", "yaw"), but writes the joints
+        def process(self, dt):
+            super().process(dt)
+            the_crowd().joints[0, 1, 0] = np.nan
+
+    sim = make_sim(FLAT)
+    sim.pipeline.replace("steering", Sloppy())
+    with pytest.raises(SystemFailure) as err:
+        sim.step()
+    assert err.value.name == "steering" and "crowd.joints" in str(err.value)
