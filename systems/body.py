@@ -197,8 +197,9 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
         free[rows] = found
     crowd.pos[free, 1] = height[free]
     # a walker whose centre would go out over a drop deeper than a step stops at the edge
-    free &= ~(over_drop(crowd, feet[:, 1], terrain, obstacles)
-              & ~over_drop(crowd, feet[:, 1], terrain, obstacles, crowd.last_pos))
+    drop = np.flatnonzero(over_drop(crowd, feet[:, 1], terrain, obstacles))
+    if drop.size:  # unless it was over the drop already (then it may walk off it)
+        free[drop[~over_drop(crowd, feet[:, 1], terrain, obstacles, crowd.last_pos, drop)]] = False
     blocked = ~free
     crowd.pos[blocked] = crowd.last_pos[blocked]
     crowd.yaw[blocked] = crowd.last_yaw[blocked]

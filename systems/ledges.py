@@ -104,16 +104,21 @@ def ground_under(xz_y, terrain, obstacles) -> np.ndarray:
     return np.where(h, p[:, 1], -np.inf)
 
 
-def over_drop(crowd, feet_y, terrain, obstacles, pos=None) -> np.ndarray:
+def over_drop(crowd, feet_y, terrain, obstacles, pos=None, rows=None) -> np.ndarray:
     """(s,) which walkers have their body centre over a drop deeper than a step below their feet.
 
     The ground under the centre is found by a ray from ``max_step_height``
     over the mean foot height ``feet_y`` (s,); a centre over ground more
     than ``max_step_height`` below the feet (or over nothing) is over a drop.
+    With ``rows`` (m,) only those spiders are tested (``feet_y`` and ``pos``
+    are still per spider) and the result is (m,).
     """
     pos = crowd.pos if pos is None else pos
     step = crowd.max_step_height[crowd.leg_start]
+    climb = crowd.climb
+    if rows is not None:
+        pos, step, feet_y, climb = pos[rows], step[rows], np.asarray(feet_y)[rows], climb[rows]
     o = pos.copy()
     o[:, 1] = feet_y + step
     below = ground_under(o, terrain, obstacles)
-    return ~crowd.climb & (feet_y - below > step + DROP_SLACK)
+    return ~climb & (feet_y - below > step + DROP_SLACK)
