@@ -183,13 +183,33 @@ def nearest_reachable(grid: NavGrid, start: tuple[int, int], goal_xz,
     lab = grid.label[start]
     if lab == 0:
         return None
+    rows, cols, xz = _stand_cells(grid, int(lab), float(stand_room))
+    d2 = (xz[:, 0] - goal_xz[0]) ** 2 + (xz[:, 1] - goal_xz[1]) ** 2
+    k = int(np.argmin(d2))  # first of equals: row-major, deterministic
+    return int(rows[k]), int(cols[k])
+
+
+_STAND_CELLS: dict = {}
+"""(id(label), id(room), component, room) -> (label, room, rows, cols, xz): the cells
+:func:`nearest_reachable` picks from, per map (a map's label and room never change
+once built; holding them keeps their ids from being reused)."""
+STAND_CELLS_KEPT = 16
+
+
+def _stand_cells(grid: NavGrid, lab: int, stand_room: float):
+    """Cells of component ``lab`` with ``stand_room`` to spare (all of its cells if none has), row-major."""
+    key = (id(grid.label), id(grid.room), lab, stand_room)
+    hit = _STAND_CELLS.get(key)
+    if hit is not None and hit[0] is grid.label and hit[1] is grid.room:
+        return hit[2:]
     mine = grid.label == lab
     roomy = mine & (grid.room >= stand_room)
     rows, cols = np.nonzero(roomy if roomy.any() else mine)
     xz = grid.centre(np.stack([rows, cols], axis=1))
-    d2 = (xz[:, 0] - goal_xz[0]) ** 2 + (xz[:, 1] - goal_xz[1]) ** 2
-    k = int(np.argmin(d2))  # first of equals: row-major, deterministic
-    return int(rows[k]), int(cols[k])
+    while len(_STAND_CELLS) >= STAND_CELLS_KEPT:
+        _STAND_CELLS.pop(next(iter(_STAND_CELLS)))
+    _STAND_CELLS[key] = (grid.label, grid.room, rows, cols, xz)
+    return rows, cols, xz
 
 
 def stand_point(grid: NavGrid, edge, goal_xz, feet, obstacles, stop_distance: float,
@@ -218,7 +238,7 @@ def stand_point(grid: NavGrid, edge, goal_xz, feet, obstacles, stop_distance: fl
     u = u / d
     t = np.arange(0.0, 3.0, 0.02)
     pts = edge[None, :] - t[:, None] * u[None, :]
-    rc = np.array([grid.cell_of(p) for p in pts])
+    rc = grid.cells_of(pts)
     ok = grid.walkable[rc[:, 0], rc[:, 1]] & (grid.label[rc[:, 0], rc[:, 1]] == grid.label[start])
     g = np.nan_to_num(grid.ground[rc[:, 0], rc[:, 1]], neginf=0.0)
     centres = np.stack([pts[:, 0], g + 0.045, pts[:, 1]], axis=1)
