@@ -340,7 +340,30 @@ def _collide_one(C, Y, Hf, r, H, R, size, data):
             if _box_cylinder(cx, cy, cz, c1, s1, hx, hy, hz, data, k):
                 return True
     bottom = cy - hy + EPS
+    if _terrain_bound(H, R, size, cx - ex, cx + ex, cz - ez, cz + ez) <= bottom:
+        return False  # over every height vertex round the footprint: clear of the terrain
     return _terrain_max(H, R, size, cx, cz, c1, s1, hx, hz, bottom) > bottom
+
+
+@njit(cache=True, nogil=True)
+def _terrain_bound(H, R, size, x0, x1, z0, z1):
+    """Highest height vertex of the cells under the rectangle [x0, x1] x [z0, z1] (clamped to the square).
+
+    The surface is linear on each cell's triangles, so no point of it over the
+    rectangle is higher: a box bottom above this is clear, with no clipping.
+    """
+    half = 0.5 * size
+    cell = size / (R - 1)
+    j0 = min(max(int(math.floor((x0 + half) / cell)), 0), R - 2)
+    j1 = min(max(int(math.floor((x1 + half) / cell)), 0), R - 2)
+    i0 = min(max(int(math.floor((z0 + half) / cell)), 0), R - 2)
+    i1 = min(max(int(math.floor((z1 + half) / cell)), 0), R - 2)
+    best = -np.inf
+    for i in range(i0, i1 + 2):
+        for j in range(j0, j1 + 2):
+            if H[i, j] > best:
+                best = H[i, j]
+    return best
 
 
 @njit(cache=True, nogil=True)
