@@ -303,7 +303,10 @@ def plan(grid: NavGrid, start_xz, goal_xz, stop_distance: float, stand_room: flo
             tail = stand_point(grid, end, goal_xz, feet, obstacles, float(stop_distance), s)
             g = grid.cell_of(tail[0])
             end = tail[-1]
-    cells = grid_path(grid, s, g)
+    if straight_clear(grid, start_xz, grid.centre(g)):  # open ground to the stop: no search
+        cells = np.array([s, g], dtype=np.int64)
+    else:
+        cells = grid_path(grid, s, g)
     if cells is None:  # cut by cells marked blocked since the map was built
         return np.zeros((0, 2)), True
     corners = grid.centre(simplify(cells, grid.weights, grid.cell))[1:]
