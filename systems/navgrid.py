@@ -42,7 +42,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy import ndimage
 
 from arakne.systems.body import MIN_CLEARANCE, search_heights
 from arakne.systems.collide import boxes_collide
@@ -268,6 +267,65 @@ def _room_rows(col):
     return out
 
 
+@njit(cache=True, nogil=True)
+def _label8(mask, out):
+    n0, n1 = mask.shape
+    stack = np.empty(n0 * n1, np.int64)
+    count = 0
+    for r0 in range(n0):
+        for c0 in range(n1):
+            if not mask[r0, c0] or out[r0, c0] != 0:
+                continue
+            count += 1
+            out[r0, c0] = count
+            top = 0
+            stack[0] = r0 * n1 + c0
+            top = 1
+            while top > 0:
+                top -= 1
+                r, c = divmod(stack[top], n1)
+                for dr in (-1, 0, 1):
+                    for dc in (-1, 0, 1):
+                        rr, cc = r + dr, c + dc
+                        if 0 <= rr < n0 and 0 <= cc < n1 and mask[rr, cc] and out[rr, cc] == 0:
+                            out[rr, cc] = count
+                            stack[top] = rr * n1 + cc
+                            top += 1
+    return count
+
+
+def label8(mask: np.ndarray) -> np.ndarray:
+    """(n0, n1) int32 8-connected components of ``mask``, numbered 1, 2, ... in row-major order of
+    their first cell (0 outside), as ``scipy.ndimage.label`` with a 3x3 structure numbers them."""
+    out = np.zeros(mask.shape, np.int32)
+    _label8(np.ascontiguousarray(mask, dtype=np.bool_), out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _max_rows(a, k, out):
+    n0, n1 = a.shape
+    for i in range(n0):
+        for j in range(n1):
+            best = -np.inf
+            for jj in range(max(j - k, 0), min(j + k, n1 - 1) + 1):
+                if a[i, jj] > best:
+                    best = a[i, jj]
+            out[i, j] = best
+
+
+def max_filter(a: np.ndarray, k: int) -> np.ndarray:
+    """(n0, n1) float64 the maximum over the ``(2k+1)^2`` square round each entry, edges clamped
+    (``scipy.ndimage.maximum_filter(a, size=2k+1, mode="nearest")``)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    rows = np.empty_like(a)
+    _max_rows(a, int(k), rows)
+    cols = np.ascontiguousarray(rows.T)
+    out = np.empty_like(cols)
+    _max_rows(cols, int(k), out)
+    return np.ascontiguousarray(out.T)
+
+
 def step_ok(ground: np.ndarray, ok: np.ndarray, max_step: float) -> np.ndarray:
     """Cells whose ground differs by at most ``max_step`` from every ``ok`` 8-neighbour.
 
@@ -357,7 +415,7 @@ def terrain_bound(heights, size, x, z, r) -> np.ndarray:
     half = 0.5 * size
     step = size / (R - 1)
     k = math.ceil(r / step + 1.5)
-    top = ndimage.maximum_filter(heights, size=2 * k + 1, mode="nearest")
+    top = max_filter(heights, k)
     j = np.clip(np.rint((x + half) / step).astype(np.int64), 0, R - 1)
     i = np.clip(np.rint((z + half) / step).astype(np.int64), 0, R - 1)
     return top[i, j]
@@ -512,7 +570,7 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     margin = half[0] + 0.5 * cell
     inner = (np.abs(X) <= 0.5 * size - margin) & (np.abs(Z) <= 0.5 * size - margin)
     walkable = step_ok(np.where(found.reshape(n, n), ground, 0.0), fits.reshape(n, n), max_step) & inner
-    label, _ = ndimage.label(walkable, structure=np.ones((3, 3), bool))
+    label = label8(walkable)
     left = yield WHOLE_MAP
 
     # -- clearance: distance to the nearest cell where the body does not fit (columns, then rows)

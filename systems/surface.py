@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from scipy.spatial import cKDTree
 
 from arakne.systems.ground_data import ground_key
 from arakne.systems.solids import cast_rays, signed_distance
@@ -251,6 +250,8 @@ def _corner_tree(obstacles):
         if len(_CORNER_TREES) > 8:
             _CORNER_TREES.clear()
         corners = solid_corners(obstacles)
+        from scipy.spatial import cKDTree  # only for climbing: kept off the start-up path
+
         _CORNER_TREES[key] = (corners, cKDTree(corners) if len(corners) else None)
     return _CORNER_TREES[key]
 

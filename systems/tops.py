@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from arakne.systems.navgrid import NavGrid, near_obstacles, room, step_ok
 from arakne.systems.raycast import cast_down, pack_obstacles
@@ -50,6 +49,8 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
     region : (n, n) bool, cells of the top connected to the spider's cell
     top : (n, n) float64, the top's height in those cells (nan elsewhere)
     """
+    from scipy import ndimage  # only for a spider on a top: kept off the start-up path
+
     n = grid.n
     # a top off the map is an obstacle's: rays only near the obstacles the spider's cell is among
     packed = pack_obstacles(obstacles)
@@ -88,6 +89,8 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
 
 def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, gap: float) -> np.ndarray:
     """(n, n) bool: walkable map cells within ``gap`` (m) of a top cell and within a step of it."""
+    from scipy import ndimage  # only for a spider on a top: kept off the start-up path
+
     k = math.ceil(gap / grid.cell)
     out = np.zeros(region.shape, bool)
     rows, cols = np.nonzero(region)

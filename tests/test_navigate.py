@@ -473,3 +473,20 @@ def test_a_crowd_sent_to_one_point_fills_round_it_and_goes_on(make_sim):
     recs = run_records(sim, 1500)
     assert (sim.crowd.waypoint == 1).all()  # nobody pushes for ever at the shared first point
     assert judge.bodies_apart(recs, sim.crowd.size) == []
+
+
+def test_components_and_sliding_maximum_match_scipy():
+    """The map's own 8-connected labelling and square maximum filter (kept off scipy at start-up)
+    number and fill exactly as scipy.ndimage does."""
+    from scipy import ndimage
+
+    from arakne.systems.navgrid import label8, max_filter
+
+    rng = np.random.default_rng(5)
+    for shape, p in (((40, 40), 0.55), ((17, 63), 0.4), ((1, 9), 0.5), ((30, 30), 1.0), ((8, 8), 0.0)):
+        mask = rng.random(shape) < p
+        want, _ = ndimage.label(mask, structure=np.ones((3, 3), bool))
+        assert np.array_equal(label8(mask), want)
+        a = rng.normal(size=shape)
+        for k in (0, 1, 3, 20):
+            assert np.array_equal(max_filter(a, k), ndimage.maximum_filter(a, size=2 * k + 1, mode="nearest"))
