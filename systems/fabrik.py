@@ -38,7 +38,7 @@ from numba import njit, prange
 
 from arakne.systems.tolerances import COLLINEAR_RTOL, EPS
 
-__all__ = ["solve", "chain_lengths_error", "bone_counts", "warmup"]
+__all__ = ["solve", "solve_from_pole", "chain_lengths_error", "bone_counts", "warmup"]
 
 #: Below this many chains the single-threaded kernel is used (thread start-up
 #: costs more than it saves on tiny batches).
@@ -549,4 +549,190 @@ def warmup():
     jj = np.zeros((PARALLEL_MIN_CHAINS, 3, 3))
     solve(jj, np.ones((PARALLEL_MIN_CHAINS, 2)),
           np.tile(t, (PARALLEL_MIN_CHAINS, 1)))
+    for n in (1, PARALLEL_MIN_CHAINS):  # the serial kernel and the parallel one
+        roots = np.zeros((n, 3))
+        poles = np.tile([[0.0, 2.0, 0.0]], (n, 1))
+        args = (np.ones((n, 2)), np.tile(t, (n, 1)), np.full(n, 2), np.full(n, 10), np.full(n, 1e-3))
+        solve_from_pole(roots, poles, *args)
+        body = (np.zeros((1, 3)), [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], roots, poles, np.zeros(n, np.int64))
+        solve_from_pole(np.empty((n, 3)), np.empty((n, 3)), *args, body=body)
 
+
+
+# ---------------------------------------------------------------------------
+# legs from the pole pose (one pass: roots and poles, start pose, solve, miss)
+# ---------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _pole_chain(c, from_body, pos, up, fwd, root_local, pole_local, owner,
+                roots, poles, lengths, targets, nbones, iters, tols, out,
+                miss, bad):
+    """Chain ``c`` of :func:`solve_from_pole`: start pose, solve, miss."""
+    if from_body:
+        # frames.body_to_world of root_local and root_local + pole_local,
+        # the same arithmetic in the same order (bit-identical)
+        o = owner[c]
+        lx = up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1]
+        ly = up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2]
+        lz = up[o, 0] * fwd[o, 1] - up[o, 1] * fwd[o, 0]
+        a = root_local[c, 0]
+        b = root_local[c, 1]
+        f = root_local[c, 2]
+        pa = a + pole_local[c, 0]
+        pb = b + pole_local[c, 1]
+        pf = f + pole_local[c, 2]
+        roots[c, 0] = pos[o, 0] + (lx * a + up[o, 0] * b + fwd[o, 0] * f)
+        roots[c, 1] = pos[o, 1] + (ly * a + up[o, 1] * b + fwd[o, 1] * f)
+        roots[c, 2] = pos[o, 2] + (lz * a + up[o, 2] * b + fwd[o, 2] * f)
+        poles[c, 0] = pos[o, 0] + (lx * pa + up[o, 0] * pb + fwd[o, 0] * pf)
+        poles[c, 1] = pos[o, 1] + (ly * pa + up[o, 1] * pb + fwd[o, 1] * pf)
+        poles[c, 2] = pos[o, 2] + (lz * pa + up[o, 2] * pb + fwd[o, 2] * pf)
+    rx = roots[c, 0]
+    ry = roots[c, 1]
+    rz = roots[c, 2]
+    # the start pose: straight from the root toward the pole (+y if on it)
+    dx = poles[c, 0] - rx
+    dy = poles[c, 1] - ry
+    dz = poles[c, 2] - rz
+    nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if nrm > 1e-9:
+        s = max(nrm, 1e-12)
+        dx /= s
+        dy /= s
+        dz /= s
+    else:
+        dx = 0.0
+        dy = 1.0
+        dz = 0.0
+    kp1 = out.shape[1]
+    ok = True
+    cum = 0.0
+    for j in range(kp1):
+        if j > 0:
+            lb = lengths[c, j - 1]
+            if not (lb >= 0.0 and math.isfinite(lb)):
+                ok = False
+            cum += lb
+        x = rx + cum * dx
+        y = ry + cum * dy
+        z = rz + cum * dz
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            ok = False
+        out[c, j, 0] = x
+        out[c, j, 1] = y
+        out[c, j, 2] = z
+    for d in range(3):
+        if not (math.isfinite(targets[c, d]) and math.isfinite(poles[c, d])):
+            ok = False
+    if iters[c] < 0 or not (tols[c] >= 0.0 and math.isfinite(tols[c])):
+        ok = False
+    bad[c] = not ok
+    _solve_chain(c, out, lengths, targets, poles, True, iters, tols, out)
+    t = nbones[c]
+    ex = out[c, t, 0] - targets[c, 0]
+    ey = out[c, t, 1] - targets[c, 1]
+    ez = out[c, t, 2] - targets[c, 2]
+    miss[c] = math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+@njit(cache=True, nogil=True)
+def _pole_serial(from_body, pos, up, fwd, root_local, pole_local, owner,
+                 roots, poles, lengths, targets, nbones, iters, tols, out,
+                 miss, bad):
+    for c in range(out.shape[0]):
+        _pole_chain(c, from_body, pos, up, fwd, root_local, pole_local, owner,
+                    roots, poles, lengths, targets, nbones, iters, tols, out,
+                    miss, bad)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _pole_parallel(from_body, pos, up, fwd, root_local, pole_local, owner,
+                   roots, poles, lengths, targets, nbones, iters, tols, out,
+                   miss, bad):
+    for c in prange(out.shape[0]):
+        _pole_chain(c, from_body, pos, up, fwd, root_local, pole_local, owner,
+                    roots, poles, lengths, targets, nbones, iters, tols, out,
+                    miss, bad)
+
+
+def _f8(a, shape):
+    """``a`` as a C-contiguous float64 array of ``shape`` (ValueError otherwise)."""
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.shape != shape:
+        raise ValueError(f"expected shape {shape}, got {a.shape}")
+    return a
+
+
+def solve_from_pole(roots, poles, lengths, targets, nbones, iterations,
+                    tolerance, body=None):
+    """Solve chains from the pose laid straight from each root toward its pole.
+
+    The same result as ``solve(start, lengths, targets, poles, iterations,
+    tolerance)`` with ``start`` the straight pose (root + cumulated length
+    times the unit root->pole direction, +y when the pole is on the root),
+    in one pass over the chains with no (n, k+1, 3) temporaries, and the
+    tip-to-target distance of each solved chain.
+
+    Parameters
+    ----------
+    roots, poles : (n, 3) float64
+        Roots and poles of the chains; with ``body`` given they are outputs
+        (written in place, C-contiguous float64 arrays).
+    lengths : (n, k) float64
+    targets : (n, 3) float64
+    nbones : (n,) int
+        Real bones of each chain (the tip is ``joints[c, nbones[c]]``).
+    iterations : (n,) int
+    tolerance : (n,) float64
+    body : tuple (pos, up, forward, root_local, pole_local, owner), optional
+        Body frames ``(s, 3)`` and body-frame points ``(n, 3)`` with the body
+        row ``owner`` ``(n,)`` of each chain: then ``roots`` is
+        ``frames.body_to_world(pos, up, forward, root_local, owner)`` and
+        ``poles`` the same of ``root_local + pole_local`` (bit-identical).
+
+    Returns
+    -------
+    joints : (n, k+1, 3) float64
+    miss : (n,) float64
+        ``|joints[c, nbones[c]] - targets[c]|``.
+    bad : (n,) bool
+        Chains whose inputs :func:`solve` would refuse (non-finite, negative
+        lengths, iterations or tolerance); their results are meaningless.
+    """
+    lengths = np.ascontiguousarray(lengths, dtype=np.float64)
+    n, k = lengths.shape
+    targets = _f8(targets, (n, 3))
+    nb = np.ascontiguousarray(nbones, dtype=np.int64).reshape(-1)
+    iters = _per_chain(iterations, n, np.int64, "iterations")
+    tols = _per_chain(tolerance, n, np.float64, "tolerance")
+    if nb.shape != (n,) or (n and (nb.min() < 0 or nb.max() > k)):
+        raise ValueError(f"nbones must be ({n},) in [0, {k}]")
+    if body is None:
+        from_body = False
+        roots = _f8(roots, (n, 3))
+        poles = _f8(poles, (n, 3))
+        pos = up = fwd = root_local = pole_local = np.zeros((1, 3))
+        owner = np.zeros(1, np.int64)
+    else:
+        from_body = True
+        for name, a in (("roots", roots), ("poles", poles)):
+            if (not isinstance(a, np.ndarray) or a.dtype != np.float64 or a.shape != (n, 3)
+                    or not a.flags.c_contiguous or not a.flags.writeable):
+                raise ValueError(f"{name} must be a writeable C-contiguous float64 ({n}, 3) array")
+        pos, up, fwd, root_local, pole_local, owner = body
+        pos, up, fwd = (np.ascontiguousarray(v, np.float64).reshape(-1, 3) for v in (pos, up, fwd))
+        root_local = _f8(root_local, (n, 3))
+        pole_local = _f8(pole_local, (n, 3))
+        owner = np.ascontiguousarray(owner, np.int64).reshape(-1)
+        if owner.shape != (n,) or (n and (owner.min() < 0 or owner.max() >= len(pos))):
+            raise ValueError(f"owner must be ({n},) rows of the {len(pos)} bodies")
+        if up.shape != pos.shape or fwd.shape != pos.shape:
+            raise ValueError("pos, up and forward must have the same shape")
+    out = np.empty((n, k + 1, 3))
+    miss = np.empty(n)
+    bad = np.zeros(n, dtype=np.bool_)
+    if n:
+        kernel = _pole_parallel if n >= PARALLEL_MIN_CHAINS else _pole_serial
+        kernel(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets,
+               nb, iters, tols, out, miss, bad)
+    return out, miss, bad

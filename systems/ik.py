@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.fabrik import solve
+from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.solids import chain_penetration as chain_depths
 
@@ -73,8 +73,18 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) ->
     -------
     joints : (m, k+1, 3) float64
     """
-    fresh = _solve_rows(crowd, pole_start(roots, poles, crowd.lengths[rows]), rows, poles)
-    err = _misses(crowd, fresh, rows)
+    lengths = crowd.lengths[rows]
+    fresh, err, bad = solve_from_pole(roots, poles, lengths, crowd.handle[rows], crowd.nbones[rows],
+                                      crowd.iterations[rows], crowd.tolerance[rows])
+    if bad.any():  # the checked solve (it raises on what it refuses)
+        fresh = _solve_rows(crowd, pole_start(roots, poles, lengths), rows, poles)
+        err = _misses(crowd, fresh, rows)
+    return _stragglers(crowd, rows, roots, poles, fresh, err)
+
+
+def _stragglers(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, fresh: np.ndarray,
+                err: np.ndarray) -> np.ndarray:
+    """The retries of :func:`solve_rows` for the chains of ``fresh`` (legs ``rows``) missing by ``err``."""
     idx = np.flatnonzero(err > crowd.tolerance[rows])
     if idx.size:  # rare: also try from last frame's pose (moved with the root), keep the closer
         r = rows[idx]
@@ -267,10 +277,20 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     if n == 0:
         return
     every = np.arange(n)
-    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, crowd.spider)
-    crowd.pole[:] = body_to_world(crowd.pos, crowd.up, crowd.forward,
-                                  crowd.root_local + crowd.pole_local, crowd.spider)
-    joints = solve_rows(crowd, every, roots, crowd.pole)
+    # roots, poles, the pole start pose, FABRIK and the misses in one kernel pass (as solve_rows)
+    roots = np.empty((n, 3))
+    pole = crowd.pole
+    if not (pole.dtype == np.float64 and pole.flags.c_contiguous and pole.flags.writeable):
+        pole = np.empty((n, 3))
+    body = (crowd.pos, crowd.up, crowd.forward, crowd.root_local, crowd.pole_local, crowd.spider)
+    joints, err, bad = solve_from_pole(roots, pole, crowd.lengths, crowd.handle, crowd.nbones,
+                                       crowd.iterations, crowd.tolerance, body=body)
+    if pole is not crowd.pole:
+        crowd.pole[:] = pole
+    if bad.any():  # the checked solve (it raises on what it refuses)
+        joints = _solve_rows(crowd, pole_start(roots, crowd.pole, crowd.lengths), every, crowd.pole)
+        err = _misses(crowd, joints, every)
+    joints = _stragglers(crowd, every, roots, crowd.pole, joints, err)
     if terrain is not None:
         clear_legs(crowd, joints, roots, terrain, obstacles)
     crowd.joints[:] = joints

@@ -58,6 +58,10 @@ __all__ = ["box_frames", "box_penetration", "cast_rays", "segment_penetration", 
 #: (a body box: the depth is found within ~1e-6 m)
 GOLDEN_STEPS = 30
 
+#: a segment is first tested against the highest height vertex under its xz bounds when there are at
+#: most this many of them (a bone: a few; a long segment goes straight to the exact walk)
+QUICK_EXIT_VERTICES = 64
+
 
 # --------------------------------------------------------------------------
 # signed distance of one convex obstacle
@@ -529,6 +533,19 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
             t0, t1 = max(t0, ta), min(t1, tb)
     if t0 > t1:
         return 0.0
+    # quick exit: the segment's lowest end above every vertex under its xz bounds (the surface over
+    # a cell is no higher than the cell's highest vertex): the gap test below would find it clear
+    j0 = min(max(int(math.floor((min(ax, bx) + half) / cell)), 0), R - 1)
+    j1 = min(max(int(math.ceil((max(ax, bx) + half) / cell)), 0), R - 1)
+    i0 = min(max(int(math.floor((min(az, bz) + half) / cell)), 0), R - 1)
+    i1 = min(max(int(math.ceil((max(az, bz) + half) / cell)), 0), R - 1)
+    if (i1 - i0 + 1) * (j1 - j0 + 1) <= QUICK_EXIT_VERTICES:
+        top = -np.inf
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                top = max(top, H[i, j])
+        if min(ay, by) - SURFACE_EPS > top:
+            return 0.0
     gbest = -np.inf
     tg = t0
     for t in (t0, t1):
