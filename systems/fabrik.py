@@ -209,162 +209,186 @@ def _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny):
         out[c, i + 1, 2] = az + vz * s
 
 
+#: chains per call of the block kernels: a parallel kernel runs blocks of chains, and a block is
+#: one call (handing arrays to a compiled helper costs about as much as solving a short chain)
+BLOCK = 64
+
+
 @njit(cache=True, nogil=True)
-def _solve_chain(c, joints, lengths, targets, poles, has_pole, iters, tols, out):
-    """Solve chain ``c`` into ``out[c]`` (see :func:`solve`)."""
+def _solve_range(lo, hi, joints, lengths, targets, poles, has_pole, iters, tols, out):
+    """Solve chains ``lo .. hi-1`` into ``out`` (see :func:`solve`), each on its own."""
     kp1 = out.shape[1]
     k = kp1 - 1
-    for j in range(kp1):
-        out[c, j, 0] = joints[c, j, 0]
-        out[c, j, 1] = joints[c, j, 1]
-        out[c, j, 2] = joints[c, j, 2]
-    m = 0
-    full = 0.0
-    for b in range(k):
-        lb = lengths[c, b]
-        if lb != 0.0:
-            m = b + 1
-        full += lb
-    rx = out[c, 0, 0]
-    ry = out[c, 0, 1]
-    rz = out[c, 0, 2]
-    if m == 0 or not full > 0.0:
-        for j in range(1, kp1):
-            out[c, j, 0] = rx
-            out[c, j, 1] = ry
-            out[c, j, 2] = rz
-        return
-    tiny = EPS * full
-    tx = targets[c, 0]
-    ty = targets[c, 1]
-    tz = targets[c, 2]
-    dx = tx - rx
-    dy = ty - ry
-    dz = tz - rz
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    for c in range(lo, hi):
+        for j in range(kp1):
+            out[c, j, 0] = joints[c, j, 0]
+            out[c, j, 1] = joints[c, j, 1]
+            out[c, j, 2] = joints[c, j, 2]
+        m = 0
+        full = 0.0
+        for b in range(k):
+            lb = lengths[c, b]
+            if lb != 0.0:
+                m = b + 1
+            full += lb
+        rx = out[c, 0, 0]
+        ry = out[c, 0, 1]
+        rz = out[c, 0, 2]
+        if m == 0 or not full > 0.0:
+            for j in range(1, kp1):
+                out[c, j, 0] = rx
+                out[c, j, 1] = ry
+                out[c, j, 2] = rz
+            continue
+        tiny = EPS * full
+        tx = targets[c, 0]
+        ty = targets[c, 1]
+        tz = targets[c, 2]
+        dx = tx - rx
+        dy = ty - ry
+        dz = tz - rz
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
 
-    if dist >= full:
-        # A. out of reach: straight line from the root toward the target
-        ux = dx / dist
-        uy = dy / dist
-        uz = dz / dist
-        cum = 0.0
-        for i in range(m):
-            cum += lengths[c, i]
-            out[c, i + 1, 0] = rx + ux * cum
-            out[c, i + 1, 1] = ry + uy * cum
-            out[c, i + 1, 2] = rz + uz * cum
-    else:
-        # B. within reach: FABRIK iterations from the warm start
-        if m >= 2 and _is_degenerate(c, out, m, tx, ty, tz, dist,
-                                     COLLINEAR_RTOL * full):
-            _reseed(c, out, lengths, m, full, tx, ty, tz, dist, poles,
-                    has_pole, tiny)
-        n_it = iters[c]
-        tol = tols[c]
-        tol2 = tol * tol
-        for _ in range(n_it):
-            # backward: tip on the target, each joint toward its child
-            out[c, m, 0] = tx
-            out[c, m, 1] = ty
-            out[c, m, 2] = tz
-            for i in range(m - 1, 0, -1):
-                bx = out[c, i + 1, 0]
-                by = out[c, i + 1, 1]
-                bz = out[c, i + 1, 2]
-                vx = out[c, i, 0] - bx
-                vy = out[c, i, 1] - by
-                vz = out[c, i, 2] - bz
-                d = math.sqrt(vx * vx + vy * vy + vz * vz)
-                if not d > tiny:
-                    # coincident with its child: head back toward the root
-                    vx = rx - bx
-                    vy = ry - by
-                    vz = rz - bz
+        if dist >= full:
+            # A. out of reach: straight line from the root toward the target
+            ux = dx / dist
+            uy = dy / dist
+            uz = dz / dist
+            cum = 0.0
+            for i in range(m):
+                cum += lengths[c, i]
+                out[c, i + 1, 0] = rx + ux * cum
+                out[c, i + 1, 1] = ry + uy * cum
+                out[c, i + 1, 2] = rz + uz * cum
+        else:
+            # B. within reach: FABRIK iterations from the warm start
+            if m >= 2 and _is_degenerate(c, out, m, tx, ty, tz, dist,
+                                         COLLINEAR_RTOL * full):
+                _reseed(c, out, lengths, m, full, tx, ty, tz, dist, poles,
+                        has_pole, tiny)
+            n_it = iters[c]
+            tol = tols[c]
+            tol2 = tol * tol
+            for _ in range(n_it):
+                # backward: tip on the target, each joint toward its child
+                out[c, m, 0] = tx
+                out[c, m, 1] = ty
+                out[c, m, 2] = tz
+                for i in range(m - 1, 0, -1):
+                    bx = out[c, i + 1, 0]
+                    by = out[c, i + 1, 1]
+                    bz = out[c, i + 1, 2]
+                    vx = out[c, i, 0] - bx
+                    vy = out[c, i, 1] - by
+                    vz = out[c, i, 2] - bz
                     d = math.sqrt(vx * vx + vy * vy + vz * vz)
                     if not d > tiny:
-                        vx, vy, vz = _fallback_dir(c, out, poles, has_pole,
-                                                   tiny)
-                        d = 1.0
-                s = lengths[c, i] / d
-                out[c, i, 0] = bx + vx * s
-                out[c, i, 1] = by + vy * s
-                out[c, i, 2] = bz + vz * s
-            # forward: root fixed
-            _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny)
-            ex = out[c, m, 0] - tx
-            ey = out[c, m, 1] - ty
-            ez = out[c, m, 2] - tz
-            if ex * ex + ey * ey + ez * ez < tol2:
-                break
-        if n_it <= 0:
-            # no iteration asked: still put the warm start on the bone lengths
-            _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny)
+                        # coincident with its child: head back toward the root
+                        vx = rx - bx
+                        vy = ry - by
+                        vz = rz - bz
+                        d = math.sqrt(vx * vx + vy * vy + vz * vz)
+                        if not d > tiny:
+                            vx, vy, vz = _fallback_dir(c, out, poles, has_pole,
+                                                       tiny)
+                            d = 1.0
+                    s = lengths[c, i] / d
+                    out[c, i, 0] = bx + vx * s
+                    out[c, i, 1] = by + vy * s
+                    out[c, i, 2] = bz + vz * s
+                # forward: root fixed (_forward, written out: no call in the loop)
+                for i in range(m):
+                    ax = out[c, i, 0]
+                    ay = out[c, i, 1]
+                    az = out[c, i, 2]
+                    vx = out[c, i + 1, 0] - ax
+                    vy = out[c, i + 1, 1] - ay
+                    vz = out[c, i + 1, 2] - az
+                    d = math.sqrt(vx * vx + vy * vy + vz * vz)
+                    if not d > tiny:
+                        vx = tx - ax
+                        vy = ty - ay
+                        vz = tz - az
+                        d = math.sqrt(vx * vx + vy * vy + vz * vz)
+                        if not d > tiny:
+                            vx, vy, vz = _fallback_dir(c, out, poles, has_pole, tiny)
+                            d = 1.0
+                    s = lengths[c, i] / d
+                    out[c, i + 1, 0] = ax + vx * s
+                    out[c, i + 1, 1] = ay + vy * s
+                    out[c, i + 1, 2] = az + vz * s
+                ex = out[c, m, 0] - tx
+                ey = out[c, m, 1] - ty
+                ez = out[c, m, 2] - tz
+                if ex * ex + ey * ey + ez * ez < tol2:
+                    break
+            if n_it <= 0:
+                # no iteration asked: still put the warm start on the bone lengths
+                _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny)
 
-        # pole step on the inner joints
-        if has_pole:
-            qx0 = poles[c, 0]
-            qy0 = poles[c, 1]
-            qz0 = poles[c, 2]
-            for i in range(1, m):
-                ax = out[c, i - 1, 0]
-                ay = out[c, i - 1, 1]
-                az = out[c, i - 1, 2]
-                nx = out[c, i + 1, 0] - ax
-                ny = out[c, i + 1, 1] - ay
-                nz = out[c, i + 1, 2] - az
-                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-                if not nn > tiny:
-                    continue
-                nx /= nn
-                ny /= nn
-                nz /= nn
-                vx = out[c, i, 0] - ax
-                vy = out[c, i, 1] - ay
-                vz = out[c, i, 2] - az
-                a = vx * nx + vy * ny + vz * nz
-                px = vx - a * nx
-                py = vy - a * ny
-                pz = vz - a * nz
-                r = math.sqrt(px * px + py * py + pz * pz)
-                if not r > tiny:
-                    continue  # joint on the axis (straight here): no plane
-                qx = qx0 - ax
-                qy = qy0 - ay
-                qz = qz0 - az
-                qa = qx * nx + qy * ny + qz * nz
-                qx -= qa * nx
-                qy -= qa * ny
-                qz -= qa * nz
-                qn = math.sqrt(qx * qx + qy * qy + qz * qz)
-                if not qn > tiny:
-                    continue  # pole on the axis: no preferred side
-                # rotating the projected joint onto the projected pole's
-                # direction about the normal == rotating by the signed angle
-                s = r / qn
-                out[c, i, 0] = ax + a * nx + qx * s
-                out[c, i, 1] = ay + a * ny + qy * s
-                out[c, i, 2] = az + a * nz + qz * s
+            # pole step on the inner joints
+            if has_pole:
+                qx0 = poles[c, 0]
+                qy0 = poles[c, 1]
+                qz0 = poles[c, 2]
+                for i in range(1, m):
+                    ax = out[c, i - 1, 0]
+                    ay = out[c, i - 1, 1]
+                    az = out[c, i - 1, 2]
+                    nx = out[c, i + 1, 0] - ax
+                    ny = out[c, i + 1, 1] - ay
+                    nz = out[c, i + 1, 2] - az
+                    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+                    if not nn > tiny:
+                        continue
+                    nx /= nn
+                    ny /= nn
+                    nz /= nn
+                    vx = out[c, i, 0] - ax
+                    vy = out[c, i, 1] - ay
+                    vz = out[c, i, 2] - az
+                    a = vx * nx + vy * ny + vz * nz
+                    px = vx - a * nx
+                    py = vy - a * ny
+                    pz = vz - a * nz
+                    r = math.sqrt(px * px + py * py + pz * pz)
+                    if not r > tiny:
+                        continue  # joint on the axis (straight here): no plane
+                    qx = qx0 - ax
+                    qy = qy0 - ay
+                    qz = qz0 - az
+                    qa = qx * nx + qy * ny + qz * nz
+                    qx -= qa * nx
+                    qy -= qa * ny
+                    qz -= qa * nz
+                    qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+                    if not qn > tiny:
+                        continue  # pole on the axis: no preferred side
+                    # rotating the projected joint onto the projected pole's
+                    # direction about the normal == rotating by the signed angle
+                    s = r / qn
+                    out[c, i, 0] = ax + a * nx + qx * s
+                    out[c, i, 1] = ay + a * ny + qy * s
+                    out[c, i, 2] = az + a * nz + qz * s
 
-    # padding joints sit on the tip
-    for j in range(m + 1, kp1):
-        out[c, j, 0] = out[c, m, 0]
-        out[c, j, 1] = out[c, m, 1]
-        out[c, j, 2] = out[c, m, 2]
+        # padding joints sit on the tip
+        for j in range(m + 1, kp1):
+            out[c, j, 0] = out[c, m, 0]
+            out[c, j, 1] = out[c, m, 1]
+            out[c, j, 2] = out[c, m, 2]
 
 
 @njit(cache=True, nogil=True)
 def _solve_serial(joints, lengths, targets, poles, has_pole, iters, tols, out):
-    for c in range(out.shape[0]):
-        _solve_chain(c, joints, lengths, targets, poles, has_pole, iters,
-                     tols, out)
+    _solve_range(0, out.shape[0], joints, lengths, targets, poles, has_pole, iters, tols, out)
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _solve_parallel(joints, lengths, targets, poles, has_pole, iters, tols,
                     out):
-    for c in prange(out.shape[0]):
-        _solve_chain(c, joints, lengths, targets, poles, has_pole, iters,
+    n = out.shape[0]
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        _solve_range(b * BLOCK, min(n, (b + 1) * BLOCK), joints, lengths, targets, poles, has_pole, iters,
                      tols, out)
 
 
@@ -564,95 +588,95 @@ def warmup():
 # ---------------------------------------------------------------------------
 
 @njit(cache=True, nogil=True)
-def _pole_chain(c, from_body, pos, up, fwd, root_local, pole_local, owner,
+def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
                 roots, poles, lengths, targets, nbones, iters, tols, out,
                 miss, bad):
-    """Chain ``c`` of :func:`solve_from_pole`: start pose, solve, miss."""
-    if from_body:
-        # frames.body_to_world of root_local and root_local + pole_local,
-        # the same arithmetic in the same order (bit-identical)
-        o = owner[c]
-        lx = up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1]
-        ly = up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2]
-        lz = up[o, 0] * fwd[o, 1] - up[o, 1] * fwd[o, 0]
-        a = root_local[c, 0]
-        b = root_local[c, 1]
-        f = root_local[c, 2]
-        pa = a + pole_local[c, 0]
-        pb = b + pole_local[c, 1]
-        pf = f + pole_local[c, 2]
-        roots[c, 0] = pos[o, 0] + (lx * a + up[o, 0] * b + fwd[o, 0] * f)
-        roots[c, 1] = pos[o, 1] + (ly * a + up[o, 1] * b + fwd[o, 1] * f)
-        roots[c, 2] = pos[o, 2] + (lz * a + up[o, 2] * b + fwd[o, 2] * f)
-        poles[c, 0] = pos[o, 0] + (lx * pa + up[o, 0] * pb + fwd[o, 0] * pf)
-        poles[c, 1] = pos[o, 1] + (ly * pa + up[o, 1] * pb + fwd[o, 1] * pf)
-        poles[c, 2] = pos[o, 2] + (lz * pa + up[o, 2] * pb + fwd[o, 2] * pf)
-    rx = roots[c, 0]
-    ry = roots[c, 1]
-    rz = roots[c, 2]
-    # the start pose: straight from the root toward the pole (+y if on it)
-    dx = poles[c, 0] - rx
-    dy = poles[c, 1] - ry
-    dz = poles[c, 2] - rz
-    nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if nrm > 1e-9:
-        s = max(nrm, 1e-12)
-        dx /= s
-        dy /= s
-        dz /= s
-    else:
-        dx = 0.0
-        dy = 1.0
-        dz = 0.0
+    """Chains ``lo .. hi-1`` of :func:`solve_from_pole`: start pose, solve, miss."""
     kp1 = out.shape[1]
-    ok = True
-    cum = 0.0
-    for j in range(kp1):
-        if j > 0:
-            lb = lengths[c, j - 1]
-            if not (lb >= 0.0 and math.isfinite(lb)):
+    for c in range(lo, hi):
+        if from_body:
+            # frames.body_to_world of root_local and root_local + pole_local,
+            # the same arithmetic in the same order (bit-identical)
+            o = owner[c]
+            lx = up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1]
+            ly = up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2]
+            lz = up[o, 0] * fwd[o, 1] - up[o, 1] * fwd[o, 0]
+            a = root_local[c, 0]
+            b = root_local[c, 1]
+            f = root_local[c, 2]
+            pa = a + pole_local[c, 0]
+            pb = b + pole_local[c, 1]
+            pf = f + pole_local[c, 2]
+            roots[c, 0] = pos[o, 0] + (lx * a + up[o, 0] * b + fwd[o, 0] * f)
+            roots[c, 1] = pos[o, 1] + (ly * a + up[o, 1] * b + fwd[o, 1] * f)
+            roots[c, 2] = pos[o, 2] + (lz * a + up[o, 2] * b + fwd[o, 2] * f)
+            poles[c, 0] = pos[o, 0] + (lx * pa + up[o, 0] * pb + fwd[o, 0] * pf)
+            poles[c, 1] = pos[o, 1] + (ly * pa + up[o, 1] * pb + fwd[o, 1] * pf)
+            poles[c, 2] = pos[o, 2] + (lz * pa + up[o, 2] * pb + fwd[o, 2] * pf)
+        rx = roots[c, 0]
+        ry = roots[c, 1]
+        rz = roots[c, 2]
+        # the start pose: straight from the root toward the pole (+y if on it)
+        dx = poles[c, 0] - rx
+        dy = poles[c, 1] - ry
+        dz = poles[c, 2] - rz
+        nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if nrm > 1e-9:
+            s = max(nrm, 1e-12)
+            dx /= s
+            dy /= s
+            dz /= s
+        else:
+            dx = 0.0
+            dy = 1.0
+            dz = 0.0
+        ok = True
+        cum = 0.0
+        for j in range(kp1):
+            if j > 0:
+                lb = lengths[c, j - 1]
+                if not (lb >= 0.0 and math.isfinite(lb)):
+                    ok = False
+                cum += lb
+            x = rx + cum * dx
+            y = ry + cum * dy
+            z = rz + cum * dz
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
                 ok = False
-            cum += lb
-        x = rx + cum * dx
-        y = ry + cum * dy
-        z = rz + cum * dz
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            out[c, j, 0] = x
+            out[c, j, 1] = y
+            out[c, j, 2] = z
+        for d in range(3):
+            if not (math.isfinite(targets[c, d]) and math.isfinite(poles[c, d])):
+                ok = False
+        if iters[c] < 0 or not (tols[c] >= 0.0 and math.isfinite(tols[c])):
             ok = False
-        out[c, j, 0] = x
-        out[c, j, 1] = y
-        out[c, j, 2] = z
-    for d in range(3):
-        if not (math.isfinite(targets[c, d]) and math.isfinite(poles[c, d])):
-            ok = False
-    if iters[c] < 0 or not (tols[c] >= 0.0 and math.isfinite(tols[c])):
-        ok = False
-    bad[c] = not ok
-    _solve_chain(c, out, lengths, targets, poles, True, iters, tols, out)
-    t = nbones[c]
-    ex = out[c, t, 0] - targets[c, 0]
-    ey = out[c, t, 1] - targets[c, 1]
-    ez = out[c, t, 2] - targets[c, 2]
-    miss[c] = math.sqrt(ex * ex + ey * ey + ez * ez)
+        bad[c] = not ok
+    _solve_range(lo, hi, out, lengths, targets, poles, True, iters, tols, out)
+    for c in range(lo, hi):
+        t = nbones[c]
+        ex = out[c, t, 0] - targets[c, 0]
+        ey = out[c, t, 1] - targets[c, 1]
+        ez = out[c, t, 2] - targets[c, 2]
+        miss[c] = math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
 @njit(cache=True, nogil=True)
 def _pole_serial(from_body, pos, up, fwd, root_local, pole_local, owner,
                  roots, poles, lengths, targets, nbones, iters, tols, out,
                  miss, bad):
-    for c in range(out.shape[0]):
-        _pole_chain(c, from_body, pos, up, fwd, root_local, pole_local, owner,
-                    roots, poles, lengths, targets, nbones, iters, tols, out,
-                    miss, bad)
+    _pole_range(0, out.shape[0], from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles,
+                lengths, targets, nbones, iters, tols, out, miss, bad)
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _pole_parallel(from_body, pos, up, fwd, root_local, pole_local, owner,
                    roots, poles, lengths, targets, nbones, iters, tols, out,
                    miss, bad):
-    for c in prange(out.shape[0]):
-        _pole_chain(c, from_body, pos, up, fwd, root_local, pole_local, owner,
-                    roots, poles, lengths, targets, nbones, iters, tols, out,
-                    miss, bad)
+    n = out.shape[0]
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        _pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), from_body, pos, up, fwd, root_local, pole_local,
+                    owner, roots, poles, lengths, targets, nbones, iters, tols, out, miss, bad)
 
 
 def _f8(a, shape):

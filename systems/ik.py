@@ -56,26 +56,35 @@ def _solve_rows(crowd, joints: np.ndarray, rows: np.ndarray, poles: np.ndarray) 
                  crowd.iterations[rows], crowd.tolerance[rows])
 
 
-def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) -> np.ndarray:
+def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, place: bool = False) -> np.ndarray:
     """Solve legs ``rows`` from the pole pose, with the straggler retries.
 
     The rare chains that miss their handle after ``iterations`` from the pole
     pose are retried from last frame's pose, and if still short (near full
     stretch, where FABRIK crawls) continued for up to ``EXTRA_ROUNDS`` more
-    rounds of iterations.
+    rounds of iterations.  The pole pose, the solve and the misses are one
+    kernel pass (:func:`~arakne.systems.fabrik.solve_from_pole`).
 
     Parameters
     ----------
     rows : (m,) int
     roots, poles : (m, 3) float64
+        With ``place`` they are outputs (writeable C-contiguous float64): the
+        legs' roots and poles placed from the body frames in the same pass
+        (``body_to_world`` of ``root_local`` and ``root_local + pole_local``).
+    place : bool
 
     Returns
     -------
     joints : (m, k+1, 3) float64
     """
     lengths = crowd.lengths[rows]
+    body = None
+    if place:
+        body = (crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows], crowd.pole_local[rows],
+                crowd.spider[rows])
     fresh, err, bad = solve_from_pole(roots, poles, lengths, crowd.handle[rows], crowd.nbones[rows],
-                                      crowd.iterations[rows], crowd.tolerance[rows])
+                                      crowd.iterations[rows], crowd.tolerance[rows], body=body)
     if bad.any():  # the checked solve (it raises on what it refuses)
         fresh = _solve_rows(crowd, pole_start(roots, poles, lengths), rows, poles)
         err = _misses(crowd, fresh, rows)
@@ -277,20 +286,13 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     if n == 0:
         return
     every = np.arange(n)
-    # roots, poles, the pole start pose, FABRIK and the misses in one kernel pass (as solve_rows)
-    roots = np.empty((n, 3))
+    roots = np.empty((n, 3))  # placed by solve_rows, with the poles
     pole = crowd.pole
     if not (pole.dtype == np.float64 and pole.flags.c_contiguous and pole.flags.writeable):
         pole = np.empty((n, 3))
-    body = (crowd.pos, crowd.up, crowd.forward, crowd.root_local, crowd.pole_local, crowd.spider)
-    joints, err, bad = solve_from_pole(roots, pole, crowd.lengths, crowd.handle, crowd.nbones,
-                                       crowd.iterations, crowd.tolerance, body=body)
+    joints = solve_rows(crowd, every, roots, pole, True)
     if pole is not crowd.pole:
         crowd.pole[:] = pole
-    if bad.any():  # the checked solve (it raises on what it refuses)
-        joints = _solve_rows(crowd, pole_start(roots, crowd.pole, crowd.lengths), every, crowd.pole)
-        err = _misses(crowd, joints, every)
-    joints = _stragglers(crowd, every, roots, crowd.pole, joints, err)
     if terrain is not None:
         clear_legs(crowd, joints, roots, terrain, obstacles)
     crowd.joints[:] = joints

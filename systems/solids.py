@@ -533,19 +533,6 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
             t0, t1 = max(t0, ta), min(t1, tb)
     if t0 > t1:
         return 0.0
-    # quick exit: the segment's lowest end above every vertex under its xz bounds (the surface over
-    # a cell is no higher than the cell's highest vertex): the gap test below would find it clear
-    j0 = min(max(int(math.floor((min(ax, bx) + half) / cell)), 0), R - 1)
-    j1 = min(max(int(math.ceil((max(ax, bx) + half) / cell)), 0), R - 1)
-    i0 = min(max(int(math.floor((min(az, bz) + half) / cell)), 0), R - 1)
-    i1 = min(max(int(math.ceil((max(az, bz) + half) / cell)), 0), R - 1)
-    if (i1 - i0 + 1) * (j1 - j0 + 1) <= QUICK_EXIT_VERTICES:
-        top = -np.inf
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                top = max(top, H[i, j])
-        if min(ay, by) - SURFACE_EPS > top:
-            return 0.0
     gbest = -np.inf
     tg = t0
     for t in (t0, t1):
@@ -603,8 +590,36 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
 
 
 @njit(cache=True, nogil=True)
+def _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
+    """True when segment ab is above every height vertex under its xz bounds (then it is clear).
+
+    The surface over a cell is no higher than the cell's highest vertex, so
+    :func:`_terrain_depth_max` finds such a segment clear (0) too: a cheap
+    exact pre-test, tried when at most ``QUICK_EXIT_VERTICES`` vertices are
+    under the segment (a bone; a long segment goes straight to the walk).
+    """
+    half = 0.5 * size
+    cell = size / (R - 1)
+    j0 = min(max(int(math.floor((min(ax, bx) + half) / cell)), 0), R - 1)
+    j1 = min(max(int(math.ceil((max(ax, bx) + half) / cell)), 0), R - 1)
+    i0 = min(max(int(math.floor((min(az, bz) + half) / cell)), 0), R - 1)
+    i1 = min(max(int(math.ceil((max(az, bz) + half) / cell)), 0), R - 1)
+    if (i1 - i0 + 1) * (j1 - j0 + 1) > QUICK_EXIT_VERTICES:
+        return False
+    low = min(ay, by) - SURFACE_EPS
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            if not low > H[i, j]:
+                return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def _segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
-    best = _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
+    if _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
+        best = 0.0
+    else:
+        best = _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
     lox, hix = min(ax, bx), max(ax, bx)
     loy, hiy = min(ay, by), max(ay, by)
     loz, hiz = min(az, bz), max(az, bz)
