@@ -680,28 +680,68 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
     return out
 
 
+#: chains per call of the chain kernels (a parallel kernel runs blocks in parallel; handing arrays
+#: to a compiled helper costs about as much as testing a clear bone, so it is once a block)
+CHAIN_BLOCK = 64
+
+
 @njit(cache=True, nogil=True)
-def _chain_depth(H, R, size, data, joints, nbones, lift, tol, c):
-    best = 0.0
-    for i in range(nbones[c]):
-        best = max(best, _segment_depth(H, R, size, data,
-                                        joints[c, i, 0], joints[c, i, 1] + lift, joints[c, i, 2],
-                                        joints[c, i + 1, 0], joints[c, i + 1, 1] + lift, joints[c, i + 1, 2], tol))
-    return best
+def _chains_range(joints, nbones, lift, H, size, data, tol, out, lo, hi):
+    """Depth of chains ``lo .. hi-1`` (see :func:`chain_penetration`).
+
+    A bone above every height vertex under it (:func:`_terrain_clear`,
+    written out here) and off every obstacle's bounds is clear (0) at once;
+    any other goes through :func:`_segment_depth`.
+    """
+    R = H.shape[0]
+    half = 0.5 * size
+    cell = size / (R - 1)
+    for c in range(lo, hi):
+        best = 0.0
+        for i in range(nbones[c]):
+            ax, ay, az = joints[c, i, 0], joints[c, i, 1] + lift, joints[c, i, 2]
+            bx, by, bz = joints[c, i + 1, 0], joints[c, i + 1, 1] + lift, joints[c, i + 1, 2]
+            clear = True
+            lox, hix = min(ax, bx), max(ax, bx)
+            loy, hiy = min(ay, by), max(ay, by)
+            loz, hiz = min(az, bz), max(az, bz)
+            j0 = min(max(int(math.floor((lox + half) / cell)), 0), R - 1)
+            j1 = min(max(int(math.ceil((hix + half) / cell)), 0), R - 1)
+            i0 = min(max(int(math.floor((loz + half) / cell)), 0), R - 1)
+            i1 = min(max(int(math.ceil((hiz + half) / cell)), 0), R - 1)
+            if (i1 - i0 + 1) * (j1 - j0 + 1) > QUICK_EXIT_VERTICES:
+                clear = False
+            else:
+                low = loy - SURFACE_EPS
+                for vi in range(i0, i1 + 1):
+                    for vj in range(j0, j1 + 1):
+                        if not low > H[vi, vj]:
+                            clear = False
+            if clear:
+                for k in range(data.shape[0]):
+                    if hix <= data[k, MINX] or lox >= data[k, MAXX]:
+                        continue
+                    if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
+                        continue
+                    if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
+                        continue
+                    clear = False
+                    break
+            if not clear:
+                best = max(best, _segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol))
+        out[c] = best
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _chains_many(joints, nbones, lift, H, size, data, tol, out):
-    R = H.shape[0]
-    for c in prange(joints.shape[0]):
-        out[c] = _chain_depth(H, R, size, data, joints, nbones, lift, tol, c)
+    n = joints.shape[0]
+    for b in prange((n + CHAIN_BLOCK - 1) // CHAIN_BLOCK):
+        _chains_range(joints, nbones, lift, H, size, data, tol, out, b * CHAIN_BLOCK, min(n, (b + 1) * CHAIN_BLOCK))
 
 
 @njit(cache=True, nogil=True)
 def _chains_serial(joints, nbones, lift, H, size, data, tol, out):
-    R = H.shape[0]
-    for c in range(joints.shape[0]):
-        out[c] = _chain_depth(H, R, size, data, joints, nbones, lift, tol, c)
+    _chains_range(joints, nbones, lift, H, size, data, tol, out, 0, joints.shape[0])
 
 
 def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
