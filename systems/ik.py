@@ -78,23 +78,30 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, pl
     -------
     joints : (m, k+1, 3) float64
     """
-    lengths = crowd.lengths[rows]
+    rows = np.asarray(rows)
+    every = rows.size == crowd.n_legs and bool((rows == np.arange(rows.size)).all())
+
+    def pick(a):  # the legs' rows of a crowd array (all of it, uncopied, for every leg in order)
+        return a if every else a[rows]
+
+    lengths, tol = pick(crowd.lengths), pick(crowd.tolerance)
     body = None
     if place:
-        body = (crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows], crowd.pole_local[rows],
-                crowd.spider[rows])
-    fresh, err, bad = solve_from_pole(roots, poles, lengths, crowd.handle[rows], crowd.nbones[rows],
-                                      crowd.iterations[rows], crowd.tolerance[rows], body=body)
+        body = (crowd.pos, crowd.up, crowd.forward, pick(crowd.root_local), pick(crowd.pole_local),
+                pick(crowd.spider))
+    fresh, err, bad = solve_from_pole(roots, poles, lengths, pick(crowd.handle), pick(crowd.nbones),
+                                      pick(crowd.iterations), tol, body=body)
     if bad.any():  # the checked solve (it raises on what it refuses)
         fresh = _solve_rows(crowd, pole_start(roots, poles, lengths), rows, poles)
         err = _misses(crowd, fresh, rows)
-    return _stragglers(crowd, rows, roots, poles, fresh, err)
+    return _stragglers(crowd, rows, roots, poles, fresh, err, tol)
 
 
 def _stragglers(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, fresh: np.ndarray,
-                err: np.ndarray) -> np.ndarray:
-    """The retries of :func:`solve_rows` for the chains of ``fresh`` (legs ``rows``) missing by ``err``."""
-    idx = np.flatnonzero(err > crowd.tolerance[rows])
+                err: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """The retries of :func:`solve_rows` for the chains of ``fresh`` (legs ``rows``, ``tol`` their
+    tolerances) missing by ``err``."""
+    idx = np.flatnonzero(err > tol)
     if idx.size:  # rare: also try from last frame's pose (moved with the root), keep the closer
         r = rows[idx]
         warm = crowd.joints[r] + (roots[idx] - crowd.joints[r, 0])[:, None, :]
