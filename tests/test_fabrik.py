@@ -537,3 +537,62 @@ def test_bad_input_raises(bad):
     args.update(bad)
     with pytest.raises(ValueError):
         fabrik.solve(**args)
+
+
+# ---------------------------------------------------------------------------
+# solve_from_pole: the straight start pose, the solve and the misses in one pass
+# ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("n", [7, fabrik.PARALLEL_MIN_CHAINS + fabrik.BLOCK + 3])
+def test_solve_from_pole_is_solve_from_the_straight_pose(n):
+    """Bit for bit the solve of ik.pole_start's pose; roots and poles placed as frames.body_to_world."""
+    from arakne.systems.frames import body_to_world
+    from arakne.systems.ik import pole_start
+
+    rng = np.random.default_rng(3)
+    k = 4
+    lengths = rng.uniform(0.2, 1.0, (n, k))
+    nb = rng.integers(0, k + 1, n)
+    lengths[np.arange(k)[None, :] >= nb[:, None]] = 0.0  # padding (a row of zeros: no bone)
+    roots = rng.normal(0.0, 2.0, (n, 3))
+    poles = roots + rng.normal(0.0, 1.0, (n, 3))
+    poles[:3] = roots[:3]  # a pole on its root: the pose goes up
+    targets = roots + rng.normal(0.0, 1.2, (n, 3))  # some out of reach
+    iters = rng.integers(0, 12, n)
+    tols = rng.choice([0.0, 1e-3, 0.1], n)
+    start = pole_start(roots, poles, lengths)
+    want = fabrik.solve(start, lengths, targets, poles, iters, tols)
+    got, miss, bad = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols)
+    assert np.array_equal(got, want) and not bad.any()
+    assert np.array_equal(miss, np.linalg.norm(want[np.arange(n), nb] - targets, axis=1))
+    # from the body frames: the roots and poles are body_to_world's, to the bit
+    s = 5
+    pos = rng.normal(0.0, 3.0, (s, 3))
+    up = unit(rng.normal(0.0, 1.0, (s, 3)))
+    fwd = unit(np.cross(up, rng.normal(0.0, 1.0, (s, 3))))
+    owner = rng.integers(0, s, n)
+    root_local, pole_local = rng.normal(0.0, 0.5, (n, 3)), rng.normal(0.0, 0.5, (n, 3))
+    r_out, p_out = np.empty((n, 3)), np.empty((n, 3))
+    got, miss, bad = fabrik.solve_from_pole(r_out, p_out, lengths, targets, nb, iters, tols,
+                                            body=(pos, up, fwd, root_local, pole_local, owner))
+    r_want = body_to_world(pos, up, fwd, root_local, owner)
+    p_want = body_to_world(pos, up, fwd, root_local + pole_local, owner)
+    assert np.array_equal(r_out, r_want) and np.array_equal(p_out, p_want)
+    assert np.array_equal(got, fabrik.solve(pole_start(r_want, p_want, lengths), lengths, targets, p_want,
+                                            iters, tols))
+
+
+def test_solve_from_pole_flags_what_solve_refuses():
+    n = 6
+    roots = np.zeros((n, 3))
+    poles = np.tile([0.0, 1.0, 0.0], (n, 1))
+    lengths = np.ones((n, 2))
+    targets = np.tile([1.0, 0.5, 0.0], (n, 1))
+    iters, tols = np.full(n, 10), np.full(n, 1e-3)
+    targets[1, 0] = np.nan
+    poles[2, 2] = np.inf
+    lengths[3, 1] = -1.0
+    iters[4] = -1
+    tols[5] = np.nan
+    _, _, bad = fabrik.solve_from_pole(roots, poles, lengths, targets, np.full(n, 2), iters, tols)
+    assert bad.tolist() == [False, True, True, True, True, True]

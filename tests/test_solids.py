@@ -228,6 +228,41 @@ def test_segments_on_hills_with_obstacles_match_dense_sampling():
     assert ((got > 0) == (want > 0)).mean() > 0.99  # exact in sign; sampling may miss a grazing touch
 
 
+def test_chain_depths_found_clear_at_once_are_the_walks_depths():
+    """The quick exit (a bone above the height vertices under it, off every obstacle's bounds) is exact.
+
+    Chains laid on hills (on the surface, a hair above or below it, lower, higher) with obstacles:
+    every chain's depth is bit for bit the deepest of its bones by the full terrain walk and the
+    obstacles (serial and parallel kernels).
+    """
+    from arakne.systems.ground_data import PARALLEL_MIN
+    from arakne.systems.solids import _terrain_depth_max, chain_penetration
+
+    rng = np.random.default_rng(11)
+    size = 20.0
+    H = heightfield("noise", size, 48, 4, {"amplitude": 3.0, "frequency": 0.15})
+    ob = obs(boxes=[[1.0, 2.0, 1.0, 1.0, 0.6, 1.5, 0.4]], spheres=[[3.0, 2.5, -3.0, 1.0]])
+    lift = 1e-3
+    for n in (60, PARALLEL_MIN):
+        J = np.empty((n, 4, 3))
+        J[:, 0, 0], J[:, 0, 2] = rng.uniform(-11, 11, n), rng.uniform(-11, 11, n)
+        for i in range(1, 4):
+            J[:, i] = J[:, i - 1] + rng.normal(0.0, 0.4, (n, 3))
+        off = rng.choice([-0.05, -lift, -lift + 1e-12, -lift - 1e-12, 0.0, 0.02, 0.5], (n, 4))
+        J[:, :, 1] = height_at(H, size, J[:, :, 0], J[:, :, 2]) + off
+        nb = rng.integers(0, 4, n)
+        got = chain_penetration(J, nb, H, size, ob, lift)
+        want = np.zeros(n)
+        for c in range(n):
+            for i in range(nb[c]):
+                a, b = J[c, i] + [0.0, lift, 0.0], J[c, i + 1] + [0.0, lift, 0.0]
+                terrain = _terrain_depth_max(H, H.shape[0], size, *a, *b, TERRAIN_SEGMENT_TOL)
+                solid = segment_penetration(a, b, NONE, size, ob)[0]
+                want[c] = max(want[c], max(terrain, solid))
+        assert (got > 0).sum() > n // 10 and (got == 0).sum() > n // 10
+        assert np.array_equal(got, want)
+
+
 def test_segment_penetration_rejects_mismatched_shapes():
     with pytest.raises(ValueError):
         segment_penetration(np.zeros((3, 3)), np.zeros((2, 3)), PLANE, SIZE, None)
