@@ -686,12 +686,12 @@ CHAIN_BLOCK = 64
 
 
 @njit(cache=True, nogil=True)
-def _chains_range(joints, nbones, lift, H, size, data, tol, out, lo, hi):
-    """Depth of chains ``lo .. hi-1`` (see :func:`chain_penetration`).
+def _chains_range(joints, nbones, lift, H, top, size, data, tol, out, lo, hi):
+    """Depth of chains ``lo .. hi-1`` (see :func:`chain_penetration`); ``top`` is ``H.max()``.
 
-    A bone above every height vertex under it (:func:`_terrain_clear`,
-    written out here) and off every obstacle's bounds is clear (0) at once;
-    any other goes through :func:`_segment_depth`.
+    A bone above every height vertex (``top``) or above those under it
+    (:func:`_terrain_clear`, written out here), and off every obstacle's
+    bounds, is clear (0) at once; any other goes through :func:`_segment_depth`.
     """
     R = H.shape[0]
     half = 0.5 * size
@@ -701,22 +701,22 @@ def _chains_range(joints, nbones, lift, H, size, data, tol, out, lo, hi):
         for i in range(nbones[c]):
             ax, ay, az = joints[c, i, 0], joints[c, i, 1] + lift, joints[c, i, 2]
             bx, by, bz = joints[c, i + 1, 0], joints[c, i + 1, 1] + lift, joints[c, i + 1, 2]
-            clear = True
             lox, hix = min(ax, bx), max(ax, bx)
             loy, hiy = min(ay, by), max(ay, by)
             loz, hiz = min(az, bz), max(az, bz)
-            j0 = min(max(int(math.floor((lox + half) / cell)), 0), R - 1)
-            j1 = min(max(int(math.ceil((hix + half) / cell)), 0), R - 1)
-            i0 = min(max(int(math.floor((loz + half) / cell)), 0), R - 1)
-            i1 = min(max(int(math.ceil((hiz + half) / cell)), 0), R - 1)
-            if (i1 - i0 + 1) * (j1 - j0 + 1) > QUICK_EXIT_VERTICES:
-                clear = False
-            else:
-                low = loy - SURFACE_EPS
-                for vi in range(i0, i1 + 1):
-                    for vj in range(j0, j1 + 1):
-                        if not low > H[vi, vj]:
-                            clear = False
+            low = loy - SURFACE_EPS
+            clear = low > top
+            if not clear:
+                j0 = min(max(int(math.floor((lox + half) / cell)), 0), R - 1)
+                j1 = min(max(int(math.ceil((hix + half) / cell)), 0), R - 1)
+                i0 = min(max(int(math.floor((loz + half) / cell)), 0), R - 1)
+                i1 = min(max(int(math.ceil((hiz + half) / cell)), 0), R - 1)
+                if (i1 - i0 + 1) * (j1 - j0 + 1) <= QUICK_EXIT_VERTICES:
+                    clear = True
+                    for vi in range(i0, i1 + 1):
+                        for vj in range(j0, j1 + 1):
+                            if not low > H[vi, vj]:
+                                clear = False
             if clear:
                 for k in range(data.shape[0]):
                     if hix <= data[k, MINX] or lox >= data[k, MAXX]:
@@ -733,15 +733,16 @@ def _chains_range(joints, nbones, lift, H, size, data, tol, out, lo, hi):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _chains_many(joints, nbones, lift, H, size, data, tol, out):
+def _chains_many(joints, nbones, lift, H, top, size, data, tol, out):
     n = joints.shape[0]
     for b in prange((n + CHAIN_BLOCK - 1) // CHAIN_BLOCK):
-        _chains_range(joints, nbones, lift, H, size, data, tol, out, b * CHAIN_BLOCK, min(n, (b + 1) * CHAIN_BLOCK))
+        _chains_range(joints, nbones, lift, H, top, size, data, tol, out, b * CHAIN_BLOCK,
+                      min(n, (b + 1) * CHAIN_BLOCK))
 
 
 @njit(cache=True, nogil=True)
-def _chains_serial(joints, nbones, lift, H, size, data, tol, out):
-    _chains_range(joints, nbones, lift, H, size, data, tol, out, 0, joints.shape[0])
+def _chains_serial(joints, nbones, lift, H, top, size, data, tol, out):
+    _chains_range(joints, nbones, lift, H, top, size, data, tol, out, 0, joints.shape[0])
 
 
 def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
@@ -773,7 +774,7 @@ def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TE
     po = pack_obstacles(obstacles)
     out = np.empty(J.shape[0])
     fn = _chains_many if J.shape[0] * max(J.shape[1] - 1, 1) >= PARALLEL_MIN else _chains_serial
-    fn(J, nb, float(lift), H, float(size), po.data, float(tol), out)
+    fn(J, nb, float(lift), H, float(H.max()), float(size), po.data, float(tol), out)
     return out
 
 
