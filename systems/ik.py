@@ -45,6 +45,11 @@ def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.
     return roots[:, None, :] + cum[:, :, None] * d[:, None, :]
 
 
+def _every_leg(crowd, rows: np.ndarray) -> bool:
+    """True when ``rows`` is every leg in order (then the crowd's arrays serve as they are)."""
+    return rows.size == crowd.n_legs and bool((rows == np.arange(rows.size)).all())
+
+
 def _misses(crowd, joints: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Tip-to-handle distance of legs ``rows`` (``joints`` holds just those rows)."""
     tips = joints[np.arange(rows.size), crowd.nbones[rows]]
@@ -79,7 +84,7 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, pl
     joints : (m, k+1, 3) float64
     """
     rows = np.asarray(rows)
-    every = rows.size == crowd.n_legs and bool((rows == np.arange(rows.size)).all())
+    every = _every_leg(crowd, rows)
 
     def pick(a):  # the legs' rows of a crowd array (all of it, uncopied, for every leg in order)
         return a if every else a[rows]
@@ -176,7 +181,9 @@ def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obst
     surface, and a bone that only touches it is then cheaply found clear
     (the depth is under-read by at most that lift).
     """
-    return chain_depths(joints, crowd.nbones[rows], terrain.heights, terrain.size, obstacles, SURFACE_LIFT)
+    rows = np.asarray(rows)
+    nbones = crowd.nbones if _every_leg(crowd, rows) else crowd.nbones[rows]
+    return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, SURFACE_LIFT)
 
 
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
