@@ -27,6 +27,13 @@ rotation is skipped, and a warm start whose inner joints all lie on the
 root->target line (for instance a chain collapsed on its root), which the
 FABRIK passes could never bend, is first re-seeded with a pose bent toward the
 pole (or +y).
+
+:func:`solve_from_pole` is :func:`solve` from the pose laid straight from each
+root toward its pole (the IK stage's history-free start), the roots and poles
+optionally placed from body frames, in one pass that also gives each tip's
+miss.  The kernels take chains in blocks of :data:`BLOCK` (one call a block:
+handing arrays to a compiled helper for every chain cost about as much as a
+short chain's solve).
 """
 
 from __future__ import annotations
@@ -564,25 +571,6 @@ def chain_lengths_error(joints, lengths):
     return err.max(axis=1)
 
 
-def warmup():
-    """Compile (or load from numba's cache) both kernels on a tiny batch."""
-    j = np.zeros((1, 3, 3))
-    ln = np.array([[1.0, 1.0]])
-    t = np.array([[1.0, 0.5, 0.0]])
-    solve(j, ln, t, poles=np.array([[0.0, 2.0, 0.0]]))
-    jj = np.zeros((PARALLEL_MIN_CHAINS, 3, 3))
-    solve(jj, np.ones((PARALLEL_MIN_CHAINS, 2)),
-          np.tile(t, (PARALLEL_MIN_CHAINS, 1)))
-    for n in (1, PARALLEL_MIN_CHAINS):  # the serial kernel and the parallel one
-        roots = np.zeros((n, 3))
-        poles = np.tile([[0.0, 2.0, 0.0]], (n, 1))
-        args = (np.ones((n, 2)), np.tile(t, (n, 1)), np.full(n, 2), np.full(n, 10), np.full(n, 1e-3))
-        solve_from_pole(roots, poles, *args)
-        body = (np.zeros((1, 3)), [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], roots, poles, np.zeros(n, np.int64))
-        solve_from_pole(np.empty((n, 3)), np.empty((n, 3)), *args, body=body)
-
-
-
 # ---------------------------------------------------------------------------
 # legs from the pole pose (one pass: roots and poles, start pose, solve, miss)
 # ---------------------------------------------------------------------------
@@ -760,3 +748,21 @@ def solve_from_pole(roots, poles, lengths, targets, nbones, iterations,
         kernel(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets,
                nb, iters, tols, out, miss, bad)
     return out, miss, bad
+
+
+def warmup():
+    """Compile (or load from numba's cache) every kernel (serial and parallel) on tiny batches."""
+    j = np.zeros((1, 3, 3))
+    ln = np.array([[1.0, 1.0]])
+    t = np.array([[1.0, 0.5, 0.0]])
+    solve(j, ln, t, poles=np.array([[0.0, 2.0, 0.0]]))
+    jj = np.zeros((PARALLEL_MIN_CHAINS, 3, 3))
+    solve(jj, np.ones((PARALLEL_MIN_CHAINS, 2)),
+          np.tile(t, (PARALLEL_MIN_CHAINS, 1)))
+    for n in (1, PARALLEL_MIN_CHAINS):  # the serial kernel and the parallel one
+        roots = np.zeros((n, 3))
+        poles = np.tile([[0.0, 2.0, 0.0]], (n, 1))
+        args = (np.ones((n, 2)), np.tile(t, (n, 1)), np.full(n, 2), np.full(n, 10), np.full(n, 1e-3))
+        solve_from_pole(roots, poles, *args)
+        body = (np.zeros((1, 3)), [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], roots, poles, np.zeros(n, np.int64))
+        solve_from_pole(np.empty((n, 3)), np.empty((n, 3)), *args, body=body)
