@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.fabrik import solve
+from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.solids import chain_penetration as chain_depths
 
@@ -45,6 +45,11 @@ def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.
     return roots[:, None, :] + cum[:, :, None] * d[:, None, :]
 
 
+def _every_leg(crowd, rows: np.ndarray) -> bool:
+    """True when ``rows`` is every leg in order (then the crowd's arrays serve as they are)."""
+    return rows.size == crowd.n_legs and bool((rows == np.arange(rows.size)).all())
+
+
 def _misses(crowd, joints: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Tip-to-handle distance of legs ``rows`` (``joints`` holds just those rows)."""
     tips = joints[np.arange(rows.size), crowd.nbones[rows]]
@@ -56,26 +61,52 @@ def _solve_rows(crowd, joints: np.ndarray, rows: np.ndarray, poles: np.ndarray) 
                  crowd.iterations[rows], crowd.tolerance[rows])
 
 
-def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray) -> np.ndarray:
+def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, place: bool = False) -> np.ndarray:
     """Solve legs ``rows`` from the pole pose, with the straggler retries.
 
     The rare chains that miss their handle after ``iterations`` from the pole
     pose are retried from last frame's pose, and if still short (near full
     stretch, where FABRIK crawls) continued for up to ``EXTRA_ROUNDS`` more
-    rounds of iterations.
+    rounds of iterations.  The pole pose, the solve and the misses are one
+    kernel pass (:func:`~arakne.systems.fabrik.solve_from_pole`).
 
     Parameters
     ----------
     rows : (m,) int
     roots, poles : (m, 3) float64
+        With ``place`` they are outputs (writeable C-contiguous float64): the
+        legs' roots and poles placed from the body frames in the same pass
+        (``body_to_world`` of ``root_local`` and ``root_local + pole_local``).
+    place : bool
 
     Returns
     -------
     joints : (m, k+1, 3) float64
     """
-    fresh = _solve_rows(crowd, pole_start(roots, poles, crowd.lengths[rows]), rows, poles)
-    err = _misses(crowd, fresh, rows)
-    idx = np.flatnonzero(err > crowd.tolerance[rows])
+    rows = np.asarray(rows)
+    every = _every_leg(crowd, rows)
+
+    def pick(a):  # the legs' rows of a crowd array (all of it, uncopied, for every leg in order)
+        return a if every else a[rows]
+
+    lengths, tol = pick(crowd.lengths), pick(crowd.tolerance)
+    body = None
+    if place:
+        body = (crowd.pos, crowd.up, crowd.forward, pick(crowd.root_local), pick(crowd.pole_local),
+                pick(crowd.spider))
+    fresh, err, bad = solve_from_pole(roots, poles, lengths, pick(crowd.handle), pick(crowd.nbones),
+                                      pick(crowd.iterations), tol, body=body)
+    if bad.any():  # the checked solve (it raises on what it refuses)
+        fresh = _solve_rows(crowd, pole_start(roots, poles, lengths), rows, poles)
+        err = _misses(crowd, fresh, rows)
+    return _stragglers(crowd, rows, roots, poles, fresh, err, tol)
+
+
+def _stragglers(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, fresh: np.ndarray,
+                err: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """The retries of :func:`solve_rows` for the chains of ``fresh`` (legs ``rows``, ``tol`` their
+    tolerances) missing by ``err``."""
+    idx = np.flatnonzero(err > tol)
     if idx.size:  # rare: also try from last frame's pose (moved with the root), keep the closer
         r = rows[idx]
         warm = crowd.joints[r] + (roots[idx] - crowd.joints[r, 0])[:, None, :]
@@ -150,7 +181,9 @@ def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obst
     surface, and a bone that only touches it is then cheaply found clear
     (the depth is under-read by at most that lift).
     """
-    return chain_depths(joints, crowd.nbones[rows], terrain.heights, terrain.size, obstacles, SURFACE_LIFT)
+    rows = np.asarray(rows)
+    nbones = crowd.nbones if _every_leg(crowd, rows) else crowd.nbones[rows]
+    return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, SURFACE_LIFT)
 
 
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
@@ -267,10 +300,13 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     if n == 0:
         return
     every = np.arange(n)
-    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local, crowd.spider)
-    crowd.pole[:] = body_to_world(crowd.pos, crowd.up, crowd.forward,
-                                  crowd.root_local + crowd.pole_local, crowd.spider)
-    joints = solve_rows(crowd, every, roots, crowd.pole)
+    roots = np.empty((n, 3))  # placed by solve_rows, with the poles
+    pole = crowd.pole
+    if not (pole.dtype == np.float64 and pole.flags.c_contiguous and pole.flags.writeable):
+        pole = np.empty((n, 3))
+    joints = solve_rows(crowd, every, roots, pole, True)
+    if pole is not crowd.pole:
+        crowd.pole[:] = pole
     if terrain is not None:
         clear_legs(crowd, joints, roots, terrain, obstacles)
     crowd.joints[:] = joints
