@@ -7,8 +7,8 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.collide import boxes_collide
-from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
-from arakne.systems.raycast import cast_down
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
+from arakne.systems.footing import swing_clear
 from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps
 from arakne.systems.terrain_gen import height_at
@@ -32,14 +32,11 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     rows = np.flatnonzero(crowd.stepping & ~crowd.climb[crowd.spider])  # climbers: climb.swing
     if rows.size == 0:
         return
-    pos = crowd.handle[rows]
-    top = np.maximum(np.maximum(crowd.step_from[rows, 1], crowd.target_pos[rows, 1]), pos[:, 1])
-    origins = pos.copy()
-    origins[:, 1] = ray_origins_y(crowd, top, rows, rise=crowd.step_height[rows])
-    ground, hit, _ = cast_down(origins, terrain.heights, terrain.size, obstacles)
-    low = hit & (ground[:, 1] > pos[:, 1])
-    crowd.handle[rows[low], 1] = ground[low, 1]
-    # what the down ray cannot see (a step's top over the hip, the side of a post): push out
+    # one pass over the feet (systems.footing.swing_clear); only those near an obstacle's
+    # bounds come back for the box test and the push out
+    rows = rows[swing_clear(crowd, rows, terrain, obstacles, SURFACE_GAP)]
+    if rows.size == 0:
+        return
     pos = crowd.handle[rows]
     maybe = np.flatnonzero(point_in_solid(pos, terrain, obstacles))  # cheap test first
     if maybe.size:

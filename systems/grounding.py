@@ -23,12 +23,12 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
-from arakne.systems.common import DEFAULT_DT, ray_origins_y, the_crowd, the_ground
-from arakne.systems.frames import body_to_world
+from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
+from arakne.systems.footing import NEAR_SOLID, NEEDS_FIX, PAST_DROP, recast_feet, ride_and_cast
 from arakne.systems.gait import point_in_solid
 from arakne.systems.ground_data import points_near_obstacles
 from arakne.systems.ik import LIFT
-from arakne.systems.ledges import keep_targets_on_top
+from arakne.systems.ledges import DROP_SLACK, keep_targets_on_top
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import cast_rays, segment_penetration, signed_distance
 
@@ -95,9 +95,7 @@ def cast_along_down(origins, down, terrain, obstacles, extra=None):
     """
     n = len(origins)
     both = origins if extra is None else np.concatenate([origins, extra])
-    all_points, all_hit, all_normals = cast_down(both, terrain.heights, terrain.size, obstacles)
-    if not all_hit.all():  # past the square's edge the ground goes on at the edge's height
-        _beyond_edge(both, all_points, all_hit, terrain, obstacles)
+    all_points, all_hit, all_normals = _cast_vertical(both, terrain, obstacles)
     points, hit = all_points[:n], all_hit[:n]
     tilted = np.flatnonzero(hit & ((down[:, 0] != 0.0) | (down[:, 2] != 0.0)))
     if tilted.size:
@@ -120,18 +118,11 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     _, climbing = climb.rows_of(crowd)  # climbing legs: systems.climb grounds them on any face
     held = (crowd.handle[climbing].copy(), crowd.ground_normal[climbing].copy(),
             crowd.target_pos[climbing].copy())
-    planted = np.flatnonzero(~crowd.stepping)
-    feet = crowd.handle[planted].copy()
+    points, hit, _ = cast_targets(crowd, np.arange(n), terrain, obstacles, dt)
     # a foot on a surface looks only a small window over itself: it stays put (no jump onto a
     # surface over it); any other (spawned, or its ground gone) from up to a step over itself,
     # never from inside what the foot stands on (a hip lower than a step's top)
-    on = np.abs(signed_distance(feet, terrain.heights, terrain.size, obstacles)) <= ON_SURFACE
-    far = np.maximum(ray_origins_y(crowd, feet[:, 1], planted), feet[:, 1] + FOOT_RECAST)
-    feet[:, 1] = np.where(on, feet[:, 1] + FOOT_RECAST, far)
-    points, hit, (p, h, normal) = cast_targets(crowd, np.arange(n), terrain, obstacles, dt, feet)
-    h &= ~on | (np.abs(p[:, 1] - crowd.handle[planted, 1]) <= FOOT_RECAST)
-    crowd.handle[planted[h], 1] = p[h, 1]
-    crowd.ground_normal[planted[h]] = normal[h]
+    recast_feet(crowd, terrain, obstacles, ON_SURFACE, FOOT_RECAST)
     crowd.target_pos[hit] = points[hit]
     if climbing.size:
         crowd.handle[climbing], crowd.ground_normal[climbing], crowd.target_pos[climbing] = held
@@ -145,7 +136,11 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     ``dt`` is given), a ray along the body's down direction grounds it, and a
     foothold the leg reaches only through a solid is moved in front of it
     (:func:`_fix_cut_targets`).  ``extra`` (m,3) origins of plain vertical
-    rays ride along in the same batch.
+    rays are cast too (as :func:`cast_along_down` does).
+
+    The riding, the rays and the root-to-foot test run in one pass over the
+    legs (:func:`systems.footing.ride_and_cast`); only the legs it flags (a
+    foothold near an obstacle, cut off, or past a drop) are looked at again.
 
     Returns
     -------
@@ -154,23 +149,26 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     extra_hits : tuple
         ``(points, hit, normals)`` of the ``extra`` rays.
     """
-    sp = crowd.spider[rows]
-    local, lead = led_rest(crowd, dt)
-    ride = body_to_world(crowd.pos, crowd.up, crowd.forward, local[rows], sp) + lead[rows]
-    up = crowd.up[sp]
-    rise = np.minimum(crowd.max_step_height[rows], crowd.default_height[sp])
-    origins = ride + up * rise[:, None]
-    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[rows], sp)
-    points, hit, rest = cast_along_down(origins, -up, terrain, obstacles, extra)
-    # a foothold the leg reaches only through a solid (behind or in a wall, past a drop)
-    deep = segment_penetration(roots, points + LIFT, terrain.heights, terrain.size, obstacles)
-    # a foothold out of the leg's reach is reached (stretched straight) only along that line
-    far = np.linalg.norm(points - roots, axis=1) > crowd.reach[rows]
-    bad = np.flatnonzero(hit & ((deep > TARGET_CLEAR) | no_room(points, terrain, obstacles)
-                                | (far & (deep > 0.0))))
+    rows = np.asarray(rows)
+    vel = turn_rate = None
+    if dt is not None and dt > 0.0:  # this frame's move (see led_rest)
+        vel = (crowd.pos - crowd.last_pos) / dt
+        vel[:, 1] = 0.0
+        turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt
+    points, hit, origins, roots, flags = ride_and_cast(
+        crowd, rows, terrain, obstacles, vel, turn_rate, LEAD_STEPS, MAX_LEAD_TURN, LIFT, FOOT_ROOM, TARGET_CLEAR,
+        DROP_SLACK)
+    fix = (flags & NEEDS_FIX) != 0
+    near = np.flatnonzero(flags & NEAR_SOLID)
+    if near.size:  # a foothold the leg reaches only through a solid (in the seam under one)
+        fix[near] |= no_room(points[near], terrain, obstacles)
+    bad = np.flatnonzero(fix)
     if bad.size:
+        up = crowd.up[crowd.spider[rows]]
         _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points)
-    keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)  # a drop is an edge
+    if bad.size or (flags & PAST_DROP).any():  # a drop is an edge
+        keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)
+    rest = _cast_vertical(np.zeros((0, 3)) if extra is None else extra, terrain, obstacles)
     return points, hit, rest
 
 
@@ -237,6 +235,14 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points) -> Non
         left = left[~(h & (d <= TARGET_CLEAR) & ~inside)]
         if left.size == 0:
             break
+
+
+def _cast_vertical(origins, terrain, obstacles):
+    """``cast_down`` from ``origins`` (m,3); past the square's edge the ground goes on at the edge's height."""
+    points, hit, normals = cast_down(origins, terrain.heights, terrain.size, obstacles)
+    if not hit.all():
+        _beyond_edge(origins, points, hit, terrain, obstacles)
+    return points, hit, normals
 
 
 def _beyond_edge(origins, points, hit, terrain, obstacles) -> None:

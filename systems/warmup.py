@@ -16,7 +16,7 @@ __all__ = ["KERNEL_MODULES", "steps", "warmup"]
 KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
                   "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
                   "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid",
-                  "arakne.systems.frames", "arakne.systems.navgrid")
+                  "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.footing")
 
 
 def _inputs():
@@ -70,6 +70,12 @@ def _solids() -> None:
     solids.box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
 
 
+def _footing() -> None:
+    from arakne.systems import footing
+
+    footing.warmup()
+
+
 def _fabrik() -> None:
     from arakne.systems import fabrik, frames
 
@@ -96,7 +102,7 @@ def _navigation() -> None:
 
 def steps() -> list:
     """(label, callable) pairs, one per kernel family, in warming order."""
-    return [("terrain", _terrain), ("ray casts", _rays), ("collisions", _collide), ("solids", _solids),
+    return [("terrain", _terrain), ("ray casts", _rays), ("collisions", _collide), ("solids", _solids), ("footing", _footing),
             ("FABRIK", _fabrik), ("navigation", _navigation)]
 
 

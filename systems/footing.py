@@ -1,0 +1,469 @@
+"""Fused per-leg kernels of the ``grounding`` and ``gait`` stages.
+
+Each kernel does in one pass over the legs what those stages did as chains
+of numpy calls on (L, 3) temporaries: the led rest target riding with the
+body frame, its ray along the body's down (with the refinement and the
+edge-of-the-square rule of ``grounding.cast_along_down``), the root-to-foot
+clearance; the planted feet's re-cast; the swinging feet's ground check.
+Every step is the same float operation, in the same order, as the numpy code
+it replaces (``np.maximum``/``np.minimum`` included, see :func:`_npmax`), so
+the results are bit-identical to it.  Work that needs an obstacle close by
+(the room over a foothold, a swinging foot by an obstacle) is only flagged
+here and done by the callers on those few legs.
+
+Note: the kernels are numba ``cache=True`` and inline helpers from
+``systems.raycast``, ``systems.solids``, ``systems.ground_data`` and
+``systems.terrain_gen``; numba only invalidates a cache when the function's
+*own* file changes, so after editing those helpers touch this file too (or
+delete ``systems/__pycache__/*.nbi``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from arakne.systems.ground_data import (
+    MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, as_heights, pack_obstacles, tri_height,
+)
+from arakne.systems.raycast import _down_one
+from arakne.systems.solids import _sd_union, _segment_depth
+from arakne.systems.terrain_gen import _height_at_clamped
+from arakne.systems.tolerances import TERRAIN_SEGMENT_TOL
+
+__all__ = ["ride_and_cast", "recast_feet", "swing_clear", "NEEDS_FIX", "NEAR_SOLID", "PAST_DROP", "warmup"]
+
+NEEDS_FIX = 1
+"""Flag of :func:`ride_and_cast`: a foothold reached only through a solid (deep, or out of reach and touching)."""
+NEAR_SOLID = 2
+"""Flag of :func:`ride_and_cast`: a foothold near an obstacle's bounds (its room over it is to be tested)."""
+PAST_DROP = 4
+"""Flag of :func:`ride_and_cast`: a walker's foothold more than a step below where its foot stands."""
+
+CLEAR_MARGIN = 0.02
+"""A point this far (m) outside every obstacle's xz bounds is clear of them (the shortcuts of the kernels)."""
+FAST_MAX_OBSTACLES = 32
+"""With more obstacles than this the kernels take no shortcuts."""
+PROBE_MARGIN = 1e-3
+"""A swinging foot farther than this (m, per axis) from every obstacle's bounds is in none of them."""
+FLOOR_BELOW = -1e5
+"""A swinging foot under this height could touch ``gait.FLOOR``: its box test is left to the caller."""
+
+
+@njit(cache=True, nogil=True)
+def _npmax(a, b):
+    """``np.maximum`` of two floats (the first one on a tie, NaN first)."""
+    return a if (a >= b or a != a) else b
+
+
+@njit(cache=True, nogil=True)
+def _npmin(a, b):
+    """``np.minimum`` of two floats (the first one on a tie, NaN first)."""
+    return a if (a <= b or a != a) else b
+
+
+@njit(cache=True, nogil=True)
+def _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items):
+    """A down ray, re-cast from the nearest edge point past the square (``grounding._beyond_edge``).
+
+    Returns ``(y, hit, nx, ny, nz)``; on a re-cast the normal stays the miss's +y.
+    """
+    y, h, nx, ny, nz = _down_one(ox, oy, oz, H, R, size, data, grid, start, items)
+    if not h:
+        half = size / 2.0
+        ex = _npmin(_npmax(ox, -half), half)
+        ez = _npmin(_npmax(oz, -half), half)
+        y2, h2, _, _, _ = _down_one(ex, oy, ez, H, R, size, data, grid, start, items)
+        if h2:
+            y = y2
+        h = h2
+    return y, h, nx, ny, nz
+
+
+@njit(cache=True, nogil=True)
+def _clear_xz(data, x, z, margin):
+    """Whether (x, z) lies more than ``margin`` outside every obstacle's xz bounds.
+
+    Then no down ray there meets an obstacle, and no obstacle is within
+    ``margin`` of a point over it.  False for more than ``FAST_MAX_OBSTACLES``
+    obstacles (the test would cost more than it saves).
+    """
+    if data.shape[0] > FAST_MAX_OBSTACLES:
+        return False
+    for k in range(data.shape[0]):
+        if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
+                and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _fast_down(ox, oy, oz, H, R, size, data, grid, start, items):
+    """``_cast_edge`` with a shortcut: over the square and clear of every obstacle only the terrain is hit."""
+    half = 0.5 * size
+    if ox >= -half and ox <= half and oz >= -half and oz <= half and _clear_xz(data, ox, oz, CLEAR_MARGIN):
+        h, gx, gz = tri_height(H, R, size, ox, oz)  # as raycast._down_one
+        inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
+        return h, True, -gx * inv, inv, -gz * inv
+    return _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items)
+
+
+# --------------------------------------------------------------------------
+# leg targets
+#
+# Each kernel is a loop over a range of rows (``_*_rows``) run whole (serial) or in chunks of
+# ``CHUNK`` rows over the threads (parallel): a call per row would pay numba's reference counting
+# of every array argument (~20 ns each) per row.
+
+CHUNK = 256
+"""Rows per task of the parallel kernels."""
+
+
+@njit(cache=True, nogil=True)
+def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
+               root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
+               handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
+               origins, roots, points, hit, flags):
+    R = H.shape[0]
+    for i in range(lo, hi):
+        leg = rows[i]
+        o = spider[leg]
+        ux, uy, uz = up[o, 0], up[o, 1], up[o, 2]
+        fx, fy, fz = fwd[o, 0], fwd[o, 1], fwd[o, 2]
+        lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx  # left = up x forward
+        a, b, c = rest_local[leg, 0], rest_local[leg, 1], rest_local[leg, 2]
+        dx = dy = dz = 0.0
+        if lead_on:  # grounding.led_rest
+            lead_t = lead_steps * (2.0 * step_gap[leg] / _npmax(leg_speed[leg], 1e-6))
+            dx, dy, dz = vel[o, 0] * lead_t, vel[o, 1] * lead_t, vel[o, 2] * lead_t
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+            f = _npmin(ln, 0.25 * reach[leg]) / _npmax(ln, 1e-12)
+            dx, dy, dz = dx * f, dy * f, dz * f
+            turn = _npmin(_npmax(turn_rate[o] * lead_t, -max_turn), max_turn)
+            if turn == 0.0:  # exactly cos and sin of +-0
+                co, si = 1.0, turn
+            else:
+                co, si = math.cos(turn), math.sin(turn)
+            a, c = a * co + c * si, -a * si + c * co
+        # ride (frames.body_to_world, plus the lead) and the ray origin over it
+        rise = _npmin(max_step_height[leg], default_height[o])
+        ox = (pos[o, 0] + (lx * a + ux * b + fx * c)) + dx
+        oy = (pos[o, 1] + (ly * a + uy * b + fy * c)) + dy
+        oz = (pos[o, 2] + (lz * a + uz * b + fz * c)) + dz
+        ox, oy, oz = ox + ux * rise, oy + uy * rise, oz + uz * rise
+        origins[i, 0], origins[i, 1], origins[i, 2] = ox, oy, oz
+        a, b, c = root_local[leg, 0], root_local[leg, 1], root_local[leg, 2]
+        rx = pos[o, 0] + (lx * a + ux * b + fx * c)
+        ry = pos[o, 1] + (ly * a + uy * b + fy * c)
+        rz = pos[o, 2] + (lz * a + uz * b + fz * c)
+        roots[i, 0], roots[i, 1], roots[i, 2] = rx, ry, rz
+        # grounding.cast_along_down: down ray, edge rule, one refinement along the body's down
+        py, h, _, _, _ = _fast_down(ox, oy, oz, H, R, size, data, grid, start, items)
+        px, pz = ox, oz
+        if h and (-ux != 0.0 or -uz != 0.0):
+            t = (oy - py) / _npmax(uy, 0.2)
+            sx, sz = ox + -ux * t, oz + -uz * t
+            half = 0.5 * size
+            if sx >= -half and sx <= half and sz >= -half and sz <= half:  # (no edge rule here)
+                y2, h2, _, _, _ = _fast_down(sx, oy, sz, H, R, size, data, grid, start, items)
+            else:
+                y2, h2, _, _, _ = _down_one(sx, oy, sz, H, R, size, data, grid, start, items)
+            if h2:
+                px, py, pz = sx, y2, sz
+        points[i, 0], points[i, 1], points[i, 2] = px, py, pz
+        hit[i] = h
+        flag = 0
+        if h:
+            deep = _segment_depth(H, R, size, data, rx, ry, rz, px + lift[0], py + lift[1], pz + lift[2],
+                                  TERRAIN_SEGMENT_TOL)
+            ex, ey, ez = px - rx, py - ry, pz - rz
+            far = math.sqrt(ex * ex + ey * ey + ez * ez) > reach[leg]
+            if deep > clear or (far and deep > 0.0):
+                flag |= NEEDS_FIX
+            for k in range(data.shape[0]):  # ground_data.points_near_obstacles
+                if (px >= data[k, MINX] - room[0] and px <= data[k, MAXX] + room[0]
+                        and py >= data[k, MINY] - room[1] and py <= data[k, MAXY] + room[1]
+                        and pz >= data[k, MINZ] - room[2] and pz <= data[k, MAXZ] + room[2]):
+                    flag |= NEAR_SOLID
+                    break
+            if not climb[o]:  # ledges.keep_targets_on_top's test
+                ref = step_from[leg, 1] if stepping[leg] else handle[leg, 1]
+                if ref - py > max_step_height[leg] + drop_slack:
+                    flag |= PAST_DROP
+        flags[i] = flag
+
+
+@njit(cache=True, nogil=True)
+def _ride_serial(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
+                 root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
+                 handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
+                 origins, roots, points, hit, flags):
+    _ride_rows(0, rows.shape[0], rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn,
+               rest_local, root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb,
+               stepping, handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
+               origins, roots, points, hit, flags)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _ride_parallel(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
+                   root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
+                   handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
+                   origins, roots, points, hit, flags):
+    n = rows.shape[0]
+    for k in prange((n + CHUNK - 1) // CHUNK):
+        _ride_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, spider, pos, up, fwd, vel, turn_rate, lead_on,
+                   lead_steps, max_turn, rest_local, root_local, step_gap, leg_speed, reach, max_step_height,
+                   default_height, climb, stepping, handle, step_from, H, size, data, grid, start, items, lift,
+                   room, clear, drop_slack, origins, roots, points, hit, flags)
+
+
+def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, max_turn, lift, room, clear,
+                  drop_slack):
+    """Ride the rest targets of legs ``rows`` with their bodies and cast them down, in one pass.
+
+    Parameters
+    ----------
+    crowd : components.Crowd
+    rows : (r,) int
+    terrain, obstacles : the ground
+    vel : (S, 3) float64 or None
+        Each body's velocity in xz (y = 0) for the lead; None: no lead (and no turn).
+    turn_rate : (S,) float64 or None
+        Each body's turn rate (rad/s).
+    lead_steps, max_turn : float
+        ``grounding.LEAD_STEPS`` and ``grounding.MAX_LEAD_TURN``.
+    lift : (3,) float64
+        The root-to-foot segment ends this much over the foothold (``ik.LIFT``).
+    room : (3,) float64
+        Margin of the near-an-obstacle flag (``grounding.FOOT_ROOM``).
+    clear : float
+        A segment deeper than this into a solid is flagged (``grounding.TARGET_CLEAR``).
+    drop_slack : float
+        ``ledges.DROP_SLACK``.
+
+    Returns
+    -------
+    points : (r, 3) float64
+        The footholds (the origin where a ray missed).
+    hit : (r,) bool
+    origins, roots : (r, 3) float64
+        Where each ray started; each leg's root.
+    flags : (r,) int8
+        :data:`NEEDS_FIX`, :data:`NEAR_SOLID`, :data:`PAST_DROP` (hit legs only).
+    """
+    rows = np.ascontiguousarray(rows, dtype=np.int64).reshape(-1)
+    n = rows.shape[0]
+    lead_on = vel is not None
+    if not lead_on:
+        vel = np.zeros((1, 3))
+        turn_rate = np.zeros(1)
+    po = pack_obstacles(obstacles)
+    points = np.empty((n, 3))
+    origins = np.empty((n, 3))
+    roots = np.empty((n, 3))
+    hit = np.empty(n, dtype=np.bool_)
+    flags = np.empty(n, dtype=np.int8)
+    fn = _ride_parallel if n >= PARALLEL_MIN else _ride_serial
+    f8 = np.float64
+    fn(rows, crowd.spider, crowd.pos, crowd.up, crowd.forward, np.ascontiguousarray(vel, f8),
+       np.ascontiguousarray(turn_rate, f8), lead_on, float(lead_steps), float(max_turn), crowd.rest_local,
+       crowd.root_local, crowd.step_gap, crowd.leg_speed, crowd.reach, crowd.max_step_height, crowd.default_height,
+       crowd.climb, crowd.stepping, crowd.handle, crowd.step_from, as_heights(terrain.heights), float(terrain.size),
+       po.data, po.grid, po.start, po.items, np.asarray(lift, f8), np.asarray(room, f8), float(clear),
+       float(drop_slack), origins, roots, points, hit, flags)
+    return points, hit, origins, roots, flags
+
+
+# --------------------------------------------------------------------------
+# planted feet
+
+
+@njit(cache=True, nogil=True)
+def _feet_rows(lo, hi, spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid, start, items,
+               on_surface, recast):
+    R = H.shape[0]
+    for leg in range(lo, hi):
+        if stepping[leg]:
+            continue
+        fx, fy, fz = handle[leg, 0], handle[leg, 1], handle[leg, 2]
+        half = 0.5 * size
+        if fx >= -half and fx <= half and fz >= -half and fz <= half and _clear_xz(data, fx, fz, CLEAR_MARGIN):
+            # only the terrain is near: a foot within on_surface over or under its surface point is
+            # that near the solid (solids._sd_terrain starts from that point), and the ray hits there
+            th, gx, gz = tri_height(H, R, size, fx, fz)
+            on = abs(fy - th) <= on_surface and on_surface < CLEAR_MARGIN
+            if not on:
+                d, _, _, _ = _sd_union(H, R, size, data, fx, fy, fz)
+                on = abs(d) <= on_surface
+            inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
+            y, h, nx, ny, nz = th, True, -gx * inv, inv, -gz * inv
+        else:
+            d, _, _, _ = _sd_union(H, R, size, data, fx, fy, fz)
+            on = abs(d) <= on_surface
+            if on:
+                oy = fy + recast
+            else:
+                oy = _npmax(_npmin(fy + max_step_height[leg], pos[spider[leg], 1]), fy + recast)
+            y, h, nx, ny, nz = _cast_edge(fx, oy, fz, H, R, size, data, grid, start, items)
+        if h and (not on or abs(y - fy) <= recast):
+            handle[leg, 1] = y
+            normal[leg, 0], normal[leg, 1], normal[leg, 2] = nx, ny, nz
+
+
+@njit(cache=True, nogil=True)
+def _feet_serial(spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid, start, items,
+                 on_surface, recast):
+    _feet_rows(0, spider.shape[0], spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid,
+               start, items, on_surface, recast)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _feet_parallel(spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid, start, items,
+                   on_surface, recast):
+    n = spider.shape[0]
+    for k in prange((n + CHUNK - 1) // CHUNK):
+        _feet_rows(k * CHUNK, min(n, (k + 1) * CHUNK), spider, stepping, handle, normal, max_step_height, pos, H,
+                   size, data, grid, start, items, on_surface, recast)
+
+
+def recast_feet(crowd, terrain, obstacles, on_surface, recast) -> None:
+    """Re-cast every planted foot vertically in place (``crowd.handle`` y and ``ground_normal``, in place).
+
+    A foot within ``on_surface`` (m) of a solid's surface is cast from
+    ``recast`` over itself and moves at most ``recast``; any other from up to
+    a step over itself (never over the hip), at least ``recast``.  Past the
+    square the ray is re-cast from the nearest edge point.
+    """
+    po = pack_obstacles(obstacles)
+    fn = _feet_parallel if len(crowd.spider) >= PARALLEL_MIN else _feet_serial
+    fn(crowd.spider, crowd.stepping, crowd.handle, crowd.ground_normal, crowd.max_step_height, crowd.pos,
+       as_heights(terrain.heights), float(terrain.size), po.data, po.grid, po.start, po.items,
+       float(on_surface), float(recast))
+
+
+# --------------------------------------------------------------------------
+# swinging feet
+
+
+@njit(cache=True, nogil=True)
+def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, start,
+                items, gap, margin, floor_below, left):
+    R = H.shape[0]
+    for r in range(lo, hi):
+        leg = rows[r]
+        px, py, pz = handle[leg, 0], handle[leg, 1], handle[leg, 2]
+        half = 0.5 * size
+        clear = px >= -half and px <= half and pz >= -half and pz <= half and _clear_xz(data, px, pz, CLEAR_MARGIN)
+        th = 0.0
+        if clear:  # only the terrain is under the foot (as raycast._down_one)
+            th, _, _ = tri_height(H, R, size, px, pz)
+            y, h = th, True
+        else:
+            top = _npmax(_npmax(step_from[leg, 1], target[leg, 1]), py)
+            oy = _npmin(top + step_height[leg], pos[spider[leg], 1])
+            y, h, _, _, _ = _down_one(px, oy, pz, H, R, size, data, grid, start, items)
+        if h and y > py:
+            py = y
+            handle[leg, 1] = y
+        # gait.point_in_solid: a foot by an obstacle (or near the floor box) is left to the caller
+        near = py < floor_below
+        if not clear:
+            for k in range(data.shape[0]):
+                if near:
+                    break
+                near = not (px + margin <= data[k, MINX] or px - margin >= data[k, MAXX]
+                            or pz + margin <= data[k, MINZ] or pz - margin >= data[k, MAXZ]
+                            or py + margin <= data[k, MINY] or py - margin >= data[k, MAXY])
+        left[r] = near
+        if near:
+            continue
+        under = (th if clear else _height_at_clamped(H, R, size, px, pz)) > py
+        if under:
+            d, nx, ny, nz = _sd_union(H, R, size, data, px, py, pz)
+            if d < 0.0:
+                s = gap - d
+                handle[leg, 0] = px + nx * s
+                handle[leg, 1] = py + ny * s
+                handle[leg, 2] = pz + nz * s
+
+
+@njit(cache=True, nogil=True)
+def _swing_serial(rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, start, items,
+                  gap, margin, floor_below, left):
+    _swing_rows(0, rows.shape[0], rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid,
+                start, items, gap, margin, floor_below, left)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _swing_parallel(rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, start, items,
+                    gap, margin, floor_below, left):
+    n = rows.shape[0]
+    for k in prange((n + CHUNK - 1) // CHUNK):
+        _swing_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, spider, handle, step_from, target, step_height, pos,
+                    H, size, data, grid, start, items, gap, margin, floor_below, left)
+
+
+def swing_clear(crowd, rows, terrain, obstacles, gap) -> np.ndarray:
+    """Keep the swinging feet ``rows`` on or over the ground (``crowd.handle``, in place).
+
+    One down ray from over each foot (never from over the hip) lifts it onto
+    the surface under it; a foot then under the terrain's surface is pushed
+    ``gap`` (m) out of the solid it is in, along the nearest surface's normal.
+    A foot near an obstacle's bounds is only lifted: the rows of those are
+    returned, for the caller's exact box test (``gait.point_in_solid``).
+
+    Returns
+    -------
+    left : (m,) int
+        Entries of ``rows`` whose inside test is left to the caller.
+    """
+    rows = np.ascontiguousarray(rows, dtype=np.int64).reshape(-1)
+    po = pack_obstacles(obstacles)
+    left = np.empty(rows.shape[0], dtype=np.bool_)
+    fn = _swing_parallel if rows.shape[0] >= PARALLEL_MIN else _swing_serial
+    fn(rows, crowd.spider, crowd.handle, crowd.step_from, crowd.target_pos, crowd.step_height, crowd.pos,
+       as_heights(terrain.heights), float(terrain.size), po.data, po.grid, po.start, po.items, float(gap),
+       PROBE_MARGIN, FLOOR_BELOW, left)
+    return np.flatnonzero(left)
+
+
+def _sample_crowd(n: int):
+    """A stand-in crowd of n one-leg spiders (the arrays the kernels read, their dtypes)."""
+    from types import SimpleNamespace
+
+    z3 = np.zeros((n, 3))
+    up = z3.copy()
+    up[:, 1] = 1.0
+    fwd = z3.copy()
+    fwd[:, 2] = 1.0
+    pos = z3.copy()
+    pos[:, 1] = 0.5
+    feet = z3.copy()
+    feet[:, 0] = 0.3
+    ones = np.ones(n)
+    return SimpleNamespace(spider=np.arange(n, dtype=np.int64), pos=pos, up=up, forward=fwd,
+                           rest_local=feet + [0.0, -0.5, 0.0], root_local=feet * 0.3, step_gap=ones * 0.1,
+                           leg_speed=ones, reach=ones, max_step_height=ones * 0.2, default_height=ones * 0.5,
+                           climb=np.zeros(n, bool), stepping=np.arange(n) % 2 == 0, handle=feet.copy(),
+                           step_from=feet.copy(), target_pos=feet.copy(), step_height=ones * 0.1,
+                           ground_normal=up.copy())
+
+
+def warmup() -> None:
+    """Load (or compile) the kernels, serial and parallel, on tiny stand-in crowds."""
+    from types import SimpleNamespace
+
+    from arakne.systems.ground_data import sample_obstacles
+
+    terrain = SimpleNamespace(heights=np.zeros((3, 3)), size=4.0)
+    for n in (1, PARALLEL_MIN):
+        c = _sample_crowd(n)
+        rows = np.arange(n)
+        for obstacles in (None, sample_obstacles()):
+            ride_and_cast(c, rows, terrain, obstacles, np.zeros((n, 3)), np.zeros(n), 1.0, 0.6, np.zeros(3),
+                          np.zeros(3), 0.05, 1e-3)
+            ride_and_cast(c, rows, terrain, obstacles, None, None, 1.0, 0.6, np.zeros(3), np.zeros(3), 0.05, 1e-3)
+            recast_feet(c, terrain, obstacles, 0.01, 0.05)
+            swing_clear(c, rows, terrain, obstacles, 1e-3)
