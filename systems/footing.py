@@ -6,14 +6,14 @@ body frame, its ray along the body's down (with the refinement and the
 edge-of-the-square rule of ``grounding.cast_along_down``), the root-to-foot
 clearance; the planted feet's re-cast; the swinging feet's ground check.
 Every step is the same float operation, in the same order, as the numpy code
-it replaces (``np.maximum``/``np.minimum`` included, see :func:`_npmax`), so
+it replaces (``np.maximum``/``np.minimum`` included, see ``stepping.npmax``), so
 the results are bit-identical to it.  Work that needs an obstacle close by
 (the room over a foothold, a swinging foot by an obstacle) is only flagged
 here and done by the callers on those few legs.
 
 Note: the kernels are numba ``cache=True`` and inline helpers from
 ``systems.raycast``, ``systems.solids``, ``systems.ground_data`` and
-``systems.terrain_gen``; numba only invalidates a cache when the function's
+``systems.stepping``; numba only invalidates a cache when the function's
 *own* file changes, so after editing those helpers touch this file too (or
 delete ``systems/__pycache__/*.nbi``).
 """
@@ -28,9 +28,9 @@ from numba import njit, prange
 from arakne.systems.ground_data import (
     MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, as_heights, pack_obstacles, tri_height,
 )
-from arakne.systems.raycast import _down_one
-from arakne.systems.solids import _sd_union, _segment_depth
-from arakne.systems.terrain_gen import _height_at_clamped
+from arakne.systems.raycast import down_one
+from arakne.systems.solids import sd_union, segment_depth
+from arakne.systems.stepping import npmax, npmin
 from arakne.systems.tolerances import TERRAIN_SEGMENT_TOL
 
 __all__ = ["ride_and_cast", "recast_feet", "swing_clear", "NEEDS_FIX", "NEAR_SOLID", "PAST_DROP", "warmup"]
@@ -53,15 +53,19 @@ FLOOR_BELOW = -1e5
 
 
 @njit(cache=True, nogil=True)
-def _npmax(a, b):
-    """``np.maximum`` of two floats (the first one on a tie, NaN first)."""
-    return a if (a >= b or a != a) else b
-
-
-@njit(cache=True, nogil=True)
-def _npmin(a, b):
-    """``np.minimum`` of two floats (the first one on a tie, NaN first)."""
-    return a if (a <= b or a != a) else b
+def _clamped_height(H, R, size, x, z):
+    """Surface height at (x, z) clamped into the square (as ``terrain_gen.height_at``)."""
+    half = 0.5 * size
+    if x < -half:
+        x = -half
+    elif x > half:
+        x = half
+    if z < -half:
+        z = -half
+    elif z > half:
+        z = half
+    h, _, _ = tri_height(H, R, size, x, z)
+    return h
 
 
 @njit(cache=True, nogil=True)
@@ -70,12 +74,12 @@ def _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items):
 
     Returns ``(y, hit, nx, ny, nz)``; on a re-cast the normal stays the miss's +y.
     """
-    y, h, nx, ny, nz = _down_one(ox, oy, oz, H, R, size, data, grid, start, items)
+    y, h, nx, ny, nz = down_one(ox, oy, oz, H, R, size, data, grid, start, items)
     if not h:
         half = size / 2.0
-        ex = _npmin(_npmax(ox, -half), half)
-        ez = _npmin(_npmax(oz, -half), half)
-        y2, h2, _, _, _ = _down_one(ex, oy, ez, H, R, size, data, grid, start, items)
+        ex = npmin(npmax(ox, -half), half)
+        ez = npmin(npmax(oz, -half), half)
+        y2, h2, _, _, _ = down_one(ex, oy, ez, H, R, size, data, grid, start, items)
         if h2:
             y = y2
         h = h2
@@ -104,7 +108,7 @@ def _fast_down(ox, oy, oz, H, R, size, data, grid, start, items):
     """``_cast_edge`` with a shortcut: over the square and clear of every obstacle only the terrain is hit."""
     half = 0.5 * size
     if ox >= -half and ox <= half and oz >= -half and oz <= half and _clear_xz(data, ox, oz, CLEAR_MARGIN):
-        h, gx, gz = tri_height(H, R, size, ox, oz)  # as raycast._down_one
+        h, gx, gz = tri_height(H, R, size, ox, oz)  # as raycast.down_one
         inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
         return h, True, -gx * inv, inv, -gz * inv
     return _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items)
@@ -136,19 +140,19 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         a, b, c = rest_local[leg, 0], rest_local[leg, 1], rest_local[leg, 2]
         dx = dy = dz = 0.0
         if lead_on:  # grounding.led_rest
-            lead_t = lead_steps * (2.0 * step_gap[leg] / _npmax(leg_speed[leg], 1e-6))
+            lead_t = lead_steps * (2.0 * step_gap[leg] / npmax(leg_speed[leg], 1e-6))
             dx, dy, dz = vel[o, 0] * lead_t, vel[o, 1] * lead_t, vel[o, 2] * lead_t
             ln = math.sqrt(dx * dx + dy * dy + dz * dz)
-            f = _npmin(ln, 0.25 * reach[leg]) / _npmax(ln, 1e-12)
+            f = npmin(ln, 0.25 * reach[leg]) / npmax(ln, 1e-12)
             dx, dy, dz = dx * f, dy * f, dz * f
-            turn = _npmin(_npmax(turn_rate[o] * lead_t, -max_turn), max_turn)
+            turn = npmin(npmax(turn_rate[o] * lead_t, -max_turn), max_turn)
             if turn == 0.0:  # exactly cos and sin of +-0
                 co, si = 1.0, turn
             else:
                 co, si = math.cos(turn), math.sin(turn)
             a, c = a * co + c * si, -a * si + c * co
         # ride (frames.body_to_world, plus the lead) and the ray origin over it
-        rise = _npmin(max_step_height[leg], default_height[o])
+        rise = npmin(max_step_height[leg], default_height[o])
         ox = (pos[o, 0] + (lx * a + ux * b + fx * c)) + dx
         oy = (pos[o, 1] + (ly * a + uy * b + fy * c)) + dy
         oz = (pos[o, 2] + (lz * a + uz * b + fz * c)) + dz
@@ -163,20 +167,20 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         py, h, _, _, _ = _fast_down(ox, oy, oz, H, R, size, data, grid, start, items)
         px, pz = ox, oz
         if h and (-ux != 0.0 or -uz != 0.0):
-            t = (oy - py) / _npmax(uy, 0.2)
+            t = (oy - py) / npmax(uy, 0.2)
             sx, sz = ox + -ux * t, oz + -uz * t
             half = 0.5 * size
             if sx >= -half and sx <= half and sz >= -half and sz <= half:  # (no edge rule here)
                 y2, h2, _, _, _ = _fast_down(sx, oy, sz, H, R, size, data, grid, start, items)
             else:
-                y2, h2, _, _, _ = _down_one(sx, oy, sz, H, R, size, data, grid, start, items)
+                y2, h2, _, _, _ = down_one(sx, oy, sz, H, R, size, data, grid, start, items)
             if h2:
                 px, py, pz = sx, y2, sz
         points[i, 0], points[i, 1], points[i, 2] = px, py, pz
         hit[i] = h
         flag = 0
         if h:
-            deep = _segment_depth(H, R, size, data, rx, ry, rz, px + lift[0], py + lift[1], pz + lift[2],
+            deep = segment_depth(H, R, size, data, rx, ry, rz, px + lift[0], py + lift[1], pz + lift[2],
                                   TERRAIN_SEGMENT_TOL)
             ex, ey, ez = px - rx, py - ry, pz - rz
             far = math.sqrt(ex * ex + ey * ey + ez * ez) > reach[leg]
@@ -295,17 +299,17 @@ def _feet_rows(lo, hi, spider, stepping, handle, normal, max_step_height, pos, H
             th, gx, gz = tri_height(H, R, size, fx, fz)
             on = abs(fy - th) <= on_surface and on_surface < CLEAR_MARGIN
             if not on:
-                d, _, _, _ = _sd_union(H, R, size, data, fx, fy, fz)
+                d, _, _, _ = sd_union(H, R, size, data, fx, fy, fz)
                 on = abs(d) <= on_surface
             inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
             y, h, nx, ny, nz = th, True, -gx * inv, inv, -gz * inv
         else:
-            d, _, _, _ = _sd_union(H, R, size, data, fx, fy, fz)
+            d, _, _, _ = sd_union(H, R, size, data, fx, fy, fz)
             on = abs(d) <= on_surface
             if on:
                 oy = fy + recast
             else:
-                oy = _npmax(_npmin(fy + max_step_height[leg], pos[spider[leg], 1]), fy + recast)
+                oy = npmax(npmin(fy + max_step_height[leg], pos[spider[leg], 1]), fy + recast)
             y, h, nx, ny, nz = _cast_edge(fx, oy, fz, H, R, size, data, grid, start, items)
         if h and (not on or abs(y - fy) <= recast):
             handle[leg, 1] = y
@@ -357,13 +361,13 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
         half = 0.5 * size
         clear = px >= -half and px <= half and pz >= -half and pz <= half and _clear_xz(data, px, pz, CLEAR_MARGIN)
         th = 0.0
-        if clear:  # only the terrain is under the foot (as raycast._down_one)
+        if clear:  # only the terrain is under the foot (as raycast.down_one)
             th, _, _ = tri_height(H, R, size, px, pz)
             y, h = th, True
         else:
-            top = _npmax(_npmax(step_from[leg, 1], target[leg, 1]), py)
-            oy = _npmin(top + step_height[leg], pos[spider[leg], 1])
-            y, h, _, _, _ = _down_one(px, oy, pz, H, R, size, data, grid, start, items)
+            top = npmax(npmax(step_from[leg, 1], target[leg, 1]), py)
+            oy = npmin(top + step_height[leg], pos[spider[leg], 1])
+            y, h, _, _, _ = down_one(px, oy, pz, H, R, size, data, grid, start, items)
         if h and y > py:
             py = y
             handle[leg, 1] = y
@@ -379,9 +383,9 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
         left[r] = near
         if near:
             continue
-        under = (th if clear else _height_at_clamped(H, R, size, px, pz)) > py
+        under = (th if clear else _clamped_height(H, R, size, px, pz)) > py
         if under:
-            d, nx, ny, nz = _sd_union(H, R, size, data, px, py, pz)
+            d, nx, ny, nz = sd_union(H, R, size, data, px, py, pz)
             if d < 0.0:
                 s = gap - d
                 handle[leg, 0] = px + nx * s

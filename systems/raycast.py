@@ -34,14 +34,15 @@ from arakne.systems.ground_data import (
 )
 from arakne.systems.ray_primitives import ray_interval, ray_terrain
 
-__all__ = ["cast_down", "cast_rays", "pack_obstacles", "PackedObstacles"]  # packing re-exported from ground_data
+__all__ = ["cast_down", "cast_rays", "down_one", "pack_obstacles", "PackedObstacles"]  # packing re-exported from ground_data
 
 # --------------------------------------------------------------------------
 # down rays
 
 
 @njit(cache=True, nogil=True)
-def _down_one(ox, oy, oz, H, R, size, data, grid, start, items):
+def down_one(ox, oy, oz, H, R, size, data, grid, start, items):
+    """One ray of :func:`cast_down` (for other modules' kernels): ``(y, hit, nx, ny, nz)``."""
     best = -np.inf
     nx_, ny_, nz_ = 0.0, 1.0, 0.0
     half = 0.5 * size
@@ -112,7 +113,7 @@ def _down_one(ox, oy, oz, H, R, size, data, grid, start, items):
 def _down_serial(O, H, size, data, grid, start, items, P, hit, N):
     R = H.shape[0]
     for r in range(O.shape[0]):
-        y, h, a, b, c = _down_one(O[r, 0], O[r, 1], O[r, 2], H, R, size, data, grid, start, items)
+        y, h, a, b, c = down_one(O[r, 0], O[r, 1], O[r, 2], H, R, size, data, grid, start, items)
         P[r, 0] = O[r, 0]
         P[r, 1] = y
         P[r, 2] = O[r, 2]
@@ -126,7 +127,7 @@ def _down_serial(O, H, size, data, grid, start, items, P, hit, N):
 def _down_parallel(O, H, size, data, grid, start, items, P, hit, N):
     R = H.shape[0]
     for r in prange(O.shape[0]):
-        y, h, a, b, c = _down_one(O[r, 0], O[r, 1], O[r, 2], H, R, size, data, grid, start, items)
+        y, h, a, b, c = down_one(O[r, 0], O[r, 1], O[r, 2], H, R, size, data, grid, start, items)
         P[r, 0] = O[r, 0]
         P[r, 1] = y
         P[r, 2] = O[r, 2]

@@ -52,7 +52,8 @@ from arakne.systems.ground_data import (
 from arakne.systems.ray_primitives import ray_gap, ray_interval, ray_terrain
 from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
 
-__all__ = ["box_frames", "box_penetration", "cast_rays", "segment_penetration", "signed_distance", "surface_normal"]
+__all__ = ["box_frames", "box_penetration", "cast_rays", "sd_union", "segment_depth", "segment_penetration",
+           "signed_distance", "surface_normal"]
 
 #: golden-section steps of the box search: the bracket shrinks to 0.618**30 ~ 5e-7 of the box
 #: (a body box: the depth is found within ~1e-6 m)
@@ -306,8 +307,11 @@ def _sd_terrain(H, R, size, px, py, pz):
 
 
 @njit(cache=True, nogil=True)
-def _sd_union(H, R, size, data, px, py, pz):
-    """Signed distance to the union (see the module docstring) and its gradient."""
+def sd_union(H, R, size, data, px, py, pz):
+    """Signed distance to the union (see the module docstring) and its gradient.
+
+    One point of :func:`signed_distance` (for other modules' kernels): ``(d, nx, ny, nz)``.
+    """
     d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
     for k in range(data.shape[0]):
         a2 = _aabb_dist2(data, k, px, py, pz)
@@ -323,7 +327,7 @@ def _sd_union(H, R, size, data, px, py, pz):
 def _sd_many(P, H, size, data, D, N):
     R = H.shape[0]
     for r in prange(P.shape[0]):
-        d, a, b, c = _sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
+        d, a, b, c = sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
         D[r] = d
         N[r, 0] = a
         N[r, 1] = b
@@ -334,7 +338,7 @@ def _sd_many(P, H, size, data, D, N):
 def _sd_serial(P, H, size, data, D, N):
     R = H.shape[0]
     for r in range(P.shape[0]):
-        d, a, b, c = _sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
+        d, a, b, c = sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
         D[r] = d
         N[r, 0] = a
         N[r, 1] = b
@@ -586,7 +590,8 @@ def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
 
 
 @njit(cache=True, nogil=True)
-def _segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
+def segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
+    """One segment of :func:`segment_penetration` (for other modules' kernels)."""
     best = _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
     lox, hix = min(ax, bx), max(ax, bx)
     loy, hiy = min(ay, by), max(ay, by)
@@ -606,14 +611,14 @@ def _segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
 def _segments_many(A, B, H, size, data, tol, out):
     R = H.shape[0]
     for r in prange(A.shape[0]):
-        out[r] = _segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
+        out[r] = segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
 
 
 @njit(cache=True, nogil=True)
 def _segments_serial(A, B, H, size, data, tol, out):
     R = H.shape[0]
     for r in range(A.shape[0]):
-        out[r] = _segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
+        out[r] = segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
 
 
 def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
@@ -652,7 +657,7 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
 def _chain_depth(H, R, size, data, joints, nbones, lift, tol, c):
     best = 0.0
     for i in range(nbones[c]):
-        best = max(best, _segment_depth(H, R, size, data,
+        best = max(best, segment_depth(H, R, size, data,
                                         joints[c, i, 0], joints[c, i, 1] + lift, joints[c, i, 2],
                                         joints[c, i + 1, 0], joints[c, i + 1, 1] + lift, joints[c, i + 1, 2], tol))
     return best

@@ -1,13 +1,19 @@
 """Gait kernels: which legs may start a step, and how a step moves the foot.
 
-Pure numpy over all legs of all spiders.  Neighbour tables (``opp``, ``front``,
+Batched over all legs of all spiders: :func:`choose_steps` and
+:func:`advance_steps` are numba kernels (one pass over the legs, the same
+float operations as the numpy formulas in their docstrings, so bit-identical
+to them); the small helpers are numpy.  Neighbour tables (``opp``, ``front``,
 ``back``) hold the row of the opposite leg and of the legs in front and behind
 on the same side, or -1.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 MAX_STEP_FRACTION = 0.5
 """A step lasts at least two frames, so its lift is always seen."""
@@ -18,6 +24,18 @@ LAG_EXTREME = 4.0
 OVERDUE_REACH = 0.75
 """A planted foot lagging more than this share of its reach (or ``LAG_EXTREME``
 step gaps) is overdue: it holds its neighbours back until it has stepped."""
+
+
+@njit(cache=True, nogil=True)
+def npmax(a, b):  # pragma: no cover - compiled
+    """``np.maximum`` of two floats (the first one on a tie, NaN first)."""
+    return a if (a >= b or a != a) else b
+
+
+@njit(cache=True, nogil=True)
+def npmin(a, b):  # pragma: no cover - compiled
+    """``np.minimum`` of two floats (the first one on a tie, NaN first)."""
+    return a if (a <= b or a != a) else b
 
 
 def _gather(values: np.ndarray, rows: np.ndarray, fill) -> np.ndarray:
@@ -87,18 +105,41 @@ def choose_steps(lag: np.ndarray, step_gap: np.ndarray, stepping: np.ndarray,
     start : (n,) bool
     """
     n = len(lag)
-    gap = np.maximum(step_gap, 1e-9)
-    want = ~stepping & (lag > step_gap)
-    eligible = want & ~neighbours_stepping(stepping, opp, front, back)
-    limit = LAG_EXTREME * gap if reach is None else np.minimum(LAG_EXTREME * gap, OVERDUE_REACH * reach)
-    holds = eligible | (want & (lag > limit))
-    # priority: relative lag, ties broken toward lower rows (front legs first)
-    prio = lag / gap - np.arange(n) * 1e-12
-    rival = np.where(holds, prio, -np.inf)
-    start = eligible.copy()
-    for rows in (opp, front, back):
-        start &= _gather(rival, rows, -np.inf) < prio
+    f8 = np.float64
+    start = np.empty(n, dtype=np.bool_)
+    _choose(np.ascontiguousarray(lag, f8), np.ascontiguousarray(np.broadcast_to(step_gap, (n,)), f8),
+            np.ascontiguousarray(stepping, np.bool_), np.ascontiguousarray(opp, np.int64),
+            np.ascontiguousarray(front, np.int64), np.ascontiguousarray(back, np.int64),
+            np.ascontiguousarray(np.zeros(n) if reach is None else np.broadcast_to(reach, (n,)), f8),
+            reach is not None, start)
     return start
+
+
+@njit(cache=True, nogil=True)
+def _choose(lag, step_gap, stepping, opp, front, back, reach, with_reach, start):  # pragma: no cover - compiled
+    """:func:`choose_steps` in two passes (the numpy formulas, element by element)."""
+    n = lag.shape[0]
+    prio = np.empty(n)
+    rival = np.empty(n)
+    for i in range(n):
+        gap = npmax(step_gap[i], 1e-9)
+        want = not stepping[i] and lag[i] > step_gap[i]
+        busy = ((opp[i] >= 0 and stepping[opp[i]]) or (front[i] >= 0 and stepping[front[i]])
+                or (back[i] >= 0 and stepping[back[i]]))
+        eligible = want and not busy
+        limit = LAG_EXTREME * gap
+        if with_reach:
+            limit = npmin(limit, OVERDUE_REACH * reach[i])
+        p = lag[i] / gap - float(i) * 1e-12
+        prio[i] = p
+        rival[i] = p if (eligible or (want and lag[i] > limit)) else -np.inf
+        start[i] = eligible
+    for i in range(n):
+        if start[i]:
+            for nb in (opp[i], front[i], back[i]):
+                if not ((rival[nb] if nb >= 0 else -np.inf) < prio[i]):
+                    start[i] = False
+                    break
 
 
 def step_arc_height(step_height: np.ndarray, from_y: np.ndarray, to_y: np.ndarray) -> np.ndarray:
@@ -136,30 +177,66 @@ def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
     landed : (n,) bool
         Feet that touched down this frame (now planted on their target).
     """
-    rows = np.flatnonzero(stepping)
-    landed = np.zeros(len(stepping), dtype=bool)
-    if rows.size == 0:
-        return landed
-    start, goal = step_from[rows], target[rows]
-    span = np.linalg.norm(goal - start, axis=1)
-    gap = np.maximum(step_gap[rows], 1e-6)
-    speed = leg_speed[rows] * np.maximum(1.0, span / (LAG_ACCEL * gap))
-    dp = speed * dt / np.maximum(span, 1e-6)
-    extreme = span > np.minimum(LAG_EXTREME * gap, reach[rows])
-    dp = np.where(extreme, MAX_STEP_FRACTION, np.minimum(dp, MAX_STEP_FRACTION))
-    t = np.minimum(step_t[rows] + dp, 1.0)
-    pos = start + (goal - start) * t[:, None]
-    if lift_dir is None:
-        lift = step_arc_height(step_height[rows], start[:, 1], goal[:, 1])
-        pos[:, 1] += lift * 4.0 * t * (1.0 - t)
-    else:
-        d = lift_dir[rows]
-        lift = step_arc_height(step_height[rows], np.sum(start * d, axis=1), np.sum(goal * d, axis=1))
-        pos += d * (lift * 4.0 * t * (1.0 - t))[:, None]
-    done = t >= 1.0
-    pos[done] = goal[done]
-    handle[rows] = pos
-    step_t[rows] = np.where(done, 0.0, t)
-    stepping[rows[done]] = False
-    landed[rows[done]] = True
+    n = len(stepping)
+    landed = np.zeros(n, dtype=bool)
+    f8 = np.float64
+    per_leg = [np.ascontiguousarray(np.broadcast_to(a, (n,)), f8) for a in (leg_speed, step_gap, step_height, reach)]
+    lift = np.zeros((1, 3)) if lift_dir is None else np.ascontiguousarray(lift_dir, f8)
+    inplace = (handle, step_t, stepping)
+    ok = all(a.flags.c_contiguous and a.flags.writeable for a in inplace) and handle.dtype == f8 \
+        and step_t.dtype == f8 and stepping.dtype == np.bool_
+    h, t, st = inplace if ok else (np.ascontiguousarray(handle, f8), np.ascontiguousarray(step_t, f8),
+                                   np.ascontiguousarray(stepping, np.bool_))
+    _advance(h, np.ascontiguousarray(target, f8), np.ascontiguousarray(step_from, f8), t, st, *per_leg, float(dt),
+             lift, lift_dir is not None, landed)
+    if not ok:  # written in place only on the caller's own arrays
+        handle[...], step_t[...], stepping[...] = h, t, st
     return landed
+
+
+@njit(cache=True, nogil=True)
+def _advance(handle, target, step_from, step_t, stepping, leg_speed, step_gap, step_height, reach, dt, lift_dir,
+             with_dir, landed):  # pragma: no cover - compiled
+    """:func:`advance_steps` over the stepping legs (the numpy formulas, element by element)."""
+    for r in range(stepping.shape[0]):
+        if not stepping[r]:
+            continue
+        sx, sy, sz = step_from[r, 0], step_from[r, 1], step_from[r, 2]
+        gx, gy, gz = target[r, 0], target[r, 1], target[r, 2]
+        ex, ey, ez = gx - sx, gy - sy, gz - sz
+        span = math.sqrt(ex * ex + ey * ey + ez * ez)
+        gap = npmax(step_gap[r], 1e-6)
+        speed = leg_speed[r] * npmax(1.0, span / (LAG_ACCEL * gap))
+        dp = speed * dt / npmax(span, 1e-6)
+        if span > npmin(LAG_EXTREME * gap, reach[r]):
+            dp = MAX_STEP_FRACTION
+        else:
+            dp = npmin(dp, MAX_STEP_FRACTION)
+        t = npmin(step_t[r] + dp, 1.0)
+        if t >= 1.0:
+            handle[r, 0], handle[r, 1], handle[r, 2] = gx, gy, gz
+            step_t[r] = 0.0
+            stepping[r] = False
+            landed[r] = True
+            continue
+        px, py, pz = sx + ex * t, sy + ey * t, sz + ez * t
+        if with_dir:
+            dx, dy, dz = lift_dir[r, 0], lift_dir[r, 1], lift_dir[r, 2]
+            lift = step_height[r] + 0.5 * abs((gx * dx + gy * dy + gz * dz) - (sx * dx + sy * dy + sz * dz))
+            a = lift * 4.0 * t * (1.0 - t)
+            px, py, pz = px + dx * a, py + dy * a, pz + dz * a
+        else:
+            py += (step_height[r] + 0.5 * abs(gy - sy)) * 4.0 * t * (1.0 - t)
+        handle[r, 0], handle[r, 1], handle[r, 2] = px, py, pz
+        step_t[r] = t
+
+
+def warmup() -> None:
+    """Load (or compile) the kernels."""
+    opp, no = np.array([1, 0]), np.array([-1, -1])
+    choose_steps(np.ones(2), np.full(2, 0.5), np.zeros(2, bool), opp, no, no, np.ones(2))
+    choose_steps(np.ones(2), np.full(2, 0.5), np.zeros(2, bool), opp, no, no)
+    one = np.ones(2)
+    for lift in (None, np.tile([0.0, 1.0, 0.0], (2, 1))):
+        advance_steps(np.zeros((2, 3)), np.ones((2, 3)), np.zeros((2, 3)), np.zeros(2), np.ones(2, bool), one, one,
+                      one, one, 1 / 60, lift_dir=lift)

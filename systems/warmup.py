@@ -16,7 +16,8 @@ __all__ = ["KERNEL_MODULES", "steps", "warmup"]
 KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
                   "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
                   "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid",
-                  "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.footing")
+                  "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.footing",
+                  "arakne.systems.stepping")
 
 
 def _inputs():
@@ -71,9 +72,10 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import footing
+    from arakne.systems import footing, stepping
 
     footing.warmup()
+    stepping.warmup()
 
 
 def _fabrik() -> None:
@@ -102,7 +104,8 @@ def _navigation() -> None:
 
 def steps() -> list:
     """(label, callable) pairs, one per kernel family, in warming order."""
-    return [("terrain", _terrain), ("ray casts", _rays), ("collisions", _collide), ("solids", _solids), ("footing", _footing),
+    return [("terrain", _terrain), ("ray casts", _rays), ("collisions", _collide), ("solids", _solids),
+            ("footing", _footing),
             ("FABRIK", _fabrik), ("navigation", _navigation)]
 
 
