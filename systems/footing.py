@@ -46,6 +46,8 @@ CLEAR_MARGIN = 0.02
 """A point this far (m) outside every obstacle's xz bounds is clear of them (the shortcuts of the kernels)."""
 FAST_MAX_OBSTACLES = 32
 """With more obstacles than this the kernels take no shortcuts."""
+OVER_TERRAIN_VERTICES = 36
+"""The over-the-terrain shortcut of the root-to-foot test looks at most at this many heightfield vertices."""
 PROBE_MARGIN = 1e-3
 """A swinging foot farther than this (m, per axis) from every obstacle's bounds is in none of them."""
 FLOOR_BELOW = -1e5
@@ -104,14 +106,64 @@ def _clear_xz(data, x, z, margin):
 
 
 @njit(cache=True, nogil=True)
-def _fast_down(ox, oy, oz, H, R, size, data, grid, start, items):
-    """``_cast_edge`` with a shortcut: over the square and clear of every obstacle only the terrain is hit."""
+def _fast_y(ox, oy, oz, H, R, size, data, grid, start, items):
+    """``(y, hit)`` of :func:`_cast_edge`; over the square and clear of every obstacle only the terrain is hit."""
     half = 0.5 * size
     if ox >= -half and ox <= half and oz >= -half and oz <= half and _clear_xz(data, ox, oz, CLEAR_MARGIN):
-        h, gx, gz = tri_height(H, R, size, ox, oz)  # as raycast.down_one
-        inv = 1.0 / math.sqrt(gx * gx + 1.0 + gz * gz)
-        return h, True, -gx * inv, inv, -gz * inv
-    return _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items)
+        h, _, _ = tri_height(H, R, size, ox, oz)
+        return h, True
+    y, h, _, _, _ = _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items)
+    return y, h
+
+
+@njit(cache=True, nogil=True)
+def _over_terrain(H, R, size, ax, ay, az, bx, by, bz):
+    """Whether segment ab is surely over the terrain's surface (then its depth in the terrain is 0).
+
+    True when both ends are over the square and higher, by a margin that
+    covers rounding, than every heightfield vertex under the segment's xz
+    bounds (a surface point is a blend of its triangle's vertices); False
+    when that cannot be told cheaply (``solids.segment_depth`` then decides).
+    """
+    half = 0.5 * size
+    cell = size / (R - 1)
+    x0, x1 = min(ax, bx) - 1e-6, max(ax, bx) + 1e-6
+    z0, z1 = min(az, bz) - 1e-6, max(az, bz) + 1e-6
+    if x0 < -half or x1 > half or z0 < -half or z1 > half:
+        return False
+    j0 = min(max(int(math.floor((x0 + half) / cell)), 0), R - 2)
+    j1 = min(max(int(math.floor((x1 + half) / cell)), 0), R - 2)
+    i0 = min(max(int(math.floor((z0 + half) / cell)), 0), R - 2)
+    i1 = min(max(int(math.floor((z1 + half) / cell)), 0), R - 2)
+    if (j1 - j0 + 2) * (i1 - i0 + 2) > OVER_TERRAIN_VERTICES:
+        return False
+    top = -np.inf
+    for i in range(i0, i1 + 2):
+        for j in range(j0, j1 + 2):
+            top = max(top, H[i, j])
+    return min(ay, by) - top > 1e-9 * (1.0 + abs(top))
+
+
+@njit(cache=True, nogil=True)
+def _fast_segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
+    """``solids.segment_depth``, 0 at once for a segment over the terrain and away from every obstacle's bounds."""
+    if _over_terrain(H, R, size, ax, ay, az, bx, by, bz):
+        lox, hix = min(ax, bx), max(ax, bx)
+        loy, hiy = min(ay, by), max(ay, by)
+        loz, hiz = min(az, bz), max(az, bz)
+        touch = False
+        for k in range(data.shape[0]):  # the bounds test of solids.segment_depth
+            if hix <= data[k, MINX] or lox >= data[k, MAXX]:
+                continue
+            if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
+                continue
+            if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
+                continue
+            touch = True
+            break
+        if not touch:
+            return 0.0
+    return segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol)
 
 
 # --------------------------------------------------------------------------
@@ -164,14 +216,14 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         rz = pos[o, 2] + (lz * a + uz * b + fz * c)
         roots[i, 0], roots[i, 1], roots[i, 2] = rx, ry, rz
         # grounding.cast_along_down: down ray, edge rule, one refinement along the body's down
-        py, h, _, _, _ = _fast_down(ox, oy, oz, H, R, size, data, grid, start, items)
+        py, h = _fast_y(ox, oy, oz, H, R, size, data, grid, start, items)
         px, pz = ox, oz
         if h and (-ux != 0.0 or -uz != 0.0):
             t = (oy - py) / npmax(uy, 0.2)
             sx, sz = ox + -ux * t, oz + -uz * t
             half = 0.5 * size
             if sx >= -half and sx <= half and sz >= -half and sz <= half:  # (no edge rule here)
-                y2, h2, _, _, _ = _fast_down(sx, oy, sz, H, R, size, data, grid, start, items)
+                y2, h2 = _fast_y(sx, oy, sz, H, R, size, data, grid, start, items)
             else:
                 y2, h2, _, _, _ = down_one(sx, oy, sz, H, R, size, data, grid, start, items)
             if h2:
@@ -180,8 +232,8 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         hit[i] = h
         flag = 0
         if h:
-            deep = segment_depth(H, R, size, data, rx, ry, rz, px + lift[0], py + lift[1], pz + lift[2],
-                                  TERRAIN_SEGMENT_TOL)
+            deep = _fast_segment_depth(H, R, size, data, rx, ry, rz, px + lift[0], py + lift[1], pz + lift[2],
+                                       TERRAIN_SEGMENT_TOL)
             ex, ey, ez = px - rx, py - ry, pz - rz
             far = math.sqrt(ex * ex + ey * ey + ez * ez) > reach[leg]
             if deep > clear or (far and deep > 0.0):
