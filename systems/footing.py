@@ -31,7 +31,7 @@ from arakne.systems.ground_data import (
 from arakne.systems.raycast import down_one
 from arakne.systems.solids import sd_union, segment_depth
 from arakne.systems.stepping import npmax, npmin
-from arakne.systems.tolerances import TERRAIN_SEGMENT_TOL
+from arakne.systems.tolerances import OVER_TERRAIN_EPS, TERRAIN_SEGMENT_TOL
 
 __all__ = ["ride_and_cast", "recast_feet", "swing_clear", "NEEDS_FIX", "NEAR_SOLID", "PAST_DROP", "warmup"]
 
@@ -117,53 +117,51 @@ def _fast_y(ox, oy, oz, H, R, size, data, grid, start, items):
 
 
 @njit(cache=True, nogil=True)
-def _over_terrain(H, R, size, ax, ay, az, bx, by, bz):
-    """Whether segment ab is surely over the terrain's surface (then its depth in the terrain is 0).
+def _gap_bound(H, R, size, ax, ay, az, bx, by, bz):
+    """An upper bound of how far segment ab goes under the terrain's surface (vertically), or inf.
 
-    True when both ends are over the square and higher, by a margin that
-    covers rounding, than every heightfield vertex under the segment's xz
-    bounds (a surface point is a blend of its triangle's vertices); False
-    when that cannot be told cheaply (``solids.segment_depth`` then decides).
+    The highest heightfield vertex under the segment's xz bounds less its
+    lowest end, plus a margin for rounding (a surface point is a blend of its
+    triangle's vertices): < 0 means the segment is over the surface, and its
+    depth in the terrain (``solids.segment_depth``, never above the vertical
+    gap) is at most the bound.  inf when that cannot be told cheaply (near
+    the square's border, a long segment).
     """
     half = 0.5 * size
     cell = size / (R - 1)
     x0, x1 = min(ax, bx) - 1e-6, max(ax, bx) + 1e-6
     z0, z1 = min(az, bz) - 1e-6, max(az, bz) + 1e-6
-    if x0 < -half or x1 > half or z0 < -half or z1 > half:
-        return False
+    if not (x0 >= -half and x1 <= half and z0 >= -half and z1 <= half):
+        return np.inf
     j0 = min(max(int(math.floor((x0 + half) / cell)), 0), R - 2)
     j1 = min(max(int(math.floor((x1 + half) / cell)), 0), R - 2)
     i0 = min(max(int(math.floor((z0 + half) / cell)), 0), R - 2)
     i1 = min(max(int(math.floor((z1 + half) / cell)), 0), R - 2)
     if (j1 - j0 + 2) * (i1 - i0 + 2) > OVER_TERRAIN_VERTICES:
-        return False
+        return np.inf
     top = -np.inf
     for i in range(i0, i1 + 2):
         for j in range(j0, j1 + 2):
             top = max(top, H[i, j])
-    return min(ay, by) - top > 1e-9 * (1.0 + abs(top))
+    bound = top - min(ay, by) + OVER_TERRAIN_EPS * (1.0 + abs(top))
+    return bound if bound == bound else np.inf
 
 
 @njit(cache=True, nogil=True)
-def _fast_segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
-    """``solids.segment_depth``, 0 at once for a segment over the terrain and away from every obstacle's bounds."""
-    if _over_terrain(H, R, size, ax, ay, az, bx, by, bz):
-        lox, hix = min(ax, bx), max(ax, bx)
-        loy, hiy = min(ay, by), max(ay, by)
-        loz, hiz = min(az, bz), max(az, bz)
-        touch = False
-        for k in range(data.shape[0]):  # the bounds test of solids.segment_depth
-            if hix <= data[k, MINX] or lox >= data[k, MAXX]:
-                continue
-            if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
-                continue
-            if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
-                continue
-            touch = True
-            break
-        if not touch:
-            return 0.0
-    return segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol)
+def _touches_obstacle(data, ax, ay, az, bx, by, bz):
+    """Whether segment ab's bounds overlap some obstacle's (the bounds test of ``solids.segment_depth``)."""
+    lox, hix = min(ax, bx), max(ax, bx)
+    loy, hiy = min(ay, by), max(ay, by)
+    loz, hiz = min(az, bz), max(az, bz)
+    for k in range(data.shape[0]):
+        if hix <= data[k, MINX] or lox >= data[k, MAXX]:
+            continue
+        if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
+            continue
+        if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
+            continue
+        return True
+    return False
 
 
 # --------------------------------------------------------------------------
@@ -232,12 +230,21 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         hit[i] = h
         flag = 0
         if h:
-            deep = _fast_segment_depth(H, R, size, data, rx, ry, rz, px + lift[0], py + lift[1], pz + lift[2],
-                                       TERRAIN_SEGMENT_TOL)
             ex, ey, ez = px - rx, py - ry, pz - rz
             far = math.sqrt(ex * ex + ey * ey + ez * ez) > reach[leg]
-            if deep > clear or (far and deep > 0.0):
-                flag |= NEEDS_FIX
+            bx, by, bz = px + lift[0], py + lift[1], pz + lift[2]
+            # the root-to-foot test; its depth is at most the vertical gap under the surface, so a
+            # leg in reach whose gap is under ``clear`` and that passes no obstacle is clear at once
+            bound = _gap_bound(H, R, size, rx, ry, rz, bx, by, bz)
+            if bound <= clear and not _touches_obstacle(data, rx, ry, rz, bx, by, bz):
+                if far and bound >= 0.0:
+                    deep = segment_depth(H, R, size, data, rx, ry, rz, bx, by, bz, TERRAIN_SEGMENT_TOL)
+                    if deep > 0.0:
+                        flag |= NEEDS_FIX
+            else:
+                deep = segment_depth(H, R, size, data, rx, ry, rz, bx, by, bz, TERRAIN_SEGMENT_TOL)
+                if deep > clear or (far and deep > 0.0):
+                    flag |= NEEDS_FIX
             for k in range(data.shape[0]):  # ground_data.points_near_obstacles
                 if (px >= data[k, MINX] - room[0] and px <= data[k, MAXX] + room[0]
                         and py >= data[k, MINY] - room[1] and py <= data[k, MAXY] + room[1]

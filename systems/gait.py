@@ -10,7 +10,7 @@ from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.footing import swing_clear
 from arakne.systems.solids import signed_distance
-from arakne.systems.stepping import advance_steps, choose_steps
+from arakne.systems.stepping import advance_steps, choose_steps, lags
 from arakne.systems.terrain_gen import height_at
 
 FLOOR = np.full((2, 2), -1e6)
@@ -69,7 +69,7 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
     """
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
-    lag = np.linalg.norm(crowd.handle - crowd.target_pos, axis=1)
+    lag = lags(crowd.handle, crowd.target_pos)
     lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps
     start = choose(crowd, lag)
     if start.any():

@@ -123,7 +123,7 @@ def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
     # surface over it); any other (spawned, or its ground gone) from up to a step over itself,
     # never from inside what the foot stands on (a hip lower than a step's top)
     recast_feet(crowd, terrain, obstacles, ON_SURFACE, FOOT_RECAST)
-    crowd.target_pos[hit] = points[hit]
+    np.copyto(crowd.target_pos, points, where=hit[:, None])
     if climbing.size:
         crowd.handle[climbing], crowd.ground_normal[climbing], crowd.target_pos[climbing] = held
         climb.ground(crowd, climbing, terrain, obstacles, dt)
@@ -168,7 +168,10 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
         _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points)
     if bad.size or (flags & PAST_DROP).any():  # a drop is an edge
         keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)
-    rest = _cast_vertical(np.zeros((0, 3)) if extra is None else extra, terrain, obstacles)
+    if extra is None:
+        rest = (np.zeros((0, 3)), np.zeros(0, bool), np.zeros((0, 3)))
+    else:
+        rest = _cast_vertical(extra, terrain, obstacles)
     return points, hit, rest
 
 

@@ -142,6 +142,25 @@ def _choose(lag, step_gap, stepping, opp, front, back, reach, with_reach, start)
                     break
 
 
+def lags(handle: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(n,) distance from each handle to its target (``np.linalg.norm(handle - target, axis=1)``, one pass).
+
+    Parameters
+    ----------
+    handle, target : (n, 3) float64
+    """
+    out = np.empty(len(handle))
+    _lags(np.ascontiguousarray(handle, np.float64), np.ascontiguousarray(target, np.float64), out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _lags(handle, target, out):  # pragma: no cover - compiled
+    for i in range(handle.shape[0]):
+        dx, dy, dz = handle[i, 0] - target[i, 0], handle[i, 1] - target[i, 1], handle[i, 2] - target[i, 2]
+        out[i] = math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 def step_arc_height(step_height: np.ndarray, from_y: np.ndarray, to_y: np.ndarray) -> np.ndarray:
     """Arc height over the straight path: clears the higher end by step_height."""
     return step_height + 0.5 * np.abs(to_y - from_y)
@@ -236,6 +255,7 @@ def warmup() -> None:
     opp, no = np.array([1, 0]), np.array([-1, -1])
     choose_steps(np.ones(2), np.full(2, 0.5), np.zeros(2, bool), opp, no, no, np.ones(2))
     choose_steps(np.ones(2), np.full(2, 0.5), np.zeros(2, bool), opp, no, no)
+    lags(np.zeros((2, 3)), np.ones((2, 3)))
     one = np.ones(2)
     for lift in (None, np.tile([0.0, 1.0, 0.0], (2, 1))):
         advance_steps(np.zeros((2, 3)), np.ones((2, 3)), np.zeros((2, 3)), np.zeros(2), np.ones(2, bool), one, one,

@@ -29,3 +29,8 @@ TERRAIN_SEGMENT_TOL = 1e-3
 #: ``systems.solids.box_penetration``: the depth of a box into the terrain is
 #: found within this many metres below the exact value.
 BOX_TERRAIN_TOL = 1e-3
+
+#: ``systems.footing``: a segment whose lowest end is this many metres (relative to the
+#: heights' size) over every heightfield vertex under it is over the terrain surface, whatever
+#: the rounding of the surface height (a blend of its triangle's vertices).
+OVER_TERRAIN_EPS = 1e-9
