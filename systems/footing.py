@@ -106,17 +106,6 @@ def _clear_xz(data, x, z, margin):
 
 
 @njit(cache=True, nogil=True)
-def _fast_y(ox, oy, oz, H, R, size, data, grid, start, items):
-    """``(y, hit)`` of :func:`_cast_edge`; over the square and clear of every obstacle only the terrain is hit."""
-    half = 0.5 * size
-    if ox >= -half and ox <= half and oz >= -half and oz <= half and _clear_xz(data, ox, oz, CLEAR_MARGIN):
-        h, _, _ = tri_height(H, R, size, ox, oz)
-        return h, True
-    y, h, _, _, _ = _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items)
-    return y, h
-
-
-@njit(cache=True, nogil=True)
 def _gap_bound(H, R, size, ax, ay, az, bx, by, bz):
     """An upper bound of how far segment ab goes under the terrain's surface (vertically), or inf.
 
@@ -214,15 +203,20 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         rz = pos[o, 2] + (lz * a + uz * b + fz * c)
         roots[i, 0], roots[i, 1], roots[i, 2] = rx, ry, rz
         # grounding.cast_along_down: down ray, edge rule, one refinement along the body's down
-        py, h = _fast_y(ox, oy, oz, H, R, size, data, grid, start, items)
+        half = 0.5 * size
+        if ox >= -half and ox <= half and oz >= -half and oz <= half and _clear_xz(data, ox, oz, CLEAR_MARGIN):
+            py, _, _ = tri_height(H, R, size, ox, oz)  # only the terrain is under it (as down_one)
+            h = True
+        else:
+            py, h, _, _, _ = _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items)
         px, pz = ox, oz
         if h and (-ux != 0.0 or -uz != 0.0):
             t = (oy - py) / npmax(uy, 0.2)
             sx, sz = ox + -ux * t, oz + -uz * t
-            half = 0.5 * size
-            if sx >= -half and sx <= half and sz >= -half and sz <= half:  # (no edge rule here)
-                y2, h2 = _fast_y(sx, oy, sz, H, R, size, data, grid, start, items)
-            else:
+            if sx >= -half and sx <= half and sz >= -half and sz <= half and _clear_xz(data, sx, sz, CLEAR_MARGIN):
+                y2, _, _ = tri_height(H, R, size, sx, sz)
+                h2 = True
+            else:  # (no edge rule here)
                 y2, h2, _, _, _ = down_one(sx, oy, sz, H, R, size, data, grid, start, items)
             if h2:
                 px, py, pz = sx, y2, sz
