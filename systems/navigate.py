@@ -82,13 +82,23 @@ def shape_keys(crowd) -> list[tuple]:
     return [_key(f) for f in shape_figures(crowd).tolist()]
 
 
-def shape_figures(crowd) -> np.ndarray:
-    """(s, 7) the figures of :func:`shape_key` per spider, as one array (rounded to 6 places)."""
-    start = crowd.leg_start
-    feet = np.maximum.reduceat(np.hypot(crowd.rest_local[:, 0], crowd.rest_local[:, 2]), start)
-    return np.round(np.column_stack([crowd.size, crowd.default_height,
-                                     np.maximum.reduceat(crowd.max_step_height, start),
-                                     np.maximum.reduceat(crowd.reach, start), feet]), 6)
+def shape_figures(crowd, rows=None) -> np.ndarray:
+    """(s, 7) the figures of :func:`shape_key` per spider, as one array (rounded to 6 places).
+
+    With ``rows`` (m,) only those spiders' figures, (m, 7).
+    """
+    start, count = crowd.leg_start, crowd.leg_count
+    size, height = crowd.size, crowd.default_height
+    if rows is None:
+        legs = slice(None)
+    else:
+        start, count, size, height = start[rows], count[rows], size[rows], height[rows]
+        legs = np.repeat(start - np.cumsum(count) + count, count) + np.arange(int(count.sum()))
+        start = np.cumsum(count) - count
+    rest = crowd.rest_local[legs]
+    feet = np.maximum.reduceat(np.hypot(rest[:, 0], rest[:, 2]), start)
+    return np.round(np.column_stack([size, height, np.maximum.reduceat(crowd.max_step_height[legs], start),
+                                     np.maximum.reduceat(crowd.reach[legs], start), feet]), 6)
 
 
 def _key(figures: list) -> tuple:
@@ -236,7 +246,7 @@ class NavigateProcessor(esper.Processor):
         again after it.  The rows whose search must wait get ``late`` (when
         their target moved).
         """
-        figures = shape_figures(crowd)[rows]
+        figures = shape_figures(crowd, rows)
         _, first, group = np.unique(figures, axis=0, return_index=True, return_inverse=True)
         group = group.reshape(-1)
         grids = {}

@@ -490,3 +490,15 @@ def test_components_and_sliding_maximum_match_scipy():
         a = rng.normal(size=shape)
         for k in (0, 1, 3, 20):
             assert np.array_equal(max_filter(a, k), ndimage.maximum_filter(a, size=2 * k + 1, mode="nearest"))
+
+
+def test_shape_figures_of_some_spiders_are_theirs(make_sim):
+    """Navigation builds the map keys of the spiders that plan only; they equal the whole crowd's rows."""
+    from arakne.game.level import load_level
+    from arakne.systems.navigate import shape_figures
+
+    crowd = make_sim(load_level("colony")).crowd  # one to six pairs, two to four bones
+    every = shape_figures(crowd)
+    rows = np.array([11, 0, 4, 5, 9])
+    assert np.array_equal(shape_figures(crowd, rows), every[rows])
+    assert len(np.unique(every, axis=0)) > 3
