@@ -19,7 +19,7 @@ import esper
 import numpy as np
 
 from arakne.systems import climb
-from arakne.systems.body_box import body_boxes
+from arakne.systems.body_box import body_boxes, fill_pieces
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.frames import (
@@ -165,8 +165,6 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     uy = np.maximum(up[:, 1], MIN_UP_Y)
     off = crowd.pos - feet
     base = feet[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy  # y of height 0
-    offsets, half, cover, tilted = body_boxes(crowd.up, crowd.forward, crowd.yaw, crowd.size, SLICES)
-    pieces = (offsets, half, tilted)
     reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)
     h0 = crowd.default_height
     lower = lowest_height(crowd.size[:, 1], h0)
@@ -177,9 +175,12 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     upper = base + upper / uy
 
     # one enclosing yaw box per body first; only the bodies it touches are tested in pieces
-    whole = (np.zeros((s, 1, 3)), cover[:, None, :], None)
+    boxes = body_boxes(crowd.up, crowd.forward, crowd.yaw, crowd.size, SLICES, rows=())
+    whole = (np.zeros((s, 1, 3)), boxes[2][:, None, :], None)
     every = np.arange(s)
     hits = bodies_collide(crowd, every, candidate[:, None], whole, terrain, obstacles)[:, 0]
+    fill_pieces(boxes, crowd.up, crowd.forward, crowd.yaw, crowd.size, np.flatnonzero(hits), SLICES)
+    pieces = (boxes[0], boxes[1], boxes[3])  # set for the bodies the whole box touches only: all that are tested
     near = np.flatnonzero(hits & pieces[2])
     if near.size:
         hits[near] = bodies_collide(crowd, near, candidate[near, None], pieces, terrain, obstacles)[:, 0]

@@ -16,15 +16,15 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def _pieces(up, forward, yaw, size, nx, nz, offsets, ph, whole, tilted):
-    s = up.shape[0]
+def _pieces(up, forward, yaw, size, nx, nz, rows, pieces, offsets, ph, whole, tilted):
     axes = np.empty((3, 3))
     yx = np.zeros((3, 3))
     m = np.empty((3, 3))
     half = np.empty(3)
     piece = np.empty(3)
     cover = np.empty(3)
-    for i in range(s):
+    for r in range(rows.shape[0]):
+        i = rows[r]
         ux, uy, uz = up[i, 0], up[i, 1], up[i, 2]
         fx, fy, fz = forward[i, 0], forward[i, 1], forward[i, 2]
         axes[0, 0] = uy * fz - uz * fy  # left = up x forward
@@ -50,6 +50,8 @@ def _pieces(up, forward, yaw, size, nx, nz, offsets, ph, whole, tilted):
             cover[a] = m[a, 0] * piece[0] + m[a, 1] * piece[1] + m[a, 2] * piece[2]
         t = abs(uy - 1.0) > 0.0
         tilted[i] = t
+        if not pieces:
+            continue
         for ix in range(nx):
             gx = (2 * ix + 1) / nx - 1.0
             for iz in range(nz):
@@ -67,7 +69,7 @@ def _pieces(up, forward, yaw, size, nx, nz, offsets, ph, whole, tilted):
                         ph[i, p, d] = half[d]
 
 
-def body_boxes(up, forward, yaw, size, slices=(2, 4)):
+def body_boxes(up, forward, yaw, size, slices=(2, 4), rows=None):
     """Yaw boxes covering each body box: its pieces and one around it all.
 
     Parameters
@@ -76,6 +78,9 @@ def body_boxes(up, forward, yaw, size, slices=(2, 4)):
     yaw : (s,) float64
     size : (s, 3) float64, full body size in the body frame (x across, y up, z along)
     slices : (nx, nz), pieces across and along
+    rows : (m,) int, optional
+        The bodies whose pieces are wanted (all by default); the pieces of the
+        others are left unset (``whole`` and ``tilted`` are set for every body).
 
     Returns
     -------
@@ -90,7 +95,23 @@ def body_boxes(up, forward, yaw, size, slices=(2, 4)):
     half = np.empty((s, nx * nz, 3))
     whole = np.empty((s, 3))
     tilted = np.empty(s, np.bool_)
-    _pieces(np.ascontiguousarray(up, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
-            np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(size, dtype=np.float64),
-            nx, nz, offsets, half, whole, tilted)
+    args = (np.ascontiguousarray(up, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
+            np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(size, dtype=np.float64), nx, nz)
+    every = np.arange(s)
+    if rows is None:
+        _pieces(*args, every, True, offsets, half, whole, tilted)
+    else:
+        _pieces(*args, every, False, offsets, half, whole, tilted)
+        if len(rows):
+            _pieces(*args, np.asarray(rows, dtype=np.int64), True, offsets, half, whole, tilted)
     return offsets, half, whole, tilted
+
+
+def fill_pieces(boxes, up, forward, yaw, size, rows, slices=(2, 4)) -> None:
+    """Set the pieces of bodies ``rows`` in ``boxes`` (what :func:`body_boxes` returned with ``rows=()``)."""
+    offsets, half, whole, tilted = boxes
+    if len(rows):
+        _pieces(np.ascontiguousarray(up, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
+                np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(size, dtype=np.float64),
+                int(slices[0]), int(slices[1]), np.asarray(rows, dtype=np.int64), True, offsets, half, whole,
+                tilted)

@@ -53,7 +53,7 @@ def _collide() -> None:
     collide.terrain_max_in_box(np.zeros((1, 3)), np.zeros(1), np.full((1, 3), 0.5), h, 4.0)
     from arakne.systems.body_box import body_boxes
 
-    body_boxes(np.array([[0.0, 1.0, 0.0]]), np.array([[0.0, 0.0, 1.0]]), np.zeros(1), np.ones((1, 3)))
+    body_boxes(np.array([[0.0, 1.0, 0.0]]), np.array([[0.0, 0.0, 1.0]]), np.zeros(1), np.ones((1, 3)), rows=())
 
 
 def _solids() -> None:
