@@ -420,3 +420,63 @@ def merge_ranges(first: np.ndarray, count: np.ndarray, keep: np.ndarray) -> list
     starts = np.flatnonzero(np.r_[True, f[1:] != f[:-1] + c[:-1]])
     ends = np.r_[starts[1:], len(f)] - 1
     return list(zip(f[starts].tolist(), (f[ends] + c[ends] - f[starts]).tolist()))
+
+
+# -- shadow receivers (which ground can a caster's shadow reach) ----------------------------
+
+def instance_boxes(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World axis-aligned boxes ``(centre (n,3), half (n,3))`` of unit-mesh instances.
+
+    Every unit mesh lies in the cube [-1, 1]^3: an instance's box is its
+    translation plus, per axis, the sum of the absolute matrix columns.
+    """
+    rows = np.asarray(rows, np.float32).reshape(-1, INSTANCE_FLOATS)
+    axes = rows[:, :12].reshape(-1, 3, 4)[:, :, :3]  # (n, column, xyz)
+    return rows[:, 12:15].astype(np.float64), np.abs(axes).sum(axis=1).astype(np.float64)
+
+
+def shadow_cover(light_vp: np.ndarray, centre: np.ndarray, half: np.ndarray, cells: int = 128,
+                 margin: float = 0.0) -> np.ndarray:
+    """(cells+1, cells+1) summed-area table of the shadow map covered by boxes.
+
+    ``centre``/``half`` (n,3) world boxes (the shadow casters); the sun's
+    projection ``light_vp`` is orthographic, so a box's footprint in the map
+    is the rectangle ``L c +- |L| h``.  A cell counts as covered when any
+    footprint, grown by ``margin`` (light NDC), touches it.
+    """
+    table = np.zeros((cells + 1, cells + 1), np.int64)
+    if not len(centre):
+        return table
+    L = np.asarray(light_vp, np.float64)[:2]
+    c = np.asarray(centre, np.float64) @ L[:, :3].T + L[:, 3]
+    h = np.asarray(half, np.float64) @ np.abs(L[:, :3]).T + margin
+    scale = cells / 2.0
+    lo = np.clip(np.floor((c - h + 1.0) * scale), 0, cells).astype(np.int64)
+    hi = np.clip(np.ceil((c + h + 1.0) * scale), 0, cells).astype(np.int64)
+    ok = np.all(hi > lo, axis=1)
+    lo, hi = lo[ok], hi[ok]
+    diff = np.zeros((cells + 1, cells + 1), np.int64)
+    np.add.at(diff, (lo[:, 0], lo[:, 1]), 1)
+    np.add.at(diff, (hi[:, 0], lo[:, 1]), -1)
+    np.add.at(diff, (lo[:, 0], hi[:, 1]), -1)
+    np.add.at(diff, (hi[:, 0], hi[:, 1]), 1)
+    cover = (np.cumsum(np.cumsum(diff, axis=0), axis=1)[:cells, :cells] > 0).astype(np.int64)
+    table[1:, 1:] = np.cumsum(np.cumsum(cover, axis=0), axis=1)
+    return table
+
+
+def boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(c,) bool: which world boxes ``lo``..``hi`` (the receivers) overlap a covered cell of ``table``.
+
+    A box that does not may only read the cleared (lit) map: it can be drawn without the shadow lookup.
+    """
+    cells = table.shape[0] - 1
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    L = np.asarray(light_vp, np.float64)[:2]
+    c = (0.5 * (lo + hi)) @ L[:, :3].T + L[:, 3]
+    h = (0.5 * (hi - lo)) @ np.abs(L[:, :3]).T
+    scale = cells / 2.0
+    a = np.clip(np.floor((c - h + 1.0) * scale), 0, cells).astype(np.int64)
+    b = np.clip(np.ceil((c + h + 1.0) * scale), 0, cells).astype(np.int64)
+    total = table[b[:, 0], b[:, 1]] - table[a[:, 0], b[:, 1]] - table[b[:, 0], a[:, 1]] + table[a[:, 0], a[:, 1]]
+    return total > 0

@@ -45,6 +45,9 @@ class Renderer:
         taps = self.shadow_taps if shadow_size else 0
         v = shaders.variant
         self.ground = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
+        # the ground no shadow can reach (most of it): the same picture without the lookup,
+        # which is most of a software rasteriser's cost per ground pixel
+        self.ground_lit = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=0))
         self.static = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
         self.static_depth = Program(shaders.STATIC_VS, shaders.DEPTH_FS)
         if quality == "high":  # per-pixel lighting: a GPU can afford it
@@ -77,6 +80,9 @@ class Renderer:
         self._terrain_key = None
         self._chunks = None
         self._obstacle_key = None
+        self._obstacle_boxes = (np.zeros((0, 3)), np.zeros((0, 3)))
+        #: terrain chunks drawn in the last frame with / without the shadow lookup
+        self.ground_chunks = (0, 0)
         self.grid = 0.0
         self.flat = True
         self.fog_density = 0.012
@@ -126,6 +132,9 @@ class Renderer:
                     for m in meshes]
             v, t, n = combine_meshes(meshes)
             c = np.concatenate(cols) if cols else np.zeros((0, 4), np.float32)
+            lo = np.array([m[0].min(axis=0) for m in meshes], np.float64).reshape(-1, 3)
+            hi = np.array([m[0].max(axis=0) for m in meshes], np.float64).reshape(-1, 3)
+            self._obstacle_boxes = (0.5 * (lo + hi), 0.5 * (hi - lo))
             if self.obstacle_mesh is None:
                 self.obstacle_mesh = Mesh(v, n, t, c)
             else:
@@ -184,6 +193,19 @@ class Renderer:
         GL.glDepthMask(GL.GL_TRUE)
 
     # -- drawing -----------------------------------------------------------------
+    def _shadow_table(self, solid, light_vp):
+        """Where the shadow map holds casters (:func:`geometry.shadow_cover`), or None: all ground may be shadowed."""
+        if self.shadow is None:
+            return None
+        if not self.flat and not self.software:  # the hills cast shadows too
+            return None
+        blocks = [b for k in scene.MESHES for b in solid[k] if len(b)]
+        centre, half = geo.instance_boxes(np.concatenate(blocks)) if blocks else (np.zeros((0, 3)),) * 2
+        oc, oh = self._obstacle_boxes
+        # linear filtering reads the texels next to a point: three texels' margin
+        return geo.shadow_cover(light_vp, np.vstack([centre, oc]), np.vstack([half, oh]),
+                                margin=6.0 / self.shadow.size)
+
     def _lighting(self, prog: Program, vp, light_vp, eye, use_shadow: bool) -> None:
         prog.use()
         prog.set("u_vp", vp)
@@ -214,6 +236,7 @@ class Renderer:
         # per mesh the shadow casters first, then the rest: the main pass draws the
         # whole range in one call, the shadow pass only the casters
         self._casters = {k: sum(len(b) for b in solid[k]) for k in scene.MESHES}
+        shadow_table = self._shadow_table(solid, light_vp)
         self.batch.upload({**{("solid", k): solid[k] + lit[k] for k in scene.MESHES},
                            **{("overlay", k): overlay[k] for k in scene.MESHES}})
         self.sync_footprints(sim)
@@ -267,11 +290,15 @@ class Renderer:
             self.batch.draw(("solid", k))
         self._lighting(self.static, vp, light_vp, eye, use_shadow)
         self.obstacle_mesh.draw()
-        self._lighting(self.ground, vp, light_vp, eye, use_shadow)
-        self.ground.set("u_grid", float(self.grid))
         first, count, lo, hi = self._chunks
-        self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count,
-                                                       geo.boxes_visible(geo.frustum_planes(vp), lo, hi)))
+        visible = geo.boxes_visible(geo.frustum_planes(vp), lo, hi)
+        shaded = visible if shadow_table is None else visible & geo.boxes_in_shadow(light_vp, shadow_table, lo, hi)
+        self.ground_chunks = (int(shaded.sum()), int((visible & ~shaded).sum()))
+        for prog, keep in ((self.ground, shaded), (self.ground_lit, visible & ~shaded)):
+            if keep.any():
+                self._lighting(prog, vp, light_vp, eye, use_shadow)
+                prog.set("u_grid", float(self.grid))
+                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
         self._draw_footprints(vp, eye)
         self.inst.use()
