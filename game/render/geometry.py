@@ -480,3 +480,49 @@ def boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, lo: np.ndarray, hi:
     b = np.clip(np.ceil((c + h + 1.0) * scale), 0, cells).astype(np.int64)
     total = table[b[:, 0], b[:, 1]] - table[a[:, 0], b[:, 1]] - table[b[:, 0], a[:, 1]] + table[a[:, 0], a[:, 1]]
     return total > 0
+
+
+def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> list:
+    """Coarse triangles of each terrain chunk (:func:`chunk_order`'s chunks), crack-free.
+
+    Each ``block`` x ``block`` square of cells becomes a fan around its centre
+    vertex through its corners, and through every vertex of its sides that lie
+    on the chunk's border: the border stays the fine mesh's polyline, so a
+    coarse chunk meets fine and coarse neighbours without cracks, and the
+    inside has about ``1/block^2`` of the triangles.  Returns, per chunk,
+    ``(m, 3)`` uint32 triangles facing +y, or None (chunks not a whole number
+    of blocks: drawn fine).
+    """
+    n_cells = R - 1
+    per_side = (n_cells + cells - 1) // cells
+    h = block // 2
+    out = []
+    for ci in range(per_side):
+        for cj in range(per_side):
+            i0, j0 = ci * cells, cj * cells
+            ni, nj = min(cells, n_cells - i0), min(cells, n_cells - j0)
+            if block < 2 or block % 2 or ni % block or nj % block:
+                out.append(None)
+                continue
+            tris = []
+            for bi in range(ni // block):
+                for bj in range(nj // block):
+                    a, b = i0 + bi * block, j0 + bj * block  # the block's first vertex (row, column)
+                    ring = []  # its boundary, in order around it
+                    def side(points, on_border):
+                        ring.extend(points if on_border else points[:1])
+                    rng = range(block)
+                    side([(a, b + k) for k in rng], a == i0)                        # row a, left to right
+                    side([(a + k, b + block) for k in rng], b + block == j0 + nj)   # column b+block, down
+                    side([(a + block, b + block - k) for k in rng], a + block == i0 + ni)
+                    side([(a + block - k, b) for k in rng], b == j0)
+                    c = (a + h) * R + (b + h)
+                    ids = [r * R + q for r, q in ring]
+                    tris += [(c, ids[k], ids[(k + 1) % len(ids)]) for k in range(len(ids))]
+            t = np.array(tris, np.int64)
+            p = np.asarray(vertices, np.float64)
+            g = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+            flip = g[:, 1] < 0
+            t[flip] = t[flip][:, [0, 2, 1]]
+            out.append(t.astype(np.uint32))
+    return out

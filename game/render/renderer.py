@@ -25,6 +25,12 @@ HORIZON = np.array([0.78, 0.85, 0.92])
 ZENITH = np.array([0.33, 0.53, 0.82])
 BELOW = np.array([0.55, 0.60, 0.64])
 PLANE_RESOLUTION = 33
+#: terrain chunk side in cells (frustum culling, and which ground needs the shadow lookup)
+CHUNK_CELLS = 16
+#: a far chunk is drawn with one fan per LOD_BLOCK x LOD_BLOCK cells (``geometry.chunk_lod``) ...
+LOD_BLOCK = 4
+#: ... when such a block would be under this many pixels across on screen
+LOD_PIXELS = 24.0
 #: the coarser unit mesh (same shape and size) each mesh casts its shadow with
 SHADOW_MESH = {"ball": "dot", "limb": "limb_lo"}
 
@@ -108,12 +114,18 @@ class Renderer:
             v, tri, n = mesh(heights, terrain.size)
             col = geo.terrain_colours(v, n, terrain.size)
             sv, sn, sc, si = geo.terrain_skirt(heights, terrain.size)
-            order, first, count, lo, hi = geo.chunk_order(tri, v, heights.shape[0])
+            order, first, count, lo, hi = geo.chunk_order(tri, v, heights.shape[0], cells=CHUNK_CELLS)
             # the skirt is one more chunk at the end of the buffer
             skirt_lo, skirt_hi = sv.min(axis=0), sv.max(axis=0)
             self._chunks = (np.append(first, len(order)), np.append(count, len(si)),
                             np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]))
-            idx = np.concatenate([order, si + len(v)])
+            # each chunk's coarse version after them (its triangles seen from afar)
+            coarse = geo.chunk_lod(v, heights.shape[0], cells=CHUNK_CELLS, block=LOD_BLOCK) + [None]
+            c_count = np.array([0 if t is None else t.size for t in coarse], np.int64)
+            c_first = len(order) + len(si) + np.concatenate([[0], np.cumsum(c_count)[:-1]])
+            self._coarse = (c_first, c_count)
+            self._cell = float(terrain.size) / (heights.shape[0] - 1)
+            idx = np.concatenate([order, si + len(v)] + [t.ravel() for t in coarse if t is not None])
             v, n, col = np.concatenate([v, sv]), np.concatenate([n, sn]), np.concatenate([col, sc])
             if self.terrain_mesh is None:
                 self.terrain_mesh = Mesh(v, n, idx, col)
@@ -291,14 +303,20 @@ class Renderer:
         self._lighting(self.static, vp, light_vp, eye, use_shadow)
         self.obstacle_mesh.draw()
         first, count, lo, hi = self._chunks
+        c_first, c_count = self._coarse
         visible = geo.boxes_visible(geo.frustum_planes(vp), lo, hi)
         shaded = visible if shadow_table is None else visible & geo.boxes_in_shadow(light_vp, shadow_table, lo, hi)
-        self.ground_chunks = (int(shaded.sum()), int((visible & ~shaded).sum()))
+        # far chunks coarse: a block's size on screen from the nearest point of the chunk's box
+        near = np.linalg.norm(np.clip(eye, lo, hi) - eye, axis=1)
+        per_metre = height / (2.0 * np.tan(0.5 * float(camera.fovy)))
+        far = (c_count > 0) & (LOD_BLOCK * self._cell * per_metre < LOD_PIXELS * near)
+        self.ground_chunks = (int(shaded.sum()), int((visible & ~shaded).sum()), int((visible & far).sum()))
         for prog, keep in ((self.ground, shaded), (self.ground_lit, visible & ~shaded)):
             if keep.any():
                 self._lighting(prog, vp, light_vp, eye, use_shadow)
                 prog.set("u_grid", float(self.grid))
-                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep))
+                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep & ~far)
+                                              + geo.merge_ranges(c_first, c_count, keep & far))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
         self._draw_footprints(vp, eye)
         self.inst.use()

@@ -1,0 +1,51 @@
+"""Terrain LOD chunks and the shadow-receiver test of the renderer (pure numpy, no OpenGL)."""
+
+from collections import Counter
+
+import numpy as np
+
+from arakne.game.render import geometry as g
+from arakne.systems.terrain_gen import mesh
+
+
+def _border(tris):
+    c = Counter(tuple(sorted(e)) for a, b, d in tris for e in ((a, b), (b, d), (d, a)))
+    return {e for e, k in c.items() if k == 1}
+
+
+def _area(v, tris):
+    p = v[np.asarray(tris, np.int64)][:, :, [0, 2]].astype(np.float64)
+    u, w = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    return 0.5 * (u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
+
+
+def test_coarse_chunks_keep_the_fine_border_and_cover_the_same_ground():
+    R = 58  # 57 cells: chunks of 16, 16, 16 and 9 (not whole blocks: no coarse version)
+    H = np.random.default_rng(3).random((R, R)) * 0.3
+    v, t, _ = mesh(H, 20.0)
+    order, first, count, _, _ = g.chunk_order(t, v, R, cells=16)
+    for block in (2, 4):
+        coarse = g.chunk_lod(v, R, cells=16, block=block)
+        assert len(coarse) == len(first)
+        for k, c in enumerate(coarse):
+            if k % 4 == 3 or k >= 12:
+                assert c is None
+                continue
+            fine = order[first[k]:first[k] + count[k]].reshape(-1, 3)
+            assert _border(c) == _border(fine)  # no cracks against any neighbour
+            a, f = _area(v, c), _area(v, fine)
+            assert np.all(a * f[0] > 0) and np.all(f * f[0] > 0)  # wound as the fine mesh: facing up
+            assert np.isclose(a.sum(), f.sum())  # no gap, no overlap
+            assert len(c) < len(fine) * (0.6 if block == 2 else 0.25)
+
+
+def test_ground_outside_every_casters_footprint_is_not_in_shadow():
+    light = np.eye(4)
+    light[:3, :3] *= 0.1  # a 10 m box seen straight down its z axis
+    table = g.shadow_cover(light, np.array([[2.0, 3.0, 0.0]]), np.array([[0.5, 0.5, 0.5]]), margin=0.01)
+    lo = np.array([[1.0, 2.0, -1.0], [4.0, 4.0, -1.0], [-9.0, -9.0, -1.0], [2.4, 3.4, -1.0]])
+    hi = lo + np.array([0.2, 0.2, 2.0])
+    assert g.boxes_in_shadow(light, table, lo, hi).tolist() == [False, False, False, True]
+    rows = g.spheres(np.array([[2.0, 3.0, 0.0]]), np.array([0.5]), (1, 1, 1, 0))
+    c, h = g.instance_boxes(rows)
+    assert np.allclose(c, [[2, 3, 0]]) and np.all(h >= 0.5 - 1e-6)
