@@ -36,6 +36,22 @@ def unit_sphere(stacks: int = 12, slices: int = 18):
     return n.astype(np.float32), n.astype(np.float32), idx.astype(np.uint32).ravel()
 
 
+def unit_octahedron(scale: float = 1.15):
+    """The coarsest round mesh (6 vertices, 8 faces), its vertices at radius ``scale``
+    (1.15: about the unit circle's area on screen); normals are the unit directions."""
+    n = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float32)
+    idx = []
+    for sx in (0, 1):
+        for sy in (2, 3):
+            for sz in (4, 5):
+                t = [sx, sy, sz]
+                # counter-clockwise seen from outside
+                if np.dot(np.cross(n[t[1]] - n[t[0]], n[t[2]] - n[t[0]]), n[t].sum(axis=0)) < 0:
+                    t = [t[0], t[2], t[1]]
+                idx += t
+    return n * np.float32(scale), n.copy(), np.array(idx, np.uint32)
+
+
 def unit_cylinder(slices: int = 12, top_radius: float = 1.0):
     """Open tube from y=0 (radius 1) to y=1 (radius ``top_radius``), axis +y."""
     ph = np.linspace(0.0, 2.0 * np.pi, slices + 1)

@@ -68,7 +68,7 @@ class Renderer:
         fine = quality == "high"
         unit = {"sphere": geo.unit_sphere(12, 18) if fine else geo.unit_sphere(10, 14),
                 "ball": geo.unit_sphere(5, 8) if fine else geo.unit_sphere(4, 7),
-                "dot": geo.unit_sphere(3, 6), "limb": geo.unit_cylinder(10 if fine else 8, 0.72),
+                "dot": geo.unit_sphere(3, 6), "speck": geo.unit_octahedron(), "limb": geo.unit_cylinder(10 if fine else 8, 0.72),
                 "limb_lo": geo.unit_cylinder(4, 0.72), "tube": geo.unit_cylinder(6, 1.0),
                 "box": geo.unit_box()}
         #: every instance of a frame (spiders, markers, gizmos) in one buffer, one upload

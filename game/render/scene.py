@@ -5,7 +5,7 @@ buckets, ``solid`` (casts shadows: spiders, target flags) and ``overlay``
 (gizmos), each a dict ``mesh name -> (n, 20) float32`` rows (see
 :mod:`game.render.geometry`).  Mesh names: ``sphere`` (smooth), ``ball``
 (low-poly sphere for small dots), ``dot`` (lower still: distant bodies),
-``limb`` (tapered tube), ``limb_lo`` (its distant version), ``tube``, ``box``.
+``speck`` (an octahedron: the smallest dots), ``limb`` (tapered tube), ``limb_lo`` (its distant version), ``tube``, ``box``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 
 from arakne.game.render import geometry as g
 
-MESHES = ("sphere", "ball", "dot", "limb", "limb_lo", "tube", "box")
+MESHES = ("sphere", "ball", "dot", "speck", "limb", "limb_lo", "tube", "box")
 
 #: the pipeline system whose marks are drawn as footprints (``mods/footprints.py``)
 FOOTPRINTS = "footprints"
@@ -460,7 +460,7 @@ MAX_GIZMO_SPIDERS = 32
 #: ``(mesh, coarser mesh, pixels)``: a round instance (body, knee, foot, eye) whose radius on
 #: screen is under ``pixels`` is drawn with the coarser sphere, whose outline is still within
 #: about 2 px of a circle at that size (a software rasteriser pays for every triangle)
-ROUND_LOD = (("sphere", "ball", 18.0), ("ball", "dot", 10.0))
+ROUND_LOD = (("sphere", "ball", 18.0), ("ball", "dot", 10.0), ("dot", "speck", 4.0))
 
 
 def simplify_round(parts: dict, view: View) -> None:
