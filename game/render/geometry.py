@@ -36,6 +36,22 @@ def unit_sphere(stacks: int = 12, slices: int = 18):
     return n.astype(np.float32), n.astype(np.float32), idx.astype(np.uint32).ravel()
 
 
+def unit_octahedron(scale: float = 1.15):
+    """The coarsest round mesh (6 vertices, 8 faces), its vertices at radius ``scale``
+    (1.15: about the unit circle's area on screen); normals are the unit directions."""
+    n = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float32)
+    idx = []
+    for sx in (0, 1):
+        for sy in (2, 3):
+            for sz in (4, 5):
+                t = [sx, sy, sz]
+                # counter-clockwise seen from outside
+                if np.dot(np.cross(n[t[1]] - n[t[0]], n[t[2]] - n[t[0]]), n[t].sum(axis=0)) < 0:
+                    t = [t[0], t[2], t[1]]
+                idx += t
+    return n * np.float32(scale), n.copy(), np.array(idx, np.uint32)
+
+
 def unit_cylinder(slices: int = 12, top_radius: float = 1.0):
     """Open tube from y=0 (radius 1) to y=1 (radius ``top_radius``), axis +y."""
     ph = np.linspace(0.0, 2.0 * np.pi, slices + 1)
@@ -420,3 +436,109 @@ def merge_ranges(first: np.ndarray, count: np.ndarray, keep: np.ndarray) -> list
     starts = np.flatnonzero(np.r_[True, f[1:] != f[:-1] + c[:-1]])
     ends = np.r_[starts[1:], len(f)] - 1
     return list(zip(f[starts].tolist(), (f[ends] + c[ends] - f[starts]).tolist()))
+
+
+# -- shadow receivers (which ground can a caster's shadow reach) ----------------------------
+
+def instance_boxes(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World axis-aligned boxes ``(centre (n,3), half (n,3))`` of unit-mesh instances.
+
+    Every unit mesh lies in the cube [-1, 1]^3: an instance's box is its
+    translation plus, per axis, the sum of the absolute matrix columns.
+    """
+    rows = np.asarray(rows, np.float32).reshape(-1, INSTANCE_FLOATS)
+    axes = rows[:, :12].reshape(-1, 3, 4)[:, :, :3]  # (n, column, xyz)
+    return rows[:, 12:15].astype(np.float64), np.abs(axes).sum(axis=1).astype(np.float64)
+
+
+def shadow_cover(light_vp: np.ndarray, centre: np.ndarray, half: np.ndarray, cells: int = 128,
+                 margin: float = 0.0) -> np.ndarray:
+    """(cells+1, cells+1) summed-area table of the shadow map covered by boxes.
+
+    ``centre``/``half`` (n,3) world boxes (the shadow casters); the sun's
+    projection ``light_vp`` is orthographic, so a box's footprint in the map
+    is the rectangle ``L c +- |L| h``.  A cell counts as covered when any
+    footprint, grown by ``margin`` (light NDC), touches it.
+    """
+    table = np.zeros((cells + 1, cells + 1), np.int64)
+    if not len(centre):
+        return table
+    L = np.asarray(light_vp, np.float64)[:2]
+    c = np.asarray(centre, np.float64) @ L[:, :3].T + L[:, 3]
+    h = np.asarray(half, np.float64) @ np.abs(L[:, :3]).T + margin
+    scale = cells / 2.0
+    lo = np.clip(np.floor((c - h + 1.0) * scale), 0, cells).astype(np.int64)
+    hi = np.clip(np.ceil((c + h + 1.0) * scale), 0, cells).astype(np.int64)
+    ok = np.all(hi > lo, axis=1)
+    lo, hi = lo[ok], hi[ok]
+    diff = np.zeros((cells + 1, cells + 1), np.int64)
+    np.add.at(diff, (lo[:, 0], lo[:, 1]), 1)
+    np.add.at(diff, (hi[:, 0], lo[:, 1]), -1)
+    np.add.at(diff, (lo[:, 0], hi[:, 1]), -1)
+    np.add.at(diff, (hi[:, 0], hi[:, 1]), 1)
+    cover = (np.cumsum(np.cumsum(diff, axis=0), axis=1)[:cells, :cells] > 0).astype(np.int64)
+    table[1:, 1:] = np.cumsum(np.cumsum(cover, axis=0), axis=1)
+    return table
+
+
+def boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(c,) bool: which world boxes ``lo``..``hi`` (the receivers) overlap a covered cell of ``table``.
+
+    A box that does not may only read the cleared (lit) map: it can be drawn without the shadow lookup.
+    """
+    cells = table.shape[0] - 1
+    lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    L = np.asarray(light_vp, np.float64)[:2]
+    c = (0.5 * (lo + hi)) @ L[:, :3].T + L[:, 3]
+    h = (0.5 * (hi - lo)) @ np.abs(L[:, :3]).T
+    scale = cells / 2.0
+    a = np.clip(np.floor((c - h + 1.0) * scale), 0, cells).astype(np.int64)
+    b = np.clip(np.ceil((c + h + 1.0) * scale), 0, cells).astype(np.int64)
+    total = table[b[:, 0], b[:, 1]] - table[a[:, 0], b[:, 1]] - table[b[:, 0], a[:, 1]] + table[a[:, 0], a[:, 1]]
+    return total > 0
+
+
+def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> list:
+    """Coarse triangles of each terrain chunk (:func:`chunk_order`'s chunks), crack-free.
+
+    Each ``block`` x ``block`` square of cells becomes a fan around its centre
+    vertex through its corners, and through every vertex of its sides that lie
+    on the chunk's border: the border stays the fine mesh's polyline, so a
+    coarse chunk meets fine and coarse neighbours without cracks, and the
+    inside has about ``1/block^2`` of the triangles.  Returns, per chunk,
+    ``(m, 3)`` uint32 triangles facing +y, or None (chunks not a whole number
+    of blocks: drawn fine).
+    """
+    n_cells = R - 1
+    per_side = (n_cells + cells - 1) // cells
+    h = block // 2
+    out = []
+    for ci in range(per_side):
+        for cj in range(per_side):
+            i0, j0 = ci * cells, cj * cells
+            ni, nj = min(cells, n_cells - i0), min(cells, n_cells - j0)
+            if block < 2 or block % 2 or ni % block or nj % block:
+                out.append(None)
+                continue
+            tris = []
+            for bi in range(ni // block):
+                for bj in range(nj // block):
+                    a, b = i0 + bi * block, j0 + bj * block  # the block's first vertex (row, column)
+                    ring = []  # its boundary, in order around it
+                    def side(points, on_border):
+                        ring.extend(points if on_border else points[:1])
+                    rng = range(block)
+                    side([(a, b + k) for k in rng], a == i0)                        # row a, left to right
+                    side([(a + k, b + block) for k in rng], b + block == j0 + nj)   # column b+block, down
+                    side([(a + block, b + block - k) for k in rng], a + block == i0 + ni)
+                    side([(a + block - k, b) for k in rng], b == j0)
+                    c = (a + h) * R + (b + h)
+                    ids = [r * R + q for r, q in ring]
+                    tris += [(c, ids[k], ids[(k + 1) % len(ids)]) for k in range(len(ids))]
+            t = np.array(tris, np.int64)
+            p = np.asarray(vertices, np.float64)
+            g = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+            flip = g[:, 1] < 0
+            t[flip] = t[flip][:, [0, 2, 1]]
+            out.append(t.astype(np.uint32))
+    return out

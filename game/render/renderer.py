@@ -25,6 +25,12 @@ HORIZON = np.array([0.78, 0.85, 0.92])
 ZENITH = np.array([0.33, 0.53, 0.82])
 BELOW = np.array([0.55, 0.60, 0.64])
 PLANE_RESOLUTION = 33
+#: terrain chunk side in cells (frustum culling, and which ground needs the shadow lookup)
+CHUNK_CELLS = 16
+#: a far chunk is drawn with one fan per LOD_BLOCK x LOD_BLOCK cells (``geometry.chunk_lod``) ...
+LOD_BLOCK = 4
+#: ... when such a block would be under this many pixels across on screen
+LOD_PIXELS = 24.0
 #: the coarser unit mesh (same shape and size) each mesh casts its shadow with
 SHADOW_MESH = {"ball": "dot", "limb": "limb_lo"}
 
@@ -45,6 +51,9 @@ class Renderer:
         taps = self.shadow_taps if shadow_size else 0
         v = shaders.variant
         self.ground = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
+        # the ground no shadow can reach (most of it): the same picture without the lookup,
+        # which is most of a software rasteriser's cost per ground pixel
+        self.ground_lit = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=0))
         self.static = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
         self.static_depth = Program(shaders.STATIC_VS, shaders.DEPTH_FS)
         if quality == "high":  # per-pixel lighting: a GPU can afford it
@@ -59,7 +68,7 @@ class Renderer:
         fine = quality == "high"
         unit = {"sphere": geo.unit_sphere(12, 18) if fine else geo.unit_sphere(10, 14),
                 "ball": geo.unit_sphere(5, 8) if fine else geo.unit_sphere(4, 7),
-                "dot": geo.unit_sphere(3, 6), "limb": geo.unit_cylinder(10 if fine else 8, 0.72),
+                "dot": geo.unit_sphere(3, 6), "speck": geo.unit_octahedron(), "limb": geo.unit_cylinder(10 if fine else 8, 0.72),
                 "limb_lo": geo.unit_cylinder(4, 0.72), "tube": geo.unit_cylinder(6, 1.0),
                 "box": geo.unit_box()}
         #: every instance of a frame (spiders, markers, gizmos) in one buffer, one upload
@@ -77,6 +86,9 @@ class Renderer:
         self._terrain_key = None
         self._chunks = None
         self._obstacle_key = None
+        self._obstacle_boxes = (np.zeros((0, 3)), np.zeros((0, 3)))
+        #: terrain chunks drawn in the last frame with / without the shadow lookup
+        self.ground_chunks = (0, 0)
         self.grid = 0.0
         self.flat = True
         self.fog_density = 0.012
@@ -102,12 +114,18 @@ class Renderer:
             v, tri, n = mesh(heights, terrain.size)
             col = geo.terrain_colours(v, n, terrain.size)
             sv, sn, sc, si = geo.terrain_skirt(heights, terrain.size)
-            order, first, count, lo, hi = geo.chunk_order(tri, v, heights.shape[0])
+            order, first, count, lo, hi = geo.chunk_order(tri, v, heights.shape[0], cells=CHUNK_CELLS)
             # the skirt is one more chunk at the end of the buffer
             skirt_lo, skirt_hi = sv.min(axis=0), sv.max(axis=0)
             self._chunks = (np.append(first, len(order)), np.append(count, len(si)),
                             np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]))
-            idx = np.concatenate([order, si + len(v)])
+            # each chunk's coarse version after them (its triangles seen from afar)
+            coarse = geo.chunk_lod(v, heights.shape[0], cells=CHUNK_CELLS, block=LOD_BLOCK) + [None]
+            c_count = np.array([0 if t is None else t.size for t in coarse], np.int64)
+            c_first = len(order) + len(si) + np.concatenate([[0], np.cumsum(c_count)[:-1]])
+            self._coarse = (c_first, c_count)
+            self._cell = float(terrain.size) / (heights.shape[0] - 1)
+            idx = np.concatenate([order, si + len(v)] + [t.ravel() for t in coarse if t is not None])
             v, n, col = np.concatenate([v, sv]), np.concatenate([n, sn]), np.concatenate([col, sc])
             if self.terrain_mesh is None:
                 self.terrain_mesh = Mesh(v, n, idx, col)
@@ -126,6 +144,9 @@ class Renderer:
                     for m in meshes]
             v, t, n = combine_meshes(meshes)
             c = np.concatenate(cols) if cols else np.zeros((0, 4), np.float32)
+            lo = np.array([m[0].min(axis=0) for m in meshes], np.float64).reshape(-1, 3)
+            hi = np.array([m[0].max(axis=0) for m in meshes], np.float64).reshape(-1, 3)
+            self._obstacle_boxes = (0.5 * (lo + hi), 0.5 * (hi - lo))
             if self.obstacle_mesh is None:
                 self.obstacle_mesh = Mesh(v, n, t, c)
             else:
@@ -184,6 +205,19 @@ class Renderer:
         GL.glDepthMask(GL.GL_TRUE)
 
     # -- drawing -----------------------------------------------------------------
+    def _shadow_table(self, solid, light_vp):
+        """Where the shadow map holds casters (:func:`geometry.shadow_cover`), or None: all ground may be shadowed."""
+        if self.shadow is None:
+            return None
+        if not self.flat and not self.software:  # the hills cast shadows too
+            return None
+        blocks = [b for k in scene.MESHES for b in solid[k] if len(b)]
+        centre, half = geo.instance_boxes(np.concatenate(blocks)) if blocks else (np.zeros((0, 3)),) * 2
+        oc, oh = self._obstacle_boxes
+        # linear filtering reads the texels next to a point: three texels' margin
+        return geo.shadow_cover(light_vp, np.vstack([centre, oc]), np.vstack([half, oh]),
+                                margin=6.0 / self.shadow.size)
+
     def _lighting(self, prog: Program, vp, light_vp, eye, use_shadow: bool) -> None:
         prog.use()
         prog.set("u_vp", vp)
@@ -214,6 +248,7 @@ class Renderer:
         # per mesh the shadow casters first, then the rest: the main pass draws the
         # whole range in one call, the shadow pass only the casters
         self._casters = {k: sum(len(b) for b in solid[k]) for k in scene.MESHES}
+        shadow_table = self._shadow_table(solid, light_vp)
         self.batch.upload({**{("solid", k): solid[k] + lit[k] for k in scene.MESHES},
                            **{("overlay", k): overlay[k] for k in scene.MESHES}})
         self.sync_footprints(sim)
@@ -267,11 +302,21 @@ class Renderer:
             self.batch.draw(("solid", k))
         self._lighting(self.static, vp, light_vp, eye, use_shadow)
         self.obstacle_mesh.draw()
-        self._lighting(self.ground, vp, light_vp, eye, use_shadow)
-        self.ground.set("u_grid", float(self.grid))
         first, count, lo, hi = self._chunks
-        self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count,
-                                                       geo.boxes_visible(geo.frustum_planes(vp), lo, hi)))
+        c_first, c_count = self._coarse
+        visible = geo.boxes_visible(geo.frustum_planes(vp), lo, hi)
+        shaded = visible if shadow_table is None else visible & geo.boxes_in_shadow(light_vp, shadow_table, lo, hi)
+        # far chunks coarse: a block's size on screen from the nearest point of the chunk's box
+        near = np.linalg.norm(np.clip(eye, lo, hi) - eye, axis=1)
+        per_metre = height / (2.0 * np.tan(0.5 * float(camera.fovy)))
+        far = (c_count > 0) & (LOD_BLOCK * self._cell * per_metre < LOD_PIXELS * near)
+        self.ground_chunks = (int(shaded.sum()), int((visible & ~shaded).sum()), int((visible & far).sum()))
+        for prog, keep in ((self.ground, shaded), (self.ground_lit, visible & ~shaded)):
+            if keep.any():
+                self._lighting(prog, vp, light_vp, eye, use_shadow)
+                prog.set("u_grid", float(self.grid))
+                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep & ~far)
+                                              + geo.merge_ranges(c_first, c_count, keep & far))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
         self._draw_footprints(vp, eye)
         self.inst.use()
