@@ -25,6 +25,23 @@ LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distanc
 _world_ids = itertools.count(1)
 
 
+def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl+C or SIGTERM an exception stands for, if it does.
+
+    A signal whose handler raises while a compiled function (a numba kernel)
+    runs surfaces as ``SystemError: ... returned a result with an exception
+    set``, caused by the KeyboardInterrupt: that is the end of the run, not a
+    failing system.
+    """
+    seen = 0
+    while exc is not None and seen < 8:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return None
+
+
 class SystemFailure(RuntimeError):
     """A system raised while the world was stepping."""
 
@@ -293,6 +310,9 @@ class Simulation:
                 except KeyboardInterrupt:  # Ctrl+C and SIGTERM end the run, they are no failure
                     raise
                 except BaseException as exc:  # noqa: BLE001 - reported, not swallowed
+                    interrupt = interrupt_behind(exc)
+                    if interrupt is not None:  # the signal came while compiled code ran
+                        raise interrupt from None
                     error = exc
                 seconds[name] = time.perf_counter() - t0
                 if error is None or (isolate and tainted):

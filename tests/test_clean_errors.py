@@ -347,3 +347,24 @@ def test_every_array_is_checked_after_a_stage_that_does_not_declare_what_it_writ
     with pytest.raises(SystemFailure) as err:
         sim.step()
     assert err.value.name == "steering" and "crowd.joints" in str(err.value)
+
+
+def test_a_signal_during_a_kernel_ends_the_run_and_blames_no_system(make_sim):
+    """SIGTERM (or Ctrl+C) whose handler raises while a numba kernel runs surfaces as a SystemError
+    caused by the interrupt: the run ends as interrupted, no system is named as failing."""
+    from arakne.game.cli import Terminated
+
+    class Interrupted:  # what CPython makes of it: SystemError from the handler's exception
+        def process(self, dt):
+            try:
+                raise Terminated()
+            except Terminated as sig:
+                raise SystemError("CPUDispatcher(<function k>) returned a result with an exception set") from sig
+
+    sim = make_sim(FLAT)
+    sim.pipeline.add(Interrupted(), name="kernel", after="body")
+    with pytest.raises(Terminated):
+        sim.step()
+    with pytest.raises(Terminated):
+        sim.step(isolate=True)
+    assert "kernel" not in sim.disabled
