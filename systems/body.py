@@ -78,25 +78,6 @@ def orient_bodies(crowd, dt: float | None) -> None:
     crowd.up[:], crowd.forward[:] = orient(normal, ok, crowd.tilt, crowd.up, crowd.yaw, crowd.forward, fraction)
 
 
-def body_pieces(crowd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The body box as yaw-only boxes the collision kernel can test.
-
-    A level body is its own box.  A tilted one is cut into ``SLICES`` pieces
-    (across x along z), each replaced by the smallest yaw-turned box around
-    it, so the test stays close to the tilted box (and never misses a contact).
-
-    Returns
-    -------
-    offsets : (s, p, 3) float64
-        World offsets of the piece centres from the body position.
-    half : (s, p, 3) float64
-        Half sizes of the yaw boxes.
-    tilted : (s,) bool
-    """
-    offsets, half, _, tilted = body_boxes(crowd.up, crowd.forward, crowd.yaw, crowd.size, SLICES)
-    return offsets, half, tilted
-
-
 def bodies_collide(crowd, rows: np.ndarray, heights: np.ndarray, pieces, terrain,
                    obstacles) -> np.ndarray:
     """(m, j) which bodies ``rows`` collide with their centre at y = ``heights`` (m, j)."""

@@ -31,6 +31,7 @@ from arakne.systems.ground_data import (
 from arakne.systems.raycast import down_one
 from arakne.systems.solids import sd_union, segment_depth
 from arakne.systems.stepping import npmax, npmin
+from arakne.systems.terrain_gen import height_at_clamped
 from arakne.systems.tolerances import OVER_TERRAIN_EPS, TERRAIN_SEGMENT_TOL
 
 __all__ = ["ride_and_cast", "recast_feet", "swing_clear", "NEEDS_FIX", "NEAR_SOLID", "PAST_DROP", "warmup"]
@@ -52,22 +53,6 @@ PROBE_MARGIN = 1e-3
 """A swinging foot farther than this (m, per axis) from every obstacle's bounds is in none of them."""
 FLOOR_BELOW = -1e5
 """A swinging foot under this height could touch ``gait.FLOOR``: its box test is left to the caller."""
-
-
-@njit(cache=True, nogil=True)
-def _clamped_height(H, R, size, x, z):
-    """Surface height at (x, z) clamped into the square (as ``terrain_gen.height_at``)."""
-    half = 0.5 * size
-    if x < -half:
-        x = -half
-    elif x > half:
-        x = half
-    if z < -half:
-        z = -half
-    elif z > half:
-        z = half
-    h, _, _ = tri_height(H, R, size, x, z)
-    return h
 
 
 @njit(cache=True, nogil=True)
@@ -436,7 +421,7 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
         left[r] = near
         if near:
             continue
-        under = (th if clear else _clamped_height(H, R, size, px, pz)) > py
+        under = (th if clear else height_at_clamped(H, R, size, px, pz)) > py
         if under:
             d, nx, ny, nz = sd_union(H, R, size, data, px, py, pz)
             if d < 0.0:

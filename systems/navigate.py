@@ -74,12 +74,7 @@ def world_key(terrain, obstacles) -> tuple:
 
 def shape_key(crowd, s: int) -> tuple:
     """The body and leg figures a walkable map depends on."""
-    return shape_keys(crowd)[s]
-
-
-def shape_keys(crowd) -> list[tuple]:
-    """:func:`shape_key` of every spider, in one batched pass."""
-    return [_key(f) for f in shape_figures(crowd).tolist()]
+    return _key(shape_figures(crowd, np.array([s]))[0].tolist())
 
 
 def shape_figures(crowd, rows=None) -> np.ndarray:
@@ -301,7 +296,7 @@ class NavigateProcessor(esper.Processor):
 
     @staticmethod
     def _on_tops(crowd, rows, xz, grid: NavGrid) -> np.ndarray:
-        """(m,) bool: :meth:`_on_top` of spiders ``rows`` at ``xz`` (m, 2), batched."""
+        """(m,) bool: whether spiders ``rows`` at ``xz`` (m, 2) stand on a top off the map (:func:`tops.off_map`), batched."""
         step = crowd.max_step_height[crowd.leg_start[rows]]
         feet_y = np.add.reduceat(crowd.handle[:, 1], crowd.leg_start)[rows] / crowd.leg_count[rows]
         cells = grid.cells_of(xz)
@@ -323,10 +318,6 @@ class NavigateProcessor(esper.Processor):
     def _feet_y(crowd, s: int) -> float:
         legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
         return float(crowd.handle[legs, 1].mean())
-
-    def _on_top(self, crowd, s: int, grid: NavGrid) -> bool:
-        step = float(crowd.max_step_height[crowd.leg_start[s]])
-        return off_map(grid, crowd.pos[s, [0, 2]], self._feet_y(crowd, s), step)
 
     def _plan_top(self, crowd, s: int, grid: NavGrid, terrain, obstacles) -> None:
         """Plan from a top off the map: down where a step allows, else to its edge (unreachable)."""

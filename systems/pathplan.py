@@ -125,12 +125,7 @@ def straight_clear(grid: NavGrid, start_xz, goal_xz) -> bool:
 
     Open ground needs no search: the plan is then the goal itself.
     """
-    s = grid.cell_of(start_xz)
-    g = grid.cell_of(goal_xz)
-    if not (grid.walkable[s] and grid.walkable[g]):
-        return False
-    cost = _line_cost(grid.weights, s[0], s[1], g[0], g[1], 1.0)
-    return bool(cost <= np.hypot(g[0] - s[0], g[1] - s[1]) * (1.0 + 1e-6) + 1e-9)
+    return bool(straight_clear_many(grid, np.reshape(start_xz, (1, 2)), np.reshape(goal_xz, (1, 2)))[0])
 
 
 @njit(cache=True, nogil=True)

@@ -121,7 +121,8 @@ def heightfield(kind: str, size: float, resolution: int, seed: int, noise) -> np
 
 
 @njit(cache=True, nogil=True)
-def _height_at_clamped(H, R, size, x, z):
+def height_at_clamped(H, R, size, x, z):
+    """Surface height at (x, z) clamped into the square (one point of :func:`height_at`, for kernels)."""
     half = 0.5 * size
     if x < -half:
         x = -half
@@ -139,7 +140,7 @@ def _height_at_clamped(H, R, size, x, z):
 def _height_at_many(H, size, xs, zs, out):
     R = H.shape[0]
     for k in range(xs.shape[0]):
-        out[k] = _height_at_clamped(H, R, size, xs[k], zs[k])
+        out[k] = height_at_clamped(H, R, size, xs[k], zs[k])
 
 
 def height_at(heights: np.ndarray, size: float, x, z) -> np.ndarray:
