@@ -173,38 +173,95 @@ def nearest_reachable(grid: NavGrid, start: tuple[int, int], goal_xz,
 
     Cells with at least ``stand_room`` metres to the nearest unwalkable cell
     are preferred (so the feet of a spider that stops there stay off the
-    walls); without any, the nearest connected cell.
+    walls); without any, the nearest connected cell.  Ties go to the first
+    cell in row-major order.  Searched in growing squares round the goal
+    (:func:`_nearest_good`), which gives the cell a scan of the whole map
+    would.
     """
     lab = grid.label[start]
     if lab == 0:
         return None
-    rows, cols, xz = _stand_cells(grid, int(lab), float(stand_room))
-    d2 = (xz[:, 0] - goal_xz[0]) ** 2 + (xz[:, 1] - goal_xz[1]) ** 2
-    k = int(np.argmin(d2))  # first of equals: row-major, deterministic
-    return int(rows[k]), int(cols[k])
+    good = _stand_mask(grid, int(lab), float(stand_room))
+    r, c = _nearest_good(good, float(grid.x0), float(grid.z0), float(grid.cell),
+                         float(goal_xz[0]), float(goal_xz[1]))
+    if r < 0:
+        return None
+    return int(r), int(c)
+
+
+@njit(cache=True, nogil=True)
+def _nearest_good(good, x0, z0, cell, gx, gz):
+    """(row, col) of the ``good`` cell whose centre is nearest to ``(gx, gz)``, first in row-major order of equals.
+
+    Scans squares of growing half-width round the goal's cell and stops when
+    the best centre found is nearer than any centre outside the square can
+    be (a margin keeps float rounding from deciding), so the answer is the
+    whole map's argmin.  ``good`` is ``(n, n)`` bool; ``(-1, -1)`` when no
+    cell is good.
+    """
+    n0, n1 = good.shape
+    ur = (gz - z0) / cell
+    uc = (gx - x0) / cell
+    gr = min(max(int(math.floor(ur + 0.5)), 0), n0 - 1) if math.isfinite(ur) else 0
+    gc = min(max(int(math.floor(uc + 0.5)), 0), n1 - 1) if math.isfinite(uc) else 0
+    half = 4
+    while True:
+        r0 = max(gr - half, 0)
+        r1 = min(gr + half, n0 - 1)
+        c0 = max(gc - half, 0)
+        c1 = min(gc + half, n1 - 1)
+        best = np.inf
+        br = -1
+        bc = -1
+        for i in range(r0, r1 + 1):
+            dz = (z0 + i * cell) - gz
+            dz2 = dz * dz
+            for j in range(c0, c1 + 1):
+                if good[i, j]:
+                    dx = (x0 + j * cell) - gx
+                    d2 = dx * dx + dz2
+                    if d2 < best:
+                        best = d2
+                        br = i
+                        bc = j
+        whole = r0 == 0 and c0 == 0 and r1 == n0 - 1 and c1 == n1 - 1
+        if whole:
+            return br, bc
+        # the nearest any centre outside the square can be
+        bound = np.inf
+        if r0 > 0:
+            bound = min(bound, max(ur - (r0 - 1), 0.0) * cell)
+        if r1 < n0 - 1:
+            bound = min(bound, max((r1 + 1) - ur, 0.0) * cell)
+        if c0 > 0:
+            bound = min(bound, max(uc - (c0 - 1), 0.0) * cell)
+        if c1 < n1 - 1:
+            bound = min(bound, max((c1 + 1) - uc, 0.0) * cell)
+        if br >= 0 and best * (1.0 + 1e-9) + 1e-12 < bound * bound:
+            return br, bc
+        half *= 2
 
 
 _STAND_CELLS: dict = {}
-"""(id(label), id(room), component, room) -> (label, room, rows, cols, xz): the cells
+"""(id(label), id(room), component, room) -> (label, room, good): the cells
 :func:`nearest_reachable` picks from, per map (a map's label and room never change
 once built; holding them keeps their ids from being reused)."""
 STAND_CELLS_KEPT = 16
 
 
-def _stand_cells(grid: NavGrid, lab: int, stand_room: float):
-    """Cells of component ``lab`` with ``stand_room`` to spare (all of its cells if none has), row-major."""
+def _stand_mask(grid: NavGrid, lab: int, stand_room: float) -> np.ndarray:
+    """(n, n) bool: cells of component ``lab`` with ``stand_room`` to spare (all of its cells if none has)."""
     key = (id(grid.label), id(grid.room), lab, stand_room)
     hit = _STAND_CELLS.get(key)
     if hit is not None and hit[0] is grid.label and hit[1] is grid.room:
-        return hit[2:]
+        return hit[2]
     mine = grid.label == lab
     roomy = mine & (grid.room >= stand_room)
-    rows, cols = np.nonzero(roomy if roomy.any() else mine)
-    xz = grid.centre(np.stack([rows, cols], axis=1))
+    good = np.ascontiguousarray(roomy if roomy.any() else mine)
     while len(_STAND_CELLS) >= STAND_CELLS_KEPT:
         _STAND_CELLS.pop(next(iter(_STAND_CELLS)))
-    _STAND_CELLS[key] = (grid.label, grid.room, rows, cols, xz)
-    return rows, cols, xz
+    _STAND_CELLS[key] = (grid.label, grid.room, good)
+    return good
 
 
 def stand_point(grid: NavGrid, edge, goal_xz, feet, obstacles, stop_distance: float,

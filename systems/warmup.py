@@ -99,6 +99,7 @@ def _navigation() -> None:
     pathplan.simplify(np.array([[0, 0], [1, 1], [2, 2], [3, 3]]), w, 0.25)
     pathplan._line_cost(w, 0, 0, 3, 3, 0.25)
     pathplan._straight_many(w, np.ones((4, 4), bool), np.array([[0, 0, 3, 3]], np.int64))
+    pathplan._nearest_good(np.ones((4, 4), bool), 0.0, 0.0, 0.25, 5.0, 0.3)
     xz = np.array([[0.0, 0.0], [1.0, 0.0]])
     r = np.full(2, 0.5)
     avoid.avoid_velocities(xz, np.array([[1.0, 0.0], [-1.0, 0.0]]), r, np.ones(2), np.ones(2, bool))

@@ -522,3 +522,41 @@ def test_parallel_steering_equals_the_serial_kernel():
     assert np.array_equal(serial, parallel)
     assert np.array_equal(avoid_velocities(xz, vel, r, ms, act), parallel)
     assert not np.array_equal(parallel, vel)  # the crowd does steer
+
+
+def test_nearest_reachable_is_the_whole_maps_nearest_cell():
+    """The growing-square search gives the argmin over every good cell (first of equals, row-major)."""
+    from arakne.systems.navgrid import NavGrid
+    from arakne.systems.pathplan import nearest_reachable
+    from scipy import ndimage
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(60):
+        n = int(rng.integers(4, 70))
+        cell = float(rng.choice([0.25, 0.5, 1.05]))
+        walk = rng.random((n, n)) < rng.uniform(0.05, 0.9)
+        label, _ = ndimage.label(walk, structure=np.ones((3, 3)))
+        room = ndimage.distance_transform_edt(walk) * cell
+        x0, z0 = rng.uniform(-20, 20, 2)
+        grid = NavGrid(x0=x0, z0=z0, cell=cell, n=n, ground=np.zeros((n, n)), walkable=walk,
+                       weights=np.where(walk, 1.0, np.inf).astype(np.float32), label=label.astype(np.int32),
+                       room=room)
+        cells = np.argwhere(walk)
+        if len(cells) == 0:
+            continue
+        for _ in range(10):
+            start = tuple(int(v) for v in cells[rng.integers(len(cells))])
+            # off the map, inside it, and on half-cells (ties between centres)
+            goal = np.array([x0, z0]) + rng.integers(-6, 2 * n + 6, 2) * cell / 2
+            if rng.random() < 0.3:
+                goal = goal + rng.uniform(-200, 200, 2)
+            want = float(rng.choice([0.0, 0.6, 2.0]))
+            mine = label == label[start]
+            roomy = mine & (room >= want)
+            rows, cols = np.nonzero(roomy if roomy.any() else mine)
+            d2 = (x0 + cols * cell - goal[0]) ** 2 + (z0 + rows * cell - goal[1]) ** 2
+            k = int(np.argmin(d2))
+            assert nearest_reachable(grid, start, goal, want) == (int(rows[k]), int(cols[k]))
+            checked += 1
+    assert checked > 300
