@@ -79,9 +79,20 @@ def _grid(xz, cell):
     return cx, cz, nx, nz, start, order
 
 
+#: contacts a spider's steering remembers from its first pass over the neighbours (more: a second pass)
+CONTACTS = 32
+
+
 @njit(cache=True, nogil=True)
-def _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, order, out):
-    """The avoiding velocity of spider ``i`` (the neighbour grid given)."""
+def _steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching, out):
+    """The avoiding velocity of spider ``i`` (the neighbour grid given).
+
+    ``speed`` (s,) is each spider's wanted speed (``|vel|``): a neighbour
+    farther than the two radii, the margin and both speeds' worth of the
+    horizon cannot come close, so it is passed over before the closest
+    approach is worked out.  ``touching`` is scratch for the neighbours in
+    contact, found in the same pass.
+    """
     vx = vel[i, 0]
     vz = vel[i, 1]
     if not active[i]:
@@ -96,6 +107,7 @@ def _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, o
     rx, rz = -fz, fx  # right of the walking direction (y up)
     ax = 0.0
     az = 0.0
+    contacts = 0
     for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
         for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
             k = gx * nz_ + gz
@@ -105,9 +117,17 @@ def _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, o
                     continue
                 px = xz[i, 0] - xz[j, 0]
                 pz = xz[i, 1] - xz[j, 1]
+                reach = radius[i] + radius[j] + MARGIN
+                p2 = px * px + pz * pz
+                far = reach + (sp + speed[j]) * HORIZON  # |closest approach| >= |p| - |v_i - v_j| * HORIZON
+                if p2 > far * far * (1.0 + 1e-9):
+                    continue
+                if p2 <= reach * reach * (1.0 + 1e-9):  # in contact range (the second pass's test)
+                    if contacts < touching.shape[0]:
+                        touching[contacts] = j
+                    contacts += 1
                 wx = vx - vel[j, 0]
                 wz = vz - vel[j, 1]
-                reach = radius[i] + radius[j] + MARGIN
                 w2 = wx * wx + wz * wz
                 t = 0.0
                 if w2 > 1e-12:
@@ -134,32 +154,17 @@ def _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, o
     nx = vx + STRENGTH * max_speed[i] * ax
     nz = vz + STRENGTH * max_speed[i] * az
     # in contact: never walk further into a neighbour; slide along it (to the right if stuck)
-    for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
-        for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
-            k = gx * nz_ + gz
-            for a in range(start[k], start[k + 1]):
-                j = order[a]
-                if j == i:
-                    continue
-                px = xz[i, 0] - xz[j, 0]
-                pz = xz[i, 1] - xz[j, 1]
-                touch = radius[i] + radius[j] + MARGIN
-                if px * px + pz * pz > touch * touch * (1.0 + 1e-9):  # clearly apart
-                    continue
-                dd = math.hypot(px, pz)
-                if dd >= touch or dd < 1e-9:
-                    continue
-                ex, ez = px / dd, pz / dd  # from j to i
-                into = nx * ex + nz * ez
-                if into < 0.0:
-                    nx -= into * ex
-                    nz -= into * ez
-                    if math.hypot(nx, nz) < 0.25 * sp:
-                        tx, tz = ez, -ex  # a tangent; pick the one on the walker's right
-                        if tx * rx + tz * rz < 0.0:
-                            tx, tz = -tx, -tz
-                        nx += 0.5 * sp * tx
-                        nz += 0.5 * sp * tz
+    if contacts <= touching.shape[0]:
+        for c in range(contacts):
+            nx, nz = _slide(i, touching[c], xz, radius, sp, rx, rz, nx, nz)
+    else:  # more contacts than the scratch holds: the neighbours again, in the same order
+        for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+            for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+                k = gx * nz_ + gz
+                for a in range(start[k], start[k + 1]):
+                    j = order[a]
+                    if j != i:
+                        nx, nz = _slide(i, j, xz, radius, sp, rx, rz, nx, nz)
     m = math.hypot(nx, nz)
     if m > max_speed[i]:
         nx *= max_speed[i] / m
@@ -169,17 +174,62 @@ def _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, o
 
 
 @njit(cache=True, nogil=True)
+def _slide(i, j, xz, radius, sp, rx, rz, nx, nz):
+    """Velocity ``(nx, nz)`` of ``i`` with the part walking into ``j`` removed, if they touch."""
+    px = xz[i, 0] - xz[j, 0]
+    pz = xz[i, 1] - xz[j, 1]
+    touch = radius[i] + radius[j] + MARGIN
+    if px * px + pz * pz > touch * touch * (1.0 + 1e-9):  # clearly apart
+        return nx, nz
+    dd = math.hypot(px, pz)
+    if dd >= touch or dd < 1e-9:
+        return nx, nz
+    ex, ez = px / dd, pz / dd  # from j to i
+    into = nx * ex + nz * ez
+    if into < 0.0:
+        nx -= into * ex
+        nz -= into * ez
+        if math.hypot(nx, nz) < 0.25 * sp:
+            tx, tz = ez, -ex  # a tangent; pick the one on the walker's right
+            if tx * rx + tz * rz < 0.0:
+                tx, tz = -tx, -tz
+            nx += 0.5 * sp * tx
+            nz += 0.5 * sp * tz
+    return nx, nz
+
+
+@njit(cache=True, nogil=True)
+def _speeds(vel):
+    n = vel.shape[0]
+    speed = np.empty(n)
+    for i in range(n):
+        speed[i] = math.hypot(vel[i, 0], vel[i, 1])
+    return speed
+
+
+#: spiders per block of the parallel steering (one scratch a block)
+STEER_BLOCK = 256
+
+
+@njit(cache=True, nogil=True)
 def _steer(xz, vel, radius, max_speed, active, cell, out):
     cx, cz, nx_, nz_, start, order = _grid(xz, cell)
+    speed = _speeds(vel)
+    touching = np.empty(CONTACTS, np.int64)
     for i in range(xz.shape[0]):
-        _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, order, out)
+        _steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching, out)
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _steer_parallel(xz, vel, radius, max_speed, active, cell, out):
     cx, cz, nx_, nz_, start, order = _grid(xz, cell)
-    for i in prange(xz.shape[0]):
-        _steer_one(i, xz, vel, radius, max_speed, active, cx, cz, nx_, nz_, start, order, out)
+    speed = _speeds(vel)
+    n = xz.shape[0]
+    for b in prange((n + STEER_BLOCK - 1) // STEER_BLOCK):
+        touching = np.empty(CONTACTS, np.int64)
+        for i in range(b * STEER_BLOCK, min(n, (b + 1) * STEER_BLOCK)):
+            _steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching,
+                       out)
 
 
 def avoid_velocities(xz, vel, radius, max_speed, active, dt: float = 1 / 60):
