@@ -32,7 +32,7 @@ import numpy as np
 
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
-from arakne.systems.pathplan import plan, straight_clear_many
+from arakne.systems.pathplan import follow_paths, plan, straight_clear_many
 from arakne.systems.tops import STEP_SLACK, off_map, plan_from_top
 
 PLANS_PER_FRAME = 4
@@ -363,19 +363,8 @@ class NavigateProcessor(esper.Processor):
 
     def _follow(self, crowd, xz) -> None:
         """Pass corners within CORNER_RADIUS; set what steering heads for."""
-        has = crowd.path_len > 0
-        rows = np.flatnonzero(has)
-        while rows.size:  # batched: usually no corner or one is passed in a frame
-            nxt = crowd.path_next[rows]
-            near = np.hypot(*(crowd.path[rows, nxt] - xz[rows]).T) < CORNER_RADIUS
-            step = rows[near & (nxt < crowd.path_len[rows] - 1)]
-            crowd.path_next[step] += 1
-            rows = step
-        rows = np.flatnonzero(has)
-        crowd.corner[:] = crowd.target
-        crowd.corner[rows] = crowd.path[rows, crowd.path_next[rows]]
-        crowd.corner_final[:] = True
-        crowd.corner_final[rows] = crowd.path_next[rows] == crowd.path_len[rows] - 1
+        follow_paths(crowd.path, crowd.path_len, crowd.path_next, np.ascontiguousarray(xz), crowd.target,
+                     CORNER_RADIUS, crowd.corner, crowd.corner_final)
 
 
 def path_ahead(crowd, s: int) -> np.ndarray:

@@ -159,6 +159,30 @@ def straight_clear_many(grid: NavGrid, starts: np.ndarray, goals: np.ndarray) ->
     return _straight_many(grid.weights, grid.walkable, cells)
 
 
+@njit(cache=True, nogil=True)
+def follow_paths(path, path_len, path_next, xz, target, radius, corner, corner_final):
+    """Pass the corners within ``radius`` (m) of each spider; its corner to head for, and whether it is the last.
+
+    ``path`` (s, k, 2), ``path_len``/``path_next`` (s,) int64 (``path_next``
+    updated), ``xz``/``target`` (s, 2); writes ``corner`` (s, 2) and
+    ``corner_final`` (s,) bool.  A spider without a path heads for its target.
+    """
+    for s in range(path.shape[0]):
+        k = path_len[s]
+        if k <= 0:
+            corner[s, 0] = target[s, 0]
+            corner[s, 1] = target[s, 1]
+            corner_final[s] = True
+            continue
+        nxt = path_next[s]
+        while nxt < k - 1 and np.hypot(path[s, nxt, 0] - xz[s, 0], path[s, nxt, 1] - xz[s, 1]) < radius:
+            nxt += 1
+        path_next[s] = nxt
+        corner[s, 0] = path[s, nxt, 0]
+        corner[s, 1] = path[s, nxt, 1]
+        corner_final[s] = nxt == k - 1
+
+
 def grid_path(grid: NavGrid, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
     """Cheapest 8-neighbour cell path (pyastar2d), or None when there is none."""
     if start == goal:

@@ -100,6 +100,8 @@ def _navigation() -> None:
     pathplan._line_cost(w, 0, 0, 3, 3, 0.25)
     pathplan._straight_many(w, np.ones((4, 4), bool), np.array([[0, 0, 3, 3]], np.int64))
     pathplan._nearest_good(np.ones((4, 4), bool), 0.0, 0.0, 0.25, 5.0, 0.3)
+    pathplan.follow_paths(np.zeros((2, 3, 2)), np.array([0, 2]), np.zeros(2, np.int64), np.zeros((2, 2)),
+                          np.ones((2, 2)), 0.4, np.zeros((2, 2)), np.ones(2, bool))
     xz = np.array([[0.0, 0.0], [1.0, 0.0]])
     r = np.full(2, 0.5)
     avoid.avoid_velocities(xz, np.array([[1.0, 0.0], [-1.0, 0.0]]), r, np.ones(2), np.ones(2, bool))
