@@ -147,6 +147,12 @@ def warmup() -> None:
            z + [0.0, 0.0, 1.0], 0.1)
     orient(z + [0.0, 1.0, 0.0], np.ones(1, bool), np.ones(1), z + [0.0, 1.0, 0.0], np.zeros(1),
            z + [0.0, 0.0, 1.0], None)
+    n = PARALLEL_BODIES  # the parallel kernels too
+    zn = np.zeros((n, 3))
+    group_eigh(np.zeros((3 * n, 3)), np.ones(3 * n, bool), np.arange(0, 3 * n, 3), np.full(n, 3))
+    for fraction in (0.1, None):
+        orient(zn + [0.0, 1.0, 0.0], np.ones(n, bool), np.ones(n), zn + [0.0, 1.0, 0.0], np.zeros(n),
+               zn + [0.0, 0.0, 1.0], fraction)
 
 
 def level_frame(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -288,10 +294,17 @@ def group_eigh(points: np.ndarray, use: np.ndarray, start: np.ndarray,
     vecs : (s, 3, 3) float64
         Unit eigenvectors in the columns, in the order of ``vals``.
     """
-    return _group_eigh(np.ascontiguousarray(points, np.float64).reshape(-1, 3),
+    kernel = _group_eigh_parallel if len(start) >= PARALLEL_BODIES else _group_eigh
+    return kernel(np.ascontiguousarray(points, np.float64).reshape(-1, 3),
                        np.ascontiguousarray(use, np.bool_).reshape(-1),
                        np.ascontiguousarray(start, np.int64).reshape(-1),
                        np.ascontiguousarray(count, np.int64).reshape(-1))
+
+
+#: from this many groups (bodies) the frame kernels run on every core (each body is its own)
+PARALLEL_BODIES = 2048
+#: bodies per block of the parallel frame kernels
+BODY_BLOCK = 256
 
 
 @numba.njit(cache=True, nogil=True)
@@ -300,9 +313,28 @@ def _group_eigh(points, use, start, count):  # pragma: no cover - compiled
     m_out = np.zeros(s)
     vals_out = np.zeros((s, 3))
     vecs_out = np.zeros((s, 3, 3))
+    _eigh_range(0, s, points, use, start, count, m_out, vals_out, vecs_out)
+    return m_out, vals_out, vecs_out
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _group_eigh_parallel(points, use, start, count):  # pragma: no cover - compiled
+    s = start.shape[0]
+    m_out = np.zeros(s)
+    vals_out = np.zeros((s, 3))
+    vecs_out = np.zeros((s, 3, 3))
+    for b in numba.prange((s + BODY_BLOCK - 1) // BODY_BLOCK):
+        _eigh_range(b * BODY_BLOCK, min(s, (b + 1) * BODY_BLOCK), points, use, start, count, m_out, vals_out,
+                    vecs_out)
+    return m_out, vals_out, vecs_out
+
+
+@numba.njit(cache=True, nogil=True)
+def _eigh_range(lo_g, hi_g, points, use, start, count, m_out, vals_out, vecs_out):  # pragma: no cover
+    """Groups ``lo_g .. hi_g-1`` of :func:`group_eigh` (cyclic Jacobi on each 3x3 scatter matrix)."""
     a = np.empty((3, 3))
     v = np.empty((3, 3))
-    for g in range(s):
+    for g in range(lo_g, hi_g):
         lo, hi = start[g], start[g] + count[g]
         m = 0.0
         cx = cy = cz = 0.0
@@ -369,7 +401,6 @@ def _group_eigh(points, use, start, count):  # pragma: no cover - compiled
             vals_out[g, col] = a[e, e]
             for j in range(3):
                 vecs_out[g, j, col] = v[j, e]
-    return m_out, vals_out, vecs_out
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -440,7 +471,20 @@ def _angle3(ax, ay, az, bx, by, bz):
 
 @numba.njit(cache=True, nogil=True)
 def _orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
-    for i in range(up.shape[0]):
+    _orient_range(0, up.shape[0], normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _orient_parallel(normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
+    n = up.shape[0]
+    for b in numba.prange((n + BODY_BLOCK - 1) // BODY_BLOCK):
+        _orient_range(b * BODY_BLOCK, min(n, (b + 1) * BODY_BLOCK), normal, ok, tilt, up, yaw, forward, fraction,
+                      max_angle, snap, up_out, fwd_out)
+
+
+@numba.njit(cache=True, nogil=True)
+def _orient_range(lo, hi, normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
+    for i in range(lo, hi):
         ux, uy, uz = up[i, 0], up[i, 1], up[i, 2]
         if ok[i]:  # blend_up: from +y toward the normal by tilt of the angle
             nx, ny, nz = normal[i, 0], normal[i, 1], normal[i, 2]
@@ -488,7 +532,8 @@ def orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle=MAX_TURN):
     """
     up_out = np.empty_like(up)
     fwd_out = np.empty_like(up)
-    _orient(np.ascontiguousarray(normal, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
+    kernel = _orient_parallel if len(up) >= PARALLEL_BODIES else _orient
+    kernel(np.ascontiguousarray(normal, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
             np.ascontiguousarray(tilt, dtype=np.float64), np.ascontiguousarray(up, dtype=np.float64),
             np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
             0.0 if fraction is None else float(fraction), float(max_angle), fraction is None, up_out, fwd_out)
