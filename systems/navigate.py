@@ -125,6 +125,8 @@ class NavigateProcessor(esper.Processor):
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     def __init__(self) -> None:
+        self._shape_src = None
+        self._shape_cache = None
         self.grids: dict[tuple, NavGrid] = {}
         self.builds: dict[tuple, NavGridBuild] = {}
         self.build_work = 0
@@ -241,8 +243,9 @@ class NavigateProcessor(esper.Processor):
         again after it.  The rows whose search must wait get ``late`` (when
         their target moved).
         """
-        figures = shape_figures(crowd, rows)
-        _, first, group = np.unique(figures, axis=0, return_index=True, return_inverse=True)
+        figures, kinds = self._shapes(crowd)
+        figures = figures[rows]
+        _, first, group = np.unique(kinds[rows], return_index=True, return_inverse=True)
         group = group.reshape(-1)
         grids = {}
         for g in np.argsort(first, kind="stable"):  # maps looked up in row order, as one by one
@@ -287,6 +290,24 @@ class NavigateProcessor(esper.Processor):
             self._goal[s] = crowd.target[s]
             self._planned[s] = True
             self._blocked_run[s] = 0
+
+    def _shapes(self, crowd) -> tuple[np.ndarray, np.ndarray]:
+        """(s, 7) :func:`shape_figures` of every spider and (s,) the kind of each (equal figures, equal kind).
+
+        Worked out again only when the arrays they come from change (a rebuilt
+        crowd, a pair of legs added, a body resized in the inspector): spiders
+        waiting for their plan are looked at every frame.
+        """
+        src = (crowd.size, crowd.default_height, crowd.max_step_height, crowd.reach, crowd.rest_local,
+               crowd.leg_start, crowd.leg_count)
+        kept = self._shape_src
+        if kept is None or len(kept) != len(src) or not all(
+                a.shape == b.shape and np.array_equal(a, b) for a, b in zip(kept, src)):
+            figures = shape_figures(crowd)
+            _, kinds = np.unique(figures, axis=0, return_inverse=True)
+            self._shape_src = tuple(np.array(a, copy=True) for a in src)
+            self._shape_cache = (figures, kinds.reshape(-1))
+        return self._shape_cache
 
     @staticmethod
     def _straight(crowd, rows, xz, top, stuck, straight, sel, grid) -> None:

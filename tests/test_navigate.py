@@ -504,6 +504,24 @@ def test_shape_figures_of_some_spiders_are_theirs(make_sim):
     assert len(np.unique(every, axis=0)) > 3
 
 
+def test_kept_shapes_follow_a_body_resized_in_place(make_sim):
+    """The figures navigation keeps between frames are worked out again when a body changes in place."""
+    from arakne.game.level import load_level
+    from arakne.systems.navigate import shape_figures
+
+    sim = make_sim(load_level("colony"))
+    crowd, nav = sim.crowd, sim.pipeline.get("navigate")
+    figures, kinds = nav._shapes(crowd)
+    assert np.array_equal(figures, shape_figures(crowd))
+    assert all((kinds[a] == kinds[b]) == np.array_equal(figures[a], figures[b])
+               for a in range(12) for b in range(12))
+    crowd.size[3] *= 1.5  # as the inspector does: the same array, new values
+    again, kinds2 = nav._shapes(crowd)
+    assert np.array_equal(again, shape_figures(crowd))
+    assert not np.array_equal(again[3], figures[3])
+    assert all(kinds2[3] != kinds2[s] for s in range(12) if s != 3)
+
+
 def test_parallel_steering_equals_the_serial_kernel():
     """From PARALLEL_STEER spiders the avoidance runs on every core: the same velocities, bit for bit."""
     from arakne.systems import avoid
