@@ -33,7 +33,13 @@ root toward its pole (the IK stage's history-free start), the roots and poles
 optionally placed from body frames, in one pass that also gives each tip's
 miss.  The kernels take chains in blocks of :data:`BLOCK` (one call a block:
 handing arrays to a compiled helper for every chain cost about as much as a
-short chain's solve).
+short chain's solve).  Within a block it solves :data:`LANES` chains side by
+side (:func:`_vec_range`: structure-of-arrays scratch, the chain the innermost
+loop, per-chain masks, so the square roots and divisions of independent chains
+go through SIMD registers together instead of one long dependency chain after
+the other); the rare chains that need a fallback direction, a re-seed, padding,
+the straight layout or many iterations are solved by the scalar kernel, so the
+results are bit for bit those of :func:`solve`.
 """
 
 from __future__ import annotations
@@ -900,7 +906,7 @@ def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
             ok = False
         bad[c] = not ok
     if kp1 >= 3:
-        # the common chains side by side, the others (flagged in miss, a scratch here) one by one
+        # the plain chains side by side (SIMD), the others one by one from their start pose
         redo = np.empty(hi - lo, np.bool_)
         _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, bad, redo)
         for c in range(lo, hi):

@@ -582,6 +582,53 @@ def test_solve_from_pole_is_solve_from_the_straight_pose(n):
                                             iters, tols))
 
 
+@pytest.mark.parametrize("n", [5, fabrik.LANES + 1, fabrik.PARALLEL_MIN_CHAINS + fabrik.BLOCK + 7])
+@pytest.mark.parametrize("k", [2, 3, 4])
+def test_solve_from_pole_lanes_are_the_scalar_solve(n, k):
+    """The chains solved side by side (SIMD lanes) give the scalar kernel's joints to the bit,
+    awkward chains mixed in (handed to the scalar kernel), and most chains do take the lanes."""
+    from arakne.systems.ik import pole_start
+
+    rng = np.random.default_rng(11 + k)
+    lengths = rng.uniform(0.3, 1.0, (n, k))
+    full = lengths.sum(axis=1)
+    roots = rng.normal(0.0, 2.0, (n, 3))
+    way = unit(rng.normal(0.0, 1.0, (n, 3)))
+    targets = roots + way * (full * rng.uniform(0.2, 0.95, n))[:, None]
+    poles = roots + rng.normal(0.0, 1.0, (n, 3))
+    iters = rng.integers(1, 12, n)
+    tols = rng.choice([1e-3, 1e-3, 1e-3, 1e-6, 0.0], n)
+    awkward = rng.random(n) < 0.3
+    for c in np.flatnonzero(awkward):
+        case = rng.integers(0, 8)
+        if case == 0:
+            poles[c] = roots[c] + (targets[c] - roots[c]) * 2.0  # pole on the axis: collinear start
+        elif case == 1:
+            targets[c] = roots[c]  # target on the root
+        elif case == 2:
+            lengths[c, -1] = 0.0  # padding
+        elif case == 3:
+            lengths[c, 0] = 0.0  # a zero-length bone: coincident joints
+        elif case == 4:
+            targets[c] = roots[c] + way[c] * full[c] * 1.5  # out of reach
+        elif case == 5:
+            poles[c] = roots[c]  # pole on the root: the start goes up
+        elif case == 6:
+            iters[c] = 0
+        else:
+            targets[c] = roots[c] + way[c] * full[c] * 0.05  # inside the inner radius: all iterations
+    nb = fabrik.bone_counts(lengths)
+    start = pole_start(roots, poles, lengths)
+    want = fabrik.solve(start, lengths, targets, poles, iters, tols)
+    got, miss, bad = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols)
+    assert got.tobytes() == want.tobytes() and not bad.any()
+    out = start.copy()
+    redo = np.empty(n, np.bool_)
+    fabrik._vec_range(0, n, out, lengths, targets, poles, iters, tols, np.zeros(n, np.bool_), redo)
+    assert out[~redo].tobytes() == want[~redo].tobytes()
+    assert (~redo[~awkward]).mean() >= 0.6  # (a few need more than LANE_ITERS iterations)
+
+
 def test_solve_from_pole_flags_what_solve_refuses():
     n = 6
     roots = np.zeros((n, 3))
