@@ -648,18 +648,22 @@ def _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
         nc = min(W, hi - c0)
         for l in range(nc):
             c = c0 + l
+            oc = out[c]
             for j in range(kp1):
-                x[j, l] = out[c, j, 0]
-                y[j, l] = out[c, j, 1]
-                z[j, l] = out[c, j, 2]
+                x[j, l] = oc[j, 0]
+                y[j, l] = oc[j, 1]
+                z[j, l] = oc[j, 2]
+            lc = lengths[c]
             for b in range(k):
-                ln[b, l] = lengths[c, b]
-            tx[l] = targets[c, 0]
-            ty[l] = targets[c, 1]
-            tz[l] = targets[c, 2]
-            qx0[l] = poles[c, 0]
-            qy0[l] = poles[c, 1]
-            qz0[l] = poles[c, 2]
+                ln[b, l] = lc[b]
+            tc = targets[c]
+            tx[l] = tc[0]
+            ty[l] = tc[1]
+            tz[l] = tc[2]
+            pc = poles[c]
+            qx0[l] = pc[0]
+            qy0[l] = pc[1]
+            qz0[l] = pc[2]
             nit[l] = iters[c]
             tol2[l] = tols[c] * tols[c]
             flg[l] = skip[c]
