@@ -49,3 +49,25 @@ def test_ground_outside_every_casters_footprint_is_not_in_shadow():
     rows = g.spheres(np.array([[2.0, 3.0, 0.0]]), np.array([0.5]), (1, 1, 1, 0))
     c, h = g.instance_boxes(rows)
     assert np.allclose(c, [[2, 3, 0]]) and np.all(h >= 0.5 - 1e-6)
+
+
+def test_tiles_split_each_chunk_and_coarse_blocks_follow_them():
+    R = 58
+    H = np.random.default_rng(4).random((R, R)) * 0.3
+    v, t, _ = mesh(H, 20.0)
+    order, first, count, _, _ = g.chunk_order(t, v, R, cells=16)
+    t_order, t_first, t_count, lo, hi, chunk = g.tile_order(t, v, R, cells=16, tile=4)
+    assert np.all(np.diff(chunk) >= 0) and np.array_equal(t_first[1:], t_first[:-1] + t_count[:-1])
+    for k in range(len(first)):
+        tiles = np.flatnonzero(chunk == k)
+        a, b = t_first[tiles[0]], t_first[tiles[-1]] + t_count[tiles[-1]]
+        fine = order[first[k]:first[k] + count[k]].reshape(-1, 3)
+        assert sorted(map(tuple, t_order[a:b].reshape(-1, 3))) == sorted(map(tuple, fine))
+        coarse = g.chunk_lod(v, R, cells=16, block=4, blocks=True)[k]
+        if coarse is not None:  # one block per tile, in the tiles' order, inside its tile's box
+            tris, per_block = coarse
+            assert len(per_block) == len(tiles) and per_block.sum() == len(tris)
+            at = np.concatenate([[0], np.cumsum(per_block)])
+            for j, tile in enumerate(tiles):
+                p = v[tris[at[j]:at[j + 1]].ravel()]
+                assert np.all(p >= lo[tile] - 1e-6) and np.all(p <= hi[tile] + 1e-6)

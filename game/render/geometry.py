@@ -412,6 +412,38 @@ def chunk_order(tris: np.ndarray, vertices: np.ndarray, R: int, cells: int = 16)
     return tris.reshape(-1).astype(np.uint32), first, counts, lo, hi
 
 
+def tile_order(tris: np.ndarray, vertices: np.ndarray, R: int, cells: int = 16, tile: int = 4):
+    """Heightfield triangles ordered by chunk, and inside each chunk by tiles of ``tile`` x ``tile`` cells.
+
+    The chunks are :func:`chunk_order`'s (each one contiguous in the buffer,
+    so culled and drawn as before); its tiles follow row by row, each one
+    contiguous too, so the ground a shadow can reach can be told apart tile
+    by tile.  ``tris`` (2(R-1)^2, 3) in the mesh's cell order.  Returns
+    ``(indices (m,) uint32, first (t,), count (t,), lo (t,3), hi (t,3),
+    chunk (t,))``: each tile's index range in the buffer, its bounding box
+    and its chunk (tiles in buffer order, chunk after chunk).
+    """
+    n_cells = R - 1
+    cell = np.arange(len(tris)) // 2
+    row, col = cell // n_cells, cell % n_cells
+    ci, cj = row // cells, col // cells
+    per_side = (n_cells + cells - 1) // cells
+    per_chunk = (cells + tile - 1) // tile
+    ti, tj = (row - ci * cells) // tile, (col - cj * cells) // tile
+    key = ((ci * per_side + cj) * per_chunk + ti) * per_chunk + tj
+    order = np.argsort(key, kind="stable")
+    tris, key = tris[order], key[order]
+    used, inverse = np.unique(key, return_inverse=True)
+    counts = np.bincount(inverse, minlength=len(used)) * 3
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    pts = vertices[tris.reshape(-1)].reshape(-1, 3, 3)
+    lo = np.full((len(used), 3), np.inf)
+    hi = np.full((len(used), 3), -np.inf)
+    np.minimum.at(lo, inverse, pts.min(axis=1))
+    np.maximum.at(hi, inverse, pts.max(axis=1))
+    return tris.reshape(-1).astype(np.uint32), first, counts, lo, hi, used // (per_chunk * per_chunk)
+
+
 def frustum_planes(view_proj: np.ndarray) -> np.ndarray:
     """(6, 4) planes ``a x + b y + c z + d >= 0`` inside (Gribb & Hartmann)."""
     m = view_proj
@@ -498,7 +530,7 @@ def boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, lo: np.ndarray, hi:
     return total > 0
 
 
-def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> list:
+def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4, blocks: bool = False) -> list:
     """Coarse triangles of each terrain chunk (:func:`chunk_order`'s chunks), crack-free.
 
     Each ``block`` x ``block`` square of cells becomes a fan around its centre
@@ -507,7 +539,10 @@ def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> 
     coarse chunk meets fine and coarse neighbours without cracks, and the
     inside has about ``1/block^2`` of the triangles.  Returns, per chunk,
     ``(m, 3)`` uint32 triangles facing +y, or None (chunks not a whole number
-    of blocks: drawn fine).
+    of blocks: drawn fine).  With ``blocks``, each entry is ``(triangles,
+    counts)``: the triangles come block after block, row by row (the tiles of
+    :func:`tile_order` when ``block`` is its ``tile``), ``counts`` (blocks,)
+    triangles each.
     """
     n_cells = R - 1
     per_side = (n_cells + cells - 1) // cells
@@ -521,6 +556,7 @@ def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> 
                 out.append(None)
                 continue
             tris = []
+            per_block = []
             for bi in range(ni // block):
                 for bj in range(nj // block):
                     a, b = i0 + bi * block, j0 + bj * block  # the block's first vertex (row, column)
@@ -535,10 +571,12 @@ def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> 
                     c = (a + h) * R + (b + h)
                     ids = [r * R + q for r, q in ring]
                     tris += [(c, ids[k], ids[(k + 1) % len(ids)]) for k in range(len(ids))]
+                    per_block.append(len(ids))
             t = np.array(tris, np.int64)
             p = np.asarray(vertices, np.float64)
             g = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
             flip = g[:, 1] < 0
             t[flip] = t[flip][:, [0, 2, 1]]
-            out.append(t.astype(np.uint32))
+            t = t.astype(np.uint32)
+            out.append((t, np.array(per_block, np.int64)) if blocks else t)
     return out

@@ -130,12 +130,18 @@ class Mesh:
             GL.glDrawElements(GL.GL_TRIANGLES, self.count, GL.GL_UNSIGNED_INT, None)
 
     def draw_ranges(self, ranges) -> None:
-        """Draw only some index ranges: ``(first index, count)`` pairs."""
+        """Draw only some index ranges: ``(first index, count)`` pairs (one multi-draw call)."""
+        ranges = [(int(f), int(c)) for f, c in ranges if c]
+        if not ranges:
+            return
         GL.glBindVertexArray(self.vao)
-        for first, count in ranges:
-            if count:
-                GL.glDrawElements(GL.GL_TRIANGLES, int(count), GL.GL_UNSIGNED_INT,
-                                  ctypes.c_void_p(int(first) * 4))
+        if len(ranges) == 1:
+            GL.glDrawElements(GL.GL_TRIANGLES, ranges[0][1], GL.GL_UNSIGNED_INT, ctypes.c_void_p(ranges[0][0] * 4))
+            return
+        counts = np.array([c for _, c in ranges], np.int32)
+        offsets = np.array([f * 4 for f, _ in ranges], np.uintp)
+        GL.glMultiDrawElements(GL.GL_TRIANGLES, counts, GL.GL_UNSIGNED_INT,
+                               offsets.ctypes.data_as(ctypes.POINTER(ctypes.c_void_p)), len(ranges))
 
     def delete(self) -> None:
         GL.glDeleteVertexArrays(1, [self.vao])

@@ -85,10 +85,11 @@ class Renderer:
         self.obstacle_mesh: Mesh | None = None
         self._terrain_key = None
         self._chunks = None
+        self._tiles = None
         self._obstacle_key = None
         self._obstacle_boxes = (np.zeros((0, 3)), np.zeros((0, 3)))
-        #: terrain chunks drawn in the last frame with / without the shadow lookup
-        self.ground_chunks = (0, 0)
+        #: terrain tiles drawn in the last frame with / without the shadow lookup, chunks drawn coarse
+        self.ground_chunks = (0, 0, 0)
         self.grid = 0.0
         self.flat = True
         self.fog_density = 0.012
@@ -114,18 +115,34 @@ class Renderer:
             v, tri, n = mesh(heights, terrain.size)
             col = geo.terrain_colours(v, n, terrain.size)
             sv, sn, sc, si = geo.terrain_skirt(heights, terrain.size)
-            order, first, count, lo, hi = geo.chunk_order(tri, v, heights.shape[0], cells=CHUNK_CELLS)
-            # the skirt is one more chunk at the end of the buffer
+            R = heights.shape[0]
+            # chunks (culled, and drawn coarse from afar) of tiles (told apart by whether
+            # a shadow can reach them): both contiguous in the buffer
+            order, first, count, lo, hi, chunk = geo.tile_order(tri, v, R, cells=CHUNK_CELLS, tile=LOD_BLOCK)
+            n_chunks = int(chunk.max()) + 1
+            c_lo, c_hi = np.full((n_chunks, 3), np.inf), np.full((n_chunks, 3), -np.inf)
+            np.minimum.at(c_lo, chunk, lo)
+            np.maximum.at(c_hi, chunk, hi)
+            # the skirt is one more chunk (of one tile) at the end of the buffer
             skirt_lo, skirt_hi = sv.min(axis=0), sv.max(axis=0)
-            self._chunks = (np.append(first, len(order)), np.append(count, len(si)),
-                            np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]))
-            # each chunk's coarse version after them (its triangles seen from afar)
-            coarse = geo.chunk_lod(v, heights.shape[0], cells=CHUNK_CELLS, block=LOD_BLOCK) + [None]
-            c_count = np.array([0 if t is None else t.size for t in coarse], np.int64)
-            c_first = len(order) + len(si) + np.concatenate([[0], np.cumsum(c_count)[:-1]])
-            self._coarse = (c_first, c_count)
-            self._cell = float(terrain.size) / (heights.shape[0] - 1)
-            idx = np.concatenate([order, si + len(v)] + [t.ravel() for t in coarse if t is not None])
+            self._tiles = (np.append(first, len(order)), np.append(count, len(si)),
+                           np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]), np.append(chunk, n_chunks))
+            self._chunks = (np.vstack([c_lo, skirt_lo]), np.vstack([c_hi, skirt_hi]))
+            # each chunk's coarse version after them (its triangles seen from afar), block by
+            # block: a block is a tile, so the coarse tiles have the fine ones' boxes
+            coarse = geo.chunk_lod(v, R, cells=CHUNK_CELLS, block=LOD_BLOCK, blocks=True) + [None]
+            t_coarse = np.zeros(len(first) + 1, np.int64)
+            for k, c in enumerate(coarse):
+                if c is not None:
+                    tiles = np.flatnonzero(self._tiles[4] == k)
+                    assert len(tiles) == len(c[1])
+                    t_coarse[tiles] = 3 * c[1]
+            at = len(order) + len(si)
+            self._coarse = (at + np.concatenate([[0], np.cumsum(t_coarse)[:-1]]), t_coarse,
+                            np.array([c is not None for c in coarse]))
+            coarse = [c for c, _ in (x for x in coarse if x is not None)]
+            self._cell = float(terrain.size) / (R - 1)
+            idx = np.concatenate([order, si + len(v)] + [t.ravel() for t in coarse])
             v, n, col = np.concatenate([v, sv]), np.concatenate([n, sn]), np.concatenate([col, sc])
             if self.terrain_mesh is None:
                 self.terrain_mesh = Mesh(v, n, idx, col)
@@ -302,21 +319,27 @@ class Renderer:
             self.batch.draw(("solid", k))
         self._lighting(self.static, vp, light_vp, eye, use_shadow)
         self.obstacle_mesh.draw()
-        first, count, lo, hi = self._chunks
-        c_first, c_count = self._coarse
-        visible = geo.boxes_visible(geo.frustum_planes(vp), lo, hi)
-        shaded = visible if shadow_table is None else visible & geo.boxes_in_shadow(light_vp, shadow_table, lo, hi)
+        first, count, lo, hi, chunk = self._tiles
+        c_first, c_count, has_coarse = self._coarse
+        c_lo, c_hi = self._chunks
+        visible = geo.boxes_visible(geo.frustum_planes(vp), c_lo, c_hi)
         # far chunks coarse: a block's size on screen from the nearest point of the chunk's box
-        near = np.linalg.norm(np.clip(eye, lo, hi) - eye, axis=1)
+        near = np.linalg.norm(np.clip(eye, c_lo, c_hi) - eye, axis=1)
         per_metre = height / (2.0 * np.tan(0.5 * float(camera.fovy)))
-        far = (c_count > 0) & (LOD_BLOCK * self._cell * per_metre < LOD_PIXELS * near)
-        self.ground_chunks = (int(shaded.sum()), int((visible & ~shaded).sum()), int((visible & far).sum()))
-        for prog, keep in ((self.ground, shaded), (self.ground_lit, visible & ~shaded)):
+        far = has_coarse & (LOD_BLOCK * self._cell * per_metre < LOD_PIXELS * near)
+        # the shadow lookup only on the tiles a caster's shadow can reach
+        seen = visible[chunk]
+        shaded = seen.copy()
+        if shadow_table is not None:
+            shaded[seen] = geo.boxes_in_shadow(light_vp, shadow_table, lo[seen], hi[seen])
+        coarse = far[chunk]
+        self.ground_chunks = (int(shaded.sum()), int((seen & ~shaded).sum()), int((visible & far).sum()))
+        for prog, keep in ((self.ground, shaded), (self.ground_lit, seen & ~shaded)):
             if keep.any():
                 self._lighting(prog, vp, light_vp, eye, use_shadow)
                 prog.set("u_grid", float(self.grid))
-                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep & ~far)
-                                              + geo.merge_ranges(c_first, c_count, keep & far))
+                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep & ~coarse)
+                                              + geo.merge_ranges(c_first, c_count, keep & coarse))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
         self._draw_footprints(vp, eye)
         self.inst.use()
