@@ -25,6 +25,10 @@ HORIZON = np.array([0.78, 0.85, 0.92])
 ZENITH = np.array([0.33, 0.53, 0.82])
 BELOW = np.array([0.55, 0.60, 0.64])
 PLANE_RESOLUTION = 33
+#: terrain tiles, in cells: the shadow lookup is drawn on the tiles a caster's shadow can reach only
+TILE = 2
+#: the flat plane's tiles (its cells are large)
+PLANE_TILE = 1
 #: terrain chunk side in cells (frustum culling, and which ground needs the shadow lookup)
 CHUNK_CELLS = 16
 #: a far chunk is drawn with one fan per LOD_BLOCK x LOD_BLOCK cells (``geometry.chunk_lod``) ...
@@ -109,16 +113,19 @@ class Renderer:
         key = ground_key(terrain)
         if key != self._terrain_key:
             heights = np.asarray(terrain.heights, np.float64)
+            tile = TILE
             if heights.shape[0] < PLANE_RESOLUTION and np.ptp(heights) < 1e-9:
-                # a flat plane: same surface, finer mesh (per-vertex fog needs vertices)
+                # a flat plane: same surface, finer mesh (per-vertex fog needs vertices), finer
+                # tiles (its cells are large)
                 heights = np.full((PLANE_RESOLUTION, PLANE_RESOLUTION), float(heights.flat[0]))
+                tile = PLANE_TILE
             v, tri, n = mesh(heights, terrain.size)
             col = geo.terrain_colours(v, n, terrain.size)
             sv, sn, sc, si = geo.terrain_skirt(heights, terrain.size)
             R = heights.shape[0]
             # chunks (culled, and drawn coarse from afar) of tiles (told apart by whether
             # a shadow can reach them): both contiguous in the buffer
-            order, first, count, lo, hi, chunk = geo.tile_order(tri, v, R, cells=CHUNK_CELLS, tile=LOD_BLOCK)
+            order, first, count, lo, hi, chunk = geo.tile_order(tri, v, R, cells=CHUNK_CELLS, tile=tile)
             n_chunks = int(chunk.max()) + 1
             c_lo, c_hi = np.full((n_chunks, 3), np.inf), np.full((n_chunks, 3), -np.inf)
             np.minimum.at(c_lo, chunk, lo)
@@ -129,17 +136,18 @@ class Renderer:
                            np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]), np.append(chunk, n_chunks))
             self._chunks = (np.vstack([c_lo, skirt_lo]), np.vstack([c_hi, skirt_hi]))
             # each chunk's coarse version after them (its triangles seen from afar), block by
-            # block: a block is a tile, so the coarse tiles have the fine ones' boxes
-            coarse = geo.chunk_lod(v, R, cells=CHUNK_CELLS, block=LOD_BLOCK, blocks=True) + [None]
-            t_coarse = np.zeros(len(first) + 1, np.int64)
+            # block; the blocks are tiles of their own (LOD_BLOCK cells: their boxes are those tiles')
+            coarse = geo.chunk_lod(v, R, cells=CHUNK_CELLS, block=LOD_BLOCK, blocks=True)
+            _, _, _, b_lo, b_hi, b_chunk = geo.tile_order(tri, v, R, cells=CHUNK_CELLS, tile=LOD_BLOCK)
+            b_count = np.zeros(len(b_chunk), np.int64)
             for k, c in enumerate(coarse):
                 if c is not None:
-                    tiles = np.flatnonzero(self._tiles[4] == k)
-                    assert len(tiles) == len(c[1])
-                    t_coarse[tiles] = 3 * c[1]
+                    blocks = np.flatnonzero(b_chunk == k)
+                    assert len(blocks) == len(c[1])
+                    b_count[blocks] = 3 * c[1]
             at = len(order) + len(si)
-            self._coarse = (at + np.concatenate([[0], np.cumsum(t_coarse)[:-1]]), t_coarse,
-                            np.array([c is not None for c in coarse]))
+            self._coarse = (at + np.concatenate([[0], np.cumsum(b_count)[:-1]]), b_count, b_lo, b_hi, b_chunk,
+                            np.array([c is not None for c in coarse] + [False]))
             coarse = [c for c, _ in (x for x in coarse if x is not None)]
             self._cell = float(terrain.size) / (R - 1)
             idx = np.concatenate([order, si + len(v)] + [t.ravel() for t in coarse])
@@ -320,26 +328,29 @@ class Renderer:
         self._lighting(self.static, vp, light_vp, eye, use_shadow)
         self.obstacle_mesh.draw()
         first, count, lo, hi, chunk = self._tiles
-        c_first, c_count, has_coarse = self._coarse
+        b_first, b_count, b_lo, b_hi, b_chunk, has_coarse = self._coarse
         c_lo, c_hi = self._chunks
         visible = geo.boxes_visible(geo.frustum_planes(vp), c_lo, c_hi)
         # far chunks coarse: a block's size on screen from the nearest point of the chunk's box
         near = np.linalg.norm(np.clip(eye, c_lo, c_hi) - eye, axis=1)
         per_metre = height / (2.0 * np.tan(0.5 * float(camera.fovy)))
         far = has_coarse & (LOD_BLOCK * self._cell * per_metre < LOD_PIXELS * near)
-        # the shadow lookup only on the tiles a caster's shadow can reach
-        seen = visible[chunk]
-        shaded = seen.copy()
+        # the fine tiles of the near chunks, the coarse blocks of the far ones; the shadow
+        # lookup only on those a caster's shadow can reach
+        fine, rough = (visible & ~far)[chunk], (visible & far)[b_chunk]
+        fine_shaded, rough_shaded = fine.copy(), rough.copy()
         if shadow_table is not None:
-            shaded[seen] = geo.boxes_in_shadow(light_vp, shadow_table, lo[seen], hi[seen])
-        coarse = far[chunk]
-        self.ground_chunks = (int(shaded.sum()), int((seen & ~shaded).sum()), int((visible & far).sum()))
-        for prog, keep in ((self.ground, shaded), (self.ground_lit, seen & ~shaded)):
-            if keep.any():
+            fine_shaded[fine] = geo.boxes_in_shadow(light_vp, shadow_table, lo[fine], hi[fine])
+            rough_shaded[rough] = geo.boxes_in_shadow(light_vp, shadow_table, b_lo[rough], b_hi[rough])
+        self.ground_chunks = (int(fine_shaded.sum() + rough_shaded.sum()),
+                              int((fine & ~fine_shaded).sum() + (rough & ~rough_shaded).sum()), int((visible & far).sum()))
+        for prog, f_keep, r_keep in ((self.ground, fine_shaded, rough_shaded),
+                                     (self.ground_lit, fine & ~fine_shaded, rough & ~rough_shaded)):
+            if f_keep.any() or r_keep.any():
                 self._lighting(prog, vp, light_vp, eye, use_shadow)
                 prog.set("u_grid", float(self.grid))
-                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep & ~coarse)
-                                              + geo.merge_ranges(c_first, c_count, keep & coarse))
+                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, f_keep)
+                                              + geo.merge_ranges(b_first, b_count, r_keep))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
         self._draw_footprints(vp, eye)
         self.inst.use()
