@@ -54,11 +54,12 @@ class Renderer:
         shadow_size = 2048 if quality == "high" else 1024
         taps = self.shadow_taps if shadow_size else 0
         v = shaders.variant
-        self.ground = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
+        vs = v(shaders.STATIC_VS, SHADOW_TAPS=taps)
+        self.ground = Program(vs, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
         # the ground no shadow can reach (most of it): the same picture without the lookup,
         # which is most of a software rasteriser's cost per ground pixel
-        self.ground_lit = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=0))
-        self.static = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
+        self.ground_lit = Program(v(shaders.STATIC_VS, SHADOW_TAPS=0), v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=0))
+        self.static = Program(vs, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
         self.static_depth = Program(shaders.STATIC_VS, shaders.DEPTH_FS)
         if quality == "high":  # per-pixel lighting: a GPU can afford it
             self.inst = Program(shaders.INSTANCED_VS, v(shaders.INSTANCED_FS, SHADOW_TAPS=taps))

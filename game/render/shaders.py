@@ -106,9 +106,14 @@ uniform vec3 u_sky_col;
 uniform vec3 u_bounce_col;
 uniform vec3 u_fog_col;
 uniform float u_grid;  // grid line strength
-out vec3 v_lit;     // the colour where the sun is shadowed (sky light, fogged)
+#ifndef SHADOW_TAPS
+#define SHADOW_TAPS 1
+#endif
+out vec3 v_lit;     // the colour where the sun is shadowed (sky light, fogged); without the shadow lookup, lit
+#if SHADOW_TAPS
 out vec3 v_sun;     // what the sun adds where it is not shadowed (fogged)
 out vec3 v_lpos;    // shadow map coordinates (the sun's projection is orthographic)
+#endif
 out vec3 v_grid;    // world x, world z, grid strength (upward faces, fades in the fog)
 void main() {
     vec3 N = normalize(a_nrm);
@@ -117,10 +122,14 @@ void main() {
     vec3 sun = a_col.rgb * u_sun_col * ndl;
     vec3 ambient = a_col.rgb * mix(u_bounce_col, u_sky_col, N.y * 0.5 + 0.5);
     v_lit = (1.0 - fog) * (ambient + 0.18 * sun) + fog * u_fog_col;
+#if SHADOW_TAPS
     v_sun = (1.0 - fog) * 0.82 * sun;
     vec3 lp = (u_light_vp * vec4(a_pos, 1.0)).xyz * 0.5 + 0.5;
     lp.z = min(lp.z, 1.0) - (0.0008 + 0.0025 * (1.0 - ndl));  // slope-scaled bias
     v_lpos = lp;
+#else
+    v_lit += (1.0 - fog) * 0.82 * sun;  // nothing shadows it: the sun's whole share (fewer outputs to interpolate)
+#endif
     v_grid = vec3(a_pos.x, a_pos.z, u_grid * (1.0 - fog) * step(0.5, N.y));
     gl_Position = u_vp * vec4(a_pos, 1.0);
 }
@@ -135,8 +144,10 @@ STATIC_FS = HEADER + """
 #define SHADOW_TAPS 1
 #endif
 in vec3 v_lit;
+#if SHADOW_TAPS
 in vec3 v_sun;
 in vec3 v_lpos;
+#endif
 in vec3 v_grid;
 uniform sampler2DShadow u_shadow;
 uniform float u_shadow_texel;
@@ -144,7 +155,7 @@ out vec4 frag;
 
 void main() {
 #if SHADOW_TAPS == 0
-    float sh = 1.0;
+    vec3 col = v_lit;
 #else
     vec3 p = v_lpos;
 #if SHADOW_TAPS == 1
@@ -156,8 +167,8 @@ void main() {
                      + texture(u_shadow, p + vec3(-0.6, 0.6, 0.0) * t)
                      + texture(u_shadow, p + vec3(0.6, 0.6, 0.0) * t));
 #endif
-#endif
     vec3 col = v_lit + v_sun * sh;
+#endif
 #if GRID
     // lines 1 m apart, every fifth darker; about one pixel wide at any distance
     vec2 c = v_grid.xy;
