@@ -71,3 +71,16 @@ def test_tiles_split_each_chunk_and_coarse_blocks_follow_them():
             for j, tile in enumerate(tiles):
                 p = v[tris[at[j]:at[j + 1]].ravel()]
                 assert np.all(p >= lo[tile] - 1e-6) and np.all(p <= hi[tile] + 1e-6)
+
+
+def test_an_obstacle_is_shadowed_only_by_another_box_over_it_in_the_suns_view():
+    light = np.eye(4)
+    light[:3, :3] *= 0.1
+    centre = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.5, 0.2, 5.0]])
+    half = np.full((3, 3), 0.4)
+    spider_c, spider_h = np.array([[-5.0, -5.0, 0.0]]), np.array([[0.3, 0.3, 0.3]])
+    # 0 alone (its own footprint does not count), 1 and 2 overlap in x, y (z is along the sun)
+    assert g.shadowed_by_others(light, centre, half, spider_c, spider_h, margin=0.01).tolist() == [False, True, True]
+    spider_c[0] = [0.5, 0.5, 3.0]
+    assert g.shadowed_by_others(light, centre, half, spider_c, spider_h).tolist() == [True, True, True]
+    assert g.shadowed_by_others(light, np.zeros((0, 3)), np.zeros((0, 3)), spider_c, spider_h).shape == (0,)

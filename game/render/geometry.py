@@ -513,6 +513,29 @@ def shadow_cover(light_vp: np.ndarray, centre: np.ndarray, half: np.ndarray, cel
     return table
 
 
+def shadowed_by_others(light_vp: np.ndarray, centre: np.ndarray, half: np.ndarray, c_centre: np.ndarray,
+                       c_half: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """(n,) bool: which of the boxes ``centre``/``half`` (n,3) another box's shadow can reach.
+
+    The others are the rest of these boxes and the casters ``c_centre``/``c_half`` (m,3).  In the
+    sun's orthographic projection ``light_vp`` a box can be shadowed only where another box's
+    footprint (grown by ``margin``, light NDC) overlaps its own; a convex solid's own shadow falls
+    on its faces turned from the sun alone, which the sun does not light anyway.
+    """
+    centre, half = np.asarray(centre, np.float64).reshape(-1, 3), np.asarray(half, np.float64).reshape(-1, 3)
+    if not len(centre):
+        return np.zeros(0, bool)
+    L = np.asarray(light_vp, np.float64)[:2]
+    def rects(c, h, grow):
+        return c @ L[:, :3].T + L[:, 3], h @ np.abs(L[:, :3]).T + grow
+    a, ah = rects(centre, half, 0.0)
+    b, bh = rects(np.vstack([centre, np.asarray(c_centre, np.float64).reshape(-1, 3)]),
+                  np.vstack([half, np.asarray(c_half, np.float64).reshape(-1, 3)]), margin)
+    hit = np.all(np.abs(a[:, None, :] - b[None, :, :]) <= ah[:, None, :] + bh[None, :, :], axis=2)
+    hit[np.arange(len(centre)), np.arange(len(centre))] = False  # not by itself
+    return hit.any(axis=1)
+
+
 def boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """(c,) bool: which world boxes ``lo``..``hi`` (the receivers) overlap a covered cell of ``table``.
 

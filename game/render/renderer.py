@@ -60,6 +60,8 @@ class Renderer:
         # which is most of a software rasteriser's cost per ground pixel
         self.ground_lit = Program(v(shaders.STATIC_VS, SHADOW_TAPS=0), v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=0))
         self.static = Program(vs, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
+        # obstacles no other caster's shadow reaches (a convex solid's lit faces cannot shadow themselves)
+        self.static_lit = Program(v(shaders.STATIC_VS, SHADOW_TAPS=0), v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=0))
         self.static_depth = Program(shaders.STATIC_VS, shaders.DEPTH_FS)
         if quality == "high":  # per-pixel lighting: a GPU can afford it
             self.inst = Program(shaders.INSTANCED_VS, v(shaders.INSTANCED_FS, SHADOW_TAPS=taps))
@@ -93,6 +95,7 @@ class Renderer:
         self._tiles = None
         self._obstacle_key = None
         self._obstacle_boxes = (np.zeros((0, 3)), np.zeros((0, 3)))
+        self._obstacle_ranges = (np.zeros(0, np.int64), np.zeros(0, np.int64))
         #: terrain tiles drawn in the last frame with / without the shadow lookup, chunks drawn coarse
         self.ground_chunks = (0, 0, 0)
         self.grid = 0.0
@@ -173,6 +176,8 @@ class Renderer:
             lo = np.array([m[0].min(axis=0) for m in meshes], np.float64).reshape(-1, 3)
             hi = np.array([m[0].max(axis=0) for m in meshes], np.float64).reshape(-1, 3)
             self._obstacle_boxes = (0.5 * (lo + hi), 0.5 * (hi - lo))
+            sizes = np.array([np.asarray(m[1]).size for m in meshes], np.int64)
+            self._obstacle_ranges = (np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64), sizes)
             if self.obstacle_mesh is None:
                 self.obstacle_mesh = Mesh(v, n, t, c)
             else:
@@ -241,8 +246,9 @@ class Renderer:
         centre, half = geo.instance_boxes(np.concatenate(blocks)) if blocks else (np.zeros((0, 3)),) * 2
         oc, oh = self._obstacle_boxes
         # linear filtering reads the texels next to a point: three texels' margin
-        return geo.shadow_cover(light_vp, np.vstack([centre, oc]), np.vstack([half, oh]),
-                                margin=6.0 / self.shadow.size)
+        margin = 6.0 / self.shadow.size
+        self._obstacles_shaded = geo.shadowed_by_others(light_vp, oc, oh, centre, half, margin=margin)
+        return geo.shadow_cover(light_vp, np.vstack([centre, oc]), np.vstack([half, oh]), margin=margin)
 
     def _lighting(self, prog: Program, vp, light_vp, eye, use_shadow: bool) -> None:
         prog.use()
@@ -326,8 +332,15 @@ class Renderer:
         self._lighting(self.inst, vp, light_vp, eye, use_shadow)
         for k in scene.MESHES:
             self.batch.draw(("solid", k))
-        self._lighting(self.static, vp, light_vp, eye, use_shadow)
-        self.obstacle_mesh.draw()
+        if shadow_table is None:
+            self._lighting(self.static, vp, light_vp, eye, use_shadow)
+            self.obstacle_mesh.draw()
+        else:  # the shadow lookup only on the obstacles another caster's shadow can reach
+            o_first, o_count = self._obstacle_ranges
+            for prog, keep in ((self.static, self._obstacles_shaded), (self.static_lit, ~self._obstacles_shaded)):
+                if keep.any():
+                    self._lighting(prog, vp, light_vp, eye, use_shadow)
+                    self.obstacle_mesh.draw_ranges(geo.merge_ranges(o_first, o_count, keep))
         first, count, lo, hi, chunk = self._tiles
         b_first, b_count, b_lo, b_hi, b_chunk, has_coarse = self._coarse
         c_lo, c_hi = self._chunks
