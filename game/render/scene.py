@@ -338,9 +338,17 @@ def waypoints(sim, s: int | None, out: dict) -> None:
         return
     wp = sim.crowd.waypoint
     ahead = set()
-    for k in ([s] if s is not None else range(min(route.n_spiders, len(wp)))):
-        for p in route_points(route, k)[int(wp[k]) + 1:]:
-            ahead.add((round(float(p[0]), 3), round(float(p[1]), 3)))
+    n = min(route.n_spiders, len(wp))
+    if s is None and n and int(wp[:n].min()) >= -1:
+        # every spider's points after its current waypoint at once (a crowd has no loop per spider)
+        j = np.arange(route.points.shape[1])
+        mask = (j[None, :] > wp[:n, None]) & (j[None, :] < route.count[:n, None])
+        picked = route.points[:n][mask].tolist() if mask.any() else []
+        ahead = {(round(x, 3), round(z, 3)) for x, z in picked}
+    else:
+        for k in ([s] if s is not None else range(n)):
+            for p in route_points(route, k)[int(wp[k]) + 1:]:
+                ahead.add((round(float(p[0]), 3), round(float(p[1]), 3)))
     if not ahead:
         return
     p = np.array(sorted(ahead), np.float64).reshape(-1, 2)
