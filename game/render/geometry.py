@@ -108,6 +108,15 @@ def _pack(m: np.ndarray, colour) -> np.ndarray:
     return out
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n,3) arrays: ``np.cross``'s values without its per-call overhead."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def segments(a, b, radius, colour) -> np.ndarray:
     """Instances of the unit cylinder stretched from points ``a`` to ``b`` (n,3)."""
     a = np.asarray(a, np.float64).reshape(-1, 3)
@@ -119,17 +128,19 @@ def segments(a, b, radius, colour) -> np.ndarray:
     length = np.linalg.norm(axis, axis=1)
     y = np.where(length[:, None] > 1e-9, axis / np.maximum(length, 1e-12)[:, None], [0.0, 1.0, 0.0])
     ref = np.where(np.abs(y[:, 0:1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
-    z = np.cross(ref, y)
+    z = _cross(ref, y)
     z /= np.linalg.norm(z, axis=1, keepdims=True)
-    x = np.cross(y, z)
+    x = _cross(y, z)
     r = np.broadcast_to(np.asarray(radius, np.float64), (n,))[:, None]
-    m = np.zeros((n, 4, 4))
-    m[:, :3, 0] = x * r
-    m[:, :3, 1] = y * np.maximum(length, 1e-6)[:, None]
-    m[:, :3, 2] = z * r
-    m[:, :3, 3] = a
-    m[:, 3, 3] = 1.0
-    return _pack(m, colour)
+    # the matrix columns (x r, y length, z r, a) straight into the rows (what _pack writes)
+    out = np.zeros((n, INSTANCE_FLOATS), np.float32)
+    out[:, 0:3] = x * r
+    out[:, 4:7] = y * np.maximum(length, 1e-6)[:, None]
+    out[:, 8:11] = z * r
+    out[:, 12:15] = a
+    out[:, 15] = 1.0
+    out[:, 16:] = np.broadcast_to(np.asarray(colour, np.float32), (n, 4))
+    return out
 
 
 def spheres(centres, radii, colour, yaw=None) -> np.ndarray:
@@ -142,14 +153,15 @@ def spheres(centres, radii, colour, yaw=None) -> np.ndarray:
     r = np.broadcast_to(r[:, None] if r.ndim == 1 else r.reshape(-1, 3) if r.ndim == 2 else r, (n, 3))
     yaw = np.zeros(n) if yaw is None else np.broadcast_to(np.asarray(yaw, np.float64), (n,))
     cy, sy = np.cos(yaw), np.sin(yaw)
-    m = np.zeros((n, 4, 4))
-    # body frame x (left) -> (cos, 0, -sin); z (forward) -> (sin, 0, cos)
-    m[:, 0, 0], m[:, 2, 0] = cy * r[:, 0], -sy * r[:, 0]
-    m[:, 1, 1] = r[:, 1]
-    m[:, 0, 2], m[:, 2, 2] = sy * r[:, 2], cy * r[:, 2]
-    m[:, :3, 3] = c
-    m[:, 3, 3] = 1.0
-    return _pack(m, colour)
+    # body frame x (left) -> (cos, 0, -sin); z (forward) -> (sin, 0, cos); written as _pack's rows
+    out = np.zeros((n, INSTANCE_FLOATS), np.float32)
+    out[:, 0], out[:, 2] = cy * r[:, 0], -sy * r[:, 0]
+    out[:, 5] = r[:, 1]
+    out[:, 8], out[:, 10] = sy * r[:, 2], cy * r[:, 2]
+    out[:, 12:15] = c
+    out[:, 15] = 1.0
+    out[:, 16:] = np.broadcast_to(np.asarray(colour, np.float32), (n, 4))
+    return out
 
 
 def oriented(centres, radii, left, up, forward, colour) -> np.ndarray:
@@ -160,13 +172,14 @@ def oriented(centres, radii, left, up, forward, colour) -> np.ndarray:
     if n == 0:
         return np.zeros((0, INSTANCE_FLOATS), np.float32)
     r = np.broadcast_to(np.asarray(radii, np.float64), (n, 3))
-    m = np.zeros((n, 4, 4))
-    m[:, :3, 0] = left * r[:, 0:1]
-    m[:, :3, 1] = up * r[:, 1:2]
-    m[:, :3, 2] = forward * r[:, 2:3]
-    m[:, :3, 3] = c
-    m[:, 3, 3] = 1.0
-    return _pack(m, colour)
+    out = np.zeros((n, INSTANCE_FLOATS), np.float32)  # the matrix columns as _pack writes them
+    out[:, 0:3] = left * r[:, 0:1]
+    out[:, 4:7] = up * r[:, 1:2]
+    out[:, 8:11] = forward * r[:, 2:3]
+    out[:, 12:15] = c
+    out[:, 15] = 1.0
+    out[:, 16:] = np.broadcast_to(np.asarray(colour, np.float32), (n, 4))
+    return out
 
 
 def body_frames(up, forward, yaw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
