@@ -554,15 +554,24 @@ def boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, lo: np.ndarray, hi:
 
     A box that does not may only read the cleared (lit) map: it can be drawn without the shadow lookup.
     """
-    cells = table.shape[0] - 1
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    return centred_boxes_in_shadow(light_vp, table, 0.5 * (lo + hi), 0.5 * (hi - lo))
+
+
+def centred_boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, centre: np.ndarray,
+                            half: np.ndarray) -> np.ndarray:
+    """:func:`boxes_in_shadow` of boxes given by ``centre`` and ``half`` (c,3) float64 (kept from frame to frame)."""
+    cells = table.shape[0] - 1
     L = np.asarray(light_vp, np.float64)[:2]
-    c = (0.5 * (lo + hi)) @ L[:, :3].T + L[:, 3]
-    h = (0.5 * (hi - lo)) @ np.abs(L[:, :3]).T
+    c = centre @ L[:, :3].T + L[:, 3]
+    h = half @ np.abs(L[:, :3]).T
     scale = cells / 2.0
     a = np.clip(np.floor((c - h + 1.0) * scale), 0, cells).astype(np.int64)
     b = np.clip(np.ceil((c + h + 1.0) * scale), 0, cells).astype(np.int64)
-    total = table[b[:, 0], b[:, 1]] - table[a[:, 0], b[:, 1]] - table[b[:, 0], a[:, 1]] + table[a[:, 0], a[:, 1]]
+    a[:, 0] *= cells + 1
+    b[:, 0] *= cells + 1
+    t = table.ravel()
+    total = t[b[:, 0] + b[:, 1]] - t[a[:, 0] + b[:, 1]] - t[b[:, 0] + a[:, 1]] + t[a[:, 0] + a[:, 1]]
     return total > 0
 
 

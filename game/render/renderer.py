@@ -136,8 +136,9 @@ class Renderer:
             np.maximum.at(c_hi, chunk, hi)
             # the skirt is one more chunk (of one tile) at the end of the buffer
             skirt_lo, skirt_hi = sv.min(axis=0), sv.max(axis=0)
+            lo, hi = np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi])
             self._tiles = (np.append(first, len(order)), np.append(count, len(si)),
-                           np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]), np.append(chunk, n_chunks))
+                           0.5 * (lo + hi), 0.5 * (hi - lo), np.append(chunk, n_chunks))
             self._chunks = (np.vstack([c_lo, skirt_lo]), np.vstack([c_hi, skirt_hi]))
             # each chunk's coarse version after them (its triangles seen from afar), block by
             # block; the blocks are tiles of their own (LOD_BLOCK cells: their boxes are those tiles')
@@ -150,7 +151,8 @@ class Renderer:
                     assert len(blocks) == len(c[1])
                     b_count[blocks] = 3 * c[1]
             at = len(order) + len(si)
-            self._coarse = (at + np.concatenate([[0], np.cumsum(b_count)[:-1]]), b_count, b_lo, b_hi, b_chunk,
+            self._coarse = (at + np.concatenate([[0], np.cumsum(b_count)[:-1]]), b_count, 0.5 * (b_lo + b_hi),
+                            0.5 * (b_hi - b_lo), b_chunk,
                             np.array([c is not None for c in coarse] + [False]))
             coarse = [c for c, _ in (x for x in coarse if x is not None)]
             self._cell = float(terrain.size) / (R - 1)
@@ -341,8 +343,8 @@ class Renderer:
                 if keep.any():
                     self._lighting(prog, vp, light_vp, eye, use_shadow)
                     self.obstacle_mesh.draw_ranges(geo.merge_ranges(o_first, o_count, keep))
-        first, count, lo, hi, chunk = self._tiles
-        b_first, b_count, b_lo, b_hi, b_chunk, has_coarse = self._coarse
+        first, count, centre, half, chunk = self._tiles
+        b_first, b_count, b_centre, b_half, b_chunk, has_coarse = self._coarse
         c_lo, c_hi = self._chunks
         visible = geo.boxes_visible(geo.frustum_planes(vp), c_lo, c_hi)
         # far chunks coarse: a block's size on screen from the nearest point of the chunk's box
@@ -352,10 +354,16 @@ class Renderer:
         # the fine tiles of the near chunks, the coarse blocks of the far ones; the shadow
         # lookup only on those a caster's shadow can reach
         fine, rough = (visible & ~far)[chunk], (visible & far)[b_chunk]
-        fine_shaded, rough_shaded = fine.copy(), rough.copy()
-        if shadow_table is not None:
-            fine_shaded[fine] = geo.boxes_in_shadow(light_vp, shadow_table, lo[fine], hi[fine])
-            rough_shaded[rough] = geo.boxes_in_shadow(light_vp, shadow_table, b_lo[rough], b_hi[rough])
+        fine_shaded, rough_shaded = fine, rough
+        if shadow_table is not None:  # the tiles of the visible chunks a shadow can reach
+            reach = visible.copy()
+            reach[visible] = geo.boxes_in_shadow(light_vp, shadow_table, c_lo[visible], c_hi[visible])
+            fine_shaded, rough_shaded = np.zeros_like(fine), np.zeros_like(rough)
+            for shaded, keep, (c, h, of) in ((fine_shaded, reach & ~far, (centre, half, chunk)),
+                                             (rough_shaded, reach & far, (b_centre, b_half, b_chunk))):
+                if keep.any():
+                    k = np.flatnonzero(keep[of])
+                    shaded[k] = geo.centred_boxes_in_shadow(light_vp, shadow_table, c.take(k, 0), h.take(k, 0))
         self.ground_chunks = (int(fine_shaded.sum() + rough_shaded.sum()),
                               int((fine & ~fine_shaded).sum() + (rough & ~rough_shaded).sum()), int((visible & far).sum()))
         for prog, f_keep, r_keep in ((self.ground, fine_shaded, rough_shaded),
