@@ -108,6 +108,15 @@ def _pack(m: np.ndarray, colour) -> np.ndarray:
     return out
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n,3) arrays: ``np.cross``'s values without its per-call overhead."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def segments(a, b, radius, colour) -> np.ndarray:
     """Instances of the unit cylinder stretched from points ``a`` to ``b`` (n,3)."""
     a = np.asarray(a, np.float64).reshape(-1, 3)
@@ -119,17 +128,19 @@ def segments(a, b, radius, colour) -> np.ndarray:
     length = np.linalg.norm(axis, axis=1)
     y = np.where(length[:, None] > 1e-9, axis / np.maximum(length, 1e-12)[:, None], [0.0, 1.0, 0.0])
     ref = np.where(np.abs(y[:, 0:1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]])
-    z = np.cross(ref, y)
+    z = _cross(ref, y)
     z /= np.linalg.norm(z, axis=1, keepdims=True)
-    x = np.cross(y, z)
+    x = _cross(y, z)
     r = np.broadcast_to(np.asarray(radius, np.float64), (n,))[:, None]
-    m = np.zeros((n, 4, 4))
-    m[:, :3, 0] = x * r
-    m[:, :3, 1] = y * np.maximum(length, 1e-6)[:, None]
-    m[:, :3, 2] = z * r
-    m[:, :3, 3] = a
-    m[:, 3, 3] = 1.0
-    return _pack(m, colour)
+    # the matrix columns (x r, y length, z r, a) straight into the rows (what _pack writes)
+    out = np.zeros((n, INSTANCE_FLOATS), np.float32)
+    out[:, 0:3] = x * r
+    out[:, 4:7] = y * np.maximum(length, 1e-6)[:, None]
+    out[:, 8:11] = z * r
+    out[:, 12:15] = a
+    out[:, 15] = 1.0
+    out[:, 16:] = np.broadcast_to(np.asarray(colour, np.float32), (n, 4))
+    return out
 
 
 def spheres(centres, radii, colour, yaw=None) -> np.ndarray:
@@ -142,14 +153,15 @@ def spheres(centres, radii, colour, yaw=None) -> np.ndarray:
     r = np.broadcast_to(r[:, None] if r.ndim == 1 else r.reshape(-1, 3) if r.ndim == 2 else r, (n, 3))
     yaw = np.zeros(n) if yaw is None else np.broadcast_to(np.asarray(yaw, np.float64), (n,))
     cy, sy = np.cos(yaw), np.sin(yaw)
-    m = np.zeros((n, 4, 4))
-    # body frame x (left) -> (cos, 0, -sin); z (forward) -> (sin, 0, cos)
-    m[:, 0, 0], m[:, 2, 0] = cy * r[:, 0], -sy * r[:, 0]
-    m[:, 1, 1] = r[:, 1]
-    m[:, 0, 2], m[:, 2, 2] = sy * r[:, 2], cy * r[:, 2]
-    m[:, :3, 3] = c
-    m[:, 3, 3] = 1.0
-    return _pack(m, colour)
+    # body frame x (left) -> (cos, 0, -sin); z (forward) -> (sin, 0, cos); written as _pack's rows
+    out = np.zeros((n, INSTANCE_FLOATS), np.float32)
+    out[:, 0], out[:, 2] = cy * r[:, 0], -sy * r[:, 0]
+    out[:, 5] = r[:, 1]
+    out[:, 8], out[:, 10] = sy * r[:, 2], cy * r[:, 2]
+    out[:, 12:15] = c
+    out[:, 15] = 1.0
+    out[:, 16:] = np.broadcast_to(np.asarray(colour, np.float32), (n, 4))
+    return out
 
 
 def oriented(centres, radii, left, up, forward, colour) -> np.ndarray:
@@ -160,13 +172,14 @@ def oriented(centres, radii, left, up, forward, colour) -> np.ndarray:
     if n == 0:
         return np.zeros((0, INSTANCE_FLOATS), np.float32)
     r = np.broadcast_to(np.asarray(radii, np.float64), (n, 3))
-    m = np.zeros((n, 4, 4))
-    m[:, :3, 0] = left * r[:, 0:1]
-    m[:, :3, 1] = up * r[:, 1:2]
-    m[:, :3, 2] = forward * r[:, 2:3]
-    m[:, :3, 3] = c
-    m[:, 3, 3] = 1.0
-    return _pack(m, colour)
+    out = np.zeros((n, INSTANCE_FLOATS), np.float32)  # the matrix columns as _pack writes them
+    out[:, 0:3] = left * r[:, 0:1]
+    out[:, 4:7] = up * r[:, 1:2]
+    out[:, 8:11] = forward * r[:, 2:3]
+    out[:, 12:15] = c
+    out[:, 15] = 1.0
+    out[:, 16:] = np.broadcast_to(np.asarray(colour, np.float32), (n, 4))
+    return out
 
 
 def body_frames(up, forward, yaw) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -412,6 +425,38 @@ def chunk_order(tris: np.ndarray, vertices: np.ndarray, R: int, cells: int = 16)
     return tris.reshape(-1).astype(np.uint32), first, counts, lo, hi
 
 
+def tile_order(tris: np.ndarray, vertices: np.ndarray, R: int, cells: int = 16, tile: int = 4):
+    """Heightfield triangles ordered by chunk, and inside each chunk by tiles of ``tile`` x ``tile`` cells.
+
+    The chunks are :func:`chunk_order`'s (each one contiguous in the buffer,
+    so culled and drawn as before); its tiles follow row by row, each one
+    contiguous too, so the ground a shadow can reach can be told apart tile
+    by tile.  ``tris`` (2(R-1)^2, 3) in the mesh's cell order.  Returns
+    ``(indices (m,) uint32, first (t,), count (t,), lo (t,3), hi (t,3),
+    chunk (t,))``: each tile's index range in the buffer, its bounding box
+    and its chunk (tiles in buffer order, chunk after chunk).
+    """
+    n_cells = R - 1
+    cell = np.arange(len(tris)) // 2
+    row, col = cell // n_cells, cell % n_cells
+    ci, cj = row // cells, col // cells
+    per_side = (n_cells + cells - 1) // cells
+    per_chunk = (cells + tile - 1) // tile
+    ti, tj = (row - ci * cells) // tile, (col - cj * cells) // tile
+    key = ((ci * per_side + cj) * per_chunk + ti) * per_chunk + tj
+    order = np.argsort(key, kind="stable")
+    tris, key = tris[order], key[order]
+    used, inverse = np.unique(key, return_inverse=True)
+    counts = np.bincount(inverse, minlength=len(used)) * 3
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    pts = vertices[tris.reshape(-1)].reshape(-1, 3, 3)
+    lo = np.full((len(used), 3), np.inf)
+    hi = np.full((len(used), 3), -np.inf)
+    np.minimum.at(lo, inverse, pts.min(axis=1))
+    np.maximum.at(hi, inverse, pts.max(axis=1))
+    return tris.reshape(-1).astype(np.uint32), first, counts, lo, hi, used // (per_chunk * per_chunk)
+
+
 def frustum_planes(view_proj: np.ndarray) -> np.ndarray:
     """(6, 4) planes ``a x + b y + c z + d >= 0`` inside (Gribb & Hartmann)."""
     m = view_proj
@@ -481,24 +526,56 @@ def shadow_cover(light_vp: np.ndarray, centre: np.ndarray, half: np.ndarray, cel
     return table
 
 
+def shadowed_by_others(light_vp: np.ndarray, centre: np.ndarray, half: np.ndarray, c_centre: np.ndarray,
+                       c_half: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """(n,) bool: which of the boxes ``centre``/``half`` (n,3) another box's shadow can reach.
+
+    The others are the rest of these boxes and the casters ``c_centre``/``c_half`` (m,3).  In the
+    sun's orthographic projection ``light_vp`` a box can be shadowed only where another box's
+    footprint (grown by ``margin``, light NDC) overlaps its own; a convex solid's own shadow falls
+    on its faces turned from the sun alone, which the sun does not light anyway.
+    """
+    centre, half = np.asarray(centre, np.float64).reshape(-1, 3), np.asarray(half, np.float64).reshape(-1, 3)
+    if not len(centre):
+        return np.zeros(0, bool)
+    L = np.asarray(light_vp, np.float64)[:2]
+    def rects(c, h, grow):
+        return c @ L[:, :3].T + L[:, 3], h @ np.abs(L[:, :3]).T + grow
+    a, ah = rects(centre, half, 0.0)
+    b, bh = rects(np.vstack([centre, np.asarray(c_centre, np.float64).reshape(-1, 3)]),
+                  np.vstack([half, np.asarray(c_half, np.float64).reshape(-1, 3)]), margin)
+    hit = np.all(np.abs(a[:, None, :] - b[None, :, :]) <= ah[:, None, :] + bh[None, :, :], axis=2)
+    hit[np.arange(len(centre)), np.arange(len(centre))] = False  # not by itself
+    return hit.any(axis=1)
+
+
 def boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """(c,) bool: which world boxes ``lo``..``hi`` (the receivers) overlap a covered cell of ``table``.
 
     A box that does not may only read the cleared (lit) map: it can be drawn without the shadow lookup.
     """
-    cells = table.shape[0] - 1
     lo, hi = np.asarray(lo, np.float64), np.asarray(hi, np.float64)
+    return centred_boxes_in_shadow(light_vp, table, 0.5 * (lo + hi), 0.5 * (hi - lo))
+
+
+def centred_boxes_in_shadow(light_vp: np.ndarray, table: np.ndarray, centre: np.ndarray,
+                            half: np.ndarray) -> np.ndarray:
+    """:func:`boxes_in_shadow` of boxes given by ``centre`` and ``half`` (c,3) float64 (kept from frame to frame)."""
+    cells = table.shape[0] - 1
     L = np.asarray(light_vp, np.float64)[:2]
-    c = (0.5 * (lo + hi)) @ L[:, :3].T + L[:, 3]
-    h = (0.5 * (hi - lo)) @ np.abs(L[:, :3]).T
+    c = centre @ L[:, :3].T + L[:, 3]
+    h = half @ np.abs(L[:, :3]).T
     scale = cells / 2.0
     a = np.clip(np.floor((c - h + 1.0) * scale), 0, cells).astype(np.int64)
     b = np.clip(np.ceil((c + h + 1.0) * scale), 0, cells).astype(np.int64)
-    total = table[b[:, 0], b[:, 1]] - table[a[:, 0], b[:, 1]] - table[b[:, 0], a[:, 1]] + table[a[:, 0], a[:, 1]]
+    a[:, 0] *= cells + 1
+    b[:, 0] *= cells + 1
+    t = table.ravel()
+    total = t[b[:, 0] + b[:, 1]] - t[a[:, 0] + b[:, 1]] - t[b[:, 0] + a[:, 1]] + t[a[:, 0] + a[:, 1]]
     return total > 0
 
 
-def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> list:
+def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4, blocks: bool = False) -> list:
     """Coarse triangles of each terrain chunk (:func:`chunk_order`'s chunks), crack-free.
 
     Each ``block`` x ``block`` square of cells becomes a fan around its centre
@@ -507,7 +584,10 @@ def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> 
     coarse chunk meets fine and coarse neighbours without cracks, and the
     inside has about ``1/block^2`` of the triangles.  Returns, per chunk,
     ``(m, 3)`` uint32 triangles facing +y, or None (chunks not a whole number
-    of blocks: drawn fine).
+    of blocks: drawn fine).  With ``blocks``, each entry is ``(triangles,
+    counts)``: the triangles come block after block, row by row (the tiles of
+    :func:`tile_order` when ``block`` is its ``tile``), ``counts`` (blocks,)
+    triangles each.
     """
     n_cells = R - 1
     per_side = (n_cells + cells - 1) // cells
@@ -521,6 +601,7 @@ def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> 
                 out.append(None)
                 continue
             tris = []
+            per_block = []
             for bi in range(ni // block):
                 for bj in range(nj // block):
                     a, b = i0 + bi * block, j0 + bj * block  # the block's first vertex (row, column)
@@ -535,10 +616,12 @@ def chunk_lod(vertices: np.ndarray, R: int, cells: int = 16, block: int = 4) -> 
                     c = (a + h) * R + (b + h)
                     ids = [r * R + q for r, q in ring]
                     tris += [(c, ids[k], ids[(k + 1) % len(ids)]) for k in range(len(ids))]
+                    per_block.append(len(ids))
             t = np.array(tris, np.int64)
             p = np.asarray(vertices, np.float64)
             g = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
             flip = g[:, 1] < 0
             t[flip] = t[flip][:, [0, 2, 1]]
-            out.append(t.astype(np.uint32))
+            t = t.astype(np.uint32)
+            out.append((t, np.array(per_block, np.int64)) if blocks else t)
     return out

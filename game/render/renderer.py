@@ -25,6 +25,10 @@ HORIZON = np.array([0.78, 0.85, 0.92])
 ZENITH = np.array([0.33, 0.53, 0.82])
 BELOW = np.array([0.55, 0.60, 0.64])
 PLANE_RESOLUTION = 33
+#: terrain tiles, in cells: the shadow lookup is drawn on the tiles a caster's shadow can reach only
+TILE = 2
+#: the flat plane's tiles (its cells are large)
+PLANE_TILE = 1
 #: terrain chunk side in cells (frustum culling, and which ground needs the shadow lookup)
 CHUNK_CELLS = 16
 #: a far chunk is drawn with one fan per LOD_BLOCK x LOD_BLOCK cells (``geometry.chunk_lod``) ...
@@ -50,11 +54,14 @@ class Renderer:
         shadow_size = 2048 if quality == "high" else 1024
         taps = self.shadow_taps if shadow_size else 0
         v = shaders.variant
-        self.ground = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
+        vs = v(shaders.STATIC_VS, SHADOW_TAPS=taps)
+        self.ground = Program(vs, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=taps))
         # the ground no shadow can reach (most of it): the same picture without the lookup,
         # which is most of a software rasteriser's cost per ground pixel
-        self.ground_lit = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=0))
-        self.static = Program(shaders.STATIC_VS, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
+        self.ground_lit = Program(v(shaders.STATIC_VS, SHADOW_TAPS=0), v(shaders.STATIC_FS, GRID=1, SHADOW_TAPS=0))
+        self.static = Program(vs, v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=taps))
+        # obstacles no other caster's shadow reaches (a convex solid's lit faces cannot shadow themselves)
+        self.static_lit = Program(v(shaders.STATIC_VS, SHADOW_TAPS=0), v(shaders.STATIC_FS, GRID=0, SHADOW_TAPS=0))
         self.static_depth = Program(shaders.STATIC_VS, shaders.DEPTH_FS)
         if quality == "high":  # per-pixel lighting: a GPU can afford it
             self.inst = Program(shaders.INSTANCED_VS, v(shaders.INSTANCED_FS, SHADOW_TAPS=taps))
@@ -85,10 +92,12 @@ class Renderer:
         self.obstacle_mesh: Mesh | None = None
         self._terrain_key = None
         self._chunks = None
+        self._tiles = None
         self._obstacle_key = None
         self._obstacle_boxes = (np.zeros((0, 3)), np.zeros((0, 3)))
-        #: terrain chunks drawn in the last frame with / without the shadow lookup
-        self.ground_chunks = (0, 0)
+        self._obstacle_ranges = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+        #: terrain tiles drawn in the last frame with / without the shadow lookup, chunks drawn coarse
+        self.ground_chunks = (0, 0, 0)
         self.grid = 0.0
         self.flat = True
         self.fog_density = 0.012
@@ -108,24 +117,46 @@ class Renderer:
         key = ground_key(terrain)
         if key != self._terrain_key:
             heights = np.asarray(terrain.heights, np.float64)
+            tile = TILE
             if heights.shape[0] < PLANE_RESOLUTION and np.ptp(heights) < 1e-9:
-                # a flat plane: same surface, finer mesh (per-vertex fog needs vertices)
+                # a flat plane: same surface, finer mesh (per-vertex fog needs vertices), finer
+                # tiles (its cells are large)
                 heights = np.full((PLANE_RESOLUTION, PLANE_RESOLUTION), float(heights.flat[0]))
+                tile = PLANE_TILE
             v, tri, n = mesh(heights, terrain.size)
             col = geo.terrain_colours(v, n, terrain.size)
             sv, sn, sc, si = geo.terrain_skirt(heights, terrain.size)
-            order, first, count, lo, hi = geo.chunk_order(tri, v, heights.shape[0], cells=CHUNK_CELLS)
-            # the skirt is one more chunk at the end of the buffer
+            R = heights.shape[0]
+            # chunks (culled, and drawn coarse from afar) of tiles (told apart by whether
+            # a shadow can reach them): both contiguous in the buffer
+            order, first, count, lo, hi, chunk = geo.tile_order(tri, v, R, cells=CHUNK_CELLS, tile=tile)
+            n_chunks = int(chunk.max()) + 1
+            c_lo, c_hi = np.full((n_chunks, 3), np.inf), np.full((n_chunks, 3), -np.inf)
+            np.minimum.at(c_lo, chunk, lo)
+            np.maximum.at(c_hi, chunk, hi)
+            # the skirt is one more chunk (of one tile) at the end of the buffer
             skirt_lo, skirt_hi = sv.min(axis=0), sv.max(axis=0)
-            self._chunks = (np.append(first, len(order)), np.append(count, len(si)),
-                            np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi]))
-            # each chunk's coarse version after them (its triangles seen from afar)
-            coarse = geo.chunk_lod(v, heights.shape[0], cells=CHUNK_CELLS, block=LOD_BLOCK) + [None]
-            c_count = np.array([0 if t is None else t.size for t in coarse], np.int64)
-            c_first = len(order) + len(si) + np.concatenate([[0], np.cumsum(c_count)[:-1]])
-            self._coarse = (c_first, c_count)
-            self._cell = float(terrain.size) / (heights.shape[0] - 1)
-            idx = np.concatenate([order, si + len(v)] + [t.ravel() for t in coarse if t is not None])
+            lo, hi = np.vstack([lo, skirt_lo]), np.vstack([hi, skirt_hi])
+            self._tiles = (np.append(first, len(order)), np.append(count, len(si)),
+                           0.5 * (lo + hi), 0.5 * (hi - lo), np.append(chunk, n_chunks))
+            self._chunks = (np.vstack([c_lo, skirt_lo]), np.vstack([c_hi, skirt_hi]))
+            # each chunk's coarse version after them (its triangles seen from afar), block by
+            # block; the blocks are tiles of their own (LOD_BLOCK cells: their boxes are those tiles')
+            coarse = geo.chunk_lod(v, R, cells=CHUNK_CELLS, block=LOD_BLOCK, blocks=True)
+            _, _, _, b_lo, b_hi, b_chunk = geo.tile_order(tri, v, R, cells=CHUNK_CELLS, tile=LOD_BLOCK)
+            b_count = np.zeros(len(b_chunk), np.int64)
+            for k, c in enumerate(coarse):
+                if c is not None:
+                    blocks = np.flatnonzero(b_chunk == k)
+                    assert len(blocks) == len(c[1])
+                    b_count[blocks] = 3 * c[1]
+            at = len(order) + len(si)
+            self._coarse = (at + np.concatenate([[0], np.cumsum(b_count)[:-1]]), b_count, 0.5 * (b_lo + b_hi),
+                            0.5 * (b_hi - b_lo), b_chunk,
+                            np.array([c is not None for c in coarse] + [False]))
+            coarse = [c for c, _ in (x for x in coarse if x is not None)]
+            self._cell = float(terrain.size) / (R - 1)
+            idx = np.concatenate([order, si + len(v)] + [t.ravel() for t in coarse])
             v, n, col = np.concatenate([v, sv]), np.concatenate([n, sn]), np.concatenate([col, sc])
             if self.terrain_mesh is None:
                 self.terrain_mesh = Mesh(v, n, idx, col)
@@ -147,6 +178,8 @@ class Renderer:
             lo = np.array([m[0].min(axis=0) for m in meshes], np.float64).reshape(-1, 3)
             hi = np.array([m[0].max(axis=0) for m in meshes], np.float64).reshape(-1, 3)
             self._obstacle_boxes = (0.5 * (lo + hi), 0.5 * (hi - lo))
+            sizes = np.array([np.asarray(m[1]).size for m in meshes], np.int64)
+            self._obstacle_ranges = (np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64), sizes)
             if self.obstacle_mesh is None:
                 self.obstacle_mesh = Mesh(v, n, t, c)
             else:
@@ -215,8 +248,9 @@ class Renderer:
         centre, half = geo.instance_boxes(np.concatenate(blocks)) if blocks else (np.zeros((0, 3)),) * 2
         oc, oh = self._obstacle_boxes
         # linear filtering reads the texels next to a point: three texels' margin
-        return geo.shadow_cover(light_vp, np.vstack([centre, oc]), np.vstack([half, oh]),
-                                margin=6.0 / self.shadow.size)
+        margin = 6.0 / self.shadow.size
+        self._obstacles_shaded = geo.shadowed_by_others(light_vp, oc, oh, centre, half, margin=margin)
+        return geo.shadow_cover(light_vp, np.vstack([centre, oc]), np.vstack([half, oh]), margin=margin)
 
     def _lighting(self, prog: Program, vp, light_vp, eye, use_shadow: bool) -> None:
         prog.use()
@@ -300,23 +334,45 @@ class Renderer:
         self._lighting(self.inst, vp, light_vp, eye, use_shadow)
         for k in scene.MESHES:
             self.batch.draw(("solid", k))
-        self._lighting(self.static, vp, light_vp, eye, use_shadow)
-        self.obstacle_mesh.draw()
-        first, count, lo, hi = self._chunks
-        c_first, c_count = self._coarse
-        visible = geo.boxes_visible(geo.frustum_planes(vp), lo, hi)
-        shaded = visible if shadow_table is None else visible & geo.boxes_in_shadow(light_vp, shadow_table, lo, hi)
+        if shadow_table is None:
+            self._lighting(self.static, vp, light_vp, eye, use_shadow)
+            self.obstacle_mesh.draw()
+        else:  # the shadow lookup only on the obstacles another caster's shadow can reach
+            o_first, o_count = self._obstacle_ranges
+            for prog, keep in ((self.static, self._obstacles_shaded), (self.static_lit, ~self._obstacles_shaded)):
+                if keep.any():
+                    self._lighting(prog, vp, light_vp, eye, use_shadow)
+                    self.obstacle_mesh.draw_ranges(geo.merge_ranges(o_first, o_count, keep))
+        first, count, centre, half, chunk = self._tiles
+        b_first, b_count, b_centre, b_half, b_chunk, has_coarse = self._coarse
+        c_lo, c_hi = self._chunks
+        visible = geo.boxes_visible(geo.frustum_planes(vp), c_lo, c_hi)
         # far chunks coarse: a block's size on screen from the nearest point of the chunk's box
-        near = np.linalg.norm(np.clip(eye, lo, hi) - eye, axis=1)
+        near = np.linalg.norm(np.clip(eye, c_lo, c_hi) - eye, axis=1)
         per_metre = height / (2.0 * np.tan(0.5 * float(camera.fovy)))
-        far = (c_count > 0) & (LOD_BLOCK * self._cell * per_metre < LOD_PIXELS * near)
-        self.ground_chunks = (int(shaded.sum()), int((visible & ~shaded).sum()), int((visible & far).sum()))
-        for prog, keep in ((self.ground, shaded), (self.ground_lit, visible & ~shaded)):
-            if keep.any():
+        far = has_coarse & (LOD_BLOCK * self._cell * per_metre < LOD_PIXELS * near)
+        # the fine tiles of the near chunks, the coarse blocks of the far ones; the shadow
+        # lookup only on those a caster's shadow can reach
+        fine, rough = (visible & ~far)[chunk], (visible & far)[b_chunk]
+        fine_shaded, rough_shaded = fine, rough
+        if shadow_table is not None:  # the tiles of the visible chunks a shadow can reach
+            reach = visible.copy()
+            reach[visible] = geo.boxes_in_shadow(light_vp, shadow_table, c_lo[visible], c_hi[visible])
+            fine_shaded, rough_shaded = np.zeros_like(fine), np.zeros_like(rough)
+            for shaded, keep, (c, h, of) in ((fine_shaded, reach & ~far, (centre, half, chunk)),
+                                             (rough_shaded, reach & far, (b_centre, b_half, b_chunk))):
+                if keep.any():
+                    k = np.flatnonzero(keep[of])
+                    shaded[k] = geo.centred_boxes_in_shadow(light_vp, shadow_table, c.take(k, 0), h.take(k, 0))
+        self.ground_chunks = (int(fine_shaded.sum() + rough_shaded.sum()),
+                              int((fine & ~fine_shaded).sum() + (rough & ~rough_shaded).sum()), int((visible & far).sum()))
+        for prog, f_keep, r_keep in ((self.ground, fine_shaded, rough_shaded),
+                                     (self.ground_lit, fine & ~fine_shaded, rough & ~rough_shaded)):
+            if f_keep.any() or r_keep.any():
                 self._lighting(prog, vp, light_vp, eye, use_shadow)
                 prog.set("u_grid", float(self.grid))
-                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, keep & ~far)
-                                              + geo.merge_ranges(c_first, c_count, keep & far))
+                self.terrain_mesh.draw_ranges(geo.merge_ranges(first, count, f_keep)
+                                              + geo.merge_ranges(b_first, b_count, r_keep))
         GL.glDisable(GL.GL_CULL_FACE)  # thin gizmo tubes: both sides
         self._draw_footprints(vp, eye)
         self.inst.use()
