@@ -20,22 +20,22 @@ import sys
 #: README table's of 19 Dec 2026 (this machine, 2 cores, that evening about 2.2 x slower
 #: than on 14 Dec); the trace row's before figure is measured in the same run (the old encoder).
 GOALS = [
-    ("100 spiders (800 legs) on a plane", "ms", 5.0, "<=", 6.3),
-    ("1000 spiders on a plane", "ms", 16.7, "<=", 20.7),
-    ("10 000 spiders on a plane", "ms", 16.7, "<=", 121.0),
-    ("1000 -> 10 000 spiders cost", "x", 10.0, "<=", 5.8),
-    ("100 spiders / 1 spider", "x", 10.0, "<=", 1.08),
+    ("100 spiders (800 legs) on a plane", "ms", 5.0, "<=", 3.65),
+    ("1000 spiders on a plane", "ms", 16.7, "<=", 13.9),
+    ("10 000 spiders on a plane", "ms", 16.7, "<=", 94.4),
+    ("1000 -> 10 000 spiders cost", "x", 10.0, "<=", 6.1),
+    ("100 spiders / 1 spider", "x", 10.0, "<=", 2.28),
     ("traced / untraced frame, 100 spiders", "x", 2.0, "<=", None),
-    ("play loop, colony (12 spiders)", "fps", 60.0, ">=", 13.6),
-    ("play loop, 100 spiders", "fps", 30.0, ">=", 8.1),
-    ("play loop, swarm (1000 spiders)", "fps", 10.0, ">=", 7.4),
+    ("play loop, colony (12 spiders)", "fps", 60.0, ">=", 19.0),
+    ("play loop, 100 spiders", "fps", 30.0, ">=", 8.9),
+    ("play loop, swarm (1000 spiders)", "fps", 10.0, ">=", 8.4),
     ("FABRIK solves/s at 10 000 chains", "/s", 2e6, ">=", 2.8e6),
-    ("FABRIK speed-up over ikpy at 10 000 chains", "x", 3000.0, ">=", 1.27e5),
-    ("terrain regeneration 256x256, 5 octaves", "ms", 10.0, "<=", 18.8),
-    ("down-rays/s, heightfield + 50 obstacles", "/s", 1e7, ">=", 6.0e6),
-    ("arakne sim first frame, warm", "s", 1.5, "<=", 3.36),
-    ("plan across a walled 40 m level (median)", "ms", 5.0, "<=", 2.5),
-    ("avoidance kernels at 1000 spiders", "ms", 2.0, "<=", 1.7),
+    ("FABRIK speed-up over ikpy at 10 000 chains", "x", 3000.0, ">=", 1.08e5),
+    ("terrain regeneration 256x256, 5 octaves", "ms", 10.0, "<=", 16.5),
+    ("down-rays/s, heightfield + 50 obstacles", "/s", 1e7, ">=", 7.3e6),
+    ("arakne sim first frame, warm", "s", 1.5, "<=", 2.80),
+    ("plan across a walled 40 m level (median)", "ms", 5.0, "<=", 2.87),
+    ("avoidance kernels at 1000 spiders", "ms", 2.0, "<=", 1.61),
 ]
 RENDER_LEVELS = ("playground", "procedural", "colony", "crowd:100", "swarm")
 
