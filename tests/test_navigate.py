@@ -578,3 +578,118 @@ def test_nearest_reachable_is_the_whole_maps_nearest_cell():
             assert nearest_reachable(grid, start, goal, want) == (int(rows[k]), int(cols[k]))
             checked += 1
     assert checked > 300
+
+
+def _two_pass_steering():
+    """The avoidance kernel as it was before its one-pass form (two walks over the neighbour cells)."""
+    import math
+
+    from numba import njit
+
+    from arakne.systems.avoid import HORIZON, MARGIN, RIGHT_BIAS, STRENGTH, _grid
+
+    @njit
+    def steer(xz, vel, radius, max_speed, active, cell, out):
+        cx, cz, nx_, nz_, start, order = _grid(xz, cell)
+        for i in range(xz.shape[0]):
+            vx, vz = vel[i, 0], vel[i, 1]
+            if not active[i]:
+                out[i, 0], out[i, 1] = vx, vz
+                continue
+            sp = math.hypot(vx, vz)
+            fx, fz = (vx / sp, vz / sp) if sp > 1e-9 else (0.0, 0.0)
+            rx, rz = -fz, fx
+            ax = az = 0.0
+            for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+                for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+                    k = gx * nz_ + gz
+                    for a in range(start[k], start[k + 1]):
+                        j = order[a]
+                        if j == i:
+                            continue
+                        px, pz = xz[i, 0] - xz[j, 0], xz[i, 1] - xz[j, 1]
+                        wx, wz = vx - vel[j, 0], vz - vel[j, 1]
+                        reach = radius[i] + radius[j] + MARGIN
+                        w2 = wx * wx + wz * wz
+                        t = 0.0
+                        if w2 > 1e-12:
+                            t = min(max(-(px * wx + pz * wz) / w2, 0.0), HORIZON)
+                        qx, qz = px + wx * t, pz + wz * t
+                        if qx * qx + qz * qz > reach * reach * (1.0 + 1e-9):
+                            continue
+                        d = math.hypot(qx, qz)
+                        if d >= reach:
+                            continue
+                        urgency = (reach - d) / reach * (1.0 - 0.5 * t / HORIZON)
+                        if d > 1e-6:
+                            ux, uz = qx / d, qz / d
+                        elif sp > 1e-9:
+                            ux, uz = rx, rz
+                        else:
+                            dd = math.hypot(px, pz)
+                            ux, uz = (px / dd, pz / dd) if dd > 1e-9 else (1.0, 0.0)
+                        bias = RIGHT_BIAS * max(0.0, 1.0 - d / (0.5 * reach))
+                        ax += urgency * ((1.0 - bias) * ux + bias * rx)
+                        az += urgency * ((1.0 - bias) * uz + bias * rz)
+            nx = vx + STRENGTH * max_speed[i] * ax
+            nz = vz + STRENGTH * max_speed[i] * az
+            for gx in range(max(cx[i] - 1, 0), min(cx[i] + 2, nx_)):
+                for gz in range(max(cz[i] - 1, 0), min(cz[i] + 2, nz_)):
+                    k = gx * nz_ + gz
+                    for a in range(start[k], start[k + 1]):
+                        j = order[a]
+                        if j == i:
+                            continue
+                        px, pz = xz[i, 0] - xz[j, 0], xz[i, 1] - xz[j, 1]
+                        touch = radius[i] + radius[j] + MARGIN
+                        if px * px + pz * pz > touch * touch * (1.0 + 1e-9):
+                            continue
+                        dd = math.hypot(px, pz)
+                        if dd >= touch or dd < 1e-9:
+                            continue
+                        ex, ez = px / dd, pz / dd
+                        into = nx * ex + nz * ez
+                        if into < 0.0:
+                            nx -= into * ex
+                            nz -= into * ez
+                            if math.hypot(nx, nz) < 0.25 * sp:
+                                tx, tz = ez, -ex
+                                if tx * rx + tz * rz < 0.0:
+                                    tx, tz = -tx, -tz
+                                nx += 0.5 * sp * tx
+                                nz += 0.5 * sp * tz
+            m = math.hypot(nx, nz)
+            if m > max_speed[i]:
+                nx *= max_speed[i] / m
+                nz *= max_speed[i] / m
+            out[i, 0], out[i, 1] = nx, nz
+
+    return steer
+
+
+def test_one_pass_steering_is_the_two_pass_rule_bit_for_bit():
+    """Passing over far neighbours early and collecting contacts in the first pass changes no velocity:
+    sparse and packed crowds, standing and walking, more contacts than the scratch holds."""
+    from arakne.systems import avoid
+
+    reference = _two_pass_steering()
+    rng = np.random.default_rng(4)
+    overflowed = False
+    for trial in range(60):
+        n = int(rng.integers(2, 400))
+        spread = float(rng.choice([0.6, 3.0, 30.0]))
+        xz = rng.uniform(-spread, spread, (n, 2))
+        if trial % 5 == 0:
+            xz[1] = xz[0]  # two on the same spot
+        vel = rng.normal(0.0, float(rng.choice([0.0, 0.3, 2.0])), (n, 2))
+        r = rng.uniform(0.1, 1.0, n)
+        ms = rng.uniform(0.2, 2.5, n)
+        act = rng.random(n) < 0.9
+        cell = max(2.0 * float(r.max()) + avoid.MARGIN + 2.0 * float(ms.max()) * avoid.HORIZON, 1e-3)
+        want = np.empty((n, 2))
+        reference(xz, vel, r, ms, act, cell, want)
+        assert np.array_equal(avoid.avoid_velocities(xz, vel, r, ms, act), want)
+        d = np.hypot(*(xz[:, None, :] - xz[None, :, :]).transpose(2, 0, 1))
+        touching = (d <= (r[:, None] + r[None, :] + avoid.MARGIN)).sum(axis=1) - 1
+        overflowed |= bool((touching > avoid.CONTACTS).any())
+    assert overflowed  # the second-pass fallback was taken too
