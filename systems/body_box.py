@@ -95,16 +95,13 @@ def body_boxes(up, forward, yaw, size, slices=(2, 4), rows=None):
     half = np.empty((s, nx * nz, 3))
     whole = np.empty((s, 3))
     tilted = np.empty(s, np.bool_)
-    args = (np.ascontiguousarray(up, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
-            np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(size, dtype=np.float64), nx, nz)
-    every = np.arange(s)
-    if rows is None:
-        _pieces(*args, every, True, offsets, half, whole, tilted)
-    else:
-        _pieces(*args, every, False, offsets, half, whole, tilted)
-        if len(rows):
-            _pieces(*args, np.asarray(rows, dtype=np.int64), True, offsets, half, whole, tilted)
-    return offsets, half, whole, tilted
+    boxes = (offsets, half, whole, tilted)
+    _pieces(np.ascontiguousarray(up, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
+            np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(size, dtype=np.float64), nx, nz,
+            np.arange(s), rows is None, offsets, half, whole, tilted)
+    if rows is not None:
+        fill_pieces(boxes, up, forward, yaw, size, rows, slices)
+    return boxes
 
 
 def fill_pieces(boxes, up, forward, yaw, size, rows, slices=(2, 4)) -> None:

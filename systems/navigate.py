@@ -301,7 +301,7 @@ class NavigateProcessor(esper.Processor):
         src = (crowd.size, crowd.default_height, crowd.max_step_height, crowd.reach, crowd.rest_local,
                crowd.leg_start, crowd.leg_count)
         kept = self._shape_src
-        if kept is None or len(kept) != len(src) or not all(
+        if kept is None or not all(
                 a.shape == b.shape and np.array_equal(a, b) for a, b in zip(kept, src)):
             figures = shape_figures(crowd)
             _, kinds = np.unique(figures, axis=0, return_inverse=True)

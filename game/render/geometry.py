@@ -404,25 +404,10 @@ def chunk_order(tris: np.ndarray, vertices: np.ndarray, R: int, cells: int = 16)
 
     ``tris`` (2(R-1)^2, 3) in the mesh's cell order.  Returns ``(indices (m,)
     uint32, first (c,), count (c,), lo (c,3), hi (c,3))``: each chunk's index
-    range in the reordered buffer and its bounding box.
+    range in the reordered buffer and its bounding box (:func:`tile_order`
+    with one tile a chunk).
     """
-    n_cells = R - 1
-    cell = np.arange(len(tris)) // 2
-    ci, cj = cell // n_cells // cells, cell % n_cells // cells
-    per_side = (n_cells + cells - 1) // cells
-    chunk = ci * per_side + cj
-    order = np.argsort(chunk, kind="stable")
-    tris = tris[order]
-    chunk = chunk[order]
-    n_chunks = per_side * per_side
-    counts = np.bincount(chunk, minlength=n_chunks) * 3
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    pts = vertices[tris.reshape(-1)].reshape(-1, 3, 3)
-    lo = np.full((n_chunks, 3), np.inf)
-    hi = np.full((n_chunks, 3), -np.inf)
-    np.minimum.at(lo, chunk, pts.min(axis=1))
-    np.maximum.at(hi, chunk, pts.max(axis=1))
-    return tris.reshape(-1).astype(np.uint32), first, counts, lo, hi
+    return tile_order(tris, vertices, R, cells=cells, tile=cells)[:5]
 
 
 def tile_order(tris: np.ndarray, vertices: np.ndarray, R: int, cells: int = 16, tile: int = 4):
