@@ -271,17 +271,52 @@ def pack_obstacles(obstacles) -> PackedObstacles:
 
 
 def points_near_obstacles(points: np.ndarray, obstacles, margin) -> np.ndarray:
-    """(n,) which points lie within ``margin`` ((3,) or scalar, m) of some obstacle's bounding box (a cheap pre-test)."""
-    d = pack_obstacles(obstacles).data
-    if len(points) == 0 or len(d) == 0:
-        return np.zeros(len(points), bool)
-    lo = np.stack([d[:, MINX], d[:, MINY], d[:, MINZ]], axis=1) - margin
-    hi = np.stack([d[:, MAXX], d[:, MAXY], d[:, MAXZ]], axis=1) + margin
-    inside = np.ones((len(points), len(d)), bool)
-    for axis in range(3):
-        c = points[:, axis, None]
-        inside &= (c >= lo[None, :, axis]) & (c <= hi[None, :, axis])
-    return inside.any(axis=1)
+    """(n,) which points lie within ``margin`` ((3,) or scalar, m) of some obstacle's bounding box (a cheap pre-test).
+
+    Each point looks only at the obstacles its grid cells (within ``margin`` in xz) list.
+    """
+    po = pack_obstacles(obstacles)
+    n = len(points)
+    if n == 0 or len(po.data) == 0:
+        return np.zeros(n, bool)
+    P = as_points(points)
+    m = np.ascontiguousarray(np.broadcast_to(np.asarray(margin, dtype=np.float64), (3,)))
+    out = np.empty(n, dtype=np.bool_)
+    _near_boxes(P, m, po.data, po.grid, po.start, po.items, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _near_boxes(P, m, data, grid, start, items, out):
+    gnx = int(grid[4])
+    gnz = int(grid[5])
+    for r in range(P.shape[0]):
+        px, py, pz = P[r, 0], P[r, 1], P[r, 2]
+        found = False
+        if math.isfinite(px) and math.isfinite(pz):
+            # the cells of the square round the point (a little wider: the cell lookup rounds)
+            mx, mz = abs(m[0]), abs(m[2])
+            pad = 1e-9 * (1.0 + abs(px) + abs(pz) + mx + mz)
+            j0 = max(int(math.floor((px - mx - pad - grid[0]) / grid[2])), 0)
+            j1 = min(int(math.floor((px + mx + pad - grid[0]) / grid[2])), gnx - 1)
+            i0 = max(int(math.floor((pz - mz - pad - grid[1]) / grid[3])), 0)
+            i1 = min(int(math.floor((pz + mz + pad - grid[1]) / grid[3])), gnz - 1)
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    c = i * gnx + j
+                    for q in range(start[c], start[c + 1]):
+                        k = items[q]
+                        # the comparisons of the numpy test: point >= (min - margin), point <= (max + margin)
+                        if (px >= data[k, MINX] - m[0] and px <= data[k, MAXX] + m[0]
+                                and py >= data[k, MINY] - m[1] and py <= data[k, MAXY] + m[1]
+                                and pz >= data[k, MINZ] - m[2] and pz <= data[k, MAXZ] + m[2]):
+                            found = True
+                            break
+                    if found:
+                        break
+                if found:
+                    break
+        out[r] = found
 
 
 def sample_obstacles():

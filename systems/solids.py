@@ -52,7 +52,7 @@ from arakne.systems.ground_data import (
 from arakne.systems.ray_primitives import ray_gap, ray_interval, ray_terrain
 from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
 
-__all__ = ["box_frames", "box_penetration", "cast_rays", "sd_union", "segment_depth", "segment_penetration",
+__all__ = ["box_frames", "box_penetration", "boxes_least_distance", "cast_rays", "sd_union", "segment_depth", "segment_penetration",
            "signed_distance", "surface_normal"]
 
 #: golden-section steps of the box search: the bracket shrinks to 0.618**30 ~ 5e-7 of the box
@@ -244,10 +244,10 @@ def _sd_terrain(H, R, size, px, py, pz):
         else:
             wx, wz = px, sx * half
         if abs(wx) <= half and abs(wz) <= half:
-            hw, _, _ = tri_height(H, R, size, wx, wz)
-            if py <= hw:
-                d2 = (px - wx) ** 2 + (pz - wz) ** 2
-                if d2 < best:
+            d2 = (px - wx) ** 2 + (pz - wz) ** 2
+            if d2 < best:  # (before the height lookup: most points are far from the walls)
+                hw, _, _ = tri_height(H, R, size, wx, wz)
+                if py <= hw:
                     best, qx, qy, qz = d2, wx, py, wz
                     fx, fy, fz = (sx, 0.0, 0.0) if w < 2 else (0.0, 0.0, sx)
     # corner edges (+-half, y <= h_corner, +-half)
@@ -327,10 +327,126 @@ def sd_union(H, R, size, data, px, py, pz):
     return d, nx, ny, nz
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _sd_many(P, H, size, data, D, N):
+@njit(cache=True, nogil=True)
+def _gather_near(n, grid, start, items, x, z, r, buf):
+    """Obstacles the grid lists in the square of half-width ``r`` round (x, z), ascending, each once.
+
+    Returns how many went into ``buf``; -1 when the square covers more than
+    :data:`NEAR_MAX_CELLS` cells, the candidates do not fit in ``buf``, there are
+    at most :data:`NEAR_MIN_OBSTACLES` obstacles, or ``r`` is not finite: then
+    every one of the ``n`` obstacles is to be looked at.
+    """
+    if n <= NEAR_MIN_OBSTACLES or not (r < np.inf):
+        return -1
+    gnx = int(grid[4])
+    gnz = int(grid[5])
+    j0 = max(int(math.floor((x - r - grid[0]) / grid[2])), 0)
+    j1 = min(int(math.floor((x + r - grid[0]) / grid[2])), gnx - 1)
+    i0 = max(int(math.floor((z - r - grid[1]) / grid[3])), 0)
+    i1 = min(int(math.floor((z + r - grid[1]) / grid[3])), gnz - 1)
+    if j1 < j0 or i1 < i0:
+        return 0  # the square misses every obstacle's box
+    if (j1 - j0 + 1) * (i1 - i0 + 1) > NEAR_MAX_CELLS:
+        return -1
+    m = 0
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            c = i * gnx + j
+            for q in range(start[c], start[c + 1]):
+                if m == buf.shape[0]:
+                    return -1
+                buf[m] = items[q]
+                m += 1
+    # ascending, each once (an obstacle over several cells is listed in each)
+    for a in range(1, m):
+        v = buf[a]
+        b = a - 1
+        while b >= 0 and buf[b] > v:
+            buf[b + 1] = buf[b]
+            b -= 1
+        buf[b + 1] = v
+    u = 0
+    for q in range(m):
+        if u == 0 or buf[q] != buf[u - 1]:
+            buf[u] = buf[q]
+            u += 1
+    return u
+
+
+@njit(cache=True, nogil=True)
+def _sd_listed(data, cand, m, d, nx, ny, nz, px, py, pz):
+    """The obstacle loop of :func:`sd_union` from the terrain's ``(d, n)``, over ``cand[:m]`` (ascending), or all (m < 0)."""
+    n = data.shape[0] if m < 0 else m
+    for q in range(n):
+        k = q if m < 0 else cand[q]
+        a2 = _aabb_dist2(data, k, px, py, pz)
+        if a2 > 0.0 and (d <= 0.0 or a2 >= d * d):
+            continue
+        dk, ax, ay, az = _sd_obstacle(data, k, px, py, pz)
+        if dk < d:
+            d, nx, ny, nz = dk, ax, ay, az
+    return d, nx, ny, nz
+
+
+@njit(cache=True, nogil=True)
+def _sd_near(H, R, size, data, grid, start, items, buf, px, py, pz):
+    """:func:`sd_union`, testing only the obstacles the grid lists near the point.
+
+    The terrain's distance ``d`` bounds the search: an obstacle the loop of
+    :func:`sd_union` would look at (its box nearer than ``|d|``, or holding
+    the point) has its xz box within ``|d|`` of the point, so it is listed
+    in a grid cell of the square of half-width ``|d|`` (a little more for
+    rounding) round it.  Those obstacles, in ascending order, go through the
+    same loop: the result is bit for bit :func:`sd_union`'s.  ``buf`` is
+    (NEAR_MAX,) int64 scratch.
+    """
+    d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
+    r = abs(d) + NEAR_PAD * (1.0 + abs(px) + abs(pz) + abs(d))
+    m = _gather_near(data.shape[0], grid, start, items, px, pz, r, buf)
+    return _sd_listed(data, buf, m, d, nx, ny, nz, px, py, pz)
+
+
+NEAR_MIN_OBSTACLES = 8
+"""With at most this many obstacles :func:`_sd_near` loops over all of them (the grid would not pay)."""
+NEAR_MAX_CELLS = 64
+"""A search square over more grid cells than this loops over every obstacle instead."""
+NEAR_MAX = 256
+"""Most candidates :func:`_sd_near` gathers (more: it loops over every obstacle)."""
+NEAR_PAD = 1e-9
+"""Relative widening of the search square (rounding of the cell lookups)."""
+SD_BLOCK = 256
+"""Points per task of the parallel signed-distance kernel (one scratch buffer each)."""
+
+
+@njit(cache=True, nogil=True)
+def _sd_range(lo, hi, P, H, size, data, grid, start, items, D, N):
     R = H.shape[0]
-    for r in prange(P.shape[0]):
+    buf = np.empty(NEAR_MAX, np.int64)
+    for r in range(lo, hi):
+        d, a, b, c = _sd_near(H, R, size, data, grid, start, items, buf, P[r, 0], P[r, 1], P[r, 2])
+        D[r] = d
+        N[r, 0] = a
+        N[r, 1] = b
+        N[r, 2] = c
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _sd_many(P, H, size, data, grid, start, items, D, N):
+    n = P.shape[0]
+    for b in prange((n + SD_BLOCK - 1) // SD_BLOCK):
+        _sd_range(b * SD_BLOCK, min(n, (b + 1) * SD_BLOCK), P, H, size, data, grid, start, items, D, N)
+
+
+@njit(cache=True, nogil=True)
+def _sd_serial(P, H, size, data, grid, start, items, D, N):
+    _sd_range(0, P.shape[0], P, H, size, data, grid, start, items, D, N)
+
+
+@njit(cache=True, nogil=True)
+def _sd_linear(P, H, size, data, D, N):
+    """Every point through :func:`sd_union` (the loop over all obstacles): the reference of the tests."""
+    R = H.shape[0]
+    for r in range(P.shape[0]):
         d, a, b, c = sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
         D[r] = d
         N[r, 0] = a
@@ -339,14 +455,101 @@ def _sd_many(P, H, size, data, D, N):
 
 
 @njit(cache=True, nogil=True)
-def _sd_serial(P, H, size, data, D, N):
+def _boxes_least_range(lo, hi, pos, up, fwd, half, unit, H, size, data, grid, start, items, D, N):
+    """Bodies ``lo .. hi-1`` of :func:`boxes_least_distance`."""
     R = H.shape[0]
-    for r in range(P.shape[0]):
-        d, a, b, c = sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
-        D[r] = d
-        N[r, 0] = a
-        N[r, 1] = b
-        N[r, 2] = c
+    m = unit.shape[0]
+    buf = np.empty(NEAR_MAX, np.int64)
+    own = np.empty(NEAR_MAX, np.int64)
+    for s in range(lo, hi):
+        ux, uy, uz = up[s, 0], up[s, 1], up[s, 2]
+        fx, fy, fz = fwd[s, 0], fwd[s, 1], fwd[s, 2]
+        lx = uy * fz - uz * fy  # np.cross(up, forward)
+        ly = uz * fx - ux * fz
+        lz = ux * fy - uy * fx
+        # every sample is within rho of the centre, so its terrain distance within rho of the
+        # centre's (1-Lipschitz): one square of |d_centre| + 2 rho holds every sample's candidates
+        rho = 0.0
+        for q in range(m):
+            a = unit[q, 0] * half[s, 0]
+            b = unit[q, 1] * half[s, 1]
+            c = unit[q, 2] * half[s, 2]
+            ox = (a * lx + b * ux) + c * fx  # the sample's offset from the centre (any frame)
+            oy = (a * ly + b * uy) + c * fy
+            oz = (a * lz + b * uz) + c * fz
+            rho = max(rho, math.sqrt(ox * ox + oy * oy + oz * oz))
+        cx, cy, cz = pos[s, 0], pos[s, 1], pos[s, 2]
+        dc = _sd_terrain(H, R, size, cx, cy, cz)[0]
+        r = abs(dc) + 2.0 * rho * (1.0 + NEAR_PAD) + NEAR_PAD * (1.0 + abs(cx) + abs(cz) + abs(dc) + rho)
+        shared = _gather_near(data.shape[0], grid, start, items, cx, cz, r, buf)
+        best = np.inf
+        bx, by, bz = 0.0, 0.0, 0.0
+        first = True
+        for q in range(m):
+            a = unit[q, 0] * half[s, 0]
+            b = unit[q, 1] * half[s, 1]
+            c = unit[q, 2] * half[s, 2]
+            px = ((pos[s, 0] + a * lx) + b * ux) + c * fx
+            py = ((pos[s, 1] + a * ly) + b * uy) + c * fy
+            pz = ((pos[s, 2] + a * lz) + b * uz) + c * fz
+            if shared >= 0:
+                d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
+                d, nx, ny, nz = _sd_listed(data, buf, shared, d, nx, ny, nz, px, py, pz)
+            else:
+                d, nx, ny, nz = _sd_near(H, R, size, data, grid, start, items, own, px, py, pz)
+            # np.argmin: the first least value, a NaN before anything
+            if first or (best == best and (d < best or d != d)):
+                best, bx, by, bz = d, nx, ny, nz
+                first = False
+        D[s] = best
+        N[s, 0] = bx
+        N[s, 1] = by
+        N[s, 2] = bz
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _boxes_least_parallel(pos, up, fwd, half, unit, H, size, data, grid, start, items, D, N):
+    n = pos.shape[0]
+    for b in prange(n):
+        _boxes_least_range(b, b + 1, pos, up, fwd, half, unit, H, size, data, grid, start, items, D, N)
+
+
+@njit(cache=True, nogil=True)
+def _boxes_least_serial(pos, up, fwd, half, unit, H, size, data, grid, start, items, D, N):
+    _boxes_least_range(0, pos.shape[0], pos, up, fwd, half, unit, H, size, data, grid, start, items, D, N)
+
+
+def boxes_least_distance(pos, up, forward, half, unit_samples, heights, size, obstacles):
+    """The least signed distance over points fixed to oriented boxes, and the normal there, per box.
+
+    Box ``s``'s points are ``pos[s] + (u * half[s]) . (left, up, forward)`` for each unit
+    sample ``u`` (left = up x forward): :func:`signed_distance` of them all and the first
+    least value per box (``np.argmin``), in one pass with no (s, m, 3) arrays.
+
+    Parameters
+    ----------
+    pos, up, forward, half : (s, 3) float64
+    unit_samples : (m, 3) float64
+    heights, size, obstacles : the ground
+
+    Returns
+    -------
+    d : (s,) float64
+    normal : (s, 3) float64
+    """
+    f8 = np.float64
+    pos, up, forward, half = (np.ascontiguousarray(np.reshape(a, (-1, 3)), f8) for a in (pos, up, forward, half))
+    unit = np.ascontiguousarray(np.reshape(unit_samples, (-1, 3)), f8)
+    H = as_heights(heights)
+    po = pack_obstacles(obstacles)
+    n = pos.shape[0]
+    if unit.shape[0] == 0:
+        raise ValueError("boxes_least_distance needs at least one sample")
+    D = np.empty(n)
+    N = np.empty((n, 3))
+    kernel = _boxes_least_parallel if n * unit.shape[0] >= PARALLEL_MIN and n > 1 else _boxes_least_serial
+    kernel(pos, up, forward, half, unit, H, float(size), po.data, po.grid, po.start, po.items, D, N)
+    return D, N
 
 
 PARALLEL_MIN = 8192
@@ -380,7 +583,7 @@ def signed_distance(points, heights, size, obstacles, with_normal=False):
     n = P.shape[0]
     D = np.empty(n)
     N = np.empty((n, 3))
-    (_sd_many if n >= PARALLEL_MIN else _sd_serial)(P, H, float(size), po.data, D, N)
+    (_sd_many if n >= PARALLEL_MIN else _sd_serial)(P, H, float(size), po.data, po.grid, po.start, po.items, D, N)
     return (D, N) if with_normal else D
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 
 from arakne.systems.ground_data import ground_key
-from arakne.systems.solids import cast_rays, signed_distance
+from arakne.systems.solids import boxes_least_distance, cast_rays, signed_distance
 
 __all__ = ["footholds", "box_surface_samples", "body_clearance", "solid_corners", "push_out",
            "face_heading", "transport", "rotate_in_plane", "probe_normal"]
@@ -165,16 +165,7 @@ def box_surface_samples(spacing: float, size_max: np.ndarray) -> tuple[np.ndarra
 
 
 def _least_distance(pos, up, forward, half, unit_samples, terrain, obstacles):
-    s, m = len(pos), len(unit_samples)
-    left = np.cross(up, forward)
-    local = unit_samples[None, :, :] * half[:, None, :]
-    world = (pos[:, None, :] + local[:, :, 0:1] * left[:, None, :] + local[:, :, 1:2] * up[:, None, :]
-             + local[:, :, 2:3] * forward[:, None, :])
-    d, nrm = signed_distance(world.reshape(-1, 3), terrain.heights, terrain.size, obstacles,
-                             with_normal=True)
-    d = d.reshape(s, m)
-    worst = np.argmin(d, axis=1)
-    return d[np.arange(s), worst], nrm.reshape(s, m, 3)[np.arange(s), worst]
+    return boxes_least_distance(pos, up, forward, half, unit_samples, terrain.heights, terrain.size, obstacles)
 
 
 def body_clearance(pos, up, forward, half, coarse, fine, margin, terrain, obstacles):

@@ -42,6 +42,9 @@ def _rays() -> None:
         o[:, 1] = 2.0
         raycast.cast_down(o, h, 4.0, ob)
         raycast.cast_rays(o, np.tile([0.0, -1.0, 0.0], (n, 1)), h, 4.0, ob, 10.0)
+    from arakne.systems.ground_data import points_near_obstacles
+
+    points_near_obstacles(np.zeros((1, 3)), ob, 0.1)
 
 
 def _collide() -> None:
@@ -71,6 +74,10 @@ def _solids() -> None:
         solids.segment_penetration(p, p + 1.0, h, 4.0, ob)
         solids.chain_penetration(np.stack([p, p + 1.0], axis=1), np.ones(n, np.int64), h, 4.0, ob, 1e-3)
     p = np.array([[0.0, 2.0, 0.0]])
+    for n in (1, 64):  # the serial kernel and the parallel one
+        solids.boxes_least_distance(np.tile(p, (n, 1)), np.tile([[0.0, 1.0, 0.0]], (n, 1)),
+                                    np.tile([[0.0, 0.0, 1.0]], (n, 1)), np.full((n, 3), 0.3),
+                                    np.eye(3).repeat(solids.PARALLEL_MIN // 64 + 1, axis=0), h, 4.0, ob)
     solids.box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
 
 

@@ -114,3 +114,28 @@ def test_every_kernel_module_is_warmed_up():
     with_kernels = {f"arakne.systems.{p.stem}" for p in root.glob("*.py") if "@njit" in p.read_text()
                     or "@numba.njit" in p.read_text()}
     assert with_kernels - set(KERNEL_MODULES) == set()
+
+
+def test_points_near_obstacles_is_the_test_against_every_box():
+    """The grid lookup gives what testing each point against every obstacle's box (plus margin) gives."""
+    from arakne.systems.ground_data import MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, points_near_obstacles
+
+    rng = np.random.default_rng(2)
+    for n_ob in (3, 40, 300):
+        q = max(1, n_ob // 4)
+        c = lambda m: np.column_stack([rng.uniform(-20, 20, m), rng.uniform(0, 3, m), rng.uniform(-20, 20, m)])
+        ob = Obstacles(boxes=np.column_stack([c(q), rng.uniform(0.2, 2, (q, 3)), rng.uniform(-3, 3, q)]),
+                       ramps=np.column_stack([c(q), rng.uniform(0.2, 2, (q, 3)), rng.uniform(-3, 3, q)]),
+                       spheres=np.column_stack([c(q), rng.uniform(0.2, 2, q)]),
+                       cylinders=np.column_stack([c(q), rng.uniform(0.2, 2, (q, 2))]))
+        d = pack_obstacles(ob).data
+        P = np.column_stack([rng.uniform(-25, 25, 20000), rng.uniform(-1, 6, 20000), rng.uniform(-25, 25, 20000)])
+        P[:500] = np.column_stack([d[:, MAXX], d[:, MAXY], d[:, MINZ]])[rng.integers(0, len(d), 500)] + [0.3, 0.0, -0.3]
+        P[500] = [np.nan, 1.0, 0.0]
+        for margin in (0.3, np.array([0.3, 0.05, 0.3]), 0.0):
+            lo = np.stack([d[:, MINX], d[:, MINY], d[:, MINZ]], axis=1) - margin
+            hi = np.stack([d[:, MAXX], d[:, MAXY], d[:, MAXZ]], axis=1) + margin
+            want = ((P[:, None, :] >= lo[None]) & (P[:, None, :] <= hi[None])).all(axis=2).any(axis=1)
+            got = points_near_obstacles(P, ob, margin)
+            assert np.array_equal(got, want)
+            assert want.any() and not want.all()

@@ -173,6 +173,51 @@ def test_terrain_signed_distance_matches_brute_force():
     assert np.allclose((d2 - d)[far], step, atol=2e-6)
 
 
+def _many_obstacles(rng, n, size):
+    def centres(m):
+        return np.column_stack([rng.uniform(-size / 2, size / 2, m), rng.uniform(0.0, 2.5, m),
+                                rng.uniform(-size / 2, size / 2, m)])
+    q = n // 4
+    return obs(boxes=np.column_stack([centres(q), rng.uniform(0.2, 1.5, (q, 3)), rng.uniform(-3, 3, q)]),
+               ramps=np.column_stack([centres(q), rng.uniform(0.2, 1.5, (q, 3)), rng.uniform(-3, 3, q)]),
+               spheres=np.column_stack([centres(q), rng.uniform(0.2, 1.5, q)]),
+               cylinders=np.column_stack([centres(q), rng.uniform(0.2, 1.5, (q, 2))]))
+
+
+@pytest.mark.parametrize("n_obstacles, terrain", [(40, "hills"), (160, "plane"), (400, "hills")])
+def test_distance_from_the_grid_is_the_loop_over_every_obstacle(n_obstacles, terrain):
+    """The search over the grid cells near a point gives bit for bit what the loop over all obstacles does:
+    points anywhere (far off, high up, inside), on faces and corners, and between touching boxes."""
+    from arakne.systems import solids
+    from arakne.systems.ground_data import MAXX, MAXY, MINZ, PARALLEL_MIN, pack_obstacles
+
+    rng = np.random.default_rng(n_obstacles)
+    size = 30.0
+    ob = _many_obstacles(rng, n_obstacles, size)
+    # boxes face to face: points halfway are as near to each, and the first obstacle wins the tie;
+    # the second pair's first box lies in later grid rows (larger z) than its second
+    H = (heightfield("noise", size, 48, 2, {"amplitude": 1.5, "octaves": 3}) if terrain == "hills"
+         else np.zeros((2, 2)))
+    y = float(height_at(H, size, -8.0, 0.625)) + 1.2
+    ob.boxes = np.concatenate([ob.boxes, [[0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0], [2.5, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0],
+                                          [-8.0, y, 2.25, 1.0, 1.0, 1.0, 0.0], [-8.0, y, -1.0, 1.0, 1.0, 1.0, 0.0]]])
+    po = pack_obstacles(ob)
+    m = 30000
+    P = np.column_stack([rng.uniform(-0.7 * size, 0.7 * size, m), rng.uniform(-3.0, 15.0, m),
+                         rng.uniform(-0.7 * size, 0.7 * size, m)])
+    k = rng.integers(0, len(po.data), 4000)
+    P[:2000] = np.column_stack([po.data[k[:2000], MAXX], po.data[k[:2000], MAXY], po.data[k[:2000], MINZ]])
+    P[2000:4000] = po.data[k[2000:], 1:4] + rng.normal(0.0, 0.3, (2000, 3))
+    P[4000:4100] = np.column_stack([np.full(100, 1.25), rng.uniform(0.2, 1.8, 100), rng.uniform(-0.9, 0.9, 100)])
+    P[4100:4200] = np.column_stack([rng.uniform(-8.9, -7.1, 100), y + rng.uniform(-0.3, 0.9, 100), np.full(100, 0.625)])
+    D0, N0 = np.empty(m), np.empty((m, 3))
+    solids._sd_linear(P, H, size, po.data, D0, N0)
+    for n in (PARALLEL_MIN - 1, m):  # the serial kernel and the parallel one
+        D, N = solids.signed_distance(P[:n], H, size, ob, with_normal=True)
+        assert np.array_equal(D, D0[:n]) and np.array_equal(N, N0[:n])
+    assert (D0 < 0).any() and (D0 > 0).any()
+
+
 def test_terrain_surface_normal_is_the_triangle_normal():
     R, size = 3, 2.0
     H = np.zeros((R, R))
@@ -469,3 +514,38 @@ def test_serial_and_parallel_rays_agree():
     serial = [cast_rays(o[i:i + 1], d[i:i + 1], 50.0, H, size, None) for i in range(300)]
     assert np.array_equal(t_par, np.concatenate([s[0] for s in serial]))
     assert np.array_equal(n_par, np.concatenate([s[1] for s in serial]))
+
+
+@pytest.mark.parametrize("n_obstacles", [60, 400])
+def test_least_distance_over_boxes_is_the_argmin_of_their_points(n_obstacles):
+    """``boxes_least_distance`` is the per-box ``np.argmin`` of ``signed_distance`` over the posed samples."""
+    from arakne.systems.solids import boxes_least_distance
+    from arakne.systems.surface import box_surface_samples
+
+    rng = np.random.default_rng(11)
+    ob = _many_obstacles(rng, n_obstacles, 30.0)
+    H = heightfield("noise", 30.0, 40, 4, {"amplitude": 1.2, "octaves": 3})
+    unit, _ = box_surface_samples(0.1, np.array([0.9, 0.3, 1.2]))
+    for s in (3, 200):  # serial and parallel
+        pos = np.column_stack([rng.uniform(-14, 14, s), rng.uniform(0.0, 5.0, s), rng.uniform(-14, 14, s)])
+        # and bodies low over the ground beside the obstacles: their samples reach solids the centre does not
+        low = np.arange(s // 2)
+        near = ob.boxes[rng.integers(0, len(ob.boxes), low.size)]
+        pos[low, 0] = near[:, 0] + rng.choice([-1.0, 1.0], low.size) * (near[:, 3] + rng.uniform(0.2, 0.9, low.size))
+        pos[low, 2] = near[:, 2] + rng.normal(0.0, 0.5, low.size)
+        pos[low, 1] = height_at(H, 30.0, pos[low, 0], pos[low, 2]) + rng.uniform(0.1, 0.7, low.size)
+        up = rng.normal(size=(s, 3))
+        up /= np.linalg.norm(up, axis=1, keepdims=True)
+        fwd = np.cross(up, rng.normal(size=(s, 3)))
+        fwd /= np.linalg.norm(fwd, axis=1, keepdims=True)
+        half = rng.uniform(0.1, 0.6, (s, 3))
+        left = np.cross(up, fwd)
+        local = unit[None] * half[:, None]
+        world = pos[:, None] + local[:, :, 0:1] * left[:, None] + local[:, :, 1:2] * up[:, None] + local[:, :, 2:3] * fwd[:, None]
+        d, n = signed_distance(world.reshape(-1, 3), H, 30.0, ob, with_normal=True)
+        d, n = d.reshape(s, -1), n.reshape(s, -1, 3)
+        worst = np.argmin(d, axis=1)
+        got_d, got_n = boxes_least_distance(pos, up, fwd, half, unit, H, 30.0, ob)
+        assert np.array_equal(got_d, d[np.arange(s), worst])
+        assert np.array_equal(got_n, n[np.arange(s), worst])
+        assert s < 100 or ((got_d < 0).any() and (got_d > 0).any())
