@@ -455,12 +455,38 @@ def _sd_linear(P, H, size, data, D, N):
 
 
 @njit(cache=True, nogil=True)
+def _posed(pos, s, unit, q, half, lx, ly, lz, ux, uy, uz, fx, fy, fz):
+    """Sample ``q`` of box ``s`` in the world (the numpy formula's order of operations)."""
+    a = unit[q, 0] * half[s, 0]
+    b = unit[q, 1] * half[s, 1]
+    c = unit[q, 2] * half[s, 2]
+    return (((pos[s, 0] + a * lx) + b * ux) + c * fx, ((pos[s, 1] + a * ly) + b * uy) + c * fy,
+            ((pos[s, 2] + a * lz) + b * uz) + c * fz)
+
+
+@njit(cache=True, nogil=True)
+def _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, px, py, pz):
+    """:func:`sd_union` of a point with the candidates ``buf[:shared]`` (or its own search, shared < 0)."""
+    if shared >= 0:
+        d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
+        return _sd_listed(data, buf, shared, d, nx, ny, nz, px, py, pz)
+    return _sd_near(H, R, size, data, grid, start, items, own, px, py, pz)
+
+
+LEAST_STRIDE = 8
+"""Every this many-th sample of a box is measured first (an upper bound of its least distance)."""
+LIPSCHITZ_SLACK = 1e-9
+"""Relative slack of the distance bound between samples (rounding)."""
+
+
+@njit(cache=True, nogil=True)
 def _boxes_least_range(lo, hi, pos, up, fwd, half, unit, H, size, data, grid, start, items, D, N):
     """Bodies ``lo .. hi-1`` of :func:`boxes_least_distance`."""
     R = H.shape[0]
     m = unit.shape[0]
     buf = np.empty(NEAR_MAX, np.int64)
     own = np.empty(NEAR_MAX, np.int64)
+    seen = np.empty((m, 4))
     for s in range(lo, hi):
         ux, uy, uz = up[s, 0], up[s, 1], up[s, 2]
         fx, fy, fz = fwd[s, 0], fwd[s, 1], fwd[s, 2]
@@ -482,21 +508,32 @@ def _boxes_least_range(lo, hi, pos, up, fwd, half, unit, H, size, data, grid, st
         dc = _sd_terrain(H, R, size, cx, cy, cz)[0]
         r = abs(dc) + 2.0 * rho * (1.0 + NEAR_PAD) + NEAR_PAD * (1.0 + abs(cx) + abs(cz) + abs(dc) + rho)
         shared = _gather_near(data.shape[0], grid, start, items, cx, cz, r, buf)
+        # a first pass over every STRIDE-th sample bounds the least distance from above; the
+        # second skips a sample whose distance is bound to be more (1-Lipschitz: at least the
+        # last measured sample's less the way between them), so the least value and its first
+        # sample are the ones a pass over all of them finds
+        top = np.inf
+        for q in range(0, m, LEAST_STRIDE):
+            px, py, pz = _posed(pos, s, unit, q, half, lx, ly, lz, ux, uy, uz, fx, fy, fz)
+            d, nx, ny, nz = _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, px, py, pz)
+            seen[q, 0], seen[q, 1], seen[q, 2], seen[q, 3] = d, nx, ny, nz
+            top = min(top, d)
         best = np.inf
         bx, by, bz = 0.0, 0.0, 0.0
         first = True
+        rd = np.nan  # the last measured sample: its distance and place
+        rx, ry, rz = 0.0, 0.0, 0.0
         for q in range(m):
-            a = unit[q, 0] * half[s, 0]
-            b = unit[q, 1] * half[s, 1]
-            c = unit[q, 2] * half[s, 2]
-            px = ((pos[s, 0] + a * lx) + b * ux) + c * fx
-            py = ((pos[s, 1] + a * ly) + b * uy) + c * fy
-            pz = ((pos[s, 2] + a * lz) + b * uz) + c * fz
-            if shared >= 0:
-                d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
-                d, nx, ny, nz = _sd_listed(data, buf, shared, d, nx, ny, nz, px, py, pz)
+            px, py, pz = _posed(pos, s, unit, q, half, lx, ly, lz, ux, uy, uz, fx, fy, fz)
+            if q % LEAST_STRIDE == 0:
+                d, nx, ny, nz = seen[q, 0], seen[q, 1], seen[q, 2], seen[q, 3]
             else:
-                d, nx, ny, nz = _sd_near(H, R, size, data, grid, start, items, own, px, py, pz)
+                gap = math.sqrt((px - rx) ** 2 + (py - ry) ** 2 + (pz - rz) ** 2)
+                low = rd - gap - LIPSCHITZ_SLACK * (1.0 + abs(rd) + gap)
+                if low > top:  # (false for NaN)
+                    continue
+                d, nx, ny, nz = _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, px, py, pz)
+            rd, rx, ry, rz = d, px, py, pz
             # np.argmin: the first least value, a NaN before anything
             if first or (best == best and (d < best or d != d)):
                 best, bx, by, bz = d, nx, ny, nz
