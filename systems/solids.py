@@ -465,9 +465,19 @@ def _posed(pos, s, unit, q, half, lx, ly, lz, ux, uy, uz, fx, fy, fz):
 
 
 @njit(cache=True, nogil=True)
-def _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, px, py, pz):
-    """:func:`sd_union` of a point with the candidates ``buf[:shared]`` (or its own search, shared < 0)."""
+def _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, top, px, py, pz):
+    """:func:`sd_union` of a point with the candidates ``buf[:shared]`` (or its own search, shared < 0).
+
+    A point higher over the terrain's highest vertex ``top`` than an obstacle
+    is near needs no terrain distance: the terrain cannot be the nearest, and
+    the nearest obstacle (the first of equals) is the one the loop finds.
+    """
     if shared >= 0:
+        above = py - top
+        if above > 0.0:
+            d, nx, ny, nz = _sd_listed(data, buf, shared, np.inf, 0.0, 1.0, 0.0, px, py, pz)
+            if above * (1.0 - LIPSCHITZ_SLACK) - LIPSCHITZ_SLACK > d:
+                return d, nx, ny, nz
         d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
         return _sd_listed(data, buf, shared, d, nx, ny, nz, px, py, pz)
     return _sd_near(H, R, size, data, grid, start, items, own, px, py, pz)
@@ -487,6 +497,10 @@ def _boxes_least_range(lo, hi, pos, up, fwd, half, unit, H, size, data, grid, st
     buf = np.empty(NEAR_MAX, np.int64)
     own = np.empty(NEAR_MAX, np.int64)
     seen = np.empty((m, 4))
+    top_h = -np.inf
+    for i in range(R):
+        for j in range(H.shape[1]):
+            top_h = max(top_h, H[i, j])
     for s in range(lo, hi):
         ux, uy, uz = up[s, 0], up[s, 1], up[s, 2]
         fx, fy, fz = fwd[s, 0], fwd[s, 1], fwd[s, 2]
@@ -515,7 +529,7 @@ def _boxes_least_range(lo, hi, pos, up, fwd, half, unit, H, size, data, grid, st
         top = np.inf
         for q in range(0, m, LEAST_STRIDE):
             px, py, pz = _posed(pos, s, unit, q, half, lx, ly, lz, ux, uy, uz, fx, fy, fz)
-            d, nx, ny, nz = _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, px, py, pz)
+            d, nx, ny, nz = _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, top_h, px, py, pz)
             seen[q, 0], seen[q, 1], seen[q, 2], seen[q, 3] = d, nx, ny, nz
             top = min(top, d)
         best = np.inf
@@ -532,7 +546,7 @@ def _boxes_least_range(lo, hi, pos, up, fwd, half, unit, H, size, data, grid, st
                 low = rd - gap - LIPSCHITZ_SLACK * (1.0 + abs(rd) + gap)
                 if low > top:  # (false for NaN)
                     continue
-                d, nx, ny, nz = _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, px, py, pz)
+                d, nx, ny, nz = _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, top_h, px, py, pz)
             rd, rx, ry, rz = d, px, py, pz
             # np.argmin: the first least value, a NaN before anything
             if first or (best == best and (d < best or d != d)):
