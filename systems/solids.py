@@ -328,24 +328,24 @@ def sd_union(H, R, size, data, px, py, pz):
 
 
 @njit(cache=True, nogil=True)
-def _gather_near(n, grid, start, items, x, z, r, buf):
-    """Obstacles the grid lists in the square of half-width ``r`` round (x, z), ascending, each once.
+def _gather_box(n, grid, start, items, x0, x1, z0, z1, buf):
+    """Obstacles the grid lists in cells the xz rectangle [x0, x1] x [z0, z1] touches, ascending, each once.
 
-    Returns how many went into ``buf``; -1 when the square covers more than
+    Returns how many went into ``buf``; -1 when the rectangle covers more than
     :data:`NEAR_MAX_CELLS` cells, the candidates do not fit in ``buf``, there are
-    at most :data:`NEAR_MIN_OBSTACLES` obstacles, or ``r`` is not finite: then
+    at most :data:`NEAR_MIN_OBSTACLES` obstacles, or a bound is not finite: then
     every one of the ``n`` obstacles is to be looked at.
     """
-    if n <= NEAR_MIN_OBSTACLES or not (r < np.inf):
+    if n <= NEAR_MIN_OBSTACLES or not (-np.inf < x0 <= x1 < np.inf and -np.inf < z0 <= z1 < np.inf):
         return -1
     gnx = int(grid[4])
     gnz = int(grid[5])
-    j0 = max(int(math.floor((x - r - grid[0]) / grid[2])), 0)
-    j1 = min(int(math.floor((x + r - grid[0]) / grid[2])), gnx - 1)
-    i0 = max(int(math.floor((z - r - grid[1]) / grid[3])), 0)
-    i1 = min(int(math.floor((z + r - grid[1]) / grid[3])), gnz - 1)
+    j0 = max(int(math.floor((x0 - grid[0]) / grid[2])), 0)
+    j1 = min(int(math.floor((x1 - grid[0]) / grid[2])), gnx - 1)
+    i0 = max(int(math.floor((z0 - grid[1]) / grid[3])), 0)
+    i1 = min(int(math.floor((z1 - grid[1]) / grid[3])), gnz - 1)
     if j1 < j0 or i1 < i0:
-        return 0  # the square misses every obstacle's box
+        return 0  # the rectangle misses every obstacle's box
     if (j1 - j0 + 1) * (i1 - i0 + 1) > NEAR_MAX_CELLS:
         return -1
     m = 0
@@ -371,6 +371,14 @@ def _gather_near(n, grid, start, items, x, z, r, buf):
             buf[u] = buf[q]
             u += 1
     return u
+
+
+@njit(cache=True, nogil=True)
+def _gather_near(n, grid, start, items, x, z, r, buf):
+    """:func:`_gather_box` of the square of half-width ``r`` round (x, z)."""
+    if not (r < np.inf):
+        return -1
+    return _gather_box(n, grid, start, items, x - r, x + r, z - r, z + r, buf)
 
 
 @njit(cache=True, nogil=True)
@@ -893,15 +901,68 @@ def segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
     return best
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _segments_many(A, B, H, size, data, tol, out):
-    R = H.shape[0]
-    for r in prange(A.shape[0]):
-        out[r] = segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
+@njit(cache=True, nogil=True)
+def _segment_candidates(n, grid, start, items, ax, az, bx, bz, buf):
+    """The obstacles whose xz box may overlap segment ab's (:func:`_gather_box`, a little wider for rounding)."""
+    lox, hix = min(ax, bx), max(ax, bx)
+    loz, hiz = min(az, bz), max(az, bz)
+    pad = NEAR_PAD * (1.0 + abs(lox) + abs(hix) + abs(loz) + abs(hiz))
+    return _gather_box(n, grid, start, items, lox - pad, hix + pad, loz - pad, hiz + pad, buf)
 
 
 @njit(cache=True, nogil=True)
-def _segments_serial(A, B, H, size, data, tol, out):
+def _segment_depth_listed(H, R, size, data, cand, m, ax, ay, az, bx, by, bz, tol):
+    """:func:`segment_depth` over the obstacles ``cand[:m]`` (every one for m < 0).
+
+    The obstacles whose box overlaps the segment's are all listed, and the
+    depth is their maximum: the same value as over every obstacle.
+    """
+    if _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
+        best = 0.0
+    else:
+        best = _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
+    lox, hix = min(ax, bx), max(ax, bx)
+    loy, hiy = min(ay, by), max(ay, by)
+    loz, hiz = min(az, bz), max(az, bz)
+    n = data.shape[0] if m < 0 else m
+    for q in range(n):
+        k = q if m < 0 else cand[q]
+        if hix <= data[k, MINX] or lox >= data[k, MAXX]:
+            continue
+        if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
+            continue
+        if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
+            continue
+        best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _segments_range(lo, hi, A, B, H, size, data, grid, start, items, tol, out):
+    R = H.shape[0]
+    buf = np.empty(NEAR_MAX, np.int64)
+    n = data.shape[0]
+    for r in range(lo, hi):
+        ax, ay, az, bx, by, bz = A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2]
+        m = _segment_candidates(n, grid, start, items, ax, az, bx, bz, buf)
+        out[r] = _segment_depth_listed(H, R, size, data, buf, m, ax, ay, az, bx, by, bz, tol)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _segments_many(A, B, H, size, data, grid, start, items, tol, out):
+    n = A.shape[0]
+    for b in prange((n + SD_BLOCK - 1) // SD_BLOCK):
+        _segments_range(b * SD_BLOCK, min(n, (b + 1) * SD_BLOCK), A, B, H, size, data, grid, start, items, tol, out)
+
+
+@njit(cache=True, nogil=True)
+def _segments_serial(A, B, H, size, data, grid, start, items, tol, out):
+    _segments_range(0, A.shape[0], A, B, H, size, data, grid, start, items, tol, out)
+
+
+@njit(cache=True, nogil=True)
+def _segments_linear(A, B, H, size, data, tol, out):
+    """Every segment through :func:`segment_depth` (the loop over all obstacles): the reference of the tests."""
     R = H.shape[0]
     for r in range(A.shape[0]):
         out[r] = segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
@@ -935,7 +996,7 @@ def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL)
     po = pack_obstacles(obstacles)
     out = np.empty(A.shape[0])
     fn = _segments_many if A.shape[0] >= PARALLEL_MIN else _segments_serial
-    fn(A, B, H, float(size), po.data, float(tol), out)
+    fn(A, B, H, float(size), po.data, po.grid, po.start, po.items, float(tol), out)
     return out
 
 
@@ -945,7 +1006,7 @@ CHAIN_BLOCK = 64
 
 
 @njit(cache=True, nogil=True)
-def _chains_range(joints, nbones, lift, H, top, size, data, tol, out, lo, hi):
+def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, lo, hi):
     """Depth of chains ``lo .. hi-1`` (see :func:`chain_penetration`); ``top`` is ``H.max()``.
 
     A bone above every height vertex (``top``) or above those under it
@@ -955,6 +1016,8 @@ def _chains_range(joints, nbones, lift, H, top, size, data, tol, out, lo, hi):
     R = H.shape[0]
     half = 0.5 * size
     cell = size / (R - 1)
+    buf = np.empty(NEAR_MAX, np.int64)
+    nob = data.shape[0]
     for c in range(lo, hi):
         best = 0.0
         for i in range(nbones[c]):
@@ -976,8 +1039,10 @@ def _chains_range(joints, nbones, lift, H, top, size, data, tol, out, lo, hi):
                         for vj in range(j0, j1 + 1):
                             if not low > H[vi, vj]:
                                 clear = False
+            m = _segment_candidates(nob, grid, start, items, ax, az, bx, bz, buf) if nob else 0
             if clear:
-                for k in range(data.shape[0]):
+                for q in range(nob if m < 0 else m):
+                    k = q if m < 0 else buf[q]
                     if hix <= data[k, MINX] or lox >= data[k, MAXX]:
                         continue
                     if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
@@ -987,21 +1052,21 @@ def _chains_range(joints, nbones, lift, H, top, size, data, tol, out, lo, hi):
                     clear = False
                     break
             if not clear:
-                best = max(best, segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol))
+                best = max(best, _segment_depth_listed(H, R, size, data, buf, m, ax, ay, az, bx, by, bz, tol))
         out[c] = best
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _chains_many(joints, nbones, lift, H, top, size, data, tol, out):
+def _chains_many(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out):
     n = joints.shape[0]
     for b in prange((n + CHAIN_BLOCK - 1) // CHAIN_BLOCK):
-        _chains_range(joints, nbones, lift, H, top, size, data, tol, out, b * CHAIN_BLOCK,
+        _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, b * CHAIN_BLOCK,
                       min(n, (b + 1) * CHAIN_BLOCK))
 
 
 @njit(cache=True, nogil=True)
-def _chains_serial(joints, nbones, lift, H, top, size, data, tol, out):
-    _chains_range(joints, nbones, lift, H, top, size, data, tol, out, 0, joints.shape[0])
+def _chains_serial(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out):
+    _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, 0, joints.shape[0])
 
 
 def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
@@ -1033,7 +1098,7 @@ def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TE
     po = pack_obstacles(obstacles)
     out = np.empty(J.shape[0])
     fn = _chains_many if J.shape[0] * max(J.shape[1] - 1, 1) >= PARALLEL_MIN else _chains_serial
-    fn(J, nb, float(lift), H, float(H.max()), float(size), po.data, float(tol), out)
+    fn(J, nb, float(lift), H, float(H.max()), float(size), po.data, po.grid, po.start, po.items, float(tol), out)
     return out
 
 

@@ -549,3 +549,38 @@ def test_least_distance_over_boxes_is_the_argmin_of_their_points(n_obstacles):
         assert np.array_equal(got_d, d[np.arange(s), worst])
         assert np.array_equal(got_n, n[np.arange(s), worst])
         assert s < 100 or ((got_d < 0).any() and (got_d > 0).any())
+
+
+@pytest.mark.parametrize("n_obstacles", [40, 300])
+def test_bone_depths_from_the_grid_are_the_loop_over_every_obstacle(n_obstacles):
+    """Segment and chain depths, looking only at the obstacles the grid lists by each bone, are the loop's."""
+    from arakne.systems import solids
+    from arakne.systems.ground_data import PARALLEL_MIN, pack_obstacles
+    from arakne.systems.solids import chain_penetration
+
+    rng = np.random.default_rng(n_obstacles + 1)
+    size = 30.0
+    ob = _many_obstacles(rng, n_obstacles, size)
+    H = heightfield("noise", size, 48, 3, {"amplitude": 1.0, "octaves": 3})
+    po = pack_obstacles(ob)
+    n = 6000
+    roots = np.column_stack([rng.uniform(-16, 16, n), rng.uniform(0.0, 4.0, n), rng.uniform(-16, 16, n)])
+    roots[:1500] = po.data[rng.integers(0, len(po.data), 1500), 1:4] + rng.normal(0.0, 0.8, (1500, 3))
+    steps = rng.normal(0.0, 0.5, (n, 3, 3))
+    joints = np.concatenate([roots[:, None], roots[:, None] + np.cumsum(steps, axis=1)], axis=1)  # (n, 4, 3)
+    nb = rng.integers(1, 4, n)
+    a, b = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
+    want = np.empty(len(a))
+    solids._segments_linear(a, b, H, size, po.data, TERRAIN_SEGMENT_TOL, want)
+    for m in (PARALLEL_MIN - 1, len(a)):  # serial and parallel
+        assert np.array_equal(segment_penetration(a[:m], b[:m], H, size, ob), want[:m])
+    assert (want > 0).any() and (want == 0).any()
+    lift = 0.02
+    al, bl = a + [0.0, lift, 0.0], b + [0.0, lift, 0.0]
+    per_bone = np.empty(len(a))
+    solids._segments_linear(al, bl, H, size, po.data, TERRAIN_SEGMENT_TOL, per_bone)
+    per_bone = per_bone.reshape(n, 3)
+    chain_want = np.max(np.where(np.arange(3)[None] < nb[:, None], per_bone, 0.0), axis=1)
+    chain_want = np.maximum(chain_want, 0.0)
+    for m in (50, n):  # serial and parallel
+        assert np.array_equal(chain_penetration(joints[:m], nb[:m], H, size, ob, lift=lift), chain_want[:m])
