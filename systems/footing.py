@@ -46,7 +46,9 @@ PAST_DROP = 4
 CLEAR_MARGIN = 0.02
 """A point this far (m) outside every obstacle's xz bounds is clear of them (the shortcuts of the kernels)."""
 FAST_MAX_OBSTACLES = 32
-"""With more obstacles than this the kernels take no shortcuts."""
+"""With more obstacles than this the kernels take no shortcuts where the grid cannot tell (see :func:`_clear_xz`)."""
+CLEAR_MAX_CELLS = 16
+""":func:`_clear_xz` looks up at most this many grid cells (else it loops over the obstacles)."""
 OVER_TERRAIN_VERTICES = 36
 """The over-the-terrain shortcut of the root-to-foot test looks at most at this many heightfield vertices."""
 PROBE_MARGIN = 1e-3
@@ -74,16 +76,41 @@ def _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items):
 
 
 @njit(cache=True, nogil=True)
-def _clear_xz(data, x, z, margin):
+def _clear_xz(data, grid, start, items, x, z, margin):
     """Whether (x, z) lies more than ``margin`` outside every obstacle's xz bounds.
 
     Then no down ray there meets an obstacle, and no obstacle is within
-    ``margin`` of a point over it.  False for more than ``FAST_MAX_OBSTACLES``
-    obstacles (the test would cost more than it saves).
+    ``margin`` of a point over it.  Only the obstacles the grid lists in the
+    cells round the point are looked at (any obstacle that near is listed
+    there); where that lookup does not apply (a point off the grid's
+    numbers, too wide a margin) every obstacle is, up to
+    ``FAST_MAX_OBSTACLES`` of them (more: False, the test would cost more
+    than it saves).
     """
-    if data.shape[0] > FAST_MAX_OBSTACLES:
+    n = data.shape[0]
+    if n == 0:
+        return True
+    gnx = int(grid[4])
+    gnz = int(grid[5])
+    if math.isfinite(x) and math.isfinite(z) and margin >= 0.0:
+        pad = 1e-9 * (1.0 + abs(x) + abs(z) + margin)
+        j0 = max(int(math.floor((x - margin - pad - grid[0]) / grid[2])), 0)
+        j1 = min(int(math.floor((x + margin + pad - grid[0]) / grid[2])), gnx - 1)
+        i0 = max(int(math.floor((z - margin - pad - grid[1]) / grid[3])), 0)
+        i1 = min(int(math.floor((z + margin + pad - grid[1]) / grid[3])), gnz - 1)
+        if (j1 - j0 + 1) * (i1 - i0 + 1) <= CLEAR_MAX_CELLS:
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    c = i * gnx + j
+                    for q in range(start[c], start[c + 1]):
+                        k = items[q]
+                        if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
+                                and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
+                            return False
+            return True
+    if n > FAST_MAX_OBSTACLES:
         return False
-    for k in range(data.shape[0]):
+    for k in range(n):
         if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
                 and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
             return False
@@ -189,7 +216,8 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         roots[i, 0], roots[i, 1], roots[i, 2] = rx, ry, rz
         # grounding.cast_along_down: down ray, edge rule, one refinement along the body's down
         half = 0.5 * size
-        if ox >= -half and ox <= half and oz >= -half and oz <= half and _clear_xz(data, ox, oz, CLEAR_MARGIN):
+        if (ox >= -half and ox <= half and oz >= -half and oz <= half
+                and _clear_xz(data, grid, start, items, ox, oz, CLEAR_MARGIN)):
             py, _, _ = tri_height(H, R, size, ox, oz)  # only the terrain is under it (as down_one)
             h = True
         else:
@@ -198,7 +226,8 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         if h and (-ux != 0.0 or -uz != 0.0):
             t = (oy - py) / npmax(uy, 0.2)
             sx, sz = ox + -ux * t, oz + -uz * t
-            if sx >= -half and sx <= half and sz >= -half and sz <= half and _clear_xz(data, sx, sz, CLEAR_MARGIN):
+            if (sx >= -half and sx <= half and sz >= -half and sz <= half
+                    and _clear_xz(data, grid, start, items, sx, sz, CLEAR_MARGIN)):
                 y2, _, _ = tri_height(H, R, size, sx, sz)
                 h2 = True
             else:  # (no edge rule here)
@@ -331,7 +360,8 @@ def _feet_rows(lo, hi, spider, stepping, handle, normal, max_step_height, pos, H
             continue
         fx, fy, fz = handle[leg, 0], handle[leg, 1], handle[leg, 2]
         half = 0.5 * size
-        if fx >= -half and fx <= half and fz >= -half and fz <= half and _clear_xz(data, fx, fz, CLEAR_MARGIN):
+        if (fx >= -half and fx <= half and fz >= -half and fz <= half
+                and _clear_xz(data, grid, start, items, fx, fz, CLEAR_MARGIN)):
             # only the terrain is near: a foot within on_surface over or under its surface point is
             # that near the solid (solids._sd_terrain starts from that point), and the ray hits there
             th, gx, gz = tri_height(H, R, size, fx, fz)
@@ -397,7 +427,8 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
         leg = rows[r]
         px, py, pz = handle[leg, 0], handle[leg, 1], handle[leg, 2]
         half = 0.5 * size
-        clear = px >= -half and px <= half and pz >= -half and pz <= half and _clear_xz(data, px, pz, CLEAR_MARGIN)
+        clear = (px >= -half and px <= half and pz >= -half and pz <= half
+                 and _clear_xz(data, grid, start, items, px, pz, CLEAR_MARGIN))
         th = 0.0
         if clear:  # only the terrain is under the foot (as raycast.down_one)
             th, _, _ = tri_height(H, R, size, px, pz)
