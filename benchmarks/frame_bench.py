@@ -33,8 +33,23 @@ def crowd_level(n: int, terrain: str, tilt: float = 1.0) -> dict:
     return {"format": 1, "name": f"{n} spiders on {terrain}", "terrain": t, "spiders": spiders}
 
 
-def measure(n: int, terrain: str, frames: int = 200, warmup: int = 30) -> dict:
-    sim = Simulation(parse_level(crowd_level(n, terrain)))
+def posts_level(n: int, posts: int, seed: int = 1) -> dict:
+    """:func:`crowd_level` on a plane with ``posts`` thin posts (cylinders 1.2 m high) scattered over it."""
+    import numpy as np
+
+    level = crowd_level(n, "plane")
+    size = level["terrain"]["size"]
+    xz = np.random.default_rng(seed).uniform(-size / 2 + 2, size / 2 - 2, (posts, 2))
+    level["obstacles"] = [{"shape": "cylinder", "center": [float(x), 0.6, float(z)], "radius": 0.25,
+                           "height": 1.2} for x, z in xz]
+    level["name"] = f"{n} spiders among {posts} posts"
+    return level
+
+
+def measure(n: int, terrain: str, frames: int = 200, warmup: int = 30, posts: int = 0) -> dict:
+    """ms a frame of n spiders crossing ``terrain`` ("plane" or "noise"; with ``posts``: a plane among them)."""
+    level = posts_level(n, posts) if posts else crowd_level(n, terrain)
+    sim = Simulation(parse_level(level))
     try:
         for _ in range(warmup):
             sim.step()
@@ -52,7 +67,8 @@ def measure(n: int, terrain: str, frames: int = 200, warmup: int = 30) -> dict:
         sim.close()
     ms = 1000 * total / frames
     share = {k: v / total for k, v in stages.items()}
-    return {"spiders": n, "legs": 8 * n, "terrain": terrain, "ms_per_frame": ms, "share": share}
+    return {"spiders": n, "legs": 8 * n, "terrain": f"{posts} posts" if posts else terrain, "ms_per_frame": ms,
+            "share": share}
 
 
 def frame_cost(n: int = 1000, terrain: str = "noise", frames: int = 40, warmup: int = 10) -> list[dict]:
@@ -114,8 +130,11 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--counts", type=int, nargs="+", default=[1, 10, 100, 1000])
     ap.add_argument("--cost", action="store_true", help="only the tilt / leg-clearance cost at 1000 spiders")
+    ap.add_argument("--posts", type=int, default=0, help="only the spiders crossing a plane among this many posts")
     a = ap.parse_args()
     if a.cost:
         print(format_cost(frame_cost()))
+    elif a.posts:
+        print(format_table([measure(n, "plane", frames=100, posts=a.posts) for n in a.counts]))
     else:
         print(format_table(run(tuple(a.counts))))

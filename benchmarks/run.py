@@ -70,6 +70,7 @@ def main(argv=None) -> int:
     print("Whole frame, headless, 4 pairs a spider (share of each stage)", flush=True)
     frames = frame_bench.run(counts=(1, 10, 100, 1000) if a.quick else (1, 10, 100, 1000, 4000))
     big = [] if a.quick else [frame_bench.measure(10000, "plane", frames=30, warmup=10)]
+    big.append(frame_bench.measure(100, "plane", frames=60 if a.quick else 200, posts=300))  # a forest
     print(frame_bench.format_table(frames + big), "\n", flush=True)
 
     print("Trace (--trace): the step and the line timed apart, medians", flush=True)
