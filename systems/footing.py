@@ -46,7 +46,7 @@ PAST_DROP = 4
 CLEAR_MARGIN = 0.02
 """A point this far (m) outside every obstacle's xz bounds is clear of them (the shortcuts of the kernels)."""
 FAST_MAX_OBSTACLES = 32
-"""With more obstacles than this the kernels take no shortcuts where the grid cannot tell (see :func:`_clear_xz`)."""
+"""With more obstacles than this the clear test looks them up in the grid (see :func:`_clear_xz`)."""
 CLEAR_MAX_CELLS = 16
 """:func:`_clear_xz` looks up at most this many grid cells (else it loops over the obstacles)."""
 OVER_TERRAIN_VERTICES = 36
@@ -75,45 +75,52 @@ def _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items):
     return y, h, nx, ny, nz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _clear_xz(data, grid, start, items, x, z, margin):
     """Whether (x, z) lies more than ``margin`` outside every obstacle's xz bounds.
 
     Then no down ray there meets an obstacle, and no obstacle is within
-    ``margin`` of a point over it.  Only the obstacles the grid lists in the
-    cells round the point are looked at (any obstacle that near is listed
-    there); where that lookup does not apply (a point off the grid's
-    numbers, too wide a margin) every obstacle is, up to
-    ``FAST_MAX_OBSTACLES`` of them (more: False, the test would cost more
-    than it saves).
+    ``margin`` of a point over it.  Up to ``FAST_MAX_OBSTACLES`` obstacles are
+    looked at one by one; with more, only those the grid lists in the cells
+    round the point (:func:`_clear_xz_grid`).  Inlined into the per-leg loops
+    (a call would count references to its arrays: measured 1.5 x the kernel).
     """
     n = data.shape[0]
-    if n == 0:
-        return True
-    gnx = int(grid[4])
-    gnz = int(grid[5])
-    if math.isfinite(x) and math.isfinite(z) and margin >= 0.0:
-        pad = 1e-9 * (1.0 + abs(x) + abs(z) + margin)
-        j0 = max(int(math.floor((x - margin - pad - grid[0]) / grid[2])), 0)
-        j1 = min(int(math.floor((x + margin + pad - grid[0]) / grid[2])), gnx - 1)
-        i0 = max(int(math.floor((z - margin - pad - grid[1]) / grid[3])), 0)
-        i1 = min(int(math.floor((z + margin + pad - grid[1]) / grid[3])), gnz - 1)
-        if (j1 - j0 + 1) * (i1 - i0 + 1) <= CLEAR_MAX_CELLS:
-            for i in range(i0, i1 + 1):
-                for j in range(j0, j1 + 1):
-                    c = i * gnx + j
-                    for q in range(start[c], start[c + 1]):
-                        k = items[q]
-                        if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
-                                and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
-                            return False
-            return True
     if n > FAST_MAX_OBSTACLES:
-        return False
+        return _clear_xz_grid(data, grid, start, items, x, z, margin)
     for k in range(n):
         if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
                 and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
             return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _clear_xz_grid(data, grid, start, items, x, z, margin):
+    """:func:`_clear_xz` over the obstacles the grid lists round (x, z) (any obstacle that near is listed).
+
+    False where the lookup does not apply (a point off the grid's numbers,
+    too wide a margin): the callers then take the full path.
+    """
+    if not (math.isfinite(x) and math.isfinite(z) and margin >= 0.0):
+        return False
+    gnx = int(grid[4])
+    gnz = int(grid[5])
+    pad = 1e-9 * (1.0 + abs(x) + abs(z) + margin)
+    j0 = max(int(math.floor((x - margin - pad - grid[0]) / grid[2])), 0)
+    j1 = min(int(math.floor((x + margin + pad - grid[0]) / grid[2])), gnx - 1)
+    i0 = max(int(math.floor((z - margin - pad - grid[1]) / grid[3])), 0)
+    i1 = min(int(math.floor((z + margin + pad - grid[1]) / grid[3])), gnz - 1)
+    if (j1 - j0 + 1) * (i1 - i0 + 1) > CLEAR_MAX_CELLS:
+        return False
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            c = i * gnx + j
+            for q in range(start[c], start[c + 1]):
+                k = items[q]
+                if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
+                        and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
+                    return False
     return True
 
 

@@ -409,8 +409,10 @@ def _sd_near(H, R, size, data, grid, start, items, buf, px, py, pz):
     (NEAR_MAX,) int64 scratch.
     """
     d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
-    r = abs(d) + NEAR_PAD * (1.0 + abs(px) + abs(pz) + abs(d))
-    m = _gather_near(data.shape[0], grid, start, items, px, pz, r, buf)
+    m = -1
+    if data.shape[0] > NEAR_MIN_OBSTACLES:  # (no call for a few: it would count references to its arrays)
+        r = abs(d) + NEAR_PAD * (1.0 + abs(px) + abs(pz) + abs(d))
+        m = _gather_near(data.shape[0], grid, start, items, px, pz, r, buf)
     return _sd_listed(data, buf, m, d, nx, ny, nz, px, py, pz)
 
 
@@ -944,7 +946,7 @@ def _segments_range(lo, hi, A, B, H, size, data, grid, start, items, tol, out):
     n = data.shape[0]
     for r in range(lo, hi):
         ax, ay, az, bx, by, bz = A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2]
-        m = _segment_candidates(n, grid, start, items, ax, az, bx, bz, buf)
+        m = _segment_candidates(n, grid, start, items, ax, az, bx, bz, buf) if n > NEAR_MIN_OBSTACLES else -1
         out[r] = _segment_depth_listed(H, R, size, data, buf, m, ax, ay, az, bx, by, bz, tol)
 
 
@@ -1039,7 +1041,7 @@ def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, 
                         for vj in range(j0, j1 + 1):
                             if not low > H[vi, vj]:
                                 clear = False
-            m = _segment_candidates(nob, grid, start, items, ax, az, bx, bz, buf) if nob else 0
+            m = _segment_candidates(nob, grid, start, items, ax, az, bx, bz, buf) if nob > NEAR_MIN_OBSTACLES else -1
             if clear:
                 for q in range(nob if m < 0 else m):
                     k = q if m < 0 else buf[q]
