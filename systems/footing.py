@@ -46,9 +46,9 @@ PAST_DROP = 4
 CLEAR_MARGIN = 0.02
 """A point this far (m) outside every obstacle's xz bounds is clear of them (the shortcuts of the kernels)."""
 FAST_MAX_OBSTACLES = 32
-"""With more obstacles than this the clear test looks them up in the grid (see :func:`_clear_xz`)."""
+"""With more obstacles than this the clear test looks them up in the grid (:func:`_clear_xz_grid`)."""
 CLEAR_MAX_CELLS = 16
-""":func:`_clear_xz` looks up at most this many grid cells (else it loops over the obstacles)."""
+""":func:`_clear_xz_grid` looks up at most this many grid cells (more: False, the full path)."""
 OVER_TERRAIN_VERTICES = 36
 """The over-the-terrain shortcut of the root-to-foot test looks at most at this many heightfield vertices."""
 PROBE_MARGIN = 1e-3
@@ -75,20 +75,18 @@ def _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items):
     return y, h, nx, ny, nz
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _clear_xz(data, grid, start, items, x, z, margin):
+@njit(cache=True, nogil=True)
+def _clear_xz(data, x, z, margin):
     """Whether (x, z) lies more than ``margin`` outside every obstacle's xz bounds.
 
     Then no down ray there meets an obstacle, and no obstacle is within
-    ``margin`` of a point over it.  Up to ``FAST_MAX_OBSTACLES`` obstacles are
-    looked at one by one; with more, only those the grid lists in the cells
-    round the point (:func:`_clear_xz_grid`).  Inlined into the per-leg loops
-    (a call would count references to its arrays: measured 1.5 x the kernel).
+    ``margin`` of a point over it.  False for more than ``FAST_MAX_OBSTACLES``
+    obstacles: the kernels then ask :func:`_clear_xz_grid` (the test stays
+    this small, with one array, so that it costs nothing in the per-leg loops).
     """
-    n = data.shape[0]
-    if n > FAST_MAX_OBSTACLES:
-        return _clear_xz_grid(data, grid, start, items, x, z, margin)
-    for k in range(n):
+    if data.shape[0] > FAST_MAX_OBSTACLES:
+        return False
+    for k in range(data.shape[0]):
         if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
                 and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
             return False
@@ -224,7 +222,8 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         # grounding.cast_along_down: down ray, edge rule, one refinement along the body's down
         half = 0.5 * size
         if (ox >= -half and ox <= half and oz >= -half and oz <= half
-                and _clear_xz(data, grid, start, items, ox, oz, CLEAR_MARGIN)):
+                and (_clear_xz(data, ox, oz, CLEAR_MARGIN) if data.shape[0] <= FAST_MAX_OBSTACLES
+                     else _clear_xz_grid(data, grid, start, items, ox, oz, CLEAR_MARGIN))):
             py, _, _ = tri_height(H, R, size, ox, oz)  # only the terrain is under it (as down_one)
             h = True
         else:
@@ -234,7 +233,8 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
             t = (oy - py) / npmax(uy, 0.2)
             sx, sz = ox + -ux * t, oz + -uz * t
             if (sx >= -half and sx <= half and sz >= -half and sz <= half
-                    and _clear_xz(data, grid, start, items, sx, sz, CLEAR_MARGIN)):
+                    and (_clear_xz(data, sx, sz, CLEAR_MARGIN) if data.shape[0] <= FAST_MAX_OBSTACLES
+                     else _clear_xz_grid(data, grid, start, items, sx, sz, CLEAR_MARGIN))):
                 y2, _, _ = tri_height(H, R, size, sx, sz)
                 h2 = True
             else:  # (no edge rule here)
@@ -368,7 +368,8 @@ def _feet_rows(lo, hi, spider, stepping, handle, normal, max_step_height, pos, H
         fx, fy, fz = handle[leg, 0], handle[leg, 1], handle[leg, 2]
         half = 0.5 * size
         if (fx >= -half and fx <= half and fz >= -half and fz <= half
-                and _clear_xz(data, grid, start, items, fx, fz, CLEAR_MARGIN)):
+                and (_clear_xz(data, fx, fz, CLEAR_MARGIN) if data.shape[0] <= FAST_MAX_OBSTACLES
+                     else _clear_xz_grid(data, grid, start, items, fx, fz, CLEAR_MARGIN))):
             # only the terrain is near: a foot within on_surface over or under its surface point is
             # that near the solid (solids._sd_terrain starts from that point), and the ray hits there
             th, gx, gz = tri_height(H, R, size, fx, fz)
@@ -435,7 +436,8 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
         px, py, pz = handle[leg, 0], handle[leg, 1], handle[leg, 2]
         half = 0.5 * size
         clear = (px >= -half and px <= half and pz >= -half and pz <= half
-                 and _clear_xz(data, grid, start, items, px, pz, CLEAR_MARGIN))
+                 and (_clear_xz(data, px, pz, CLEAR_MARGIN) if data.shape[0] <= FAST_MAX_OBSTACLES
+                     else _clear_xz_grid(data, grid, start, items, px, pz, CLEAR_MARGIN)))
         th = 0.0
         if clear:  # only the terrain is under the foot (as raycast.down_one)
             th, _, _ = tri_height(H, R, size, px, pz)
