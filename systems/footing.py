@@ -29,7 +29,7 @@ from arakne.systems.ground_data import (
     MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, as_heights, pack_obstacles, tri_height,
 )
 from arakne.systems.raycast import down_one
-from arakne.systems.solids import sd_union, segment_depth
+from arakne.systems.solids import overlaps_box, sd_union, segment_depth
 from arakne.systems.stepping import npmax, npmin
 from arakne.systems.terrain_gen import height_at_clamped
 from arakne.systems.tolerances import OVER_TERRAIN_EPS, TERRAIN_SEGMENT_TOL
@@ -160,13 +160,8 @@ def _touches_obstacle(data, ax, ay, az, bx, by, bz):
     loy, hiy = min(ay, by), max(ay, by)
     loz, hiz = min(az, bz), max(az, bz)
     for k in range(data.shape[0]):
-        if hix <= data[k, MINX] or lox >= data[k, MAXX]:
-            continue
-        if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
-            continue
-        if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
-            continue
-        return True
+        if overlaps_box(data, k, lox, hix, loy, hiy, loz, hiz):
+            return True
     return False
 
 

@@ -52,7 +52,7 @@ from arakne.systems.ground_data import (
 from arakne.systems.ray_primitives import ray_gap, ray_interval, ray_terrain
 from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
 
-__all__ = ["box_frames", "box_penetration", "boxes_least_distance", "cast_rays", "sd_union", "segment_depth", "segment_penetration",
+__all__ = ["box_frames", "box_penetration", "boxes_least_distance", "cast_rays", "overlaps_box", "sd_union", "segment_depth", "segment_penetration",
            "signed_distance", "surface_normal"]
 
 #: golden-section steps of the box search: the bracket shrinks to 0.618**30 ~ 5e-7 of the box
@@ -317,6 +317,7 @@ def sd_union(H, R, size, data, px, py, pz):
     One point of :func:`signed_distance` (for other modules' kernels): ``(d, nx, ny, nz)``.
     """
     d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
+    # (the loop of _sd_listed, written out: a call per point would count references to its arrays)
     for k in range(data.shape[0]):
         a2 = _aabb_dist2(data, k, px, py, pz)
         if a2 > 0.0 and (d <= 0.0 or a2 >= d * d):
@@ -884,7 +885,11 @@ def _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
 
 @njit(cache=True, nogil=True)
 def segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
-    """One segment of :func:`segment_penetration` (for other modules' kernels)."""
+    """One segment of :func:`segment_penetration` (for other modules' kernels): every obstacle looked at.
+
+    The loop of :func:`_segment_depth_listed`, written out: called per leg, a call
+    passing the candidate array would count references to it.
+    """
     if _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
         best = 0.0
     else:
@@ -893,14 +898,16 @@ def segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
     loy, hiy = min(ay, by), max(ay, by)
     loz, hiz = min(az, bz), max(az, bz)
     for k in range(data.shape[0]):
-        if hix <= data[k, MINX] or lox >= data[k, MAXX]:
-            continue
-        if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
-            continue
-        if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
-            continue
-        best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
+        if overlaps_box(data, k, lox, hix, loy, hiy, loz, hiz):
+            best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
     return best
+
+
+@njit(cache=True, nogil=True)
+def overlaps_box(data, k, lox, hix, loy, hiy, loz, hiz):
+    """Whether the box [lo, hi] overlaps obstacle k's bounds (open: touching is no overlap)."""
+    return not (hix <= data[k, MINX] or lox >= data[k, MAXX] or hiy <= data[k, MINY] or loy >= data[k, MAXY]
+                or hiz <= data[k, MINZ] or loz >= data[k, MAXZ])
 
 
 @njit(cache=True, nogil=True)
@@ -929,13 +936,8 @@ def _segment_depth_listed(H, R, size, data, cand, m, ax, ay, az, bx, by, bz, tol
     n = data.shape[0] if m < 0 else m
     for q in range(n):
         k = q if m < 0 else cand[q]
-        if hix <= data[k, MINX] or lox >= data[k, MAXX]:
-            continue
-        if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
-            continue
-        if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
-            continue
-        best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
+        if overlaps_box(data, k, lox, hix, loy, hiy, loz, hiz):
+            best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
     return best
 
 
@@ -1044,15 +1046,9 @@ def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, 
             m = _segment_candidates(nob, grid, start, items, ax, az, bx, bz, buf) if nob > NEAR_MIN_OBSTACLES else -1
             if clear:
                 for q in range(nob if m < 0 else m):
-                    k = q if m < 0 else buf[q]
-                    if hix <= data[k, MINX] or lox >= data[k, MAXX]:
-                        continue
-                    if hiy <= data[k, MINY] or loy >= data[k, MAXY]:
-                        continue
-                    if hiz <= data[k, MINZ] or loz >= data[k, MAXZ]:
-                        continue
-                    clear = False
-                    break
+                    if overlaps_box(data, q if m < 0 else buf[q], lox, hix, loy, hiy, loz, hiz):
+                        clear = False
+                        break
             if not clear:
                 best = max(best, _segment_depth_listed(H, R, size, data, buf, m, ax, ay, az, bx, by, bz, tol))
         out[c] = best
