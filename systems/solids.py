@@ -52,8 +52,8 @@ from arakne.systems.ground_data import (
 from arakne.systems.ray_primitives import ray_gap, ray_interval, ray_terrain
 from arakne.systems.tolerances import BOX_TERRAIN_TOL, SURFACE_EPS, TERRAIN_SEGMENT_TOL
 
-__all__ = ["box_frames", "box_penetration", "boxes_least_distance", "cast_rays", "overlaps_box", "sd_union", "segment_depth", "segment_penetration",
-           "signed_distance", "surface_normal"]
+__all__ = ["box_frames", "box_penetration", "boxes_least_distance", "cast_rays", "overlaps_box", "sd_union",
+           "segment_depth", "segment_penetration", "signed_distance", "surface_normal"]
 
 #: golden-section steps of the box search: the bracket shrinks to 0.618**30 ~ 5e-7 of the box
 #: (a body box: the depth is found within ~1e-6 m)
