@@ -453,17 +453,6 @@ def _sd_serial(P, H, size, data, grid, start, items, D, N):
     _sd_range(0, P.shape[0], P, H, size, data, grid, start, items, D, N)
 
 
-@njit(cache=True, nogil=True)
-def _sd_linear(P, H, size, data, D, N):
-    """Every point through :func:`sd_union` (the loop over all obstacles): the reference of the tests."""
-    R = H.shape[0]
-    for r in range(P.shape[0]):
-        d, a, b, c = sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
-        D[r] = d
-        N[r, 0] = a
-        N[r, 1] = b
-        N[r, 2] = c
-
 
 @njit(cache=True, nogil=True)
 def _posed(pos, s, unit, q, half, lx, ly, lz, ux, uy, uz, fx, fy, fz):
@@ -963,13 +952,6 @@ def _segments_many(A, B, H, size, data, grid, start, items, tol, out):
 def _segments_serial(A, B, H, size, data, grid, start, items, tol, out):
     _segments_range(0, A.shape[0], A, B, H, size, data, grid, start, items, tol, out)
 
-
-@njit(cache=True, nogil=True)
-def _segments_linear(A, B, H, size, data, tol, out):
-    """Every segment through :func:`segment_depth` (the loop over all obstacles): the reference of the tests."""
-    R = H.shape[0]
-    for r in range(A.shape[0]):
-        out[r] = segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
 
 
 def segment_penetration(a, b, heights, size, obstacles, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:

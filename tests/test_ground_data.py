@@ -116,6 +116,22 @@ def test_every_kernel_module_is_warmed_up():
     assert with_kernels - set(KERNEL_MODULES) == set()
 
 
+def test_every_cached_kernel_is_reached_by_the_package():
+    """A cached kernel that only tests call never gets a cache entry from the warm-up: the first-run notice would
+    then print on every run until the tests happen to compile it (CI saw exactly that)."""
+    import pathlib
+    import re
+
+    from arakne.game.warmup import _dispatchers
+
+    root = pathlib.Path(__file__).resolve().parents[1] / "systems"
+    text = "\n".join(p.read_text() for p in root.glob("*.py"))
+    names = {d.__name__ for d in _dispatchers()}
+    assert len(names) > 50
+    unreached = sorted(n for n in names if len(re.findall(rf"\b{n}\b", text)) < 2)  # its def, then a use
+    assert unreached == []
+
+
 def test_points_near_obstacles_is_the_test_against_every_box():
     """The grid lookup gives what testing each point against every obstacle's box (plus margin) gives."""
     from arakne.systems.ground_data import MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, points_near_obstacles

@@ -4,8 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from arakne.components import Obstacles
+from arakne.systems import solids
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import (
     box_frames,
@@ -17,6 +19,28 @@ from arakne.systems.solids import (
 )
 from arakne.systems.terrain_gen import height_at, heightfield
 from arakne.systems.tolerances import BOX_TERRAIN_TOL, TERRAIN_SEGMENT_TOL
+
+
+
+@njit(cache=True, nogil=True)
+def _sd_linear(P, H, size, data, D, N):
+    """Every point through ``sd_union`` (the loop over all obstacles): the reference for the grid search."""
+    R = H.shape[0]
+    for r in range(P.shape[0]):
+        d, a, b, c = solids.sd_union(H, R, size, data, P[r, 0], P[r, 1], P[r, 2])
+        D[r] = d
+        N[r, 0] = a
+        N[r, 1] = b
+        N[r, 2] = c
+
+
+@njit(cache=True, nogil=True)
+def _segments_linear(A, B, H, size, data, tol, out):
+    """Every segment through ``segment_depth`` (the loop over all obstacles): the reference for the grid search."""
+    R = H.shape[0]
+    for r in range(A.shape[0]):
+        out[r] = solids.segment_depth(H, R, size, data, A[r, 0], A[r, 1], A[r, 2], B[r, 0], B[r, 1], B[r, 2], tol)
+
 
 NONE = np.full((2, 2), -1e6)  # terrain far below: obstacles alone
 PLANE = np.zeros((2, 2))
@@ -188,7 +212,6 @@ def _many_obstacles(rng, n, size):
 def test_distance_from_the_grid_is_the_loop_over_every_obstacle(n_obstacles, terrain):
     """The search over the grid cells near a point gives bit for bit what the loop over all obstacles does:
     points anywhere (far off, high up, inside), on faces and corners, and between touching boxes."""
-    from arakne.systems import solids
     from arakne.systems.ground_data import MAXX, MAXY, MINZ, PARALLEL_MIN, pack_obstacles
 
     rng = np.random.default_rng(n_obstacles)
@@ -211,7 +234,7 @@ def test_distance_from_the_grid_is_the_loop_over_every_obstacle(n_obstacles, ter
     P[4000:4100] = np.column_stack([np.full(100, 1.25), rng.uniform(0.2, 1.8, 100), rng.uniform(-0.9, 0.9, 100)])
     P[4100:4200] = np.column_stack([rng.uniform(-8.9, -7.1, 100), y + rng.uniform(-0.3, 0.9, 100), np.full(100, 0.625)])
     D0, N0 = np.empty(m), np.empty((m, 3))
-    solids._sd_linear(P, H, size, po.data, D0, N0)
+    _sd_linear(P, H, size, po.data, D0, N0)
     for n in (PARALLEL_MIN - 1, m):  # the serial kernel and the parallel one
         D, N = solids.signed_distance(P[:n], H, size, ob, with_normal=True)
         assert np.array_equal(D, D0[:n]) and np.array_equal(N, N0[:n])
@@ -554,7 +577,6 @@ def test_least_distance_over_boxes_is_the_argmin_of_their_points(n_obstacles):
 @pytest.mark.parametrize("n_obstacles", [40, 300])
 def test_bone_depths_from_the_grid_are_the_loop_over_every_obstacle(n_obstacles):
     """Segment and chain depths, looking only at the obstacles the grid lists by each bone, are the loop's."""
-    from arakne.systems import solids
     from arakne.systems.ground_data import PARALLEL_MIN, pack_obstacles
     from arakne.systems.solids import chain_penetration
 
@@ -571,14 +593,14 @@ def test_bone_depths_from_the_grid_are_the_loop_over_every_obstacle(n_obstacles)
     nb = rng.integers(1, 4, n)
     a, b = joints[:, :-1].reshape(-1, 3), joints[:, 1:].reshape(-1, 3)
     want = np.empty(len(a))
-    solids._segments_linear(a, b, H, size, po.data, TERRAIN_SEGMENT_TOL, want)
+    _segments_linear(a, b, H, size, po.data, TERRAIN_SEGMENT_TOL, want)
     for m in (PARALLEL_MIN - 1, len(a)):  # serial and parallel
         assert np.array_equal(segment_penetration(a[:m], b[:m], H, size, ob), want[:m])
     assert (want > 0).any() and (want == 0).any()
     lift = 0.02
     al, bl = a + [0.0, lift, 0.0], b + [0.0, lift, 0.0]
     per_bone = np.empty(len(a))
-    solids._segments_linear(al, bl, H, size, po.data, TERRAIN_SEGMENT_TOL, per_bone)
+    _segments_linear(al, bl, H, size, po.data, TERRAIN_SEGMENT_TOL, per_bone)
     per_bone = per_bone.reshape(n, 3)
     chain_want = np.max(np.where(np.arange(3)[None] < nb[:, None], per_bone, 0.0), axis=1)
     chain_want = np.maximum(chain_want, 0.0)
