@@ -235,7 +235,7 @@ class Simulation:
         A leg rebuild (``set_pairs``) keeps the bodies where they are.
         """
         from arakne.systems.body import place_bodies
-        from arakne.systems.grounding import ground_legs
+        from arakne.systems.grounding import ground_legs, settle_feet_in_the_open
         from arakne.systems.ik import solve_legs
         from arakne.systems.ledges import settle_feet_on_top
 
@@ -248,6 +248,7 @@ class Simulation:
             ground_legs(c, self.terrain, self.obstacles)  # targets in that frame
             c.blocked[:] = False
             c.blocked_frames[:] = 0
+        settle_feet_in_the_open(c, self.terrain, self.obstacles)
         solve_legs(c, self.terrain, self.obstacles)
 
     @property

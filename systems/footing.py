@@ -244,16 +244,12 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
             far = math.sqrt(ex * ex + ey * ey + ez * ez) > reach[leg]
             bx, by, bz = px + lift[0], py + lift[1], pz + lift[2]
             # the root-to-foot test; its depth is at most the vertical gap under the surface, so a
-            # leg in reach whose gap is under ``clear`` and that passes no obstacle is clear at once
-            bound = _gap_bound(H, R, size, rx, ry, rz, bx, by, bz)
-            if bound <= clear and not _touches_obstacle(data, rx, ry, rz, bx, by, bz):
-                if far and bound >= 0.0:
-                    deep = segment_depth(H, R, size, data, rx, ry, rz, bx, by, bz, TERRAIN_SEGMENT_TOL)
-                    if deep > 0.0:
-                        flag |= NEEDS_FIX
-            else:
-                deep = segment_depth(H, R, size, data, rx, ry, rz, bx, by, bz, TERRAIN_SEGMENT_TOL)
-                if deep > clear or (far and deep > 0.0):
+            # leg whose gap is under ``clear`` and that passes no obstacle is clear at once
+            if far:  # a foothold out of reach is moved nearer (grounding._fix_cut_targets)
+                flag |= NEEDS_FIX
+            elif (_gap_bound(H, R, size, rx, ry, rz, bx, by, bz) > clear
+                  or _touches_obstacle(data, rx, ry, rz, bx, by, bz)):
+                if segment_depth(H, R, size, data, rx, ry, rz, bx, by, bz, TERRAIN_SEGMENT_TOL) > clear:
                     flag |= NEEDS_FIX
             for k in range(data.shape[0]):  # ground_data.points_near_obstacles
                 if (px >= data[k, MINX] - room[0] and px <= data[k, MAXX] + room[0]

@@ -17,6 +17,17 @@ FLOOR = np.full((2, 2), -1e6)
 """A heightfield far below everything: the box test then sees only the obstacles."""
 SURFACE_GAP = 1e-3
 """A swinging foot found inside a solid is put this far (m) outside its nearest surface."""
+ESCAPE_DIRECTIONS = 16
+"""Level directions a swinging foot inside a solid tries, to leave it."""
+ESCAPE_DIRS = np.stack([np.sin(2 * np.pi * np.arange(ESCAPE_DIRECTIONS) / ESCAPE_DIRECTIONS),
+                        np.zeros(ESCAPE_DIRECTIONS),
+                        np.cos(2 * np.pi * np.arange(ESCAPE_DIRECTIONS) / ESCAPE_DIRECTIONS)], axis=1)
+ESCAPE_STEP = 0.02
+"""Spacing (m) of the tries along each direction."""
+ESCAPE_MAX = 0.6
+"""The farthest (m) a foot is moved sideways out of a solid."""
+ESCAPE_REFINE = 5
+"""Halvings of the last step, to put the foot on the surface (to ESCAPE_STEP / 32)."""
 
 
 def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
@@ -26,8 +37,8 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     a platform edge or a bump it can dip into a solid; one batched down ray
     from above each swinging foot (never from above the hip) finds the surface
     under it, and the foot is kept on or over it.  A foot still inside a solid
-    (a step's top higher than the hip, the side of a post) is pushed out to
-    that solid's nearest surface.
+    (a step's top higher than the hip, the side of a post) leaves it sideways
+    (:func:`push_out_of_solids`).
     """
     rows = np.flatnonzero(crowd.stepping & ~crowd.climb[crowd.spider])  # climbers: climb.swing
     if rows.size == 0:
@@ -37,13 +48,52 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
     rows = rows[swing_clear(crowd, rows, terrain, obstacles, SURFACE_GAP)]
     if rows.size == 0:
         return
-    pos = crowd.handle[rows]
-    maybe = np.flatnonzero(point_in_solid(pos, terrain, obstacles))  # cheap test first
-    if maybe.size:
-        sd, normal = signed_distance(pos[maybe], terrain.heights, terrain.size, obstacles,
-                                     with_normal=True)
-        inside = sd < 0.0
-        crowd.handle[rows[maybe[inside]]] += normal[inside] * (SURFACE_GAP - sd[inside])[:, None]
+    push_out_of_solids(crowd.handle, rows, terrain, obstacles, SURFACE_GAP,
+                       toward=crowd.target_pos - crowd.step_from)
+
+
+def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> None:
+    """Put the ``points[rows]`` (in place) that are inside a solid ``gap`` outside it, sideways.
+
+    A swinging foot inside a post or a box leaves it the shortest way across
+    (``ESCAPE_DIRECTIONS`` directions, steps of ``ESCAPE_STEP`` up to
+    ``ESCAPE_MAX``, then halved to the surface): not through the nearest face,
+    which for a solid standing on the ground can be its bottom, in the seam
+    under it, nor back into a second solid that overlaps the first.  Ties go
+    to the direction nearest ``toward`` (the way each foot is going; like ``points``).
+    A point with no way out in reach is pushed out of its nearest face.
+    """
+    maybe = rows[point_in_solid(points[rows], terrain, obstacles)]  # cheap test first
+    if maybe.size == 0:
+        return
+    sd, normal = signed_distance(points[maybe], terrain.heights, terrain.size, obstacles, with_normal=True)
+    inside = sd < 0.0
+    if not inside.any():
+        return
+    legs = maybe[inside]
+    p = points[legs]
+    m, k = len(legs), len(ESCAPE_DIRS)
+    steps = np.arange(1, int(round(ESCAPE_MAX / ESCAPE_STEP)) + 1) * ESCAPE_STEP
+    tries = p[:, None, None, :] + steps[None, :, None, None] * ESCAPE_DIRS[None, None, :, :]  # (m, s, k, 3)
+    d = signed_distance(tries.reshape(-1, 3), terrain.heights, terrain.size, obstacles).reshape(m, len(steps), k)
+    out = d >= gap
+    found = out.any(axis=(1, 2))
+    first = np.where(out.any(axis=2), np.arange(len(steps))[None, :], len(steps)).min(axis=1)  # (m,)
+    rank = np.zeros((m, k))
+    if toward is not None:
+        rank = -(toward[legs] @ ESCAPE_DIRS.T)
+    at = out[np.arange(m), np.minimum(first, len(steps) - 1)]  # (m, k): the directions out at that step
+    pick = np.argmin(np.where(at, rank, np.inf), axis=1)
+    lo = np.where(first > 0, steps[np.maximum(first - 1, 0)], 0.0)
+    hi = steps[np.minimum(first, len(steps) - 1)]
+    dirs = ESCAPE_DIRS[pick]
+    for _ in range(ESCAPE_REFINE):  # halve to the surface: the last step in, the next out
+        mid = 0.5 * (lo + hi)
+        ok = signed_distance(p + mid[:, None] * dirs, terrain.heights, terrain.size, obstacles) >= gap
+        hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
+    new = p + hi[:, None] * dirs
+    nudge = normal[inside] * (gap - sd[inside])[:, None]
+    points[legs] = np.where(found[:, None], new, p + nudge)
 
 
 def point_in_solid(points, terrain, obstacles) -> np.ndarray:

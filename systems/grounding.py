@@ -165,7 +165,7 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     bad = np.flatnonzero(fix)
     if bad.size:
         up = crowd.up[crowd.spider[rows]]
-        _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points)
+        _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, crowd.reach[rows[bad]])
     if bad.size or (flags & PAST_DROP).any():  # a drop is an edge
         keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)
     if extra is None:
@@ -198,6 +198,22 @@ def reground_refused(crowd, spiders: np.ndarray, terrain, obstacles) -> None:
     crowd.target_pos[rows[hit]] = points[hit]
 
 
+def settle_feet_in_the_open(crowd, terrain, obstacles) -> None:
+    """Put the planted feet of fresh legs that stand in a solid's seam on their targets (in place).
+
+    A spawned foot is cast down from where it rests; under a post or a box
+    that ray starts inside the solid and finds the ground under it, a
+    foothold only reachable through the solid.  Its target was moved in
+    front of the solid (:func:`cast_targets`); the foot stands there instead.
+    """
+    rows = np.flatnonzero(~crowd.stepping & ~crowd.climb[crowd.spider])
+    if rows.size == 0:
+        return
+    rows = rows[no_room(crowd.handle[rows], terrain, obstacles)]
+    crowd.handle[rows] = crowd.target_pos[rows]
+    crowd.step_from[rows] = crowd.target_pos[rows]
+
+
 def no_room(points, terrain, obstacles) -> np.ndarray:
     """(n,) True where a foothold has a solid on it or just over it (``FOOT_ROOM``).
 
@@ -213,12 +229,15 @@ def no_room(points, terrain, obstacles) -> np.ndarray:
     return out
 
 
-def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points) -> None:
-    """Re-ground the targets ``bad`` in front of what cuts them off (in place in ``points``).
+def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach) -> None:
+    """Re-ground the targets ``bad`` in front of what cuts them off, or nearer (in place in ``points``).
 
     The ray's origin moves in front of the first solid on the way from the
     root to it; then nearer the body (``PULL_BACK``) until the straight
-    root-to-foot line is clear.  A target that stays cut off keeps the nearest try.
+    root-to-foot line is clear and the foothold is within the leg's ``reach``
+    (m,): a leg stretched to a foothold it cannot reach (down off a top) would
+    leave the foot on the ground short of it and the straight leg grazing the
+    top's edge.  A target that stays cut off or far keeps the nearest try.
     """
     r, o = roots[bad], origins[bad].copy()
     way = o - r
@@ -235,7 +254,8 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points) -> Non
         d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
         points[bad[left[h]]] = p[h]
         inside = no_room(p, terrain, obstacles)
-        left = left[~(h & (d <= TARGET_CLEAR) & ~inside)]
+        near = np.linalg.norm(p - r[left], axis=1) <= reach[left]
+        left = left[~(h & (d <= TARGET_CLEAR) & ~inside & near)]
         if left.size == 0:
             break
 

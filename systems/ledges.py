@@ -53,9 +53,12 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     """
     rows = np.arange(crowd.n_legs) if rows is None else np.asarray(rows)
     walker = ~crowd.climb[crowd.spider[rows]]
-    ref = foot_ref_y(crowd)[rows] if ref is None else ref
+    own = ref is None
+    ref = foot_ref_y(crowd)[rows] if own else ref
     limit = crowd.max_step_height[rows] + DROP_SLACK
     bad = np.flatnonzero(walker & hit & (ref - points[:, 1] > limit))
+    if bad.size and own:
+        bad = bad[~_off_the_top(crowd, rows[bad], ref[bad], limit[bad], points[bad, 1], terrain, obstacles)]
     if bad.size == 0:
         return
     centre = crowd.pos[crowd.spider[rows[bad]]]
@@ -73,6 +76,20 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
             return
     points[bad[left]] = crowd.target_pos[rows[bad[left]]]  # the last target (it was on the top)
     hit[bad[left]] = True
+
+
+def _off_the_top(crowd, legs, ref, limit, target_y, terrain, obstacles) -> np.ndarray:
+    """(m,) which of ``legs`` stand on a top their body is not on, with a target within a step of the body's ground.
+
+    A foot that stepped onto a post or a box beside the body would otherwise
+    call all the ground round that top a drop and keep its target up there
+    while the body walks on, until the foot is far out of reach.  The body's
+    ground is the first surface under its centre (found from a step over the foot).
+    """
+    o = crowd.pos[crowd.spider[legs]].copy()
+    o[:, 1] = ref + limit
+    body_ground = ground_under(o, terrain, obstacles)
+    return (ref - body_ground > limit) & (np.abs(body_ground - target_y) <= limit)
 
 
 def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
