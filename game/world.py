@@ -187,7 +187,9 @@ class Simulation:
         A spider whose level body over the terrain would be inside an
         obstacle even fully ducked (its position is on a box, a rock...)
         starts on the highest surface there instead; one that fits (under a
-        table, ducking under a low bar) stays below.
+        table, ducking under a low bar) stays below.  One whose centre is
+        beside a solid its body still overlaps (a wall by its side) starts on
+        the highest surface under its footprint.
         """
         from arakne.systems.raycast import cast_down
         from arakne.systems.solids import box_penetration
@@ -210,7 +212,29 @@ class Simulation:
             origins = np.column_stack([xz[:, 0], np.full(len(xz), 1e4), xz[:, 1]])  # above every solid
             hit_pts, hit, _ = cast_down(origins[inside], t.heights, t.size, self.obstacles)
             ground[inside] = np.where(hit, hit_pts[:, 1], ground[inside])
+            # a body whose centre is beside a solid it still overlaps (a wall by its side)
+            # starts on the highest surface under its footprint
+            rows = np.flatnonzero(inside)
+            centers[rows, 1] = ground[rows] + ducked[rows]
+            still = rows[box_penetration(centers[rows], up[rows], fwd[rows], sizes[rows] * 0.5, t.heights, t.size,
+                                         self.obstacles) > 0.01]
+            if still.size:
+                ground[still] = self._footprint_top(xz[still], fwd[still], sizes[still])
         return ground
+
+    def _footprint_top(self, xz, fwd, sizes) -> np.ndarray:
+        """(m,) the highest surface under each body's footprint (its centre, corners and edge midpoints)."""
+        from arakne.systems.raycast import cast_down
+
+        left = np.column_stack([fwd[:, 2], np.zeros(len(fwd)), -fwd[:, 0]])
+        a, b = np.meshgrid([-0.5, 0.0, 0.5], [-0.5, 0.0, 0.5])
+        pts = (np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])[:, None, :]
+               + (a.ravel()[None, :, None] * sizes[:, None, 0:1]) * left[:, None, :]
+               + (b.ravel()[None, :, None] * sizes[:, None, 2:3]) * fwd[:, None, :])  # (m, 9, 3)
+        pts[..., 1] = 1e4
+        hit_pts, hit, _ = cast_down(pts.reshape(-1, 3), self.terrain.heights, self.terrain.size, self.obstacles)
+        y = np.where(hit, hit_pts[:, 1], -np.inf).reshape(len(xz), -1)
+        return y.max(axis=1)
 
     def _set_routes(self, level, target) -> None:
         """The level's waypoints as the world's Route (on the crowd's entity)."""

@@ -21,6 +21,8 @@ PULL_IN = (0.8, 0.6, 0.4, 0.2)
 """Fractions of the body-centre-to-target way tried, in order, for a target past a drop."""
 SETTLE_PULL_IN = PULL_IN + (0.0,)
 """The same at spawn, down to the body centre itself (on the top the spider was placed on)."""
+BESIDE_TOP = 0.25
+"""A foot higher than the body's centre less this share of its default_height is on a top beside the body."""
 DROP_SLACK = 1e-3
 """A step down this much (m) deeper than max_step_height still counts as a step."""
 
@@ -83,13 +85,25 @@ def _off_the_top(crowd, legs, ref, limit, target_y, terrain, obstacles) -> np.nd
 
     A foot that stepped onto a post or a box beside the body would otherwise
     call all the ground round that top a drop and keep its target up there
-    while the body walks on, until the foot is far out of reach.  The body's
-    ground is the first surface under its centre (found from a step over the foot).
+    while the body walks on, until the foot is far out of reach.  Such a foot
+    stands higher than ``BESIDE_TOP`` of the body's height under its centre
+    (a body on the top stands a whole ``default_height`` over it: at the top's
+    edge, where a ray down from the centre can miss the top, this holds), the
+    ground under the body's centre is more than a step below the foot (not
+    the ramp the body walks down, the foot higher up it) and within a step
+    of the target.
     """
-    o = crowd.pos[crowd.spider[legs]].copy()
-    o[:, 1] = ref + limit
+    sp = crowd.spider[legs]
+    y = crowd.pos[sp, 1]
+    beside = ref > y - BESIDE_TOP * crowd.default_height[sp]
+    if not beside.any():
+        return beside
+    o = crowd.pos[sp[beside]].copy()
+    o[:, 1] = ref[beside] + limit[beside]
     body_ground = ground_under(o, terrain, obstacles)
-    return (ref - body_ground > limit) & (np.abs(body_ground - target_y) <= limit)
+    r, lim = ref[beside], limit[beside]
+    beside[beside] = (r - body_ground > lim) & (np.abs(body_ground - target_y[beside]) <= lim)
+    return beside
 
 
 def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
