@@ -19,6 +19,14 @@ from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_ow
 from arakne.systems.common import Home, bound_to
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
+SPAWN_ASIDE_DIRECTIONS = 16
+"""Level directions a spawned body stuck in a solid beside it tries, to step out."""
+SPAWN_ASIDE_STEP = 0.05
+"""Spacing (m) of its tries along each direction."""
+SPAWN_ASIDE_MAX = 2.0
+"""The farthest (m) a spawned body steps aside."""
+SPAWN_ASIDE_ROOM = 0.05
+"""Room (m) left round a body that stepped aside (touching a wall, its first move could be refused)."""
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
                ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
                ("body", "default_height"))
@@ -188,8 +196,8 @@ class Simulation:
         obstacle even fully ducked (its position is on a box, a rock...)
         starts on the highest surface there instead; one that fits (under a
         table, ducking under a low bar) stays below.  One whose centre is
-        beside a solid its body still overlaps (a wall by its side) starts on
-        the highest surface under its footprint.
+        beside a solid its body still overlaps (a wall by its side) steps
+        aside, the least way that frees it (``xz`` is moved in place).
         """
         from arakne.systems.raycast import cast_down
         from arakne.systems.solids import box_penetration
@@ -219,8 +227,43 @@ class Simulation:
             still = rows[box_penetration(centers[rows], up[rows], fwd[rows], sizes[rows] * 0.5, t.heights, t.size,
                                          self.obstacles) > 0.01]
             if still.size:
-                ground[still] = self._footprint_top(xz[still], fwd[still], sizes[still])
+                ground[still] = self._step_aside(xz, still, up, fwd, sizes, ducked)
         return ground
+
+    def _step_aside(self, xz, rows, up, fwd, sizes, ducked) -> np.ndarray:
+        """Move the spawn points ``xz[rows]`` (in place) the least way that frees their bodies; their ground.
+
+        ``SPAWN_ASIDE_DIRECTIONS`` level directions, steps of ``SPAWN_ASIDE_STEP``
+        up to ``SPAWN_ASIDE_MAX``; ties go to the first direction.  A spider with
+        no free place that near starts on the highest surface under its
+        footprint, where it stands.
+        """
+        from arakne.systems.solids import box_penetration
+        from arakne.systems.terrain_gen import height_at
+
+        t = self.terrain
+        k = SPAWN_ASIDE_DIRECTIONS
+        a = 2.0 * np.pi * np.arange(k) / k
+        dirs = np.column_stack([np.sin(a), np.cos(a)])
+        steps = np.arange(1, int(round(SPAWN_ASIDE_MAX / SPAWN_ASIDE_STEP)) + 1) * SPAWN_ASIDE_STEP
+        out = np.empty(len(rows))
+        half = t.size / 2.0
+        for i, r in enumerate(rows):  # once per spider stuck in a solid at spawn
+            cand = xz[r] + (steps[:, None, None] * dirs[None]).reshape(-1, 2)  # step-major
+            cand = cand[(np.abs(cand) <= half).all(axis=1)]
+            g = height_at(t.heights, t.size, cand[:, 0], cand[:, 1])
+            centers = np.column_stack([cand[:, 0], g + ducked[r], cand[:, 1]])
+            n = len(cand)
+            depth = box_penetration(centers, np.tile(up[r], (n, 1)), np.tile(fwd[r], (n, 1)),
+                                    np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), t.heights, t.size,
+                                    self.obstacles)
+            free = np.flatnonzero(depth <= 0.0)
+            if free.size:
+                xz[r] = cand[free[0]]
+                out[i] = g[free[0]]
+            else:
+                out[i] = self._footprint_top(xz[r:r + 1], fwd[r:r + 1], sizes[r:r + 1])[0]
+        return out
 
     def _footprint_top(self, xz, fwd, sizes) -> np.ndarray:
         """(m,) the highest surface under each body's footprint (its centre, corners and edge midpoints)."""
@@ -463,7 +506,7 @@ class Simulation:
         states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]), yaw=float(yaw),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
                               waypoint=int(old.waypoint[i]))
-                  for i, (sp, (x, z, yaw), y) in enumerate(zip(self.specs, poses, ground))]
+                  for i, (sp, (x, z), (_, _, yaw), y) in enumerate(zip(self.specs, xz, poses, ground))]
         new = build_crowd(self.specs, states)
         with self.world():
             self._swap_crowd(new, old)

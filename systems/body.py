@@ -42,6 +42,14 @@ UP_TIME = 0.12
 """Time constant (s) of the up's low-pass: steps do not make it shiver."""
 SLICES = (2, 4)
 """Pieces (across, along) a tilted body box is tested as."""
+ASIDE_AFTER = 10
+"""Frames a walker's body is refused at a solid before it steps aside (:func:`step_aside`)."""
+ASIDE_DIRECTIONS = 8
+"""Level directions a stuck body tries."""
+_T = np.linspace(-1.0, 1.0, 5)
+ASIDE_SAMPLES = np.concatenate([np.column_stack([np.full(5, side), np.zeros(5), _T]) for side in (-1.0, 1.0)]
+                               + [np.column_stack([_T, np.zeros(5), np.full(5, side)]) for side in (-1.0, 1.0)])
+"""Unit points round a body box at mid-height: how near its sides are to a solid."""
 MIN_UP_Y = 0.2
 """Heights along up are realised by vertical moves; up_y is kept at least this."""
 
@@ -178,6 +186,7 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
         height[rows] = np.where(found, heights[np.arange(len(rows)), first], candidate[rows])
         free[rows] = found
     crowd.pos[free, 1] = height[free]
+    collided = ~free
     # a walker whose centre would go out over a drop deeper than a step stops at the edge
     drop = np.flatnonzero(over_drop(crowd, feet[:, 1], terrain, obstacles))
     if drop.size:  # unless it was over the drop already (then it may walk off it)
@@ -193,6 +202,9 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     crowd.last_up[free] = crowd.up[free]
     crowd.blocked[:] = blocked
     crowd.blocked_frames += blocked
+    # a body stuck at a solid (not at an edge: there it stays) steps away from it
+    step_aside(crowd, np.flatnonzero(collided & ~crowd.climb & (crowd.blocked_frames >= ASIDE_AFTER)), dt,
+               terrain, obstacles)
     refused = np.flatnonzero(blocked & ~crowd.climb)
     if refused.size:  # their targets were cast from the pose just refused: cast from the restored one
         reground_refused(crowd, refused, terrain, obstacles)
@@ -200,6 +212,41 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
         climb.restore_bodies(crowd, climbers, saved)
         climb.place(crowd, climbers, terrain, obstacles, dt)
         crowd.blocked_frames[climbers] += crowd.blocked[climbers]
+
+
+def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
+    """Move the bodies ``rows``, stuck against a solid, one step away from it (``crowd.pos``, in place).
+
+    A body beside a wall cannot turn in place (a corner would swing into the
+    wall), and with a heading far off its speed is nil: refused every frame,
+    it would stay there.  Each stuck body tries ``ASIDE_DIRECTIONS`` level
+    steps of ``move_speed * dt`` with its heading kept, and takes the one
+    whose sides are furthest from every solid (the least distance of points
+    round the box at mid-height), if further than where it stands and the
+    box is then clear.
+    """
+    if rows.size == 0:
+        return
+    from arakne.systems.solids import box_penetration, boxes_least_distance
+
+    k = ASIDE_DIRECTIONS
+    a = 2.0 * np.pi * np.arange(k) / k
+    dirs = np.concatenate([np.column_stack([np.sin(a), np.zeros(k), np.cos(a)]), np.zeros((1, 3))])  # last: stay
+    m = len(rows)
+    step = crowd.move_speed[rows] * dt
+    centers = (crowd.pos[rows][:, None, :] + step[:, None, None] * dirs[None]).reshape(-1, 3)
+    up, fwd = np.repeat(crowd.up[rows], k + 1, axis=0), np.repeat(crowd.forward[rows], k + 1, axis=0)
+    half = np.repeat(0.5 * crowd.size[rows], k + 1, axis=0)
+    h, size = terrain.heights, terrain.size
+    room, _ = boxes_least_distance(centers, up, fwd, half, ASIDE_SAMPLES, h, size, obstacles)
+    room = room.reshape(m, k + 1)
+    clear = box_penetration(centers, up, fwd, half, h, size, obstacles).reshape(m, k + 1) <= 0.0
+    score = np.where(clear, room, -np.inf)
+    best = np.argmax(score[:, :k], axis=1)
+    go = score[np.arange(m), best] > room[:, k] + 1e-9
+    moved = rows[go]
+    crowd.pos[moved] = centers.reshape(m, k + 1, 3)[np.flatnonzero(go), best[go]]
+    crowd.last_pos[moved] = crowd.pos[moved]
 
 
 class BodyProcessor(esper.Processor):

@@ -46,6 +46,7 @@ PULL_BACK = (0.75, 0.5)
 """Fractions of the root-to-target way tried, in order, for such a target."""
 FOOT_ROOM = np.array([0.0, 0.2, 0.0])
 """A foothold needs this much room over it: a solid there makes it one the leg reaches only through it."""
+WORLD_DOWN = np.array([0.0, -1.0, 0.0])
 WALL_MARGIN = 0.12
 """A target cut off by a solid is put this far (m) in front of it."""
 
@@ -237,7 +238,8 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach)
     root-to-foot line is clear and the foothold is within the leg's ``reach``
     (m,): a leg stretched to a foothold it cannot reach (down off a top) would
     leave the foot on the ground short of it and the straight leg grazing the
-    top's edge.  A target that stays cut off or far keeps the nearest try.
+    top's edge.  Last, a try straight down (not along the body's down).  A
+    target that stays cut off or far keeps the nearest try along the body's down.
     """
     r, o = roots[bad], origins[bad].copy()
     way = o - r
@@ -248,14 +250,19 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach)
     u = up[bad]
     flat = way - np.sum(way * u, axis=1, keepdims=True) * u
     left = np.arange(bad.size)
-    for keep in (1.0,) + PULL_BACK:
+    # the last try casts straight down: along a steeply tilted body's down the ray runs
+    # far off sideways before it meets a surface (out of reach however near its origin)
+    for keep, vertical in [(1.0, False)] + [(k, False) for k in PULL_BACK] + [(PULL_BACK[-1], True)]:
         tries = o[left] - flat[left] * (1.0 - keep) * back[left, None]
-        p, h, _ = cast_along_down(tries, -u[left], terrain, obstacles)
+        down = np.broadcast_to(WORLD_DOWN, tries.shape) if vertical else -u[left]
+        p, h, _ = cast_along_down(tries, down, terrain, obstacles)
         d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
-        points[bad[left[h]]] = p[h]
         inside = no_room(p, terrain, obstacles)
         near = np.linalg.norm(p - r[left], axis=1) <= reach[left]
-        left = left[~(h & (d <= TARGET_CLEAR) & ~inside & near)]
+        good = h & (d <= TARGET_CLEAR) & ~inside & near
+        take = good if vertical else h  # the straight-down try replaces only a failed one by a good one
+        points[bad[left[take]]] = p[take]
+        left = left[~good]
         if left.size == 0:
             break
 

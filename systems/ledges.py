@@ -15,11 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from arakne.systems.frames import body_to_world
 from arakne.systems.raycast import cast_down
 
 PULL_IN = (0.8, 0.6, 0.4, 0.2)
 """Fractions of the body-centre-to-target way tried, in order, for a target past a drop."""
 SETTLE_PULL_IN = PULL_IN + (0.0,)
+LAST_PULL_IN = (0.1, 0.0)
+"""Tried for a target past a drop whose last target the body has left out of reach (the centre is on the top)."""
 """The same at spawn, down to the body centre itself (on the top the spider was placed on)."""
 BESIDE_TOP = 0.25
 """A foot higher than the body's centre less this share of its default_height is on a top beside the body."""
@@ -39,7 +42,9 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     A target more than ``max_step_height`` below the foot's current height
     (:func:`foot_ref_y`) is re-cast at ``keeps`` fractions of the way from
     the body centre to it (same ray height); the first try within a step is
-    taken.  With none, the leg keeps its last target (never past a drop).
+    taken.  With none, the leg keeps its last target (never past a drop),
+    or, if the body has gone on out of that one's reach, a point nearer the
+    body still (``LAST_PULL_IN``, down to under its centre, which is on the top).
     (Not the foot's own point: the body stage takes a planted foot standing
     exactly on its target for one that landed this frame.)
     Climbing spiders' legs are left alone (they go over edges on any face).
@@ -66,6 +71,21 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     centre = crowd.pos[crowd.spider[rows[bad]]]
     o = origins[bad]
     left = np.arange(bad.size)
+    left = _pull_in(crowd, points, terrain, obstacles, bad, left, centre, o, ref, limit, keeps)
+    if left.size == 0:
+        return
+    legs = rows[bad[left]]
+    last = crowd.target_pos[legs]  # the last target (it was on the top) ...
+    roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[legs], crowd.spider[legs])
+    far = np.linalg.norm(last - roots, axis=1) > crowd.reach[legs]
+    points[bad[left]] = last
+    hit[bad[left]] = True
+    if far.any():  # ... unless the body has gone on out of its reach: then nearer the body still
+        _pull_in(crowd, points, terrain, obstacles, bad, left[far], centre, o, ref, limit, LAST_PULL_IN)
+
+
+def _pull_in(crowd, points, terrain, obstacles, bad, left, centre, o, ref, limit, keeps) -> np.ndarray:
+    """Re-cast targets ``bad[left]`` at ``keeps`` fractions of the way from the body centre; the ones left."""
     for keep in keeps:
         tries = o[left].copy()
         tries[:, [0, 2]] = centre[left][:, [0, 2]] + (o[left][:, [0, 2]] - centre[left][:, [0, 2]]) * keep
@@ -75,9 +95,8 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
         points[bad[left[ok]]] = p[ok]
         left = left[~ok]
         if left.size == 0:
-            return
-    points[bad[left]] = crowd.target_pos[rows[bad[left]]]  # the last target (it was on the top)
-    hit[bad[left]] = True
+            break
+    return left
 
 
 def _off_the_top(crowd, legs, ref, limit, target_y, terrain, obstacles) -> np.ndarray:

@@ -33,16 +33,17 @@ def test_a_spider_in_a_sphere_starts_on_it(make_sim):
     assert sim.crowd.pos[0, 1] > 1.0
 
 
-def test_a_spider_beside_a_wall_it_overlaps_starts_on_top_not_inside(make_sim):
+def test_a_spider_beside_a_wall_it_overlaps_steps_aside_not_inside(make_sim):
     """Found on a random level: the centre beside a thin wall, the body box through it; it started inside and stuck."""
     from arakne.systems.solids import box_penetration
 
     wall = {"shape": "box", "center": [0.4, 0.9, 0], "size": [0.3, 1.8, 3.0]}  # 0.25..0.55 in x
     sim = make_sim(one([wall], target=[-6.0, 0.0]))
     c, t = sim.crowd, sim.terrain
-    assert c.pos[0, 1] > 1.8  # on the wall's top, over the ground beside it
     depth = box_penetration(c.pos, c.up, c.forward, 0.5 * c.size, t.heights, t.size, sim.obstacles)
     assert depth.max() <= 0.01
+    assert abs(c.pos[0, 1] - 0.6) < 0.05  # on the ground beside the wall, not on its top
+    assert 0.25 < np.hypot(c.pos[0, 0], c.pos[0, 2]) < 0.4 and c.pos[0, 0] < 0  # the least way out: away from it
     start = c.pos.copy()
     for _ in range(120):
         sim.step()
