@@ -19,6 +19,8 @@ from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_ow
 from arakne.systems.common import Home, bound_to
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
+FLOOR = np.full((2, 2), -1e6)
+"""A heightfield far below everything: a body test against it sees only the obstacles."""
 SPAWN_ASIDE_DIRECTIONS = 16
 """Level directions a spawned body stuck in a solid beside it tries, to step out."""
 SPAWN_ASIDE_STEP = 0.05
@@ -224,8 +226,8 @@ class Simulation:
             # starts on the highest surface under its footprint
             rows = np.flatnonzero(inside)
             centers[rows, 1] = ground[rows] + ducked[rows]
-            still = rows[box_penetration(centers[rows], up[rows], fwd[rows], sizes[rows] * 0.5, t.heights, t.size,
-                                         self.obstacles) > 0.01]
+            still = rows[box_penetration(centers[rows], up[rows], fwd[rows], sizes[rows] * 0.5, FLOOR, t.size,
+                                         self.obstacles) > 0.01]  # the obstacles only: a slope is no wall
             if still.size:
                 ground[still] = self._step_aside(xz, still, up, fwd, sizes, ducked)
         return ground
@@ -255,7 +257,7 @@ class Simulation:
             centers = np.column_stack([cand[:, 0], g + ducked[r], cand[:, 1]])
             n = len(cand)
             depth = box_penetration(centers, np.tile(up[r], (n, 1)), np.tile(fwd[r], (n, 1)),
-                                    np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), t.heights, t.size,
+                                    np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), FLOOR, t.size,
                                     self.obstacles)
             free = np.flatnonzero(depth <= 0.0)
             if free.size:
