@@ -28,6 +28,7 @@ from arakne.systems.frames import (
     orient,
     plane_normals,
 )
+from arakne.systems.arrive import wrap_angle
 from arakne.systems.grounding import reground_refused
 from arakne.systems.ledges import over_drop
 
@@ -44,6 +45,8 @@ SLICES = (2, 4)
 """Pieces (across, along) a tilted body box is tested as."""
 ASIDE_AFTER = 10
 """Frames a walker's body is refused at a solid before it steps aside (:func:`step_aside`)."""
+ASIDE_MIN_TURN = 1e-4
+"""A refused move that turns the heading more than this (rad) is a turn the body may step aside for."""
 ASIDE_DIRECTIONS = 8
 """Level directions a stuck body tries."""
 _T = np.linspace(-1.0, 1.0, 5)
@@ -192,6 +195,7 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     if drop.size:  # unless it was over the drop already (then it may walk off it)
         free[drop[~over_drop(crowd, feet[:, 1], terrain, obstacles, crowd.last_pos, drop)]] = False
     blocked = ~free
+    turning = np.abs(wrap_angle(crowd.yaw - crowd.last_yaw)) > ASIDE_MIN_TURN  # before the restore
     crowd.pos[blocked] = crowd.last_pos[blocked]
     crowd.yaw[blocked] = crowd.last_yaw[blocked]
     crowd.up[blocked] = crowd.last_up[blocked]
@@ -202,9 +206,10 @@ def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
     crowd.last_up[free] = crowd.up[free]
     crowd.blocked[:] = blocked
     crowd.blocked_frames += blocked
-    # a body stuck at a solid (not at an edge: there it stays) steps away from it
-    step_aside(crowd, np.flatnonzero(collided & ~crowd.climb & (crowd.blocked_frames >= ASIDE_AFTER)), dt,
-               terrain, obstacles)
+    # a body stuck at a solid while it turns (not at an edge, nor walking straight into a wall: there it
+    # stays) steps away from it
+    stuck = collided & turning & ~crowd.climb & (crowd.blocked_frames >= ASIDE_AFTER)
+    step_aside(crowd, np.flatnonzero(stuck), dt, terrain, obstacles)
     refused = np.flatnonzero(blocked & ~crowd.climb)
     if refused.size:  # their targets were cast from the pose just refused: cast from the restored one
         reground_refused(crowd, refused, terrain, obstacles)
@@ -219,7 +224,8 @@ def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
 
     A body beside a wall cannot turn in place (a corner would swing into the
     wall), and with a heading far off its speed is nil: refused every frame,
-    it would stay there.  Each stuck body tries ``ASIDE_DIRECTIONS`` level
+    it would stay there.  (The caller passes only bodies refused while
+    turning: one walking straight into a wall stays blocked there.)  Each stuck body tries ``ASIDE_DIRECTIONS`` level
     steps of ``move_speed * dt`` with its heading kept, and takes the one
     whose sides are furthest from every solid (the least distance of points
     round the box at mid-height), if further than where it stands and the
