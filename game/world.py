@@ -19,8 +19,6 @@ from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_ow
 from arakne.systems.common import Home, bound_to
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
-FLOOR = np.full((2, 2), -1e6)
-"""A heightfield far below everything: a body test against it sees only the obstacles."""
 SPAWN_ASIDE_DIRECTIONS = 16
 """Level directions a spawned body stuck in a solid beside it tries, to step out."""
 SPAWN_ASIDE_STEP = 0.05
@@ -211,6 +209,7 @@ class Simulation:
             return ground
         sizes = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in self.specs], np.float64)
         from arakne.systems.body import lowest_height
+        from arakne.systems.gait import FLOOR
 
         ducked = lowest_height(sizes[:, 1], [sp.body.default_height for sp in self.specs])
         centers = np.column_stack([xz[:, 0], ground + ducked, xz[:, 1]])  # as low as the body may duck
@@ -240,13 +239,13 @@ class Simulation:
         no free place that near starts on the highest surface under its
         footprint, where it stands.
         """
+        from arakne.systems.frames import level_directions
+        from arakne.systems.gait import FLOOR
         from arakne.systems.solids import box_penetration
         from arakne.systems.terrain_gen import height_at
 
         t = self.terrain
-        k = SPAWN_ASIDE_DIRECTIONS
-        a = 2.0 * np.pi * np.arange(k) / k
-        dirs = np.column_stack([np.sin(a), np.cos(a)])
+        dirs = level_directions(SPAWN_ASIDE_DIRECTIONS)[:, [0, 2]]
         steps = np.arange(1, int(round(SPAWN_ASIDE_MAX / SPAWN_ASIDE_STEP)) + 1) * SPAWN_ASIDE_STEP
         out = np.empty(len(rows))
         half = t.size / 2.0

@@ -24,6 +24,7 @@ from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.frames import (
     forward_on,
+    level_directions,
     line_normals,
     orient,
     plane_normals,
@@ -236,8 +237,7 @@ def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
     from arakne.systems.solids import box_penetration, boxes_least_distance
 
     k = ASIDE_DIRECTIONS
-    a = 2.0 * np.pi * np.arange(k) / k
-    dirs = np.concatenate([np.column_stack([np.sin(a), np.zeros(k), np.cos(a)]), np.zeros((1, 3))])  # last: stay
+    dirs = np.concatenate([level_directions(k), np.zeros((1, 3))])  # the last: stay
     m = len(rows)
     step = crowd.move_speed[rows] * dt
     centers = (crowd.pos[rows][:, None, :] + step[:, None, None] * dirs[None]).reshape(-1, 3)

@@ -24,6 +24,7 @@ __all__ = [
     "body_to_world",
     "forward_on",
     "group_eigh",
+    "level_directions",
     "level_frame",
     "line_normals",
     "orient",
@@ -38,6 +39,12 @@ MAX_TURN = np.radians(3.5)
 """Most the body's up turns in one frame (radians); the rule allows 4 degrees."""
 VERTICAL_PLANE_MIN_UP_Y = 0.2
 """Below this ``up_y`` the forward vector is a projection, not a vertical-plane tilt."""
+
+
+def level_directions(k: int) -> np.ndarray:
+    """(k, 3) unit level directions round the vertical, evenly spaced, the first +z ([sin a, 0, cos a])."""
+    a = 2.0 * np.pi * np.arange(k) / k
+    return np.column_stack([np.sin(a), np.zeros(k), np.cos(a)])
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ from arakne.systems import climb
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.footing import swing_clear
+from arakne.systems.frames import level_directions
 from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps, lags
 from arakne.systems.terrain_gen import height_at
@@ -19,9 +20,7 @@ SURFACE_GAP = 1e-3
 """A swinging foot found inside a solid is put this far (m) outside its nearest surface."""
 ESCAPE_DIRECTIONS = 16
 """Level directions a swinging foot inside a solid tries, to leave it."""
-ESCAPE_DIRS = np.stack([np.sin(2 * np.pi * np.arange(ESCAPE_DIRECTIONS) / ESCAPE_DIRECTIONS),
-                        np.zeros(ESCAPE_DIRECTIONS),
-                        np.cos(2 * np.pi * np.arange(ESCAPE_DIRECTIONS) / ESCAPE_DIRECTIONS)], axis=1)
+ESCAPE_DIRS = level_directions(ESCAPE_DIRECTIONS)
 ESCAPE_STEP = 0.02
 """Spacing (m) of the tries along each direction."""
 ESCAPE_MAX = 0.6
