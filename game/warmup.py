@@ -21,11 +21,18 @@ __all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
 def _dispatchers():
     from numba.core.registry import CPUDispatcher
 
+    from arakne.systems.parallel import Twin
+
     for name in KERNEL_MODULES:
         mod = importlib.import_module(name)
         for value in vars(mod).values():
-            if isinstance(value, CPUDispatcher) and getattr(value, "__module__", None) == mod.__name__:
+            if getattr(value, "__module__", None) != mod.__name__:
+                continue
+            if isinstance(value, CPUDispatcher):
                 yield value
+            elif isinstance(value, Twin):  # one body, its serial and its parallel build
+                yield value.serial
+                yield value.parallel
 
 
 def cache_is_cold() -> bool:

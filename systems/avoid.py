@@ -29,6 +29,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from arakne.systems.parallel import STEER, twin
+
 HORIZON = 1.0
 """How far ahead (s) meetings are foreseen."""
 MARGIN = 0.15
@@ -39,8 +41,6 @@ CROWD_RINGS = 3.0
 """How many body widths round a shared final target a waiting crowd may fill."""
 JAMMED = 0.3
 """A spider let walk less than this share of its wanted move is jammed."""
-PARALLEL_STEER = 4096
-"""From this many spiders the steering runs on every core (each spider's velocity is its own)."""
 RIGHT_BIAS = 0.35
 """Share of each avoidance turned to the walker's right (breaks symmetric meetings)."""
 
@@ -211,17 +211,8 @@ def _speeds(vel):
 STEER_BLOCK = 256
 
 
-@njit(cache=True, nogil=True)
+@twin(cost=STEER)
 def _steer(xz, vel, radius, max_speed, active, cell, out):
-    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
-    speed = _speeds(vel)
-    touching = np.empty(CONTACTS, np.int64)
-    for i in range(xz.shape[0]):
-        _steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching, out)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _steer_parallel(xz, vel, radius, max_speed, active, cell, out):
     cx, cz, nx_, nz_, start, order = _grid(xz, cell)
     speed = _speeds(vel)
     n = xz.shape[0]
@@ -255,8 +246,7 @@ def avoid_velocities(xz, vel, radius, max_speed, active, dt: float = 1 / 60):
     radius = np.ascontiguousarray(radius, dtype=np.float64)
     top = float(np.max(max_speed, initial=0.0))
     cell = max(2.0 * float(radius.max()) + MARGIN + 2.0 * top * HORIZON, 1e-3)
-    steer = _steer_parallel if len(xz) >= PARALLEL_STEER else _steer
-    steer(xz, vel, radius, np.ascontiguousarray(max_speed, dtype=np.float64),
+    _steer(len(xz), xz, vel, radius, np.ascontiguousarray(max_speed, dtype=np.float64),
            np.ascontiguousarray(active, dtype=np.bool_), cell, out)
     return out
 

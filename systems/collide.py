@@ -31,9 +31,11 @@ import numpy as np
 from numba import njit, prange
 
 from arakne.systems.ground_data import (
-    BOX, COS, CX, CY, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, RAD, RAMP, SIN, SPHERE,
+    BOX, COS, CX, CY, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, RAD, RAMP, SIN, SPHERE,
     as_heights, pack_obstacles, tri_height,
 )
+
+from arakne.systems.parallel import ROW, twin
 
 __all__ = ["boxes_collide", "terrain_max_in_box", "EPS"]
 
@@ -366,15 +368,8 @@ def _terrain_bound(H, R, size, x0, x1, z0, z1):
     return best
 
 
-@njit(cache=True, nogil=True)
-def _collide_serial(C, Y, Hf, H, size, data, out):
-    R = H.shape[0]
-    for r in range(C.shape[0]):
-        out[r] = _collide_one(C, Y, Hf, r, H, R, size, data)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _collide_parallel(C, Y, Hf, H, size, data, out):
+@twin(cost=ROW)
+def _collide(C, Y, Hf, H, size, data, out):
     R = H.shape[0]
     for r in prange(C.shape[0]):
         out[r] = _collide_one(C, Y, Hf, r, H, R, size, data)
@@ -405,8 +400,7 @@ def boxes_collide(centers, yaws, half, heights, size, obstacles) -> np.ndarray:
     H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(C.shape[0], dtype=np.bool_)
-    fn = _collide_parallel if C.shape[0] >= PARALLEL_MIN else _collide_serial
-    fn(C, Y, Hf, H, float(size), po.data, out)
+    _collide(C.shape[0], C, Y, Hf, H, float(size), po.data, out)
     return out
 
 

@@ -26,8 +26,9 @@ import numpy as np
 from numba import njit, prange
 
 from arakne.systems.ground_data import (
-    MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, as_heights, pack_obstacles, tri_height,
+    MAXX, MAXY, MAXZ, MINX, MINY, MINZ, as_heights, pack_obstacles, tri_height,
 )
+from arakne.systems.parallel import ROW, twin
 from arakne.systems.raycast import down_one
 from arakne.systems.solids import overlaps_box, sd_union, segment_depth
 from arakne.systems.stepping import npmax, npmin
@@ -264,22 +265,11 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         flags[i] = flag
 
 
-@njit(cache=True, nogil=True)
-def _ride_serial(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
-                 root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
-                 handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
-                 origins, roots, points, hit, flags):
-    _ride_rows(0, rows.shape[0], rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn,
-               rest_local, root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb,
-               stepping, handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
-               origins, roots, points, hit, flags)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _ride_parallel(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
-                   root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
-                   handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
-                   origins, roots, points, hit, flags):
+@twin(cost=ROW)
+def _ride(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
+          root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
+          handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
+          origins, roots, points, hit, flags):
     n = rows.shape[0]
     for k in prange((n + CHUNK - 1) // CHUNK):
         _ride_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, spider, pos, up, fwd, vel, turn_rate, lead_on,
@@ -334,9 +324,8 @@ def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, m
     roots = np.empty((n, 3))
     hit = np.empty(n, dtype=np.bool_)
     flags = np.empty(n, dtype=np.int8)
-    fn = _ride_parallel if n >= PARALLEL_MIN else _ride_serial
     f8 = np.float64
-    fn(rows, crowd.spider, crowd.pos, crowd.up, crowd.forward, np.ascontiguousarray(vel, f8),
+    _ride(n, rows, crowd.spider, crowd.pos, crowd.up, crowd.forward, np.ascontiguousarray(vel, f8),
        np.ascontiguousarray(turn_rate, f8), lead_on, float(lead_steps), float(max_turn), crowd.rest_local,
        crowd.root_local, crowd.step_gap, crowd.leg_speed, crowd.reach, crowd.max_step_height, crowd.default_height,
        crowd.climb, crowd.stepping, crowd.handle, crowd.step_from, as_heights(terrain.heights), float(terrain.size),
@@ -383,16 +372,9 @@ def _feet_rows(lo, hi, spider, stepping, handle, normal, max_step_height, pos, H
             normal[leg, 0], normal[leg, 1], normal[leg, 2] = nx, ny, nz
 
 
-@njit(cache=True, nogil=True)
-def _feet_serial(spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid, start, items,
-                 on_surface, recast):
-    _feet_rows(0, spider.shape[0], spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid,
-               start, items, on_surface, recast)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _feet_parallel(spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid, start, items,
-                   on_surface, recast):
+@twin(cost=ROW)
+def _feet(spider, stepping, handle, normal, max_step_height, pos, H, size, data, grid, start, items,
+          on_surface, recast):
     n = spider.shape[0]
     for k in prange((n + CHUNK - 1) // CHUNK):
         _feet_rows(k * CHUNK, min(n, (k + 1) * CHUNK), spider, stepping, handle, normal, max_step_height, pos, H,
@@ -408,8 +390,7 @@ def recast_feet(crowd, terrain, obstacles, on_surface, recast) -> None:
     square the ray is re-cast from the nearest edge point.
     """
     po = pack_obstacles(obstacles)
-    fn = _feet_parallel if len(crowd.spider) >= PARALLEL_MIN else _feet_serial
-    fn(crowd.spider, crowd.stepping, crowd.handle, crowd.ground_normal, crowd.max_step_height, crowd.pos,
+    _feet(len(crowd.spider), crowd.spider, crowd.stepping, crowd.handle, crowd.ground_normal, crowd.max_step_height, crowd.pos,
        as_heights(terrain.heights), float(terrain.size), po.data, po.grid, po.start, po.items,
        float(on_surface), float(recast))
 
@@ -462,16 +443,9 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
                 handle[leg, 2] = pz + nz * s
 
 
-@njit(cache=True, nogil=True)
-def _swing_serial(rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, start, items,
-                  gap, margin, floor_below, left):
-    _swing_rows(0, rows.shape[0], rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid,
-                start, items, gap, margin, floor_below, left)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _swing_parallel(rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, start, items,
-                    gap, margin, floor_below, left):
+@twin(cost=ROW)
+def _swing(rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, start, items,
+           gap, margin, floor_below, left):
     n = rows.shape[0]
     for k in prange((n + CHUNK - 1) // CHUNK):
         _swing_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, spider, handle, step_from, target, step_height, pos,
@@ -495,8 +469,7 @@ def swing_clear(crowd, rows, terrain, obstacles, gap) -> np.ndarray:
     rows = np.ascontiguousarray(rows, dtype=np.int64).reshape(-1)
     po = pack_obstacles(obstacles)
     left = np.empty(rows.shape[0], dtype=np.bool_)
-    fn = _swing_parallel if rows.shape[0] >= PARALLEL_MIN else _swing_serial
-    fn(rows, crowd.spider, crowd.handle, crowd.step_from, crowd.target_pos, crowd.step_height, crowd.pos,
+    _swing(rows.shape[0], rows, crowd.spider, crowd.handle, crowd.step_from, crowd.target_pos, crowd.step_height, crowd.pos,
        as_heights(terrain.heights), float(terrain.size), po.data, po.grid, po.start, po.items, float(gap),
        PROBE_MARGIN, FLOOR_BELOW, left)
     return np.flatnonzero(left)
@@ -531,7 +504,7 @@ def warmup() -> None:
     from arakne.systems.ground_data import sample_obstacles
 
     terrain = SimpleNamespace(heights=np.zeros((3, 3)), size=4.0)
-    for n in (1, PARALLEL_MIN):
+    for n in (1, _ride.min_items):
         c = _sample_crowd(n)
         rows = np.arange(n)
         for obstacles in (None, sample_obstacles()):

@@ -17,6 +17,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from arakne.systems.parallel import ROW, twin
+
 __all__ = [
     "MAX_TURN",
     "angle_between",
@@ -154,7 +156,7 @@ def warmup() -> None:
            z + [0.0, 0.0, 1.0], 0.1)
     orient(z + [0.0, 1.0, 0.0], np.ones(1, bool), np.ones(1), z + [0.0, 1.0, 0.0], np.zeros(1),
            z + [0.0, 0.0, 1.0], None)
-    n = PARALLEL_BODIES  # the parallel kernels too
+    n = _orient.min_items  # the parallel kernels too
     zn = np.zeros((n, 3))
     group_eigh(np.zeros((3 * n, 3)), np.ones(3 * n, bool), np.arange(0, 3 * n, 3), np.full(n, 3))
     for fraction in (0.1, None):
@@ -301,31 +303,18 @@ def group_eigh(points: np.ndarray, use: np.ndarray, start: np.ndarray,
     vecs : (s, 3, 3) float64
         Unit eigenvectors in the columns, in the order of ``vals``.
     """
-    kernel = _group_eigh_parallel if len(start) >= PARALLEL_BODIES else _group_eigh
-    return kernel(np.ascontiguousarray(points, np.float64).reshape(-1, 3),
+    return _group_eigh(len(start), np.ascontiguousarray(points, np.float64).reshape(-1, 3),
                        np.ascontiguousarray(use, np.bool_).reshape(-1),
                        np.ascontiguousarray(start, np.int64).reshape(-1),
                        np.ascontiguousarray(count, np.int64).reshape(-1))
 
 
-#: from this many groups (bodies) the frame kernels run on every core (each body is its own)
-PARALLEL_BODIES = 2048
 #: bodies per block of the parallel frame kernels
 BODY_BLOCK = 256
 
 
-@numba.njit(cache=True, nogil=True)
+@twin(cost=ROW)
 def _group_eigh(points, use, start, count):  # pragma: no cover - compiled
-    s = start.shape[0]
-    m_out = np.zeros(s)
-    vals_out = np.zeros((s, 3))
-    vecs_out = np.zeros((s, 3, 3))
-    _eigh_range(0, s, points, use, start, count, m_out, vals_out, vecs_out)
-    return m_out, vals_out, vecs_out
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _group_eigh_parallel(points, use, start, count):  # pragma: no cover - compiled
     s = start.shape[0]
     m_out = np.zeros(s)
     vals_out = np.zeros((s, 3))
@@ -476,13 +465,8 @@ def _angle3(ax, ay, az, bx, by, bz):
     return np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
 
 
-@numba.njit(cache=True, nogil=True)
+@twin(cost=ROW)
 def _orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
-    _orient_range(0, up.shape[0], normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out)
-
-
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _orient_parallel(normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
     n = up.shape[0]
     for b in numba.prange((n + BODY_BLOCK - 1) // BODY_BLOCK):
         _orient_range(b * BODY_BLOCK, min(n, (b + 1) * BODY_BLOCK), normal, ok, tilt, up, yaw, forward, fraction,
@@ -539,8 +523,7 @@ def orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle=MAX_TURN):
     """
     up_out = np.empty_like(up)
     fwd_out = np.empty_like(up)
-    kernel = _orient_parallel if len(up) >= PARALLEL_BODIES else _orient
-    kernel(np.ascontiguousarray(normal, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
+    _orient(len(up), np.ascontiguousarray(normal, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
             np.ascontiguousarray(tilt, dtype=np.float64), np.ascontiguousarray(up, dtype=np.float64),
             np.ascontiguousarray(yaw, dtype=np.float64), np.ascontiguousarray(forward, dtype=np.float64),
             0.0 if fraction is None else float(fraction), float(max_angle), fraction is None, up_out, fwd_out)

@@ -9,8 +9,9 @@ all need, so that they import it from here and never from each other:
   (the column indices ``KIND, CX, ... MAXY``) plus an xz grid of cell lists,
   in memory linear in the number of obstacles;
 * :func:`ground_key` and :func:`changed` -- the one change-detection scheme
-  for ground data (a terrain's heights, an obstacle set's arrays): every cache
-  of derived data (packed obstacles, render meshes) keys on ``ground_key``.
+  for ground data (a terrain's heights, an obstacle set's arrays): the render
+  meshes key on ``ground_key``; the packed obstacles are kept per obstacle
+  set and its ``version`` (no hashing per kernel call).
 
   ``ground_key(g)`` is ``(g.version, the arrays' dtypes, shapes and
   bytes)`` (hashable; a dict lookup hashes the bytes).  The ``version`` counter is bumped by whoever rebuilds the data
@@ -35,7 +36,7 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "BOX", "RAMP", "SPHERE", "CYLINDER", "PARALLEL_MIN", "PackedObstacles", "pack_obstacles", "points_near_obstacles",
+    "BOX", "RAMP", "SPHERE", "CYLINDER", "PackedObstacles", "pack_obstacles", "points_near_obstacles",
     "as_heights", "as_points", "tri_height", "ground_key", "changed", "sample_obstacles", "HASH_BYTES", "MAX_GRID_ITEMS_PER_OBSTACLE",
 ]
 
@@ -114,10 +115,6 @@ BOX, RAMP, SPHERE, CYLINDER = 0, 1, 2, 3
 #: record columns of :attr:`PackedObstacles.data` (see there)
 KIND, CX, CY, CZ, HX, HY, HZ, COS, SIN, RAD, MINX, MAXX, MINZ, MAXZ, MINY, MAXY = range(16)
 WIDTH = 16
-
-#: below this many rays / boxes the kernels run serially (no thread start-up)
-PARALLEL_MIN = 2048
-
 
 class PackedObstacles(NamedTuple):
     """Obstacles as one (N, 16) float64 record array plus an xz grid.
@@ -248,25 +245,40 @@ def _pack_uncached(boxes, ramps, spheres, cylinders) -> PackedObstacles:
     return PackedObstacles(data, grid, start, items)
 
 
-_CACHE: dict = {}
+#: packed obstacle sets by ``id``: (the Obstacles, its stamp, its arrays, the packing); the entry holds the
+#: object and its arrays, so no id in a live entry can be reused by another object
+_PACKED: dict = {}
+_EMPTY = None
+
+
+def _stamp(obstacles, arrays) -> tuple:
+    return (int(getattr(obstacles, "version", 0)),) + tuple(id(a) for a in arrays)
 
 
 def pack_obstacles(obstacles) -> PackedObstacles:
-    """Pack a :class:`components.Obstacles` (or None) for the kernels; cached on :func:`ground_key`."""
+    """Pack a :class:`components.Obstacles` (or None) for the kernels, once per version.
+
+    The packing is kept per obstacle set and rebuilt when its ``version``
+    changes (:func:`changed`) or one of its arrays is replaced; no call hashes
+    the arrays.  An array edited in place without :func:`changed` is not seen.
+    """
+    global _EMPTY
     if isinstance(obstacles, PackedObstacles):
         return obstacles
-    key = ground_key(obstacles)
-    hit = _CACHE.get(key)
-    if hit is not None:
-        return hit
     if obstacles is None:
-        arrs = (np.zeros((0, 7)), np.zeros((0, 7)), np.zeros((0, 4)), np.zeros((0, 5)))
-    else:
-        arrs = tuple(_rows(a, w) for a, w in zip(_arrays(obstacles), (7, 7, 4, 5)))
-    packed = _pack_uncached(*arrs)
-    if len(_CACHE) >= 16:
-        _CACHE.pop(next(iter(_CACHE)))
-    _CACHE[key] = packed
+        if _EMPTY is None:
+            _EMPTY = _pack_uncached(np.zeros((0, 7)), np.zeros((0, 7)), np.zeros((0, 4)), np.zeros((0, 5)))
+        return _EMPTY
+    arrays = _arrays(obstacles)
+    stamp = _stamp(obstacles, arrays)
+    hit = _PACKED.get(id(obstacles))
+    if hit is not None and hit[0] is obstacles and hit[1] == stamp:
+        return hit[3]
+    packed = _pack_uncached(*(_rows(a, w) for a, w in zip(arrays, (7, 7, 4, 5))))
+    _PACKED.pop(id(obstacles), None)
+    if len(_PACKED) >= 16:
+        _PACKED.pop(next(iter(_PACKED)))
+    _PACKED[id(obstacles)] = (obstacles, stamp, arrays, packed)
     return packed
 
 

@@ -8,8 +8,9 @@ Pure kernels (numpy / numba).  One batched call casts all rays.
   its upper surface when that surface is at or below the origin (so an
   obstacle that contains the origin, or floats above it, is ignored).  The
   result is the highest of these hits.
-* :func:`cast_rays` -- arbitrary rays (mouse picking): exact analytic hits on
-  the obstacles, an exact cell walk (2D DDA) over the heightfield triangles.
+* :func:`cast_rays` -- arbitrary rays (mouse picking, the camera): the ground
+  solids' ray kernel (:func:`systems.solid_rays.cast_rays`, one rule for an
+  origin inside a solid) plus the hit points.
 
 Obstacles are packed (``systems.ground_data.pack_obstacles``) into a flat
 record array plus a uniform xz grid (CSR cell lists) so each down ray only
@@ -29,10 +30,10 @@ import numpy as np
 from numba import njit, prange
 
 from arakne.systems.ground_data import (
-    BOX, CX, CY, CZ, COS, HX, HY, HZ, KIND, PARALLEL_MIN, RAD, RAMP, SIN, SPHERE, PackedObstacles, as_heights,
+    BOX, CX, CY, CZ, COS, HX, HY, HZ, KIND, RAD, RAMP, SIN, SPHERE, PackedObstacles, as_heights,
     as_points, pack_obstacles, tri_height,
 )
-from arakne.systems.ray_primitives import ray_interval, ray_terrain
+from arakne.systems.parallel import ROW, twin
 
 __all__ = ["cast_down", "cast_rays", "down_one", "pack_obstacles", "PackedObstacles"]  # packing re-exported from ground_data
 
@@ -109,22 +110,8 @@ def down_one(ox, oy, oz, H, R, size, data, grid, start, items):
     return best, True, nx_, ny_, nz_
 
 
-@njit(cache=True, nogil=True)
-def _down_serial(O, H, size, data, grid, start, items, P, hit, N):
-    R = H.shape[0]
-    for r in range(O.shape[0]):
-        y, h, a, b, c = down_one(O[r, 0], O[r, 1], O[r, 2], H, R, size, data, grid, start, items)
-        P[r, 0] = O[r, 0]
-        P[r, 1] = y
-        P[r, 2] = O[r, 2]
-        hit[r] = h
-        N[r, 0] = a
-        N[r, 1] = b
-        N[r, 2] = c
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _down_parallel(O, H, size, data, grid, start, items, P, hit, N):
+@twin(cost=ROW)
+def _down(O, H, size, data, grid, start, items, P, hit, N):
     R = H.shape[0]
     for r in prange(O.shape[0]):
         y, h, a, b, c = down_one(O[r, 0], O[r, 1], O[r, 2], H, R, size, data, grid, start, items)
@@ -158,8 +145,7 @@ def cast_down(origins, heights, size, obstacles):
     P = np.empty((n, 3))
     hit = np.empty(n, dtype=np.bool_)
     N = np.empty((n, 3))
-    fn = _down_parallel if n >= PARALLEL_MIN else _down_serial
-    fn(O, H, float(size), po.data, po.grid, po.start, po.items, P, hit, N)
+    _down(n, O, H, float(size), po.data, po.grid, po.start, po.items, P, hit, N)
     return P, hit, N
 
 
@@ -167,75 +153,22 @@ def cast_down(origins, heights, size, obstacles):
 # arbitrary rays
 
 
-@njit(cache=True, nogil=True)
-def _ray_obstacle(k, data, ox, oy, oz, dx, dy, dz):
-    """Entry distance of a unit ray into obstacle k (inf: miss or origin inside)."""
-    t0, t1, _, _, _ = ray_interval(k, data, ox, oy, oz, dx, dy, dz)
-    if t0 < 0.0 or t0 > t1:
-        return np.inf
-    return t0
-
-
-@njit(cache=True, nogil=True)
-def _ray_one(O, D, r, H, R, size, data, tmax):
-    ox, oy, oz = O[r, 0], O[r, 1], O[r, 2]
-    dx, dy, dz = D[r, 0], D[r, 1], D[r, 2]
-    ln = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if not (ln > 0.0) or not (tmax >= 0.0):
-        return np.inf, 0.0, 0.0, 0.0
-    dx /= ln
-    dy /= ln
-    dz /= ln
-    best, _, _, _ = ray_terrain(H, R, size, ox, oy, oz, dx, dy, dz, tmax)
-    for k in range(data.shape[0]):
-        t = _ray_obstacle(k, data, ox, oy, oz, dx, dy, dz)
-        if t < best:
-            best = t
-    if best > tmax:
-        best = np.inf
-    return best, dx, dy, dz
-
-
-@njit(cache=True, nogil=True)
-def _ray_write(O, D, r, H, R, size, data, tmax, T, hit, P):
-    """Cast ray r and store its distance, hit flag and point (origin on a miss)."""
-    t, dx, dy, dz = _ray_one(O, D, r, H, R, size, data, tmax)
-    T[r] = t
-    found = t < np.inf
-    hit[r] = found
-    s = t if found else 0.0
-    P[r, 0] = O[r, 0] + s * dx
-    P[r, 1] = O[r, 1] + s * dy
-    P[r, 2] = O[r, 2] + s * dz
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _rays_parallel(O, D, H, size, data, tmax, T, hit, P):
-    R = H.shape[0]
-    for r in prange(O.shape[0]):
-        _ray_write(O, D, r, H, R, size, data, tmax, T, hit, P)
-
-
-@njit(cache=True, nogil=True)
-def _rays_serial(O, D, H, size, data, tmax, T, hit, P):
-    R = H.shape[0]
-    for r in range(O.shape[0]):
-        _ray_write(O, D, r, H, R, size, data, tmax, T, hit, P)
-
-
 def cast_rays(origins, directions, heights, size, obstacles, max_dist=1e9):
     """Cast arbitrary rays (e.g. camera picking rays) at the ground, batched.
 
-    ``directions`` (n,3) need not be unit length: ``t`` is the distance in
-    metres along the normalised direction, and only hits with
+    :func:`systems.solid_rays.cast_rays` (the one ray kernel) with the hit
+    points.  ``directions`` (n,3) need not be unit length: ``t`` is the
+    distance in metres along the normalised direction, and only hits with
     ``0 <= t <= max_dist`` count.  The terrain is solid under its surface
-    inside its square (a ray starting under it hits at t = 0; a ray entering
-    the square from the side below the border hits the side).  Obstacles are
-    exact solids; one that contains the origin is ignored.
+    inside its square (a ray entering the square from the side below the
+    border hits the side); obstacles are exact solids.  An origin inside a
+    solid hits at t = 0 (on a surface: only if the ray goes into the solid).
 
     Returns ``(t (n,), hit (n,) bool, points (n,3))``; a miss has
     ``t = inf``, ``hit False`` and point = origin.
     """
+    from arakne.systems.solid_rays import cast_rays as solid_rays
+
     O = as_points(origins)
     D = as_points(directions)
     if D.shape[0] != O.shape[0]:
@@ -243,14 +176,9 @@ def cast_rays(origins, directions, heights, size, obstacles, max_dist=1e9):
             D = np.ascontiguousarray(np.broadcast_to(D, O.shape))
         else:
             raise ValueError(f"origins {O.shape} and directions {D.shape} differ in length")
-    H = as_heights(heights)
-    po = pack_obstacles(obstacles)
-    n = O.shape[0]
-    T = np.empty(n)
-    hit = np.empty(n, dtype=np.bool_)
-    P = np.empty((n, 3))
-    fn = _rays_parallel if n >= 256 else _rays_serial
-    fn(O, D, H, float(size), po.data, float(max_dist), T, hit, P)
+    T, _, hit = solid_rays(O, D, float(max_dist), heights, size, obstacles)
+    ln = np.sqrt(D[:, 0] * D[:, 0] + D[:, 1] * D[:, 1] + D[:, 2] * D[:, 2])
+    s = np.where(hit, T, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        P = O + s[:, None] * np.where(hit[:, None], D / np.where(ln > 0.0, ln, 1.0)[:, None], 0.0)
     return T, hit, P
-
-

@@ -14,16 +14,19 @@ __all__ = ["KERNEL_MODULES", "steps", "warmup"]
 
 #: every module holding numba kernels
 KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "arakne.systems.ray_primitives",
-                  "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solids",
-                  "arakne.systems.fabrik", "arakne.systems.pathplan", "arakne.systems.avoid",
+                  "arakne.systems.raycast", "arakne.systems.collide", "arakne.systems.solid_shapes",
+                  "arakne.systems.solid_distance", "arakne.systems.solid_segments", "arakne.systems.solid_boxes",
+                  "arakne.systems.solid_rays", "arakne.systems.fabrik_passes", "arakne.systems.fabrik_lanes",
+                  "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping")
 
 
 def _inputs():
-    from arakne.systems.ground_data import PARALLEL_MIN, sample_obstacles
+    from arakne.systems.ground_data import sample_obstacles
+    from arakne.systems.parallel import PARALLEL_WORK, ROW
 
-    return sample_obstacles(), np.zeros((3, 3)), (1, PARALLEL_MIN)
+    return sample_obstacles(), np.zeros((3, 3)), (1, PARALLEL_WORK // ROW)
 
 
 def _terrain() -> None:
@@ -61,13 +64,14 @@ def _collide() -> None:
 
 def _solids() -> None:
     from arakne.systems import solids
+    from arakne.systems.parallel import PARALLEL_WORK
 
     ob, h, sizes = _inputs()
     for n in sizes:
         o = np.zeros((n, 3))
         o[:, 1] = 2.0
         solids.cast_rays(o, [0.0, -1.0, 0.0], 10.0, h, 4.0, ob)
-    for n in (1, solids.PARALLEL_MIN):  # the serial kernels and the parallel ones
+    for n in (1, PARALLEL_WORK):  # the serial kernels and the parallel ones
         p = np.zeros((n, 3))
         p[:, 1] = 2.0
         solids.signed_distance(p, h, 4.0, ob, with_normal=True)
@@ -77,7 +81,7 @@ def _solids() -> None:
     for n in (1, 64):  # the serial kernel and the parallel one
         solids.boxes_least_distance(np.tile(p, (n, 1)), np.tile([[0.0, 1.0, 0.0]], (n, 1)),
                                     np.tile([[0.0, 0.0, 1.0]], (n, 1)), np.full((n, 3), 0.3),
-                                    np.eye(3).repeat(solids.PARALLEL_MIN // 64 + 1, axis=0), h, 4.0, ob)
+                                    np.eye(3).repeat(PARALLEL_WORK // 64 + 1, axis=0), h, 4.0, ob)
     solids.box_penetration(p, [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], [0.5, 0.15, 0.7], h, 4.0, ob)
 
 
@@ -112,7 +116,7 @@ def _navigation() -> None:
     xz = np.array([[0.0, 0.0], [1.0, 0.0]])
     r = np.full(2, 0.5)
     avoid.avoid_velocities(xz, np.array([[1.0, 0.0], [-1.0, 0.0]]), r, np.ones(2), np.ones(2, bool))
-    many = avoid.PARALLEL_STEER  # the parallel steering kernel too
+    many = avoid._steer.min_items  # the parallel steering kernel too
     avoid.avoid_velocities(np.arange(2.0 * many).reshape(many, 2), np.zeros((many, 2)), np.full(many, 0.1),
                            np.ones(many), np.ones(many, bool))
     avoid.keep_apart(xz, xz + 0.01, r)

@@ -7,7 +7,9 @@ import pytest
 
 from arakne.components import Obstacles
 from arakne.systems.collide import boxes_collide, terrain_max_in_box
-from arakne.systems.raycast import PARALLEL_MIN
+from arakne.systems.parallel import PARALLEL_WORK, ROW
+
+PARALLEL_MIN = PARALLEL_WORK // ROW  # the box collisions' parallel batch
 from arakne.systems.terrain_gen import grid_coords, height_at, heightfield
 
 PLANE = np.zeros((2, 2))

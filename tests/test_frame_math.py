@@ -189,17 +189,17 @@ def test_group_eigh_matches_lapack_on_the_scatter_of_each_group():
 
 
 def test_parallel_frame_kernels_give_the_serial_results_bit_for_bit():
-    """From PARALLEL_BODIES bodies the feet-plane fit and the frame turn run on every core: same bits."""
+    """From a parallel batch of bodies the feet-plane fit and the frame turn run on every core: same bits."""
     from arakne.systems import frames
 
     rng = np.random.default_rng(11)
-    s = frames.PARALLEL_BODIES + 517
+    s = frames._orient.min_items + 517
     count = rng.integers(0, 9, s)
     start = np.concatenate([[0], np.cumsum(count)[:-1]])
     pts = rng.normal(0.0, 1.0, (int(count.sum()), 3))
     use = rng.random(len(pts)) < 0.8
-    par = frames._group_eigh_parallel(pts, use, start, count)
-    ser = frames._group_eigh(pts, use, start, count)
+    par = frames._group_eigh.parallel(pts, use, start, count)
+    ser = frames._group_eigh.serial(pts, use, start, count)
     assert all(np.array_equal(a, b) for a, b in zip(par, ser))
     unit = rng.normal(0.0, 1.0, (3, s, 3))
     unit /= np.linalg.norm(unit, axis=2, keepdims=True)
@@ -209,7 +209,7 @@ def test_parallel_frame_kernels_give_the_serial_results_bit_for_bit():
     yaw = rng.uniform(-3.0, 3.0, s)
     for snap in (False, True):
         outs = [(np.empty((s, 3)), np.empty((s, 3))) for _ in range(2)]
-        frames._orient_parallel(normal, ok, tilt, up, yaw, fwd, 0.2, frames.MAX_TURN, snap, *outs[0])
-        frames._orient(normal, ok, tilt, up, yaw, fwd, 0.2, frames.MAX_TURN, snap, *outs[1])
+        frames._orient.parallel(normal, ok, tilt, up, yaw, fwd, 0.2, frames.MAX_TURN, snap, *outs[0])
+        frames._orient.serial(normal, ok, tilt, up, yaw, fwd, 0.2, frames.MAX_TURN, snap, *outs[1])
         assert np.array_equal(outs[0][0], outs[1][0]) and np.array_equal(outs[0][1], outs[1][1])
         assert not np.allclose(outs[0][0], up)  # the bodies did turn

@@ -48,11 +48,16 @@ def test_big_arrays_are_sampled_and_a_bump_is_always_seen():
 
 
 def test_rays_see_obstacles_edited_in_place():
+    """The packing is kept per version: an edit in place is seen after ``changed``, a replaced array at once."""
     ob = box_set()
     o = np.array([[0.0, 5.0, 0.0]])
     assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 1.0
-    ob.boxes[0, 1] = 2.0  # raised in place: no stale packing
+    assert pack_obstacles(ob) is pack_obstacles(ob)  # packed once, not per call
+    ob.boxes[0, 1] = 2.0  # raised in place, then said
+    changed(ob)
     assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 2.5
+    ob.boxes = ob.boxes + [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # a new array: seen without a bump
+    assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 3.5
 
 
 def test_packing_ten_thousand_big_boxes_is_linear_in_memory():

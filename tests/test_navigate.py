@@ -523,11 +523,11 @@ def test_kept_shapes_follow_a_body_resized_in_place(make_sim):
 
 
 def test_parallel_steering_equals_the_serial_kernel():
-    """From PARALLEL_STEER spiders the avoidance runs on every core: the same velocities, bit for bit."""
+    """From a parallel batch of spiders the avoidance runs on every core: the same velocities, bit for bit."""
     from arakne.systems import avoid
 
     rng = np.random.default_rng(1)
-    n = avoid.PARALLEL_STEER + 904
+    n = avoid._steer.min_items + 904
     xz = rng.uniform(-60, 60, (n, 2))
     vel = rng.normal(size=(n, 2))
     r = rng.uniform(0.3, 0.8, n)
@@ -535,8 +535,8 @@ def test_parallel_steering_equals_the_serial_kernel():
     act = rng.random(n) < 0.9
     cell = 2 * r.max() + avoid.MARGIN + 2 * 1.5 * avoid.HORIZON
     serial, parallel = np.empty_like(vel), np.empty_like(vel)
-    avoid._steer(xz, vel, r, ms, act, cell, serial)
-    avoid._steer_parallel(xz, vel, r, ms, act, cell, parallel)
+    avoid._steer.serial(xz, vel, r, ms, act, cell, serial)
+    avoid._steer.parallel(xz, vel, r, ms, act, cell, parallel)
     assert np.array_equal(serial, parallel)
     assert np.array_equal(avoid_velocities(xz, vel, r, ms, act), parallel)
     assert not np.array_equal(parallel, vel)  # the crowd does steer

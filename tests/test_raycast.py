@@ -6,7 +6,11 @@ import numpy as np
 import pytest
 
 from arakne.components import Obstacles
-from arakne.systems.raycast import PARALLEL_MIN, cast_down, cast_rays
+from arakne.systems.ground_data import changed
+from arakne.systems.parallel import PARALLEL_WORK, ROW
+from arakne.systems.raycast import cast_down, cast_rays
+
+PARALLEL_MIN = PARALLEL_WORK // ROW  # the down rays' parallel batch
 from arakne.systems.terrain_gen import height_at, heightfield
 
 PLANE = np.zeros((2, 2))
@@ -203,7 +207,8 @@ def test_empty_and_single_origin():
 def test_obstacle_edit_is_seen():
     ob = obs(boxes=[[0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]])
     assert down([[0, 5, 0]], ob=ob)[0][0, 1] == 2.0
-    ob.boxes[0, 1] = 2.0  # edited in place, no version bump: still seen
+    ob.boxes[0, 1] = 2.0  # edited in place and said (ground_data.changed): seen
+    changed(ob)
     assert down([[0, 5, 0]], ob=ob)[0][0, 1] == 3.0
 
 

@@ -212,7 +212,8 @@ def _many_obstacles(rng, n, size):
 def test_distance_from_the_grid_is_the_loop_over_every_obstacle(n_obstacles, terrain):
     """The search over the grid cells near a point gives bit for bit what the loop over all obstacles does:
     points anywhere (far off, high up, inside), on faces and corners, and between touching boxes."""
-    from arakne.systems.ground_data import MAXX, MAXY, MINZ, PARALLEL_MIN, pack_obstacles
+    from arakne.systems.ground_data import MAXX, MAXY, MINZ, pack_obstacles
+    from arakne.systems.parallel import PARALLEL_WORK as PARALLEL_MIN
 
     rng = np.random.default_rng(n_obstacles)
     size = 30.0
@@ -303,7 +304,7 @@ def test_chain_depths_found_clear_at_once_are_the_walks_depths():
     every chain's depth is bit for bit the deepest of its bones by the full terrain walk and the
     obstacles (serial and parallel kernels).
     """
-    from arakne.systems.ground_data import PARALLEL_MIN
+    from arakne.systems.parallel import PARALLEL_WORK as PARALLEL_MIN
     from arakne.systems.solids import _terrain_depth_max, chain_penetration
 
     rng = np.random.default_rng(11)
@@ -577,7 +578,8 @@ def test_least_distance_over_boxes_is_the_argmin_of_their_points(n_obstacles):
 @pytest.mark.parametrize("n_obstacles", [40, 300])
 def test_bone_depths_from_the_grid_are_the_loop_over_every_obstacle(n_obstacles):
     """Segment and chain depths, looking only at the obstacles the grid lists by each bone, are the loop's."""
-    from arakne.systems.ground_data import PARALLEL_MIN, pack_obstacles
+    from arakne.systems.ground_data import pack_obstacles
+    from arakne.systems.parallel import PARALLEL_WORK as PARALLEL_MIN
     from arakne.systems.solids import chain_penetration
 
     rng = np.random.default_rng(n_obstacles + 1)

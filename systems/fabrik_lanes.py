@@ -1,0 +1,380 @@
+"""The vectorised FABRIK solve from the pole pose (the kernels of :func:`systems.fabrik.solve_from_pole`).
+
+:func:`_vec_range` solves :data:`LANES` chains side by side; the chains it
+leaves (a fallback direction, a re-seed, padding, the straight layout or many
+iterations) go to the scalar :func:`systems.fabrik_passes._solve_range`, so the
+results are bit for bit those of :func:`systems.fabrik.solve` (tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from arakne.systems.fabrik_passes import BLOCK, _is_degenerate, _solve_range
+from arakne.systems.parallel import CHAIN, twin
+from arakne.systems.tolerances import COLLINEAR_RTOL, EPS
+
+
+#: chains per group of the vectorised solve (:func:`_vec_range`): the chains of a group are
+#: solved side by side, the chain the innermost loop, so the compiler packs their square roots
+#: and divisions into SIMD registers; a group iterates until its last chain is done
+LANES = 16
+
+#: iterations the vectorised solve runs at most on a group; a chain still iterating then
+#: (rare: the legs converge in 2-5) is solved again by the scalar kernel
+LANE_ITERS = 6
+
+# Measured (10 000 spiders on the plane, frame 30, 80 000 legs of 3 bones), tried and not kept:
+# 98.7 % of the legs stop after exactly 2 iterations (the rest after 3), so a group of 16 runs
+# 2.10 iterations on average for 2.01 needed: refilling finished lanes could save 4 % at most.
+# Building the start pose in the lanes' scratch (no write of ``out`` and gather back, the miss
+# from the lanes), lane loops over a fixed LANES trip count (padding lanes flagged), LANES 24 or
+# 32 and LANE_ITERS 8 all gave the same joints to the bit but no time beyond the noise (+-3 %);
+# LANES 8 is about 35 % slower.
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
+    """Solve the plain chains of ``lo .. hi-1`` side by side, :data:`LANES` at a time.
+
+    ``out`` holds each chain's start pose (as :func:`_solve_range` takes it, poles on). A chain
+    is plain when it is not ``skip``, all its bones are real (``lengths[c, k-1] != 0``), its
+    target is within reach, it has at least one iteration, its start is off the root->target
+    line (:func:`_is_degenerate` false at its first inner joint), and no vector of its passes
+    is shorter than ``tiny`` (no fallback direction needed). A plain chain's result, written
+    into ``out``, is bit for bit the one of :func:`_solve_range`: the same operations in the
+    same order, a lane left as is once its chain has converged or used its iterations. Any
+    other chain is flagged in ``redo`` (its ``out`` rows left as they were) for the scalar
+    kernel. The loops over the lanes have no branch (selects) so they compile to SIMD code.
+
+    Parameters
+    ----------
+    lo, hi : int
+        The chains (``hi - lo`` of them) to solve.
+    out : (n, k+1, 3) float64, k >= 2
+        Start poses in, solved chains out.
+    lengths : (n, k) float64
+    targets, poles : (n, 3) float64
+    iters : (n,) int64
+    tols : (n,) float64
+    skip : (n,) bool
+        Chains left to the scalar kernel (bad inputs).
+    redo : (hi - lo,) bool
+        Out: ``redo[c - lo]`` is True for the chains the scalar kernel must solve.
+    """
+    kp1 = out.shape[1]
+    k = kp1 - 1
+    W = LANES
+    x = np.empty((kp1, W))
+    y = np.empty((kp1, W))
+    z = np.empty((kp1, W))
+    ln = np.empty((k, W))
+    lane = np.empty((12, W))  # per-lane scalars, one row each
+    tx = lane[0]
+    ty = lane[1]
+    tz = lane[2]
+    qx0 = lane[3]
+    qy0 = lane[4]
+    qz0 = lane[5]
+    tiny = lane[6]
+    tol2 = lane[7]
+    full = lane[8]
+    cx = lane[9]  # the child joint of the backward pass
+    cy = lane[10]
+    cz = lane[11]
+    nit = np.empty(W, np.int64)
+    act = np.empty(W, np.bool_)
+    flg = np.empty(W, np.bool_)
+    nan = np.nan
+    for c0 in range(lo, hi, W):
+        nc = min(W, hi - c0)
+        for l in range(nc):
+            c = c0 + l
+            oc = out[c]
+            for j in range(kp1):
+                x[j, l] = oc[j, 0]
+                y[j, l] = oc[j, 1]
+                z[j, l] = oc[j, 2]
+            lc = lengths[c]
+            for b in range(k):
+                ln[b, l] = lc[b]
+            tc = targets[c]
+            tx[l] = tc[0]
+            ty[l] = tc[1]
+            tz[l] = tc[2]
+            pc = poles[c]
+            qx0[l] = pc[0]
+            qy0[l] = pc[1]
+            qz0[l] = pc[2]
+            nit[l] = iters[c]
+            tol2[l] = tols[c] * tols[c]
+            flg[l] = skip[c]
+        # which lanes are plain (the tests of _solve_range and _is_degenerate, same arithmetic)
+        for l in range(nc):
+            full[l] = 0.0
+        for b in range(k):
+            lb = ln[b]
+            for l in range(nc):
+                full[l] += lb[l]
+        x0 = x[0]
+        y0 = y[0]
+        z0 = z[0]
+        x1 = x[1]
+        y1 = y[1]
+        z1 = z[1]
+        lk = ln[k - 1]
+        for l in range(nc):
+            tiny[l] = EPS * full[l]
+            rx = x0[l]
+            ry = y0[l]
+            rz = z0[l]
+            dx = tx[l] - rx
+            dy = ty[l] - ry
+            dz = tz[l] - rz
+            dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+            lin = COLLINEAR_RTOL * full[l]
+            lin2 = lin * lin
+            ux = (tx[l] - rx) / dist
+            uy = (ty[l] - ry) / dist
+            uz = (tz[l] - rz) / dist
+            wx = x1[l] - rx
+            wy = y1[l] - ry
+            wz = z1[l] - rz
+            w2 = wx * wx + wy * wy + wz * wz
+            d = wx * ux + wy * uy + wz * uz
+            px = wx - d * ux
+            py = wy - d * uy
+            pz = wz - d * uz
+            plain = ((lk[l] != 0.0) & (full[l] > 0.0) & (dist < full[l]) & (nit[l] > 0) & (dist > lin)
+                     & (w2 > lin2) & (px * px + py * py + pz * pz > lin2))
+            flg[l] = flg[l] | (not plain)
+            act[l] = not flg[l]
+        xk = x[k]
+        yk = y[k]
+        zk = z[k]
+        it = 0
+        while True:
+            going = False
+            for l in range(nc):
+                going = going | act[l]
+            if not going:
+                break
+            if it == LANE_ITERS:
+                for l in range(nc):
+                    flg[l] = flg[l] | act[l]
+                break
+            # backward: tip on the target, each joint toward its child. A vector shorter than
+            # tiny (the scalar kernel's fallback) puts NaN on the joint: it reaches the tip.
+            for l in range(nc):
+                a = act[l]
+                xk[l] = tx[l] if a else xk[l]
+                yk[l] = ty[l] if a else yk[l]
+                zk[l] = tz[l] if a else zk[l]
+            for l in range(nc):
+                cx[l] = xk[l]
+                cy[l] = yk[l]
+                cz[l] = zk[l]
+            for ii in range(k - 1):  # i = k-1 .. 1 (a descending range does not vectorise)
+                i = k - 1 - ii
+                xi = x[i]
+                yi = y[i]
+                zi = z[i]
+                li = ln[i]
+                for l in range(nc):
+                    bx = cx[l]
+                    by = cy[l]
+                    bz = cz[l]
+                    vx = xi[l] - bx
+                    vy = yi[l] - by
+                    vz = zi[l] - bz
+                    d = math.sqrt(vx * vx + vy * vy + vz * vz)
+                    s = li[l] / d
+                    s = s if d > tiny[l] else nan
+                    a = act[l]
+                    nx = bx + vx * s if a else xi[l]
+                    ny = by + vy * s if a else yi[l]
+                    nz = bz + vz * s if a else zi[l]
+                    xi[l] = nx
+                    yi[l] = ny
+                    zi[l] = nz
+                    cx[l] = nx
+                    cy[l] = ny
+                    cz[l] = nz
+            # forward: root fixed, each joint toward its parent
+            for i in range(k):
+                xa = x[i]
+                ya = y[i]
+                za = z[i]
+                xi = x[i + 1]
+                yi = y[i + 1]
+                zi = z[i + 1]
+                li = ln[i]
+                for l in range(nc):
+                    ax = xa[l]
+                    ay = ya[l]
+                    az = za[l]
+                    vx = xi[l] - ax
+                    vy = yi[l] - ay
+                    vz = zi[l] - az
+                    d = math.sqrt(vx * vx + vy * vy + vz * vz)
+                    s = li[l] / d
+                    s = s if d > tiny[l] else nan
+                    a = act[l]
+                    xi[l] = ax + vx * s if a else xi[l]
+                    yi[l] = ay + vy * s if a else yi[l]
+                    zi[l] = az + vz * s if a else zi[l]
+            for l in range(nc):
+                ex = xk[l] - tx[l]
+                ey = yk[l] - ty[l]
+                ez = zk[l] - tz[l]
+                e2 = ex * ex + ey * ey + ez * ez
+                # e2 is NaN (not < tol2) on a lane that needed the fallback: it stops there
+                act[l] = act[l] & (not e2 < tol2[l]) & (it + 1 < nit[l]) & (e2 == e2)
+            it += 1
+        # pole step on the inner joints (a joint is left as is where _solve_range skips it)
+        for i in range(1, k):
+            xa = x[i - 1]
+            ya = y[i - 1]
+            za = z[i - 1]
+            xi = x[i]
+            yi = y[i]
+            zi = z[i]
+            xb = x[i + 1]
+            yb = y[i + 1]
+            zb = z[i + 1]
+            for l in range(nc):
+                ax = xa[l]
+                ay = ya[l]
+                az = za[l]
+                nx = xb[l] - ax
+                ny = yb[l] - ay
+                nz = zb[l] - az
+                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+                nx /= nn
+                ny /= nn
+                nz /= nn
+                vx = xi[l] - ax
+                vy = yi[l] - ay
+                vz = zi[l] - az
+                a = vx * nx + vy * ny + vz * nz
+                px = vx - a * nx
+                py = vy - a * ny
+                pz = vz - a * nz
+                r = math.sqrt(px * px + py * py + pz * pz)
+                qx = qx0[l] - ax
+                qy = qy0[l] - ay
+                qz = qz0[l] - az
+                qa = qx * nx + qy * ny + qz * nz
+                qx -= qa * nx
+                qy -= qa * ny
+                qz -= qa * nz
+                qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+                s = r / qn
+                turn = (nn > tiny[l]) & (r > tiny[l]) & (qn > tiny[l])
+                xi[l] = ax + a * nx + qx * s if turn else xi[l]
+                yi[l] = ay + a * ny + qy * s if turn else yi[l]
+                zi[l] = az + a * nz + qz * s if turn else zi[l]
+        for l in range(nc):
+            c = c0 + l
+            e = xk[l]
+            flag = flg[l] | (e != e) | (yk[l] != yk[l]) | (zk[l] != zk[l])
+            redo[c - lo] = flag
+            if not flag:
+                for j in range(kp1):
+                    out[c, j, 0] = x[j, l]
+                    out[c, j, 1] = y[j, l]
+                    out[c, j, 2] = z[j, l]
+
+
+@njit(cache=True, nogil=True)
+def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
+                roots, poles, lengths, targets, nbones, iters, tols, out,
+                miss, bad):
+    """Chains ``lo .. hi-1`` of :func:`solve_from_pole`: start pose, solve, miss."""
+    kp1 = out.shape[1]
+    for c in range(lo, hi):
+        if from_body:
+            # frames.body_to_world of root_local and root_local + pole_local,
+            # the same arithmetic in the same order (bit-identical)
+            o = owner[c]
+            lx = up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1]
+            ly = up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2]
+            lz = up[o, 0] * fwd[o, 1] - up[o, 1] * fwd[o, 0]
+            a = root_local[c, 0]
+            b = root_local[c, 1]
+            f = root_local[c, 2]
+            pa = a + pole_local[c, 0]
+            pb = b + pole_local[c, 1]
+            pf = f + pole_local[c, 2]
+            roots[c, 0] = pos[o, 0] + (lx * a + up[o, 0] * b + fwd[o, 0] * f)
+            roots[c, 1] = pos[o, 1] + (ly * a + up[o, 1] * b + fwd[o, 1] * f)
+            roots[c, 2] = pos[o, 2] + (lz * a + up[o, 2] * b + fwd[o, 2] * f)
+            poles[c, 0] = pos[o, 0] + (lx * pa + up[o, 0] * pb + fwd[o, 0] * pf)
+            poles[c, 1] = pos[o, 1] + (ly * pa + up[o, 1] * pb + fwd[o, 1] * pf)
+            poles[c, 2] = pos[o, 2] + (lz * pa + up[o, 2] * pb + fwd[o, 2] * pf)
+        rx = roots[c, 0]
+        ry = roots[c, 1]
+        rz = roots[c, 2]
+        # the start pose: straight from the root toward the pole (+y if on it)
+        dx = poles[c, 0] - rx
+        dy = poles[c, 1] - ry
+        dz = poles[c, 2] - rz
+        nrm = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if nrm > 1e-9:
+            s = max(nrm, 1e-12)
+            dx /= s
+            dy /= s
+            dz /= s
+        else:
+            dx = 0.0
+            dy = 1.0
+            dz = 0.0
+        ok = True
+        cum = 0.0
+        for j in range(kp1):
+            if j > 0:
+                lb = lengths[c, j - 1]
+                if not (lb >= 0.0 and math.isfinite(lb)):
+                    ok = False
+                cum += lb
+            x = rx + cum * dx
+            y = ry + cum * dy
+            z = rz + cum * dz
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+                ok = False
+            out[c, j, 0] = x
+            out[c, j, 1] = y
+            out[c, j, 2] = z
+        for d in range(3):
+            if not (math.isfinite(targets[c, d]) and math.isfinite(poles[c, d])):
+                ok = False
+        if iters[c] < 0 or not (tols[c] >= 0.0 and math.isfinite(tols[c])):
+            ok = False
+        bad[c] = not ok
+    if kp1 >= 3:
+        # the plain chains side by side (SIMD), the others one by one from their start pose
+        redo = np.empty(hi - lo, np.bool_)
+        _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, bad, redo)
+        for c in range(lo, hi):
+            if redo[c - lo]:
+                _solve_range(c, c + 1, out, lengths, targets, poles, True, iters, tols, out)
+    else:
+        _solve_range(lo, hi, out, lengths, targets, poles, True, iters, tols, out)
+    for c in range(lo, hi):
+        t = nbones[c]
+        ex = out[c, t, 0] - targets[c, 0]
+        ey = out[c, t, 1] - targets[c, 1]
+        ez = out[c, t, 2] - targets[c, 2]
+        miss[c] = math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+@twin(cost=CHAIN)
+def _pole(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets, nbones, iters,
+          tols, out, miss, bad):
+    n = out.shape[0]
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        _pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), from_body, pos, up, fwd, root_local, pole_local,
+                    owner, roots, poles, lengths, targets, nbones, iters, tols, out, miss, bad)
