@@ -28,8 +28,8 @@ class Terrain:
     heights : (resolution, resolution) float64, row = z, column = x, spanning
         the square [-size/2, size/2]^2.  A plane is a 2x2 field of zeros.
     version : bumped by the terrain stage each time ``heights`` is rebuilt
-        (and by ``systems.ground_data.changed`` after an in-place edit); caches
-        of derived data key on ``systems.ground_data.ground_key``.
+        (and by ``systems.ground_data.changed`` after an in-place edit); data
+        derived from it is kept per version (docs/architecture.md, "Ground data changes").
     dirty : set True (after changing settings) to ask for a rebuild.
     """
 
@@ -57,8 +57,8 @@ class Obstacles:
     spheres : (ns, 4) float64, rows [cx, cy, cz, r].
     cylinders : (nc, 5) float64, rows [cx, cy, cz, r, half_height], axis +y.
     version : bumped by ``systems.ground_data.changed`` (call it after editing
-        the arrays in place); caches key on ``systems.ground_data.ground_key``
-        (this version and the arrays' content).
+        the arrays in place): the kernels' packed copy is rebuilt only when it
+        changes or an array is replaced (docs/architecture.md, "Ground data changes").
     """
 
     boxes: np.ndarray = field(default_factory=lambda: _empty(7))

@@ -191,7 +191,7 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         lx, ly, lz = uy * fz - uz * fy, uz * fx - ux * fz, ux * fy - uy * fx  # left = up x forward
         a, b, c = rest_local[leg, 0], rest_local[leg, 1], rest_local[leg, 2]
         dx = dy = dz = 0.0
-        if lead_on:  # grounding.led_rest
+        if lead_on:  # the lead of the move and of the turn (tests/test_footing_reference.py: led_rest)
             lead_t = lead_steps * (2.0 * step_gap[leg] / npmax(leg_speed[leg], 1e-6))
             dx, dy, dz = vel[o, 0] * lead_t, vel[o, 1] * lead_t, vel[o, 2] * lead_t
             ln = math.sqrt(dx * dx + dy * dy + dz * dz)

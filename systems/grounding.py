@@ -51,37 +51,6 @@ WALL_MARGIN = 0.12
 """A target cut off by a solid is put this far (m) in front of it."""
 
 
-def step_time(crowd) -> np.ndarray:
-    """(L,) rough duration of one step: two gaps at the leg's speed."""
-    return 2.0 * crowd.step_gap / np.maximum(crowd.leg_speed, 1e-6)
-
-
-def led_rest(crowd, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
-    """(L,3) body-frame rest points turned by the lead of the turn, (L,3) world lead of the motion.
-
-    Velocity and turn rate come from this frame's move (``pos - last_pos``,
-    ``yaw - last_yaw``): the mover has moved, the body stage has not yet run.
-    """
-    local = crowd.rest_local
-    if dt is None or dt <= 0.0:
-        return local, np.zeros_like(local)
-    sp = crowd.spider
-    lead_t = LEAD_STEPS * step_time(crowd)
-    vel = (crowd.pos - crowd.last_pos) / dt
-    vel[:, 1] = 0.0
-    lead = vel[sp] * lead_t[:, None]
-    cap = 0.25 * crowd.reach
-    ln = np.linalg.norm(lead, axis=1)
-    lead *= (np.minimum(ln, cap) / np.maximum(ln, 1e-12))[:, None]
-    turn = np.clip(wrap_angle(crowd.yaw - crowd.last_yaw)[sp] / dt * lead_t,
-                   -MAX_LEAD_TURN, MAX_LEAD_TURN)
-    c, s = np.cos(turn), np.sin(turn)  # about the body's up: x' = x c + z s, z' = -x s + z c
-    out = local.copy()
-    out[:, 0] = local[:, 0] * c + local[:, 2] * s
-    out[:, 2] = -local[:, 0] * s + local[:, 2] * c
-    return out, lead
-
-
 def cast_along_down(origins, down, terrain, obstacles, extra=None):
     """Footholds for rays from ``origins`` along ``down`` (L,3 unit), on top surfaces.
 
@@ -152,7 +121,7 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     """
     rows = np.asarray(rows)
     vel = turn_rate = None
-    if dt is not None and dt > 0.0:  # this frame's move (see led_rest)
+    if dt is not None and dt > 0.0:  # this frame's move: the mover has moved, the body stage has not yet run
         vel = (crowd.pos - crowd.last_pos) / dt
         vel[:, 1] = 0.0
         turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 
-from arakne.systems.ground_data import ground_key
+from arakne.systems.ground_service import derived
 from arakne.systems.solids import boxes_least_distance, cast_rays, signed_distance
 
 __all__ = ["footholds", "box_surface_samples", "body_clearance", "solid_corners", "push_out",
@@ -231,20 +231,18 @@ _RAMP_CORNERS = np.array([[x, -1.0, z] for x in (-1.0, 1.0) for z in (-1.0, 1.0)
 
 CORNERS_NEAR = 16
 """Most solid corners tested against one body box (the nearest ones, within its reach)."""
-_CORNER_TREES: dict = {}
+
+
+def _build_corner_tree(obstacles):
+    corners = solid_corners(obstacles)
+    from scipy.spatial import cKDTree  # only for climbing: kept off the start-up path
+
+    return corners, (cKDTree(corners) if len(corners) else None)
 
 
 def _corner_tree(obstacles):
-    """(corners, k-d tree over them) of ``obstacles``, cached on its ground key."""
-    key = ground_key(obstacles)
-    if key not in _CORNER_TREES:
-        if len(_CORNER_TREES) > 8:
-            _CORNER_TREES.clear()
-        corners = solid_corners(obstacles)
-        from scipy.spatial import cKDTree  # only for climbing: kept off the start-up path
-
-        _CORNER_TREES[key] = (corners, cKDTree(corners) if len(corners) else None)
-    return _CORNER_TREES[key]
+    """(corners, k-d tree over them) of ``obstacles``, built once per obstacle version (the ground service)."""
+    return derived(obstacles, "corner_tree", _build_corner_tree)
 
 
 def _corner_distance(pos, up, forward, half, margin, obstacles):
