@@ -34,7 +34,7 @@ optionally placed from body frames, in one pass that also gives each tip's
 miss.  The kernels take chains in blocks of :data:`BLOCK` (one call a block:
 handing arrays to a compiled helper for every chain cost about as much as a
 short chain's solve).  Within a block it solves :data:`LANES` chains side by
-side (:func:`_vec_range`: structure-of-arrays scratch, the chain the innermost
+side (:func:`vec_range`: structure-of-arrays scratch, the chain the innermost
 loop, per-chain masks, so the square roots and divisions of independent chains
 go through SIMD registers together instead of one long dependency chain after
 the other); the rare chains that need a fallback direction, a re-seed, padding,
@@ -49,8 +49,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from arakne.systems.fabrik_lanes import LANE_ITERS, LANES, _pole, _vec_range
-from arakne.systems.fabrik_passes import BLOCK, _solve, _solve_range
+from arakne.systems.fabrik_lanes import LANE_ITERS, LANES, solve_pole_chains, vec_range
+from arakne.systems.fabrik_passes import BLOCK, solve_chains, solve_range
 
 __all__ = ["solve", "solve_from_pole", "chain_lengths_error", "bone_counts", "warmup"]
 
@@ -178,7 +178,7 @@ def solve(joints, lengths, targets, poles=None, iterations=10, tolerance=1e-3,
                              f"array of shape {(n, kp1, 3)}")
     if n == 0:
         return out
-    _solve(n, joints, lengths, targets, poles_arr, has_pole, iters, tols, out)
+    solve_chains(n, joints, lengths, targets, poles_arr, has_pole, iters, tols, out)
     return out
 
 
@@ -303,8 +303,8 @@ def solve_from_pole(roots, poles, lengths, targets, nbones, iterations,
     miss = np.empty(n)
     bad = np.zeros(n, dtype=np.bool_)
     if n:
-        _pole(n, from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets,
-              nb, iters, tols, out, miss, bad)
+        solve_pole_chains(n, from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths,
+                          targets, nb, iters, tols, out, miss, bad)
     return out, miss, bad
 
 
@@ -314,7 +314,7 @@ def warmup():
     ln = np.array([[1.0, 1.0]])
     t = np.array([[1.0, 0.5, 0.0]])
     solve(j, ln, t, poles=np.array([[0.0, 2.0, 0.0]]))
-    many = _solve.min_items
+    many = solve_chains.min_items
     solve(np.zeros((many, 3, 3)), np.ones((many, 2)), np.tile(t, (many, 1)))
     for n in (1, many):  # the serial kernel and the parallel one
         roots = np.zeros((n, 3))

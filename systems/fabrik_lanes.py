@@ -1,6 +1,6 @@
 """The vectorised FABRIK solve from the pole pose (the kernels of :func:`systems.fabrik.solve_from_pole`).
 
-:func:`_vec_range` solves :data:`LANES` chains side by side; the chains it
+:func:`vec_range` solves :data:`LANES` chains side by side; the chains it
 leaves (a fallback direction, a re-seed, padding, the straight layout or many
 iterations) go to the scalar :func:`systems.fabrik_passes._solve_range`, so the
 results are bit for bit those of :func:`systems.fabrik.solve` (tested).
@@ -13,12 +13,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from arakne.systems.fabrik_passes import BLOCK, _is_degenerate, _solve_range
+from arakne.systems.fabrik_passes import BLOCK, is_degenerate, solve_range
 from arakne.systems.parallel import CHAIN, twin
 from arakne.systems.tolerances import COLLINEAR_RTOL, EPS
 
 
-#: chains per group of the vectorised solve (:func:`_vec_range`): the chains of a group are
+#: chains per group of the vectorised solve (:func:`vec_range`): the chains of a group are
 #: solved side by side, the chain the innermost loop, so the compiler packs their square roots
 #: and divisions into SIMD registers; a group iterates until its last chain is done
 LANES = 16
@@ -37,15 +37,15 @@ LANE_ITERS = 6
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
+def vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
     """Solve the plain chains of ``lo .. hi-1`` side by side, :data:`LANES` at a time.
 
-    ``out`` holds each chain's start pose (as :func:`_solve_range` takes it, poles on). A chain
+    ``out`` holds each chain's start pose (as :func:`solve_range` takes it, poles on). A chain
     is plain when it is not ``skip``, all its bones are real (``lengths[c, k-1] != 0``), its
     target is within reach, it has at least one iteration, its start is off the root->target
-    line (:func:`_is_degenerate` false at its first inner joint), and no vector of its passes
+    line (:func:`is_degenerate` false at its first inner joint), and no vector of its passes
     is shorter than ``tiny`` (no fallback direction needed). A plain chain's result, written
-    into ``out``, is bit for bit the one of :func:`_solve_range`: the same operations in the
+    into ``out``, is bit for bit the one of :func:`solve_range`: the same operations in the
     same order, a lane left as is once its chain has converged or used its iterations. Any
     other chain is flagged in ``redo`` (its ``out`` rows left as they were) for the scalar
     kernel. The loops over the lanes have no branch (selects) so they compile to SIMD code.
@@ -112,7 +112,7 @@ def _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
             nit[l] = iters[c]
             tol2[l] = tols[c] * tols[c]
             flg[l] = skip[c]
-        # which lanes are plain (the tests of _solve_range and _is_degenerate, same arithmetic)
+        # which lanes are plain (the tests of solve_range and is_degenerate, same arithmetic)
         for l in range(nc):
             full[l] = 0.0
         for b in range(k):
@@ -234,7 +234,7 @@ def _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
                 # e2 is NaN (not < tol2) on a lane that needed the fallback: it stops there
                 act[l] = act[l] & (not e2 < tol2[l]) & (it + 1 < nit[l]) & (e2 == e2)
             it += 1
-        # pole step on the inner joints (a joint is left as is where _solve_range skips it)
+        # pole step on the inner joints (a joint is left as is where solve_range skips it)
         for i in range(1, k):
             xa = x[i - 1]
             ya = y[i - 1]
@@ -357,12 +357,12 @@ def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
     if kp1 >= 3:
         # the plain chains side by side (SIMD), the others one by one from their start pose
         redo = np.empty(hi - lo, np.bool_)
-        _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, bad, redo)
+        vec_range(lo, hi, out, lengths, targets, poles, iters, tols, bad, redo)
         for c in range(lo, hi):
             if redo[c - lo]:
-                _solve_range(c, c + 1, out, lengths, targets, poles, True, iters, tols, out)
+                solve_range(c, c + 1, out, lengths, targets, poles, True, iters, tols, out)
     else:
-        _solve_range(lo, hi, out, lengths, targets, poles, True, iters, tols, out)
+        solve_range(lo, hi, out, lengths, targets, poles, True, iters, tols, out)
     for c in range(lo, hi):
         t = nbones[c]
         ex = out[c, t, 0] - targets[c, 0]
@@ -372,7 +372,7 @@ def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
 
 
 @twin(cost=CHAIN)
-def _pole(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets, nbones, iters,
+def solve_pole_chains(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets, nbones, iters,
           tols, out, miss, bad):
     n = out.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):

@@ -351,7 +351,7 @@ def _feet_rows(lo, hi, spider, stepping, handle, normal, max_step_height, pos, H
                 and (_clear_xz(data, fx, fz, CLEAR_MARGIN) if data.shape[0] <= FAST_MAX_OBSTACLES
                      else _clear_xz_grid(data, grid, start, items, fx, fz, CLEAR_MARGIN))):
             # only the terrain is near: a foot within on_surface over or under its surface point is
-            # that near the solid (solids._sd_terrain starts from that point), and the ray hits there
+            # that near the solid (solid_shapes.sd_terrain starts from that point), and the ray hits there
             th, gx, gz = tri_height(H, R, size, fx, fz)
             on = abs(fy - th) <= on_surface and on_surface < CLEAR_MARGIN
             if not on:

@@ -14,6 +14,7 @@ kernel family:
 :meth:`Ground.least_distance`  least distance over points fixed to boxes
 :meth:`Ground.rays`         rays in any direction (``systems.solid_rays``: an origin
                             inside a solid hits at t = 0)
+:meth:`Ground.pick`         the same rays with their hit points (picking, the camera)
 :meth:`Ground.down`         vertical rays (``systems.raycast.cast_down``)
 :meth:`Ground.boxes_collide`  yaw-rotated boxes against the ground
 ==========================  =====================================================
@@ -100,6 +101,12 @@ class Ground:
         from arakne.systems.solid_rays import cast_rays
 
         return cast_rays(origins, dirs, max_t, self.heights, self.size, self.packed)
+
+    def pick(self, origins, dirs, max_dist=1e9):
+        """``raycast.cast_rays`` (the same rays, with the hit points): ``(t, hit, points)``."""
+        from arakne.systems.raycast import cast_rays
+
+        return cast_rays(origins, dirs, self.heights, self.size, self.packed, max_dist)
 
     def down(self, origins):
         """``raycast.cast_down``: ``(points, hit, normals)`` of vertical rays."""

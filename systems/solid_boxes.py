@@ -18,8 +18,8 @@ from numba import njit, prange
 from arakne.systems.ground_data import (
     as_heights, as_points, CX, CY, CZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, RAD, SPHERE,
 )
-from arakne.systems.solid_segments import _obstacle_depth_line
-from arakne.systems.solid_shapes import _sd_terrain
+from arakne.systems.solid_segments import obstacle_depth_line
+from arakne.systems.solid_shapes import sd_terrain
 from arakne.systems.tolerances import BOX_TERRAIN_TOL
 
 #: golden-section steps of the box search: the bracket shrinks to 0.618**30 ~ 5e-7 of the box
@@ -38,7 +38,7 @@ def _box_line(data, k, B, u, v):
     py = B[1] + u * B[4] + v * B[7]
     pz = B[2] + u * B[5] + v * B[8]
     hx, hy, hz = B[14] * B[9], B[14] * B[10], B[14] * B[11]
-    return _obstacle_depth_line(data, k, px - hx, py - hy, pz - hz, px + hx, py + hy, pz + hz)
+    return obstacle_depth_line(data, k, px - hx, py - hy, pz - hz, px + hx, py + hy, pz + hz)
 
 
 @njit(cache=True, nogil=True)
@@ -101,7 +101,7 @@ def _box_terrain_depth(H, R, size, B, tol):
         px = B[0] + qu * B[3] + qv * B[6] + qw * B[9]
         py = B[1] + qu * B[4] + qv * B[7] + qw * B[10]
         pz = B[2] + qu * B[5] + qv * B[8] + qw * B[11]
-        d, _, _, _ = _sd_terrain(H, R, size, px, py, pz)
+        d, _, _, _ = sd_terrain(H, R, size, px, py, pz)
         best = max(best, -d)
         if -d + math.sqrt(eu * eu + ev * ev + ew * ew) <= best + tol or n + 2 > cap:
             continue

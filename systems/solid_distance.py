@@ -18,7 +18,7 @@ from numba import njit, prange
 from arakne.systems.parallel import POINT, twin
 
 from arakne.systems.ground_data import as_heights, as_points, pack_obstacles
-from arakne.systems.solid_shapes import _aabb_dist2, _sd_obstacle, _sd_terrain
+from arakne.systems.solid_shapes import aabb_dist2, sd_obstacle, sd_terrain
 
 
 # --------------------------------------------------------------------------
@@ -31,20 +31,21 @@ def sd_union(H, R, size, data, px, py, pz):
 
     One point of :func:`signed_distance` (for other modules' kernels): ``(d, nx, ny, nz)``.
     """
-    d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
-    # (the loop of _sd_listed, written out: a call per point would count references to its arrays)
+    d, nx, ny, nz = sd_terrain(H, R, size, px, py, pz)
+    # (the loop of _sd_listed, written out: calling it with an empty candidate array measured 9 % slower on
+    # 200 000 points, the same bits; a call per point counts references to its arrays)
     for k in range(data.shape[0]):
-        a2 = _aabb_dist2(data, k, px, py, pz)
+        a2 = aabb_dist2(data, k, px, py, pz)
         if a2 > 0.0 and (d <= 0.0 or a2 >= d * d):
             continue  # outside its box: it cannot be nearer (or deeper) than the current one
-        dk, ax, ay, az = _sd_obstacle(data, k, px, py, pz)
+        dk, ax, ay, az = sd_obstacle(data, k, px, py, pz)
         if dk < d:
             d, nx, ny, nz = dk, ax, ay, az
     return d, nx, ny, nz
 
 
 @njit(cache=True, nogil=True)
-def _gather_box(n, grid, start, items, x0, x1, z0, z1, buf):
+def gather_box(n, grid, start, items, x0, x1, z0, z1, buf):
     """Obstacles the grid lists in cells the xz rectangle [x0, x1] x [z0, z1] touches, ascending, each once.
 
     Returns how many went into ``buf``; -1 when the rectangle covers more than
@@ -91,10 +92,10 @@ def _gather_box(n, grid, start, items, x0, x1, z0, z1, buf):
 
 @njit(cache=True, nogil=True)
 def _gather_near(n, grid, start, items, x, z, r, buf):
-    """:func:`_gather_box` of the square of half-width ``r`` round (x, z)."""
+    """:func:`gather_box` of the square of half-width ``r`` round (x, z)."""
     if not (r < np.inf):
         return -1
-    return _gather_box(n, grid, start, items, x - r, x + r, z - r, z + r, buf)
+    return gather_box(n, grid, start, items, x - r, x + r, z - r, z + r, buf)
 
 
 @njit(cache=True, nogil=True)
@@ -103,10 +104,10 @@ def _sd_listed(data, cand, m, d, nx, ny, nz, px, py, pz):
     n = data.shape[0] if m < 0 else m
     for q in range(n):
         k = q if m < 0 else cand[q]
-        a2 = _aabb_dist2(data, k, px, py, pz)
+        a2 = aabb_dist2(data, k, px, py, pz)
         if a2 > 0.0 and (d <= 0.0 or a2 >= d * d):
             continue
-        dk, ax, ay, az = _sd_obstacle(data, k, px, py, pz)
+        dk, ax, ay, az = sd_obstacle(data, k, px, py, pz)
         if dk < d:
             d, nx, ny, nz = dk, ax, ay, az
     return d, nx, ny, nz
@@ -124,7 +125,7 @@ def _sd_near(H, R, size, data, grid, start, items, buf, px, py, pz):
     same loop: the result is bit for bit :func:`sd_union`'s.  ``buf`` is
     (NEAR_MAX,) int64 scratch.
     """
-    d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
+    d, nx, ny, nz = sd_terrain(H, R, size, px, py, pz)
     m = -1
     if data.shape[0] > NEAR_MIN_OBSTACLES:  # (no call for a few: it would count references to its arrays)
         r = abs(d) + NEAR_PAD * (1.0 + abs(px) + abs(pz) + abs(d))
@@ -187,7 +188,7 @@ def _sd_shared(H, R, size, data, grid, start, items, buf, own, shared, top, px, 
             d, nx, ny, nz = _sd_listed(data, buf, shared, np.inf, 0.0, 1.0, 0.0, px, py, pz)
             if above * (1.0 - LIPSCHITZ_SLACK) - LIPSCHITZ_SLACK > d:
                 return d, nx, ny, nz
-        d, nx, ny, nz = _sd_terrain(H, R, size, px, py, pz)
+        d, nx, ny, nz = sd_terrain(H, R, size, px, py, pz)
         return _sd_listed(data, buf, shared, d, nx, ny, nz, px, py, pz)
     return _sd_near(H, R, size, data, grid, start, items, own, px, py, pz)
 
@@ -224,7 +225,7 @@ def _boxes_least_range(lo, hi, pos, up, fwd, half, unit, H, top_h, size, data, g
             oz = (a * lz + b * uz) + c * fz
             rho = max(rho, math.sqrt(ox * ox + oy * oy + oz * oz))
         cx, cy, cz = pos[s, 0], pos[s, 1], pos[s, 2]
-        dc = _sd_terrain(H, R, size, cx, cy, cz)[0]
+        dc = sd_terrain(H, R, size, cx, cy, cz)[0]
         r = abs(dc) + 2.0 * rho * (1.0 + NEAR_PAD) + NEAR_PAD * (1.0 + abs(cx) + abs(cz) + abs(dc) + rho)
         shared = _gather_near(data.shape[0], grid, start, items, cx, cz, r, buf)
         # a first pass over every STRIDE-th sample bounds the least distance from above; the

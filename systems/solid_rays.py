@@ -21,7 +21,7 @@ from arakne.systems.ground_data import (
     as_heights, as_points, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, tri_height,
 )
 from arakne.systems.ray_primitives import ray_interval, ray_terrain
-from arakne.systems.solid_shapes import _sd_obstacle, _sd_terrain
+from arakne.systems.solid_shapes import sd_obstacle, sd_terrain
 from arakne.systems.tolerances import SURFACE_EPS
 
 
@@ -60,7 +60,7 @@ def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
         g = oy - h
     if g < -SURFACE_EPS:  # strictly under the surface
         best = 0.0
-        _, nx, ny, nz = _sd_terrain(H, R, size, ox, oy, oz)
+        _, nx, ny, nz = sd_terrain(H, R, size, ox, oy, oz)
     else:
         s = 0.0
         if g <= SURFACE_EPS:  # on the surface: a hit at 0 only if the ray goes into the solid
@@ -74,7 +74,7 @@ def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
             t, ax, ay, az = ray_terrain(H, R, size, ox + s * dx, oy + s * dy, oz + s * dz, dx, dy, dz, tmax - s)
             if t < np.inf:
                 if ax == 0.0 and ay == 0.0 and az == 0.0:  # started in the solid (on a wall)
-                    _, ax, ay, az = _sd_terrain(H, R, size, ox, oy, oz)
+                    _, ax, ay, az = sd_terrain(H, R, size, ox, oy, oz)
                 best, nx, ny, nz = t + s, ax, ay, az
     for k in range(data.shape[0]):
         if not _aabb_ray(data, k, ox, oy, oz, dx, dy, dz, min(best, tmax)):
@@ -86,7 +86,7 @@ def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
             if t0 < best:
                 best, nx, ny, nz = t0, ax, ay, az
         elif t1 > SURFACE_EPS and best > 0.0:
-            _, nx, ny, nz = _sd_obstacle(data, k, ox, oy, oz)
+            _, nx, ny, nz = sd_obstacle(data, k, ox, oy, oz)
             best = 0.0
     if best > tmax:
         return np.inf, 0.0, 0.0, 0.0

@@ -21,8 +21,8 @@ from arakne.systems.ground_data import (
     as_heights, as_points, COS, CX, CY, CYLINDER, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, RAD, RAMP, SIN, SPHERE,
 )
 from arakne.systems.ray_primitives import ray_gap
-from arakne.systems.solid_distance import _gather_box, NEAR_MAX, NEAR_MIN_OBSTACLES, NEAR_PAD, SD_BLOCK
-from arakne.systems.solid_shapes import _sd_terrain
+from arakne.systems.solid_distance import gather_box, NEAR_MAX, NEAR_MIN_OBSTACLES, NEAR_PAD, SD_BLOCK
+from arakne.systems.solid_shapes import sd_terrain
 from arakne.systems.tolerances import SURFACE_EPS, TERRAIN_SEGMENT_TOL
 
 #: a segment is first tested against the highest height vertex under its xz bounds when there are at
@@ -130,7 +130,7 @@ def _cylinder_depth_line(ox, oy, oz, ex, ey, ez, r, hh):
 
 
 @njit(cache=True, nogil=True)
-def _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz):
+def obstacle_depth_line(data, k, ax, ay, az, bx, by, bz):
     """Exact max along segment ab of obstacle k's inner depth (a concave function; <= 0: clear)."""
     kind = int(data[k, KIND])
     ox, oy, oz = ax - data[k, CX], ay - data[k, CY], az - data[k, CZ]
@@ -149,12 +149,12 @@ def _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz):
 
 @njit(cache=True, nogil=True)
 def _terrain_depth(H, R, size, ax, ay, az, ex, ey, ez, t):
-    d, _, _, _ = _sd_terrain(H, R, size, ax + t * ex, ay + t * ey, az + t * ez)
+    d, _, _, _ = sd_terrain(H, R, size, ax + t * ex, ay + t * ey, az + t * ez)
     return -d
 
 
 @njit(cache=True, nogil=True)
-def _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
+def terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
     """Deepest penetration of segment ab into the terrain, within ``tol`` below the exact value.
 
     First the exact maximum of the vertical gap h - y (piecewise linear along
@@ -240,7 +240,7 @@ def _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
     """True when segment ab is above every height vertex under its xz bounds (then it is clear).
 
     The surface over a cell is no higher than the cell's highest vertex, so
-    :func:`_terrain_depth_max` finds such a segment clear (0) too: a cheap
+    :func:`terrain_depth_max` finds such a segment clear (0) too: a cheap
     exact pre-test, tried when at most ``QUICK_EXIT_VERTICES`` vertices are
     under the segment (a bone; a long segment goes straight to the walk).
     """
@@ -270,13 +270,13 @@ def segment_depth(H, R, size, data, ax, ay, az, bx, by, bz, tol):
     if _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
         best = 0.0
     else:
-        best = _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
+        best = terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
     lox, hix = min(ax, bx), max(ax, bx)
     loy, hiy = min(ay, by), max(ay, by)
     loz, hiz = min(az, bz), max(az, bz)
     for k in range(data.shape[0]):
         if overlaps_box(data, k, lox, hix, loy, hiy, loz, hiz):
-            best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
+            best = max(best, obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
     return best
 
 
@@ -289,11 +289,11 @@ def overlaps_box(data, k, lox, hix, loy, hiy, loz, hiz):
 
 @njit(cache=True, nogil=True)
 def _segment_candidates(n, grid, start, items, ax, az, bx, bz, buf):
-    """The obstacles whose xz box may overlap segment ab's (:func:`_gather_box`, a little wider for rounding)."""
+    """The obstacles whose xz box may overlap segment ab's (:func:`gather_box`, a little wider for rounding)."""
     lox, hix = min(ax, bx), max(ax, bx)
     loz, hiz = min(az, bz), max(az, bz)
     pad = NEAR_PAD * (1.0 + abs(lox) + abs(hix) + abs(loz) + abs(hiz))
-    return _gather_box(n, grid, start, items, lox - pad, hix + pad, loz - pad, hiz + pad, buf)
+    return gather_box(n, grid, start, items, lox - pad, hix + pad, loz - pad, hiz + pad, buf)
 
 
 @njit(cache=True, nogil=True)
@@ -306,7 +306,7 @@ def _segment_depth_listed(H, R, size, data, cand, m, ax, ay, az, bx, by, bz, tol
     if _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
         best = 0.0
     else:
-        best = _terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
+        best = terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol)
     lox, hix = min(ax, bx), max(ax, bx)
     loy, hiy = min(ay, by), max(ay, by)
     loz, hiz = min(az, bz), max(az, bz)
@@ -314,7 +314,7 @@ def _segment_depth_listed(H, R, size, data, cand, m, ax, ay, az, bx, by, bz, tol
     for q in range(n):
         k = q if m < 0 else cand[q]
         if overlaps_box(data, k, lox, hix, loy, hiy, loz, hiz):
-            best = max(best, _obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
+            best = max(best, obstacle_depth_line(data, k, ax, ay, az, bx, by, bz))
     return best
 
 

@@ -89,7 +89,7 @@ def _sd_wedge2(z, y, hz, hy):
 
 
 @njit(cache=True, nogil=True)
-def _sd_obstacle(data, k, px, py, pz):
+def sd_obstacle(data, k, px, py, pz):
     """Exact signed distance of a point to obstacle k and the outward unit gradient."""
     kind = int(data[k, KIND])
     dx = px - data[k, CX]
@@ -123,7 +123,7 @@ def _sd_obstacle(data, k, px, py, pz):
 
 
 @njit(cache=True, nogil=True)
-def _aabb_dist2(data, k, px, py, pz):
+def aabb_dist2(data, k, px, py, pz):
     ex = max(data[k, MINX] - px, 0.0, px - data[k, MAXX])
     ey = max(data[k, MINY] - py, 0.0, py - data[k, MAXY])
     ez = max(data[k, MINZ] - pz, 0.0, pz - data[k, MAXZ])
@@ -173,7 +173,7 @@ def _closest_on_tri(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
 
 
 @njit(cache=True, nogil=True)
-def _sd_terrain(H, R, size, px, py, pz):
+def sd_terrain(H, R, size, px, py, pz):
     """Exact signed distance to the terrain solid and the outward unit gradient.
 
     The boundary is the surface (searched cell ring by cell ring around the

@@ -51,9 +51,9 @@ from arakne.systems.solid_boxes import GOLDEN_STEPS, box_frames, box_penetration
 from arakne.systems.solid_distance import boxes_least_distance, sd_union, signed_distance, surface_normal
 from arakne.systems.solid_rays import cast_rays
 from arakne.systems.solid_segments import (
-    QUICK_EXIT_VERTICES, _terrain_depth_max, chain_penetration, overlaps_box, segment_depth, segment_penetration,
+    QUICK_EXIT_VERTICES, chain_penetration, overlaps_box, segment_depth, segment_penetration, terrain_depth_max,
 )
-from arakne.systems.solid_shapes import _sd_terrain
+from arakne.systems.solid_shapes import sd_terrain
 
 __all__ = ["box_frames", "box_penetration", "boxes_least_distance", "cast_rays", "chain_penetration",
            "overlaps_box", "sd_union", "segment_depth", "segment_penetration", "signed_distance", "surface_normal",

@@ -22,8 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 
-from arakne.systems.ground_service import derived
-from arakne.systems.solids import boxes_least_distance, cast_rays, signed_distance
+from arakne.systems.ground_service import derived, ground
 
 __all__ = ["footholds", "box_surface_samples", "body_clearance", "solid_corners", "push_out",
            "face_heading", "transport", "rotate_in_plane", "probe_normal"]
@@ -42,7 +41,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _segment(origins, dirs, length, terrain, obstacles):
     """Rays along unit ``dirs`` up to ``length``: (points, normals, hit)."""
-    t, n, h = cast_rays(origins, dirs, length, terrain.heights, terrain.size, obstacles)
+    t, n, h = ground(terrain, obstacles).rays(origins, dirs, length)
     p = origins + dirs * np.where(h, t, 0.0)[:, None]
     return p, n, h
 
@@ -87,7 +86,7 @@ def footholds(roots, rest, up, inward, rise, depth, across, terrain, obstacles):
     # 1. corner: root -> over the rest point
     way = over - roots
     dist = np.linalg.norm(way, axis=1)
-    t, nrm, h = cast_rays(roots, way, dist, terrain.heights, terrain.size, obstacles)
+    t, nrm, h = ground(terrain, obstacles).rays(roots, way, dist)
     corner = h & (t > CORNER_MIN_T)
     points[corner] = roots[corner] + _unit(way[corner]) * t[corner, None]
     normals[corner] = nrm[corner]
@@ -117,7 +116,7 @@ def footholds(roots, rest, up, inward, rise, depth, across, terrain, obstacles):
     # 4. the nearest surface point (a rest point out past a rim or a corner, every ray over it)
     rows = np.flatnonzero(~hit)
     if rows.size:
-        d, nn = signed_distance(rest[rows], terrain.heights, terrain.size, obstacles, with_normal=True)
+        d, nn = ground(terrain, obstacles).distance(rest[rows], with_normal=True)
         near = d < (rise + depth)[rows]
         r = rows[near]
         points[r] = rest[r] - nn[near] * d[near, None]
@@ -128,7 +127,7 @@ def footholds(roots, rest, up, inward, rise, depth, across, terrain, obstacles):
     if rows.size:
         way = points[rows] - roots[rows]
         dist = np.linalg.norm(way, axis=1)
-        t, nrm, h = cast_rays(roots[rows], way, dist, terrain.heights, terrain.size, obstacles)
+        t, nrm, h = ground(terrain, obstacles).rays(roots[rows], way, dist)
         cut = h & (t < dist - VIEW_SLACK) & (t > CORNER_MIN_T)
         r = rows[cut]
         points[r] = roots[r] + way[cut] * (t[cut] / dist[cut])[:, None]
@@ -165,7 +164,7 @@ def box_surface_samples(spacing: float, size_max: np.ndarray) -> tuple[np.ndarra
 
 
 def _least_distance(pos, up, forward, half, unit_samples, terrain, obstacles):
-    return boxes_least_distance(pos, up, forward, half, unit_samples, terrain.heights, terrain.size, obstacles)
+    return ground(terrain, obstacles).least_distance(pos, up, forward, half, unit_samples)
 
 
 def body_clearance(pos, up, forward, half, coarse, fine, margin, terrain, obstacles):
@@ -294,7 +293,7 @@ def push_out(points, margin, terrain, obstacles):
     """
     if len(points) == 0:
         return points
-    d, nrm = signed_distance(points, terrain.heights, terrain.size, obstacles, with_normal=True)
+    d, nrm = ground(terrain, obstacles).distance(points, with_normal=True)
     low = d < margin
     out = points.copy()
     out[low] += nrm[low] * (margin - d[low])[:, None]
@@ -363,4 +362,4 @@ def rotate_in_plane(forward, goal, up, max_angle):
 
 def probe_normal(origins, dirs, length, terrain, obstacles):
     """A probe ray per body: (t, normal, hit), ``t`` inf on a miss."""
-    return cast_rays(origins, dirs, length, terrain.heights, terrain.size, obstacles)
+    return ground(terrain, obstacles).rays(origins, dirs, length)

@@ -543,7 +543,7 @@ def test_bad_input_raises(bad):
 # solve_from_pole: the straight start pose, the solve and the misses in one pass
 # ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("n", [7, fabrik._solve.min_items + fabrik.BLOCK + 3])
+@pytest.mark.parametrize("n", [7, fabrik.solve_chains.min_items + fabrik.BLOCK + 3])
 def test_solve_from_pole_is_solve_from_the_straight_pose(n):
     """Bit for bit the solve of ik.pole_start's pose; roots and poles placed as frames.body_to_world."""
     from arakne.systems.frames import body_to_world
@@ -582,7 +582,7 @@ def test_solve_from_pole_is_solve_from_the_straight_pose(n):
                                             iters, tols))
 
 
-@pytest.mark.parametrize("n", [5, fabrik.LANES + 1, fabrik._solve.min_items + fabrik.BLOCK + 7])
+@pytest.mark.parametrize("n", [5, fabrik.LANES + 1, fabrik.solve_chains.min_items + fabrik.BLOCK + 7])
 @pytest.mark.parametrize("k", [2, 3, 4])
 def test_solve_from_pole_lanes_are_the_scalar_solve(n, k):
     """The chains solved side by side (SIMD lanes) give the scalar kernel's joints to the bit,
@@ -624,7 +624,7 @@ def test_solve_from_pole_lanes_are_the_scalar_solve(n, k):
     assert got.tobytes() == want.tobytes() and not bad.any()
     out = start.copy()
     redo = np.empty(n, np.bool_)
-    fabrik._vec_range(0, n, out, lengths, targets, poles, iters, tols, np.zeros(n, np.bool_), redo)
+    fabrik.vec_range(0, n, out, lengths, targets, poles, iters, tols, np.zeros(n, np.bool_), redo)
     assert out[~redo].tobytes() == want[~redo].tobytes()
     assert (~redo[~awkward]).mean() >= 0.6  # (a few need more than LANE_ITERS iterations)
 

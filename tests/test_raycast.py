@@ -259,10 +259,14 @@ def test_cast_rays_shapes_exact():
     t, hit, p = cast_rays(o, d, PLANE, SIZE, ob, 100.0)
     assert hit.all()
     assert t == pytest.approx([10 - math.sqrt(2), 9.0, 9.0, 9.0, 5.0 - 1.75])
-    # miss beyond max_dist, miss into the sky, inside an obstacle is ignored
-    t, hit, p = cast_rays(np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 10.0]]),
-                          np.array([[0, 0, 1], [0, 1, 0], [0, 1, 0]], float), PLANE, SIZE, ob, 5.0)
-    assert not hit.any() and np.isinf(t).all() and np.allclose(p, [[0, 1, 0], [0, 1, 0], [0, 1, 10]])
+    # miss beyond max_dist, miss into the sky
+    t, hit, p = cast_rays(np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]),
+                          np.array([[0, 0, 1], [0, 1, 0]], float), PLANE, SIZE, ob, 5.0)
+    assert not hit.any() and np.isinf(t).all() and np.allclose(p, [[0, 1, 0], [0, 1, 0]])
+    # an origin inside an obstacle hits at once (the one rule of systems.solid_rays), wherever it points
+    t, hit, p = cast_rays(np.array([[0.0, 1.0, 10.0]] * 2), np.array([[0, 1, 0], [1, 0, 0]], float), PLANE, SIZE,
+                          ob, 5.0)
+    assert hit.all() and (t == 0.0).all() and np.array_equal(p, [[0, 1, 10]] * 2)
 
 
 def test_cast_rays_ramp_slope_and_solid_floor():

@@ -305,7 +305,7 @@ def test_chain_depths_found_clear_at_once_are_the_walks_depths():
     obstacles (serial and parallel kernels).
     """
     from arakne.systems.parallel import PARALLEL_WORK as PARALLEL_MIN
-    from arakne.systems.solids import _terrain_depth_max, chain_penetration
+    from arakne.systems.solids import terrain_depth_max, chain_penetration
 
     rng = np.random.default_rng(11)
     size = 20.0
@@ -325,7 +325,7 @@ def test_chain_depths_found_clear_at_once_are_the_walks_depths():
         for c in range(n):
             for i in range(nb[c]):
                 a, b = J[c, i] + [0.0, lift, 0.0], J[c, i + 1] + [0.0, lift, 0.0]
-                terrain = _terrain_depth_max(H, H.shape[0], size, *a, *b, TERRAIN_SEGMENT_TOL)
+                terrain = terrain_depth_max(H, H.shape[0], size, *a, *b, TERRAIN_SEGMENT_TOL)
                 solid = segment_penetration(a, b, NONE, size, ob)[0]
                 want[c] = max(want[c], max(terrain, solid))
         assert (got > 0).sum() > n // 10 and (got == 0).sum() > n // 10

@@ -188,11 +188,11 @@ class OrbitCamera:
 
 def clear_distance(camera: OrbitCamera, terrain, obstacles, lift: float = 0.0, margin: float = 0.35) -> float:
     """How far from the focus the eye can be, toward the camera, before the ground or an obstacle is in between."""
-    from arakne.systems.raycast import cast_rays
+    from arakne.systems.ground_service import ground
 
     d = camera.direction(lift)
-    t, hit, _ = cast_rays(camera.focus[None, :] + 0.05 * d, d[None, :], terrain.heights, terrain.size,
-                          obstacles, camera.distance + margin)
+    t, hit, _ = ground(terrain, obstacles).pick(camera.focus[None, :] + 0.05 * d, d[None, :],
+                                                camera.distance + margin)
     return float(t[0] - margin) if bool(hit[0]) else math.inf
 
 
