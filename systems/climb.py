@@ -24,7 +24,7 @@ import numpy as np
 
 from arakne.systems.arrive import arrive_speed
 from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
-from arakne.systems.ground_service import ground
+from arakne.systems import ground_service
 from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
                                     probe_normal, push_out, rotate_in_plane, transport)
 
@@ -75,7 +75,7 @@ def target_tops(crowd, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
     """(m,) height of the topmost surface at each target's [x, z]: where the target is."""
     tgt = crowd.target[rows]
     o = np.stack([tgt[:, 0], np.full(len(rows), TOP_PROBE_Y), tgt[:, 1]], axis=1)
-    p, hit, _ = ground(terrain, obstacles).down(o)
+    p, hit, _ = ground_service.ground(terrain, obstacles).down(o)
     return np.where(hit, p[:, 1], -np.inf)
 
 
@@ -208,7 +208,7 @@ def _face_normals(crowd, terrain, obstacles, legs):
     normals = np.zeros((crowd.n_legs, 3))
     planted = legs[~crowd.stepping[legs]]
     if planted.size:
-        _, n = ground(terrain, obstacles).distance(crowd.handle[planted], with_normal=True)
+        _, n = ground_service.ground(terrain, obstacles).distance(crowd.handle[planted], with_normal=True)
         normals[planted] = n
     g = np.add.reduceat(normals, crowd.leg_start)
     gn = np.linalg.norm(g, axis=1, keepdims=True)
@@ -253,7 +253,7 @@ def roll_round_rims(crowd, rows, goal, terrain, obstacles) -> np.ndarray:
     _, _, under = probe_normal(pos, -up, ROLL_REACH * crowd.default_height[rows], terrain, obstacles)
     off = np.flatnonzero(~under)
     if off.size:
-        _, n = ground(terrain, obstacles).distance(pos[off], with_normal=True)
+        _, n = ground_service.ground(terrain, obstacles).distance(pos[off], with_normal=True)
         goal = goal.copy()
         goal[off] = n
     return goal
