@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from arakne.systems import ground_service
 from arakne.systems.arrive import arrive_speed
 from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
-from arakne.systems import ground_service
 from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
                                     probe_normal, push_out, rotate_in_plane, transport)
 

@@ -5,12 +5,11 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from arakne.systems import climb
+from arakne.systems import climb, ground_service
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.footing import swing_clear
 from arakne.systems.frames import level_directions
-from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps, lags
 from arakne.systems.terrain_gen import height_at
 
@@ -65,7 +64,7 @@ def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> No
     maybe = rows[point_in_solid(points[rows], terrain, obstacles)]  # cheap test first
     if maybe.size == 0:
         return
-    sd, normal = signed_distance(points[maybe], terrain.heights, terrain.size, obstacles, with_normal=True)
+    sd, normal = ground_service.ground(terrain, obstacles).distance(points[maybe], with_normal=True)
     inside = sd < 0.0
     if not inside.any():
         return
@@ -74,7 +73,7 @@ def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> No
     m, k = len(legs), len(ESCAPE_DIRS)
     steps = np.arange(1, int(round(ESCAPE_MAX / ESCAPE_STEP)) + 1) * ESCAPE_STEP
     tries = p[:, None, None, :] + steps[None, :, None, None] * ESCAPE_DIRS[None, None, :, :]  # (m, s, k, 3)
-    d = signed_distance(tries.reshape(-1, 3), terrain.heights, terrain.size, obstacles).reshape(m, len(steps), k)
+    d = ground_service.ground(terrain, obstacles).distance(tries.reshape(-1, 3)).reshape(m, len(steps), k)
     out = d >= gap
     found = out.any(axis=(1, 2))
     first = np.where(out.any(axis=2), np.arange(len(steps))[None, :], len(steps)).min(axis=1)  # (m,)
@@ -88,7 +87,7 @@ def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> No
     dirs = ESCAPE_DIRS[pick]
     for _ in range(ESCAPE_REFINE):  # halve to the surface: the last step in, the next out
         mid = 0.5 * (lo + hi)
-        ok = signed_distance(p + mid[:, None] * dirs, terrain.heights, terrain.size, obstacles) >= gap
+        ok = ground_service.ground(terrain, obstacles).distance(p + mid[:, None] * dirs) >= gap
         hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
     new = p + hi[:, None] * dirs
     nudge = normal[inside] * (gap - sd[inside])[:, None]

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import esper
 import numpy as np
+
+from arakne.systems import ground_service
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
-from arakne.systems.solids import chain_penetration as chain_depths
 
 EXTRA_ROUNDS = 8
 """At most this many further rounds of ``iterations`` for a chain that still misses."""
@@ -183,7 +184,7 @@ def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obst
     """
     rows = np.asarray(rows)
     nbones = crowd.nbones if _every_leg(crowd, rows) else crowd.nbones[rows]
-    return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, SURFACE_LIFT)
+    return ground_service.ground(terrain, obstacles).chain_depth(joints, nbones, lift=SURFACE_LIFT)
 
 
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
