@@ -28,7 +28,8 @@ __all__ = ["PARALLEL_WORK", "POINT", "STEER", "ROW", "RAY", "CHAIN", "Twin", "tw
 #: starting the threads costs more than they save (one unit: one signed-distance query)
 PARALLEL_WORK = 8192
 
-# the work of one item of each kind of kernel, in units of PARALLEL_WORK (measured, roughly)
+# the work of one item of each kind of kernel, in units of PARALLEL_WORK: the thresholds the hand-written
+# serial/parallel pairs had (8 192 points, 4 096 spiders, 2 048 rows, 256 rays or chains), kept
 #: a signed-distance, segment or bone query that looks at the few obstacles near it (parallel from 8 192)
 POINT = 1
 #: one spider's avoidance steering (parallel from 4 096)

@@ -98,7 +98,8 @@ def test_ground_kernels_import_no_private_names_and_no_cycle():
                 deps[f.stem].add(other)
                 private = [a.name for a in node.names if a.name.startswith("_")]
                 assert not private, f"systems/{f.name} imports private {private} from {other}"
-    ground = ["ground_data", "ray_primitives", "terrain_gen", "raycast", "collide", "solids"]
+    ground = ["ground_data", "ray_primitives", "terrain_gen", "raycast", "collide", "solids", "parallel", "ground_service",
+              "fabrik"]
 
     def reach(m, seen=()):
         for d in deps.get(m, ()):
