@@ -17,3 +17,49 @@ import os as _os
 # Passive waiting (threads sleep when idle) is read once, when the OpenMP
 # runtime starts, so it is set before any kernel runs; a user's own setting wins.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+#: the public names (DESIGN §8), imported on first use so that ``import arakne``
+#: stays light (no numba kernels, pygame, OpenGL or plotting until a name is used)
+_PUBLIC = {
+    "Simulation": "arakne.game.world",
+    "SystemFailure": "arakne.game.world",
+    "Pipeline": "arakne.game.pipeline",
+    "load_level": "arakne.game.level",
+    "parse_level": "arakne.game.level",
+    "validate_all": "arakne.game.level",
+    "level_schema": "arakne.game.level",
+    "Level": "arakne.game.level",
+    "SpiderSpec": "arakne.game.level",
+    "UserError": "arakne.game.errors",
+    "Body": "arakne.components",
+    "Mover": "arakne.components",
+    "Leg": "arakne.components",
+    "LegTarget": "arakne.components",
+    "Pole": "arakne.components",
+    "Terrain": "arakne.components",
+    "Obstacles": "arakne.components",
+    "NoiseSettings": "arakne.components",
+    "Crowd": "arakne.components",
+    "CrowdStore": "arakne.components",
+    "Route": "arakne.components",
+    "Owner": "arakne.components",
+    "DEFAULT_DT": "arakne.game.constants",
+    "MAX_SPIDERS": "arakne.game.constants",
+}
+
+__all__ = ["__version__", *_PUBLIC]
+
+
+def __getattr__(name: str):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'arakne' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # once found, a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -7,7 +7,7 @@ into the arrays in place (``body.position[:] = p``, ``body.yaw[...] = a``),
 never rebind a field.
 """
 
-from arakne.components.crowd import Crowd
+from arakne.components.crowd import Crowd, CrowdStore
 from arakne.components.spider import Body, Mover
 from arakne.components.leg import Leg, LegTarget, Pole
 from arakne.components.ground import NoiseSettings, Obstacles, Terrain
@@ -17,6 +17,7 @@ from arakne.components.route import Route
 __all__ = [
     "Body",
     "Crowd",
+    "CrowdStore",
     "Leg",
     "LegTarget",
     "Mover",

@@ -34,6 +34,7 @@ class Crowd:
     leg_start (S,), leg_count (S,) int: legs of spider s are rows
         leg_start[s] : leg_start[s] + leg_count[s].
     spider_entity (S,) int: esper entity of each spider.
+    ids (S,) int: the stable id of each spider (``Simulation.ids``; never reused).
     path (S,P,2), path_len (S,), path_next (S,) int: the planned corners [x, z];
         those still ahead of spider s are path[s, path_next[s]:path_len[s]]
         (none: it walks straight).  Sized by the navigate stage.
@@ -89,6 +90,7 @@ class Crowd:
     leg_start: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     leg_count: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     spider_entity: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 2)))
     path_len: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     path_next: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
@@ -132,3 +134,39 @@ class Crowd:
     @property
     def n_legs(self) -> int:
         return len(self.spider)
+
+
+@dataclass(slots=True, eq=False)
+class CrowdStore:
+    """Where the components find their rows: the current Crowd and the row of each spider id.
+
+    crowd : the Crowd (replaced whole by a leg rebuild, edited in place by a
+        spawn or a despawn).
+    rows : (I,) int64, the Crowd row of spider id i, -1 once it is gone.
+    """
+
+    crowd: Crowd = field(default_factory=Crowd)
+    rows: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    def reindex(self) -> None:
+        """Recompute ``rows`` from ``crowd.ids`` (after rows moved)."""
+        ids = self.crowd.ids
+        need = int(ids.max()) + 1 if len(ids) else 0
+        if len(self.rows) < need:
+            self.rows = np.concatenate([self.rows, np.full(need - len(self.rows), -1, np.int64)])
+        self.rows[:] = -1
+        self.rows[ids] = np.arange(len(ids))
+
+    def row(self, sid: int) -> int:
+        """The Crowd row of spider ``sid``; LookupError once it is gone."""
+        r = int(self.rows[sid]) if 0 <= sid < len(self.rows) else -1
+        if r < 0:
+            raise LookupError(f"spider {sid} is not in the simulation (despawned)")
+        return r
+
+    def leg_row(self, sid: int, index: int) -> int:
+        """The Crowd row of leg ``index`` of spider ``sid``."""
+        s = self.row(sid)
+        if not 0 <= index < int(self.crowd.leg_count[s]):
+            raise LookupError(f"spider {sid} has no leg {index} (its legs were rebuilt)")
+        return int(self.crowd.leg_start[s]) + index

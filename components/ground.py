@@ -31,6 +31,8 @@ class Terrain:
         (and by ``systems.ground_data.changed`` after an in-place edit); caches
         of derived data key on ``systems.ground_data.ground_key``.
     dirty : set True (after changing settings) to ask for a rebuild.
+    grid : (R, R) float64 or None, the game's own heightfield of a
+        ``heightmap`` terrain (what a rebuild restores); None otherwise.
     """
 
     kind: str = "plane"
@@ -41,6 +43,7 @@ class Terrain:
     heights: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
     version: int = 0
     dirty: bool = True
+    grid: np.ndarray | None = None
 
 
 def _empty(width: int) -> np.ndarray:

@@ -1,4 +1,11 @@
-"""Spider-level components: the body and its mover."""
+"""Spider-level components: the body and its mover.
+
+Both are handles into the batched store (:class:`~components.CrowdStore`):
+each field is a view into the current Crowd's row of the spider, looked up
+by its stable id, so the components stay valid while spiders come and go
+(the rows move, the ids do not).  Write in place (``body.position[:] = p``,
+``body.yaw[...] = a``).
+"""
 
 from __future__ import annotations
 
@@ -6,11 +13,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from arakne.components.crowd import CrowdStore
 
-@dataclass(slots=True, frozen=True)
+
+@dataclass(slots=True, frozen=True, eq=False)
 class Body:
     """The spider's body: pose, size and collision state (views into the Crowd).
 
+    id : int, the spider's stable id (``Simulation.ids``).
+    row : int, its current row in the Crowd's spider arrays.
     position : (3,) float64, centre of the body box in world space.
     yaw : () float64, radians about +y: the heading of ``forward``.
     up, forward : (3,) float64, the body frame in world space (unit, orthogonal;
@@ -21,15 +32,44 @@ class Body:
     blocked : () bool, True when the last move was refused by an obstacle.
     """
 
-    position: np.ndarray
-    yaw: np.ndarray
-    up: np.ndarray
-    forward: np.ndarray
-    tilt: np.ndarray
-    size: np.ndarray
-    default_height: np.ndarray
-    blocked: np.ndarray
-    row: int
+    store: CrowdStore
+    id: int
+
+    @property
+    def row(self) -> int:
+        return self.store.row(self.id)
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.store.crowd.pos[self.row]
+
+    @property
+    def yaw(self) -> np.ndarray:
+        return self.store.crowd.yaw[self.row, ...]
+
+    @property
+    def up(self) -> np.ndarray:
+        return self.store.crowd.up[self.row]
+
+    @property
+    def forward(self) -> np.ndarray:
+        return self.store.crowd.forward[self.row]
+
+    @property
+    def tilt(self) -> np.ndarray:
+        return self.store.crowd.tilt[self.row, ...]
+
+    @property
+    def size(self) -> np.ndarray:
+        return self.store.crowd.size[self.row]
+
+    @property
+    def default_height(self) -> np.ndarray:
+        return self.store.crowd.default_height[self.row, ...]
+
+    @property
+    def blocked(self) -> np.ndarray:
+        return self.store.crowd.blocked[self.row, ...]
 
     @property
     def left(self) -> np.ndarray:
@@ -37,10 +77,11 @@ class Body:
         return np.cross(self.up, self.forward)
 
 
-@dataclass(slots=True, frozen=True)
+@dataclass(slots=True, frozen=True, eq=False)
 class Mover:
     """Arrive steering state of one spider (views into the Crowd).
 
+    id : int, the spider's stable id; row : its current Crowd row.
     target : (2,) float64, the [x, z] the spider walks to.
     has_target : () bool, False once the last waypoint was reached (no patrol).
     speed : () float64, current speed along the facing (m/s).
@@ -50,14 +91,23 @@ class Mover:
         spiders, walk on any face.
     """
 
-    target: np.ndarray
-    has_target: np.ndarray
-    speed: np.ndarray
-    move_speed: np.ndarray
-    slow_distance: np.ndarray
-    stop_distance: np.ndarray
-    turn_speed: np.ndarray
-    navigate: np.ndarray
-    avoid: np.ndarray
-    climb: np.ndarray
-    row: int
+    store: CrowdStore
+    id: int
+
+    @property
+    def row(self) -> int:
+        return self.store.row(self.id)
+
+    def _field(self, name: str) -> np.ndarray:
+        return getattr(self.store.crowd, name)[self.row, ...]
+
+    target = property(lambda self: self._field("target"))
+    has_target = property(lambda self: self._field("has_target"))
+    speed = property(lambda self: self._field("speed"))
+    move_speed = property(lambda self: self._field("move_speed"))
+    slow_distance = property(lambda self: self._field("slow_distance"))
+    stop_distance = property(lambda self: self._field("stop_distance"))
+    turn_speed = property(lambda self: self._field("turn_speed"))
+    navigate = property(lambda self: self._field("navigate"))
+    avoid = property(lambda self: self._field("avoid"))
+    climb = property(lambda self: self._field("climb"))

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import esper
 import numpy as np
 
-from arakne.components import Body, Crowd, Leg, LegTarget, Mover, Owner, Pole
+from arakne.components import Body, Crowd, CrowdStore, Leg, LegTarget, Mover, Owner, Pole
 from arakne.systems.frames import body_to_world, forward_on
 from arakne.systems.layout import pole_offsets, rest_layout
 
@@ -31,12 +31,13 @@ class SpiderState:
     up: tuple = (0.0, 1.0, 0.0)
 
 
-def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
+def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     """Allocate and fill every array of a Crowd.
 
     Legs are placed at rest around each body: handles on their un-zig-zagged
     rest points, targets on the zig-zagged ones (so alternate legs step first),
     chains straight from root to handle (the first IK pass bends them).
+    ``ids`` are the spiders' stable ids (default 0..S-1).
     """
     s_count = len(specs)
     pairs = np.array([sp.legs.pairs for sp in specs], dtype=np.int64)
@@ -74,6 +75,8 @@ def build_crowd(specs: list, states: list[SpiderState]) -> Crowd:
     c.leg_start = leg_start
     c.leg_count = leg_count
     c.spider_entity = np.full(s_count, -1, dtype=np.int64)
+    c.ids = (np.arange(s_count, dtype=np.int64) if ids is None
+             else np.asarray(ids, dtype=np.int64).reshape(s_count))
 
     c.spider = np.repeat(np.arange(s_count), leg_count).astype(np.int64)
     c.index = np.concatenate([np.arange(m) for m in leg_count]).astype(np.int64) if n else np.zeros(0, np.int64)
@@ -139,38 +142,33 @@ def delete_owned(ents, owner: Owner) -> None:
             esper.delete_entity(int(ent), immediate=True)
 
 
-def bind_entities(crowd: Crowd, owner: Owner, old: Crowd | None = None) -> None:
+def bind_entities(crowd: Crowd, owner: Owner, store: CrowdStore, old: Crowd | None = None,
+                  spiders=None, guests=frozenset()) -> None:
     """Create (or re-create) the esper entities and their view components.
 
     Every entity made carries ``owner``.  Spider entities are kept across
     rebuilds (their ids stay stable); leg entities are replaced, since a
-    rebuild may change their number.
+    rebuild may change their number.  ``spiders`` (rows, default all) limits
+    the work to those spiders (a spawn); an entity in ``guests`` is the
+    game's own (``spawn(entity=)``): it gets the components but no Owner.
     """
     if old is not None:
         delete_owned(old.leg_entity, owner)
         crowd.spider_entity[:] = old.spider_entity[: crowd.n_spiders]
-    for s in range(crowd.n_spiders):
+    rows = range(crowd.n_spiders) if spiders is None else spiders
+    for s in rows:
         ent = int(crowd.spider_entity[s])
-        if ent < 0 or not owned_by(ent, owner):
+        sid = int(crowd.ids[s])
+        if ent in guests:
+            pass
+        elif ent < 0 or not owned_by(ent, owner):
             ent = esper.create_entity(owner)
             crowd.spider_entity[s] = ent
-        esper.add_component(ent, Body(
-            position=crowd.pos[s], yaw=crowd.yaw[s, ...], up=crowd.up[s], forward=crowd.forward[s],
-            tilt=crowd.tilt[s, ...], size=crowd.size[s],
-            default_height=crowd.default_height[s, ...], blocked=crowd.blocked[s, ...], row=s))
-        esper.add_component(ent, Mover(
-            target=crowd.target[s], has_target=crowd.has_target[s, ...], speed=crowd.speed[s, ...],
-            move_speed=crowd.move_speed[s, ...], slow_distance=crowd.slow_distance[s, ...],
-            stop_distance=crowd.stop_distance[s, ...], turn_speed=crowd.turn_speed[s, ...],
-            navigate=crowd.navigate[s, ...], avoid=crowd.avoid[s, ...], climb=crowd.climb[s, ...], row=s))
-    for r in range(crowd.n_legs):
-        nb = int(crowd.nbones[r])
-        ent = esper.create_entity(
-            Leg(spider=int(crowd.spider_entity[crowd.spider[r]]), index=int(crowd.index[r]), row=r,
-                joints=crowd.joints[r, : nb + 1], lengths=crowd.lengths[r, :nb],
-                handle=crowd.handle[r], stepping=crowd.stepping[r, ...]),
-            LegTarget(position=crowd.target_pos[r], rest=crowd.rest_local[r]),
-            Pole(position=crowd.pole[r], offset=crowd.pole_local[r]),
-            owner,
-        )
-        crowd.leg_entity[r] = ent
+        esper.add_component(ent, Body(store, sid))
+        esper.add_component(ent, Mover(store, sid))
+    for s in rows:
+        ent, sid = int(crowd.spider_entity[s]), int(crowd.ids[s])
+        start = int(crowd.leg_start[s])
+        for i in range(int(crowd.leg_count[s])):
+            crowd.leg_entity[start + i] = esper.create_entity(
+                Leg(store, sid, ent, i), LegTarget(store, sid, i), Pole(store, sid, i), owner)

@@ -66,8 +66,9 @@ def frame_line(sim) -> bytes:
     stepping = _per_spider(np.ascontiguousarray(c.stepping), start, count, uniform)
     joints = _joint_chains(c, start, count, uniform)
     blocked = c.blocked.tolist()
+    ids = c.ids.tolist()
     spiders = [
-        {"body": body[s], "yaw": yaw[s], "up": up[s], "forward": fwd[s],
+        {"id": ids[s], "body": body[s], "yaw": yaw[s], "up": up[s], "forward": fwd[s],
          "blocked": blocked[s], "target": tgt[s], "handles": handles[s],
          "stepping": stepping[s], "joints": joints[s], "targets": targets[s],
          "path": _r(path_ahead(c, s))}
@@ -127,6 +128,7 @@ def summary(sim, frames: int, dt: float, ms_per_frame: float, start: np.ndarray,
         finite = bool(np.isfinite(c.pos[s]).all() and np.isfinite(c.joints[r]).all()
                       and np.isfinite(c.handle[r]).all())
         spiders.append({
+            "id": int(c.ids[s]),
             "legs": int(c.leg_count[s]),
             "start": _r(start[s]).tolist(),
             "end": _r(c.pos[s]).tolist(),

@@ -10,23 +10,17 @@ from typing import Callable, Iterable, Iterator
 
 import esper
 import numpy as np
-from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
-from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
+from arakne.components import Body, Crowd, CrowdStore, Mover, NoiseSettings, Obstacles, Owner, Terrain
+from arakne.game.constants import DEFAULT_DT, MAX_PAIRS, MAX_SPIDERS
+from arakne.game.errors import UserError
 from arakne.game.errors import exception_text
 from arakne.game.health import WATCHED, nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
+from arakne.game.placement import spawn_ground
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
 from arakne.systems.common import Home, bound_to
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
-SPAWN_ASIDE_DIRECTIONS = 16
-"""Level directions a spawned body stuck in a solid beside it tries, to step out."""
-SPAWN_ASIDE_STEP = 0.05
-"""Spacing (m) of its tries along each direction."""
-SPAWN_ASIDE_MAX = 2.0
-"""The farthest (m) a spawned body steps aside."""
-SPAWN_ASIDE_ROOM = 0.05
-"""Room (m) left round a body that stepped aside (touching a wall, its first move could be refused)."""
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
                ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
                ("body", "default_height"))
@@ -70,6 +64,15 @@ def terrain_from_spec(spec) -> Terrain:
                                           octaves=n.octaves, persistence=n.persistence,
                                           lacunarity=n.lacunarity, min_value=n.min_value,
                                           strength=n.strength, offset=tuple(n.offset)))
+    if spec.kind == "heightmap":
+        if spec.grid is None:  # a level made without parse_level: read its grid now
+            from arakne.game.level.checks import terrain_problems
+
+            problems = terrain_problems(spec)
+            if problems:
+                raise problems[0]
+        terrain.grid = spec.grid
+        terrain.resolution = int(spec.grid.shape[0])
     regenerate(terrain)
     return terrain
 
@@ -180,105 +183,21 @@ class Simulation:
                       sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
                       for sp in level.spiders]
         xz = np.array([sp.position for sp in self.specs], dtype=np.float64).reshape(-1, 2)
-        ground = self._spawn_ground(xz, [math.radians(sp.heading) for sp in self.specs])
+        ground = spawn_ground(self.terrain, self.obstacles, self.specs, xz,
+                              [math.radians(sp.heading) for sp in self.specs])
         states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]),
                               yaw=math.radians(sp.heading), target=np.array([x, z]), has_target=False)
                   for sp, (x, z), y in zip(self.specs, xz, ground)]
         self.crowd = build_crowd(self.specs, states)
+        self.store = CrowdStore(self.crowd)
+        self.store.reindex()
+        self._next_id = len(self.specs)
+        self._guests: dict[int, int] = {}  # spider id -> the game's own entity that carries its body
+        self._arrived = np.zeros(len(self.specs), bool)  # per crowd row: the arrival was told
+        self._arrived_target = np.full((len(self.specs), 2), np.nan)  # ... for this target
         self.crowd_entity = esper.create_entity(self.crowd, self.owner)
-        bind_entities(self.crowd, self.owner)
+        bind_entities(self.crowd, self.owner, self.store)
         self._settle()
-
-    def _spawn_ground(self, xz: np.ndarray, yaw) -> np.ndarray:
-        """(s,) ground y under each spawn point: the terrain, or the top of the obstacle it stands in.
-
-        A spider whose level body over the terrain would be inside an
-        obstacle even fully ducked (its position is on a box, a rock...)
-        starts on the highest surface there instead; one that fits (under a
-        table, ducking under a low bar) stays below.  One whose centre is
-        beside a solid its body still overlaps (a wall by its side) steps
-        aside, the least way that frees it (``xz`` is moved in place).
-        """
-        from arakne.systems.raycast import cast_down
-        from arakne.systems.solids import box_penetration
-        from arakne.systems.terrain_gen import height_at
-
-        t = self.terrain
-        ground = height_at(t.heights, t.size, xz[:, 0], xz[:, 1])
-        if len(xz) == 0 or self.obstacles is None:
-            return ground
-        sizes = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in self.specs], np.float64)
-        from arakne.systems.body import lowest_height
-        from arakne.systems.gait import FLOOR
-
-        ducked = lowest_height(sizes[:, 1], [sp.body.default_height for sp in self.specs])
-        centers = np.column_stack([xz[:, 0], ground + ducked, xz[:, 1]])  # as low as the body may duck
-        up = np.tile([0.0, 1.0, 0.0], (len(xz), 1))
-        yaw = np.asarray(yaw, np.float64)
-        fwd = np.column_stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)])
-        inside = box_penetration(centers, up, fwd, sizes * 0.5, t.heights, t.size, self.obstacles) > 0.01
-        if inside.any():
-            origins = np.column_stack([xz[:, 0], np.full(len(xz), 1e4), xz[:, 1]])  # above every solid
-            hit_pts, hit, _ = cast_down(origins[inside], t.heights, t.size, self.obstacles)
-            ground[inside] = np.where(hit, hit_pts[:, 1], ground[inside])
-            # a body whose centre is beside a solid it still overlaps (a wall by its side)
-            # starts on the highest surface under its footprint
-            rows = np.flatnonzero(inside)
-            centers[rows, 1] = ground[rows] + ducked[rows]
-            still = rows[box_penetration(centers[rows], up[rows], fwd[rows], sizes[rows] * 0.5, FLOOR, t.size,
-                                         self.obstacles) > 0.01]  # the obstacles only: a slope is no wall
-            if still.size:
-                ground[still] = self._step_aside(xz, still, up, fwd, sizes, ducked)
-        return ground
-
-    def _step_aside(self, xz, rows, up, fwd, sizes, ducked) -> np.ndarray:
-        """Move the spawn points ``xz[rows]`` (in place) the least way that frees their bodies; their ground.
-
-        ``SPAWN_ASIDE_DIRECTIONS`` level directions, steps of ``SPAWN_ASIDE_STEP``
-        up to ``SPAWN_ASIDE_MAX``; ties go to the first direction.  A spider with
-        no free place that near starts on the highest surface under its
-        footprint, where it stands.
-        """
-        from arakne.systems.frames import level_directions
-        from arakne.systems.gait import FLOOR
-        from arakne.systems.solids import box_penetration
-        from arakne.systems.terrain_gen import height_at
-
-        t = self.terrain
-        dirs = level_directions(SPAWN_ASIDE_DIRECTIONS)[:, [0, 2]]
-        steps = np.arange(1, int(round(SPAWN_ASIDE_MAX / SPAWN_ASIDE_STEP)) + 1) * SPAWN_ASIDE_STEP
-        out = np.empty(len(rows))
-        half = t.size / 2.0
-        for i, r in enumerate(rows):  # once per spider stuck in a solid at spawn
-            cand = xz[r] + (steps[:, None, None] * dirs[None]).reshape(-1, 2)  # step-major
-            cand = cand[(np.abs(cand) <= half).all(axis=1)]
-            g = height_at(t.heights, t.size, cand[:, 0], cand[:, 1])
-            centers = np.column_stack([cand[:, 0], g + ducked[r], cand[:, 1]])
-            n = len(cand)
-            depth = box_penetration(centers, np.tile(up[r], (n, 1)), np.tile(fwd[r], (n, 1)),
-                                    np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), FLOOR, t.size,
-                                    self.obstacles)
-            free = np.flatnonzero(depth <= 0.0)
-            if free.size:
-                xz[r] = cand[free[0]]
-                out[i] = g[free[0]]
-            else:
-                out[i] = self._footprint_top(xz[r:r + 1], fwd[r:r + 1], sizes[r:r + 1])[0]
-        return out
-
-    def _footprint_top(self, xz, fwd, sizes) -> np.ndarray:
-        """(m,) the highest surface under each body's footprint (its centre, corners and edge midpoints)."""
-        from arakne.systems.raycast import cast_down
-
-        left = np.column_stack([fwd[:, 2], np.zeros(len(fwd)), -fwd[:, 0]])
-        a, b = np.meshgrid([-0.5, 0.0, 0.5], [-0.5, 0.0, 0.5])
-        pts = (np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])[:, None, :]
-               + (a.ravel()[None, :, None] * sizes[:, None, 0:1]) * left[:, None, :]
-               + (b.ravel()[None, :, None] * sizes[:, None, 2:3]) * fwd[:, None, :])  # (m, 9, 3)
-        pts[..., 1] = 1e4
-        hit_pts, hit, _ = cast_down(pts.reshape(-1, 3), self.terrain.heights, self.terrain.size, self.obstacles)
-        y = np.where(hit, hit_pts[:, 1], -np.inf).reshape(len(xz), -1)
-        return y.max(axis=1)
 
     def _set_routes(self, level, target) -> None:
         """The level's waypoints as the world's Route (on the crowd's entity)."""
@@ -287,27 +206,33 @@ class Simulation:
         self.route = empty_route(self.crowd.n_spiders)
         self.route.patrol[:] = bool(level.patrol)
         for s, sp in enumerate(self.specs):
-            if target is not None:
-                points, loop_from = [target], 0
-            else:
-                own = [sp.target] if sp.target is not None else []
-                points = own + list(level.targets)
-                loop_from = len(own) if len(level.targets) > 1 else 0
-            set_route(self.route, self.crowd, s, np.array(points, dtype=np.float64).reshape(-1, 2),
-                      loop_from)
+            points, loop_from = self._route_of(sp, target)
+            set_route(self.route, self.crowd, s, points, loop_from)
         esper.add_component(self.crowd_entity, self.route)
 
-    def _settle(self, bodies: bool = True) -> None:
+    def _route_of(self, sp, target=None) -> tuple[np.ndarray, int]:
+        """(points (n, 2), loop_from) of a spider: its own target, then the level's waypoints."""
+        level = self.level
+        if target is not None:
+            points, loop_from = [target], 0
+        else:
+            own = [sp.target] if sp.target is not None else []
+            points = own + list(level.targets)
+            loop_from = len(own) if len(level.targets) > 1 else 0
+        return np.array(points, dtype=np.float64).reshape(-1, 2), loop_from
+
+    def _settle(self, bodies: bool = True, crowd: Crowd | None = None) -> None:
         """Ground fresh legs and bend the chains; with ``bodies``, also set the body heights.
 
-        A leg rebuild (``set_pairs``) keeps the bodies where they are.
+        A leg rebuild (``set_pairs``) keeps the bodies where they are.  ``crowd``
+        (default the simulation's) is a spawn's own one-spider Crowd.
         """
         from arakne.systems.body import place_bodies
         from arakne.systems.grounding import ground_legs, settle_feet_in_the_open
         from arakne.systems.ik import solve_legs
         from arakne.systems.ledges import settle_feet_on_top
 
-        c = self.crowd
+        c = self.crowd if crowd is None else crowd
         ground_legs(c, self.terrain, self.obstacles)
         if bodies:  # a walker placed on a top stands on it, no foot down past its edge
             settle_feet_on_top(c, c.pos[:, 1] - c.default_height, self.terrain, self.obstacles)
@@ -362,6 +287,8 @@ class Simulation:
         crowd's pose, feet or chains; under ``isolate`` a failure on inf/NaN
         input is the writer's, already named, and nobody else's.
         """
+        c = self.crowd
+        before = (c.stepping.copy(), c.blocked.copy(), c.unreachable.copy())
         with self.world(), bound_to(self.pipeline.home):
             if self.owns_context:  # in your world, your esper.process() does this
                 esper.clear_dead_entities()
@@ -391,6 +318,8 @@ class Simulation:
                 self.disabled[name] = f"{type(error).__name__}: {exception_text(error)}"
             self.frame = frame
             self.t = frame * dt
+        for event in self._events(before):  # with the caller's world current
+            esper.dispatch_event(*event)
 
     def _written(self, name: str, proc) -> tuple[str, ...]:
         """The watched arrays to check after system ``name``: all, unless a built-in stage says which it writes.
@@ -412,15 +341,17 @@ class Simulation:
         return FloatingPointError(f"wrote inf or NaN into crowd.{bad}") if blame else None
 
     def set_target(self, s: int, xz) -> None:
-        """Send spider ``s`` to a point now (a click); it stays its only target."""
+        """Send spider ``s`` (its id) to a point now (a click); it stays its only target."""
         from arakne.systems.waypoints import set_route
 
+        s = self.row_of(s)
+        self._arrived[s] = False  # a new arrival to tell, even at the same point
         set_route(self.route, self.crowd, s, np.asarray(xz, dtype=np.float64).reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
         """Change spider ``s`` to ``pairs`` pairs of legs (clamped 1..MAX_PAIRS); rebuilds the legs."""
         pairs = max(1, min(MAX_PAIRS, int(pairs)))
-        sp = self.specs[s]
+        sp = self.specs[self.row_of(s)]
         if sp.legs.pairs == pairs:
             return pairs
         self.set_spec(s, sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})}))
@@ -433,8 +364,9 @@ class Simulation:
         spider's legs as :meth:`set_pairs` does (the body keeps its place);
         the others are written in place into the Crowd.  ``position``,
         ``heading`` and ``target`` are start values and are ignored here.
-        Returns True when the legs were rebuilt.
+        Returns True when the legs were rebuilt.  ``s`` is the spider's id.
         """
+        s = self.row_of(s)
         old = self.specs[s]
         self.specs[s] = spec
         rebuild = any(getattr(getattr(old, part), key) != getattr(getattr(spec, part), key)
@@ -469,7 +401,7 @@ class Simulation:
                               waypoint=int(old.waypoint[i]), steps=int(old.steps[i]),
                               blocked_frames=int(old.blocked_frames[i]), up=tuple(old.up[i]))
                   for i in range(old.n_spiders)]
-        new = build_crowd(self.specs, states)
+        new = build_crowd(self.specs, states, ids=old.ids)
         # legs of the other spiders keep their exact state
         for i in range(old.n_spiders):
             if i == s:
@@ -492,7 +424,9 @@ class Simulation:
         esper.remove_component(self.crowd_entity, Crowd)
         esper.add_component(self.crowd_entity, new)
         self.crowd = new
-        bind_entities(new, self.owner, old)
+        self.store.crowd = new
+        self.store.reindex()
+        bind_entities(new, self.owner, self.store, old, guests=set(self._guests.values()))
 
     def place(self, poses) -> None:
         """Put the spiders at ``poses`` [(x, z, yaw radians), ...] (one per spider), legs at rest.
@@ -503,15 +437,269 @@ class Simulation:
 
         old = self.crowd
         xz = np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2)
-        ground = self._spawn_ground(xz, [p[2] for p in poses])
+        ground = spawn_ground(self.terrain, self.obstacles, self.specs, xz, [p[2] for p in poses])
         states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]), yaw=float(yaw),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
                               waypoint=int(old.waypoint[i]))
                   for i, (sp, (x, z), (_, _, yaw), y) in enumerate(zip(self.specs, xz, poses, ground))]
-        new = build_crowd(self.specs, states)
+        new = build_crowd(self.specs, states, ids=old.ids)
         with self.world():
             self._swap_crowd(new, old)
             self._settle(bodies=True)
+
+    # -- the game's API: ids, spawn and despawn, the ground at run time, events ----
+    @property
+    def ids(self) -> list[int]:
+        """The live spider ids in crowd order: crowd row i is spider ``sim.ids[i]``."""
+        return self.crowd.ids.tolist()
+
+    def row_of(self, sid) -> int:
+        """The crowd row of spider ``sid`` (its id); UserError for an id that is not live."""
+        if isinstance(sid, (bool, np.bool_)) or not isinstance(sid, (int, np.integer)):
+            raise UserError(None, "id", "a spider id is an int (from sim.ids or sim.spawn)", got=sid)
+        sid = int(sid)
+        r = int(self.store.rows[sid]) if 0 <= sid < len(self.store.rows) else -1
+        if r < 0:
+            gone = 0 <= sid < self._next_id
+            raise UserError(None, "id", "that spider was despawned" if gone else "no spider has this id",
+                            got=sid)
+        return r
+
+    def spawn(self, spider=None, entity: int | None = None) -> int:
+        """Add a spider now (between steps) and return its id (never reused).
+
+        Parameters
+        ----------
+        spider : dict or SpiderSpec, optional
+            A spider object of the level format (``{"position": [x, z], ...}``),
+            checked like a level's: a bad one raises :class:`UserError` naming
+            its JSON path, and nothing changes.  Default: a default spider at
+            the origin.  It stands on whatever is under it (on an obstacle's top
+            if its position is inside one) and walks to its ``target``, then
+            the level's waypoints, as a level's spider does.
+        entity : int, optional
+            An entity of the simulation's world (yours): the spider's ``Body``
+            and ``Mover`` go on it, beside your own components.  Default: a new
+            entity of Arakne's.
+        """
+        from arakne.game.crowd_edit import append, append_route
+        from arakne.game.level import parse_spider
+        from arakne.systems.navigate import ensure_nav_arrays
+        from arakne.systems.waypoints import empty_route, set_route
+
+        self._check_open("spawn")
+        spec = parse_spider({} if spider is None else spider, float(self.terrain.size), "spawn")
+        if self.crowd.n_spiders >= MAX_SPIDERS:
+            raise UserError("spawn", None, f"the simulation holds the most spiders it may ({MAX_SPIDERS})")
+        if entity is not None:
+            self._check_entity(entity)
+        sid = self._next_id
+        xz = np.array([spec.position], dtype=np.float64)
+        yaw = math.radians(spec.heading)
+        ground = spawn_ground(self.terrain, self.obstacles, [spec], xz, [yaw])
+        state = SpiderState(pos=np.array([xz[0, 0], ground[0] + spec.body.default_height, xz[0, 1]]),
+                            yaw=yaw, target=xz[0].copy(), has_target=False)
+        new = build_crowd([spec], [state], ids=[sid])
+        self._settle(bodies=True, crowd=new)  # on its own: nobody else's state is touched
+        c = self.crowd
+        ensure_nav_arrays(c)
+        ensure_nav_arrays(new, corners=c.path.shape[1])
+        route = empty_route(1)
+        route.patrol[:] = bool(self.level.patrol)
+        points, loop_from = self._route_of(spec)
+        set_route(route, new, 0, points, loop_from)
+        with self.world():
+            append(c, new)
+            append_route(self.route, route)
+            self.specs.append(spec)
+            self.store.reindex()
+            self._arrived = np.concatenate([self._arrived, [False]])
+            self._arrived_target = np.concatenate([self._arrived_target, [[np.nan, np.nan]]])
+            row = c.n_spiders - 1
+            guests = ()
+            if entity is not None:
+                c.spider_entity[row] = int(entity)
+                self._guests[sid] = int(entity)
+                guests = (int(entity),)
+            bind_entities(c, self.owner, self.store, spiders=[row], guests=guests)
+            self._resized(None, 1)
+        self._next_id += 1
+        return sid
+
+    def despawn(self, sid) -> None:
+        """Take spider ``sid`` out now (between steps); its id is never given again.
+
+        Its leg entities go; its body entity goes too if Arakne made it, or,
+        for a spider spawned on your entity, only the ``Body`` and ``Mover``
+        come off it (the entity and your components stay).
+        """
+        from arakne.game.crowd_edit import keep, keep_route
+
+        self._check_open("despawn")
+        row = self.row_of(sid)
+        sid = int(sid)
+        c = self.crowd
+        mask = np.ones(c.n_spiders, bool)
+        mask[row] = False
+        legs = c.leg_entity[int(c.leg_start[row]): int(c.leg_start[row] + c.leg_count[row])].copy()
+        ent = int(c.spider_entity[row])
+        with self.world():
+            delete_owned(legs, self.owner)
+            guest = self._guests.pop(sid, None)
+            if guest is not None:
+                if esper.entity_exists(guest):
+                    for kind in (Body, Mover):
+                        if esper.has_component(guest, kind):
+                            esper.remove_component(guest, kind)
+            else:
+                delete_owned([ent], self.owner)
+            keep(c, mask)
+            keep_route(self.route, mask)
+            del self.specs[row]
+            self.store.reindex()
+            self._arrived = self._arrived[mask]
+            self._arrived_target = self._arrived_target[mask]
+            self._resized(mask, 0)
+
+    def set_obstacles(self, obstacles) -> None:
+        """Replace every obstacle now with ``obstacles`` (a list of level obstacle objects).
+
+        Checked like a level's (a bad one raises :class:`UserError` naming
+        ``obstacles[i]...`` and nothing changes).  An obstacle that keeps its
+        place in the list (same shape, same index among its shape) and moves
+        carries the planted feet standing on it: a lift, a moving platform,
+        calling this every frame.  The walkable maps are rebuilt over frames.
+        """
+        from arakne.game.level import parse_obstacles
+        from arakne.systems.ground_data import changed
+
+        self._check_open("set_obstacles")
+        specs = parse_obstacles(obstacles, float(self.terrain.size), "set_obstacles")
+        new = obstacles_from_specs(specs)
+        old = self.obstacles
+        self._carry_feet(old, new)
+        for name in ("boxes", "ramps", "spheres", "cylinders"):
+            setattr(old, name, getattr(new, name))
+        changed(old)  # the same component, its version bumped: every cache on it rebuilds
+
+    def set_heights(self, grid) -> None:
+        """Replace the terrain's heightfield now (a crater, a dug hole); the square keeps its size.
+
+        ``grid`` is a 2-D array (or list of rows), row = z, column = x,
+        spanning the terrain square, 2..1024 a side, all finite (else
+        :class:`UserError`, nothing changes).  Planted feet on the terrain
+        stay on it (they follow the new surface); the bodies follow over the
+        next frames; the walkable maps are rebuilt over frames.
+        """
+        from arakne.game.level.heights import check_grid
+        from arakne.systems.terrain_gen import height_at
+
+        self._check_open("set_heights")
+        heights = check_grid(grid, None, "heights")
+        t, c = self.terrain, self.crowd
+        feet = np.flatnonzero(~c.stepping)
+        if feet.size:
+            p = c.handle[feet]
+            old_h = height_at(t.heights, t.size, p[:, 0], p[:, 2])
+            on = np.abs(p[:, 1] - old_h) <= 0.03
+            new_h = height_at(heights, t.size, p[:, 0], p[:, 2])
+            rows = feet[on]
+            dy = (new_h - old_h)[on]
+            c.handle[rows, 1] += dy
+            c.step_from[rows, 1] += dy
+        t.kind = "heightmap"
+        t.grid = heights
+        t.resolution = int(heights.shape[0])
+        t.heights = heights.copy()
+        t.version += 1
+        t.dirty = False
+
+    def _carry_feet(self, old: Obstacles, new: Obstacles) -> None:
+        """Planted feet on an obstacle that moved from ``old`` to ``new`` move with it."""
+        c = self.crowd
+        feet = np.flatnonzero(~c.stepping)
+        if feet.size == 0:
+            return
+        p = c.handle[feet]
+        moved = np.zeros((len(feet), 3))
+        done = np.zeros(len(feet), bool)
+        margin = 0.05
+        for name in ("boxes", "ramps", "spheres", "cylinders"):
+            a, b = getattr(old, name), getattr(new, name)
+            if a.shape != b.shape:
+                continue
+            for i in np.flatnonzero(np.any(a != b, axis=1)):
+                o, n = a[i], b[i]
+                d = p - o[:3]
+                if name in ("boxes", "ramps"):
+                    co, so = math.cos(o[6]), math.sin(o[6])
+                    lx, lz = d[:, 0] * co - d[:, 2] * so, d[:, 0] * so + d[:, 2] * co
+                    on = ((np.abs(lx) <= o[3] + margin) & (np.abs(d[:, 1]) <= o[4] + margin)
+                          & (np.abs(lz) <= o[5] + margin))
+                    cn, sn = math.cos(n[6]), math.sin(n[6])
+                    to = np.column_stack([n[0] + lx * cn + lz * sn, n[1] + d[:, 1], n[2] - lx * sn + lz * cn])
+                elif name == "spheres":
+                    on = np.linalg.norm(d, axis=1) <= o[3] + margin
+                    to = p + (n[:3] - o[:3])
+                else:
+                    on = (np.hypot(d[:, 0], d[:, 2]) <= o[3] + margin) & (np.abs(d[:, 1]) <= o[4] + margin)
+                    to = p + (n[:3] - o[:3])
+                on &= ~done
+                moved[on] = (to - p)[on]
+                done |= on
+        if done.any():
+            rows = feet[done]
+            c.handle[rows] += moved[done]
+            c.step_from[rows] += moved[done]
+
+    def _check_open(self, what: str) -> None:
+        if self.closed:
+            raise UserError(what, None, f"simulation {self.context!r} is closed")
+
+    def _check_entity(self, entity) -> None:
+        if isinstance(entity, (bool, np.bool_)) or not isinstance(entity, (int, np.integer)):
+            raise UserError("spawn", "entity", "an entity is an int (from esper.create_entity)", got=entity)
+        with self.world():
+            if not esper.entity_exists(int(entity)):
+                raise UserError("spawn", "entity", f"no such entity in the world {self.context!r}", got=entity)
+            if esper.has_component(int(entity), Body) or esper.has_component(int(entity), Mover):
+                raise UserError("spawn", "entity", "this entity already carries a spider's Body", got=entity)
+
+    def _resized(self, keep, added: int) -> None:
+        """Tell the systems with per-spider caches that rows went (``keep`` False) or came (``added``)."""
+        for _name, proc in self.pipeline.items():
+            hook = getattr(proc, "crowd_resized", None)
+            if hook is not None:
+                hook(self.crowd, keep, added)
+
+    def _events(self, before) -> list[tuple]:
+        """The events of the step just run, from the state ``before`` it."""
+        c = self.crowd
+        out: list[tuple] = []
+        stepping, blocked, unreachable = before
+        ids = c.ids
+        if len(stepping) == c.n_legs:
+            for r in np.flatnonzero(stepping & ~c.stepping):
+                out.append(("arakne_footfall", self, int(ids[c.spider[r]]), int(c.index[r]),
+                            c.handle[r].copy()))
+        if len(blocked) == c.n_spiders:
+            for s in np.flatnonzero(c.blocked & ~blocked):
+                out.append(("arakne_blocked", self, int(ids[s])))
+        if len(c.unreachable) == c.n_spiders:
+            was = unreachable if len(unreachable) == c.n_spiders else np.zeros(c.n_spiders, bool)
+            for s in np.flatnonzero(c.unreachable & ~was):
+                out.append(("arakne_unreachable", self, int(ids[s]), tuple(map(float, c.target[s]))))
+        route = self.route
+        if len(self._arrived) == c.n_spiders and route.n_spiders == c.n_spiders:
+            final = (route.count > 0) & (c.waypoint >= route.count - 1) & ~(route.patrol & (route.count > 1))
+            d = np.hypot(*(c.pos[:, [0, 2]] - c.target).T)
+            at = c.has_target & final & (d <= c.stop_distance + 0.01)
+            told = self._arrived & np.all(self._arrived_target == c.target, axis=1)
+            for s in np.flatnonzero(at & ~told):
+                self._arrived[s] = True
+                self._arrived_target[s] = c.target[s]
+                out.append(("arakne_arrived", self, int(ids[s]), tuple(map(float, c.target[s]))))
+        return out
 
     def close(self) -> None:
         """Take Arakne out of esper: its own world, or in a world you passed in, only its part.
@@ -538,6 +726,11 @@ class Simulation:
         try:
             delete_owned([ent for ent, mark in esper.get_component(Owner) if mark is self.owner],
                          self.owner)
+            for guest in self._guests.values():  # your entities keep everything but our body
+                if esper.entity_exists(guest):
+                    for kind in (Body, Mover):
+                        if esper.has_component(guest, kind):
+                            esper.remove_component(guest, kind)
         finally:
             esper.switch_world(previous)
 

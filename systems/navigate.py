@@ -196,6 +196,25 @@ class NavigateProcessor(esper.Processor):
         self._planned = np.zeros(s, bool)
         self._blocked_run = np.zeros(s, np.int64)
 
+    def crowd_resized(self, crowd, keep, added: int) -> None:
+        """Spiders came or went between frames: keep the others' caches, start the new ones afresh.
+
+        ``keep`` (S_old,) bool: the rows that stayed (None: all); ``added``:
+        rows appended at the end.
+        """
+        if self._crowd_id != id(crowd):
+            return  # not planned yet: the first frame sizes the caches
+        if keep is not None:
+            if len(keep) != len(self._goal):
+                self._crowd_id = None
+                return
+            self._goal, self._planned = self._goal[keep], self._planned[keep]
+            self._blocked_run = self._blocked_run[keep]
+        if added:
+            self._goal = np.concatenate([self._goal, np.full((added, 2), np.nan)])
+            self._planned = np.concatenate([self._planned, np.zeros(added, bool)])
+            self._blocked_run = np.concatenate([self._blocked_run, np.zeros(added, np.int64)])
+
     # -- the stage ------------------------------------------------------------
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import esper
+import numpy as np
 
 from arakne.components.ground import Terrain
 from arakne.systems.common import DEFAULT_DT
@@ -12,9 +13,15 @@ __all__ = ["TerrainProcessor", "regenerate"]
 
 
 def regenerate(terrain: Terrain) -> None:
-    """Rebuild ``terrain.heights`` from its settings, bump ``version``, clear ``dirty``."""
-    terrain.heights = heightfield(terrain.kind, terrain.size, terrain.resolution, terrain.seed,
-                                  terrain.noise)
+    """Rebuild ``terrain.heights`` from its settings, bump ``version``, clear ``dirty``.
+
+    A ``heightmap`` terrain gets its own grid (``terrain.grid``) back.
+    """
+    if terrain.kind == "heightmap" and terrain.grid is not None:
+        terrain.heights = np.array(terrain.grid, dtype=np.float64)
+    else:
+        terrain.heights = heightfield(terrain.kind, terrain.size, terrain.resolution, terrain.seed,
+                                      terrain.noise)
     terrain.version += 1
     terrain.dirty = False
 

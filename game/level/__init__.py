@@ -83,6 +83,8 @@ __all__ = [
     "MoverSpec",
     "load_level",
     "parse_level",
+    "parse_spider",
+    "parse_obstacles",
     "validate_all",
     "validate_data",
     "check_level",
@@ -152,6 +154,51 @@ def parse_level(data: Any, file: str | None = None, *, name: str | None = None) 
         raise errors[0]
     assert level is not None
     return level
+
+
+def _sub_errors(data: dict, key: str, file: str) -> UserError | None:
+    level, errors = validate_data(data, None)
+    if not errors:
+        return None
+    err = errors[0]
+    path = err.path or "$"
+    if key == "spiders":
+        path = path[len("spiders[0]"):].lstrip(".") or "$" if path.startswith("spiders[0]") else path
+    return UserError(file, path, err.message, got=err.got)
+
+
+def parse_spider(data: Any, size: float, file: str = "spawn") -> SpiderSpec:
+    """A spider object of the level format (a dict, or a SpiderSpec) checked as a level's spider would be.
+
+    ``size`` is the terrain square's side (the position must be inside it).
+    Raises :class:`UserError` ``FILE: PATH: problem``, PATH inside the spider
+    object (``legs.pairs``, ``$`` for the object itself).
+    """
+    if isinstance(data, SpiderSpec):
+        data = data.model_dump(mode="json")
+    if not isinstance(data, dict):
+        raise UserError(file, "$", "a spider is an object (a dict of the level format's spider keys)", got=data)
+    err = _sub_errors({"format": FORMAT, "terrain": {"kind": "plane", "size": size}, "spiders": [data]},
+                      "spiders", file)
+    if err is not None:
+        raise err
+    return Level.model_validate({"format": FORMAT, "terrain": {"kind": "plane", "size": size},
+                                 "spiders": [data]}).spiders[0]
+
+
+def parse_obstacles(data: Any, size: float, file: str = "set_obstacles") -> list:
+    """A list of obstacle objects of the level format, checked; their specs.
+
+    Raises :class:`UserError` naming ``obstacles[i]...``.
+    """
+    if not isinstance(data, (list, tuple)):
+        raise UserError(file, "obstacles", "obstacles are a list of obstacle objects", got=data)
+    items = [o.model_dump(mode="json") if hasattr(o, "model_dump") else o for o in data]
+    doc = {"format": FORMAT, "terrain": {"kind": "plane", "size": size}, "obstacles": list(items), "spiders": []}
+    err = _sub_errors(doc, "obstacles", file)
+    if err is not None:
+        raise err
+    return list(Level.model_validate(doc).obstacles)
 
 
 def _default_name(label: str) -> str:

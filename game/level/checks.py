@@ -44,11 +44,31 @@ def _inside(point: list[float], half: float) -> bool:
     return abs(point[0]) <= half and abs(point[1]) <= half
 
 
+def terrain_problems(terrain, file: str | None = None) -> list[UserError]:
+    """A heightmap terrain's grid, read and checked (kept on the spec as ``grid``); its problem."""
+    from arakne.game.level.heights import load_heights
+
+    if terrain.kind != "heightmap":
+        if terrain.heights is not None:
+            return [UserError(file, "terrain.heights", 'only a "heightmap" terrain has heights',
+                              got=terrain.kind)]
+        return []
+    if terrain.heights is None:
+        return [UserError(file, "terrain.heights", 'a "heightmap" terrain needs its heights (a .npy or .png '
+                          "path, or a list of rows)")]
+    try:
+        terrain._grid = load_heights(terrain.heights, terrain.height_scale, file, "terrain.heights")
+    except UserError as err:
+        return [err]
+    return []
+
+
 def level_problems(level: Level, file: str | None = None) -> list[UserError]:
     """The semantic problems of an already well-typed level, in document order."""
     file = level.source if file is None else file
     out: list[UserError] = []
     half = level.terrain.size / 2.0
+    out += terrain_problems(level.terrain, file)
     where = f"outside the terrain square (|x| and |z| must be <= {_num(half)})"
     for i, spider in enumerate(level.spiders):
         p = f"spiders[{i}]"

@@ -10,6 +10,7 @@ from pydantic import (
     ConfigDict,
     Field,
     PrivateAttr,
+    field_serializer,
     field_validator,
 )
 
@@ -69,13 +70,45 @@ class NoiseSpec(_Spec):
 class TerrainSpec(_Spec):
     """The ground: a square centred on the origin."""
 
-    kind: Literal["plane", "noise"] = Field(description='"plane" (flat) or "noise" (heightfield).')
+    kind: Literal["plane", "noise", "heightmap"] = Field(
+        description='"plane" (flat), "noise" (a generated heightfield) or "heightmap" (your own grid, `heights`).'
+    )
     size: Positive = Field(40.0, description="Side of the terrain square (m), centred on the origin.")
     resolution: Annotated[int, Field(ge=2, le=1024)] = Field(
         128, description="Heightfield vertices per side (2..1024)."
     )
     seed: Annotated[int, Field(ge=-(2**63), le=2**63 - 1)] = Field(0, description="Noise seed.")
     noise: NoiseSpec = Field(default_factory=NoiseSpec, description="Noise parameters (noise only).")
+    heights: Union[str, list[list[Number]], None] = Field(
+        None,
+        description="heightmap only: the grid, row = z, column = x, spanning the terrain square, 2..1024 a "
+        "side: a .npy file (metres), an 8/16-bit greyscale .png (0..1 times height_scale), relative to the "
+        "level file, or a list of rows (in Python also a numpy array).",
+    )
+    height_scale: Annotated[float, Field(gt=0, le=SIZE_LIMIT, allow_inf_nan=False)] = Field(
+        1.0, description="heightmap .png only: the height (m) of white."
+    )
+
+    _grid: Any = PrivateAttr(default=None)
+
+    @field_validator("heights", mode="wrap")
+    @classmethod
+    def _array_heights(cls, value: Any, handler: Any) -> Any:
+        import sys
+
+        np = sys.modules.get("numpy")
+        if np is not None and isinstance(value, np.ndarray):
+            return value  # checked with the level (game.level.heights)
+        return handler(value)
+
+    @field_serializer("heights")
+    def _dump_heights(self, value: Any) -> Any:
+        return value.tolist() if hasattr(value, "tolist") else value
+
+    @property
+    def grid(self):
+        """The checked (R, R) float64 grid of a heightmap terrain (None before the level check)."""
+        return self._grid
 
 
 # ---------------------------------------------------------------------------

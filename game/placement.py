@@ -1,0 +1,113 @@
+"""Where a spider starts: the ground under its spawn point, the top it stands on, the step aside.
+
+The geometry every spawn uses, a level's spiders at the start and a game's
+``Simulation.spawn`` at run time alike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SPAWN_ASIDE_DIRECTIONS = 16
+"""Level directions a spawned body stuck in a solid beside it tries, to step out."""
+SPAWN_ASIDE_STEP = 0.05
+"""Spacing (m) of its tries along each direction."""
+SPAWN_ASIDE_MAX = 2.0
+"""The farthest (m) a spawned body steps aside."""
+SPAWN_ASIDE_ROOM = 0.05
+"""Room (m) left round a body that stepped aside (touching a wall, its first move could be refused)."""
+
+
+def spawn_ground(terrain, obstacles, specs, xz: np.ndarray, yaw) -> np.ndarray:
+    """(s,) ground y under each spawn point: the terrain, or the top of the obstacle it stands in.
+
+    A spider whose level body over the terrain would be inside an
+    obstacle even fully ducked (its position is on a box, a rock...)
+    starts on the highest surface there instead; one that fits (under a
+    table, ducking under a low bar) stays below.  One whose centre is
+    beside a solid its body still overlaps (a wall by its side) steps
+    aside, the least way that frees it (``xz`` is moved in place).
+    ``specs`` are the spiders' SpiderSpecs, one per row of ``xz``.
+    """
+    from arakne.systems.raycast import cast_down
+    from arakne.systems.solids import box_penetration
+    from arakne.systems.terrain_gen import height_at
+
+    t = terrain
+    ground = height_at(t.heights, t.size, xz[:, 0], xz[:, 1])
+    if len(xz) == 0 or obstacles is None:
+        return ground
+    sizes = np.array([[sp.body.width, sp.body.thickness, sp.body.length] for sp in specs], np.float64)
+    from arakne.systems.body import lowest_height
+    from arakne.systems.gait import FLOOR
+
+    ducked = lowest_height(sizes[:, 1], [sp.body.default_height for sp in specs])
+    centers = np.column_stack([xz[:, 0], ground + ducked, xz[:, 1]])  # as low as the body may duck
+    up = np.tile([0.0, 1.0, 0.0], (len(xz), 1))
+    yaw = np.asarray(yaw, np.float64)
+    fwd = np.column_stack([np.sin(yaw), np.zeros_like(yaw), np.cos(yaw)])
+    inside = box_penetration(centers, up, fwd, sizes * 0.5, t.heights, t.size, obstacles) > 0.01
+    if inside.any():
+        origins = np.column_stack([xz[:, 0], np.full(len(xz), 1e4), xz[:, 1]])  # above every solid
+        hit_pts, hit, _ = cast_down(origins[inside], t.heights, t.size, obstacles)
+        ground[inside] = np.where(hit, hit_pts[:, 1], ground[inside])
+        # a body whose centre is beside a solid it still overlaps (a wall by its side)
+        # starts on the highest surface under its footprint
+        rows = np.flatnonzero(inside)
+        centers[rows, 1] = ground[rows] + ducked[rows]
+        still = rows[box_penetration(centers[rows], up[rows], fwd[rows], sizes[rows] * 0.5, FLOOR, t.size,
+                                     obstacles) > 0.01]  # the obstacles only: a slope is no wall
+        if still.size:
+            ground[still] = step_aside(terrain, obstacles, xz, still, up, fwd, sizes, ducked)
+    return ground
+
+
+def step_aside(terrain, obstacles, xz, rows, up, fwd, sizes, ducked) -> np.ndarray:
+    """Move the spawn points ``xz[rows]`` (in place) the least way that frees their bodies; their ground.
+
+    ``SPAWN_ASIDE_DIRECTIONS`` level directions, steps of ``SPAWN_ASIDE_STEP``
+    up to ``SPAWN_ASIDE_MAX``; ties go to the first direction.  A spider with
+    no free place that near starts on the highest surface under its
+    footprint, where it stands.
+    """
+    from arakne.systems.frames import level_directions
+    from arakne.systems.gait import FLOOR
+    from arakne.systems.solids import box_penetration
+    from arakne.systems.terrain_gen import height_at
+
+    t = terrain
+    dirs = level_directions(SPAWN_ASIDE_DIRECTIONS)[:, [0, 2]]
+    steps = np.arange(1, int(round(SPAWN_ASIDE_MAX / SPAWN_ASIDE_STEP)) + 1) * SPAWN_ASIDE_STEP
+    out = np.empty(len(rows))
+    half = t.size / 2.0
+    for i, r in enumerate(rows):  # once per spider stuck in a solid at spawn
+        cand = xz[r] + (steps[:, None, None] * dirs[None]).reshape(-1, 2)  # step-major
+        cand = cand[(np.abs(cand) <= half).all(axis=1)]
+        g = height_at(t.heights, t.size, cand[:, 0], cand[:, 1])
+        centers = np.column_stack([cand[:, 0], g + ducked[r], cand[:, 1]])
+        n = len(cand)
+        depth = box_penetration(centers, np.tile(up[r], (n, 1)), np.tile(fwd[r], (n, 1)),
+                                np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), FLOOR, t.size,
+                                obstacles)
+        free = np.flatnonzero(depth <= 0.0)
+        if free.size:
+            xz[r] = cand[free[0]]
+            out[i] = g[free[0]]
+        else:
+            out[i] = footprint_top(terrain, obstacles, xz[r:r + 1], fwd[r:r + 1], sizes[r:r + 1])[0]
+    return out
+
+
+def footprint_top(terrain, obstacles, xz, fwd, sizes) -> np.ndarray:
+    """(m,) the highest surface under each body's footprint (its centre, corners and edge midpoints)."""
+    from arakne.systems.raycast import cast_down
+
+    left = np.column_stack([fwd[:, 2], np.zeros(len(fwd)), -fwd[:, 0]])
+    a, b = np.meshgrid([-0.5, 0.0, 0.5], [-0.5, 0.0, 0.5])
+    pts = (np.column_stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]])[:, None, :]
+           + (a.ravel()[None, :, None] * sizes[:, None, 0:1]) * left[:, None, :]
+           + (b.ravel()[None, :, None] * sizes[:, None, 2:3]) * fwd[:, None, :])  # (m, 9, 3)
+    pts[..., 1] = 1e4
+    hit_pts, hit, _ = cast_down(pts.reshape(-1, 3), terrain.heights, terrain.size, obstacles)
+    y = np.where(hit, hit_pts[:, 1], -np.inf).reshape(len(xz), -1)
+    return y.max(axis=1)
