@@ -307,8 +307,14 @@ class Stage(esper.Processor):
         return stage
 
     def process(self, *args: Any, **kwargs: Any) -> None:
+        installed = self.pipeline._installed
+        hooks = getattr(self.pipeline, "frame_hooks", None)  # (start, end) of the simulation's events
+        if hooks is not None and installed and installed[0] is self:
+            hooks[0]()
         with bound_to(self.pipeline.home):
             self.processor.process(_dt_of(args, kwargs))
+        if hooks is not None and installed and installed[-1] is self:
+            hooks[1]()
 
     def __repr__(self) -> str:
         return f"<Stage {self.name!r}: {self.processor!r}>"

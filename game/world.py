@@ -44,6 +44,26 @@ def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
     return None
 
 
+EVENTS = ("arakne_footfall", "arakne_arrived", "arakne_blocked", "arakne_unreachable")
+"""The events a simulation dispatches after each step (DESIGN §8)."""
+
+
+def _drop_dead_handlers() -> None:
+    """Forget the current world's handlers of our events whose object died.
+
+    esper holds handlers weakly and removes a dead one from the registry of
+    the world current when it dies, which misses (and leaves a dead
+    reference that ``dispatch_event`` would call) when that was another world.
+    """
+    registry = esper.event_registry
+    for name in EVENTS:
+        refs = registry.get(name)
+        if refs:
+            dead = {ref for ref in refs if ref() is None}
+            if dead:
+                refs -= dead
+
+
 class SystemFailure(RuntimeError):
     """A system raised while the world was stepping."""
 
@@ -167,6 +187,8 @@ class Simulation:
                 self._set_routes(level, target)
                 for setup in setups:
                     setup(self.pipeline)
+                if not self.owns_context:  # under your esper.process() the events come too
+                    self.pipeline.frame_hooks = (self._frame_start, self._frame_end)
                 self.pipeline.install()
         except BaseException:
             self.close()
@@ -318,8 +340,7 @@ class Simulation:
                 self.disabled[name] = f"{type(error).__name__}: {exception_text(error)}"
             self.frame = frame
             self.t = frame * dt
-        for event in self._events(before):  # with the caller's world current
-            esper.dispatch_event(*event)
+        self._dispatch(self._events(before))
 
     def _written(self, name: str, proc) -> tuple[str, ...]:
         """The watched arrays to check after system ``name``: all, unless a built-in stage says which it writes.
@@ -672,6 +693,31 @@ class Simulation:
             if hook is not None:
                 hook(self.crowd, keep, added)
 
+    def _frame_start(self) -> None:
+        c = self.crowd
+        self._before = (c.stepping.copy(), c.blocked.copy(), c.unreachable.copy())
+
+    def _frame_end(self) -> None:
+        before, self._before = getattr(self, "_before", None), None
+        if before is not None:
+            self._dispatch(self._events(before))
+
+    def _dispatch(self, events: list[tuple]) -> None:
+        """Send ``events`` to the handlers of the caller's world (current), then of this simulation's own.
+
+        esper keeps handlers per world: a game's own are in its world, a
+        mod's (set up inside the simulation's world) in that one.
+        """
+        if not events:
+            return
+        _drop_dead_handlers()
+        for event in events:
+            esper.dispatch_event(*event)
+        if self.context != esper.current_world and self.context in esper.list_worlds():
+            with self.world():
+                _drop_dead_handlers()
+                for event in events:
+                    esper.dispatch_event(*event)
     def _events(self, before) -> list[tuple]:
         """The events of the step just run, from the state ``before`` it."""
         c = self.crowd

@@ -3,12 +3,12 @@
     arakne sim playground --mod mods/footprints.py
     arakne play playground --mod mods/footprints.py
 
-Adds the system ``footprints`` right after ``gait`` (where feet land).  Each
-landing creates a new esper entity with a :class:`Footprint` component; marks
+Adds the system ``footprints`` right after ``gait``.  Each landing, told by
+the simulation's ``arakne_footfall`` event (``esper.set_handler``), becomes a
+new esper entity with a :class:`Footprint` component; marks
 age every frame, expire after ``life`` seconds, and the oldest go first when
-there are more than ``cap``.  This mod is written the per-entity esper way
-(``esper.get_component(Leg)``), the style to copy for small counts; see
-``mods/wave_gait.py`` for batched numpy over the whole Crowd.
+there are more than ``cap``.  A game does the same for a sound or a dust puff;
+see ``mods/wave_gait.py`` for batched numpy over the whole Crowd.
 
 The Footprint component (for renderers and other mods)
 ------------------------------------------------------
@@ -35,7 +35,6 @@ from dataclasses import dataclass
 import esper
 import numpy as np
 
-from arakne.components import Leg
 
 CAP = 400
 """Most marks alive at once (all spiders together)."""
@@ -71,7 +70,23 @@ class Footprints:
         self.cap = int(cap)
         self.life = float(life)
         self.made = 0  # marks made so far (the next serial)
-        self._was_stepping: dict[int, bool] = {}  # leg entity -> stepping after last frame
+        self.pipeline = None  # the pipeline this system is in (its simulation's events only)
+        esper.set_handler("arakne_footfall", self.on_footfall)  # held weakly by esper
+
+    def on_footfall(self, sim, sid: int, leg: int, position) -> None:
+        """A foot of spider ``sid`` landed at ``position`` (the ``arakne_footfall`` event)."""
+        if self.pipeline is not None and getattr(sim, "pipeline", None) is not self.pipeline:
+            return  # another simulation's foot
+        c = sim.crowd
+        row = sim.store.leg_row(sid, leg)
+        out = np.asarray(position) - c.joints[row, 0]  # root to foot
+        heading = math.atan2(float(out[0]), float(out[2])) if np.any(out[[0, 2]]) else 0.0
+        mark = Footprint(position=np.array(position, dtype=np.float64), heading=heading,
+                         spider=int(c.spider_entity[c.spider[row]]), leg=int(leg), life=self.life,
+                         serial=self.made)
+        self.made += 1
+        with sim.world():  # the marks live beside the spiders
+            esper.create_entity(mark)
 
     def process(self, dt: float) -> None:
         # 1. age the marks; collect the expired ones (delete after the loop)
@@ -82,21 +97,6 @@ class Footprints:
                 dead.append(ent)
             else:
                 alive.append((fp.serial, ent))
-
-        # 2. a foot that was in a step last frame and is planted now has landed.
-        #    Leg fields are views into the Crowd: read them, copy what you keep.
-        now: dict[int, bool] = {}
-        for ent, leg in esper.get_component(Leg):
-            stepping = bool(leg.stepping)
-            if self._was_stepping.get(ent, False) and not stepping:
-                out = leg.handle - leg.joints[0]  # root to foot
-                heading = math.atan2(float(out[0]), float(out[2])) if np.any(out[[0, 2]]) else 0.0
-                mark = Footprint(position=leg.handle.copy(), heading=heading, spider=leg.spider,
-                                 leg=leg.index, life=self.life, serial=self.made)
-                self.made += 1
-                alive.append((mark.serial, esper.create_entity(mark)))
-            now[ent] = stepping
-        self._was_stepping = now  # legs rebuilt by +/- simply start fresh
 
         # 3. over the cap: the oldest go first
         if len(alive) > self.cap:
@@ -114,4 +114,6 @@ class Footprints:
 
 
 def setup(pipeline) -> None:
-    pipeline.add(Footprints(), after="gait")
+    fp = Footprints()
+    fp.pipeline = pipeline
+    pipeline.add(fp, after="gait")

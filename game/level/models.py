@@ -97,9 +97,11 @@ class TerrainSpec(_Spec):
         import sys
 
         np = sys.modules.get("numpy")
-        if np is not None and isinstance(value, np.ndarray):
-            return value  # checked with the level (game.level.heights)
-        return handler(value)
+        if (np is not None and isinstance(value, np.ndarray)) or isinstance(value, list):
+            return value  # checked cell by cell with the level (game.level.heights)
+        if value is None or isinstance(value, str):
+            return handler(value)
+        raise ValueError("expected a .npy or .png path, a list of rows or a 2-D array")
 
     @field_serializer("heights")
     def _dump_heights(self, value: Any) -> Any:
