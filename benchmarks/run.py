@@ -81,6 +81,11 @@ def main(argv=None) -> int:
           f"-> {tr['ratio']:.2f} x; the old encoder (json.dumps of lists) {tr['legacy_trace_ms']:.3f} ms "
           f"-> {tr['legacy_ratio']:.2f} x\n", flush=True)
 
+    print("The game's API between steps (medians)", flush=True)
+    from arakne.benchmarks import api_bench
+
+    print(api_bench.format_row(api_bench.measure(1000, repeats=5 if a.quick else 9)), "\n", flush=True)
+
     print("Body tilt and leg clearance, 1000 spiders on hills", flush=True)
     print(frame_bench.format_cost(frame_bench.frame_cost(frames=20 if a.quick else 40)), "\n", flush=True)
 

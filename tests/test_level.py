@@ -203,7 +203,7 @@ def test_missing_required_key(data, path):
         (spider(position="a"), "spiders[0].position", "expected a list of 2 numbers"),
         (level(targets=[[1, 2, 3]]), "targets[0]", "expected a list of 2 numbers"),
         (level(obstacles=[{"shape": "box", "center": [0, 0], "size": [1, 1, 1]}]), "obstacles[0].center", "expected a list of 3 numbers"),
-        (level(terrain={"kind": "plan"}), "terrain.kind", "expected 'plane' or 'noise'; did you mean 'plane'?"),
+        (level(terrain={"kind": "plan"}), "terrain.kind", "expected 'plane', 'noise' or 'heightmap'; did you mean 'plane'?"),
         (level(obstacles=[{"shape": "boxx"}]), "obstacles[0].shape", "unknown shape; did you mean 'box'?"),
         (level(format=True), "format", "expected the integer 1"),
         (level(format=1.0), "format", "expected the integer 1"),

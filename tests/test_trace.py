@@ -42,7 +42,7 @@ def _slow_record(sim) -> dict:
     for s in range(c.n_spiders):
         rows = range(int(c.leg_start[s]), int(c.leg_start[s] + c.leg_count[s]))
         spiders.append({
-            "body": r(c.pos[s]), "yaw": round(float(c.yaw[s]), 6), "up": r(c.up[s]),
+            "id": int(c.ids[s]), "body": r(c.pos[s]), "yaw": round(float(c.yaw[s]), 6), "up": r(c.up[s]),
             "forward": r(c.forward[s]), "blocked": bool(c.blocked[s]), "target": r(c.target[s]),
             "handles": [r(c.handle[i]) for i in rows],
             "stepping": [bool(c.stepping[i]) for i in rows],
