@@ -10,8 +10,10 @@ long (it may be stuck behind an obstacle: twice the time the walk should take,
 plus ``GRACE`` seconds; or every ``PERIOD`` seconds if set), it gets a new target
 drawn uniformly inside the terrain square (``MARGIN`` metres from the edge),
 at least ``MIN_HOP`` metres away.  The draws come from one seeded generator
-per spider (``numpy.random.default_rng([SEED, spider_row])``), so a run is
-the same every time and does not change when other spiders are added.
+per spider (``numpy.random.default_rng([SEED, k])``, the k-th spider it met:
+its crowd row at the start), so a run is the same every time and does not
+change when other spiders are added; a spider despawned takes its generator
+along (``crowd_resized``), one spawned gets a new one.
 Set ``ARAKNE_WANDER_SEED`` in the environment to get another walk.
 
 The mod takes over the level's waypoints: each new target becomes that
@@ -56,18 +58,31 @@ class Wander:
         self.margin, self.min_hop = float(margin), float(min_hop)
         self.picks = 0  # targets picked so far
         self._rngs: list[np.random.Generator] = []
+        self._seeded = 0  # generators made so far: a spawned spider gets a fresh one, never a reused one
         self._clock = np.zeros(0)  # seconds on the current target, per spider
         self._patience = np.zeros(0)  # seconds allowed for the current target
         self._mine = np.zeros((0, 2))  # the target we last set, per spider
 
     def _grow(self, n: int) -> None:
         while len(self._rngs) < n:
-            self._rngs.append(np.random.default_rng([self.seed, len(self._rngs)]))
+            self._rngs.append(np.random.default_rng([self.seed, self._seeded]))
+            self._seeded += 1
         if len(self._clock) < n:
             k = n - len(self._clock)
             self._clock = np.concatenate([self._clock, np.zeros(k)])
             self._patience = np.concatenate([self._patience, np.zeros(k)])
             self._mine = np.concatenate([self._mine, np.full((k, 2), np.nan)])  # nan: none yet
+
+    def crowd_resized(self, crowd, keep, added: int) -> None:
+        """Spiders went (``keep`` False) or came (``added``, at the end): the others keep their state."""
+        if keep is None:
+            return  # the new rows get theirs when the next frame grows the arrays
+        self._grow(len(keep))
+        rest = np.flatnonzero(keep)
+        self._rngs = [self._rngs[i] for i in rest] + self._rngs[len(keep):]
+        self._clock = np.concatenate([self._clock[:len(keep)][keep], self._clock[len(keep):]])
+        self._patience = np.concatenate([self._patience[:len(keep)][keep], self._patience[len(keep):]])
+        self._mine = np.concatenate([self._mine[:len(keep)][keep], self._mine[len(keep):]])
 
     def _draw(self, s: int, here: np.ndarray, half: float) -> np.ndarray:
         rng = self._rngs[s]

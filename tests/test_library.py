@@ -305,3 +305,75 @@ def test_a_crater_under_a_standing_spider(make_sim):
     settled = judge.height_along_up(arr)[29:]
     assert np.abs(settled - 0.6).max() <= 0.05
     assert arr["handles"][29, :, 1].mean() < -0.5 and arr["body"][29, 1] < -0.1  # down in the crater
+
+
+def _tracks(sim, frames, at=None):
+    """{id: [trace spider dicts]} over ``frames`` steps; ``at`` {frame: callable(sim)} runs before that step."""
+    out: dict[int, list] = {}
+    for f in range(frames):
+        if at and f in at:
+            at[f](sim)
+        sim.step()
+        for sp in frame_record(sim)["spiders"]:
+            out.setdefault(sp["id"], []).append(sp)
+    return out
+
+
+def test_spawn_and_despawn_leave_the_others_walk_exactly_as_it_was(make_sim):
+    """No rebuild of everyone else's state: the other spiders walk byte for byte as without the change."""
+    level = {"format": 1, "terrain": {"kind": "noise", "size": 40, "resolution": 64},
+             "obstacles": [{"shape": "box", "center": [-8, 0.5, 4], "size": [3, 1, 1]}],
+             "spiders": [{"position": [-8, -4], "target": [-8, 10]}, {"position": [8, -4], "target": [8, 10]},
+                         {"position": [0, -8], "target": [0, 8]}]}
+    plain = _tracks(make_sim(level), 240)
+    changed = _tracks(make_sim(level), 240, at={
+        40: lambda s: s.spawn({"position": [14, 14], "target": [14, 6]}),
+        80: lambda s: s.despawn(2),
+        120: lambda s: s.despawn(3),
+        130: lambda s: s.spawn({"position": [-14, 14]}),
+    })
+    assert set(changed) == {0, 1, 2, 3, 4}
+    for sid in (0, 1):
+        assert changed[sid] == plain[sid], sid
+    assert changed[2] == plain[2][:80]
+
+
+def test_blocked_and_unreachable_events(make_sim):
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": [
+        {"shape": "box", "center": [0, 2, 4], "size": [10, 4, 0.5]},  # a wall across the way
+        {"shape": "box", "center": [8, 2, 8], "size": [0.5, 4, 6]}, {"shape": "box", "center": [12, 2, 8],
+                                                                     "size": [0.5, 4, 6]},
+        {"shape": "box", "center": [10, 2, 5], "size": [4.5, 4, 0.5]},
+        {"shape": "box", "center": [10, 2, 11], "size": [4.5, 4, 0.5]}],  # a closed room
+        "spiders": [{"position": [0, 0], "target": [0, 8], "mover": {"navigate": False}},
+                    {"position": [10, -4], "target": [10, 8]}]})
+    rec = Recorder()
+    try:
+        for _ in range(240):
+            sim.step()
+    finally:
+        rec.close()
+    blocked = rec.of("arakne_blocked")
+    assert blocked and blocked[0][4] == 0 and all(e[3] is sim for e in blocked)
+    assert len(blocked) == len({e[2] for e in blocked})  # told when it becomes blocked, not every frame
+    unreachable = rec.of("arakne_unreachable")
+    assert [e[4] for e in unreachable] == [1] and unreachable[0][5] == (10.0, 8.0)
+    assert bool(sim.crowd.unreachable[sim.row_of(1)])
+
+
+def test_set_heights_rebuilds_the_walkable_maps_over_frames(make_sim):
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 20},
+                    "spiders": [{"position": [0, -5], "target": [0, 5]}]})
+    for _ in range(5):
+        sim.step()
+    nav = sim.pipeline.get("navigate")
+    assert nav.grids and not nav.rebuilding
+    grid = np.zeros((41, 41))
+    grid[18:23, :] = 3.0  # a ridge across the way
+    sim.set_heights(grid)
+    sim.step()
+    assert nav.rebuilding or nav.build_work > 0
+    for _ in range(200):
+        sim.step()
+    assert not nav.rebuilding and sim.terrain.kind == "heightmap"
+    assert np.array_equal(sim.terrain.heights, grid)
