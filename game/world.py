@@ -718,20 +718,33 @@ class Simulation:
                 _drop_dead_handlers()
                 for event in events:
                     esper.dispatch_event(*event)
+    def _listening(self) -> set[str]:
+        """Our events someone handles, in the caller's world or this simulation's."""
+        names = {n for n in EVENTS if esper.event_registry.get(n)}
+        if self.context != esper.current_world and self.context in esper.list_worlds():
+            with self.world():
+                names |= {n for n in EVENTS if esper.event_registry.get(n)}
+        return names
+
     def _events(self, before) -> list[tuple]:
-        """The events of the step just run, from the state ``before`` it."""
+        """The events of the step just run, from the state ``before`` it (only those someone handles).
+
+        Arrivals are tracked whether or not anyone listens, so a handler set
+        later hears only the arrivals that come after it.
+        """
         c = self.crowd
         out: list[tuple] = []
+        wanted = self._listening()
         stepping, blocked, unreachable = before
         ids = c.ids
-        if len(stepping) == c.n_legs:
+        if "arakne_footfall" in wanted and len(stepping) == c.n_legs:
             for r in np.flatnonzero(stepping & ~c.stepping):
                 out.append(("arakne_footfall", self, int(ids[c.spider[r]]), int(c.index[r]),
                             c.handle[r].copy()))
-        if len(blocked) == c.n_spiders:
+        if "arakne_blocked" in wanted and len(blocked) == c.n_spiders:
             for s in np.flatnonzero(c.blocked & ~blocked):
                 out.append(("arakne_blocked", self, int(ids[s])))
-        if len(c.unreachable) == c.n_spiders:
+        if "arakne_unreachable" in wanted and len(c.unreachable) == c.n_spiders:
             was = unreachable if len(unreachable) == c.n_spiders else np.zeros(c.n_spiders, bool)
             for s in np.flatnonzero(c.unreachable & ~was):
                 out.append(("arakne_unreachable", self, int(ids[s]), tuple(map(float, c.target[s]))))
@@ -744,7 +757,8 @@ class Simulation:
             for s in np.flatnonzero(at & ~told):
                 self._arrived[s] = True
                 self._arrived_target[s] = c.target[s]
-                out.append(("arakne_arrived", self, int(ids[s]), tuple(map(float, c.target[s]))))
+                if "arakne_arrived" in wanted:
+                    out.append(("arakne_arrived", self, int(ids[s]), tuple(map(float, c.target[s]))))
         return out
 
     def close(self) -> None:

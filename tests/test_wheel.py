@@ -191,3 +191,64 @@ def test_bench_from_the_wheel(installed, user_folder):
     r = _run([str(venv / "bin" / "arakne"), "bench", "--quick"], cwd=user_folder, env=user_env(), timeout=3600)
     assert r.returncode == 0, r.stderr
     assert "Goals" in r.stdout
+
+
+DONE_MEANS = r'''
+import json, sys
+import numpy as np
+from PIL import Image
+import esper
+import arakne
+
+x = np.linspace(-15, 15, 48)
+grid = 0.25 * np.sin(x[None, :] / 3) * np.cos(x[:, None] / 4) + 0.25
+np.save("ground.npy", grid)
+Image.fromarray((grid / 0.5 * 65535).round().astype(np.uint16)).save("ground.png")
+for name in ("ground.npy", "ground.png"):
+    terrain = {"kind": "heightmap", "size": 30, "heights": name}
+    if name.endswith(".png"):
+        terrain["height_scale"] = 0.5
+    with open("lvl.json", "w") as f:
+        json.dump({"format": 1, "terrain": terrain, "spiders": []}, f)
+    level = arakne.load_level("lvl.json")
+    assert np.abs(level.terrain.grid - grid).max() < 1e-4
+    esper.switch_world("mine")
+    falls = []
+    def on_footfall(sim, sid, leg, position):
+        falls.append((sid, leg, np.array(position)))
+    esper.set_handler("arakne_footfall", on_footfall)
+    sim = arakne.Simulation(level, context="mine")
+    monster = esper.create_entity("my own component")
+    ids = [sim.spawn({"position": [-4, -4], "target": [-4, 2]}, entity=monster),
+           sim.spawn({"position": [0, -4], "target": [0, 2]}),
+           sim.spawn({"position": [4, -4], "target": [4, 2]})]
+    assert ids == [0, 1, 2] and sim.ids == ids
+    for frame in range(200):
+        if frame == 50:
+            sim.despawn(0)
+            assert sim.spawn({"position": [0, 6], "target": [0, 1]}) == 3
+        sim.step()
+        c = sim.crowd
+        planted = ~c.stepping
+        feet = c.handle[planted]
+        xs = np.interp(feet[:, 0], [-15, 15], [0, 47]); zs = np.interp(feet[:, 2], [-15, 15], [0, 47])
+        i, j = np.floor(zs).astype(int).clip(0, 46), np.floor(xs).astype(int).clip(0, 46)
+        lo = np.minimum.reduce([grid[i, j], grid[i + 1, j], grid[i, j + 1], grid[i + 1, j + 1]])
+        hi = np.maximum.reduce([grid[i, j], grid[i + 1, j], grid[i, j + 1], grid[i + 1, j + 1]])
+        assert np.all(feet[:, 1] >= lo - 0.03) and np.all(feet[:, 1] <= hi + 0.03)
+    assert sim.ids == [1, 2, 3] and falls
+    assert esper.entity_exists(monster) and esper.component_for_entity(monster, str) == "my own component"
+    assert not esper.has_component(monster, arakne.Body)
+    sim.close()
+    esper.switch_world("default")
+    esper.delete_world("mine")
+print("done means ok")
+'''
+
+
+def test_the_issue_script_runs_from_the_wheel_with_top_level_names_only(installed, user_folder):
+    """Issue 24's "done means" script (heightmap from .npy and .png, spawns, a despawn mid-walk) from the wheel."""
+    venv, _, _, _ = installed
+    (user_folder / "done_means.py").write_text(DONE_MEANS)
+    r = _run([str(venv / "bin" / "python"), "done_means.py"], cwd=user_folder, env=user_env())
+    assert r.returncode == 0 and "done means ok" in r.stdout, f"{r.stdout}\n{r.stderr}"
