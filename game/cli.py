@@ -421,7 +421,7 @@ def cmd_terrain(args) -> int:
         raise UserError(args.out, None, "--out: is the level file itself; choose another file name")
     t = terrain_from_spec(level.terrain)
     heights = t.heights
-    r = int(level.terrain.resolution)
+    r = int(t.resolution)  # a heightmap's is its own grid's
     if heights.shape != (r, r):
         xs, zs = grid_coords(t.size, r)
         gx, gz = np.meshgrid(xs, zs)

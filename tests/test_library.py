@@ -377,3 +377,14 @@ def test_set_heights_rebuilds_the_walkable_maps_over_frames(make_sim):
         sim.step()
     assert not nav.rebuilding and sim.terrain.kind == "heightmap"
     assert np.array_equal(sim.terrain.heights, grid)
+
+
+def test_arakne_terrain_writes_what_a_heightmap_reads(tmp_path):
+    grid = hills(40, 20.0)
+    np.save(tmp_path / "g.npy", grid)
+    (tmp_path / "h.json").write_text(json.dumps({"format": 1, "terrain": {
+        "kind": "heightmap", "size": 20, "heights": "g.npy"}}))
+    run = subprocess.run([sys.executable, "-m", "arakne.game", "terrain", str(tmp_path / "h.json"),
+                          "--out", str(tmp_path / "out.npy")], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert np.abs(np.load(tmp_path / "out.npy") - grid).max() < 1e-6  # float32
