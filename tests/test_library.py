@@ -388,3 +388,50 @@ def test_arakne_terrain_writes_what_a_heightmap_reads(tmp_path):
                           "--out", str(tmp_path / "out.npy")], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert np.abs(np.load(tmp_path / "out.npy") - grid).max() < 1e-6  # float32
+
+
+def test_a_spawn_inside_an_obstacle_stands_on_its_top(make_sim):
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 20}, "spiders": [],
+                    "obstacles": [{"shape": "box", "center": [3, 0.4, 0], "size": [4, 0.8, 4]}]})
+    sid = sim.spawn({"position": [3, 0]})
+    row = sim.row_of(sid)
+    c = sim.crowd
+    assert c.pos[row, 1] == pytest.approx(0.8 + 0.6, abs=0.05)
+    feet = c.handle[c.leg_start[row]: c.leg_start[row] + c.leg_count[row]]
+    assert np.all(np.abs(feet[:, 1] - 0.8) <= 0.03)
+
+
+def test_ids_address_the_right_spider_after_despawns(make_sim):
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 30},
+                    "spiders": [{"position": [-6, 0]}, {"position": [0, 0]}, {"position": [6, 0]}]})
+    monster_world = sim.context
+    with sim.world():
+        mine = esper.create_entity()
+    extra = sim.spawn({"position": [0, 8]}, entity=mine)
+    sim.despawn(0)
+    assert sim.ids == [1, 2, 3] and sim.row_of(3) == 2
+    assert sim.set_pairs(3, 2) == 2  # a rebuild of every leg: the others keep theirs, ids stay
+    c = sim.crowd
+    assert c.leg_count.tolist() == [8, 8, 4] and sim.ids == [1, 2, 3]
+    sim.set_target(2, (6, 5))
+    assert c.target[sim.row_of(2)].tolist() == [6, 5] and bool(sim.crowd.has_target[sim.row_of(2)])
+    with sim.world():
+        body = esper.component_for_entity(mine, arakne.Body)
+        assert esper.current_world == monster_world
+        legs = [leg for _, leg in esper.get_component(arakne.Leg) if leg.spider == mine]
+    assert body.id == extra and body.row == 2 and len(legs) == 4
+    assert np.array_equal(legs[0].handle, sim.crowd.handle[legs[0].row])
+    for _ in range(30):
+        sim.step()
+    assert sim.crowd.pos[sim.row_of(2), 2] > 0.3  # walked toward (6, 5)
+
+
+def test_the_spider_cap_holds(make_sim, monkeypatch):
+    from arakne.game import world
+
+    monkeypatch.setattr(world, "MAX_SPIDERS", 2)
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 30}})
+    sim.spawn({"position": [5, 0]})
+    with pytest.raises(arakne.UserError, match="most spiders"):
+        sim.spawn({"position": [-5, 0]})
+    assert sim.ids == [0, 1]
