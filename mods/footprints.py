@@ -30,6 +30,7 @@ alpha (n,))`` numpy arrays, oldest first, for drawing them in one batch.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import esper
@@ -60,6 +61,15 @@ class Footprint:
         return max(0.0, 1.0 - self.age / self.life) if self.life > 0 else 0.0
 
 
+_LIVE: "weakref.WeakSet[Footprints]" = weakref.WeakSet()
+"""The Footprints systems alive (esper holds handlers weakly; a plain module function never dies)."""
+
+
+def _on_footfall(sim, sid: int, leg: int, position) -> None:
+    for system in list(_LIVE):
+        system.on_footfall(sim, sid, leg, position)
+
+
 class Footprints:
     """Spawns a :class:`Footprint` entity at every landing; ages and caps them."""
 
@@ -71,7 +81,8 @@ class Footprints:
         self.life = float(life)
         self.made = 0  # marks made so far (the next serial)
         self.pipeline = None  # the pipeline this system is in (its simulation's events only)
-        esper.set_handler("arakne_footfall", self.on_footfall)  # held weakly by esper
+        _LIVE.add(self)
+        esper.set_handler("arakne_footfall", _on_footfall)  # in the world current at setup: the simulation's
 
     def on_footfall(self, sim, sid: int, leg: int, position) -> None:
         """A foot of spider ``sid`` landed at ``position`` (the ``arakne_footfall`` event)."""
