@@ -15,10 +15,15 @@ __all__ = ["TerrainProcessor", "regenerate"]
 def regenerate(terrain: Terrain) -> None:
     """Rebuild ``terrain.heights`` from its settings, bump ``version``, clear ``dirty``.
 
-    A ``heightmap`` terrain gets its own grid (``terrain.grid``) back.
+    A ``heightmap`` terrain gets its own grid (``terrain.grid``) back; one
+    without a grid yet (switched to ``heightmap`` in the inspector) keeps the
+    ground it has, which becomes its grid.
     """
-    if terrain.kind == "heightmap" and terrain.grid is not None:
+    if terrain.kind == "heightmap":
+        if terrain.grid is None:
+            terrain.grid = np.array(terrain.heights, dtype=np.float64)
         terrain.heights = np.array(terrain.grid, dtype=np.float64)
+        terrain.resolution = int(terrain.heights.shape[0])
     else:
         terrain.heights = heightfield(terrain.kind, terrain.size, terrain.resolution, terrain.seed,
                                       terrain.noise)

@@ -56,7 +56,7 @@ def test_ranges_come_from_the_schema():
     assert m["legs.step_gap"].lo > 0.0  # gt=0: exclusive, so the smallest value is just above 0
     assert m["legs.segments"].kind == "list" and (m["legs.segments"].min_len, m["legs.segments"].max_len) == (1, 8)
     assert m["legs.pole_delta"].kind == "vector" and m["legs.pole_delta"].min_len == 3
-    assert m["mover.climb"].kind == "bool" and m["terrain.kind"].choices == ("plane", "noise")
+    assert m["mover.climb"].kind == "bool" and m["terrain.kind"].choices == ("plane", "noise", "heightmap")
     for p in m.values():  # the slider's span always lies inside the schema's range
         if p.kind in ("float", "int") and p.key != "seed":
             lo, hi = p.slider_span(p.soft_lo)
