@@ -16,8 +16,13 @@ import esper
 import numpy as np
 from arakne.systems.common import DEFAULT_DT, bound_to
 
-STAGES = ("navigate", "steering", "terrain", "grounding", "gait", "body", "ik", "render")
-"""Default stage order; ``render`` is only present when a window is open."""
+STAGES = ("navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding", "gait", "body",
+          "climb_body", "ik", "render")
+"""Default stage order; ``render`` is only present when a window is open.
+
+``steering``, ``grounding`` and ``body`` move the walkers only, ``climb_steering``,
+``climb_grounding`` and ``climb_body`` the climbers only (``systems.modes``); the
+others treat every spider alike.  docs/architecture.md has the table."""
 
 OPTIONAL_STAGES = ("render",)
 """Stages that may be absent (headless).  While one was never added (and not

@@ -92,19 +92,23 @@ def obstacles_from_specs(specs: Iterable) -> Obstacles:
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
     """The built-in stages in their declared order."""
-    from arakne.systems.body import BodyProcessor
+    from arakne.systems.body import BodyProcessor, ClimbBodyProcessor
     from arakne.systems.gait import GaitProcessor
-    from arakne.systems.grounding import GroundingProcessor
+    from arakne.systems.grounding import ClimbGroundingProcessor, GroundingProcessor
     from arakne.systems.ik import IKProcessor
     from arakne.systems.navigate import NavigateProcessor
-    from arakne.systems.steering import SteeringProcessor
+    from arakne.systems.steering import ClimbSteeringProcessor, SteeringProcessor
     from arakne.systems.terrain import TerrainProcessor
 
+    built_in = {"navigate": NavigateProcessor, "steering": SteeringProcessor,
+                "climb_steering": ClimbSteeringProcessor, "terrain": TerrainProcessor,
+                "grounding": GroundingProcessor, "climb_grounding": ClimbGroundingProcessor,
+                "gait": GaitProcessor, "body": BodyProcessor, "climb_body": ClimbBodyProcessor,
+                "ik": IKProcessor}
     p = Pipeline()
-    for name, proc in zip(STAGES, (NavigateProcessor(), SteeringProcessor(), TerrainProcessor(),
-                                   GroundingProcessor(), GaitProcessor(), BodyProcessor(),
-                                   IKProcessor())):
-        p.add(proc, name=name)
+    for name in STAGES:
+        if name in built_in:
+            p.add(built_in[name](), name=name)
     if with_render:
         from arakne.game.render_slot import RenderSlot
 

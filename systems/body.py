@@ -30,8 +30,9 @@ from arakne.systems.frames import (
     plane_normals,
 )
 from arakne.systems.arrive import wrap_angle
-from arakne.systems.grounding import reground_refused
+from arakne.systems.foot_targets import recast_refused
 from arakne.systems.ledges import over_drop
+from arakne.systems.modes import modes_of
 
 AVOID_STEP = 0.15
 """Vertical search increment of the avoidance (m), as in the report."""
@@ -68,8 +69,25 @@ def mean_feet_height(crowd) -> np.ndarray:
     return mean_feet(crowd)[:, 1]
 
 
-def orient_bodies(crowd, dt: float | None) -> None:
-    """Turn each body's up toward the plane of its planted feet, then set forward.
+def legs_of(crowd, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The leg rows of spiders ``rows`` (ascending), and each one's (start, count) in that list.
+
+    Returns
+    -------
+    legs : (l,) int64, the legs of ``rows[0]``, then of ``rows[1]``, ...
+    start, count : (m,) int64, spider ``rows[i]``'s legs are ``legs[start[i] : start[i] + count[i]]``
+    """
+    count = crowd.leg_count[rows]
+    if len(rows) == crowd.n_spiders:  # every spider (rows is 0..s-1)
+        return np.arange(crowd.n_legs), crowd.leg_start, count
+    start = np.zeros(len(rows), np.int64)
+    np.cumsum(count[:-1], out=start[1:])
+    legs = np.repeat(crowd.leg_start[rows] - start, count) + np.arange(int(count.sum()))
+    return legs, start, count
+
+
+def orient_bodies(crowd, dt: float | None, rows: np.ndarray | None = None) -> None:
+    """Turn the up of each body ``rows`` (default every one) toward the plane of its planted feet, then set forward.
 
     ``dt`` None snaps (no smoothing, no cap: used when settling a new spider).
     With fewer than 3 usable planted feet the plane is only known up to a turn
@@ -77,30 +95,37 @@ def orient_bodies(crowd, dt: float | None) -> None:
     taken; with fewer than 2 the current up is kept.  ``tilt`` 0 keeps +y
     exactly.
     """
-    if crowd.n_spiders == 0:
+    rows = np.arange(crowd.n_spiders) if rows is None else np.asarray(rows)
+    if rows.size == 0:
         return
-    planted = ~crowd.stepping
-    normal, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
-    if not ok[crowd.tilt > 0.0].all():  # two feet (or a line): the plane through them nearest the ground's
-        line, ok2 = line_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count,
-                                 crowd.ground_normal, crowd.up)
+    legs, start, count = legs_of(crowd, rows)
+    _orient_rows(crowd, rows, legs, start, count, dt)
+
+
+def _orient_rows(crowd, rows, legs, start, count, dt) -> None:
+    handle, planted, up = crowd.handle[legs], ~crowd.stepping[legs], crowd.up[rows]
+    tilt = crowd.tilt[rows]
+    normal, ok = plane_normals(handle, planted, start, count, up)
+    if not ok[tilt > 0.0].all():  # two feet (or a line): the plane through them nearest the ground's
+        line, ok2 = line_normals(handle, planted, start, count, crowd.ground_normal[legs], up)
         normal = np.where(ok[:, None], normal, line)
         ok = ok | ok2
     fraction = None if dt is None else 1.0 - np.exp(-max(dt, 0.0) / UP_TIME)
-    crowd.up[:], crowd.forward[:] = orient(normal, ok, crowd.tilt, crowd.up, crowd.yaw, crowd.forward, fraction)
+    crowd.up[rows], crowd.forward[rows] = orient(normal, ok, tilt, up, crowd.yaw[rows], crowd.forward[rows],
+                                                 fraction)
 
 
-def bodies_collide(crowd, rows: np.ndarray, heights: np.ndarray, pieces, terrain,
+def bodies_collide(pos, yaw, rows: np.ndarray, heights: np.ndarray, pieces, terrain,
                    obstacles) -> np.ndarray:
-    """(m, j) which bodies ``rows`` collide with their centre at y = ``heights`` (m, j)."""
+    """(m, j) which bodies ``rows`` of ``pos``, ``yaw`` collide with their centre at y = ``heights`` (m, j)."""
     offsets, half, _ = pieces
     m, j = heights.shape
     p = offsets.shape[1]
-    centres = np.repeat(crowd.pos[rows], j, axis=0)
+    centres = np.repeat(pos[rows], j, axis=0)
     centres[:, 1] = heights.ravel()
     c = centres[:, None, :] + np.repeat(offsets[rows], j, axis=0)
     h = np.repeat(half[rows], j, axis=0)
-    yaw = np.repeat(np.repeat(crowd.yaw[rows], j), p)
+    yaw = np.repeat(np.repeat(yaw[rows], j), p)
     hits = boxes_collide(c.reshape(-1, 3), yaw, h.reshape(-1, 3), terrain.heights, terrain.size,
                          obstacles)
     return hits.reshape(m, j, p).any(axis=2)
@@ -141,83 +166,106 @@ def lowest_height(thickness, default_height):
     return np.minimum(np.asarray(thickness) * 0.5 + MIN_CLEARANCE, default_height)
 
 
-def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
-    """Orient each body, set its height along up; restore and flag the ones that cannot move.
+def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """Orient each walker's body, set its height along up; restore and flag the ones that cannot move.
 
-    Heights (along up over the mean foot) are searched as in the report and
-    realised as body y values: ``y = base + h / up_y`` keeps x, z.
+    Rows: the walkers (:attr:`systems.modes.Modes.walkers`).  Heights (along
+    up over the mean foot) are searched as in the report and realised as body
+    y values: ``y = base + h / up_y`` keeps x, z.  The targets of a walker
+    whose move is refused are cast again from its restored pose
+    (:func:`systems.foot_targets.recast_refused`): this stage's verdict is
+    final for the frame.
     """
-    s = crowd.n_spiders
-    if s == 0:
+    rows = modes_of(crowd).walkers
+    m = rows.size
+    if m == 0:
         return
-    climbers = np.flatnonzero(crowd.climb)  # climbing spiders: systems.climb sets them again
-    saved = climb.save_bodies(crowd, climbers) if climbers.size else None
-    orient_bodies(crowd, dt)
-    feet = mean_feet(crowd)
-    up = crowd.up
+    legs, start, count = legs_of(crowd, rows)
+    _orient_rows(crowd, rows, legs, start, count, dt)
+    feet = np.add.reduceat(crowd.handle[legs], start) / count[:, None]
+    up, fwd, yaw, size = crowd.up[rows], crowd.forward[rows], crowd.yaw[rows], crowd.size[rows]
+    pos = crowd.pos[rows]
     uy = np.maximum(up[:, 1], MIN_UP_Y)
-    off = crowd.pos - feet
+    off = pos - feet
     base = feet[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy  # y of height 0
-    reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)
-    h0 = crowd.default_height
-    lower = lowest_height(crowd.size[:, 1], h0)
-    upper = np.maximum(np.minimum(h0 + crowd.max_step_height[crowd.leg_start], 0.9 * reach), h0)
+    reach = np.maximum.reduceat(crowd.reach[legs], start)
+    h0 = crowd.default_height[rows]
+    lower = lowest_height(size[:, 1], h0)
+    upper = np.maximum(np.minimum(h0 + crowd.max_step_height[crowd.leg_start[rows]], 0.9 * reach), h0)
     # the search runs in y; along up a step of AVOID_STEP is AVOID_STEP / up_y in y
     candidate = base + h0 / uy
     lower = base + lower / uy
     upper = base + upper / uy
 
     # one enclosing yaw box per body first; only the bodies it touches are tested in pieces
-    boxes = body_boxes(crowd.up, crowd.forward, crowd.yaw, crowd.size, SLICES, rows=())
-    whole = (np.zeros((s, 1, 3)), boxes[2][:, None, :], None)
-    every = np.arange(s)
-    hits = bodies_collide(crowd, every, candidate[:, None], whole, terrain, obstacles)[:, 0]
-    fill_pieces(boxes, crowd.up, crowd.forward, crowd.yaw, crowd.size, np.flatnonzero(hits), SLICES)
+    boxes = body_boxes(up, fwd, yaw, size, SLICES, rows=())
+    whole = (np.zeros((m, 1, 3)), boxes[2][:, None, :], None)
+    every = np.arange(m)
+    hits = bodies_collide(pos, yaw, every, candidate[:, None], whole, terrain, obstacles)[:, 0]
+    fill_pieces(boxes, up, fwd, yaw, size, np.flatnonzero(hits), SLICES)
     pieces = (boxes[0], boxes[1], boxes[3])  # set for the bodies the whole box touches only: all that are tested
     near = np.flatnonzero(hits & pieces[2])
     if near.size:
-        hits[near] = bodies_collide(crowd, near, candidate[near, None], pieces, terrain, obstacles)[:, 0]
+        hits[near] = bodies_collide(pos, yaw, near, candidate[near, None], pieces, terrain, obstacles)[:, 0]
     height = candidate.copy()
     free = ~hits
-    rows = np.flatnonzero(hits)
-    if rows.size:
-        heights, valid = search_heights(candidate[rows], lower[rows], upper[rows],
-                                        AVOID_STEP / uy[rows])
-        hit_grid = bodies_collide(crowd, rows, heights, pieces, terrain, obstacles)
+    hit_rows = np.flatnonzero(hits)
+    if hit_rows.size:
+        heights, valid = search_heights(candidate[hit_rows], lower[hit_rows], upper[hit_rows],
+                                        AVOID_STEP / uy[hit_rows])
+        hit_grid = bodies_collide(pos, yaw, hit_rows, heights, pieces, terrain, obstacles)
         ok = valid & ~hit_grid
         found = ok.any(axis=1)
         first = np.argmax(ok, axis=1)
-        height[rows] = np.where(found, heights[np.arange(len(rows)), first], candidate[rows])
-        free[rows] = found
-    crowd.pos[free, 1] = height[free]
+        height[hit_rows] = np.where(found, heights[np.arange(len(hit_rows)), first], candidate[hit_rows])
+        free[hit_rows] = found
+    crowd.pos[rows[free], 1] = height[free]
     collided = ~free
     # a walker whose centre would go out over a drop deeper than a step stops at the edge
-    drop = np.flatnonzero(over_drop(crowd, feet[:, 1], terrain, obstacles))
+    feet_y = np.zeros(crowd.n_spiders)
+    feet_y[rows] = feet[:, 1]
+    drop = np.flatnonzero(over_drop(crowd, feet_y, terrain, obstacles, rows=rows))
     if drop.size:  # unless it was over the drop already (then it may walk off it)
-        free[drop[~over_drop(crowd, feet[:, 1], terrain, obstacles, crowd.last_pos, drop)]] = False
+        free[drop[~over_drop(crowd, feet_y, terrain, obstacles, crowd.last_pos, rows[drop])]] = False
     blocked = ~free
-    turning = np.abs(wrap_angle(crowd.yaw - crowd.last_yaw)) > ASIDE_MIN_TURN  # before the restore
-    crowd.pos[blocked] = crowd.last_pos[blocked]
-    crowd.yaw[blocked] = crowd.last_yaw[blocked]
-    crowd.up[blocked] = crowd.last_up[blocked]
-    crowd.forward[blocked] = forward_on(crowd.up[blocked], crowd.yaw[blocked], crowd.forward[blocked])
-    crowd.speed[blocked] = 0.0
-    crowd.last_pos[free] = crowd.pos[free]
-    crowd.last_yaw[free] = crowd.yaw[free]
-    crowd.last_up[free] = crowd.up[free]
-    crowd.blocked[:] = blocked
-    crowd.blocked_frames += blocked
+    turning = np.abs(wrap_angle(crowd.yaw[rows] - crowd.last_yaw[rows])) > ASIDE_MIN_TURN  # before the restore
+    b, f = rows[blocked], rows[free]
+    crowd.pos[b] = crowd.last_pos[b]
+    crowd.yaw[b] = crowd.last_yaw[b]
+    crowd.up[b] = crowd.last_up[b]
+    crowd.forward[b] = forward_on(crowd.up[b], crowd.yaw[b], crowd.forward[b])
+    crowd.speed[b] = 0.0
+    crowd.last_pos[f] = crowd.pos[f]
+    crowd.last_yaw[f] = crowd.yaw[f]
+    crowd.last_up[f] = crowd.up[f]
+    crowd.blocked[rows] = blocked
+    crowd.blocked_frames[rows] += blocked
     # a body stuck at a solid while it turns (not at an edge, nor walking straight into a wall: there it
     # stays) steps away from it
-    stuck = collided & turning & ~crowd.climb & (crowd.blocked_frames >= ASIDE_AFTER)
-    step_aside(crowd, np.flatnonzero(stuck), dt, terrain, obstacles)
-    refused = np.flatnonzero(blocked & ~crowd.climb)
-    if refused.size:  # their targets were cast from the pose just refused: cast from the restored one
-        reground_refused(crowd, refused, terrain, obstacles)
-    if saved is not None:
-        climb.restore_bodies(crowd, climbers, saved)
-        climb.place(crowd, climbers, terrain, obstacles, dt)
-        crowd.blocked_frames[climbers] += crowd.blocked[climbers]
+    stuck = collided & turning & (crowd.blocked_frames[rows] >= ASIDE_AFTER)
+    step_aside(crowd, rows[stuck], dt, terrain, obstacles)
+    if b.size:  # their targets were cast from the pose just refused: cast from the restored one
+        recast_refused(crowd, b, terrain, obstacles)
+
+
+def place_climbers(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """Orient the climbers' bodies on their faces and set their height (:func:`systems.climb.place`).
+
+    Rows: the climbers (:attr:`systems.modes.Modes.climbers`).
+    """
+    rows = modes_of(crowd).climbers
+    if rows.size == 0:
+        return
+    climb.place(crowd, rows, terrain, obstacles, dt)
+    crowd.blocked_frames[rows] += crowd.blocked[rows]
+
+
+def place_bodies(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """Both modes' body placement, walkers then climbers (what settling a fresh crowd uses)."""
+    if crowd.n_spiders == 0:
+        return
+    place_walkers(crowd, terrain, obstacles, dt)
+    place_climbers(crowd, terrain, obstacles, dt)
 
 
 def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
@@ -256,6 +304,7 @@ def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
 
 
 class BodyProcessor(esper.Processor):
+    """Places the walkers' bodies (rows: :attr:`systems.modes.Modes.walkers`); see :func:`place_walkers`."""
     name = "body"
     writes = ("pos", "yaw", "handle", "target_pos")
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
@@ -265,4 +314,18 @@ class BodyProcessor(esper.Processor):
         if crowd is None:
             return
         terrain, obstacles = the_ground()
-        place_bodies(crowd, terrain, obstacles, dt)
+        place_walkers(crowd, terrain, obstacles, dt)
+
+
+class ClimbBodyProcessor(esper.Processor):
+    """Places the climbers' bodies (rows: :attr:`systems.modes.Modes.climbers`); see :func:`place_climbers`."""
+    name = "climb_body"
+    writes = ("pos", "yaw")
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
+
+    def process(self, dt: float = DEFAULT_DT) -> None:
+        crowd = the_crowd()
+        if crowd is None:
+            return
+        terrain, obstacles = the_ground()
+        place_climbers(crowd, terrain, obstacles, dt)

@@ -18,37 +18,28 @@ root); a miss keeps the last point.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import esper
 import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.footing import NEAR_SOLID, NEEDS_FIX, PAST_DROP, recast_feet, ride_and_cast
-from arakne.systems.gait import point_in_solid
-from arakne.systems.ground_data import points_near_obstacles
-from arakne.systems.ik import LIFT
-from arakne.systems.ledges import DROP_SLACK, keep_targets_on_top
-from arakne.systems.raycast import cast_down
-from arakne.systems.solids import cast_rays, segment_penetration, signed_distance
+from arakne.systems.foot_targets import (  # noqa: F401 - cast_targets, no_room: re-exported for callers
+    LEAD_STEPS,
+    MAX_LEAD_TURN,
+    cast_along_down,
+    cast_targets,
+    no_room,
+)
+from arakne.systems.footing import recast_feet
+from arakne.systems.modes import modes_of
 
-LEAD_STEPS = 1.0
-"""Targets lead by the body's velocity times this many step durations."""
-MAX_LEAD_TURN = 0.6
-"""Largest lead of a turn (radians), so a turn at once does not fling the targets."""
 FOOT_RECAST = 0.05
 """A planted foot on a surface is re-cast from this far (m) over itself and moves at most this far."""
 ON_SURFACE = 0.01
 """A planted foot this near (m) a surface stands on it (only a small re-cast window)."""
-TARGET_CLEAR = 0.05
-"""A target whose straight line from the root goes deeper than this into a solid is pulled in."""
-PULL_BACK = (0.75, 0.5)
-"""Fractions of the root-to-target way tried, in order, for such a target."""
-FOOT_ROOM = np.array([0.0, 0.2, 0.0])
-"""A foothold needs this much room over it: a solid there makes it one the leg reaches only through it."""
-WORLD_DOWN = np.array([0.0, -1.0, 0.0])
-WALL_MARGIN = 0.12
-"""A target cut off by a solid is put this far (m) in front of it."""
 
 
 def step_time(crowd) -> np.ndarray:
@@ -82,121 +73,53 @@ def led_rest(crowd, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
     return out, lead
 
 
-def cast_along_down(origins, down, terrain, obstacles, extra=None):
-    """Footholds for rays from ``origins`` along ``down`` (L,3 unit), on top surfaces.
-
-    The spot (x, z) is where the ray meets the surface found under the
-    origin (one refinement: a vertical ray under the origin gives the
-    distance along the ray, a second one under that point the foothold), so
-    a tilted body looks for its feet along its own down direction; the
-    foothold is always the top surface under the origin's height there
-    (never the side of a solid).  Level rays are one vertical ray.
-    ``extra`` (m,3) origins of plain vertical rays ride along in the first
-    batch; their ``(points, hit, normals)`` are returned third.
-    """
-    n = len(origins)
-    both = origins if extra is None else np.concatenate([origins, extra])
-    all_points, all_hit, all_normals = _cast_vertical(both, terrain, obstacles)
-    points, hit = all_points[:n], all_hit[:n]
-    tilted = np.flatnonzero(hit & ((down[:, 0] != 0.0) | (down[:, 2] != 0.0)))
-    if tilted.size:
-        d = down[tilted]
-        o = origins[tilted]
-        t = (o[:, 1] - points[tilted, 1]) / np.maximum(-d[:, 1], 0.2)  # along the ray to that height
-        spot = o + d * t[:, None]
-        spot[:, 1] = o[:, 1]
-        p, h, _ = cast_down(spot, terrain.heights, terrain.size, obstacles)
-        points[tilted[h]] = p[h]
-    rest = (all_points[n:], all_hit[n:], all_normals[n:])
-    return points, hit, rest
-
-
-def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
-    """Ride the leg targets with the body frame and ground them (and the planted feet)."""
-    n = crowd.n_legs
-    if n == 0:
+def ground_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """Ride the walkers' leg targets with the body frame and ground them (and their planted feet)."""
+    modes = modes_of(crowd)
+    legs = modes.walker_legs
+    if legs.size == 0:
         return
-    _, climbing = climb.rows_of(crowd)  # climbing legs: systems.climb grounds them on any face
-    held = (crowd.handle[climbing].copy(), crowd.ground_normal[climbing].copy(),
-            crowd.target_pos[climbing].copy())
-    points, hit, _ = cast_targets(crowd, np.arange(n), terrain, obstacles, dt)
+    points, hit, _ = cast_targets(crowd, legs, terrain, obstacles, dt)
     # a foot on a surface looks only a small window over itself: it stays put (no jump onto a
     # surface over it); any other (spawned, or its ground gone) from up to a step over itself,
     # never from inside what the foot stands on (a hip lower than a step's top)
-    recast_feet(crowd, terrain, obstacles, ON_SURFACE, FOOT_RECAST)
-    np.copyto(crowd.target_pos, points, where=hit[:, None])
-    if climbing.size:
-        crowd.handle[climbing], crowd.ground_normal[climbing], crowd.target_pos[climbing] = held
-        climb.ground(crowd, climbing, terrain, obstacles, dt)
-
-
-def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None = None, extra=None):
-    """Footholds of the targets of legs ``rows`` from the current body poses.
-
-    Each rest point rides with its body frame (led by this frame's move when
-    ``dt`` is given), a ray along the body's down direction grounds it, and a
-    foothold the leg reaches only through a solid is moved in front of it
-    (:func:`_fix_cut_targets`).  ``extra`` (m,3) origins of plain vertical
-    rays are cast too (as :func:`cast_along_down` does).
-
-    The riding, the rays and the root-to-foot test run in one pass over the
-    legs (:func:`systems.footing.ride_and_cast`); only the legs it flags (a
-    foothold near an obstacle, cut off, or past a drop) are looked at again.
-
-    Returns
-    -------
-    points : (r, 3) float64
-    hit : (r,) bool
-    extra_hits : tuple
-        ``(points, hit, normals)`` of the ``extra`` rays.
-    """
-    rows = np.asarray(rows)
-    vel = turn_rate = None
-    if dt is not None and dt > 0.0:  # this frame's move (see led_rest)
-        vel = (crowd.pos - crowd.last_pos) / dt
-        vel[:, 1] = 0.0
-        turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt
-    points, hit, origins, roots, flags = ride_and_cast(
-        crowd, rows, terrain, obstacles, vel, turn_rate, LEAD_STEPS, MAX_LEAD_TURN, LIFT, FOOT_ROOM, TARGET_CLEAR,
-        DROP_SLACK)
-    fix = (flags & NEEDS_FIX) != 0
-    near = np.flatnonzero(flags & NEAR_SOLID)
-    if near.size:  # a foothold the leg reaches only through a solid (in the seam under one)
-        fix[near] |= no_room(points[near], terrain, obstacles)
-    bad = np.flatnonzero(fix)
-    if bad.size:
-        up = crowd.up[crowd.spider[rows]]
-        _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, crowd.reach[rows[bad]])
-    if bad.size or (flags & PAST_DROP).any():  # a drop is an edge
-        keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)
-    if extra is None:
-        rest = (np.zeros((0, 3)), np.zeros(0, bool), np.zeros((0, 3)))
+    _recast_walker_feet(crowd, modes, terrain, obstacles)
+    if modes.every_walker:
+        np.copyto(crowd.target_pos, points, where=hit[:, None])
     else:
-        rest = _cast_vertical(extra, terrain, obstacles)
-    return points, hit, rest
+        crowd.target_pos[legs[hit]] = points[hit]
 
 
-def reground_refused(crowd, spiders: np.ndarray, terrain, obstacles) -> None:
-    """Cast again the targets of ``spiders`` whose move the body stage refused (batched).
+def _recast_walker_feet(crowd, modes, terrain, obstacles) -> None:
+    """:func:`systems.footing.recast_feet` on the walkers' planted feet only.
 
-    Grounding runs before the body stage, so in a frame whose move is then
-    refused (``blocked``) the targets were cast from the refused pose, whose
-    front roots may already be in the wall it met: their footholds would lie
-    in the wall's footprint.  Cast from the restored pose instead (it stands
-    still: no lead).  A foot that landed this frame on one of those targets
-    (its handle is that target exactly) lands on the new one: it is still in
-    the frame of its landing, so it does not slide.
+    That kernel passes over the stepping legs; the climbers' legs are handed
+    to it as stepping, so their rows are not touched.
     """
-    if spiders.size == 0 or crowd.n_legs == 0:
+    if modes.every_walker:
+        recast_feet(crowd, terrain, obstacles, ON_SURFACE, FOOT_RECAST)
         return
-    rows = np.flatnonzero(np.isin(crowd.spider, spiders))
-    if rows.size == 0:
+    skip = crowd.stepping.copy()
+    skip[modes.climber_legs] = True
+    view = SimpleNamespace(spider=crowd.spider, stepping=skip, handle=crowd.handle,
+                           ground_normal=crowd.ground_normal, max_step_height=crowd.max_step_height,
+                           pos=crowd.pos)
+    recast_feet(view, terrain, obstacles, ON_SURFACE, FOOT_RECAST)
+
+
+def ground_climbers(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """The climbers' leg targets on any face (:func:`systems.climb.ground`; planted feet stay)."""
+    legs = modes_of(crowd).climber_legs
+    if legs.size:
+        climb.ground(crowd, legs, terrain, obstacles, dt)
+
+
+def ground_legs(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """Both modes' grounding, walkers then climbers (what settling a fresh crowd uses)."""
+    if crowd.n_legs == 0:
         return
-    points, hit, _ = cast_targets(crowd, rows, terrain, obstacles)
-    old = crowd.target_pos[rows]
-    landed = hit & ~crowd.stepping[rows] & np.all(crowd.handle[rows] == old, axis=1)
-    crowd.handle[rows[landed]] = points[landed]
-    crowd.target_pos[rows[hit]] = points[hit]
+    ground_walkers(crowd, terrain, obstacles, dt)
+    ground_climbers(crowd, terrain, obstacles, dt)
 
 
 def settle_feet_in_the_open(crowd, terrain, obstacles) -> None:
@@ -215,79 +138,8 @@ def settle_feet_in_the_open(crowd, terrain, obstacles) -> None:
     crowd.step_from[rows] = crowd.target_pos[rows]
 
 
-def no_room(points, terrain, obstacles) -> np.ndarray:
-    """(n,) True where a foothold has a solid on it or just over it (``FOOT_ROOM``).
-
-    A foothold in the seam between the ground and a solid resting on it (the
-    bottom of a box on the terrain) is reached only through that solid.
-    """
-    out = np.zeros(len(points), bool)
-    near = np.flatnonzero(points_near_obstacles(points, obstacles, FOOT_ROOM))  # the terrain has no overhangs
-    if near.size:
-        p = points[near]
-        over = segment_penetration(p + LIFT, p + FOOT_ROOM, terrain.heights, terrain.size, obstacles)
-        out[near] = (over > 1e-3) | point_in_solid(p + LIFT, terrain, obstacles)
-    return out
-
-
-def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach) -> None:
-    """Re-ground the targets ``bad`` in front of what cuts them off, or nearer (in place in ``points``).
-
-    The ray's origin moves in front of the first solid on the way from the
-    root to it; then nearer the body (``PULL_BACK``) until the straight
-    root-to-foot line is clear and the foothold is within the leg's ``reach``
-    (m,): a leg stretched to a foothold it cannot reach (down off a top) would
-    leave the foot on the ground short of it and the straight leg grazing the
-    top's edge.  Last, a try straight down (not along the body's down).  A
-    target that stays cut off or far keeps the nearest try along the body's down.
-    """
-    r, o = roots[bad], origins[bad].copy()
-    way = o - r
-    dist = np.linalg.norm(way, axis=1)
-    t, _, cut = cast_rays(r, way, dist, terrain.heights, terrain.size, obstacles)
-    back = np.maximum(np.where(cut, t, dist) - WALL_MARGIN, 0.0) / np.maximum(dist, 1e-12)
-    o = r + way * back[:, None]
-    u = up[bad]
-    flat = way - np.sum(way * u, axis=1, keepdims=True) * u
-    left = np.arange(bad.size)
-    # the last try casts straight down: along a steeply tilted body's down the ray runs
-    # far off sideways before it meets a surface (out of reach however near its origin)
-    for keep, vertical in [(1.0, False)] + [(k, False) for k in PULL_BACK] + [(PULL_BACK[-1], True)]:
-        tries = o[left] - flat[left] * (1.0 - keep) * back[left, None]
-        down = np.broadcast_to(WORLD_DOWN, tries.shape) if vertical else -u[left]
-        p, h, _ = cast_along_down(tries, down, terrain, obstacles)
-        d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
-        inside = no_room(p, terrain, obstacles)
-        near = np.linalg.norm(p - r[left], axis=1) <= reach[left]
-        good = h & (d <= TARGET_CLEAR) & ~inside & near
-        take = good if vertical else h  # the straight-down try replaces only a failed one by a good one
-        points[bad[left[take]]] = p[take]
-        left = left[~good]
-        if left.size == 0:
-            break
-
-
-def _cast_vertical(origins, terrain, obstacles):
-    """``cast_down`` from ``origins`` (m,3); past the square's edge the ground goes on at the edge's height."""
-    points, hit, normals = cast_down(origins, terrain.heights, terrain.size, obstacles)
-    if not hit.all():
-        _beyond_edge(origins, points, hit, terrain, obstacles)
-    return points, hit, normals
-
-
-def _beyond_edge(origins, points, hit, terrain, obstacles) -> None:
-    """Re-cast the rays that missed (outside the square) from the nearest edge point, in place."""
-    miss = np.flatnonzero(~hit)
-    half = terrain.size / 2.0
-    edge = origins[miss].copy()
-    edge[:, [0, 2]] = np.clip(edge[:, [0, 2]], -half, half)
-    again, found, _ = cast_down(edge, terrain.heights, terrain.size, obstacles)
-    points[miss, 1] = np.where(found, again[:, 1], points[miss, 1])
-    points[miss, 0], points[miss, 2] = origins[miss, 0], origins[miss, 2]
-    hit[miss] = found
-
-
 class GroundingProcessor(esper.Processor):
+    """Grounds the walkers' leg targets and planted feet (rows: :attr:`systems.modes.Modes.walker_legs`)."""
     writes = ("pos", "yaw", "handle", "target_pos")
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
     name = "grounding"
@@ -297,4 +149,18 @@ class GroundingProcessor(esper.Processor):
         if crowd is None:
             return
         terrain, obstacles = the_ground()
-        ground_legs(crowd, terrain, obstacles, dt)
+        ground_walkers(crowd, terrain, obstacles, dt)
+
+
+class ClimbGroundingProcessor(esper.Processor):
+    """Finds the climbers' leg targets on any face (rows: :attr:`systems.modes.Modes.climber_legs`)."""
+    writes = ("handle", "target_pos")
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
+    name = "climb_grounding"
+
+    def process(self, dt: float = DEFAULT_DT) -> None:
+        crowd = the_crowd()
+        if crowd is None:
+            return
+        terrain, obstacles = the_ground()
+        ground_climbers(crowd, terrain, obstacles, dt)

@@ -11,6 +11,7 @@ from arakne.systems.avoid import avoid_velocities, body_radius, keep_apart, keep
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground, the_route
 from arakne.systems.waypoints import next_waypoints
 from arakne.systems.frames import forward_on
+from arakne.systems.modes import modes_of
 
 
 GROUND_UP_Y = 0.9
@@ -47,7 +48,12 @@ def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None
 
 
 class SteeringProcessor(esper.Processor):
-    """Moves every body toward its target (xz and yaw only; ``body`` sets y).
+    """Moves every walker toward its target (xz and yaw only; ``body`` sets y).
+
+    Rows: the walkers (:attr:`systems.modes.Modes.walkers`); climbers are
+    left to ``climb_steering``.  The avoidance sees every spider: a climber
+    enters it as the walk straight at its target it would take (the others
+    keep clear of that), its own move is ``climb_steering``'s.
 
     The waypoints are data, the world's :class:`~components.Route` (filled
     from the level), so a steering stage a mod puts in this one's place reads
@@ -62,9 +68,12 @@ class SteeringProcessor(esper.Processor):
         crowd = the_crowd()
         if crowd is None or crowd.n_spiders == 0:
             return
-        climbers = np.flatnonzero(crowd.climb)  # climbing spiders: systems.climb steers them
-        saved = climb.save_bodies(crowd, climbers) if climbers.size else None
+        modes = modes_of(crowd)
+        if modes.walkers.size == 0:
+            return
+        w = slice(None) if modes.every_walker else modes.walkers
         planned = len(crowd.corner) == crowd.n_spiders  # the navigate stage ran
+        # every spider's wanted move: the avoidance below bends the walkers' round all of them
         new_xz, new_yaw, speed, arrived = arrive(
             crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
             crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt,
@@ -74,17 +83,43 @@ class SteeringProcessor(esper.Processor):
             new_xz, crowded = keep_clear(crowd, new_xz, dt, aim, crowd.corner_final if planned else None)
             arrived |= crowded  # others stand on the target: this is as near as it gets
         half = the_ground()[0].size / 2.0  # the body never leaves the terrain square
-        crowd.pos[:, 0] = np.clip(new_xz[:, 0], -half, half)
-        crowd.pos[:, 2] = np.clip(new_xz[:, 1], -half, half)
-        crowd.yaw[:] = new_yaw
-        crowd.forward[:] = forward_on(crowd.up, new_yaw, crowd.forward)  # the heading, in the body plane
-        crowd.speed[:] = speed
-        if saved is not None:
-            climb.restore_bodies(crowd, climbers, saved)
-            arrived = arrived.copy()
-            arrived[climbers] = climb.steer(crowd, climbers, dt, *the_ground())
-            if crowd.avoid.any() and crowd.n_spiders > 1:
-                clear_climbers(crowd, climbers, saved, dt)
+        crowd.pos[w, 0] = np.clip(new_xz[w, 0], -half, half)
+        crowd.pos[w, 2] = np.clip(new_xz[w, 1], -half, half)
+        crowd.yaw[w] = new_yaw[w]
+        crowd.forward[w] = forward_on(crowd.up[w], new_yaw[w], crowd.forward[w])  # the heading, in the body plane
+        crowd.speed[w] = speed[w]
+        if not modes.every_walker:
+            arrived[modes.climbers] = False
+        route = the_route()
+        if route is not None and arrived.any():
+            next_waypoints(route, crowd.waypoint, crowd.target, arrived)
+
+
+class ClimbSteeringProcessor(esper.Processor):
+    """Moves every climber over the faces toward its target (:func:`systems.climb.steer`).
+
+    Rows: the climbers (:attr:`systems.modes.Modes.climbers`).  Then, with
+    avoidance on, :func:`clear_climbers`: a climber on level ground is bent
+    round the others, and any move of this frame (a walker's too) that would
+    bring a body into contact with another is taken back.
+    """
+    writes = ("pos", "yaw")
+    """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
+
+    name = "climb_steering"
+
+    def process(self, dt: float = DEFAULT_DT) -> None:
+        crowd = the_crowd()
+        if crowd is None or crowd.n_spiders == 0:
+            return
+        climbers = modes_of(crowd).climbers
+        if climbers.size == 0:
+            return
+        before = climb.save_bodies(crowd, climbers)  # the pose a climber keeps if its move is taken back
+        arrived = np.zeros(crowd.n_spiders, bool)
+        arrived[climbers] = climb.steer(crowd, climbers, dt, *the_ground())
+        if crowd.avoid.any() and crowd.n_spiders > 1:
+            clear_climbers(crowd, climbers, before, dt)
         route = the_route()
         if route is not None and arrived.any():
             next_waypoints(route, crowd.waypoint, crowd.target, arrived)
