@@ -78,7 +78,8 @@ def test_schema_is_json_schema(capsys):
 
 def test_systems_prints_the_stage_order(capsys):
     code, out, _ = run(["systems", "--no-entry-points"], capsys)
-    assert out.split() == ["navigate", "steering", "terrain", "grounding", "gait", "body", "ik", "render"]
+    assert out.split() == ["navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding",
+                           "gait", "body", "climb_body", "ik", "render"]
 
 
 def test_terrain_export(tmp_path, capsys):

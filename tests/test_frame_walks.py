@@ -154,15 +154,15 @@ def test_wall_targets_stand_in_front_of_it(make_sim):
 
 def test_a_refused_move_recasts_only_the_blocked_spiders(make_sim, monkeypatch):
     """Two spiders, one walking into the wall: only its targets are cast again, in one batch."""
-    from arakne.systems import body, grounding
+    from arakne.systems import body, foot_targets
 
     data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
             "spiders": [spider(pos=(0, -6), target=(0, 7), mover={"navigate": False}),
                         spider(pos=(8, -6), target=(8, 7), mover={"navigate": False})]}
     sim = make_sim(data)
     calls = []
-    real = grounding.reground_refused
-    monkeypatch.setattr(body, "reground_refused",
+    real = foot_targets.recast_refused
+    monkeypatch.setattr(body, "recast_refused",
                         lambda crowd, spiders, *a: calls.append(spiders.tolist()) or real(crowd, spiders, *a))
     for _ in range(250):
         sim.step()

@@ -113,8 +113,8 @@ def test_mod_after_gait_is_listed_right_after_gait(tmp_path, capsys):
     mod = write(tmp_path, "counter.py", COUNTER.format(log=str(tmp_path / "log")))
     code, out, err = cli(capsys, "systems", "--mod", mod)
     assert code == 0, err
-    assert out.split() == ["navigate", "steering", "terrain", "grounding", "gait", "counter", "body", "ik",
-                           "render"]
+    assert out.split() == ["navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding",
+                           "gait", "counter", "body", "climb_body", "ik", "render"]
 
 
 def test_mod_runs_once_a_frame_and_sees_one_leg_per_leg(tmp_path, capsys, level_file):
@@ -397,8 +397,8 @@ def test_examples_are_listed_where_they_say(capsys):
     code, out, err = cli(capsys, "systems", *sum((["--mod", example(m)] for m in
                                                    ("footprints", "wander", "wave_gait", "stats")), []))
     assert code == 0, err
-    assert out.split() == ["wander", "navigate", "steering", "terrain", "grounding", "gait", "footprints",
-                           "body", "ik", "stats", "render"]
+    assert out.split() == ["wander", "navigate", "steering", "climb_steering", "terrain", "grounding",
+                           "climb_grounding", "gait", "footprints", "body", "climb_body", "ik", "stats", "render"]
 
 
 def test_footprints_mark_every_landing_fade_and_cap(make_sim):

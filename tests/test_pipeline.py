@@ -34,7 +34,8 @@ def names_of(*names):
 # -- the default order ------------------------------------------------------------
 
 def test_default_stage_order():
-    assert STAGES == ("navigate", "steering", "terrain", "grounding", "gait", "body", "ik", "render")
+    assert STAGES == ("navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding", "gait",
+                      "body", "climb_body", "ik", "render")
     assert default_pipeline().names() == BUILT_IN
     assert default_pipeline(with_render=True).names() == list(STAGES)
 
@@ -49,16 +50,17 @@ def test_built_in_stages_have_no_owner():
 def test_add_after_lands_right_after_the_anchor():
     p = default_pipeline()
     p.add(Proc(), name="x", after="gait")
-    assert p.names() == ["navigate", "steering", "terrain", "grounding", "gait", "x", "body", "ik"]
+    assert p.names() == ["navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding",
+                         "gait", "x", "body", "climb_body", "ik"]
     # a second add after the same anchor also lands right after it; x still after gait
     p.add(Proc(), name="y", after="gait")
-    assert p.names()[4:7] == ["gait", "y", "x"]
+    assert p.names()[6:9] == ["gait", "y", "x"]
 
 
 def test_add_before_lands_right_before_the_anchor():
     p = default_pipeline()
     p.add(Proc(), name="x", before="gait")
-    assert p.names()[3:6] == ["grounding", "x", "gait"]
+    assert p.names()[5:8] == ["climb_grounding", "x", "gait"]
     p.add(Proc(), name="first", before="navigate")
     assert p.names()[0] == "first"
 
@@ -182,7 +184,8 @@ def test_replace_keeps_the_slot_and_name_and_records_the_owner():
     p.owner = "wave.py"
     old = p.replace("gait", new)
     p.owner = None
-    assert p.names() == ["navigate", "steering", "terrain", "grounding", "gait", "x", "body", "ik"]
+    assert p.names() == ["navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding",
+                         "gait", "x", "body", "climb_body", "ik"]
     assert p.get("gait") is new and old is not new
     assert p.owner_of("gait") == "wave.py"
     assert p.describe("gait") == "system 'gait' (mod wave.py)"
@@ -199,7 +202,8 @@ def test_remove_then_anchoring_to_it_is_unknown():
     p.owner = "remover.py"
     p.remove("gait")
     p.owner = None
-    assert p.names() == ["navigate", "steering", "terrain", "grounding", "x", "body", "ik"]
+    assert p.names() == ["navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding",
+                         "x", "body", "climb_body", "ik"]
     with pytest.raises(PipelineError) as e:
         p.add(Proc(), name="y", after="gait")
     assert "unknown system or stage 'gait'" in str(e.value)
