@@ -17,16 +17,9 @@ from arakne.game.health import WATCHED, nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
 from arakne.systems.common import Home, bound_to
+from arakne.systems.params import SPAWN
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
-SPAWN_ASIDE_DIRECTIONS = 16
-"""Level directions a spawned body stuck in a solid beside it tries, to step out."""
-SPAWN_ASIDE_STEP = 0.05
-"""Spacing (m) of its tries along each direction."""
-SPAWN_ASIDE_MAX = 2.0
-"""The farthest (m) a spawned body steps aside."""
-SPAWN_ASIDE_ROOM = 0.05
-"""Room (m) left round a body that stepped aside (touching a wall, its first move could be refused)."""
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
                ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
                ("body", "default_height"))
@@ -238,8 +231,8 @@ class Simulation:
     def _step_aside(self, xz, rows, up, fwd, sizes, ducked) -> np.ndarray:
         """Move the spawn points ``xz[rows]`` (in place) the least way that frees their bodies; their ground.
 
-        ``SPAWN_ASIDE_DIRECTIONS`` level directions, steps of ``SPAWN_ASIDE_STEP``
-        up to ``SPAWN_ASIDE_MAX``; ties go to the first direction.  A spider with
+        ``SPAWN.aside_directions`` level directions, steps of ``SPAWN.aside_step``
+        up to ``SPAWN.aside_max``; ties go to the first direction.  A spider with
         no free place that near starts on the highest surface under its
         footprint, where it stands.
         """
@@ -249,8 +242,8 @@ class Simulation:
         from arakne.systems.terrain_gen import height_at
 
         t = self.terrain
-        dirs = level_directions(SPAWN_ASIDE_DIRECTIONS)[:, [0, 2]]
-        steps = np.arange(1, int(round(SPAWN_ASIDE_MAX / SPAWN_ASIDE_STEP)) + 1) * SPAWN_ASIDE_STEP
+        dirs = level_directions(SPAWN.aside_directions)[:, [0, 2]]
+        steps = np.arange(1, int(round(SPAWN.aside_max / SPAWN.aside_step)) + 1) * SPAWN.aside_step
         out = np.empty(len(rows))
         half = t.size / 2.0
         for i, r in enumerate(rows):  # once per spider stuck in a solid at spawn
@@ -260,7 +253,7 @@ class Simulation:
             centers = np.column_stack([cand[:, 0], g + ducked[r], cand[:, 1]])
             n = len(cand)
             depth = box_penetration(centers, np.tile(up[r], (n, 1)), np.tile(fwd[r], (n, 1)),
-                                    np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), FLOOR, t.size,
+                                    np.tile(sizes[r] * 0.5 + SPAWN.aside_room, (n, 1)), FLOOR, t.size,
                                     self.obstacles)
             free = np.flatnonzero(depth <= 0.0)
             if free.size:

@@ -5,7 +5,7 @@ its planted feet (blended with +y by ``tilt``), smoothed and capped so it
 never turns more than ``frames.MAX_TURN`` a frame; forward keeps the heading.
 Then the report's avoidance, measured along up: try ``default_height`` over
 the mean foot; if the body box collides there, search lower, then higher, in
-``AVOID_STEP`` increments for free space; if there is none, put the body back
+``BODY.avoid_step`` increments for free space; if there is none, put the body back
 to its last valid pose and flag it ``blocked`` (which stops the mover); the
 targets of a blocked spider are then cast again from that pose (they were
 cast, before this stage, from the pose it refused).
@@ -33,30 +33,12 @@ from arakne.systems.arrive import wrap_angle
 from arakne.systems.foot_targets import recast_refused
 from arakne.systems.ledges import over_drop
 from arakne.systems.modes import modes_of
+from arakne.systems.params import BODY
 
-AVOID_STEP = 0.15
-"""Vertical search increment of the avoidance (m), as in the report."""
-MAX_SEARCH = 64
-"""Most heights tried each way (down, up); a longer span is searched in coarser steps,
-so huge legs cannot make a frame try ~10^5 heights a spider."""
-MIN_CLEARANCE = 0.05
-"""Lowest the body goes: its bottom this far over the mean foot height (m)."""
-UP_TIME = 0.12
-"""Time constant (s) of the up's low-pass: steps do not make it shiver."""
-SLICES = (2, 4)
-"""Pieces (across, along) a tilted body box is tested as."""
-ASIDE_AFTER = 10
-"""Frames a walker's body is refused at a solid before it steps aside (:func:`step_aside`)."""
-ASIDE_MIN_TURN = 1e-4
-"""A refused move that turns the heading more than this (rad) is a turn the body may step aside for."""
-ASIDE_DIRECTIONS = 8
-"""Level directions a stuck body tries."""
 _T = np.linspace(-1.0, 1.0, 5)
 ASIDE_SAMPLES = np.concatenate([np.column_stack([np.full(5, side), np.zeros(5), _T]) for side in (-1.0, 1.0)]
                                + [np.column_stack([_T, np.zeros(5), np.full(5, side)]) for side in (-1.0, 1.0)])
 """Unit points round a body box at mid-height: how near its sides are to a solid."""
-MIN_UP_Y = 0.2
-"""Heights along up are realised by vertical moves; up_y is kept at least this."""
 
 
 def mean_feet(crowd) -> np.ndarray:
@@ -110,7 +92,7 @@ def _orient_rows(crowd, rows, legs, start, count, dt) -> None:
         line, ok2 = line_normals(handle, planted, start, count, crowd.ground_normal[legs], up)
         normal = np.where(ok[:, None], normal, line)
         ok = ok | ok2
-    fraction = None if dt is None else 1.0 - np.exp(-max(dt, 0.0) / UP_TIME)
+    fraction = None if dt is None else 1.0 - np.exp(-max(dt, 0.0) / BODY.up_time)
     crowd.up[rows], crowd.forward[rows] = orient(normal, ok, tilt, up, crowd.yaw[rows], crowd.forward[rows],
                                                  fraction)
 
@@ -132,7 +114,7 @@ def bodies_collide(pos, yaw, rows: np.ndarray, heights: np.ndarray, pieces, terr
 
 
 def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                   step=AVOID_STEP) -> tuple[np.ndarray, np.ndarray]:
+                   step=BODY.avoid_step) -> tuple[np.ndarray, np.ndarray]:
     """Heights to try, in the report's order: down from the candidate, then up.
 
     Parameters
@@ -145,13 +127,13 @@ def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
     -------
     heights : (m, j) float64
         Column 0 is the candidate, then ``candidate - step*k`` while >= lower,
-        then ``candidate + step*k`` while <= upper; j <= 1 + 2 * MAX_SEARCH
+        then ``candidate + step*k`` while <= upper; j <= 1 + 2 * BODY.max_search
         (a spider whose span needs more takes a longer step).
     valid : (m, j) bool
         Which entries are inside the bounds.
     """
     span = np.maximum(np.maximum(candidate - lower, upper - candidate), 0.0)
-    steps = np.maximum(step, span / MAX_SEARCH)[:, None]  # each spider's own, coarser for huge legs
+    steps = np.maximum(step, span / BODY.max_search)[:, None]  # each spider's own, coarser for huge legs
     k = np.arange(1, int(np.floor(np.max(span / steps[:, 0], initial=0.0) + 1e-9)) + 1)
     down = candidate[:, None] - steps * k[None, :]
     up = candidate[:, None] + steps * k[None, :]
@@ -163,7 +145,7 @@ def search_heights(candidate: np.ndarray, lower: np.ndarray, upper: np.ndarray,
 
 def lowest_height(thickness, default_height):
     """How low (m, along up over the mean foot) a body may duck: its half thickness and a margin."""
-    return np.minimum(np.asarray(thickness) * 0.5 + MIN_CLEARANCE, default_height)
+    return np.minimum(np.asarray(thickness) * 0.5 + BODY.min_clearance, default_height)
 
 
 def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
@@ -185,24 +167,24 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     feet = np.add.reduceat(crowd.handle[legs], start) / count[:, None]
     up, fwd, yaw, size = crowd.up[rows], crowd.forward[rows], crowd.yaw[rows], crowd.size[rows]
     pos = crowd.pos[rows]
-    uy = np.maximum(up[:, 1], MIN_UP_Y)
+    uy = np.maximum(up[:, 1], BODY.min_up_y)
     off = pos - feet
     base = feet[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy  # y of height 0
     reach = np.maximum.reduceat(crowd.reach[legs], start)
     h0 = crowd.default_height[rows]
     lower = lowest_height(size[:, 1], h0)
     upper = np.maximum(np.minimum(h0 + crowd.max_step_height[crowd.leg_start[rows]], 0.9 * reach), h0)
-    # the search runs in y; along up a step of AVOID_STEP is AVOID_STEP / up_y in y
+    # the search runs in y; along up a step of BODY.avoid_step is BODY.avoid_step / up_y in y
     candidate = base + h0 / uy
     lower = base + lower / uy
     upper = base + upper / uy
 
     # one enclosing yaw box per body first; only the bodies it touches are tested in pieces
-    boxes = body_boxes(up, fwd, yaw, size, SLICES, rows=())
+    boxes = body_boxes(up, fwd, yaw, size, BODY.slices, rows=())
     whole = (np.zeros((m, 1, 3)), boxes[2][:, None, :], None)
     every = np.arange(m)
     hits = bodies_collide(pos, yaw, every, candidate[:, None], whole, terrain, obstacles)[:, 0]
-    fill_pieces(boxes, up, fwd, yaw, size, np.flatnonzero(hits), SLICES)
+    fill_pieces(boxes, up, fwd, yaw, size, np.flatnonzero(hits), BODY.slices)
     pieces = (boxes[0], boxes[1], boxes[3])  # set for the bodies the whole box touches only: all that are tested
     near = np.flatnonzero(hits & pieces[2])
     if near.size:
@@ -212,7 +194,7 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     hit_rows = np.flatnonzero(hits)
     if hit_rows.size:
         heights, valid = search_heights(candidate[hit_rows], lower[hit_rows], upper[hit_rows],
-                                        AVOID_STEP / uy[hit_rows])
+                                        BODY.avoid_step / uy[hit_rows])
         hit_grid = bodies_collide(pos, yaw, hit_rows, heights, pieces, terrain, obstacles)
         ok = valid & ~hit_grid
         found = ok.any(axis=1)
@@ -228,7 +210,7 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     if drop.size:  # unless it was over the drop already (then it may walk off it)
         free[drop[~over_drop(crowd, feet_y, terrain, obstacles, crowd.last_pos, rows[drop])]] = False
     blocked = ~free
-    turning = np.abs(wrap_angle(crowd.yaw[rows] - crowd.last_yaw[rows])) > ASIDE_MIN_TURN  # before the restore
+    turning = np.abs(wrap_angle(crowd.yaw[rows] - crowd.last_yaw[rows])) > BODY.aside_min_turn  # before the restore
     b, f = rows[blocked], rows[free]
     crowd.pos[b] = crowd.last_pos[b]
     crowd.yaw[b] = crowd.last_yaw[b]
@@ -242,7 +224,7 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     crowd.blocked_frames[rows] += blocked
     # a body stuck at a solid while it turns (not at an edge, nor walking straight into a wall: there it
     # stays) steps away from it
-    stuck = collided & turning & (crowd.blocked_frames[rows] >= ASIDE_AFTER)
+    stuck = collided & turning & (crowd.blocked_frames[rows] >= BODY.aside_after)
     step_aside(crowd, rows[stuck], dt, terrain, obstacles)
     if b.size:  # their targets were cast from the pose just refused: cast from the restored one
         recast_refused(crowd, b, terrain, obstacles)
@@ -274,7 +256,7 @@ def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
     A body beside a wall cannot turn in place (a corner would swing into the
     wall), and with a heading far off its speed is nil: refused every frame,
     it would stay there.  (The caller passes only bodies refused while
-    turning: one walking straight into a wall stays blocked there.)  Each stuck body tries ``ASIDE_DIRECTIONS`` level
+    turning: one walking straight into a wall stays blocked there.)  Each stuck body tries ``BODY.aside_directions`` level
     steps of ``move_speed * dt`` with its heading kept, and takes the one
     whose sides are furthest from every solid (the least distance of points
     round the box at mid-height), if further than where it stands and the
@@ -284,7 +266,7 @@ def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
         return
     from arakne.systems.solids import box_penetration, boxes_least_distance
 
-    k = ASIDE_DIRECTIONS
+    k = BODY.aside_directions
     dirs = np.concatenate([level_directions(k), np.zeros((1, 3))])  # the last: stay
     m = len(rows)
     step = crowd.move_speed[rows] * dt

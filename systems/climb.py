@@ -28,33 +28,8 @@ from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_t
 from arakne.systems.solids import signed_distance
 from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
                                     probe_normal, push_out, rotate_in_plane, transport)
+from arakne.systems.params import BODY, CLIMB, GROUNDING
 
-ARRIVE_UP_Y = 0.5
-"""A climbing spider arrives only standing on a face this level (up_y above it)."""
-CEILING_UP_Y = -0.3
-"""Below this up_y a spider is upside down: it walks straight on to the rim."""
-TOP_PROBE_Y = 1e4
-"""Height the ray that finds the surface at a target starts from (m)."""
-UP_TIME = 0.12
-"""Time constant (s) of the up's low-pass (as the body stage's)."""
-BODY_MARGIN = 0.03
-"""The body box is kept this far (m) from every solid."""
-BODY_SPACING = 0.1
-"""Grid spacing (m) of the body-box samples tested against the solids."""
-SWING_MARGIN = 0.02
-"""A stepping foot is kept this far (m) out of every solid."""
-GUARD_ROUNDS = 4
-"""Most push-outs a frame for a body that touches a solid."""
-STRETCH = 0.9
-"""A climber's planted foot further than this share of its reach from the root steps."""
-HEIGHT_RATE = 0.5
-"""The body's height along up comes back to default_height at most this times move_speed."""
-LEAD_STEPS = 1.0
-"""Targets lead by the body's velocity times this many step durations."""
-REACH_SLACK = 0.005
-"""A climber's body waits rather than pull a planted foot nearer than this (m) to its reach."""
-ROLL_REACH = 2.0
-"""A body whose down ray (along -up) meets nothing within this times default_height is off a rim."""
 
 
 def rows_of(crowd) -> tuple[np.ndarray, np.ndarray]:
@@ -75,7 +50,7 @@ def _yaw_of(forward: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 def target_tops(crowd, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
     """(m,) height of the topmost surface at each target's [x, z]: where the target is."""
     tgt = crowd.target[rows]
-    o = np.stack([tgt[:, 0], np.full(len(rows), TOP_PROBE_Y), tgt[:, 1]], axis=1)
+    o = np.stack([tgt[:, 0], np.full(len(rows), CLIMB.top_probe_y), tgt[:, 1]], axis=1)
     p, hit, _ = cast_down(o, terrain.heights, terrain.size, obstacles)
     return np.where(hit, p[:, 1], -np.inf)
 
@@ -90,11 +65,11 @@ def steer(crowd, rows: np.ndarray, dt: float, terrain=None, obstacles=None) -> n
     pos, up, fwd = crowd.pos[rows], crowd.up[rows], crowd.forward[rows]
     tgt = crowd.target[rows]
     dxz = np.hypot(tgt[:, 0] - pos[:, 0], tgt[:, 1] - pos[:, 2])
-    keep = up[:, 1] < CEILING_UP_Y
+    keep = up[:, 1] < CLIMB.ceiling_up_y
     heading = face_heading(pos, up, fwd, tgt, keep)
     ts = crowd.turn_speed[rows]
     max_turn = np.where(ts > 0.0, ts * dt, np.pi)
-    onto = up[:, 1] > ARRIVE_UP_Y
+    onto = up[:, 1] > CLIMB.arrive_up_y
     dist = np.where(onto, dxz, np.maximum(dxz, crowd.slow_distance[rows]))
     speed = arrive_speed(dist, crowd.move_speed[rows], crowd.slow_distance[rows],
                          crowd.stop_distance[rows])
@@ -127,7 +102,7 @@ def ground(crowd, legs: np.ndarray, terrain, obstacles, dt: float | None) -> Non
     if dt is not None and dt > 0.0:
         vel = (pos[sp] - crowd.last_pos[sp]) / dt
         vel -= np.sum(vel * up[sp], axis=1, keepdims=True) * up[sp]
-        lead = vel * (LEAD_STEPS * 2.0 * crowd.step_gap[legs] / np.maximum(crowd.leg_speed[legs], 1e-6))[:, None]
+        lead = vel * (GROUNDING.lead_steps * 2.0 * crowd.step_gap[legs] / np.maximum(crowd.leg_speed[legs], 1e-6))[:, None]
         cap = 0.25 * crowd.reach[legs]
         ln = np.linalg.norm(lead, axis=1)
         rest = rest + lead * (np.minimum(ln, cap) / np.maximum(ln, 1e-12))[:, None]
@@ -174,7 +149,7 @@ def stretched_lag(crowd, lag: np.ndarray) -> np.ndarray:
         return lag
     legs = np.flatnonzero(crowd.climb[crowd.spider] & ~crowd.stepping)
     roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[legs], crowd.spider[legs])
-    far = np.linalg.norm(crowd.handle[legs] - roots, axis=1) > STRETCH * crowd.reach[legs]
+    far = np.linalg.norm(crowd.handle[legs] - roots, axis=1) > CLIMB.stretch * crowd.reach[legs]
     far &= lag[legs] > 0.02
     out = lag.copy()
     r = legs[far]
@@ -186,13 +161,11 @@ def swing(crowd, terrain, obstacles) -> None:
     """Keep the stepping feet of climbers out of every solid."""
     legs = np.flatnonzero(crowd.stepping & crowd.climb[crowd.spider])
     if legs.size:
-        crowd.handle[legs] = push_out(crowd.handle[legs], SWING_MARGIN, terrain, obstacles)
+        crowd.handle[legs] = push_out(crowd.handle[legs], CLIMB.swing_margin, terrain, obstacles)
 
 
 # -- body -----------------------------------------------------------------------------------
 
-COARSE_SPACING = 0.35
-"""Grid spacing (m) of the first, coarse body-box test."""
 _SAMPLES: dict[tuple, tuple] = {}
 
 
@@ -200,7 +173,7 @@ def _samples(size: np.ndarray) -> tuple:
     key = tuple(np.round(size.max(axis=0), 3))
     if key not in _SAMPLES:
         big = np.asarray(key)
-        _SAMPLES[key] = (box_surface_samples(COARSE_SPACING, big), box_surface_samples(BODY_SPACING, big))
+        _SAMPLES[key] = (box_surface_samples(CLIMB.coarse_spacing, big), box_surface_samples(CLIMB.body_spacing, big))
     return _SAMPLES[key]
 
 
@@ -252,7 +225,7 @@ def roll_round_rims(crowd, rows, goal, terrain, obstacles) -> np.ndarray:
     the old face's plane out into the air.
     """
     pos, up = crowd.pos[rows], crowd.up[rows]
-    _, _, under = probe_normal(pos, -up, ROLL_REACH * crowd.default_height[rows], terrain, obstacles)
+    _, _, under = probe_normal(pos, -up, CLIMB.roll_reach * crowd.default_height[rows], terrain, obstacles)
     off = np.flatnonzero(~under)
     if off.size:
         _, n = signed_distance(pos[off], terrain.heights, terrain.size, obstacles, with_normal=True)
@@ -271,23 +244,23 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
     if dt is None:
         up = goal
     else:
-        up = turn_toward(up0, goal, 1.0 - np.exp(-max(dt, 0.0) / UP_TIME), MAX_TURN)
+        up = turn_toward(up0, goal, 1.0 - np.exp(-max(dt, 0.0) / BODY.up_time), MAX_TURN)
     fwd = transport(crowd.forward[rows], up)
     feet = (np.add.reduceat(crowd.handle, crowd.leg_start) / crowd.leg_count[:, None])[rows]
     pos = crowd.pos[rows]
     h0 = crowd.default_height[rows]
     dh = h0 - np.sum((pos - feet) * up, axis=1)
     if dt is not None:  # back to default_height gently: a body lifted over an edge does not drop
-        cap = HEIGHT_RATE * crowd.move_speed[rows] * dt
+        cap = CLIMB.height_rate * crowd.move_speed[rows] * dt
         dh = np.clip(dh, -cap, cap)
     pos = pos + dh[:, None] * up
     half = 0.5 * crowd.size[rows]
     coarse, fine = _samples(crowd.size)
     todo = np.arange(len(rows))
-    for _ in range(GUARD_ROUNDS):  # only the bodies still touching are tested again
-        clr, nrm = body_clearance(pos[todo], up[todo], fwd[todo], half[todo], coarse, fine, BODY_MARGIN,
+    for _ in range(CLIMB.guard_rounds):  # only the bodies still touching are tested again
+        clr, nrm = body_clearance(pos[todo], up[todo], fwd[todo], half[todo], coarse, fine, CLIMB.body_margin,
                                   terrain, obstacles)
-        low = clr < BODY_MARGIN
+        low = clr < CLIMB.body_margin
         if not low.any():
             break
         todo, clr, nrm = todo[low], clr[low], nrm[low]
@@ -301,7 +274,7 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
         square = wn < 0.3
         way = np.where(square[:, None], np.where((cos_up > -0.3)[:, None], u, nrm),
                        way / np.maximum(wn, 1e-12)[:, None])
-        amount = (BODY_MARGIN - clr) / np.maximum(np.sum(way * nrm, axis=1), 0.3)
+        amount = (CLIMB.body_margin - clr) / np.maximum(np.sum(way * nrm, axis=1), 0.3)
         pos[todo] += way * amount[:, None]
     if dt is not None:  # never faster than move_speed: the walk along the face gives way first
         last = crowd.last_pos[rows]
@@ -314,7 +287,7 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
         scale = np.where(tn > allowed, allowed / np.maximum(tn, 1e-12), 1.0)
         nn = np.clip(n, -vmax, vmax)
         pos = last + nn[:, None] * up + t * scale[:, None]
-    clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
+    clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, CLIMB.body_margin, terrain, obstacles)
     free = clr > 0.0
     if dt is not None:
         wait = free & _lets_go(crowd, rows, legs, pos, up, fwd)
@@ -345,7 +318,7 @@ def _lets_go(crowd, rows, legs, pos, up, fwd) -> np.ndarray:
     owner = np.searchsorted(rows, crowd.spider[planted])
     local = crowd.root_local[planted]
     new = np.linalg.norm(crowd.handle[planted] - body_to_world(pos, up, fwd, local, owner), axis=1)
-    far = np.flatnonzero(new > crowd.reach[planted] - REACH_SLACK)
+    far = np.flatnonzero(new > crowd.reach[planted] - CLIMB.reach_slack)
     out = np.zeros(len(rows), bool)
     if far.size == 0:
         return out

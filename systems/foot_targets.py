@@ -18,23 +18,18 @@ from arakne.systems.footing import NEAR_SOLID, NEEDS_FIX, PAST_DROP, ride_and_ca
 from arakne.systems.gait import point_in_solid
 from arakne.systems.ground_data import points_near_obstacles
 from arakne.systems.ik import LIFT
-from arakne.systems.ledges import DROP_SLACK, keep_targets_on_top
+from arakne.systems.ledges import keep_targets_on_top
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import cast_rays, segment_penetration
+from arakne.systems.params import GROUNDING, LEDGES
 
-LEAD_STEPS = 1.0
-"""Targets lead by the body's velocity times this many step durations."""
-MAX_LEAD_TURN = 0.6
-"""Largest lead of a turn (radians), so a turn at once does not fling the targets."""
-TARGET_CLEAR = 0.05
-"""A target whose straight line from the root goes deeper than this into a solid is pulled in."""
-PULL_BACK = (0.75, 0.5)
-"""Fractions of the root-to-target way tried, in order, for such a target."""
-FOOT_ROOM = np.array([0.0, 0.2, 0.0])
-"""A foothold needs this much room over it: a solid there makes it one the leg reaches only through it."""
 WORLD_DOWN = np.array([0.0, -1.0, 0.0])
-WALL_MARGIN = 0.12
-"""A target cut off by a solid is put this far (m) in front of it."""
+"""Straight down (a direction, not a parameter)."""
+
+
+def foot_room() -> np.ndarray:
+    """(3,) the room a foothold needs over it (``GROUNDING.foot_room`` along +y)."""
+    return np.array([0.0, GROUNDING.foot_room, 0.0])
 
 
 def cast_along_down(origins, down, terrain, obstacles, extra=None):
@@ -93,8 +88,8 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
         vel[:, 1] = 0.0
         turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt
     points, hit, origins, roots, flags = ride_and_cast(
-        crowd, rows, terrain, obstacles, vel, turn_rate, LEAD_STEPS, MAX_LEAD_TURN, LIFT, FOOT_ROOM, TARGET_CLEAR,
-        DROP_SLACK)
+        crowd, rows, terrain, obstacles, vel, turn_rate, GROUNDING.lead_steps, GROUNDING.max_lead_turn, LIFT, foot_room(), GROUNDING.target_clear,
+        LEDGES.drop_slack)
     fix = (flags & NEEDS_FIX) != 0
     near = np.flatnonzero(flags & NEAR_SOLID)
     if near.size:  # a foothold the leg reaches only through a solid (in the seam under one)
@@ -136,16 +131,16 @@ def recast_refused(crowd, spiders: np.ndarray, terrain, obstacles) -> None:
 
 
 def no_room(points, terrain, obstacles) -> np.ndarray:
-    """(n,) True where a foothold has a solid on it or just over it (``FOOT_ROOM``).
+    """(n,) True where a foothold has a solid on it or just over it (``foot_room()``).
 
     A foothold in the seam between the ground and a solid resting on it (the
     bottom of a box on the terrain) is reached only through that solid.
     """
     out = np.zeros(len(points), bool)
-    near = np.flatnonzero(points_near_obstacles(points, obstacles, FOOT_ROOM))  # the terrain has no overhangs
+    near = np.flatnonzero(points_near_obstacles(points, obstacles, foot_room()))  # the terrain has no overhangs
     if near.size:
         p = points[near]
-        over = segment_penetration(p + LIFT, p + FOOT_ROOM, terrain.heights, terrain.size, obstacles)
+        over = segment_penetration(p + LIFT, p + foot_room(), terrain.heights, terrain.size, obstacles)
         out[near] = (over > 1e-3) | point_in_solid(p + LIFT, terrain, obstacles)
     return out
 
@@ -154,7 +149,7 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach)
     """Re-ground the targets ``bad`` in front of what cuts them off, or nearer (in place in ``points``).
 
     The ray's origin moves in front of the first solid on the way from the
-    root to it; then nearer the body (``PULL_BACK``) until the straight
+    root to it; then nearer the body (``GROUNDING.pull_back``) until the straight
     root-to-foot line is clear and the foothold is within the leg's ``reach``
     (m,): a leg stretched to a foothold it cannot reach (down off a top) would
     leave the foot on the ground short of it and the straight leg grazing the
@@ -165,21 +160,21 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach)
     way = o - r
     dist = np.linalg.norm(way, axis=1)
     t, _, cut = cast_rays(r, way, dist, terrain.heights, terrain.size, obstacles)
-    back = np.maximum(np.where(cut, t, dist) - WALL_MARGIN, 0.0) / np.maximum(dist, 1e-12)
+    back = np.maximum(np.where(cut, t, dist) - GROUNDING.wall_margin, 0.0) / np.maximum(dist, 1e-12)
     o = r + way * back[:, None]
     u = up[bad]
     flat = way - np.sum(way * u, axis=1, keepdims=True) * u
     left = np.arange(bad.size)
     # the last try casts straight down: along a steeply tilted body's down the ray runs
     # far off sideways before it meets a surface (out of reach however near its origin)
-    for keep, vertical in [(1.0, False)] + [(k, False) for k in PULL_BACK] + [(PULL_BACK[-1], True)]:
+    for keep, vertical in [(1.0, False)] + [(k, False) for k in GROUNDING.pull_back] + [(GROUNDING.pull_back[-1], True)]:
         tries = o[left] - flat[left] * (1.0 - keep) * back[left, None]
         down = np.broadcast_to(WORLD_DOWN, tries.shape) if vertical else -u[left]
         p, h, _ = cast_along_down(tries, down, terrain, obstacles)
         d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
         inside = no_room(p, terrain, obstacles)
         near = np.linalg.norm(p - r[left], axis=1) <= reach[left]
-        good = h & (d <= TARGET_CLEAR) & ~inside & near
+        good = h & (d <= GROUNDING.target_clear) & ~inside & near
         take = good if vertical else h  # the straight-down try replaces only a failed one by a good one
         points[bad[left[take]]] = p[take]
         left = left[~good]

@@ -13,20 +13,11 @@ from arakne.systems.frames import level_directions
 from arakne.systems.solids import signed_distance
 from arakne.systems.stepping import advance_steps, choose_steps, lags
 from arakne.systems.terrain_gen import height_at
+from arakne.systems.params import GAIT
 
 FLOOR = np.full((2, 2), -1e6)
 """A heightfield far below everything: the box test then sees only the obstacles."""
-SURFACE_GAP = 1e-3
-"""A swinging foot found inside a solid is put this far (m) outside its nearest surface."""
-ESCAPE_DIRECTIONS = 16
-"""Level directions a swinging foot inside a solid tries, to leave it."""
-ESCAPE_DIRS = level_directions(ESCAPE_DIRECTIONS)
-ESCAPE_STEP = 0.02
-"""Spacing (m) of the tries along each direction."""
-ESCAPE_MAX = 0.6
-"""The farthest (m) a foot is moved sideways out of a solid."""
-ESCAPE_REFINE = 5
-"""Halvings of the last step, to put the foot on the surface (to ESCAPE_STEP / 32)."""
+ESCAPE_DIRS = level_directions(GAIT.escape_directions)
 
 
 def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
@@ -44,10 +35,10 @@ def keep_swing_above_ground(crowd, terrain, obstacles) -> None:
         return
     # one pass over the feet (systems.footing.swing_clear); only those near an obstacle's
     # bounds come back for the box test and the push out
-    rows = rows[swing_clear(crowd, rows, terrain, obstacles, SURFACE_GAP)]
+    rows = rows[swing_clear(crowd, rows, terrain, obstacles, GAIT.surface_gap)]
     if rows.size == 0:
         return
-    push_out_of_solids(crowd.handle, rows, terrain, obstacles, SURFACE_GAP,
+    push_out_of_solids(crowd.handle, rows, terrain, obstacles, GAIT.surface_gap,
                        toward=crowd.target_pos - crowd.step_from)
 
 
@@ -55,8 +46,8 @@ def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> No
     """Put the ``points[rows]`` (in place) that are inside a solid ``gap`` outside it, sideways.
 
     A swinging foot inside a post or a box leaves it the shortest way across
-    (``ESCAPE_DIRECTIONS`` directions, steps of ``ESCAPE_STEP`` up to
-    ``ESCAPE_MAX``, then halved to the surface): not through the nearest face,
+    (``GAIT.escape_directions`` directions, steps of ``GAIT.escape_step`` up to
+    ``GAIT.escape_max``, then halved to the surface): not through the nearest face,
     which for a solid standing on the ground can be its bottom, in the seam
     under it, nor back into a second solid that overlaps the first.  Ties go
     to the direction nearest ``toward`` (the way each foot is going; like ``points``).
@@ -72,7 +63,7 @@ def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> No
     legs = maybe[inside]
     p = points[legs]
     m, k = len(legs), len(ESCAPE_DIRS)
-    steps = np.arange(1, int(round(ESCAPE_MAX / ESCAPE_STEP)) + 1) * ESCAPE_STEP
+    steps = np.arange(1, int(round(GAIT.escape_max / GAIT.escape_step)) + 1) * GAIT.escape_step
     tries = p[:, None, None, :] + steps[None, :, None, None] * ESCAPE_DIRS[None, None, :, :]  # (m, s, k, 3)
     d = signed_distance(tries.reshape(-1, 3), terrain.heights, terrain.size, obstacles).reshape(m, len(steps), k)
     out = d >= gap
@@ -86,7 +77,7 @@ def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> No
     lo = np.where(first > 0, steps[np.maximum(first - 1, 0)], 0.0)
     hi = steps[np.minimum(first, len(steps) - 1)]
     dirs = ESCAPE_DIRS[pick]
-    for _ in range(ESCAPE_REFINE):  # halve to the surface: the last step in, the next out
+    for _ in range(GAIT.escape_refine):  # halve to the surface: the last step in, the next out
         mid = 0.5 * (lo + hi)
         ok = signed_distance(p + mid[:, None] * dirs, terrain.heights, terrain.size, obstacles) >= gap
         hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)

@@ -9,7 +9,7 @@ target the leg could only reach through a solid (past a drop, beyond a
 crest) is pulled nearer the body.
 Planted handles are re-cast vertically in place (only their height changes)
 so a foot follows ground that changes under it; a foot already on a surface
-only within ``FOOT_RECAST`` of where it stands, so it never jumps onto another
+only within ``GROUNDING.foot_recast`` of where it stands, so it never jumps onto another
 surface over it (the top of a sphere whose side it stands on).  Past the edge of the
 terrain square the ground goes on at the height of the nearest edge point, so
 a target there still rides with the body (a foot stays within reach of its
@@ -27,19 +27,13 @@ from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.foot_targets import (  # noqa: F401 - cast_targets, no_room: re-exported for callers
-    LEAD_STEPS,
-    MAX_LEAD_TURN,
     cast_along_down,
     cast_targets,
     no_room,
 )
 from arakne.systems.footing import recast_feet
 from arakne.systems.modes import modes_of
-
-FOOT_RECAST = 0.05
-"""A planted foot on a surface is re-cast from this far (m) over itself and moves at most this far."""
-ON_SURFACE = 0.01
-"""A planted foot this near (m) a surface stands on it (only a small re-cast window)."""
+from arakne.systems.params import GROUNDING
 
 
 def step_time(crowd) -> np.ndarray:
@@ -57,7 +51,7 @@ def led_rest(crowd, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
     if dt is None or dt <= 0.0:
         return local, np.zeros_like(local)
     sp = crowd.spider
-    lead_t = LEAD_STEPS * step_time(crowd)
+    lead_t = GROUNDING.lead_steps * step_time(crowd)
     vel = (crowd.pos - crowd.last_pos) / dt
     vel[:, 1] = 0.0
     lead = vel[sp] * lead_t[:, None]
@@ -65,7 +59,7 @@ def led_rest(crowd, dt: float | None) -> tuple[np.ndarray, np.ndarray]:
     ln = np.linalg.norm(lead, axis=1)
     lead *= (np.minimum(ln, cap) / np.maximum(ln, 1e-12))[:, None]
     turn = np.clip(wrap_angle(crowd.yaw - crowd.last_yaw)[sp] / dt * lead_t,
-                   -MAX_LEAD_TURN, MAX_LEAD_TURN)
+                   -GROUNDING.max_lead_turn, GROUNDING.max_lead_turn)
     c, s = np.cos(turn), np.sin(turn)  # about the body's up: x' = x c + z s, z' = -x s + z c
     out = local.copy()
     out[:, 0] = local[:, 0] * c + local[:, 2] * s
@@ -97,14 +91,14 @@ def _recast_walker_feet(crowd, modes, terrain, obstacles) -> None:
     to it as stepping, so their rows are not touched.
     """
     if modes.every_walker:
-        recast_feet(crowd, terrain, obstacles, ON_SURFACE, FOOT_RECAST)
+        recast_feet(crowd, terrain, obstacles, GROUNDING.on_surface, GROUNDING.foot_recast)
         return
     skip = crowd.stepping.copy()
     skip[modes.climber_legs] = True
     view = SimpleNamespace(spider=crowd.spider, stepping=skip, handle=crowd.handle,
                            ground_normal=crowd.ground_normal, max_step_height=crowd.max_step_height,
                            pos=crowd.pos)
-    recast_feet(view, terrain, obstacles, ON_SURFACE, FOOT_RECAST)
+    recast_feet(view, terrain, obstacles, GROUNDING.on_surface, GROUNDING.foot_recast)
 
 
 def ground_climbers(crowd, terrain, obstacles, dt: float | None = None) -> None:

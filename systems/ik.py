@@ -8,16 +8,10 @@ from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.solids import chain_penetration as chain_depths
+from arakne.systems.params import IK
 
-EXTRA_ROUNDS = 8
-"""At most this many further rounds of ``iterations`` for a chain that still misses."""
-CLEARANCE = 0.01
-"""A chain whose bones go deeper than this into a solid (m) looks for another pose."""
-FOLD_OPEN = 0.25
-"""A two-bone chain that cannot reach a foot inside its fold opens this share of its shorter bone."""
-SURFACE_LIFT = 1e-3
-"""Bones are tested this much (m) higher, so a foot on the surface is not a contact."""
-LIFT = np.array([0.0, SURFACE_LIFT, 0.0])
+LIFT = np.array([0.0, IK.surface_lift, 0.0])
+"""(3,) ``IK.surface_lift`` along +y: where bones and footholds are tested from."""
 
 
 def pole_start(roots: np.ndarray, poles: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -66,7 +60,7 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, pl
 
     The rare chains that miss their handle after ``iterations`` from the pole
     pose are retried from last frame's pose, and if still short (near full
-    stretch, where FABRIK crawls) continued for up to ``EXTRA_ROUNDS`` more
+    stretch, where FABRIK crawls) continued for up to ``IK.extra_rounds`` more
     rounds of iterations.  The pole pose, the solve and the misses are one
     kernel pass (:func:`~arakne.systems.fabrik.solve_from_pole`).
 
@@ -115,7 +109,7 @@ def _stragglers(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, f
         better = e_again < err[idx]
         fresh[idx[better]] = again[better]
         idx = idx[np.minimum(err[idx], e_again) > crowd.tolerance[r]]
-        for _ in range(EXTRA_ROUNDS):  # near full stretch FABRIK crawls: more rounds
+        for _ in range(IK.extra_rounds):  # near full stretch FABRIK crawls: more rounds
             if idx.size == 0:
                 break
             fresh[idx] = _solve_rows(crowd, fresh[idx], rows[idx], poles[idx])
@@ -177,13 +171,13 @@ def two_bone(roots, handles, poles, lengths, joints, least=None):
 def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
     """(m,) deepest any bone of legs ``rows`` goes into the terrain or an obstacle (m).
 
-    Bones are measured ``SURFACE_LIFT`` higher: a foot stands exactly on the
+    Bones are measured ``IK.surface_lift`` higher: a foot stands exactly on the
     surface, and a bone that only touches it is then cheaply found clear
     (the depth is under-read by at most that lift).
     """
     rows = np.asarray(rows)
     nbones = crowd.nbones if _every_leg(crowd, rows) else crowd.nbones[rows]
-    return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, SURFACE_LIFT)
+    return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, IK.surface_lift)
 
 
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
@@ -194,7 +188,7 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
     forward, back, out and low (under a bar), out and level far forward or back
     (the knee beyond a bar it stands under); then the plain pole and each of
     these mirrored through the root-foot line (the knee the other way); then
-    the plain pole turned round that line in ``RING`` steps (every plane of the knee).
+    the plain pole turned round that line in ``IK.ring`` steps (every plane of the knee).
     """
     sp = crowd.spider[rows]
     side = np.where(crowd.index[rows] % 2 == 0, 1.0, -1.0)
@@ -220,19 +214,17 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
     return np.concatenate([poles[1:], 2.0 * foot - poles, _ring(poles[0], foot[0], u)])
 
 
-RING = 12
-"""The knee's plane is also swept round the root-foot line in this many steps."""
 
 
 def _ring(pole: np.ndarray, foot: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """(RING - 2, m, 3) ``pole`` turned round the line through ``foot`` along ``u`` (unit).
+    """(IK.ring - 2, m, 3) ``pole`` turned round the line through ``foot`` along ``u`` (unit).
 
     The turns of 0 and 180 degrees are left out (the plain pole and its mirror).
     """
     off = pole - foot
     side = np.cross(u, off)
-    turns = [k for k in range(1, RING) if 2 * k != RING]
-    a = 2.0 * np.pi * np.array(turns, dtype=np.float64) / RING
+    turns = [k for k in range(1, IK.ring) if 2 * k != IK.ring]
+    a = 2.0 * np.pi * np.array(turns, dtype=np.float64) / IK.ring
     return foot + np.cos(a)[:, None, None] * off + np.sin(a)[:, None, None] * side
 
 
@@ -251,7 +243,7 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
     """
     every = np.arange(crowd.n_legs)
     depth = chain_penetration(crowd, joints, every, terrain, obstacles)
-    rows = np.flatnonzero(depth > CLEARANCE)
+    rows = np.flatnonzero(depth > IK.clearance)
     if rows.size == 0:
         return rows
     alt = alternative_poles(crowd, rows, roots[rows])
@@ -272,7 +264,7 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
     near = np.linalg.norm(crowd.handle[rr] - np.tile(roots[rows], (a, 1)), axis=1)
     fold = np.flatnonzero((crowd.nbones[rr] == 2) & (near < inner))
     if fold.size:
-        least = inner[fold] + FOLD_OPEN * np.minimum(lens[fold, 0], lens[fold, 1])
+        least = inner[fold] + IK.fold_open * np.minimum(lens[fold, 0], lens[fold, 1])
         cand[fold] = two_bone(np.tile(roots[rows], (a, 1))[fold], crowd.handle[rr[fold]],
                               alt.reshape(-1, 3)[fold], lens[fold], cand[fold], least)
         folded[fold] = True
@@ -293,7 +285,7 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
 def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     """One batched FABRIK call for every leg of every spider, then the clearance pass.
 
-    With a ground given, the chains that go more than ``CLEARANCE`` into a
+    With a ground given, the chains that go more than ``IK.clearance`` into a
     solid are solved again with other poles (:func:`clear_legs`).
     """
     n = crowd.n_legs

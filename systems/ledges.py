@@ -17,17 +17,8 @@ import numpy as np
 
 from arakne.systems.frames import body_to_world
 from arakne.systems.raycast import cast_down
+from arakne.systems.params import LEDGES
 
-PULL_IN = (0.8, 0.6, 0.4, 0.2)
-"""Fractions of the body-centre-to-target way tried, in order, for a target past a drop."""
-SETTLE_PULL_IN = PULL_IN + (0.0,)
-LAST_PULL_IN = (0.1, 0.0)
-"""Tried for a target past a drop whose last target the body has left out of reach (the centre is on the top)."""
-"""The same at spawn, down to the body centre itself (on the top the spider was placed on)."""
-BESIDE_TOP = 0.25
-"""A foot higher than the body's centre less this share of its default_height is on a top beside the body."""
-DROP_SLACK = 1e-3
-"""A step down this much (m) deeper than max_step_height still counts as a step."""
 
 
 def foot_ref_y(crowd) -> np.ndarray:
@@ -36,7 +27,7 @@ def foot_ref_y(crowd) -> np.ndarray:
 
 
 def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=None, rows=None,
-                        keeps=PULL_IN) -> None:
+                        keeps=LEDGES.pull_in) -> None:
     """Pull the foot targets ``points`` (r,3, in place) of legs ``rows`` that lie past a drop back onto the top.
 
     A target more than ``max_step_height`` below the foot's current height
@@ -44,7 +35,7 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     the body centre to it (same ray height); the first try within a step is
     taken.  With none, the leg keeps its last target (never past a drop),
     or, if the body has gone on out of that one's reach, a point nearer the
-    body still (``LAST_PULL_IN``, down to under its centre, which is on the top).
+    body still (``LEDGES.last_pull_in``, down to under its centre, which is on the top).
     (Not the foot's own point: the body stage takes a planted foot standing
     exactly on its target for one that landed this frame.)
     Climbing spiders' legs are left alone (they go over edges on any face).
@@ -56,13 +47,13 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     origins : (r, 3) float64, where their rays started
     ref : (r,) float64, optional, the height each foot stands at (default :func:`foot_ref_y`)
     rows : (r,) int, optional, the legs (default every leg)
-    keeps : fractions tried (default ``PULL_IN``)
+    keeps : fractions tried (default ``LEDGES.pull_in``)
     """
     rows = np.arange(crowd.n_legs) if rows is None else np.asarray(rows)
     walker = ~crowd.climb[crowd.spider[rows]]
     own = ref is None
     ref = foot_ref_y(crowd)[rows] if own else ref
-    limit = crowd.max_step_height[rows] + DROP_SLACK
+    limit = crowd.max_step_height[rows] + LEDGES.drop_slack
     bad = np.flatnonzero(walker & hit & (ref - points[:, 1] > limit))
     if bad.size and own:
         bad = bad[~_off_the_top(crowd, rows[bad], ref[bad], limit[bad], points[bad, 1], terrain, obstacles)]
@@ -81,7 +72,7 @@ def keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, ref=Non
     points[bad[left]] = last
     hit[bad[left]] = True
     if far.any():  # ... unless the body has gone on out of its reach: then nearer the body still
-        _pull_in(crowd, points, terrain, obstacles, bad, left[far], centre, o, ref, limit, LAST_PULL_IN)
+        _pull_in(crowd, points, terrain, obstacles, bad, left[far], centre, o, ref, limit, LEDGES.last_pull_in)
 
 
 def _pull_in(crowd, points, terrain, obstacles, bad, left, centre, o, ref, limit, keeps) -> np.ndarray:
@@ -105,7 +96,7 @@ def _off_the_top(crowd, legs, ref, limit, target_y, terrain, obstacles) -> np.nd
     A foot that stepped onto a post or a box beside the body would otherwise
     call all the ground round that top a drop and keep its target up there
     while the body walks on, until the foot is far out of reach.  Such a foot
-    stands higher than ``BESIDE_TOP`` of the body's height under its centre
+    stands higher than ``LEDGES.beside_top`` of the body's height under its centre
     (a body on the top stands a whole ``default_height`` over it: at the top's
     edge, where a ray down from the centre can miss the top, this holds), the
     ground under the body's centre is more than a step below the foot (not
@@ -114,7 +105,7 @@ def _off_the_top(crowd, legs, ref, limit, target_y, terrain, obstacles) -> np.nd
     """
     sp = crowd.spider[legs]
     y = crowd.pos[sp, 1]
-    beside = ref > y - BESIDE_TOP * crowd.default_height[sp]
+    beside = ref > y - LEDGES.beside_top * crowd.default_height[sp]
     if not beside.any():
         return beside
     o = crowd.pos[sp[beside]].copy()
@@ -134,14 +125,14 @@ def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
     and their handle, step start and target set there.
     """
     ref = np.asarray(ground_y, dtype=np.float64)[crowd.spider]
-    low = ~crowd.climb[crowd.spider] & (ref - crowd.handle[:, 1] > crowd.max_step_height + DROP_SLACK)
+    low = ~crowd.climb[crowd.spider] & (ref - crowd.handle[:, 1] > crowd.max_step_height + LEDGES.drop_slack)
     if not low.any():
         return
     points = crowd.handle.copy()
     origins = points.copy()
     origins[:, 1] = ref + crowd.max_step_height
     keep_targets_on_top(crowd, points, np.ones(len(points), bool), origins, terrain, obstacles, ref=ref,
-                        keeps=SETTLE_PULL_IN)
+                        keeps=LEDGES.settle_pull_in)
     rows = np.flatnonzero(low)
     crowd.handle[rows] = points[rows]
     crowd.step_from[rows] = points[rows]
@@ -171,4 +162,4 @@ def over_drop(crowd, feet_y, terrain, obstacles, pos=None, rows=None) -> np.ndar
     o = pos.copy()
     o[:, 1] = feet_y + step
     below = ground_under(o, terrain, obstacles)
-    return ~climb & (feet_y - below > step + DROP_SLACK)
+    return ~climb & (feet_y - below > step + LEDGES.drop_slack)

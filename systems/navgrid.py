@@ -43,7 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from arakne.systems.body import MIN_CLEARANCE, search_heights
+from arakne.systems.body import search_heights
+from arakne.systems.params import BODY
 from arakne.systems.collide import boxes_collide
 from arakne.systems.ground_data import MAXX, MAXZ, MINX, MINZ
 from arakne.systems.raycast import cast_down, pack_obstacles
@@ -136,7 +137,7 @@ def fit_heights(ground, default_height, half, max_step, reach):
     ground : (m,) float64; returns three (m,) float64.
     """
     candidate = ground + default_height
-    lower = np.minimum(ground + half[1] + MIN_CLEARANCE, candidate)
+    lower = np.minimum(ground + half[1] + BODY.min_clearance, candidate)
     upper = np.maximum(np.minimum(candidate + max_step, ground + 0.9 * reach), candidate)
     return candidate, lower, upper
 

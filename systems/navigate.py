@@ -10,9 +10,9 @@ the map of its old shape (the same body, other feet) while its own is built
 over frames.  The first map of a body (the first frame) and a map of a
 square of another size are built at once.  A spider plans again when its
 target moves, when a map is swapped in, and when it has been ``blocked`` for
-``REPLAN_BLOCKED`` frames (the cells in front of it are then marked blocked
+``NAVIGATE.replan_blocked`` frames (the cells in front of it are then marked blocked
 first, so the new plan goes another way).  At most
-``PLANS_PER_FRAME`` searches run in one frame (lowest rows first, so runs stay
+``NAVIGATE.plans_per_frame`` searches run in one frame (lowest rows first, so runs stay
 deterministic; a straight way over open ground needs no search and is not
 counted); the others walk straight at their target meanwhile.
 
@@ -33,20 +33,9 @@ import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
 from arakne.systems.pathplan import follow_paths, plan, straight_clear_many
-from arakne.systems.tops import STEP_SLACK, off_map, plan_from_top
+from arakne.systems.tops import off_map, plan_from_top
+from arakne.systems.params import NAVIGATE
 
-PLANS_PER_FRAME = 4
-"""Most path searches run in one frame (the rest wait a frame or more)."""
-REPLAN_BLOCKED = 10
-"""Frames in a row a spider may be blocked before it plans again."""
-CORNER_RADIUS = 0.4
-"""A corner this close (m) is passed: steering turns toward the next one."""
-STAND_MARGIN = 0.1
-"""Room (m) kept between the front feet and a wall where a spider stops short of its target."""
-TOP_MARGIN = 0.15
-"""Room (m), besides half the body's length, kept to a top's edge where a spider on it stops."""
-STUCK_MARK = 0.45
-"""Radius (m) of the patch marked blocked in front of a spider that stays blocked."""
 
 
 def ensure_nav_arrays(crowd, corners: int = 8) -> None:
@@ -114,7 +103,7 @@ def stand_room(crowd, s: int) -> float:
     """
     legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
     ahead = float(np.abs(crowd.rest_local[legs, 2]).max(initial=0.0))
-    return max(ahead - math.sqrt(0.5) * float(crowd.size[s, 0]), 0.0) + STAND_MARGIN
+    return max(ahead - math.sqrt(0.5) * float(crowd.size[s, 0]), 0.0) + NAVIGATE.stand_margin
 
 
 class NavigateProcessor(esper.Processor):
@@ -219,7 +208,7 @@ class NavigateProcessor(esper.Processor):
         walking = crowd.navigate & ~crowd.climb  # a climbing spider goes straight over, not round
         nav = walking & crowd.has_target
         moved = ~np.all(self._goal == crowd.target, axis=1)
-        stuck = self._blocked_run >= REPLAN_BLOCKED
+        stuck = self._blocked_run >= NAVIGATE.replan_blocked
         want = nav & (moved | ~self._planned | stuck)
         late = np.zeros(crowd.n_spiders, bool)
         rows = np.flatnonzero(want)
@@ -234,7 +223,7 @@ class NavigateProcessor(esper.Processor):
         self._follow(crowd, xz)
 
     def _plan_rows(self, crowd, rows, moved, stuck, late, terrain, obstacles) -> None:
-        """Plan spiders ``rows`` (ascending): at most PLANS_PER_FRAME searches, lowest rows first.
+        """Plan spiders ``rows`` (ascending): at most NAVIGATE.plans_per_frame searches, lowest rows first.
 
         Batched per body shape: which spiders stand on a top off the map and
         which have open ground straight to their target (no search) is found
@@ -262,7 +251,7 @@ class NavigateProcessor(esper.Processor):
         searches = 0
         served = np.zeros(rows.size, bool)
         at = 0
-        while searches < PLANS_PER_FRAME:
+        while searches < NAVIGATE.plans_per_frame:
             ahead = np.flatnonzero(~straight[at:])
             if ahead.size == 0:
                 break
@@ -322,7 +311,7 @@ class NavigateProcessor(esper.Processor):
         feet_y = np.add.reduceat(crowd.handle[:, 1], crowd.leg_start)[rows] / crowd.leg_count[rows]
         cells = grid.cells_of(xz)
         walk = grid.walkable[cells[:, 0], cells[:, 1]]
-        out = np.abs(grid.ground[cells[:, 0], cells[:, 1]] - feet_y) > step + STEP_SLACK
+        out = np.abs(grid.ground[cells[:, 0], cells[:, 1]] - feet_y) > step + NAVIGATE.step_slack
         for i in np.flatnonzero(~walk):  # off the walkable cells (rare): the nearest walkable one
             out[i] = off_map(grid, xz[i], float(feet_y[i]), float(step[i]))
         return out
@@ -344,7 +333,7 @@ class NavigateProcessor(esper.Processor):
         """Plan from a top off the map: down where a step allows, else to its edge (unreachable)."""
         step = float(crowd.max_step_height[crowd.leg_start[s]])
         gap = math.sqrt(0.5) * float(crowd.size[s, 0]) + 2.0 * grid.cell
-        margin = TOP_MARGIN + 0.5 * float(crowd.size[s, 2])
+        margin = NAVIGATE.top_margin + 0.5 * float(crowd.size[s, 2])
 
         def on_map(from_xz):
             return plan(grid, from_xz, crowd.target[s], float(crowd.stop_distance[s]), stand_room(crowd, s),
@@ -373,19 +362,19 @@ class NavigateProcessor(esper.Processor):
         """Mark the cells just ahead of a spider that stays blocked as not walkable."""
         ahead = crowd.pos[s, [0, 2]] + crowd.forward[s, [0, 2]] / max(
             float(np.hypot(*crowd.forward[s, [0, 2]])), 1e-9) * (0.5 * float(crowd.size[s, 2]) + 0.3)
-        r = int(math.ceil(STUCK_MARK / grid.cell))
+        r = int(math.ceil(NAVIGATE.stuck_mark / grid.cell))
         cr, cc = grid.cell_of(ahead)
         rows, cols = np.mgrid[max(cr - r, 0): cr + r + 1, max(cc - r, 0): cc + r + 1]
         rows, cols = rows[rows < grid.n], cols[rows < grid.n]
         sel = cols < grid.n
         rows, cols = rows[sel], cols[sel]
-        near = np.hypot(*(grid.centre(np.stack([rows, cols], 1)) - ahead).T) <= STUCK_MARK
+        near = np.hypot(*(grid.centre(np.stack([rows, cols], 1)) - ahead).T) <= NAVIGATE.stuck_mark
         grid.weights[rows[near], cols[near]] = np.inf
 
     def _follow(self, crowd, xz) -> None:
-        """Pass corners within CORNER_RADIUS; set what steering heads for."""
+        """Pass corners within NAVIGATE.corner_radius; set what steering heads for."""
         follow_paths(crowd.path, crowd.path_len, crowd.path_next, np.ascontiguousarray(xz), crowd.target,
-                     CORNER_RADIUS, crowd.corner, crowd.corner_final)
+                     NAVIGATE.corner_radius, crowd.corner, crowd.corner_final)
 
 
 def path_ahead(crowd, s: int) -> np.ndarray:

@@ -12,10 +12,9 @@ from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground, the_route
 from arakne.systems.waypoints import next_waypoints
 from arakne.systems.frames import forward_on
 from arakne.systems.modes import modes_of
+from arakne.systems.params import STEERING
 
 
-GROUND_UP_Y = 0.9
-"""A climber whose up is this close to +y walks on level ground: it steers round others as walkers do."""
 
 
 def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None:
@@ -31,7 +30,7 @@ def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None
     new = crowd.pos[:, [0, 2]]
     radius = body_radius(crowd.size)
     ground = np.zeros(crowd.n_spiders, bool)
-    ground[climbers] = crowd.avoid[climbers] & (crowd.up[climbers, 1] > GROUND_UP_Y)
+    ground[climbers] = crowd.avoid[climbers] & (crowd.up[climbers, 1] > STEERING.ground_up_y)
     if ground.any():
         vel = avoid_velocities(old, (new - old) / dt, radius, crowd.move_speed, ground)
         new = np.where(ground[:, None], old + vel * dt, new)

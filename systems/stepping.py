@@ -15,15 +15,13 @@ import math
 import numpy as np
 from numba import njit
 
-MAX_STEP_FRACTION = 0.5
-"""A step lasts at least two frames, so its lift is always seen."""
-LAG_ACCEL = 2.0
-"""A foot lagging more than this many step gaps behind its target speeds up."""
-LAG_EXTREME = 4.0
-"""Past this many step gaps (or the leg's reach) the step is as fast as allowed."""
-OVERDUE_REACH = 0.75
-"""A planted foot lagging more than this share of its reach (or ``LAG_EXTREME``
-step gaps) is overdue: it holds its neighbours back until it has stepped."""
+from arakne.systems.params import GAIT
+
+# compile-time constants of the kernels below (numba reads a global once, when it compiles)
+MAX_STEP_FRACTION = GAIT.max_step_fraction
+LAG_ACCEL = GAIT.lag_accel
+LAG_EXTREME = GAIT.lag_extreme
+OVERDUE_REACH = GAIT.overdue_reach
 
 
 @njit(cache=True, nogil=True)

@@ -24,9 +24,8 @@ import numpy as np
 
 from arakne.systems.navgrid import NavGrid, near_obstacles, room, step_ok
 from arakne.systems.raycast import cast_down, pack_obstacles
+from arakne.systems.params import NAVIGATE
 
-STEP_SLACK = 1e-3
-"""A step this much (m) more than max_step_height still counts."""
 
 
 def off_map(grid: NavGrid, xz, feet_y: float, max_step: float) -> bool:
@@ -38,7 +37,7 @@ def off_map(grid: NavGrid, xz, feet_y: float, max_step: float) -> bool:
     near = grid.nearest_walkable(grid.cell_of(xz))
     if near is None:
         return True
-    return abs(float(grid.ground[near]) - feet_y) > max_step + STEP_SLACK
+    return abs(float(grid.ground[near]) - feet_y) > max_step + NAVIGATE.step_slack
 
 
 def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: float):
@@ -68,9 +67,9 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
     p, h, _ = cast_down(o, terrain.heights, terrain.size, packed)
     top = np.full(cand[win].shape, np.nan)
     top[cells[:, 0] - r0, cells[:, 1] - c0] = np.where(h, p[:, 1], np.nan)
-    near = np.abs(top - feet_y) <= max_step + STEP_SLACK
+    near = np.abs(top - feet_y) <= max_step + NAVIGATE.step_slack
     # neighbouring cells of the top differ by at most a step (else an edge)
-    ok = step_ok(np.where(near, top, 0.0), near, max_step + STEP_SLACK)
+    ok = step_ok(np.where(near, top, 0.0), near, max_step + NAVIGATE.step_slack)
     lab, _ = ndimage.label(ok, structure=np.ones((3, 3), bool))
     r, c = r - r0, c - c0
     if lab[r, c] == 0:
@@ -103,7 +102,7 @@ def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, g
     top_hi = ndimage.maximum_filter(hi, footprint=disc, mode="constant", cval=-np.inf)
     top_lo = ndimage.minimum_filter(lo, footprint=disc, mode="constant", cval=np.inf)
     g = grid.ground[win]
-    out[win] = grid.walkable[win] & (g >= top_lo - max_step - STEP_SLACK) & (g <= top_hi + max_step + STEP_SLACK)
+    out[win] = grid.walkable[win] & (g >= top_lo - max_step - NAVIGATE.step_slack) & (g <= top_hi + max_step + NAVIGATE.step_slack)
     return out
 
 

@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
-from arakne.systems.body import AVOID_STEP, search_heights
+from arakne.systems.body import search_heights
+from arakne.systems.params import BODY
+
+AVOID_STEP = BODY.avoid_step
 from arakne.systems.collide import boxes_collide
 
 
@@ -93,7 +96,7 @@ def test_a_hundred_spiders_keep_every_rule_on_hills(make_sim):
 
 
 def test_huge_legs_bound_the_height_search(make_sim):
-    from arakne.systems.body import MAX_SEARCH
+    MAX_SEARCH = BODY.max_search
 
     h, valid = search_heights(np.array([1.0, 5.0]), np.array([0.5, 0.0]), np.array([2.0, 20_000.0]))
     assert h.shape[1] <= 1 + 2 * MAX_SEARCH

@@ -1,6 +1,8 @@
 """The IK clearance pass: chains that hit a solid find another pose, still exact."""
 
 import numpy as np
+
+from arakne.systems.params import IK
 from arakne.components import Obstacles, Terrain
 from arakne.systems import ik
 from arakne.systems.fabrik import chain_lengths_error
@@ -33,7 +35,7 @@ def test_chain_penetration_is_the_deepest_bone(make_sim):
     d = depth(c, c.joints, ground, ob)
     bones = segment_penetration(c.joints[0, :-1], c.joints[0, 1:], ground.heights, ground.size, ob)
     assert bones.max() > 0.1  # the knee is at the box centre: 12 cm deep
-    assert bones.max() - ik.SURFACE_LIFT <= d[0] <= bones.max()  # measured a millimetre higher
+    assert bones.max() - IK.surface_lift <= d[0] <= bones.max()  # measured a millimetre higher
     assert (d[1:] == 0.0).all()
 
 
@@ -47,7 +49,7 @@ def test_a_knee_in_a_box_bends_another_way_and_keeps_the_foot(make_sim):
     assert before[0] > 0.05 and before[3] > 0.05
     ik.solve_legs(c, ground, ob)
     after = depth(c, c.joints, ground, ob)
-    assert after.max() <= ik.CLEARANCE + 1e-9
+    assert after.max() <= IK.clearance + 1e-9
     assert chain_lengths_error(c.joints, c.lengths).max() <= BONE_LENGTH_RTOL
     tips = c.joints[np.arange(c.n_legs), c.nbones]
     assert np.linalg.norm(tips - c.handle, axis=1).max() <= c.tolerance.max()
@@ -61,7 +63,7 @@ def test_alternatives_are_the_named_poses(make_sim):
     rows = np.array([0, 1])
     roots = c.joints[rows, 0]
     alt = ik.alternative_poles(c, rows, roots)
-    assert alt.shape == (7 + 8 + ik.RING - 2, 2, 3)
+    assert alt.shape == (7 + 8 + IK.ring - 2, 2, 3)
     assert (alt[0, :, 1] > c.pole[rows, 1]).all()  # knee higher
     assert alt[1, 0, 0] > c.pole[0, 0] and alt[1, 1, 0] < c.pole[1, 0]  # further out on each side
     # the knee the other way: the mirror image through the root -> foot line

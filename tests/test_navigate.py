@@ -433,7 +433,9 @@ def test_a_rebuild_in_a_run_is_deterministic(make_sim):
 
 
 def test_a_spider_kept_blocked_plans_another_way(make_sim):
-    from arakne.systems.navigate import REPLAN_BLOCKED
+    from arakne.systems.params import NAVIGATE
+
+    REPLAN_BLOCKED = NAVIGATE.replan_blocked
 
     sim = make_sim(level([], [((0, -6), 0, (0, 6))]))
     sim.step()
@@ -449,7 +451,9 @@ def test_a_spider_kept_blocked_plans_another_way(make_sim):
 
 
 def test_plans_are_spread_over_frames_and_runs_are_deterministic(make_sim):
-    from arakne.systems.navigate import PLANS_PER_FRAME
+    from arakne.systems.params import NAVIGATE
+
+    PLANS_PER_FRAME = NAVIGATE.plans_per_frame
 
     spiders = [((-15 + 2.5 * i, -10), 0, (-15 + 2.5 * i, 10)) for i in range(PLANS_PER_FRAME + 3)]
     data = level([wall(0, 0, 36, 0.5)], spiders)

@@ -70,7 +70,7 @@ def test_add_after_an_earlier_added_system():
     p.add(Proc(), name="x", after="gait")
     p.add(Proc(), name="y", after="x")
     p.add(Proc(), name="z", before="x")
-    assert p.names()[4:8] == ["gait", "z", "x", "y"]
+    assert p.names()[6:10] == ["gait", "z", "x", "y"]
 
 
 def test_add_with_both_anchors():

@@ -5,6 +5,8 @@ Each test rebuilds the cause of one fault the random-level runs showed.
 
 import numpy as np
 
+from arakne.systems.params import IK
+
 SPHERE = {"shape": "sphere", "center": [0.0, 0.77, 0.0], "radius": 0.99}
 
 
@@ -106,7 +108,7 @@ def test_a_knee_clears_a_floating_slab_over_the_foot(make_sim):
     c.stepping[:] = False
     ik.solve_legs(c, sim.terrain, sim.obstacles)
     depth = ik.chain_penetration(c, c.joints, np.arange(c.n_legs), sim.terrain, sim.obstacles)
-    assert depth[0] <= ik.CLEARANCE
+    assert depth[0] <= IK.clearance
     assert np.linalg.norm(c.joints[0, c.nbones[0]] - handles[0]) <= c.tolerance[0]
     assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
 
@@ -168,7 +170,7 @@ def test_a_two_bone_leg_folded_flat_keeps_its_knee_out_of_a_wall(make_sim):
     c.handle[:] = handles
     ik.solve_legs(c, sim.terrain, sim.obstacles)
     depth = ik.chain_penetration(c, c.joints, np.arange(c.n_legs), sim.terrain, sim.obstacles)
-    assert depth[0] <= ik.CLEARANCE
+    assert depth[0] <= IK.clearance
     assert chain_lengths_error(c.joints, c.lengths).max() <= 1e-9
 
 
