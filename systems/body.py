@@ -32,7 +32,7 @@ from arakne.systems.frames import (
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.foot_targets import recast_refused
 from arakne.systems.ledges import over_drop
-from arakne.systems.modes import modes_of
+from arakne.systems.modes import legs_of, modes_of
 from arakne.systems.params import BODY
 
 _T = np.linspace(-1.0, 1.0, 5)
@@ -49,23 +49,6 @@ def mean_feet(crowd) -> np.ndarray:
 def mean_feet_height(crowd) -> np.ndarray:
     """(s,) mean handle height of each spider's legs."""
     return mean_feet(crowd)[:, 1]
-
-
-def legs_of(crowd, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The leg rows of spiders ``rows`` (ascending), and each one's (start, count) in that list.
-
-    Returns
-    -------
-    legs : (l,) int64, the legs of ``rows[0]``, then of ``rows[1]``, ...
-    start, count : (m,) int64, spider ``rows[i]``'s legs are ``legs[start[i] : start[i] + count[i]]``
-    """
-    count = crowd.leg_count[rows]
-    if len(rows) == crowd.n_spiders:  # every spider (rows is 0..s-1)
-        return np.arange(crowd.n_legs), crowd.leg_start, count
-    start = np.zeros(len(rows), np.int64)
-    np.cumsum(count[:-1], out=start[1:])
-    legs = np.repeat(crowd.leg_start[rows] - start, count) + np.arange(int(count.sum()))
-    return legs, start, count
 
 
 def orient_bodies(crowd, dt: float | None, rows: np.ndarray | None = None) -> None:

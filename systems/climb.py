@@ -28,6 +28,7 @@ from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_t
 from arakne.systems.solids import signed_distance
 from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
                                     probe_normal, push_out, rotate_in_plane, transport)
+from arakne.systems.modes import legs_of, modes_of
 from arakne.systems.params import BODY, CLIMB, GROUNDING
 
 
@@ -177,33 +178,35 @@ def _samples(size: np.ndarray) -> tuple:
     return _SAMPLES[key]
 
 
-def _face_normals(crowd, terrain, obstacles, legs):
-    """(S, 3) mean outward normal of the faces under each spider's planted feet (climbers)."""
-    normals = np.zeros((crowd.n_legs, 3))
-    planted = legs[~crowd.stepping[legs]]
-    if planted.size:
-        _, n = signed_distance(crowd.handle[planted], terrain.heights, terrain.size, obstacles,
+def _face_normals(crowd, terrain, obstacles, rows, legs, start):
+    """(m, 3) mean outward normal of the faces under the planted feet of spiders ``rows``.
+
+    ``legs``, ``start``: their legs and where each one's begin (:func:`systems.modes.legs_of`).
+    """
+    planted = ~crowd.stepping[legs]
+    normals = np.zeros((len(legs), 3))
+    if planted.any():
+        _, n = signed_distance(crowd.handle[legs[planted]], terrain.heights, terrain.size, obstacles,
                                with_normal=True)
         normals[planted] = n
-    g = np.add.reduceat(normals, crowd.leg_start)
+    g = np.add.reduceat(normals, start)
     gn = np.linalg.norm(g, axis=1, keepdims=True)
-    return np.where(gn > 1e-9, g / np.maximum(gn, 1e-300), crowd.up)
+    return np.where(gn > 1e-9, g / np.maximum(gn, 1e-300), crowd.up[rows])
 
 
-def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
+def up_goal(crowd, rows, terrain, obstacles) -> np.ndarray:
     """(m, 3) the up climbing spiders ``rows`` turn toward.
 
     The planted-feet plane and the faces' own normals under those feet,
     averaged; then turned toward a face a forward probe meets ahead, the more
     the nearer it is (the front legs are already on it when the body gets there).
     """
-    planted = ~crowd.stepping
-    plane, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
-    faces = _face_normals(crowd, terrain, obstacles, legs)
-    plane, ok, faces = plane[rows], ok[rows], faces[rows]
+    legs, start, count = legs_of(crowd, rows)
+    plane, ok = plane_normals(crowd.handle[legs], ~crowd.stepping[legs], start, count, crowd.up[rows])
+    faces = _face_normals(crowd, terrain, obstacles, rows, legs, start)
     goal = np.where(ok[:, None], plane + faces, faces)
     goal /= np.maximum(np.linalg.norm(goal, axis=1, keepdims=True), 1e-12)
-    reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)[rows]
+    reach = np.maximum.reduceat(crowd.reach[legs], start)
     half_len = 0.5 * crowd.size[rows, 2]
     span = half_len + 0.5 * reach
     t, nf, hit = probe_normal(crowd.pos[rows], crowd.forward[rows], span, terrain, obstacles)
@@ -238,15 +241,16 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
     """Orient climbing spiders ``rows``, set their height along up, keep them out of solids."""
     if rows.size == 0:
         return
-    legs = np.flatnonzero(crowd.climb[crowd.spider])
-    goal = up_goal(crowd, rows, legs, terrain, obstacles)
+    legs = modes_of(crowd).climber_legs
+    goal = up_goal(crowd, rows, terrain, obstacles)
     up0 = crowd.up[rows]
     if dt is None:
         up = goal
     else:
         up = turn_toward(up0, goal, 1.0 - np.exp(-max(dt, 0.0) / BODY.up_time), MAX_TURN)
     fwd = transport(crowd.forward[rows], up)
-    feet = (np.add.reduceat(crowd.handle, crowd.leg_start) / crowd.leg_count[:, None])[rows]
+    mine, start, count = legs_of(crowd, rows)
+    feet = np.add.reduceat(crowd.handle[mine], start) / count[:, None]
     pos = crowd.pos[rows]
     h0 = crowd.default_height[rows]
     dh = h0 - np.sum((pos - feet) * up, axis=1)

@@ -65,3 +65,20 @@ def split(climb: np.ndarray, spider: np.ndarray) -> Modes:
         return Modes(walkers, climbers, legs, np.zeros(0, np.int64), True)
     on = climb[spider]
     return Modes(walkers, climbers, np.flatnonzero(~on), np.flatnonzero(on), False)
+
+
+def legs_of(crowd, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The leg rows of spiders ``rows`` (ascending), and each one's (start, count) in that list.
+
+    Returns
+    -------
+    legs : (l,) int64, the legs of ``rows[0]``, then of ``rows[1]``, ...
+    start, count : (m,) int64, spider ``rows[i]``'s legs are ``legs[start[i] : start[i] + count[i]]``
+    """
+    count = crowd.leg_count[rows]
+    if len(rows) == crowd.n_spiders:  # every spider (rows is 0..s-1)
+        return np.arange(crowd.n_legs), crowd.leg_start, count
+    start = np.zeros(len(rows), np.int64)
+    np.cumsum(count[:-1], out=start[1:])
+    legs = np.repeat(crowd.leg_start[rows] - start, count) + np.arange(int(count.sum()))
+    return legs, start, count
