@@ -1,6 +1,8 @@
-"""Stage ``body``: turn the body to the ground under its feet, keep its height, dodge.
+"""Stages ``body`` (walkers) and ``climb_body`` (climbers): turn the body to the ground, keep its height, dodge.
 
-First the frame: the body's up turns toward the normal of the plane through
+``body`` covers the walkers only (:attr:`systems.modes.Modes.walkers`);
+``climb_body`` places the climbers on their faces (:func:`systems.climb.place`).
+For a walker, first the frame: the body's up turns toward the normal of the plane through
 its planted feet (blended with +y by ``tilt``), smoothed and capped so it
 never turns more than ``frames.MAX_TURN`` a frame; forward keeps the heading.
 Then the report's avoidance, measured along up: try ``default_height`` over

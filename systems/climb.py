@@ -1,7 +1,9 @@
-"""Climbing spiders (``mover.climb``): the stages' call-outs for walking on any face.
+"""Climbing spiders (``mover.climb``): the kernels of the climbing stages, for walking on any face.
 
-The built-in stages run for every spider; for the climbing ones these
-functions then set the result again, on whatever face the spider is on:
+The stages ``climb_steering``, ``climb_grounding`` and ``climb_body`` call
+these on the climbers' rows only (:mod:`systems.modes`); the walker stages
+never see a climber.  ``gait`` treats every leg alike, with the climbers'
+own lift direction, stretch rule and swing guard from here:
 
 * :func:`steer` moves the body along its own forward in the face's plane,
   heading over the faces toward the [x, z] target (up a wall when the target
@@ -31,14 +33,6 @@ from arakne.systems.surface import (body_clearance, box_surface_samples, face_he
 from arakne.systems.modes import legs_of, modes_of
 from arakne.systems.params import BODY, CLIMB, GROUNDING
 
-
-
-def rows_of(crowd) -> tuple[np.ndarray, np.ndarray]:
-    """(spider rows, leg rows) of the climbing spiders."""
-    s = np.flatnonzero(crowd.climb)
-    if s.size == 0:
-        return s, s
-    return s, np.flatnonzero(crowd.climb[crowd.spider])
 
 
 def _yaw_of(forward: np.ndarray, yaw: np.ndarray) -> np.ndarray:
@@ -338,7 +332,7 @@ _BODY_STATE = ("pos", "yaw", "up", "forward", "last_pos", "last_yaw", "last_up",
 
 
 def save_bodies(crowd, rows: np.ndarray) -> dict:
-    """Copy the body state of spiders ``rows`` (the built-in stage then runs on every spider)."""
+    """Copy the body state of spiders ``rows`` (``climb_steering``: the pose a move taken back returns to)."""
     return {k: getattr(crowd, k)[rows].copy() for k in _BODY_STATE}
 
 

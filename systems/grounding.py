@@ -1,4 +1,8 @@
-"""Stage ``grounding``: put every leg target (and planted foot) on a surface a foot can stand on.
+"""Stages ``grounding`` (walkers) and ``climb_grounding`` (climbers): put leg targets on a surface.
+
+``grounding`` covers the walkers' legs only (:attr:`systems.modes.Modes.walker_legs`);
+``climb_grounding`` the climbers' (:func:`systems.climb.ground`, any face).
+For a walker:
 
 Targets ride with the body frame, led by the body's velocity (and turn) so
 feet land ahead instead of lagging, and are found by a ray along the body's

@@ -1,4 +1,4 @@
-"""Stage ``steering``: arrive toward each spider's target, then the next waypoint."""
+"""Stages ``steering`` (walkers) and ``climb_steering`` (climbers): toward each target, then the next waypoint."""
 
 from __future__ import annotations
 
