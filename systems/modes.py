@@ -38,6 +38,8 @@ class Modes:
 
 
 _cache: dict[int, tuple] = {}
+"""id(crowd) -> (its climb array, its spider array, climb's bytes, Modes).  The arrays are held (not
+the crowd): while held, no other crowd can have them, so an id reused by a new crowd never matches."""
 
 
 def modes_of(crowd) -> Modes:
@@ -45,13 +47,13 @@ def modes_of(crowd) -> Modes:
     climb = crowd.climb
     hit = _cache.get(id(crowd))
     if hit is not None:
-        owner, climb_arr, spider_arr, key, modes = hit
-        if owner is crowd and climb_arr is climb and spider_arr is crowd.spider and key == climb.tobytes():
+        climb_arr, spider_arr, key, modes = hit
+        if climb_arr is climb and spider_arr is crowd.spider and key == climb.tobytes():
             return modes
     modes = split(climb, crowd.spider)
-    if len(_cache) > 64:  # crowds of closed simulations
+    if len(_cache) >= 16:  # crowds of closed simulations
         _cache.clear()
-    _cache[id(crowd)] = (crowd, climb, crowd.spider, climb.tobytes(), modes)
+    _cache[id(crowd)] = (climb, crowd.spider, climb.tobytes(), modes)
     return modes
 
 
