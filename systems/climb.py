@@ -34,7 +34,6 @@ from arakne.systems.modes import legs_of, modes_of
 from arakne.systems.params import BODY, CLIMB, GROUNDING
 
 
-
 def _yaw_of(forward: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     horiz = np.hypot(forward[:, 0], forward[:, 2]) > 1e-6
     return np.where(horiz, np.arctan2(forward[:, 0], forward[:, 2]), yaw)

@@ -30,11 +30,7 @@ import numpy as np
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.foot_targets import (  # noqa: F401 - cast_targets, no_room: re-exported for callers
-    cast_along_down,
-    cast_targets,
-    no_room,
-)
+from arakne.systems.foot_targets import cast_targets, no_room  # noqa: F401 - cast_targets: re-exported
 from arakne.systems.footing import recast_feet
 from arakne.systems.modes import modes_of
 from arakne.systems.params import GROUNDING

@@ -214,8 +214,6 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
     return np.concatenate([poles[1:], 2.0 * foot - poles, _ring(poles[0], foot[0], u)])
 
 
-
-
 def _ring(pole: np.ndarray, foot: np.ndarray, u: np.ndarray) -> np.ndarray:
     """(IK.ring - 2, m, 3) ``pole`` turned round the line through ``foot`` along ``u`` (unit).
 

@@ -20,7 +20,6 @@ from arakne.systems.raycast import cast_down
 from arakne.systems.params import LEDGES
 
 
-
 def foot_ref_y(crowd) -> np.ndarray:
     """(L,) height each foot stands at now: the planted handle, or where a step started."""
     return np.where(crowd.stepping, crowd.step_from[:, 1], crowd.handle[:, 1])

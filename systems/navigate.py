@@ -37,7 +37,6 @@ from arakne.systems.tops import off_map, plan_from_top
 from arakne.systems.params import NAVIGATE
 
 
-
 def ensure_nav_arrays(crowd, corners: int = 8) -> None:
     """Size the Crowd's navigation arrays for its spiders (after a build or a rebuild)."""
     s = crowd.n_spiders

@@ -91,7 +91,7 @@ class BodyParams:
     """Stage ``body`` (walkers); ``up_time`` also ``climb_body``'s."""
 
     avoid_step: float = 0.15
-    """Vertical search increment of the avoidance, as in the report (m)."""
+    """Vertical search increment of the avoidance, the Unity spider agent's (m)."""
     max_search: int = 64
     """Most heights tried each way (down, up); a longer span is searched in coarser steps, so huge
     legs cannot make a frame try ~10^5 heights a spider (count)."""

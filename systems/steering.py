@@ -15,8 +15,6 @@ from arakne.systems.modes import modes_of
 from arakne.systems.params import STEERING
 
 
-
-
 def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None:
     """Climbers keep clear of the other spiders too (after :func:`systems.climb.steer` moved them).
 

@@ -27,7 +27,6 @@ from arakne.systems.raycast import cast_down, pack_obstacles
 from arakne.systems.params import NAVIGATE
 
 
-
 def off_map(grid: NavGrid, xz, feet_y: float, max_step: float) -> bool:
     """Whether a spider at ``xz`` with feet at ``feet_y`` stands off the map's layer.
 
