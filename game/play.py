@@ -293,6 +293,10 @@ class Game:
             flags.append(("gizmos on", DIM))
         if flags:
             lines.append(flags)
+        from arakne.systems import jit
+
+        if jit.mode() == "python":
+            lines.append(("first run: kernels compiling in the background; running them as Python (slower)", WARN))
         for name, why in sorted(sim.disabled.items()):
             lines.extend((text, BAD) for text in disabled_lines(sim.pipeline, name, why))
         if self.reload_error:
@@ -454,8 +458,12 @@ def warm_up_with_progress(size, title: str):
 
     def work():
         try:
-            from arakne.game.warmup import cache_is_cold, warm_steps
+            from arakne.game.warmup import cache_is_cold, start_behind, warm_steps
+            from arakne.systems import jit
 
+            if jit.mode() == "python":  # walk at once on the Python kernels; compile in a process behind
+                start_behind()
+                return
             steps = warm_steps()
             state["cold"] = cache_is_cold()
             if not state["cold"]:
@@ -465,6 +473,7 @@ def warm_up_with_progress(size, title: str):
                 state["label"] = label
                 run()
                 state["done"] += 1
+            jit.mark_complete()
         except BaseException as exc:  # noqa: BLE001 - raised again by the main thread
             state["error"] = exc
 

@@ -1,24 +1,36 @@
-"""The first run: numba compiles the kernels (about a minute on a cold cache on 2 cores), then caches them.
+"""The first run: walk at once on the kernels as Python while numba compiles them behind.
 
-``play`` runs :func:`warm_steps` in a thread behind a progress bar; ``sim``
-and ``render`` call :func:`notice_if_cold`, which prints one line on stderr
-while it compiles.  A warm cache loads in well under a second and prints
-nothing.
+On a cold cache (``systems.jit.mode()`` is ``python``) a simulation starts
+one background process, ``python -m arakne.game.warmup``, that compiles and
+caches every kernel (at a lower priority), and steps on the plain-Python
+kernels meanwhile: slower, the same numbers bit for bit.  Between two steps
+:func:`switch_if_ready` swaps in the compiled kernels once that process has
+finished.  ``ARAKNE_JIT=wait`` keeps the old way (compile in the process,
+``sim`` and ``render`` print one line meanwhile); a warm cache loads in
+well under a second and prints nothing.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import subprocess
 import sys
 import time
 
+from arakne.systems import jit
 from arakne.systems.warmup import KERNEL_MODULES, steps
 
-__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "warm_steps"]
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "start_behind", "switch_if_ready",
+           "warm_steps"]
+
+LOCK = "compiling.pid"
+"""The file (in the cache folder) that names the process compiling behind, so only one runs."""
+_child: subprocess.Popen | None = None
 
 
 def _dispatchers():
+    """Every numba dispatcher of the kernel modules (in a process that compiles)."""
     from numba.core.registry import CPUDispatcher
 
     for name in KERNEL_MODULES:
@@ -29,13 +41,8 @@ def _dispatchers():
 
 
 def cache_is_cold() -> bool:
-    """True when some cached kernel has no entry in numba's cache yet (it will be compiled)."""
-    for disp in _dispatchers():
-        cache = getattr(disp, "_cache", None)
-        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-        if index and not os.path.exists(index):
-            return True
-    return False
+    """True until a warm-up has cached every kernel of this build (``systems.jit.is_complete``)."""
+    return not jit.is_complete()
 
 
 def warm_steps():
@@ -43,14 +50,135 @@ def warm_steps():
     return steps()
 
 
+def warm_all() -> None:
+    """Compile (or load) every kernel, then mark this build's cache complete."""
+    for _label, run in warm_steps():
+        run()
+    jit.mark_complete()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _claim_lock() -> bool:
+    """True when this process may start the compiler (no other live one holds the lock)."""
+    folder = jit.cache_dir()
+    if folder is None:
+        return False
+    lock = folder / LOCK
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                pid = int(lock.read_text().strip() or 0)
+            except (OSError, ValueError):
+                pid = 0
+            if pid and _alive(pid):
+                return False
+            try:  # a stale lock: its process died
+                lock.unlink()
+            except OSError:
+                return False
+            continue
+        except OSError:
+            return False
+        os.close(fd)
+        return True
+    return False
+
+
+def start_behind() -> bool:
+    """Start the background compiler once (True when this call started it, or one is running)."""
+    global _child
+    if jit.mode() != "python" or jit.mode_setting() == "python" or jit.is_complete():
+        return False
+    if _child is not None:
+        return _child.poll() is None
+    if not _claim_lock():
+        return True  # another process compiles this build already
+    env = dict(os.environ, ARAKNE_JIT="wait")
+    kwargs = dict(stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    if os.name == "posix":
+        kwargs.update(start_new_session=True, preexec_fn=lambda: os.nice(5))
+    try:
+        _child = subprocess.Popen([sys.executable, "-m", "arakne.game.warmup", "--behind"], **kwargs)
+    except OSError:
+        _release_lock()
+        return False
+    try:
+        (jit.cache_dir() / LOCK).write_text(str(_child.pid))
+    except OSError:
+        pass
+    return True
+
+
+def _release_lock() -> None:
+    folder = jit.cache_dir()
+    if folder is not None:
+        try:
+            (folder / LOCK).unlink()
+        except OSError:
+            pass
+
+
+def switch_if_ready() -> bool:
+    """Swap in the compiled kernels if the background compiler has finished; True when it switched.
+
+    Cheap while it has not (one file test).  A compiler that died without
+    finishing is started again.
+    """
+    if jit.mode() != "python" or jit.mode_setting() == "python":
+        return False
+    if jit.is_complete():
+        jit.use_compiled()
+        return True
+    if _child is not None and _child.poll() is not None:  # it ended without finishing
+        globals()["_child"] = None
+        start_behind()
+    return False
+
+
 def notice_if_cold(stream=None) -> None:
-    """On a cold cache, compile now behind one line on stderr; on a warm one, do nothing."""
+    """Before ``sim`` or ``render``: say what a first run does, in one line on stderr; silent when warm.
+
+    Running as Python, the compiler starts behind and the run goes on at
+    once.  Compiling in this process (``ARAKNE_JIT=wait``), it compiles now.
+    """
     stream = sys.stderr if stream is None else stream
+    note = jit.cache_note()
+    if note:
+        print(note, file=stream, flush=True)
+    if jit.mode() == "python":
+        if start_behind():
+            print("arakne: first run: the numba kernels compile in the background (a few minutes, once; "
+                  "cached afterwards); meanwhile they run as plain Python, slower", file=stream, flush=True)
+        return
     if not cache_is_cold():
         return
     t0 = time.perf_counter()
-    print("arakne: first run: compiling the numba kernels (cached afterwards, about a minute)...",
+    print("arakne: first run: compiling the numba kernels (cached afterwards, a few minutes)...",
           end="", file=stream, flush=True)
-    for _label, run in warm_steps():
-        run()
+    warm_all()
     print(f" done in {time.perf_counter() - t0:.0f} s", file=stream, flush=True)
+
+
+def _main(argv) -> int:
+    """``python -m arakne.game.warmup [--behind]``: compile and cache every kernel."""
+    try:
+        warm_all()
+    finally:
+        if "--behind" in argv:
+            _release_lock()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_main(sys.argv[1:]))

@@ -16,6 +16,7 @@ from arakne.game.errors import exception_text
 from arakne.game.health import WATCHED, nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
+from arakne.systems import jit as _jit
 from arakne.systems.common import Home, bound_to
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
@@ -48,6 +49,14 @@ def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
         exc = exc.__cause__ or exc.__context__
         seen += 1
     return None
+
+
+def _start_compiling_behind() -> None:
+    """On a cold cache, start compiling the kernels in the background (the run walks on them as Python)."""
+    if _jit.mode() == "python":
+        from arakne.game.warmup import start_behind
+
+        start_behind()
 
 
 class SystemFailure(RuntimeError):
@@ -152,6 +161,7 @@ class Simulation:
         self._tainted = False  # the crowd holds inf/NaN (its writer was already named)
         #: wall time of each system in the last step (s), by name
         self.stage_seconds: dict[str, float] = {}
+        _start_compiling_behind()
         if context not in esper.list_worlds():  # create it, and stay where the caller is
             previous = esper.current_world
             esper.switch_world(context)
@@ -362,6 +372,10 @@ class Simulation:
         crowd's pose, feet or chains; under ``isolate`` a failure on inf/NaN
         input is the writer's, already named, and nobody else's.
         """
+        if _jit.mode() == "python":  # a first run: use the compiled kernels once they are cached
+            from arakne.game.warmup import switch_if_ready
+
+            switch_if_ready()
         with self.world(), bound_to(self.pipeline.home):
             if self.owns_context:  # in your world, your esper.process() does this
                 esper.clear_dead_entities()

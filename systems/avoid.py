@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from arakne.systems.jit import njit, prange
 
 HORIZON = 1.0
 """How far ahead (s) meetings are foreseen."""

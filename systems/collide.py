@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from arakne.systems.jit import njit, prange
 
 from arakne.systems.ground_data import (
     BOX, COS, CX, CY, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, RAD, RAMP, SIN, SPHERE,

@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from arakne.systems.jit import njit, prange
 
 from arakne.systems.tolerances import COLLINEAR_RTOL, EPS
 
@@ -599,7 +599,16 @@ LANE_ITERS = 6
 # LANES 8 is about 35 % slower.
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+def _vec_range_as_python(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
+    """:func:`_vec_range` while the kernels run as Python: every chain goes to the scalar solve.
+
+    That solve from the start pose gives the lanes' result bit for bit
+    (tested); the lanes' own arithmetic relies on numpy's division by zero.
+    """
+    redo[:] = True
+
+
+@njit(cache=True, nogil=True, error_model="numpy", python=_vec_range_as_python)
 def _vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
     """Solve the plain chains of ``lo .. hi-1`` side by side, :data:`LANES` at a time.
 

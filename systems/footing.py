@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from arakne.systems.jit import njit, prange
 
 from arakne.systems.ground_data import (
     MAXX, MAXY, MAXZ, MINX, MINY, MINZ, PARALLEL_MIN, as_heights, pack_obstacles, tri_height,

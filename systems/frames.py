@@ -14,7 +14,7 @@ projected into the body plane and may point up or down the wall.
 
 from __future__ import annotations
 
-import numba
+from arakne.systems.jit import njit, prange
 import numpy as np
 
 __all__ = [
@@ -112,14 +112,14 @@ def _frame_args(pos, up, forward, points, owner):
     return pos, up, forward, np.ascontiguousarray(points), np.ascontiguousarray(owner, np.int64).reshape(-1)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _left(up, fwd, o):  # pragma: no cover - compiled
     """left = up x forward of body ``o``."""
     return (up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1], up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2],
             up[o, 0] * fwd[o, 1] - up[o, 1] * fwd[o, 0])
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _to_world(pos, up, fwd, local, owner):  # pragma: no cover - compiled
     out = np.empty_like(local)
     for i in range(local.shape[0]):
@@ -131,7 +131,7 @@ def _to_world(pos, up, fwd, local, owner):  # pragma: no cover - compiled
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _to_body(pos, up, fwd, world, owner):  # pragma: no cover - compiled
     out = np.empty_like(world)
     for i in range(world.shape[0]):
@@ -314,7 +314,7 @@ PARALLEL_BODIES = 2048
 BODY_BLOCK = 256
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _group_eigh(points, use, start, count):  # pragma: no cover - compiled
     s = start.shape[0]
     m_out = np.zeros(s)
@@ -324,19 +324,19 @@ def _group_eigh(points, use, start, count):  # pragma: no cover - compiled
     return m_out, vals_out, vecs_out
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def _group_eigh_parallel(points, use, start, count):  # pragma: no cover - compiled
     s = start.shape[0]
     m_out = np.zeros(s)
     vals_out = np.zeros((s, 3))
     vecs_out = np.zeros((s, 3, 3))
-    for b in numba.prange((s + BODY_BLOCK - 1) // BODY_BLOCK):
+    for b in prange((s + BODY_BLOCK - 1) // BODY_BLOCK):
         _eigh_range(b * BODY_BLOCK, min(s, (b + 1) * BODY_BLOCK), points, use, start, count, m_out, vals_out,
                     vecs_out)
     return m_out, vals_out, vecs_out
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _eigh_range(lo_g, hi_g, points, use, start, count, m_out, vals_out, vecs_out):  # pragma: no cover
     """Groups ``lo_g .. hi_g-1`` of :func:`group_eigh` (cyclic Jacobi on each 3x3 scatter matrix)."""
     a = np.empty((3, 3))
@@ -452,7 +452,7 @@ def turn_toward(up: np.ndarray, target: np.ndarray, fraction: np.ndarray,
     return _rotate_toward(up, target, np.minimum(full * fraction, max_angle))
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _rotate3(ax, ay, az, bx, by, bz, angle):
     """_rotate_toward for one pair of unit vectors (see there)."""
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
@@ -470,26 +470,26 @@ def _rotate3(ax, ay, az, bx, by, bz, angle):
     return ox / on, oy / on, oz / on
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _angle3(ax, ay, az, bx, by, bz):
     cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
     return np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
     _orient_range(0, up.shape[0], normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out)
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def _orient_parallel(normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
     n = up.shape[0]
-    for b in numba.prange((n + BODY_BLOCK - 1) // BODY_BLOCK):
+    for b in prange((n + BODY_BLOCK - 1) // BODY_BLOCK):
         _orient_range(b * BODY_BLOCK, min(n, (b + 1) * BODY_BLOCK), normal, ok, tilt, up, yaw, forward, fraction,
                       max_angle, snap, up_out, fwd_out)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _orient_range(lo, hi, normal, ok, tilt, up, yaw, forward, fraction, max_angle, snap, up_out, fwd_out):
     for i in range(lo, hi):
         ux, uy, uz = up[i, 0], up[i, 1], up[i, 2]

@@ -32,7 +32,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from arakne.systems.jit import njit
 
 __all__ = [
     "BOX", "RAMP", "SPHERE", "CYLINDER", "PARALLEL_MIN", "PackedObstacles", "pack_obstacles", "points_near_obstacles",

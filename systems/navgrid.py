@@ -41,7 +41,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from arakne.systems.jit import njit
 
 from arakne.systems.body import MIN_CLEARANCE, search_heights
 from arakne.systems.collide import boxes_collide

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 import pyastar2d
-from numba import njit
+from arakne.systems.jit import njit
 
 from arakne.systems.navgrid import NavGrid
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from arakne.systems.jit import njit
 
 from arakne.systems.ground_data import (
     CX, CY, CZ, COS, CYLINDER, HX, HY, HZ, KIND, RAD, RAMP, SIN, SPHERE, tri_height,

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import numpy as np
-from numba import njit, prange
+from arakne.systems.jit import njit, prange
 
 from arakne.systems.ground_data import (
     BOX, CX, CY, CZ, COS, HX, HY, HZ, KIND, PARALLEL_MIN, RAD, RAMP, SIN, SPHERE, PackedObstacles, as_heights,

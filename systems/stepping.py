@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from arakne.systems.jit import njit
 
 MAX_STEP_FRACTION = 0.5
 """A step lasts at least two frames, so its lift is always seen."""

@@ -29,7 +29,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
+from arakne.systems.jit import njit
 
 from arakne.systems.ground_data import as_heights, tri_height
 

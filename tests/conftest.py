@@ -11,6 +11,8 @@ if os.environ["SDL_VIDEODRIVER"] == "offscreen":
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("ARAKNE_NO_ENTRY_POINT_MODS", "")
+# the tests compile every kernel once, up front (below), instead of walking on them as Python meanwhile
+os.environ.setdefault("ARAKNE_JIT", "wait")
 sys.path.insert(0, os.path.dirname(__file__))
 
 import pathlib  # noqa: E402
