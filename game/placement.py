@@ -8,14 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-SPAWN_ASIDE_DIRECTIONS = 16
-"""Level directions a spawned body stuck in a solid beside it tries, to step out."""
-SPAWN_ASIDE_STEP = 0.05
-"""Spacing (m) of its tries along each direction."""
-SPAWN_ASIDE_MAX = 2.0
-"""The farthest (m) a spawned body steps aside."""
-SPAWN_ASIDE_ROOM = 0.05
-"""Room (m) left round a body that stepped aside (touching a wall, its first move could be refused)."""
+from arakne.systems.params import SPAWN
 
 
 def spawn_ground(terrain, obstacles, specs, xz: np.ndarray, yaw) -> np.ndarray:
@@ -65,8 +58,8 @@ def spawn_ground(terrain, obstacles, specs, xz: np.ndarray, yaw) -> np.ndarray:
 def step_aside(terrain, obstacles, xz, rows, up, fwd, sizes, ducked) -> np.ndarray:
     """Move the spawn points ``xz[rows]`` (in place) the least way that frees their bodies; their ground.
 
-    ``SPAWN_ASIDE_DIRECTIONS`` level directions, steps of ``SPAWN_ASIDE_STEP``
-    up to ``SPAWN_ASIDE_MAX``; ties go to the first direction.  A spider with
+    ``SPAWN.aside_directions`` level directions, steps of ``SPAWN.aside_step``
+    up to ``SPAWN.aside_max``; ties go to the first direction.  A spider with
     no free place that near starts on the highest surface under its
     footprint, where it stands.
     """
@@ -76,8 +69,8 @@ def step_aside(terrain, obstacles, xz, rows, up, fwd, sizes, ducked) -> np.ndarr
     from arakne.systems.terrain_gen import height_at
 
     t = terrain
-    dirs = level_directions(SPAWN_ASIDE_DIRECTIONS)[:, [0, 2]]
-    steps = np.arange(1, int(round(SPAWN_ASIDE_MAX / SPAWN_ASIDE_STEP)) + 1) * SPAWN_ASIDE_STEP
+    dirs = level_directions(SPAWN.aside_directions)[:, [0, 2]]
+    steps = np.arange(1, int(round(SPAWN.aside_max / SPAWN.aside_step)) + 1) * SPAWN.aside_step
     out = np.empty(len(rows))
     half = t.size / 2.0
     for i, r in enumerate(rows):  # once per spider stuck in a solid at spawn
@@ -87,7 +80,7 @@ def step_aside(terrain, obstacles, xz, rows, up, fwd, sizes, ducked) -> np.ndarr
         centers = np.column_stack([cand[:, 0], g + ducked[r], cand[:, 1]])
         n = len(cand)
         depth = box_penetration(centers, np.tile(up[r], (n, 1)), np.tile(fwd[r], (n, 1)),
-                                np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), FLOOR, t.size,
+                                np.tile(sizes[r] * 0.5 + SPAWN.aside_room, (n, 1)), FLOOR, t.size,
                                 obstacles)
         free = np.flatnonzero(depth <= 0.0)
         if free.size:

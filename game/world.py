@@ -18,6 +18,7 @@ from arakne.game.health import WATCHED, nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.placement import spawn_ground
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
+from arakne.systems import jit as _jit
 from arakne.systems.common import Home, bound_to
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
@@ -62,6 +63,14 @@ def _drop_dead_handlers() -> None:
             dead = {ref for ref in refs if ref() is None}
             if dead:
                 refs -= dead
+
+
+def _start_compiling_behind() -> None:
+    """On a cold cache, start compiling the kernels in the background (the run walks on them as Python)."""
+    if _jit.mode() == "python":
+        from arakne.game.warmup import start_behind
+
+        start_behind()
 
 
 class SystemFailure(RuntimeError):
@@ -115,19 +124,23 @@ def obstacles_from_specs(specs: Iterable) -> Obstacles:
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
     """The built-in stages in their declared order."""
-    from arakne.systems.body import BodyProcessor
+    from arakne.systems.body import BodyProcessor, ClimbBodyProcessor
     from arakne.systems.gait import GaitProcessor
-    from arakne.systems.grounding import GroundingProcessor
+    from arakne.systems.grounding import ClimbGroundingProcessor, GroundingProcessor
     from arakne.systems.ik import IKProcessor
     from arakne.systems.navigate import NavigateProcessor
-    from arakne.systems.steering import SteeringProcessor
+    from arakne.systems.steering import ClimbSteeringProcessor, SteeringProcessor
     from arakne.systems.terrain import TerrainProcessor
 
+    built_in = {"navigate": NavigateProcessor, "steering": SteeringProcessor,
+                "climb_steering": ClimbSteeringProcessor, "terrain": TerrainProcessor,
+                "grounding": GroundingProcessor, "climb_grounding": ClimbGroundingProcessor,
+                "gait": GaitProcessor, "body": BodyProcessor, "climb_body": ClimbBodyProcessor,
+                "ik": IKProcessor}
     p = Pipeline()
-    for name, proc in zip(STAGES, (NavigateProcessor(), SteeringProcessor(), TerrainProcessor(),
-                                   GroundingProcessor(), GaitProcessor(), BodyProcessor(),
-                                   IKProcessor())):
-        p.add(proc, name=name)
+    for name in STAGES:
+        if name in built_in:
+            p.add(built_in[name](), name=name)
     if with_render:
         from arakne.game.render_slot import RenderSlot
 
@@ -175,6 +188,7 @@ class Simulation:
         self._tainted = False  # the crowd holds inf/NaN (its writer was already named)
         #: wall time of each system in the last step (s), by name
         self.stage_seconds: dict[str, float] = {}
+        _start_compiling_behind()
         if context not in esper.list_worlds():  # create it, and stay where the caller is
             previous = esper.current_world
             esper.switch_world(context)
@@ -309,6 +323,10 @@ class Simulation:
         crowd's pose, feet or chains; under ``isolate`` a failure on inf/NaN
         input is the writer's, already named, and nobody else's.
         """
+        if _jit.mode() == "python":  # a first run: use the compiled kernels once they are cached
+            from arakne.game.warmup import switch_if_ready
+
+            switch_if_ready()
         c = self.crowd
         before = (c.stepping.copy(), c.blocked.copy(), c.unreachable.copy())
         with self.world(), bound_to(self.pipeline.home):
