@@ -732,10 +732,14 @@ class Simulation:
         for event in events:
             esper.dispatch_event(*event)
         if self.context != esper.current_world and self.context in esper.list_worlds():
-            with self.world():
+            called = {name: {ref() for ref in esper.event_registry.get(name, ())} for name in EVENTS}
+            with self.world():  # the handlers set only here (a mod's), each called once
                 _drop_dead_handlers()
                 for event in events:
-                    esper.dispatch_event(*event)
+                    for ref in list(esper.event_registry.get(event[0], ())):
+                        func = ref()
+                        if func is not None and func not in called[event[0]]:
+                            func(*event[1:])
     def _listening(self) -> set[str]:
         """Our events someone handles, in the caller's world or this simulation's."""
         names = {n for n in EVENTS if esper.event_registry.get(n)}

@@ -435,3 +435,27 @@ def test_the_spider_cap_holds(make_sim, monkeypatch):
     with pytest.raises(arakne.UserError, match="most spiders"):
         sim.spawn({"position": [-5, 0]})
     assert sim.ids == [0, 1]
+
+
+def test_a_handler_set_in_both_worlds_hears_each_event_once(make_sim):
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 20},
+                    "spiders": [{"position": [0, 0], "target": [0, 6]}]})
+    heard = []
+
+    def on_footfall(sim, sid, leg, position):
+        heard.append((sim.frame, sid, leg))
+
+    esper.set_handler("arakne_footfall", on_footfall)
+    with sim.world():
+        esper.set_handler("arakne_footfall", on_footfall)  # as a mod would, in the simulation's world
+    try:
+        landings, stepping = 0, sim.crowd.stepping.copy()
+        for _ in range(90):
+            sim.step()
+            landings += int(np.sum(stepping & ~sim.crowd.stepping))
+            stepping = sim.crowd.stepping.copy()
+        assert landings > 5 and len(heard) == landings == len(set(heard))
+    finally:
+        esper.remove_handler("arakne_footfall", on_footfall)
+        with sim.world():
+            esper.remove_handler("arakne_footfall", on_footfall)
