@@ -1,7 +1,9 @@
-"""Climbing spiders (``mover.climb``): the stages' call-outs for walking on any face.
+"""Climbing spiders (``mover.climb``): the kernels of the climbing stages, for walking on any face.
 
-The built-in stages run for every spider; for the climbing ones these
-functions then set the result again, on whatever face the spider is on:
+The stages ``climb_steering``, ``climb_grounding`` and ``climb_body`` call
+these on the climbers' rows only (:mod:`systems.modes`); the walker stages
+never see a climber.  ``gait`` treats every leg alike, with the climbers'
+own lift direction, stretch rule and swing guard from here:
 
 * :func:`steer` moves the body along its own forward in the face's plane,
   heading over the faces toward the [x, z] target (up a wall when the target
@@ -22,46 +24,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from arakne.systems import ground_service
 from arakne.systems.arrive import arrive_speed
+from arakne.systems.raycast import cast_down
 from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
+from arakne.systems.solids import signed_distance
 from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
                                     probe_normal, push_out, rotate_in_plane, transport)
-
-ARRIVE_UP_Y = 0.5
-"""A climbing spider arrives only standing on a face this level (up_y above it)."""
-CEILING_UP_Y = -0.3
-"""Below this up_y a spider is upside down: it walks straight on to the rim."""
-TOP_PROBE_Y = 1e4
-"""Height the ray that finds the surface at a target starts from (m)."""
-UP_TIME = 0.12
-"""Time constant (s) of the up's low-pass (as the body stage's)."""
-BODY_MARGIN = 0.03
-"""The body box is kept this far (m) from every solid."""
-BODY_SPACING = 0.1
-"""Grid spacing (m) of the body-box samples tested against the solids."""
-SWING_MARGIN = 0.02
-"""A stepping foot is kept this far (m) out of every solid."""
-GUARD_ROUNDS = 4
-"""Most push-outs a frame for a body that touches a solid."""
-STRETCH = 0.9
-"""A climber's planted foot further than this share of its reach from the root steps."""
-HEIGHT_RATE = 0.5
-"""The body's height along up comes back to default_height at most this times move_speed."""
-LEAD_STEPS = 1.0
-"""Targets lead by the body's velocity times this many step durations."""
-REACH_SLACK = 0.005
-"""A climber's body waits rather than pull a planted foot nearer than this (m) to its reach."""
-ROLL_REACH = 2.0
-"""A body whose down ray (along -up) meets nothing within this times default_height is off a rim."""
-
-
-def rows_of(crowd) -> tuple[np.ndarray, np.ndarray]:
-    """(spider rows, leg rows) of the climbing spiders."""
-    s = np.flatnonzero(crowd.climb)
-    if s.size == 0:
-        return s, s
-    return s, np.flatnonzero(crowd.climb[crowd.spider])
+from arakne.systems.modes import legs_of, modes_of
+from arakne.systems.params import BODY, CLIMB, GROUNDING
 
 
 def _yaw_of(forward: np.ndarray, yaw: np.ndarray) -> np.ndarray:
@@ -74,8 +44,8 @@ def _yaw_of(forward: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 def target_tops(crowd, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
     """(m,) height of the topmost surface at each target's [x, z]: where the target is."""
     tgt = crowd.target[rows]
-    o = np.stack([tgt[:, 0], np.full(len(rows), TOP_PROBE_Y), tgt[:, 1]], axis=1)
-    p, hit, _ = ground_service.ground(terrain, obstacles).down(o)
+    o = np.stack([tgt[:, 0], np.full(len(rows), CLIMB.top_probe_y), tgt[:, 1]], axis=1)
+    p, hit, _ = cast_down(o, terrain.heights, terrain.size, obstacles)
     return np.where(hit, p[:, 1], -np.inf)
 
 
@@ -89,11 +59,11 @@ def steer(crowd, rows: np.ndarray, dt: float, terrain=None, obstacles=None) -> n
     pos, up, fwd = crowd.pos[rows], crowd.up[rows], crowd.forward[rows]
     tgt = crowd.target[rows]
     dxz = np.hypot(tgt[:, 0] - pos[:, 0], tgt[:, 1] - pos[:, 2])
-    keep = up[:, 1] < CEILING_UP_Y
+    keep = up[:, 1] < CLIMB.ceiling_up_y
     heading = face_heading(pos, up, fwd, tgt, keep)
     ts = crowd.turn_speed[rows]
     max_turn = np.where(ts > 0.0, ts * dt, np.pi)
-    onto = up[:, 1] > ARRIVE_UP_Y
+    onto = up[:, 1] > CLIMB.arrive_up_y
     dist = np.where(onto, dxz, np.maximum(dxz, crowd.slow_distance[rows]))
     speed = arrive_speed(dist, crowd.move_speed[rows], crowd.slow_distance[rows],
                          crowd.stop_distance[rows])
@@ -126,7 +96,7 @@ def ground(crowd, legs: np.ndarray, terrain, obstacles, dt: float | None) -> Non
     if dt is not None and dt > 0.0:
         vel = (pos[sp] - crowd.last_pos[sp]) / dt
         vel -= np.sum(vel * up[sp], axis=1, keepdims=True) * up[sp]
-        lead = vel * (LEAD_STEPS * 2.0 * crowd.step_gap[legs] / np.maximum(crowd.leg_speed[legs], 1e-6))[:, None]
+        lead = vel * (GROUNDING.lead_steps * 2.0 * crowd.step_gap[legs] / np.maximum(crowd.leg_speed[legs], 1e-6))[:, None]
         cap = 0.25 * crowd.reach[legs]
         ln = np.linalg.norm(lead, axis=1)
         rest = rest + lead * (np.minimum(ln, cap) / np.maximum(ln, 1e-12))[:, None]
@@ -173,7 +143,7 @@ def stretched_lag(crowd, lag: np.ndarray) -> np.ndarray:
         return lag
     legs = np.flatnonzero(crowd.climb[crowd.spider] & ~crowd.stepping)
     roots = body_to_world(crowd.pos, crowd.up, crowd.forward, crowd.root_local[legs], crowd.spider[legs])
-    far = np.linalg.norm(crowd.handle[legs] - roots, axis=1) > STRETCH * crowd.reach[legs]
+    far = np.linalg.norm(crowd.handle[legs] - roots, axis=1) > CLIMB.stretch * crowd.reach[legs]
     far &= lag[legs] > 0.02
     out = lag.copy()
     r = legs[far]
@@ -185,13 +155,11 @@ def swing(crowd, terrain, obstacles) -> None:
     """Keep the stepping feet of climbers out of every solid."""
     legs = np.flatnonzero(crowd.stepping & crowd.climb[crowd.spider])
     if legs.size:
-        crowd.handle[legs] = push_out(crowd.handle[legs], SWING_MARGIN, terrain, obstacles)
+        crowd.handle[legs] = push_out(crowd.handle[legs], CLIMB.swing_margin, terrain, obstacles)
 
 
 # -- body -----------------------------------------------------------------------------------
 
-COARSE_SPACING = 0.35
-"""Grid spacing (m) of the first, coarse body-box test."""
 _SAMPLES: dict[tuple, tuple] = {}
 
 
@@ -199,36 +167,39 @@ def _samples(size: np.ndarray) -> tuple:
     key = tuple(np.round(size.max(axis=0), 3))
     if key not in _SAMPLES:
         big = np.asarray(key)
-        _SAMPLES[key] = (box_surface_samples(COARSE_SPACING, big), box_surface_samples(BODY_SPACING, big))
+        _SAMPLES[key] = (box_surface_samples(CLIMB.coarse_spacing, big), box_surface_samples(CLIMB.body_spacing, big))
     return _SAMPLES[key]
 
 
-def _face_normals(crowd, terrain, obstacles, legs):
-    """(S, 3) mean outward normal of the faces under each spider's planted feet (climbers)."""
-    normals = np.zeros((crowd.n_legs, 3))
-    planted = legs[~crowd.stepping[legs]]
-    if planted.size:
-        _, n = ground_service.ground(terrain, obstacles).distance(crowd.handle[planted], with_normal=True)
+def _face_normals(crowd, terrain, obstacles, rows, legs, start):
+    """(m, 3) mean outward normal of the faces under the planted feet of spiders ``rows``.
+
+    ``legs``, ``start``: their legs and where each one's begin (:func:`systems.modes.legs_of`).
+    """
+    planted = ~crowd.stepping[legs]
+    normals = np.zeros((len(legs), 3))
+    if planted.any():
+        _, n = signed_distance(crowd.handle[legs[planted]], terrain.heights, terrain.size, obstacles,
+                               with_normal=True)
         normals[planted] = n
-    g = np.add.reduceat(normals, crowd.leg_start)
+    g = np.add.reduceat(normals, start)
     gn = np.linalg.norm(g, axis=1, keepdims=True)
-    return np.where(gn > 1e-9, g / np.maximum(gn, 1e-300), crowd.up)
+    return np.where(gn > 1e-9, g / np.maximum(gn, 1e-300), crowd.up[rows])
 
 
-def up_goal(crowd, rows, legs, terrain, obstacles) -> np.ndarray:
+def up_goal(crowd, rows, terrain, obstacles) -> np.ndarray:
     """(m, 3) the up climbing spiders ``rows`` turn toward.
 
     The planted-feet plane and the faces' own normals under those feet,
     averaged; then turned toward a face a forward probe meets ahead, the more
     the nearer it is (the front legs are already on it when the body gets there).
     """
-    planted = ~crowd.stepping
-    plane, ok = plane_normals(crowd.handle, planted, crowd.leg_start, crowd.leg_count, crowd.up)
-    faces = _face_normals(crowd, terrain, obstacles, legs)
-    plane, ok, faces = plane[rows], ok[rows], faces[rows]
+    legs, start, count = legs_of(crowd, rows)
+    plane, ok = plane_normals(crowd.handle[legs], ~crowd.stepping[legs], start, count, crowd.up[rows])
+    faces = _face_normals(crowd, terrain, obstacles, rows, legs, start)
     goal = np.where(ok[:, None], plane + faces, faces)
     goal /= np.maximum(np.linalg.norm(goal, axis=1, keepdims=True), 1e-12)
-    reach = np.maximum.reduceat(crowd.reach, crowd.leg_start)[rows]
+    reach = np.maximum.reduceat(crowd.reach[legs], start)
     half_len = 0.5 * crowd.size[rows, 2]
     span = half_len + 0.5 * reach
     t, nf, hit = probe_normal(crowd.pos[rows], crowd.forward[rows], span, terrain, obstacles)
@@ -250,10 +221,10 @@ def roll_round_rims(crowd, rows, goal, terrain, obstacles) -> np.ndarray:
     the old face's plane out into the air.
     """
     pos, up = crowd.pos[rows], crowd.up[rows]
-    _, _, under = probe_normal(pos, -up, ROLL_REACH * crowd.default_height[rows], terrain, obstacles)
+    _, _, under = probe_normal(pos, -up, CLIMB.roll_reach * crowd.default_height[rows], terrain, obstacles)
     off = np.flatnonzero(~under)
     if off.size:
-        _, n = ground_service.ground(terrain, obstacles).distance(pos[off], with_normal=True)
+        _, n = signed_distance(pos[off], terrain.heights, terrain.size, obstacles, with_normal=True)
         goal = goal.copy()
         goal[off] = n
     return goal
@@ -263,29 +234,30 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
     """Orient climbing spiders ``rows``, set their height along up, keep them out of solids."""
     if rows.size == 0:
         return
-    legs = np.flatnonzero(crowd.climb[crowd.spider])
-    goal = up_goal(crowd, rows, legs, terrain, obstacles)
+    legs = modes_of(crowd).climber_legs
+    goal = up_goal(crowd, rows, terrain, obstacles)
     up0 = crowd.up[rows]
     if dt is None:
         up = goal
     else:
-        up = turn_toward(up0, goal, 1.0 - np.exp(-max(dt, 0.0) / UP_TIME), MAX_TURN)
+        up = turn_toward(up0, goal, 1.0 - np.exp(-max(dt, 0.0) / BODY.up_time), MAX_TURN)
     fwd = transport(crowd.forward[rows], up)
-    feet = (np.add.reduceat(crowd.handle, crowd.leg_start) / crowd.leg_count[:, None])[rows]
+    mine, start, count = legs_of(crowd, rows)
+    feet = np.add.reduceat(crowd.handle[mine], start) / count[:, None]
     pos = crowd.pos[rows]
     h0 = crowd.default_height[rows]
     dh = h0 - np.sum((pos - feet) * up, axis=1)
     if dt is not None:  # back to default_height gently: a body lifted over an edge does not drop
-        cap = HEIGHT_RATE * crowd.move_speed[rows] * dt
+        cap = CLIMB.height_rate * crowd.move_speed[rows] * dt
         dh = np.clip(dh, -cap, cap)
     pos = pos + dh[:, None] * up
     half = 0.5 * crowd.size[rows]
     coarse, fine = _samples(crowd.size)
     todo = np.arange(len(rows))
-    for _ in range(GUARD_ROUNDS):  # only the bodies still touching are tested again
-        clr, nrm = body_clearance(pos[todo], up[todo], fwd[todo], half[todo], coarse, fine, BODY_MARGIN,
+    for _ in range(CLIMB.guard_rounds):  # only the bodies still touching are tested again
+        clr, nrm = body_clearance(pos[todo], up[todo], fwd[todo], half[todo], coarse, fine, CLIMB.body_margin,
                                   terrain, obstacles)
-        low = clr < BODY_MARGIN
+        low = clr < CLIMB.body_margin
         if not low.any():
             break
         todo, clr, nrm = todo[low], clr[low], nrm[low]
@@ -299,7 +271,7 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
         square = wn < 0.3
         way = np.where(square[:, None], np.where((cos_up > -0.3)[:, None], u, nrm),
                        way / np.maximum(wn, 1e-12)[:, None])
-        amount = (BODY_MARGIN - clr) / np.maximum(np.sum(way * nrm, axis=1), 0.3)
+        amount = (CLIMB.body_margin - clr) / np.maximum(np.sum(way * nrm, axis=1), 0.3)
         pos[todo] += way * amount[:, None]
     if dt is not None:  # never faster than move_speed: the walk along the face gives way first
         last = crowd.last_pos[rows]
@@ -312,7 +284,7 @@ def place(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None) -> None
         scale = np.where(tn > allowed, allowed / np.maximum(tn, 1e-12), 1.0)
         nn = np.clip(n, -vmax, vmax)
         pos = last + nn[:, None] * up + t * scale[:, None]
-    clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, BODY_MARGIN, terrain, obstacles)
+    clr, _ = body_clearance(pos, up, fwd, half, coarse, fine, CLIMB.body_margin, terrain, obstacles)
     free = clr > 0.0
     if dt is not None:
         wait = free & _lets_go(crowd, rows, legs, pos, up, fwd)
@@ -343,7 +315,7 @@ def _lets_go(crowd, rows, legs, pos, up, fwd) -> np.ndarray:
     owner = np.searchsorted(rows, crowd.spider[planted])
     local = crowd.root_local[planted]
     new = np.linalg.norm(crowd.handle[planted] - body_to_world(pos, up, fwd, local, owner), axis=1)
-    far = np.flatnonzero(new > crowd.reach[planted] - REACH_SLACK)
+    far = np.flatnonzero(new > crowd.reach[planted] - CLIMB.reach_slack)
     out = np.zeros(len(rows), bool)
     if far.size == 0:
         return out
@@ -359,7 +331,7 @@ _BODY_STATE = ("pos", "yaw", "up", "forward", "last_pos", "last_yaw", "last_up",
 
 
 def save_bodies(crowd, rows: np.ndarray) -> dict:
-    """Copy the body state of spiders ``rows`` (the built-in stage then runs on every spider)."""
+    """Copy the body state of spiders ``rows`` (``climb_steering``: the pose a move taken back returns to)."""
     return {k: getattr(crowd, k)[rows].copy() for k in _BODY_STATE}
 
 

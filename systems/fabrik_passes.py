@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from arakne.systems.jit import njit, prange
 
 from arakne.systems.parallel import CHAIN, twin
 from arakne.systems.tolerances import COLLINEAR_RTOL, EPS

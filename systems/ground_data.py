@@ -33,7 +33,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from arakne.systems.jit import njit
 
 __all__ = [
     "BOX", "RAMP", "SPHERE", "CYLINDER", "PackedObstacles", "pack_obstacles", "points_near_obstacles",

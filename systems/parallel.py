@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import types
 
-from numba import njit
+from arakne.systems.jit import njit
 
 __all__ = ["PARALLEL_WORK", "POINT", "STEER", "ROW", "RAY", "CHAIN", "Twin", "twin", "parallel_for"]
 
@@ -66,6 +66,11 @@ class Twin:
     @property
     def min_items(self) -> int:
         return -(-PARALLEL_WORK // self.cost)
+
+    def swap_builds(self, swap) -> None:
+        """Take the compiled builds for the plain functions that stood in for them (``jit.use_compiled``)."""
+        self.serial = swap.get(id(self.serial), self.serial)
+        self.parallel = swap.get(id(self.parallel), self.parallel)
 
     def pick(self, items):
         """The build for a batch of ``items`` items."""

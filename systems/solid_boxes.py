@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from arakne.systems.jit import njit, prange
 
 from arakne.systems.ground_data import (
     as_heights, as_points, CX, CY, CZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, RAD, SPHERE,

@@ -22,11 +22,9 @@ import math
 
 import numpy as np
 
-from arakne.systems import ground_service
 from arakne.systems.navgrid import NavGrid, near_obstacles, room, step_ok
-
-STEP_SLACK = 1e-3
-"""A step this much (m) more than max_step_height still counts."""
+from arakne.systems.raycast import cast_down, pack_obstacles
+from arakne.systems.params import NAVIGATE
 
 
 def off_map(grid: NavGrid, xz, feet_y: float, max_step: float) -> bool:
@@ -38,7 +36,7 @@ def off_map(grid: NavGrid, xz, feet_y: float, max_step: float) -> bool:
     near = grid.nearest_walkable(grid.cell_of(xz))
     if near is None:
         return True
-    return abs(float(grid.ground[near]) - feet_y) > max_step + STEP_SLACK
+    return abs(float(grid.ground[near]) - feet_y) > max_step + NAVIGATE.step_slack
 
 
 def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: float):
@@ -53,8 +51,7 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
 
     n = grid.n
     # a top off the map is an obstacle's: rays only near the obstacles the spider's cell is among
-    g = ground_service.ground(terrain, obstacles)
-    packed = g.packed
+    packed = pack_obstacles(obstacles)
     xs = grid.x0 + np.arange(n) * grid.cell  # the map is square: x0 == z0
     cand = near_obstacles(xs, packed, grid.cell)
     r, c = grid.cell_of(xz)
@@ -66,12 +63,12 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
     cells = np.argwhere(cand[win]) + (r0, c0)
     xzc = grid.centre(cells)
     o = np.column_stack([xzc[:, 0], np.full(len(xzc), feet_y + max_step), xzc[:, 1]])
-    p, h, _ = g.down(o)
+    p, h, _ = cast_down(o, terrain.heights, terrain.size, packed)
     top = np.full(cand[win].shape, np.nan)
     top[cells[:, 0] - r0, cells[:, 1] - c0] = np.where(h, p[:, 1], np.nan)
-    near = np.abs(top - feet_y) <= max_step + STEP_SLACK
+    near = np.abs(top - feet_y) <= max_step + NAVIGATE.step_slack
     # neighbouring cells of the top differ by at most a step (else an edge)
-    ok = step_ok(np.where(near, top, 0.0), near, max_step + STEP_SLACK)
+    ok = step_ok(np.where(near, top, 0.0), near, max_step + NAVIGATE.step_slack)
     lab, _ = ndimage.label(ok, structure=np.ones((3, 3), bool))
     r, c = r - r0, c - c0
     if lab[r, c] == 0:
@@ -104,7 +101,7 @@ def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, g
     top_hi = ndimage.maximum_filter(hi, footprint=disc, mode="constant", cval=-np.inf)
     top_lo = ndimage.minimum_filter(lo, footprint=disc, mode="constant", cval=np.inf)
     g = grid.ground[win]
-    out[win] = grid.walkable[win] & (g >= top_lo - max_step - STEP_SLACK) & (g <= top_hi + max_step + STEP_SLACK)
+    out[win] = grid.walkable[win] & (g >= top_lo - max_step - NAVIGATE.step_slack) & (g <= top_hi + max_step + NAVIGATE.step_slack)
     return out
 
 
