@@ -248,15 +248,44 @@ def _silence_stdout() -> None:
 
 
 def say(text: str = "") -> None:
-    """Print one line on stdout; a write error becomes a UserError (a full disk, ...)."""
+    """Print one line on stdout; a write error becomes a UserError (a full disk, a closed stdout, ...).
+
+    Text the output's encoding cannot show is escaped (``\\xe9``), never an error.
+    """
+    if sys.stdout is None:  # started with stdout closed
+        raise UserError(None, None, "cannot write to standard output: it is closed")
     try:
         print(text)
         sys.stdout.flush()
     except BrokenPipeError:
         raise
-    except OSError as exc:
+    except UnicodeEncodeError:  # a stream we could not reconfigure (embedded, replaced)
+        encoding = getattr(sys.stdout, "encoding", None) or "ascii"
+        say(text.encode(encoding, "backslashreplace").decode(encoding, "replace"))
+    except (OSError, ValueError) as exc:  # ValueError: the stream was closed under us
         _silence_stdout()
-        raise UserError(None, None, f"cannot write to standard output: {exc.strerror or exc}") from None
+        raise UserError(None, None, f"cannot write to standard output: {getattr(exc, 'strerror', None) or exc}") from None
+
+
+def say_json(text: str) -> None:
+    """Print one line of JSON on stdout, \\u-escaped when the output's encoding cannot show it."""
+    encoding = getattr(sys.stdout, "encoding", None) or "utf-8"
+    try:
+        text.encode(encoding)
+    except (UnicodeEncodeError, LookupError):
+        text = json.dumps(json.loads(text), separators=(",", ":"))  # ASCII, still the same JSON
+    say(text)
+
+
+def _escape_outputs() -> None:
+    """stdout and stderr escape what their encoding cannot show (``PYTHONIOENCODING=ascii``)."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            try:
+                reconfigure(errors="backslashreplace")
+            except (ValueError, OSError, TypeError):
+                pass
 
 
 def warn(text: str) -> None:
@@ -351,7 +380,7 @@ def cmd_sim(args) -> int:
                    1000.0 * trace_s / n if trace else None)
     sim.close()
     if args.json:
-        say(dumps(info))
+        say_json(dumps(info))
     else:
         say(f"{printable(str(info['level']))}: {info['frames']} frames at dt {info['dt']:g} s, "
             f"{info['ms_per_frame']:.3f} ms/frame")
@@ -477,8 +506,46 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+def _threads_left() -> list:
+    """Threads other than this one that would keep the process alive (not daemons)."""
+    import threading
+
+    me = threading.current_thread()
+    return [t for t in threading.enumerate() if t is not me and not t.daemon and t.is_alive()
+            and t is not threading.main_thread()]
+
+
+def _end_now_if_threads_left(status: int) -> int:
+    """A run always ends: threads a mod left running would keep the process alive after the summary.
+
+    Says so on stderr and ends the process at once (outputs flushed).  Only
+    for the program itself, never for a caller of :func:`main` in Python.
+    """
+    left = _threads_left()
+    if not left:
+        return status
+    names = ", ".join(printable(t.name) for t in left[:4]) + (" ..." if len(left) > 4 else "")
+    try:
+        print(f"warning: {len(left)} thread{'s' if len(left) != 1 else ''} left running by a mod ({names}); "
+              "exiting without waiting for them", file=sys.stderr)
+    except (OSError, ValueError, AttributeError):
+        pass
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+    os._exit(status)
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv is None:  # the program: no thread left behind keeps it alive
+        return _end_now_if_threads_left(_main(list(sys.argv[1:])))
+    return _main(list(argv))
+
+
+def _main(argv: list[str]) -> int:
+    _escape_outputs()
     previous = None
     try:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)

@@ -12,17 +12,46 @@ from collections import Counter
 
 import numpy as np
 
-WATCHED = ("pos", "yaw", "handle", "joints", "target_pos")
-"""Crowd arrays that must stay finite: the body pose, the feet and the chains."""
+WATCHED = ("pos", "yaw", "handle", "joints", "target_pos", "target")
+"""Crowd arrays that must stay finite: the body pose, the feet, the chains and the targets."""
+
+EVERY = None
+"""``names`` of :func:`nonfinite_field` for every float array of the Crowd (a mod's system is checked on all:
+a setting it wrote, ``move_speed`` or ``step_gap``, reaches the kernels too)."""
+
+
+def float_fields(crowd) -> tuple[str, ...]:
+    """The names of the Crowd's float arrays, in field order."""
+    return tuple(f.name for f in dataclasses.fields(crowd)
+                 if isinstance(getattr(crowd, f.name, None), np.ndarray)
+                 and getattr(crowd, f.name).dtype.kind == "f")
 
 
 def nonfinite_field(crowd, names=WATCHED) -> str | None:
-    """The first watched Crowd array (of ``names``) holding an inf or NaN, or None."""
-    for name in names:
+    """The first watched Crowd array (of ``names``; :data:`EVERY`: all float arrays) holding an inf or NaN.
+
+    None when all are finite.  One sum an array: the sum of finite values this
+    small is finite, one inf or NaN makes it so.  A sum that overflows (values
+    near 1e308, which nothing here writes) is looked at entry by entry.
+    """
+    for name in float_fields(crowd) if names is EVERY else names:
         a = getattr(crowd, name, None)
-        if isinstance(a, np.ndarray) and a.size and not math.isfinite(float(a.sum())):
-            return name
+        if isinstance(a, np.ndarray) and a.size and a.dtype.kind == "f" and not math.isfinite(float(a.sum())):
+            if not np.isfinite(a).all():
+                return name
     return None
+
+
+def nonfinite_route(route) -> bool:
+    """True when a route's waypoints hold an inf or NaN (a mod wrote them; steering copies them to targets)."""
+    pts = getattr(route, "points", None)
+    return isinstance(pts, np.ndarray) and pts.size > 0 and pts.dtype.kind == "f" \
+        and not math.isfinite(float(pts.sum())) and not bool(np.isfinite(pts).all())
+
+
+NAV_ARRAYS = ("path", "path_len", "path_next", "corner", "corner_final", "unreachable", "distance_walked",
+              "walk_from")
+"""Crowd arrays the navigate stage sizes on its first frame (empty before: a run that failed first)."""
 
 
 def crowd_problem(crowd) -> str | None:
@@ -34,6 +63,10 @@ def crowd_problem(crowd) -> str | None:
     names = [f.name for f in dataclasses.fields(crowd)]  # spider arrays first, legs from 'spider' on
     first_leg = names.index("spider")
     rows = [_rows(getattr(crowd, name, None)) for name in names]
+    if all(rows[names.index(n)] == 0 for n in NAV_ARRAYS if n in names):  # navigate never ran: not made yet
+        names, rows = ([n for n in names if n not in NAV_ARRAYS],
+                       [r for n, r in zip(names, rows) if n not in NAV_ARRAYS])
+        first_leg = names.index("spider")
     spider_rows = Counter(rows[:first_leg]).most_common(1)[0][0]  # one rebound array is outvoted
     leg_rows = Counter(rows[first_leg:]).most_common(1)[0][0]
     for i, name in enumerate(names):

@@ -213,7 +213,9 @@ def _apply_one(game, cmd) -> None:
     elif isinstance(cmd, ChangeLegs):
         s = game.selected
         before = int(sim.specs[s].legs.pairs)
-        pairs = sim.set_pairs(s, before + cmd.pairs)
+        from arakne.game.constants import MAX_PAIRS
+
+        pairs = sim.set_pairs(s, max(1, min(MAX_PAIRS, before + cmd.pairs)))
         if pairs != before:
             game.notify(f"a pair of legs {'added' if pairs > before else 'removed'}: {2 * pairs} legs")
         else:

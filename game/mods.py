@@ -232,6 +232,7 @@ def _guarded(mod: Mod) -> Callable[[Pipeline], None]:
         pipeline.owner = mod.name
         try:
             mod.setup(pipeline)
+            pipeline.check_needs()
         except PipelineError as exc:
             raise mod.error(f"setup: {exc}") from None
         except UserError as exc:

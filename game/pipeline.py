@@ -25,6 +25,15 @@ removed), anchoring to it is allowed: ``before=``/``after=`` it means "at the
 end", so a mod that draws works unchanged in ``sim``."""
 
 
+NEEDS = {"steering": ("navigate", "its corner and path arrays (the trace and the summary read the path too)")}
+"""Built-in stages whose input another stage makes: stage -> (the stage it needs, what it reads of it).
+
+A pipeline that keeps ``steering`` keeps a ``navigate`` (the built-in one, or
+a mod's system under that name: ``replace('navigate', ...)``); see
+:meth:`Pipeline.check_needs`.
+"""
+
+
 class PipelineError(ValueError):
     """A pipeline edit that cannot be honoured (unknown name, cycle, duplicate)."""
 
@@ -215,6 +224,20 @@ class Pipeline:
             if e.before == name:
                 e.before = None
         return entry.processor
+
+    def check_needs(self) -> None:
+        """Every stage present has the stages it reads (:data:`NEEDS`); PipelineError naming both if not.
+
+        Run at the end of each mod's setup (a mod may remove a stage and add
+        its own under the same name) and before the simulation starts.
+        """
+        for stage, (needed, what) in NEEDS.items():
+            if stage in self and needed not in self:
+                by = self._removed.get(needed)
+                who = f" (removed by mod {by})" if by else (" (removed)" if needed in self._removed else "")
+                raise PipelineError(
+                    f"stage {needed!r}{who} cannot be left out: {stage!r} depends on it, it reads {what}; "
+                    f"replace({needed!r}, processor) to run your own instead, or remove {stage!r} too")
 
     def _check(self) -> None:
         """Every recorded before/after constraint still holds."""

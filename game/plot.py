@@ -10,6 +10,7 @@ optional dependency (the ``plot`` extra).
 from __future__ import annotations
 
 import json
+import math
 import os
 
 import numpy as np
@@ -21,8 +22,20 @@ __all__ = ["plot_command", "plot_trace", "read_trace", "spider_series", "stance_
 MAX_SPIDERS = 8  # rows in one picture; the rest are left out (and said so)
 
 
-def read_trace(path: str) -> list[dict]:
-    """The frame records of a trace file; one-line UserErrors for anything unreadable."""
+def _warn(text: str) -> None:
+    import sys
+
+    from arakne.game.errors import printable
+
+    print(f"warning: {printable(text)}", file=sys.stderr)
+
+
+def read_trace(path: str, warn=_warn) -> list[dict]:
+    """The frame records of a trace file; one-line UserErrors for anything unreadable.
+
+    A last line cut short (no newline: the disk filled, the run was killed
+    mid-write) is left out with a warning; a bad line anywhere else is an error.
+    """
     if not os.path.isfile(path):
         raise UserError(path, None, "no such trace file" if not os.path.exists(path) else "not a file")
     frames = []
@@ -33,7 +46,12 @@ def read_trace(path: str) -> list[dict]:
                     continue
                 try:
                     rec = json.loads(line)
-                except json.JSONDecodeError as exc:
+                except (json.JSONDecodeError, RecursionError) as exc:
+                    if not line.endswith("\n"):
+                        warn(f"{path}: line {n}: left out, cut short (the trace's last line, never finished)")
+                        break
+                    if isinstance(exc, RecursionError):
+                        raise UserError(path, f"line {n}", "not a trace frame (nested too deeply)") from None
                     raise UserError(path, f"line {n}", f"not JSON: {exc.msg}", got=line.strip()[:30]) from None
                 if not isinstance(rec, dict) or not isinstance(rec.get("spiders"), list) or "t" not in rec:
                     raise UserError(path, f"line {n}", "not a trace frame (needs t and spiders)",
@@ -48,17 +66,69 @@ def read_trace(path: str) -> list[dict]:
     return frames
 
 
-def spider_series(frames: list[dict], s: int) -> dict:
+def _floats(value, shape: tuple) -> np.ndarray:
+    """``value`` as a float array of ``shape`` (``null``, a non-finite number, read as NaN); ValueError if not."""
+    if isinstance(value, (bool, str, dict)):
+        raise ValueError("not numbers")
+    try:
+        a = np.array(value, dtype=object)
+    except (ValueError, TypeError, RecursionError):
+        raise ValueError("not numbers") from None
+    if a.shape != shape:
+        raise ValueError(f"expected shape {shape}")
+    flat = a.ravel()
+    if not all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in flat):
+        raise ValueError("not numbers")
+    try:
+        return np.array([np.nan if v is None else float(v) for v in flat], dtype=np.float64).reshape(shape)
+    except OverflowError:
+        raise ValueError("a number too large") from None
+
+
+def _spider_row(frame: dict, s: int):
+    """(t, swing (legs,), body (3,), up (3,), targets (legs, 3)) of spider ``s`` in one frame; ValueError if malformed."""
+    sp = frame["spiders"][s]
+    if not isinstance(sp, dict):
+        raise ValueError("a spider is not an object")
+    t = frame.get("t")
+    try:
+        ok = not isinstance(t, bool) and isinstance(t, (int, float)) and math.isfinite(float(t))
+    except OverflowError:
+        ok = False
+    if not ok:
+        raise ValueError("t is not a finite number")
+    stepping = sp.get("stepping")
+    if not isinstance(stepping, list) or not stepping or not all(isinstance(v, bool) for v in stepping):
+        raise ValueError("stepping is not a list of true/false")
+    legs = len(stepping)
+    body = _floats(sp.get("body"), (3,))
+    up = _floats(sp.get("up", [0.0, 1.0, 0.0]), (3,))
+    targets = sp.get("targets", sp.get("handles"))
+    if not isinstance(targets, list) or len(targets) < legs:
+        raise ValueError("targets do not match the legs")
+    return float(t), np.array(stepping, bool), body, up, _floats(targets[:legs], (legs, 3))
+
+
+def spider_series(frames: list[dict], s: int, warn=_warn) -> dict:
     """Time series of spider ``s``: t, swing (frames, legs) bool, height over the ground (m), tilt (deg),
-    horizontal speed (m/s)."""
-    rows = [(f["t"], f["spiders"][s]) for f in frames if len(f["spiders"]) > s]
-    legs = min(len(sp["stepping"]) for _, sp in rows)
+    horizontal speed (m/s).  A frame whose record of the spider is malformed is left out (one warning)."""
+    rows, bad, first = [], 0, ""
+    for n, f in enumerate(frames):
+        if len(f["spiders"]) <= s:
+            continue
+        try:
+            rows.append(_spider_row(f, s))
+        except ValueError as exc:
+            bad += 1
+            first = first or f"frame {f.get('frame', n + 1)!r}: {exc}"
+    if bad:
+        warn(f"spider {s + 1}: left out {bad} malformed frame{'s' if bad != 1 else ''} (first: {first})")
+    legs = min((len(r[1]) for r in rows), default=0)
     t = np.array([r[0] for r in rows], dtype=np.float64)
-    swing = np.array([sp["stepping"][:legs] for _, sp in rows], dtype=bool).reshape(len(rows), legs)
-    body = np.array([sp["body"] for _, sp in rows], dtype=np.float64)
-    up = np.array([sp.get("up", [0.0, 1.0, 0.0]) for _, sp in rows], dtype=np.float64)
-    height = np.array([height_over_ground(b, u, sp.get("targets", sp["handles"])[:legs])
-                       for b, u, (_, sp) in zip(body, up, rows)])
+    swing = np.array([r[1][:legs] for r in rows], dtype=bool).reshape(len(rows), legs)
+    body = np.array([r[2] for r in rows], dtype=np.float64).reshape(len(rows), 3)
+    up = np.array([r[3] for r in rows], dtype=np.float64).reshape(len(rows), 3)
+    height = np.array([height_over_ground(r[2], r[3], r[4][:legs]) for r in rows], dtype=np.float64)
     speed = np.zeros(len(t))
     if len(t) > 1:
         step = np.linalg.norm(np.diff(body[:, [0, 2]], axis=0), axis=1)
@@ -92,6 +162,17 @@ def _gait_axes(ax, data, title: str) -> None:
     ax.grid(axis="x", alpha=0.3)
 
 
+def _top(a: np.ndarray) -> float:
+    """The largest finite value of ``a`` (0 when none is)."""
+    a = a[np.isfinite(a)]
+    return float(a.max()) if a.size else 0.0
+
+
+def _bottom(a: np.ndarray) -> float:
+    a = a[np.isfinite(a)]
+    return float(a.min()) if a.size else 0.0
+
+
 def plot_trace(frames: list[dict], out: str, title: str = "") -> int:
     """Draw the pictures of ``frames`` into the PNG ``out``; returns the number of spiders drawn."""
     try:
@@ -108,6 +189,11 @@ def plot_trace(frames: list[dict], out: str, title: str = "") -> int:
                              gridspec_kw={"width_ratios": [2.4, 1.2, 1.0]})
     for s in range(n):
         d = spider_series(frames, s)
+        if len(d["t"]) == 0:
+            for ax in axes[s]:
+                ax.set_axis_off()
+            axes[s, 0].set_title(f"spider {s + 1}: no readable frames", loc="left", fontsize=10)
+            continue
         steps = int(np.sum(np.diff(d["swing"].astype(np.int8), axis=0) == 1))
         _gait_axes(axes[s, 0], d, f"spider {s + 1}: {d['legs']} legs ({d['legs'] // 2} pairs), "
                                    f"gait diagram - stance dark, swing blank ({steps} steps)")
@@ -118,14 +204,14 @@ def plot_trace(frames: list[dict], out: str, title: str = "") -> int:
         tw = ax.twinx()
         tw.plot(d["t"], d["tilt"], color="#d62728", label="tilt")
         tw.set_ylabel("tilt (deg)", color="#d62728")
-        tw.set_ylim(0, max(5.0, 1.15 * float(d["tilt"].max())))
-        lo, hi = float(d["height"].min()), float(d["height"].max())
+        tw.set_ylim(0, max(5.0, 1.15 * _top(d["tilt"])))
+        lo, hi = _bottom(d["height"]), _top(d["height"])
         ax.set_ylim(min(0.0, lo), max(hi * 1.15, 0.1))
         ax.set_title("body height and tilt", loc="left", fontsize=10)
         ax.grid(alpha=0.3)
         ax = axes[s, 2]
         ax.plot(d["t"], d["speed"], color="#2ca02c")
-        ax.set_ylim(0, max(0.1, 1.15 * float(d["speed"].max())))
+        ax.set_ylim(0, max(0.1, 1.15 * _top(d["speed"])))
         ax.set_ylabel("speed (m/s)")
         ax.set_xlabel("t (s)")
         ax.set_title("speed", loc="left", fontsize=10)

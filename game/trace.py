@@ -98,7 +98,7 @@ class TraceWriter:
     def write(self, sim) -> None:
         line = frame_line(sim)
         if self._text:
-            self.stream.write(line.decode("ascii"))
+            self.stream.write(line.decode("utf-8"))
         else:
             self.stream.write(line)
         self.stream.flush()
@@ -109,7 +109,7 @@ class TraceWriter:
 
 def dumps(info: dict) -> str:
     """The summary as one line of JSON; a number that is not finite becomes null."""
-    return orjson.dumps(info, option=_OPTS).decode("ascii")
+    return orjson.dumps(info, option=_OPTS).decode("utf-8")
 
 
 def summary(sim, frames: int, dt: float, ms_per_frame: float, start: np.ndarray,

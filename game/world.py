@@ -13,7 +13,7 @@ import numpy as np
 from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import exception_text
-from arakne.game.health import WATCHED, nonfinite_field
+from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
 from arakne.systems.common import Home, bound_to
@@ -137,6 +137,9 @@ class Simulation:
 
     def __init__(self, level, *, pairs: int | None = None, target=None,
                  setups: Iterable[Callable[[Pipeline], None]] = (), context: str | None = None):
+        from arakne.game import api_checks as check
+
+        level, pairs, target, setups = check.check_simulation_args(level, pairs, target, setups, context)
         self.level = level
         self.owns_context = context is None
         if context is None:
@@ -164,12 +167,22 @@ class Simulation:
                 self._set_routes(level, target)
                 for setup in setups:
                     setup(self.pipeline)
+                self._check_needs()
                 self.pipeline.install()
         except BaseException:
             self.close()
             raise
 
     # -- set-up --------------------------------------------------------------
+    def _check_needs(self) -> None:
+        from arakne.game.errors import UserError
+        from arakne.game.pipeline import PipelineError
+
+        try:
+            self.pipeline.check_needs()
+        except PipelineError as exc:
+            raise UserError(None, "Simulation: setups", str(exc)) from None
+
     def _spawn(self, level, pairs, target) -> None:
 
         self.terrain = terrain_from_spec(level.terrain)
@@ -281,20 +294,20 @@ class Simulation:
         return y.max(axis=1)
 
     def _set_routes(self, level, target) -> None:
-        """The level's waypoints as the world's Route (on the crowd's entity)."""
+        """The level's waypoints as the world's Route (on the crowd's entity), stored once for all spiders."""
         from arakne.systems.waypoints import empty_route, set_route
 
-        self.route = empty_route(self.crowd.n_spiders)
+        shared = np.zeros((0, 2)) if target is not None else np.array(level.targets, np.float64).reshape(-1, 2)
+        self.route = empty_route(self.crowd.n_spiders, shared)
         self.route.patrol[:] = bool(level.patrol)
         for s, sp in enumerate(self.specs):
             if target is not None:
-                points, loop_from = [target], 0
+                own, loop_from = [target], 0
             else:
                 own = [sp.target] if sp.target is not None else []
-                points = own + list(level.targets)
                 loop_from = len(own) if len(level.targets) > 1 else 0
-            set_route(self.route, self.crowd, s, np.array(points, dtype=np.float64).reshape(-1, 2),
-                      loop_from)
+            set_route(self.route, self.crowd, s, np.array(own, dtype=np.float64).reshape(-1, 2), loop_from,
+                      shared=target is None)
         esper.add_component(self.crowd_entity, self.route)
 
     def _settle(self, bodies: bool = True) -> None:
@@ -362,14 +375,19 @@ class Simulation:
         crowd's pose, feet or chains; under ``isolate`` a failure on inf/NaN
         input is the writer's, already named, and nobody else's.
         """
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "step")
+        dt = check.check_dt(dt)
+        isolate = check.check_flag(isolate, "step", "isolate")
         with self.world(), bound_to(self.pipeline.home):
             if self.owns_context:  # in your world, your esper.process() does this
                 esper.clear_dead_entities()
             frame = self.frame + 1
             seconds = self.stage_seconds
             for name, proc in self.pipeline.items():
-                if name in self.disabled:
-                    seconds[name] = 0.0
+                if name in self.disabled or (isolate and self._tainted and self.pipeline.owner_of(name) is None):
+                    seconds[name] = 0.0  # no built-in stage runs on the inf/NaN a disabled mod left
                     continue
                 t0 = time.perf_counter()
                 tainted = self._tainted
@@ -399,27 +417,40 @@ class Simulation:
         a mod's system, a stage a mod replaced and a subclass that does not declare
         its own ``writes`` are checked on every array.
         """
+        if self.pipeline.owner_of(name) is not None:  # a mod's system may write any array
+            return EVERY
         writes = type(proc).__dict__.get("writes")
-        if writes is None or self._tainted or self.pipeline.owner_of(name) is not None:
+        if writes is None or self._tainted:
             return WATCHED
         return writes
 
     def _nonfinite_error(self, names=WATCHED) -> FloatingPointError | None:
         """An error for the system that just left inf/NaN in the crowd (only the first one)."""
         bad = nonfinite_field(self.crowd, names)
+        if bad is None and names is EVERY and nonfinite_route(self.route):
+            bad = "route points"
         blame = bad is not None and not self._tainted
         self._tainted = bad is not None
-        return FloatingPointError(f"wrote inf or NaN into crowd.{bad}") if blame else None
+        where = "the route's waypoints" if bad == "route points" else f"crowd.{bad}"
+        return FloatingPointError(f"wrote inf or NaN into {where}") if blame else None
 
     def set_target(self, s: int, xz) -> None:
         """Send spider ``s`` to a point now (a click); it stays its only target."""
+        from arakne.game import api_checks as check
         from arakne.systems.waypoints import set_route
 
-        set_route(self.route, self.crowd, s, np.asarray(xz, dtype=np.float64).reshape(1, 2))
+        check.check_open(self, "set_target")
+        s = check.check_spider(self, s, "set_target")
+        xz = check.check_xz(xz, "set_target", "xz", float(self.terrain.size) / 2.0)
+        set_route(self.route, self.crowd, s, xz.reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
-        """Change spider ``s`` to ``pairs`` pairs of legs (clamped 1..MAX_PAIRS); rebuilds the legs."""
-        pairs = max(1, min(MAX_PAIRS, int(pairs)))
+        """Change spider ``s`` to ``pairs`` pairs of legs (1..MAX_PAIRS, else a UserError); rebuilds the legs."""
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "set_pairs")
+        s = check.check_spider(self, s, "set_pairs")
+        pairs = check.check_pairs(pairs, "set_pairs")
         sp = self.specs[s]
         if sp.legs.pairs == pairs:
             return pairs
@@ -435,6 +466,11 @@ class Simulation:
         ``heading`` and ``target`` are start values and are ignored here.
         Returns True when the legs were rebuilt.
         """
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "set_spec")
+        s = check.check_spider(self, s, "set_spec")
+        spec = check.check_spec(self, spec)
         old = self.specs[s]
         self.specs[s] = spec
         rebuild = any(getattr(getattr(old, part), key) != getattr(getattr(spec, part), key)
@@ -501,9 +537,13 @@ class Simulation:
         to their height over the ground there.
         """
 
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "place")
+        poses = check.check_poses(self, poses)
         old = self.crowd
-        xz = np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2)
-        ground = self._spawn_ground(xz, [p[2] for p in poses])
+        xz = poses[:, :2].copy()
+        ground = self._spawn_ground(xz, poses[:, 2])
         states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]), yaw=float(yaw),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
                               waypoint=int(old.waypoint[i]))

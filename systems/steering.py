@@ -53,7 +53,7 @@ class SteeringProcessor(esper.Processor):
     from the level), so a steering stage a mod puts in this one's place reads
     the same routes with :func:`systems.waypoints.next_waypoints`.
     """
-    writes = ("pos", "yaw")
+    writes = ("pos", "yaw", "target")  # target: next_waypoints
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     name = "steering"

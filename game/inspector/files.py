@@ -117,7 +117,8 @@ def reload_simulation(old, level, *, pairs=None, setups=()):
 def _carry_routes(old, new) -> None:
     """Copy the routes, targets and waypoint progress of ``old``'s spiders into ``new``."""
     new.route.points = old.route.points.copy()
-    for name in ("count", "loop_from", "patrol"):
+    new.route.shared = old.route.shared.copy()
+    for name in ("count", "loop_from", "patrol", "own"):
         getattr(new.route, name)[:] = getattr(old.route, name)
     for name in ("target", "has_target", "waypoint"):
         getattr(new.crowd, name)[:] = getattr(old.crowd, name)

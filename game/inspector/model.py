@@ -307,7 +307,9 @@ class Inspector:
         regenerate(t)  # at once, paused or not
         c = self.sim.crowd
         if c.n_spiders:  # stand the spiders on the new ground where they are
-            self.sim.place([(float(p[0]), float(p[2]), float(y)) for p, y in zip(c.pos, c.yaw)])
+            half = float(t.size) / 2.0  # place() takes points on the terrain square only
+            self.sim.place([(min(max(float(p[0]), -half), half), min(max(float(p[2]), -half), half), float(y))
+                            for p, y in zip(c.pos, c.yaw)])
 
     # -- the pipeline --------------------------------------------------------------
     def systems(self) -> list[tuple[str, str, bool]]:

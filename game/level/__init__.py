@@ -100,6 +100,15 @@ __all__ = [
 
 
 def validate_data(data: Any, file: str | None = None, *, name: str | None = None) -> tuple[Level | None, list[UserError]]:
+    """Validate a parsed JSON document (see :func:`_validate_data`); a document nested too deeply,
+    or holding itself (a Python dict that refers to itself), is one error, not a RecursionError."""
+    try:
+        return _validate_data(data, file, name=name)
+    except RecursionError:
+        return None, [UserError(file, "$", "nested too deeply (or holds itself): a level is plain JSON data")]
+
+
+def _validate_data(data: Any, file: str | None = None, *, name: str | None = None) -> tuple[Level | None, list[UserError]]:
     """Validate a parsed JSON document.
 
     Parameters

@@ -11,6 +11,11 @@ from typing import Any
 from arakne.game.errors import UserError
 
 
+MAX_LEVEL_BYTES = 64 * 2**20
+"""The largest level file read (64 MiB: 16 384 spiders with every key written out, and a long route, fit);
+a larger one is refused before it is read."""
+
+
 class _JsonConstant(float):
     """``NaN``/``Infinity``/``-Infinity`` as read by :mod:`json`, kept spelled."""
 
@@ -119,7 +124,18 @@ def _read(ref: str | os.PathLike) -> tuple[str, Any]:
             names = ", ".join(shipped) or "none"
             raise UserError(text, None, f"no such file or shipped level; shipped levels: {names}")
     try:
-        raw = source.read_bytes()
+        size = source.stat().st_size if isinstance(source, Path) else 0
+        if size > MAX_LEVEL_BYTES:
+            raise UserError(label, None, f"the file is {size / 2**20:.0f} MiB; a level file may be at most "
+                                         f"{MAX_LEVEL_BYTES // 2**20} MiB")
+        if isinstance(source, Path):
+            with source.open("rb") as f:  # what the file holds now, never more than the limit
+                raw = f.read(MAX_LEVEL_BYTES + 1)
+            if len(raw) > MAX_LEVEL_BYTES:
+                raise UserError(label, None, f"the file is over {MAX_LEVEL_BYTES // 2**20} MiB, "
+                                             "the most a level file may be")
+        else:
+            raw = source.read_bytes()
     except PermissionError:
         raise UserError(label, None, "cannot read the file: permission denied") from None
     except OSError as err:

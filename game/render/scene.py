@@ -341,9 +341,16 @@ def waypoints(sim, s: int | None, out: dict) -> None:
     n = min(route.n_spiders, len(wp))
     if s is None and n and int(wp[:n].min()) >= -1:
         # every spider's points after its current waypoint at once (a crowd has no loop per spider)
+        from arakne.systems.waypoints import own_counts
+
+        own = own_counts(route)[:n]
         j = np.arange(route.points.shape[1])
-        mask = (j[None, :] > wp[:n, None]) & (j[None, :] < route.count[:n, None])
+        mask = (j[None, :] > wp[:n, None]) & (j[None, :] < np.minimum(route.count[:n], own)[:, None])
         picked = route.points[:n][mask].tolist() if mask.any() else []
+        sharing = route.count[:n] > own  # the level's waypoints ahead of the spider furthest behind
+        if sharing.any():
+            first = int(np.maximum(wp[:n][sharing] + 1 - own[sharing], 0).min())
+            picked += route.shared[first:int((route.count[:n] - own)[sharing].max())].tolist()
         ahead = {(round(x, 3), round(z, 3)) for x, z in picked}
     else:
         for k in ([s] if s is not None else range(n)):
