@@ -17,7 +17,7 @@ import numpy as np
 from arakne.game.constants import MAX_PAIRS
 from arakne.game.errors import UserError
 
-__all__ = ["MAX_DT", "check_dt", "check_flag", "check_open", "check_pairs", "check_poses",
+__all__ = ["MAX_DT", "SimulationClosed", "check_dt", "check_flag", "check_open", "check_pairs", "check_poses",
            "check_spec", "check_spider", "check_xz", "real"]
 
 MAX_DT = 0.1
@@ -48,10 +48,14 @@ def whole(value: Any, call: str, arg: str, lo: int, hi: int) -> int:
     return n
 
 
+class SimulationClosed(UserError, RuntimeError):
+    """A call on a closed simulation (a UserError, and the RuntimeError it always was)."""
+
+
 def check_open(sim, call: str) -> None:
     """Refuse any call on a closed simulation."""
     if getattr(sim, "closed", False):
-        raise UserError(None, call, f"the simulation {getattr(sim, 'context', '')!r} is closed; "
+        raise SimulationClosed(None, call, f"the simulation {getattr(sim, 'context', '')!r} is closed; "
                         "make a new Simulation")
 
 

@@ -11,6 +11,7 @@ was.
 from __future__ import annotations
 
 import io
+import os
 from typing import IO
 
 import numpy as np
@@ -94,14 +95,44 @@ class TraceWriter:
     def __init__(self, stream: IO):
         self.stream = stream
         self._text = isinstance(stream, io.TextIOBase)
+        self.size = None  # bytes of whole lines written (binary streams), to cut a partial line off
 
     def write(self, sim) -> None:
         line = frame_line(sim)
         if self._text:
             self.stream.write(line.decode("utf-8"))
-        else:
-            self.stream.write(line)
-        self.stream.flush()
+            self.stream.flush()
+            return
+        if self.size is None:
+            try:
+                self.size = self.stream.tell()
+            except (OSError, ValueError, AttributeError):  # a pipe: nothing to cut
+                self.size = -1
+        try:
+            view = memoryview(line)
+            while view.nbytes:  # an unbuffered file may take part of a line (a disk filling up)
+                n = self.stream.write(view)
+                if n is None:  # a non-blocking stream that took nothing
+                    raise BlockingIOError("the trace output would block")
+                view = view[n:]
+            self.stream.flush()
+        except OSError:
+            self._cut()
+            raise
+        if self.size >= 0:
+            self.size += len(line)
+
+    def _cut(self) -> None:
+        """Drop the part of a line a failed write left (the file ends with its last whole line)."""
+        if self.size is None or self.size < 0:
+            return
+        try:
+            os.ftruncate(self.stream.fileno(), self.size)
+        except (OSError, ValueError, AttributeError):
+            try:
+                self.stream.truncate(self.size)
+            except (OSError, ValueError, AttributeError):
+                pass
 
     def close(self) -> None:
         self.stream.flush()

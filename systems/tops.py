@@ -87,6 +87,35 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
     return region, np.where(region, top, np.nan)
 
 
+DISC_DIRECT = 16
+"""Largest disc radius (cells) filtered with a footprint in one call; a larger one goes row by row."""
+
+
+def _disc_filter(a: np.ndarray, k: int, filter1d, pick, cval: float) -> np.ndarray:
+    """The max (or min) of ``a`` over a disc of radius ``k`` cells round each cell, outside ``cval``.
+
+    The same values as ``ndimage.maximum_filter(a, footprint=disc)`` (a max is
+    exact in any order): the disc is a stack of rows, each row a 1-D filter of
+    its half width, shifted to its offset.  Memory: three arrays of ``a``'s size.
+    """
+    n0 = a.shape[0]
+    out = np.full(a.shape, cval)
+    widths = {}
+    for dy in range(-min(k, n0 - 1), min(k, n0 - 1) + 1):
+        w = int(math.isqrt(k * k - dy * dy))
+        while (w + 1) ** 2 + dy * dy <= k * k:  # isqrt is exact; the loop only guards the bound
+            w += 1
+        row = widths.get(w)
+        if row is None:
+            row = widths[w] = filter1d(a, size=2 * w + 1, axis=1, mode="constant", cval=cval)
+        # out[i] takes row[i + dy]
+        if dy >= 0:
+            pick(out[: n0 - dy], row[dy:], out=out[: n0 - dy])
+        else:
+            pick(out[-dy:], row[: n0 + dy], out=out[-dy:])
+    return out
+
+
 def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, gap: float) -> np.ndarray:
     """(n, n) bool: walkable map cells within ``gap`` (m) of a top cell and within a step of it."""
     from scipy import ndimage  # only for a spider on a top: kept off the start-up path
@@ -99,9 +128,13 @@ def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, g
     win = (slice(max(rows.min() - k, 0), rows.max() + k + 1), slice(max(cols.min() - k, 0), cols.max() + k + 1))
     hi = np.where(region[win], top[win], -np.inf)
     lo = np.where(region[win], top[win], np.inf)
-    disc = np.hypot(*np.mgrid[-k:k + 1, -k:k + 1]) <= k
-    top_hi = ndimage.maximum_filter(hi, footprint=disc, mode="constant", cval=-np.inf)
-    top_lo = ndimage.minimum_filter(lo, footprint=disc, mode="constant", cval=np.inf)
+    if k <= DISC_DIRECT:
+        disc = np.hypot(*np.mgrid[-k:k + 1, -k:k + 1]) <= k
+        top_hi = ndimage.maximum_filter(hi, footprint=disc, mode="constant", cval=-np.inf)
+        top_lo = ndimage.minimum_filter(lo, footprint=disc, mode="constant", cval=np.inf)
+    else:  # a body as large as the map: scipy's footprint filter would take memory by the footprint's cells
+        top_hi = _disc_filter(hi, k, ndimage.maximum_filter1d, np.maximum, -np.inf)
+        top_lo = _disc_filter(lo, k, ndimage.minimum_filter1d, np.minimum, np.inf)
     g = grid.ground[win]
     out[win] = grid.walkable[win] & (g >= top_lo - max_step - STEP_SLACK) & (g <= top_hi + max_step + STEP_SLACK)
     return out

@@ -40,6 +40,36 @@ def reach_problem(spider: SpiderSpec) -> str | None:
     )
 
 
+MAX_STEEPNESS = 4.0
+"""Steepest noise ground a level may ask for (:func:`steepness`; 4 is a mean slope of 76 degrees).
+
+Steeper ground is cliffs everywhere: nothing walks it, and the body's and the
+feet's distance queries there cost 10 to 50 times those of normal hills
+(measured: amplitude 20 at frequency 1, steepness 48, 770 ms a frame against
+16 ms; amplitude 1e4 at frequency 100, 3 s a frame).  The shipped and tested
+hills are below 2."""
+
+
+def steepness(terrain) -> float:
+    """An upper estimate of the slope (rise over run) of a noise terrain's heightfield.
+
+    ``amplitude * strength * sum(persistence**i * f_i)`` over the octaves, with
+    ``f_i = frequency * lacunarity**i`` capped at the finest detail the grid
+    holds, ``(resolution - 1) / (2 * size)`` (a finer octave only adds noise of
+    one cell's size).  0 for a plane.
+    """
+    if terrain.kind != "noise":
+        return 0.0
+    n = terrain.noise
+    finest = (int(terrain.resolution) - 1) / (2.0 * float(terrain.size))
+    total, f, a = 0.0, float(n.frequency), 1.0
+    for _ in range(int(n.octaves)):
+        total += a * min(f, finest)
+        f *= float(n.lacunarity)
+        a *= float(n.persistence)
+    return float(n.amplitude) * float(n.strength) * total
+
+
 def _inside(point: list[float], half: float) -> bool:
     return abs(point[0]) <= half and abs(point[1]) <= half
 
@@ -49,6 +79,11 @@ def level_problems(level: Level, file: str | None = None) -> list[UserError]:
     file = level.source if file is None else file
     out: list[UserError] = []
     half = level.terrain.size / 2.0
+    steep = steepness(level.terrain)
+    if steep > MAX_STEEPNESS:
+        out.append(UserError(file, "terrain.noise", (
+            f"the ground would be cliffs everywhere: steepness {steep:.3g} (amplitude x strength x frequency "
+            f"summed over the octaves), at most {MAX_STEEPNESS:g} walks; lower amplitude, strength or frequency")))
     where = f"outside the terrain square (|x| and |z| must be <= {_num(half)})"
     for i, spider in enumerate(level.spiders):
         p = f"spiders[{i}]"
