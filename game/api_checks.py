@@ -32,7 +32,10 @@ def real(value: Any, call: str, arg: str) -> float:
     """``value`` as a finite float; a bool, a string, None or a non-finite number is refused."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise UserError(None, _where(call, arg), "expected a number", got=_shown(value))
-    x = float(value)
+    try:
+        x = float(value)
+    except Exception:  # noqa: BLE001 - a Real whose __float__ fails or overflows
+        raise UserError(None, _where(call, arg), "expected a number", got=_shown(value)) from None
     if not math.isfinite(x):
         raise UserError(None, _where(call, arg), "must be finite", got=_shown(value))
     return x
@@ -42,7 +45,10 @@ def whole(value: Any, call: str, arg: str, lo: int, hi: int) -> int:
     """``value`` as an int in lo..hi; floats, bools and strings are refused (no silent rounding)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise UserError(None, _where(call, arg), "expected a whole number", got=_shown(value))
-    n = int(value)
+    try:
+        n = int(value)
+    except Exception:  # noqa: BLE001
+        raise UserError(None, _where(call, arg), "expected a whole number", got=_shown(value)) from None
     if not lo <= n <= hi:
         raise UserError(None, _where(call, arg), f"must be between {lo} and {hi}", got=n)
     return n
@@ -91,7 +97,7 @@ def check_xz(value: Any, call: str, arg: str, half: float | None = None) -> np.n
     """A point [x, z]: two finite numbers, inside the terrain square of half side ``half`` if given."""
     try:
         items = list(value)
-    except TypeError:
+    except Exception:  # noqa: BLE001 - not a sequence, or one whose own __iter__ fails
         items = None
     if items is None or isinstance(value, (str, bytes, dict)) or len(items) != 2:
         raise UserError(None, _where(call, arg), "expected [x, z], two numbers", got=_shown(value))
@@ -107,7 +113,7 @@ def check_poses(sim, poses: Any, call: str = "place") -> np.ndarray:
     n = int(sim.crowd.n_spiders)
     try:
         rows = list(poses)
-    except TypeError:
+    except Exception:  # noqa: BLE001
         rows = None
     if rows is None or isinstance(poses, (str, bytes, dict)):
         raise UserError(None, _where(call, "poses"), "expected a list of [x, z, yaw]", got=_shown(poses))
@@ -119,7 +125,7 @@ def check_poses(sim, poses: Any, call: str = "place") -> np.ndarray:
         arg = f"poses[{i}]"
         try:
             items = list(p)
-        except TypeError:
+        except Exception:  # noqa: BLE001
             items = None
         if items is None or isinstance(p, (str, bytes, dict)) or len(items) != 3:
             raise UserError(None, _where(call, arg), "expected [x, z, yaw], three numbers", got=_shown(p))
@@ -139,11 +145,14 @@ def check_spec(sim, spec: Any, call: str = "set_spec"):
     if not isinstance(spec, SpiderSpec):
         raise UserError(None, _where(call, "spec"), "expected a SpiderSpec", got=_shown(spec))
     try:  # re-checked: model_construct or an attribute write skips the field checks
-        checked = SpiderSpec.model_validate(spec.model_dump())
+        checked = SpiderSpec.model_validate(spec.model_dump(warnings=False))
     except ValidationError as exc:
         err = _pydantic_errors(exc, None)[0]
         raise UserError(None, _where(call, f"spec.{err.path}" if err.path else "spec"), err.message,
                         err.got) from None
+    except Exception as exc:  # noqa: BLE001 - pydantic's serializer errors, a value's own __float__
+        raise UserError(None, _where(call, "spec"), "holds a value that is not JSON data "
+                        f"({type(exc).__name__})") from None
     alone = sim.level.model_copy(update={"spiders": [checked.model_copy(update={"position": [0.0, 0.0],
                                                                                "target": None})],
                                          "targets": []})
@@ -182,7 +191,7 @@ def check_simulation_args(level: Any, pairs: Any, target: Any, setups: Any, cont
         setups = ()
     try:
         setups = list(setups)
-    except TypeError:
+    except Exception:  # noqa: BLE001
         raise UserError(None, _where(call, "setups"), "expected a list of setup functions",
                         got=_shown(setups)) from None
     for i, setup in enumerate(setups):
