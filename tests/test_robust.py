@@ -558,3 +558,33 @@ def test_writable_folder_probe(tmp_path):
     assert _writable_folder(str(tmp_path / "new" / "deep"))
     assert not _writable_folder(str(tmp_path / "f" / "sub"))
 
+
+
+def test_a_file_name_that_is_not_utf8_names_the_level(tmp_path, capsys):
+    """A Latin-1 ``caf\\xe9.json``: its name holds a surrogate that orjson and pydantic refuse."""
+    path = os.path.join(os.fsdecode(tmp_path), os.fsdecode(b"caf\xe9.json"))
+    with open(path, "w") as f:
+        json.dump(FLAT, f)
+    trace = tmp_path / "t.jsonl"
+    code, out, err = run(["sim", path, "--frames", "2", "--json", "--trace", str(trace)], capsys)
+    assert code == 0 and json.loads(out)["level"] == "caf\\xe9", err
+    assert trace.read_bytes().count(b"\n") == 2
+
+
+def test_sigterm_with_a_mod_thread_left_ends_the_run(tmp_path):
+    import signal
+    import time
+
+    mod = tmp_path / "thread_mod.py"
+    mod.write_text("import threading, time\n\ndef setup(p):\n"
+                   "    threading.Thread(target=time.sleep, args=(3600,), name='forever').start()\n")
+    p = subprocess.Popen([sys.executable, "-m", "arakne.game", "sim", write(tmp_path, FLAT), "--frames", "100000",
+                          "--mod", str(mod)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                         cwd=ROOT)
+    time.sleep(8)
+    p.send_signal(signal.SIGTERM)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 128 + signal.SIGTERM and "Traceback" not in err
+    assert err.strip().splitlines() == ["error: terminated (SIGTERM)",
+                                        "warning: 1 thread left running by a mod (forever); exiting without "
+                                        "waiting for them"]

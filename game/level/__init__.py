@@ -164,7 +164,13 @@ def parse_level(data: Any, file: str | None = None, *, name: str | None = None) 
 
 
 def _default_name(label: str) -> str:
-    return Path(label).stem or "Untitled"
+    """The file's stem; bytes of a name that are not UTF-8 (a Latin-1 ``caf\\xe9.json``) spelled ``\\xe9``."""
+    stem = Path(label).stem or "Untitled"
+    try:
+        stem.encode("utf-8")
+    except UnicodeEncodeError:
+        stem = os.fsencode(stem).decode("utf-8", "backslashreplace")
+    return stem[:200]
 
 
 def load_level(ref: str | os.PathLike) -> Level:
