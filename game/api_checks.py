@@ -183,6 +183,7 @@ def check_simulation_args(level: Any, pairs: Any, target: Any, setups: Any, cont
     if not isinstance(level, Level):
         raise UserError(None, _where(call, "level"), "expected a Level (from load_level or parse_level)",
                         got=_shown(level))
+    check_level_numbers(level)
     if pairs is not None:
         pairs = check_pairs(pairs, call)
     if target is not None:
@@ -217,3 +218,53 @@ def check_simulation_args(level: Any, pairs: Any, target: Any, setups: Any, cont
             if problems:
                 raise UserError(None, _where(call, "pairs"), f"spiders[{i}]: {problems[0].message}", got=pairs)
     return level, pairs, target, setups
+
+
+def check_level_numbers(level) -> None:
+    """The numbers a Level hands the kernels are finite and its points on the terrain, however it was made.
+
+    ``parse_level`` checks all of this and more; a Level built with
+    ``model_construct`` or changed attribute by attribute skips it.  Whole-array
+    checks: cheap for 16 384 spiders.
+    """
+    call = "Simulation: level"
+    t = level.terrain
+    try:
+        size = real(t.size, call, "terrain.size")
+        if size <= 0:
+            raise UserError(None, f"{call}.terrain.size", "must be > 0", got=size)
+        n = t.noise
+        for key in ("amplitude", "frequency", "persistence", "lacunarity", "min_value", "strength"):
+            real(getattr(n, key), call, f"terrain.noise.{key}")
+        whole(t.resolution, call, "terrain.resolution", 2, 1024)
+        whole(n.octaves, call, "terrain.noise.octaves", 1, 12)
+        for what, rows, width in (("spiders[].position", [sp.position for sp in level.spiders], 2),
+                                  ("spiders[].target", [sp.target for sp in level.spiders
+                                                        if sp.target is not None], 2),
+                                  ("targets", list(level.targets), 2),
+                                  ("spiders[].heading", [[sp.heading] for sp in level.spiders], 1)):
+            a = np.array(rows, dtype=np.float64).reshape(-1, width)
+            if not np.isfinite(a).all():
+                raise UserError(None, f"{call}.{what}", "must be finite")
+            if width == 2 and (np.abs(a) > size / 2.0).any():
+                raise UserError(None, f"{call}.{what}", f"outside the terrain square of side {size:g}")
+        nums = []
+        for sp in level.spiders:
+            b, lg, m = sp.body, sp.legs, sp.mover
+            nums.append(b.width + b.length + b.thickness + b.default_height + b.tilt + sum(lg.segments)
+                        + lg.handle_distance + sum(lg.pole_delta) + lg.step_gap + lg.step_height + lg.leg_speed
+                        + lg.delta_z + lg.max_step_height + lg.tolerance + m.move_speed + m.slow_distance
+                        + m.stop_distance + m.turn_speed)
+        if not np.isfinite(np.array(nums, dtype=np.float64)).all():
+            i = int(np.flatnonzero(~np.isfinite(np.array(nums, dtype=np.float64)))[0])
+            raise UserError(None, f"{call}.spiders[{i}]", "holds a number that is not finite (or one too large)")
+        for i, ob in enumerate(level.obstacles):
+            nums = list(ob.center) + list(getattr(ob, "size", [])) + [getattr(ob, k, 0.0)
+                                                                      for k in ("radius", "height", "yaw")]
+            if not np.isfinite(np.array(nums, dtype=np.float64)).all():
+                raise UserError(None, f"{call}.obstacles[{i}]", "must be finite")
+    except UserError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a Level whose fields hold anything at all
+        raise UserError(None, call, f"is not a checked level ({type(exc).__name__}); "
+                        "make it with load_level or parse_level") from None

@@ -588,3 +588,53 @@ def test_sigterm_with_a_mod_thread_left_ends_the_run(tmp_path):
     assert err.strip().splitlines() == ["error: terminated (SIGTERM)",
                                         "warning: 1 thread left running by a mod (forever); exiting without "
                                         "waiting for them"]
+
+
+def test_a_read_only_install_without_a_writable_home_caches_in_the_temporary_folder(monkeypatch, tmp_path,
+                                                                                   capsys):
+    """The in-tree ``__pycache__`` and the home cache refused (root writes anywhere: the probe is stubbed)."""
+    import arakne
+
+    allowed = str(tmp_path)
+    tried = []
+
+    def probe(path):
+        tried.append(path)
+        return os.path.abspath(path).startswith(allowed)
+
+    monkeypatch.setattr(arakne, "_writable_folder", probe)
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("TMPDIR", allowed)
+    monkeypatch.setattr("tempfile.tempdir", allowed)
+    import numba.core.config as config
+
+    monkeypatch.setattr(config, "CACHE_DIR", config.CACHE_DIR)
+    arakne._numba_cache_folder()
+    err = capsys.readouterr().err
+    want = os.path.join(allowed, f"arakne-numba-cache-{os.getuid()}")
+    assert err == f"arakne: the install and the home folder cannot be written; caching the compiled kernels in {want}\n"
+    assert os.environ["NUMBA_CACHE_DIR"] == want and config.CACHE_DIR == want
+    assert tried[0].endswith("__pycache__") and tried[1].endswith(os.path.join(".cache", "numba")) or \
+        tried[1].endswith("numba")
+    monkeypatch.setattr(arakne, "_writable_folder", lambda path: True)  # a writable install: nothing said
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    arakne._numba_cache_folder()
+    assert capsys.readouterr().err == "" and "NUMBA_CACHE_DIR" not in os.environ
+
+
+def test_a_level_made_past_the_checks_is_refused_before_any_kernel(make_sim):
+    from arakne.game.level import parse_level
+    from arakne.game.world import Simulation
+
+    lv = parse_level(FLAT)
+    sp = lv.spiders[0]
+    body = sp.body.model_construct(**{**sp.body.__dict__, "width": math.inf})
+    for bad, where in ((lv.model_copy(update={"spiders": [sp.model_construct(**{**sp.__dict__,
+                                                                                "position": [math.nan, 0]})]}),
+                        "spiders[].position"),
+                       (lv.model_copy(update={"spiders": [sp.model_copy(update={"body": body})]}), "spiders[0]"),
+                       (lv.model_copy(update={"targets": [[1, "x"]]}), "level"),
+                       (lv.model_copy(update={"targets": [[100, 0]]}), "targets")):
+        with pytest.raises(UserError, match=rf"^Simulation: level(\.{re.escape(where)})?: "):
+            Simulation(bad)
+    assert make_sim(lv).crowd.n_spiders == 1
