@@ -380,15 +380,27 @@ class Simulation:
         check.check_open(self, "step")
         dt = check.check_dt(dt)
         isolate = check.check_flag(isolate, "step", "isolate")
+        if not self._tainted:  # what was written between steps (by the caller, a thread) is checked too
+            bad = nonfinite_field(self.crowd, EVERY)
+            if bad is not None or nonfinite_route(self.route):
+                where = f"crowd.{bad}" if bad is not None else "the route's waypoints"
+                raise check.UserError(None, "step", f"{where} holds inf or NaN, written between steps "
+                                      "(by no system); nothing ran")
         with self.world(), bound_to(self.pipeline.home):
             if self.owns_context:  # in your world, your esper.process() does this
                 esper.clear_dead_entities()
             frame = self.frame + 1
             seconds = self.stage_seconds
             for name, proc in self.pipeline.items():
-                if name in self.disabled or (isolate and self._tainted and self.pipeline.owner_of(name) is None):
-                    seconds[name] = 0.0  # no built-in stage runs on the inf/NaN a disabled mod left
+                if name in self.disabled:
+                    seconds[name] = 0.0
                     continue
+                if self._tainted and self.pipeline.owner_of(name) is None:  # no kernel runs on inf/NaN
+                    if isolate:  # what a disabled mod left: the built-in stages wait
+                        seconds[name] = 0.0
+                        continue
+                    raise SystemFailure(name, frame, FloatingPointError(
+                        f"not run: the crowd holds inf or NaN ({self._tainted}) an earlier system wrote"))
                 t0 = time.perf_counter()
                 tainted = self._tainted
                 try:
@@ -430,7 +442,8 @@ class Simulation:
         if bad is None and names is EVERY and nonfinite_route(self.route):
             bad = "route points"
         blame = bad is not None and not self._tainted
-        self._tainted = bad is not None
+        self._tainted = f"crowd.{bad}" if bad is not None and bad != "route points" else \
+            ("the route's waypoints" if bad is not None else False)
         where = "the route's waypoints" if bad == "route points" else f"crowd.{bad}"
         return FloatingPointError(f"wrote inf or NaN into {where}") if blame else None
 

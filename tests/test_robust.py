@@ -79,9 +79,33 @@ def test_a_nan_writer_under_isolation_is_disabled_and_nothing_runs_on_its_values
         for _ in range(5):
             sim.step(1 / 60, isolate=True)
         print(sorted(sim.disabled), sim.frame)
+        from arakne.game.world import SystemFailure
+        plain = Simulation(parse_level({FLAT!r}), setups=mods.setups(mods.load([{str(mod)!r}], entry_points=False)))
+        for _ in range(3):
+            try:
+                plain.step()
+            except SystemFailure as exc:
+                print(exc)
+        from arakne.game.errors import UserError
+        plain.pipeline.remove("bad")
+        clean = Simulation(parse_level({FLAT!r}))
+        clean.crowd.move_speed[0] = float("inf")  # written between steps
+        try:
+            clean.step()
+        except UserError as exc:
+            print(exc)
+        clean.crowd.move_speed[0] = 1.0
+        clean.step()
+        print(clean.frame)
     """)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split() == ["['bad']", "5"]
+    lines = r.stdout.splitlines()
+    assert lines[0].split() == ["['bad']", "5"]
+    assert lines[1] == "system 'bad' failed at frame 1: FloatingPointError: wrote inf or NaN into crowd.target"
+    assert lines[2:4] == ["system 'navigate' failed at frame 1: FloatingPointError: not run: the crowd holds "
+                          "inf or NaN (crowd.target) an earlier system wrote"] * 2
+    assert lines[4:] == ["step: crowd.move_speed holds inf or NaN, written between steps (by no system); "
+                         "nothing ran", "1"]
 
 
 def test_nonfinite_checks_name_the_field():
