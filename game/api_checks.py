@@ -81,7 +81,21 @@ def check_flag(value: Any, call: str, arg: str) -> bool:
 
 
 def check_spider(sim, s: Any, call: str, arg: str = "s") -> int:
-    """A spider's row: a whole number 0..n-1 (no negative indexing)."""
+    """A spider: a whole number naming a live spider (no negative indexing); returned as an int, unchanged.
+
+    With spider ids (a simulation with ``row_of``) the id must be live; without,
+    ``s`` is a crowd row, 0..n-1.  The caller maps an id to its row itself.
+    """
+    row_of = getattr(sim, "row_of", None)
+    if callable(row_of):
+        if isinstance(s, (bool, np.bool_)) or not isinstance(s, numbers.Integral):
+            raise UserError(None, _where(call, arg), "a spider id is a whole number (from sim.ids or sim.spawn)",
+                            got=_shown(s))
+        try:
+            row_of(int(s))
+        except UserError as exc:
+            raise UserError(None, _where(call, arg), exc.message, exc.got) from None
+        return int(s)
     n = int(sim.crowd.n_spiders)
     if n == 0:
         raise UserError(None, _where(call, arg), "the simulation has no spiders", got=_shown(s))

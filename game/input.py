@@ -248,10 +248,10 @@ def _apply_one(game, cmd) -> None:
         if point is not None and cmd.crowd and sim.crowd.n_spiders > 1:
             targets = formation_targets(sim, (float(point[0]), float(point[2])))
             for s, xz in enumerate(targets):
-                sim.set_target(s, (float(xz[0]), float(xz[1])))
+                sim.set_target(s, _on_terrain(sim, xz[0], xz[1]))
             game.notify(f"all {len(targets)} spiders: target ({point[0]:.1f}, {point[2]:.1f})")
         elif point is not None:
-            sim.set_target(game.selected, (float(point[0]), float(point[2])))
+            sim.set_target(game.selected, _on_terrain(sim, point[0], point[2]))
             game.notify(f"target ({point[0]:.1f}, {point[2]:.1f})")
     elif isinstance(cmd, Orbit):
         game.camera.orbit(cmd.dx, cmd.dy)
@@ -259,3 +259,9 @@ def _apply_one(game, cmd) -> None:
         game.camera.zoom(cmd.steps)
     elif isinstance(cmd, Resize):
         game.resize(cmd.width, cmd.height)
+
+
+def _on_terrain(sim, x, z) -> tuple[float, float]:
+    """A clicked point moved onto the terrain square (an obstacle's top may stand out past its edge)."""
+    half = float(sim.terrain.size) / 2.0
+    return min(max(float(x), -half), half), min(max(float(z), -half), half)
