@@ -80,3 +80,18 @@ def crowd_problem(crowd) -> str | None:
 
 def _rows(a) -> int | None:
     return len(a) if isinstance(a, np.ndarray) and a.ndim >= 1 else None
+
+
+GROUND_ARRAYS = (("terrain", "heights"), ("obstacles", "boxes"), ("obstacles", "ramps"),
+                 ("obstacles", "spheres"), ("obstacles", "cylinders"))
+
+
+def nonfinite_ground(terrain, obstacles) -> str | None:
+    """``terrain.heights`` or ``obstacles.boxes``... when it holds an inf or NaN (a mod or a caller wrote it)."""
+    parts = {"terrain": terrain, "obstacles": obstacles}
+    for part, name in GROUND_ARRAYS:
+        a = getattr(parts[part], name, None)
+        if isinstance(a, np.ndarray) and a.size and a.dtype.kind == "f" and not math.isfinite(float(a.sum())):
+            if not np.isfinite(a).all():
+                return f"{part}.{name}"
+    return None

@@ -13,7 +13,7 @@ import numpy as np
 from arakne.components import Crowd, NoiseSettings, Obstacles, Owner, Terrain
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS
 from arakne.game.errors import exception_text
-from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_route
+from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
 from arakne.systems.common import Home, bound_to
@@ -382,8 +382,10 @@ class Simulation:
         isolate = check.check_flag(isolate, "step", "isolate")
         if not self._tainted:  # what was written between steps (by the caller, a thread) is checked too
             bad = nonfinite_field(self.crowd, EVERY)
-            if bad is not None or nonfinite_route(self.route):
-                where = f"crowd.{bad}" if bad is not None else "the route's waypoints"
+            ground = nonfinite_ground(self.terrain, self.obstacles)
+            if bad is not None or ground is not None or nonfinite_route(self.route):
+                where = (f"crowd.{bad}" if bad is not None else ground if ground is not None
+                         else "the route's waypoints")
                 raise check.UserError(None, "step", f"{where} holds inf or NaN, written between steps "
                                       "(by no system); nothing ran")
         with self.world(), bound_to(self.pipeline.home):
@@ -439,12 +441,13 @@ class Simulation:
     def _nonfinite_error(self, names=WATCHED) -> FloatingPointError | None:
         """An error for the system that just left inf/NaN in the crowd (only the first one)."""
         bad = nonfinite_field(self.crowd, names)
-        if bad is None and names is EVERY and nonfinite_route(self.route):
-            bad = "route points"
-        blame = bad is not None and not self._tainted
-        self._tainted = f"crowd.{bad}" if bad is not None and bad != "route points" else \
-            ("the route's waypoints" if bad is not None else False)
-        where = "the route's waypoints" if bad == "route points" else f"crowd.{bad}"
+        where = f"crowd.{bad}" if bad is not None else None
+        if where is None and names is EVERY:  # a mod's system: the ground and the routes too
+            where = nonfinite_ground(self.terrain, self.obstacles)
+            if where is None and nonfinite_route(self.route):
+                where = "the route's waypoints"
+        blame = where is not None and not self._tainted
+        self._tainted = where if where is not None else False
         return FloatingPointError(f"wrote inf or NaN into {where}") if blame else None
 
     def set_target(self, s: int, xz) -> None:

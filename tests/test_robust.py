@@ -662,3 +662,24 @@ def test_a_level_made_past_the_checks_is_refused_before_any_kernel(make_sim):
         with pytest.raises(UserError, match=rf"^Simulation: level(\.{re.escape(where)})?: "):
             Simulation(bad)
     assert make_sim(lv).crowd.n_spiders == 1
+
+
+@pytest.mark.parametrize("write, where", [("terrain.heights[1, 1] = np.inf", "terrain.heights"),
+                                          ("obstacles.boxes[0, 1] = np.nan", "obstacles.boxes")])
+def test_a_mod_writing_nan_into_the_ground_is_named(tmp_path, write, where):
+    mod = tmp_path / "ground_mod.py"
+    mod.write_text("import numpy as np\nfrom arakne.systems.common import the_ground\n\n"
+                   "class P:\n    name = 'digger'\n    def process(self, dt):\n"
+                   f"        terrain, obstacles = the_ground()\n        {write}\n\n"
+                   "def setup(pipeline):\n    pipeline.add(P(), after='steering')\n")
+    level = {**FLAT, "obstacles": [{"shape": "box", "center": [3, 0.2, 3], "size": [1, 0.4, 1]}]}
+    r = child("sim", write_level(tmp_path, level), "--frames", "5", "--mod", str(mod))
+    lines = error_lines(r.stderr)
+    assert r.returncode == 1 and len(lines) == 1, r.stderr
+    assert f"system 'digger' (mod {mod}) failed at frame 1: FloatingPointError: wrote inf or NaN into {where}" \
+        in lines[0]
+    assert "spider 0:" in r.stdout  # the summary
+
+
+def write_level(tmp_path, data):
+    return write(tmp_path, data)
