@@ -20,11 +20,20 @@ EVERY = None
 a setting it wrote, ``move_speed`` or ``step_gap``, reaches the kernels too)."""
 
 
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
 def float_fields(crowd) -> tuple[str, ...]:
-    """The names of the Crowd's float arrays, in field order."""
-    return tuple(f.name for f in dataclasses.fields(crowd)
-                 if isinstance(getattr(crowd, f.name, None), np.ndarray)
-                 and getattr(crowd, f.name).dtype.kind == "f")
+    """The names of the Crowd's float arrays, in field order (the field list is read once a class)."""
+    names = _FIELDS.get(type(crowd))
+    if names is None:
+        names = _FIELDS[type(crowd)] = tuple(f.name for f in dataclasses.fields(crowd))
+    return tuple(n for n in names if getattr(getattr(crowd, n, None), "dtype", None) is not None
+                 and getattr(crowd, n).dtype.kind == "f")
+
+
+def _finite_sum(a) -> bool:
+    return not isinstance(a, np.ndarray) or a.dtype.kind != "f" or not a.size or math.isfinite(a.sum())
 
 
 def nonfinite_field(crowd, names=WATCHED) -> str | None:
@@ -34,11 +43,12 @@ def nonfinite_field(crowd, names=WATCHED) -> str | None:
     small is finite, one inf or NaN makes it so.  A sum that overflows (values
     near 1e308, which nothing here writes) is looked at entry by entry.
     """
-    for name in float_fields(crowd) if names is EVERY else names:
+    if names is EVERY:
+        names = _FIELDS.get(type(crowd)) or float_fields(crowd) and _FIELDS[type(crowd)]
+    for name in names:
         a = getattr(crowd, name, None)
-        if isinstance(a, np.ndarray) and a.size and a.dtype.kind == "f" and not math.isfinite(float(a.sum())):
-            if not np.isfinite(a).all():
-                return name
+        if not _finite_sum(a) and not np.isfinite(a).all():
+            return name
     return None
 
 
