@@ -212,7 +212,7 @@ def render_command(args) -> int:
                 Image.fromarray(picture, "RGB").save(args.out)
             except OSError as exc:
                 raise UserError(args.out, None, f"--out: cannot write: {exc}") from None
-            print(f"wrote {args.out}: {width}x{height} PNG after {sim.frame} frames")
+            _say(f"wrote {args.out}: {width}x{height} PNG after {sim.frame} frames")
         else:
             n = GIF_FRAMES if args.frames is None else int(args.frames)
             frames = GifFrames()
@@ -223,8 +223,8 @@ def render_command(args) -> int:
             except OSError as exc:
                 raise UserError(args.out, None, f"--out: cannot write: {exc}") from None
             size = os.path.getsize(args.out)
-            print(f"wrote {args.out}: {width}x{height} GIF, {n} frames of {GIF_FRAME_MS} ms "
-                  f"({n * GIF_FRAME_MS / 1000:g} s, {sim.frame} sim steps of {GIF_DT:g} s), {size / 1e6:.1f} MB")
+            _say(f"wrote {args.out}: {width}x{height} GIF, {n} frames of {GIF_FRAME_MS} ms "
+                 f"({n * GIF_FRAME_MS / 1000:g} s, {sim.frame} sim steps of {GIF_DT:g} s), {size / 1e6:.1f} MB")
         for name, why in sim.disabled.items():
             print(f"warning: {sim.pipeline.describe(name)} was disabled: {why}", file=sys.stderr)
         return 0
@@ -235,3 +235,10 @@ def render_command(args) -> int:
         sim.close()
         if view is not None:
             view.close()
+
+
+def _say(text: str) -> None:
+    """One line on stdout; a closed or full stdout is one error line (status 2), as for every command."""
+    from arakne.game.cli import say
+
+    say(text)

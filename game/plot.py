@@ -239,5 +239,12 @@ def plot_command(args) -> int:
     n = plot_trace(frames, args.out, title=os.path.basename(args.trace))
     total = max(len(f["spiders"]) for f in frames)
     more = f" (first {n} of {total} spiders)" if total > n else ""
-    print(f"wrote {args.out}: {len(frames)} frames, {n} spider{'s' if n != 1 else ''}{more}")
+    _say(f"wrote {args.out}: {len(frames)} frames, {n} spider{'s' if n != 1 else ''}{more}")
     return 0
+
+
+def _say(text: str) -> None:
+    """One line on stdout; a closed or full stdout is one error line (status 2), as for every command."""
+    from arakne.game.cli import say
+
+    say(text)

@@ -683,3 +683,14 @@ def test_a_mod_writing_nan_into_the_ground_is_named(tmp_path, write, where):
 
 def write_level(tmp_path, data):
     return write(tmp_path, data)
+
+
+def test_plot_to_a_full_stdout_is_one_line(tmp_path, trace_lines):
+    pytest.importorskip("matplotlib")
+    trace = tmp_path / "t.jsonl"
+    trace.write_text("".join(trace_lines))
+    with open("/dev/full", "w") as full:
+        r = subprocess.run([sys.executable, "-m", "arakne.game", "plot", str(trace), "--out", str(tmp_path / "p.png")],
+                           stdout=full, stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT, timeout=240)
+    lines = error_lines(r.stderr)
+    assert r.returncode == 2 and lines == ["error: cannot write to standard output: No space left on device"]
