@@ -16,17 +16,11 @@ from arakne.game.errors import exception_text
 from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
+from arakne.systems import jit as _jit
 from arakne.systems.common import Home, bound_to
+from arakne.systems.params import SPAWN
 
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
-SPAWN_ASIDE_DIRECTIONS = 16
-"""Level directions a spawned body stuck in a solid beside it tries, to step out."""
-SPAWN_ASIDE_STEP = 0.05
-"""Spacing (m) of its tries along each direction."""
-SPAWN_ASIDE_MAX = 2.0
-"""The farthest (m) a spawned body steps aside."""
-SPAWN_ASIDE_ROOM = 0.05
-"""Room (m) left round a body that stepped aside (touching a wall, its first move could be refused)."""
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
                ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
                ("body", "default_height"))
@@ -48,6 +42,14 @@ def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
         exc = exc.__cause__ or exc.__context__
         seen += 1
     return None
+
+
+def _start_compiling_behind() -> None:
+    """On a cold cache, start compiling the kernels in the background (the run walks on them as Python)."""
+    if _jit.mode() == "python":
+        from arakne.game.warmup import start_behind
+
+        start_behind()
 
 
 class SystemFailure(RuntimeError):
@@ -92,19 +94,23 @@ def obstacles_from_specs(specs: Iterable) -> Obstacles:
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
     """The built-in stages in their declared order."""
-    from arakne.systems.body import BodyProcessor
+    from arakne.systems.body import BodyProcessor, ClimbBodyProcessor
     from arakne.systems.gait import GaitProcessor
-    from arakne.systems.grounding import GroundingProcessor
+    from arakne.systems.grounding import ClimbGroundingProcessor, GroundingProcessor
     from arakne.systems.ik import IKProcessor
     from arakne.systems.navigate import NavigateProcessor
-    from arakne.systems.steering import SteeringProcessor
+    from arakne.systems.steering import ClimbSteeringProcessor, SteeringProcessor
     from arakne.systems.terrain import TerrainProcessor
 
+    built_in = {"navigate": NavigateProcessor, "steering": SteeringProcessor,
+                "climb_steering": ClimbSteeringProcessor, "terrain": TerrainProcessor,
+                "grounding": GroundingProcessor, "climb_grounding": ClimbGroundingProcessor,
+                "gait": GaitProcessor, "body": BodyProcessor, "climb_body": ClimbBodyProcessor,
+                "ik": IKProcessor}
     p = Pipeline()
-    for name, proc in zip(STAGES, (NavigateProcessor(), SteeringProcessor(), TerrainProcessor(),
-                                   GroundingProcessor(), GaitProcessor(), BodyProcessor(),
-                                   IKProcessor())):
-        p.add(proc, name=name)
+    for name in STAGES:
+        if name in built_in:
+            p.add(built_in[name](), name=name)
     if with_render:
         from arakne.game.render_slot import RenderSlot
 
@@ -155,6 +161,7 @@ class Simulation:
         self._tainted = False  # the crowd holds inf/NaN (its writer was already named)
         #: wall time of each system in the last step (s), by name
         self.stage_seconds: dict[str, float] = {}
+        _start_compiling_behind()
         if context not in esper.list_worlds():  # create it, and stay where the caller is
             previous = esper.current_world
             esper.switch_world(context)
@@ -247,8 +254,8 @@ class Simulation:
     def _step_aside(self, xz, rows, up, fwd, sizes, ducked) -> np.ndarray:
         """Move the spawn points ``xz[rows]`` (in place) the least way that frees their bodies; their ground.
 
-        ``SPAWN_ASIDE_DIRECTIONS`` level directions, steps of ``SPAWN_ASIDE_STEP``
-        up to ``SPAWN_ASIDE_MAX``; ties go to the first direction.  A spider with
+        ``SPAWN.aside_directions`` level directions, steps of ``SPAWN.aside_step``
+        up to ``SPAWN.aside_max``; ties go to the first direction.  A spider with
         no free place that near starts on the highest surface under its
         footprint, where it stands.
         """
@@ -258,8 +265,8 @@ class Simulation:
         from arakne.systems.terrain_gen import height_at
 
         t = self.terrain
-        dirs = level_directions(SPAWN_ASIDE_DIRECTIONS)[:, [0, 2]]
-        steps = np.arange(1, int(round(SPAWN_ASIDE_MAX / SPAWN_ASIDE_STEP)) + 1) * SPAWN_ASIDE_STEP
+        dirs = level_directions(SPAWN.aside_directions)[:, [0, 2]]
+        steps = np.arange(1, int(round(SPAWN.aside_max / SPAWN.aside_step)) + 1) * SPAWN.aside_step
         out = np.empty(len(rows))
         half = t.size / 2.0
         for i, r in enumerate(rows):  # once per spider stuck in a solid at spawn
@@ -269,7 +276,7 @@ class Simulation:
             centers = np.column_stack([cand[:, 0], g + ducked[r], cand[:, 1]])
             n = len(cand)
             depth = box_penetration(centers, np.tile(up[r], (n, 1)), np.tile(fwd[r], (n, 1)),
-                                    np.tile(sizes[r] * 0.5 + SPAWN_ASIDE_ROOM, (n, 1)), FLOOR, t.size,
+                                    np.tile(sizes[r] * 0.5 + SPAWN.aside_room, (n, 1)), FLOOR, t.size,
                                     self.obstacles)
             free = np.flatnonzero(depth <= 0.0)
             if free.size:
@@ -388,6 +395,10 @@ class Simulation:
                          else "the route's waypoints")
                 raise check.UserError(None, "step", f"{where} holds inf or NaN, written between steps "
                                       "(by no system); nothing ran")
+        if _jit.mode() == "python":  # a first run: use the compiled kernels once they are cached
+            from arakne.game.warmup import switch_if_ready
+
+            switch_if_ready()
         with self.world(), bound_to(self.pipeline.home):
             if self.owns_context:  # in your world, your esper.process() does this
                 esper.clear_dead_entities()

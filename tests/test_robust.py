@@ -554,34 +554,25 @@ def test_a_mod_thread_does_not_keep_the_run_alive(tmp_path):
 
 # -- a read-only install ---------------------------------------------------------------
 
-def test_an_unwritable_numba_cache_folder_is_replaced_in_one_line(tmp_path):
+def test_an_unwritable_numba_cache_for_opensimplex_is_replaced_in_one_line(tmp_path):
+    """numba's "cannot cache function" at opensimplex's import (its own kernels, numba's own cache rules).
+
+    Arakne's kernels have their cache folder of their own (systems/jit.py); root
+    writes anywhere, so the unwritable folder is one under a file.
+    """
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    kernel = tmp_path / "kernel_mod.py"
-    kernel.write_text("from numba import njit\n\n@njit(cache=True)\ndef f(x):\n    return x + 1\n")
-    cache = tmp_path / "fallback"
-    cache.mkdir()
-    r = python(f"""
-        import sys, tempfile
-        tempfile.tempdir = {str(cache)!r}
-        import arakne
-        sys.path.insert(0, {str(tmp_path)!r})
-        import kernel_mod
-        print(kernel_mod.f(1))
-    """, env={"NUMBA_CACHE_DIR": str(blocker / "sub"), "TMPDIR": str(cache)})
-    assert r.returncode == 0 and r.stdout.strip() == "2", r.stderr
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    r = python("""
+        from arakne.systems.terrain_gen import _simplex
+        print(round(float(_simplex(3).noise2(0.25, 0.5)), 6))
+    """, env={"NUMBA_CACHE_DIR": str(blocker / "sub"), "TMPDIR": str(tmp)})
+    assert r.returncode == 0 and r.stdout.strip(), r.stderr
     lines = error_lines(r.stderr)
-    assert len(lines) == 1 and lines[0].startswith(f"arakne: NUMBA_CACHE_DIR '{blocker / 'sub'}' cannot be written")
-    assert any(cache.rglob("*.nbi"))
-
-
-def test_writable_folder_probe(tmp_path):
-    from arakne import _writable_folder
-
-    (tmp_path / "f").write_text("")
-    assert _writable_folder(str(tmp_path / "new" / "deep"))
-    assert not _writable_folder(str(tmp_path / "f" / "sub"))
-
+    assert lines == [f"arakne: NUMBA_CACHE_DIR '{blocker / 'sub'}' cannot be written; caching them in "
+                     f"{tmp / f'arakne-numba-{os.getuid()}'}"], r.stderr
+    assert any((tmp / f"arakne-numba-{os.getuid()}").rglob("*.nbi"))
 
 
 def test_a_file_name_that_is_not_utf8_names_the_level(tmp_path, capsys):
@@ -612,38 +603,6 @@ def test_sigterm_with_a_mod_thread_left_ends_the_run(tmp_path):
     assert err.strip().splitlines() == ["error: terminated (SIGTERM)",
                                         "warning: 1 thread left running by a mod (forever); exiting without "
                                         "waiting for them"]
-
-
-def test_a_read_only_install_without_a_writable_home_caches_in_the_temporary_folder(monkeypatch, tmp_path,
-                                                                                   capsys):
-    """The in-tree ``__pycache__`` and the home cache refused (root writes anywhere: the probe is stubbed)."""
-    import arakne
-
-    allowed = str(tmp_path)
-    tried = []
-
-    def probe(path):
-        tried.append(path)
-        return os.path.abspath(path).startswith(allowed)
-
-    monkeypatch.setattr(arakne, "_writable_folder", probe)
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
-    monkeypatch.setenv("TMPDIR", allowed)
-    monkeypatch.setattr("tempfile.tempdir", allowed)
-    import numba.core.config as config
-
-    monkeypatch.setattr(config, "CACHE_DIR", config.CACHE_DIR)
-    arakne._numba_cache_folder()
-    err = capsys.readouterr().err
-    want = os.path.join(allowed, f"arakne-numba-cache-{os.getuid()}")
-    assert err == f"arakne: the install and the home folder cannot be written; caching the compiled kernels in {want}\n"
-    assert os.environ["NUMBA_CACHE_DIR"] == want and config.CACHE_DIR == want
-    assert tried[0].endswith("__pycache__") and tried[1].endswith(os.path.join(".cache", "numba")) or \
-        tried[1].endswith("numba")
-    monkeypatch.setattr(arakne, "_writable_folder", lambda path: True)  # a writable install: nothing said
-    monkeypatch.delenv("NUMBA_CACHE_DIR")
-    arakne._numba_cache_folder()
-    assert capsys.readouterr().err == "" and "NUMBA_CACHE_DIR" not in os.environ
 
 
 def test_a_level_made_past_the_checks_is_refused_before_any_kernel(make_sim):
