@@ -100,7 +100,7 @@ class ClimbSteeringProcessor(esper.Processor):
     round the others, and any move of this frame (a walker's too) that would
     bring a body into contact with another is taken back.
     """
-    writes = ("pos", "yaw")
+    writes = ("pos", "yaw", "target")  # target: next_waypoints
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     name = "climb_steering"
