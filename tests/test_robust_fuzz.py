@@ -186,6 +186,11 @@ def test_random_values_at_the_constructor_and_after_close(seed):
             assert np.isfinite(sim.crowd.pos).all()
         finally:
             sim.close()
+            if not sim.owns_context:  # a world the fuzz named: not Arakne's to delete, the test's
+                import esper
+
+                if sim.context in esper.list_worlds() and esper.current_world != sim.context:
+                    esper.delete_world(sim.context)
         for name in present_methods():
             with pytest.raises(UserError, match="is closed"):
                 getattr(sim, name)(*args_for(getattr(sim, name), sim, rng, name))
