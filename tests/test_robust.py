@@ -591,12 +591,17 @@ def test_sigterm_with_a_mod_thread_left_ends_the_run(tmp_path):
     import time
 
     mod = tmp_path / "thread_mod.py"
-    mod.write_text("import threading, time\n\ndef setup(p):\n"
+    marker = tmp_path / "running"
+    mod.write_text("import threading, time\n\nclass P:\n    def process(self, dt):\n"
+                   f"        open({str(marker)!r}, 'w').close()\n\n"
+                   "def setup(p):\n    p.add(P(), name='mark')\n"
                    "    threading.Thread(target=time.sleep, args=(3600,), name='forever').start()\n")
     p = subprocess.Popen([sys.executable, "-m", "arakne.game", "sim", write(tmp_path, FLAT), "--frames", "100000",
                           "--mod", str(mod)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
                          cwd=ROOT)
-    time.sleep(8)
+    deadline = time.monotonic() + 180
+    while not marker.exists() and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.2)  # the run is stepping
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 128 + signal.SIGTERM and "Traceback" not in err
