@@ -554,25 +554,54 @@ def test_a_mod_thread_does_not_keep_the_run_alive(tmp_path):
 
 # -- a read-only install ---------------------------------------------------------------
 
-def test_an_unwritable_numba_cache_for_opensimplex_is_replaced_in_one_line(tmp_path):
-    """numba's "cannot cache function" at opensimplex's import (its own kernels, numba's own cache rules).
+def test_a_read_only_install_without_a_writable_home_caches_opensimplex_in_one_line(tmp_path):
+    """numba's "cannot cache function" at opensimplex's import: no folder of numba's own rules is writable.
 
-    Arakne's kernels have their cache folder of their own (systems/jit.py); root
-    writes anywhere, so the unwritable folder is one under a file.
+    Root writes anywhere, so each folder numba tries is made impossible: the
+    install's ``__pycache__`` is a file (a copy of opensimplex put first on the
+    path), the home cache lies under a file, and so does ``NUMBA_CACHE_DIR``.
+    Arakne's own kernels have their cache folder of their own (systems/jit.py).
     """
+    import shutil
+
+    import opensimplex
+
+    site = tmp_path / "site"
+    pkg = site / "opensimplex"
+    shutil.copytree(os.path.dirname(opensimplex.__file__), pkg,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    (pkg / "__pycache__").write_text("")  # the read-only install: no cache beside the sources
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     tmp = tmp_path / "tmp"
     tmp.mkdir()
+    env = {"PYTHONPATH": str(site), "XDG_CACHE_HOME": str(blocker / "cache"), "HOME": str(blocker / "home"),
+           "TMPDIR": str(tmp), "ARAKNE_CACHE_DIR": str(tmp / "arakne")}
+    probe = """
+        import opensimplex
+        print(opensimplex.__file__)
+    """
+    r = python(probe, env=env)  # what the report saw, without Arakne
+    assert r.returncode != 0 and "cannot cache function" in r.stderr and str(site) in r.stderr
+    r = python("""
+        from arakne.systems.terrain_gen import _opensimplex, _simplex
+        print(_opensimplex().__file__)
+        print(round(float(_simplex(3).noise2(0.25, 0.5)), 6))
+    """, env=env)
+    assert r.returncode == 0 and r.stdout.startswith(str(pkg)), r.stderr
+    lines = error_lines(r.stderr)
+    folder = tmp / f"arakne-numba-{os.getuid()}"
+    assert lines == ["arakne: numba cannot cache opensimplex's kernels (a read-only install, no writable home); "
+                     f"caching them in {folder}"], r.stderr
+    assert any(folder.rglob("*.nbi"))
+    env["NUMBA_CACHE_DIR"] = str(blocker / "numba")
     r = python("""
         from arakne.systems.terrain_gen import _simplex
-        print(round(float(_simplex(3).noise2(0.25, 0.5)), 6))
-    """, env={"NUMBA_CACHE_DIR": str(blocker / "sub"), "TMPDIR": str(tmp)})
-    assert r.returncode == 0 and r.stdout.strip(), r.stderr
-    lines = error_lines(r.stderr)
-    assert lines == [f"arakne: NUMBA_CACHE_DIR '{blocker / 'sub'}' cannot be written; caching them in "
-                     f"{tmp / f'arakne-numba-{os.getuid()}'}"], r.stderr
-    assert any((tmp / f"arakne-numba-{os.getuid()}").rglob("*.nbi"))
+        print(_simplex(3).noise2(0.25, 0.5))
+    """, env=env)
+    assert r.returncode == 0, r.stderr
+    assert error_lines(r.stderr) == [f"arakne: NUMBA_CACHE_DIR '{blocker / 'numba'}' cannot be written; "
+                                     f"caching them in {folder}"]
 
 
 def test_a_file_name_that_is_not_utf8_names_the_level(tmp_path, capsys):
