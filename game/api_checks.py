@@ -167,9 +167,7 @@ def check_spec(sim, spec: Any, call: str = "set_spec"):
     except Exception as exc:  # noqa: BLE001 - pydantic's serializer errors, a value's own __float__
         raise UserError(None, _where(call, "spec"), "holds a value that is not JSON data "
                         f"({type(exc).__name__})") from None
-    alone = sim.level.model_copy(update={"spiders": [checked.model_copy(update={"position": [0.0, 0.0],
-                                                                               "target": None})],
-                                         "targets": []})
+    alone = _alone(sim.level, checked)
     problems = level_problems(alone, None)
     if problems:
         err = problems[0]
@@ -226,8 +224,7 @@ def check_simulation_args(level: Any, pairs: Any, target: Any, setups: Any, cont
                 continue
             seen.add(key)
             changed = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})})
-            alone = level.model_copy(update={"spiders": [changed.model_copy(
-                update={"position": [0.0, 0.0], "target": None})], "targets": []})
+            alone = _alone(level, changed)
             problems = level_problems(alone, None)
             if problems:
                 raise UserError(None, _where(call, "pairs"), f"spiders[{i}]: {problems[0].message}", got=pairs)
@@ -282,3 +279,12 @@ def check_level_numbers(level) -> None:
     except Exception as exc:  # noqa: BLE001 - a Level whose fields hold anything at all
         raise UserError(None, call, f"is not a checked level ({type(exc).__name__}); "
                         "make it with load_level or parse_level") from None
+
+
+def _alone(level, spider):
+    """``level`` with ``spider`` alone at the centre on a plane of its size: the spider's own checks only."""
+    from arakne.game.level.models import TerrainSpec
+
+    plane = TerrainSpec(kind="plane", size=float(level.terrain.size))
+    return level.model_copy(update={"spiders": [spider.model_copy(update={"position": [0.0, 0.0], "target": None})],
+                                    "targets": [], "obstacles": [], "terrain": plane})
