@@ -53,10 +53,15 @@ def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
     assert sim.crowd.pos[0, 2] > 5.0  # it kept walking
 
 
-def test_pairs_are_clamped(make_sim):
+def test_pairs_outside_the_caps_are_refused(make_sim):
+    from arakne.game.errors import UserError
+
     sim = make_sim(flat_level(4))
-    assert sim.set_pairs(0, 0) == 1
-    assert sim.set_pairs(0, 99) == MAX_PAIRS
+    for pairs in (0, MAX_PAIRS + 1, 99):  # refused, never clamped silently
+        with pytest.raises(UserError, match=f"set_pairs: pairs: must be between 1 and {MAX_PAIRS}"):
+            sim.set_pairs(0, pairs)
+    assert sim.set_pairs(0, 1) == 1
+    assert sim.set_pairs(0, MAX_PAIRS) == MAX_PAIRS
 
 
 def test_components_are_views_of_the_batched_state(make_sim):
