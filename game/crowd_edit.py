@@ -70,10 +70,12 @@ def keep(crowd: Crowd, spiders: np.ndarray) -> None:
     legs = spiders[crowd.spider]
     new_leg_row = np.cumsum(legs) - 1  # old leg row -> new (valid where kept)
     new_spider_row = np.cumsum(spiders) - 1
-    for name in SPIDER_FIELDS:
-        setattr(crowd, name, getattr(crowd, name)[spiders])
-    for name in LEG_FIELDS:
-        setattr(crowd, name, getattr(crowd, name)[legs])
+    for names, mask in ((SPIDER_FIELDS, spiders), (LEG_FIELDS, legs)):
+        for name in names:
+            a = getattr(crowd, name)
+            if len(a) == 0 and len(mask):  # not sized yet (navigate sizes its arrays on its first frame)
+                continue
+            setattr(crowd, name, a[mask])
     crowd.leg_start = np.concatenate([[0], np.cumsum(crowd.leg_count)[:-1]]).astype(np.int64) \
         if crowd.n_spiders else np.zeros(0, np.int64)
     crowd.spider = new_spider_row[crowd.spider].astype(np.int64)

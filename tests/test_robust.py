@@ -687,3 +687,16 @@ def test_plot_to_a_full_stdout_is_one_line(tmp_path, trace_lines):
                            stdout=full, stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT, timeout=240)
     lines = error_lines(r.stderr)
     assert r.returncode == 2 and lines == ["error: cannot write to standard output: No space left on device"]
+
+
+def test_despawn_after_a_leg_rebuild_before_any_step(make_sim):
+    """Found by the fuzz: a rebuild leaves navigate's arrays unsized until its next frame; despawn masked them."""
+    from arakne.game.world import Simulation
+
+    sim = make_sim({**FLAT, "spiders": [{"position": [0, 0]}, {"position": [3, 3]}, {"position": [-3, 3]}]})
+    if not callable(getattr(Simulation, "despawn", None)):
+        pytest.skip("no despawn on this build")
+    sim.set_pairs(sim.ids[1], 2)
+    sim.despawn(sim.ids[0])
+    sim.step()
+    assert sim.crowd.n_spiders == 2 and sim.crowd.leg_count.tolist() == [4, 8]
