@@ -26,6 +26,7 @@ and later processes load the cached machine code).
 
 from __future__ import annotations
 
+import os
 from functools import lru_cache
 
 import numpy as np
@@ -60,9 +61,40 @@ def grid_coords(size: float, R: int) -> tuple[np.ndarray, np.ndarray]:
 
 @lru_cache(maxsize=16)
 def _simplex(seed: int):
-    import opensimplex  # imported lazily: numba compile/cache load on first use
+    return _opensimplex().OpenSimplex(int(seed))
 
-    return opensimplex.OpenSimplex(int(seed))
+
+@lru_cache(maxsize=1)
+def _opensimplex():
+    """opensimplex, imported lazily (numba compile/cache load on first use).
+
+    Its kernels are cached by numba's own rules (next to its sources, else the
+    user's cache folder, else ``NUMBA_CACHE_DIR`` only): on a read-only install
+    run by a user without a writable home numba refuses them ("cannot cache
+    function").  Then they are cached in the system's temporary folder, said in
+    one line on stderr.
+    """
+    import sys
+
+    try:
+        import opensimplex
+    except RuntimeError as exc:
+        if "cannot cache" not in str(exc):
+            raise
+        import tempfile
+
+        from numba.core import config
+
+        for name in [m for m in sys.modules if m == "opensimplex" or m.startswith("opensimplex.")]:
+            del sys.modules[name]  # the half-imported package, imported again below
+        uid = os.getuid() if hasattr(os, "getuid") else "user"
+        folder = os.path.join(tempfile.gettempdir(), f"arakne-numba-{uid}")
+        why = (f"NUMBA_CACHE_DIR {config.CACHE_DIR!r} cannot be written" if config.CACHE_DIR
+               else "numba cannot cache opensimplex's kernels (a read-only install, no writable home)")
+        config.CACHE_DIR = folder
+        print(f"arakne: {why}; caching them in {folder}", file=sys.stderr)
+        import opensimplex
+    return opensimplex
 
 
 def _noise_get(noise, name, default):
