@@ -6,44 +6,14 @@ Run: python benchmarks/frame_bench.py [--counts 1 10 100 1000]
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 
 from arakne.game.constants import DEFAULT_DT  # noqa: E402
 from arakne.game.level import parse_level  # noqa: E402
 from arakne.game.world import Simulation  # noqa: E402
+from arakne.levels.generated import crowd_level, posts_level  # noqa: E402
 from arakne.systems.common import bound_to  # noqa: E402
-
-
-def crowd_level(n: int, terrain: str, tilt: float = 1.0) -> dict:
-    """n spiders of 4 pairs on a grid 3.2 m apart, all walking across the map."""
-    side = math.ceil(math.sqrt(n))
-    size = max(30.0, side * 3.2 + 16.0)
-    spiders = []
-    for i in range(n):
-        x = -side * 1.6 + 3.2 * (i % side) + 1.6
-        z = -side * 1.6 + 3.2 * (i // side) + 1.6
-        lim = size / 2 - 1.0
-        spiders.append({"position": [x, z], "heading": 0, "body": {"tilt": tilt},
-                        "target": [x, max(-lim, min(lim, z + size * 0.25))]})
-    t = {"kind": terrain, "size": size, "resolution": 256 if terrain == "noise" else 2}
-    if terrain == "noise":
-        t["noise"] = {"amplitude": 1.2, "octaves": 5}
-    return {"format": 1, "name": f"{n} spiders on {terrain}", "terrain": t, "spiders": spiders}
-
-
-def posts_level(n: int, posts: int, seed: int = 1) -> dict:
-    """:func:`crowd_level` on a plane with ``posts`` thin posts (cylinders 1.2 m high) scattered over it."""
-    import numpy as np
-
-    level = crowd_level(n, "plane")
-    size = level["terrain"]["size"]
-    xz = np.random.default_rng(seed).uniform(-size / 2 + 2, size / 2 - 2, (posts, 2))
-    level["obstacles"] = [{"shape": "cylinder", "center": [float(x), 0.6, float(z)], "radius": 0.25,
-                           "height": 1.2} for x, z in xz]
-    level["name"] = f"{n} spiders among {posts} posts"
-    return level
 
 
 def measure(n: int, terrain: str, frames: int = 200, warmup: int = 30, posts: int = 0) -> dict:

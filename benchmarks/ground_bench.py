@@ -14,7 +14,8 @@ import time
 import numba
 import numpy as np
 
-from arakne.components import NoiseSettings, Obstacles
+from arakne.components import NoiseSettings
+from arakne.levels.generated import mixed_obstacles
 from arakne.systems.collide import boxes_collide
 from arakne.systems import solids
 from arakne.systems.raycast import cast_down, cast_rays
@@ -29,23 +30,6 @@ def _timeit(fn, repeats):
         fn()
         ts.append(time.perf_counter() - t)
     return statistics.median(ts), min(ts)
-
-
-def mixed_obstacles(n: int = 50, size: float = 40.0, seed: int = 0) -> Obstacles:
-    """n obstacles, a quarter of each shape, spread over the terrain square."""
-    rng = np.random.default_rng(seed)
-    q = [n // 4 + (1 if i < n % 4 else 0) for i in range(4)]
-    s = 0.45 * size
-
-    def centres(m):
-        return np.column_stack([rng.uniform(-s, s, m), rng.uniform(0.0, 2.5, m), rng.uniform(-s, s, m)])
-
-    return Obstacles(
-        boxes=np.column_stack([centres(q[0]), rng.uniform(0.3, 1.5, (q[0], 3)), rng.uniform(-math.pi, math.pi, q[0])]),
-        ramps=np.column_stack([centres(q[1]), rng.uniform(0.3, 1.5, (q[1], 3)), rng.uniform(-math.pi, math.pi, q[1])]),
-        spheres=np.column_stack([centres(q[2]), rng.uniform(0.3, 1.5, q[2])]),
-        cylinders=np.column_stack([centres(q[3]), rng.uniform(0.3, 1.5, (q[3], 2))]),
-    )
 
 
 def run(repeats: int = 15) -> list[dict]:

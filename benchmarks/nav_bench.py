@@ -23,24 +23,11 @@ import numpy as np
 import pyastar2d
 from numba import njit
 
-from arakne.components import Obstacles
+from arakne.levels.generated import walled
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGridBuild, build_navgrid
 from arakne.systems.pathplan import plan
 
 HALF = np.array([0.5, 0.15, 0.7])
-
-
-def walled(size: float, seed: int = 1) -> Obstacles:
-    """Walls 2 m high: a long one across, a U, and scattered segments (seeded)."""
-    rng = np.random.default_rng(seed)
-    rows = [[0.0, 1.0, 0.0, 0.3 * size, 1.0, 0.25, 0.0],  # 60 % of the side, open at both ends
-            [0.25 * size, 1.0, -0.25 * size, 0.1 * size, 1.0, 0.25, 0.0],
-            [0.15 * size, 1.0, -0.32 * size, 0.25, 1.0, 0.07 * size, 0.0],
-            [0.35 * size, 1.0, -0.32 * size, 0.25, 1.0, 0.07 * size, 0.0]]
-    for _ in range(int(size / 4)):
-        x, z = rng.uniform(-0.45 * size, 0.45 * size, 2)
-        rows.append([x, 1.0, z, rng.uniform(1, 4), 1.0, 0.25, rng.uniform(0, math.pi)])
-    return Obstacles(boxes=np.array(rows))
 
 
 @njit(cache=True)

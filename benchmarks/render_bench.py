@@ -25,11 +25,11 @@ SIZE = (1280, 720)
 
 
 def load(level: str):
-    """A shipped level by name, or ``crowd:N``: N spiders on hills (``frame_bench.crowd_level``)."""
+    """A shipped level by name, or ``crowd:N``: N spiders on hills (``arakne.levels.generated.crowd_level``)."""
     from arakne.game.level import load_level, parse_level
 
     if level.startswith("crowd:"):
-        from arakne.benchmarks.frame_bench import crowd_level
+        from arakne.levels.generated import crowd_level
 
         return parse_level(crowd_level(int(level.split(":", 1)[1]), "noise"))
     return load_level(level)

@@ -15,7 +15,7 @@ import statistics
 import tempfile
 import time
 
-from arakne.benchmarks.frame_bench import crowd_level
+from arakne.levels.generated import crowd_level
 from arakne.game.level import parse_level
 from arakne.game.trace import TraceWriter
 from arakne.game.world import Simulation

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import judge
-from conftest import run_records
+from helpers import ctx, level, run_records, spider
 from arakne.components import Obstacles
 from arakne.game.trace import summary
 from arakne.systems.avoid import avoid_velocities, body_radius, keep_apart
@@ -33,14 +33,6 @@ def at(grid, x, z):
 
 def wall(x, z, sx, sz, h=3.0):
     return {"shape": "box", "center": [x, h / 2, z], "size": [sx, h, sz]}
-
-
-def level(obstacles, spiders, size=40, **extra):
-    data = {"format": 1, "terrain": {"kind": "plane", "size": size}, "obstacles": obstacles,
-            "spiders": [dict({"position": list(p), "heading": h, "target": list(t)}, **kw)
-                        for p, h, t, *more in spiders for kw in [more[0] if more else {}]]}
-    data.update(extra)
-    return data
 
 
 def path_length(start, corners):
@@ -181,10 +173,6 @@ def test_body_radius_holds_the_box_at_any_yaw():
 # -- walks ----------------------------------------------------------------------
 
 
-def ctx(sim, s=0):
-    return {"spec": sim.specs[s], "terrain": sim.terrain, "obstacles": sim.obstacles}
-
-
 def walk(make_sim, data, frames):
     sim = make_sim(data)
     start = sim.crowd.pos.copy()
@@ -208,7 +196,7 @@ def assert_arrives(sim, recs, info, s=0):
     ("through a gap", [wall(-10.5, 0, 17, 0.5), wall(10.5, 0, 17, 0.5)], (-6, -6), (6, 6), 1300),
 ])
 def test_goes_round_what_it_cannot_pass(make_sim, name, obstacles, start, goal, frames):
-    sim, recs, info = walk(make_sim, level(obstacles, [(start, 0, goal)]), frames)
+    sim, recs, info = walk(make_sim, level(spider(start, goal), obstacles=obstacles, size=40), frames)
     assert_arrives(sim, recs, info)
     assert info[0]["distance_walked"] > np.hypot(*np.subtract(goal, start))  # it took a detour
     assert recs[-1]["spiders"][0]["path"][-1] == list(map(float, goal))
@@ -219,7 +207,7 @@ def test_through_a_gap_narrower_than_its_feet_no_foot_target_enters_a_wall(make_
     from arakne.systems.solids import signed_distance
 
     walls = [wall(-8.8, 0, 15, 1.0, h=2.0), wall(8.8, 0, 15, 1.0, h=2.0)]
-    sim, recs, info = walk(make_sim, level(walls, [((-6, -6), 0, (6, 6))], size=30), 1300)
+    sim, recs, info = walk(make_sim, level(spider((-6, -6), (6, 6)), obstacles=walls, size=30), 1300)
     assert_arrives(sim, recs, info)
     a = judge.arrays(recs)
     cross = int(np.argmin(np.abs(a["body"][:, 2])))
@@ -230,7 +218,7 @@ def test_through_a_gap_narrower_than_its_feet_no_foot_target_enters_a_wall(make_
 
 def test_walled_in_target_stops_outside_and_says_so(make_sim):
     ring = [wall(10, 7, 6.5, 0.5), wall(10, 13, 6.5, 0.5), wall(7, 10, 0.5, 6.5), wall(13, 10, 0.5, 6.5)]
-    sim, recs, info = walk(make_sim, level(ring, [((-5, 0), 0, (10, 10))]), 1500)
+    sim, recs, info = walk(make_sim, level(spider((-5, 0), (10, 10)), obstacles=ring, size=40), 1500)
     assert info[0]["unreachable"] is True and not info[0]["reached_target"]
     # outside the ring (walls 3 m from the target), front feet kept off the wall: its end legs
     # reach 1.74 m ahead of the body centre
@@ -246,8 +234,9 @@ def test_walled_in_target_stops_outside_and_says_so(make_sim):
 
 
 def test_four_spiders_crossing_all_arrive_and_never_overlap(make_sim):
-    spiders = [((-8, 0), 90, (8, 0)), ((8, 0), -90, (-8, 0)), ((0, -8), 0, (0, 8)), ((0, 8), 180, (0, -8))]
-    sim, recs, info = walk(make_sim, level([], spiders), 1300)
+    spiders = [spider((-8, 0), (8, 0), 90), spider((8, 0), (-8, 0), -90),
+               spider((0, -8), (0, 8)), spider((0, 8), (0, -8), 180)]
+    sim, recs, info = walk(make_sim, level(*spiders, size=40), 1300)
     assert judge.bodies_apart(recs, sim.crowd.size) == []
     for s in range(4):
         assert info[s]["distance_to_target"] <= sim.crowd.stop_distance[s] + 0.25, info[s]
@@ -255,8 +244,9 @@ def test_four_spiders_crossing_all_arrive_and_never_overlap(make_sim):
 
 
 def test_two_lanes_head_on_do_not_deadlock(make_sim):
-    spiders = [((-8, 0), 90, (8, 0)), ((8, 0), -90, (-8, 0)), ((-8, 3), 90, (8, 3)), ((8, 3), -90, (-8, 3))]
-    sim, recs, info = walk(make_sim, level([], spiders), 1300)
+    spiders = [spider((-8, 0), (8, 0), 90), spider((8, 0), (-8, 0), -90),
+               spider((-8, 3), (8, 3), 90), spider((8, 3), (-8, 3), -90)]
+    sim, recs, info = walk(make_sim, level(*spiders, size=40), 1300)
     assert judge.bodies_apart(recs, sim.crowd.size) == []
     assert all(i["distance_to_target"] <= 0.55 for i in info), info
 
@@ -264,7 +254,7 @@ def test_two_lanes_head_on_do_not_deadlock(make_sim):
 def test_it_plans_onto_a_box_higher_than_its_body_but_within_a_step(make_sim):
     """A 0.8 m box (default_height 0.6, max_step_height 1): the target on top is reached."""
     box = {"shape": "box", "center": [0, 0.4, 0], "size": [4, 0.8, 4]}
-    sim, recs, info = walk(make_sim, level([box], [((0, -7), 0, (0, 0.5))]), 900)
+    sim, recs, info = walk(make_sim, level(spider((0, -7), (0, 0.5)), obstacles=[box], size=40), 900)
     assert info[0]["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info[0]
     assert info[0]["blocked_frames"] <= 30 and not info[0]["unreachable"]
     assert judge.body_out_of_solids(recs, 0, sim.crowd.size[0], sim.terrain, sim.obstacles) == []
@@ -276,7 +266,7 @@ def test_it_plans_onto_a_box_higher_than_its_body_but_within_a_step(make_sim):
 
 
 def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
-    data = level([wall(0, 0, 12, 0.5)], [((0, -6), 0, (0, 6), {"mover": {"navigate": False}})])
+    data = level(spider((0, -6), (0, 6), mover={"navigate": False}), obstacles=[wall(0, 0, 12, 0.5)], size=40)
     _, recs, info = walk(make_sim, data, 400)
     a = judge.arrays(recs)
     assert a["blocked"][-50:].all() and info[0]["blocked"]
@@ -304,7 +294,7 @@ def same_grid(a, b):
 def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
     from arakne.systems.navgrid import WORK_PER_FRAME
 
-    sim = make_sim(level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))]))
+    sim = make_sim(level(spider((0, -6), (0, 6)), obstacles=[wall(1, 0, 12, 0.5)], size=40))
     nav = sim.pipeline.get("navigate")
     sim.step()
     first = sim.crowd.path[0, : sim.crowd.path_len[0]].copy()
@@ -340,7 +330,7 @@ def test_replans_on_a_new_target_new_obstacles_and_new_terrain(make_sim):
 def test_a_spider_given_more_legs_plans_on_its_old_map_while_its_own_is_built(make_sim):
     from arakne.systems.navgrid import WORK_PER_FRAME
 
-    sim = make_sim(level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))]))
+    sim = make_sim(level(spider((0, -6), (0, 6)), obstacles=[wall(1, 0, 12, 0.5)], size=40))
     nav = sim.pipeline.get("navigate")
     sim.step()
     (old,) = nav.grids
@@ -357,7 +347,7 @@ def test_new_ground_as_r_in_play_makes_is_mapped_over_frames(make_sim):
     spider keeps its plan meanwhile, and the new map is the one a build from scratch gives."""
     from arakne.systems.navgrid import WORK_PER_FRAME
 
-    data = level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))], size=30)
+    data = level(spider((0, -6), (0, 6)), obstacles=[wall(1, 0, 12, 0.5)], size=30)
     data["terrain"] = {"kind": "noise", "size": 30, "resolution": 96, "seed": 3,
                        "noise": {"amplitude": 1.5, "frequency": 0.08, "min_value": 0.5}}
     sim = make_sim(data)
@@ -398,7 +388,7 @@ def test_a_map_built_over_frames_equals_one_built_at_once():
 
 
 def test_a_100_m_map_is_ready_within_a_second_of_frames():
-    from arakne.benchmarks.nav_bench import walled
+    from arakne.levels.generated import walled
     from arakne.systems.navgrid import WORK_PER_FRAME, NavGridBuild
 
     build = NavGridBuild(FLAT, 100.0, walled(100.0), HALF, 0.6, 1.0, 2.3, 1.8)
@@ -419,7 +409,7 @@ def test_room_is_the_exact_distance_to_the_nearest_unwalkable_cell():
 
 
 def test_a_rebuild_in_a_run_is_deterministic(make_sim):
-    data = level([wall(1, 0, 12, 0.5)], [((0, -6), 0, (0, 6))])
+    data = level(spider((0, -6), (0, 6)), obstacles=[wall(1, 0, 12, 0.5)], size=40)
 
     def run():
         sim = make_sim(data)
@@ -435,7 +425,7 @@ def test_a_rebuild_in_a_run_is_deterministic(make_sim):
 def test_a_spider_kept_blocked_plans_another_way(make_sim):
     from arakne.systems.navigate import REPLAN_BLOCKED
 
-    sim = make_sim(level([], [((0, -6), 0, (0, 6))]))
+    sim = make_sim(level(spider((0, -6), (0, 6)), size=40))
     sim.step()
     nav = sim.pipeline.get("navigate")
     assert sim.crowd.path[0, : sim.crowd.path_len[0]].tolist() == [[0.0, 6.0]]
@@ -451,8 +441,8 @@ def test_a_spider_kept_blocked_plans_another_way(make_sim):
 def test_plans_are_spread_over_frames_and_runs_are_deterministic(make_sim):
     from arakne.systems.navigate import PLANS_PER_FRAME
 
-    spiders = [((-15 + 2.5 * i, -10), 0, (-15 + 2.5 * i, 10)) for i in range(PLANS_PER_FRAME + 3)]
-    data = level([wall(0, 0, 36, 0.5)], spiders)
+    spiders = [spider((-15 + 2.5 * i, -10), (-15 + 2.5 * i, 10)) for i in range(PLANS_PER_FRAME + 3)]
+    data = level(*spiders, obstacles=[wall(0, 0, 36, 0.5)], size=40)
     sim = make_sim(data)
     sim.step()
     assert (sim.crowd.path_len > 0).sum() == PLANS_PER_FRAME

@@ -1,6 +1,6 @@
-"""Among thin posts, many side by side: no foot stays behind on a post's top, none is inside a post (DESIGN §6).
+"""Among thin posts, many side by side: no foot stays behind on a post's top, none is inside a post (the frame rules).
 
-The level is the bench's forest (``frame_bench.posts_level``): 9 spiders on a
+The level is the bench's forest (``arakne.levels.generated.posts_level``): 9 spiders on a
 plane among 120 posts 1.2 m high and 0.25 m thick, so posts often touch or
 overlap; the default max_step_height (1 m) lets feet land on their tops.
 """
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import judge
-from conftest import run_records
-from arakne.benchmarks.frame_bench import posts_level
+from helpers import run_records
+from arakne.levels.generated import posts_level
 from arakne.components import Obstacles
 from arakne.systems.gait import push_out_of_solids
 from arakne.systems.ledges import keep_targets_on_top

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from arakne.benchmarks.frame_bench import crowd_level
+from arakne.levels.generated import crowd_level
 from arakne.game.level import load_level, parse_level
 from arakne.game.render import geometry as g
 from arakne.game.render import scene

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from arakne.components import Obstacles
+from helpers import obs
 from arakne.systems import solids
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import (
@@ -45,13 +45,6 @@ def _segments_linear(A, B, H, size, data, tol, out):
 NONE = np.full((2, 2), -1e6)  # terrain far below: obstacles alone
 PLANE = np.zeros((2, 2))
 SIZE = 40.0
-
-
-def obs(boxes=(), ramps=(), spheres=(), cylinders=()):
-    def arr(rows, w):
-        return np.array(rows, dtype=float).reshape(-1, w)
-
-    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4), cylinders=arr(cylinders, 5))
 
 
 def to_world(c, yaw, local):
@@ -481,7 +474,7 @@ def test_terrain_side_wall_and_slanted_hits():
 
 
 def test_down_rays_agree_with_cast_down_on_hills_and_obstacles():
-    from arakne.benchmarks.ground_bench import mixed_obstacles
+    from arakne.levels.generated import mixed_obstacles
 
     size = 40.0
     rng = np.random.default_rng(7)
