@@ -1,4 +1,4 @@
-"""Shared fixtures: headless video, a fresh esper world per simulation."""
+"""Shared fixtures: headless video, a fresh esper world per simulation (builders: ``helpers.py``)."""
 
 from __future__ import annotations
 
@@ -13,24 +13,9 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("ARAKNE_NO_ENTRY_POINT_MODS", "")
 sys.path.insert(0, os.path.dirname(__file__))
 
-import pathlib  # noqa: E402
-
 import pytest  # noqa: E402
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-ENV = dict(os.environ, SDL_VIDEODRIVER="offscreen", PYGAME_HIDE_SUPPORT_PROMPT="1")
-FLAT = {"format": 1, "terrain": {"kind": "plane", "size": 30},
-        "spiders": [{"position": [0, 0], "heading": 0, "target": [0, 5]}]}
-"""One spider on a plane, walking 5 m: the level the CLI tests start from."""
-
-
-def run_cli(argv, capsys):
-    """``arakne ARGV`` in process: (exit code, stdout, stderr)."""
-    from arakne.game.cli import main
-
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
+from helpers import ENV, FLAT, ROOT, run_cli, run_records  # noqa: E402,F401  (the shared builders: helpers.py)
 
 
 @pytest.fixture
@@ -49,19 +34,6 @@ def make_sim():
     yield make
     for sim in made:
         sim.close()
-
-
-def run_records(sim, frames, dt=1 / 60):
-    """Step and collect JSON-equivalent trace records."""
-    import json
-
-    from arakne.game.trace import frame_record
-
-    recs = []
-    for _ in range(frames):
-        sim.step(dt)
-        recs.append(json.loads(json.dumps(frame_record(sim))))
-    return recs
 
 
 def pytest_sessionstart(session):

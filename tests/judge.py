@@ -120,7 +120,7 @@ def height_along_up(a):
 
 
 def body_height(a, default_height, tol=0.05):
-    """The body is default_height along up over its mean foot (DESIGN §6), at every frame."""
+    """The body is default_height along up over its mean foot (the frame rules: docs/algorithms.md), at every frame."""
     err = np.abs(height_along_up(a) - default_height)
     return [] if err.max() <= tol else [f"body {err.max()*100:.1f} cm off mean feet + default height along up"]
 
@@ -136,7 +136,7 @@ def chain_checks(a, seg):
 
 
 def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False, skip_bones=False):
-    """Every walker check of issue 2 and DESIGN §6 for spider ``s``; returns the failures."""
+    """Every walker check of issue 2 and of the frame rules (docs/algorithms.md) for spider ``s``; the failures."""
     a = arrays(records, s)
     sp = sim_like["spec"]
     seg = list(sp.legs.segments)
@@ -225,7 +225,7 @@ def feet_not_in_ground(a, terrain, obstacles, tol=0.03):
 
 
 def bones_in_solids(a, terrain, obstacles, tol=0.02):
-    """No bone of any leg passes more than ``tol`` into the terrain or an obstacle (DESIGN §6)."""
+    """No bone of any leg passes more than ``tol`` into the terrain or an obstacle (the frame rules)."""
     j = a["joints"]  # (frames, legs, joints, 3)
     A = j[:, :, :-1].reshape(-1, 3)
     B = j[:, :, 1:].reshape(-1, 3)
@@ -250,7 +250,7 @@ def body_in_solids(a, terrain, obstacles, body, tol=0.01):
     return [f"the body is {worst*100:.1f} cm inside a solid ({_where(depth, [])})"]
 
 
-# -- the body frame (DESIGN §6, issue 9) --------------------------------------------------
+# -- the body frame (the frame rules, issue 9) -------------------------------------------
 
 def _angles(a, b):
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
@@ -390,7 +390,7 @@ def speed_3d(a, move_speed, dt, tol=1e-3):
 
 
 def climb_checks(records, sim_like, s=0, dt=1 / 60):
-    """Every §6 rule on whatever face spider ``s`` is on; returns the failures."""
+    """Every frame rule on whatever face spider ``s`` is on; returns the failures."""
     a = arrays(records, s)
     sp = sim_like["spec"]
     seg = list(sp.legs.segments)

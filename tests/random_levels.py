@@ -1,4 +1,4 @@
-"""Random cluttered levels, judged by the tests' rules (DESIGN §6): one line a level, a summary at the end.
+"""Random cluttered levels judged by the frame rules (docs/algorithms.md): one line a level, then a summary.
 
 Not a test (its levels are not tuned to pass): a tool to find faults, whose
 finds become small hand-made tests (``test_random_finds.py``, ``test_posts.py``).
@@ -22,13 +22,13 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 import judge  # noqa: E402
-from conftest import run_records  # noqa: E402
+from helpers import ctx, run_records  # noqa: E402
 
 from arakne.game.level import parse_level  # noqa: E402
 from arakne.game.world import Simulation  # noqa: E402
 
 
-def level(seed: int) -> dict:
+def random_level(seed: int) -> dict:
     """The random level of ``seed``."""
     rng = np.random.default_rng(seed)
     t = {"kind": "plane", "size": 20.0}
@@ -72,8 +72,7 @@ def judge_level(data: dict, frames: int) -> list[str]:
         recs = run_records(sim, frames)
         fails = []
         for s, spec in enumerate(sim.specs):
-            ctx = {"spec": spec, "terrain": sim.terrain, "obstacles": sim.obstacles}
-            found = judge.all_walk_checks(recs, ctx, s, skip_height=True)
+            found = judge.all_walk_checks(recs, ctx(sim, s), s, skip_height=True)
             found += judge.planted_feet_in_reach(judge.arrays(recs, s), list(spec.legs.segments), tol=0.02)
             fails += [f"spider {s}: {f}" for f in found]
         return fails
@@ -90,7 +89,7 @@ def main(argv=None) -> int:
     a, b = (int(v) for v in args.seeds.split(":"))
     failing = 0
     for seed in range(a, b):
-        data = level(seed)
+        data = random_level(seed)
         fails = judge_level(data, args.frames)
         print(seed, "OK" if not fails else "; ".join(fails), flush=True)
         if fails:

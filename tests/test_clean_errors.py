@@ -10,8 +10,8 @@ import time
 
 import numpy as np
 import pytest
-from conftest import ENV, FLAT, ROOT
-from conftest import run_cli as run
+from helpers import ENV, FLAT, ROOT
+from helpers import run_cli as run
 
 
 def one_error(err: str) -> str:

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import FLAT
-from conftest import run_cli as run
+from helpers import FLAT
+from helpers import run_cli as run
 
 
 def write(tmp_path, data, name="lv.json"):

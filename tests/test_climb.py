@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import judge
-from conftest import run_records
+from helpers import ctx, level, run_records, spider
 from arakne.components import Obstacles
 from arakne.systems.surface import body_clearance, box_surface_samples, face_heading, footholds
 
@@ -25,15 +25,8 @@ def block_obstacles():
     return obstacles_from_specs(lv.obstacles)
 
 
-def level(obstacles, target, pos=(0, -4), terrain=None):
-    return {"format": 1, "terrain": terrain or {"kind": "plane", "size": 30},
-            "obstacles": obstacles,
-            "spiders": [{"position": list(pos), "heading": 0, "target": list(target),
-                         "mover": {"climb": True}}]}
-
-
-def ctx(sim):
-    return {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
+def climber(target, pos=(0, -4)):
+    return spider(pos, target, mover={"climb": True})
 
 
 # -- kernels ----------------------------------------------------------------------------------
@@ -103,7 +96,7 @@ def test_body_clearance_sees_an_edge_between_coarse_samples():
 # -- scenarios --------------------------------------------------------------------------------
 
 def test_climbs_onto_a_3m_block_and_arrives_on_top(make_sim):
-    sim = make_sim(level([{"shape": "box", "center": [0, 1.5, 3], "size": [4, 3, 3]}], (0, 3.2)))
+    sim = make_sim(level(climber((0, 3.2)), obstacles=[{"shape": "box", "center": [0, 1.5, 3], "size": [4, 3, 3]}]))
     recs = run_records(sim, 1100)
     a = judge.arrays(recs)
     assert judge.climb_checks(recs, ctx(sim)) == []
@@ -116,7 +109,7 @@ def test_climbs_onto_a_3m_block_and_arrives_on_top(make_sim):
 @pytest.mark.parametrize("yaw", [0, 30])
 def test_goes_over_a_wall_spanning_the_level(make_sim, yaw):
     wall = {"shape": "box", "center": [0, 1.25, 0], "size": [30, 2.5, 0.5], "yaw": yaw}
-    sim = make_sim(level([wall], (0, 6), pos=(0, -5)))
+    sim = make_sim(level(climber((0, 6), (0, -5)), obstacles=[wall]))
     recs = run_records(sim, 800)
     a = judge.arrays(recs)
     assert judge.climb_checks(recs, ctx(sim)) == []
@@ -128,7 +121,7 @@ def test_goes_over_a_wall_spanning_the_level(make_sim, yaw):
 def test_up_a_pillar_under_the_slab_round_its_rim_onto_its_top(make_sim):
     obstacles = [{"shape": "box", "center": [0, 1.25, 0], "size": [1.2, 2.5, 1.2]},
                  {"shape": "box", "center": [0, 2.75, 0], "size": [4, 0.5, 4]}]
-    sim = make_sim(level(obstacles, (0, 0.8), pos=(0, -6)))
+    sim = make_sim(level(climber((0, 0.8), (0, -6)), obstacles=obstacles))
     recs = run_records(sim, 1100)
     a = judge.arrays(recs)
     assert judge.climb_checks(recs, ctx(sim)) == []
@@ -165,7 +158,7 @@ SHAPES = {
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_climbs_every_shape(make_sim, name):
     obstacles, target, start, frames, low, top = SHAPES[name]
-    sim = make_sim(level(obstacles, target, pos=start))
+    sim = make_sim(level(climber(target, start), obstacles=obstacles))
     recs = run_records(sim, frames)
     a = judge.arrays(recs)
     assert judge.climb_checks(recs, ctx(sim)) == []
@@ -181,7 +174,7 @@ def test_climbs_every_shape(make_sim, name):
 def test_climbs_over_hills(make_sim):
     terrain = {"kind": "noise", "size": 30, "resolution": 96, "seed": 3,
                "noise": {"amplitude": 3.0, "frequency": 0.12}}
-    sim = make_sim(level([], (0, 8), pos=(0, -8), terrain=terrain))
+    sim = make_sim(level(climber((0, 8), (0, -8)), terrain=terrain))
     recs = run_records(sim, 800)
     a = judge.arrays(recs)
     assert judge.climb_checks(recs, ctx(sim)) == []
@@ -193,7 +186,7 @@ def test_yawed_slab_rim(make_sim, pillar_yaw, slab_yaw):
     # the rim is met at a slant, near the slab's corner: the body rolls round it onto the top
     obstacles = [dict(PILLAR, yaw=pillar_yaw),
                  {"shape": "box", "center": [0, 2.75, 0], "size": [4, 0.5, 4], "yaw": slab_yaw}]
-    sim = make_sim(level(obstacles, (0, 0.8), pos=(0, -6)))
+    sim = make_sim(level(climber((0, 0.8), (0, -6)), obstacles=obstacles))
     recs = run_records(sim, 1100)
     a = judge.arrays(recs)
     assert judge.climb_checks(recs, ctx(sim)) == []

@@ -5,20 +5,15 @@ from __future__ import annotations
 import judge
 import pytest
 from arakne.game.trace import summary
-from conftest import run_records
+from helpers import level, run_records, spider
 
 CROSSING = [((-8, 0), 90, (8, 0)), ((8, 0), -90, (-8, 0)), ((0, -8), 0, (0, 8)), ((0, 8), 180, (0, -8))]
 
 
-def crowd_level(climbers, obstacles=()):
-    return {"format": 1, "terrain": {"kind": "plane", "size": 40}, "obstacles": list(obstacles),
-            "spiders": [{"position": list(p), "heading": h, "target": list(t), "mover": {"climb": s in climbers}}
-                        for s, (p, h, t) in enumerate(CROSSING)]}
-
-
 @pytest.mark.parametrize("climbers", [(0,), (0, 2), (0, 1, 2, 3)])
 def test_climbers_and_walkers_crossing_never_overlap_and_all_arrive(make_sim, climbers):
-    sim = make_sim(crowd_level(climbers))
+    sim = make_sim(level(*(spider(p, t, h, mover={"climb": s in climbers}) for s, (p, h, t) in enumerate(CROSSING)),
+                         size=40))
     start = sim.crowd.pos.copy()
     recs = run_records(sim, 1300)
     assert judge.bodies_apart(recs, sim.crowd.size) == []

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from arakne.components import Obstacles
+from helpers import obs
 from arakne.systems.collide import boxes_collide, terrain_max_in_box
 from arakne.systems.raycast import PARALLEL_MIN
 from arakne.systems.terrain_gen import grid_coords, height_at, heightfield
@@ -13,13 +13,6 @@ from arakne.systems.terrain_gen import grid_coords, height_at, heightfield
 PLANE = np.zeros((2, 2))
 SIZE = 40.0
 CM = 0.01
-
-
-def obs(boxes=(), ramps=(), spheres=(), cylinders=()):
-    def arr(rows, w):
-        return np.array(rows, dtype=float).reshape(-1, w)
-
-    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4), cylinders=arr(cylinders, 5))
 
 
 def hits(centers, yaws, half, ob=None, heights=PLANE, size=SIZE):

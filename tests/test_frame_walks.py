@@ -8,7 +8,7 @@ orthonormal frame), the walk rules, and bones and feet against the solids.
 import judge
 import numpy as np
 import pytest
-from conftest import run_records
+from helpers import ctx, level, run_records, spider
 
 SEGMENTS = {2: [1.0, 1.3], 3: [0.6, 0.8, 0.9], 4: [0.5, 0.6, 0.6, 0.6]}
 RAMP_17 = [{"shape": "ramp", "center": [0, 0.9, 0], "size": [8, 1.8, 5.9]},  # atan(1.8/5.9) = 17 deg
@@ -30,42 +30,31 @@ SOLIDS = {
 }
 
 
-def spider(pairs=4, bones=3, tilt=1.0, pos=(0, -7), target=(0, 6), **more):
-    sp = {"position": list(pos), "heading": 0, "target": list(target),
-          "legs": {"pairs": pairs, "segments": SEGMENTS[bones]}, "body": {"tilt": tilt}}
-    sp.update(more)
-    return sp
+HILLS = {"kind": "noise", "size": 40, "resolution": 96, "seed": 3, "noise": {"amplitude": 1.5}}
 
 
-def ramp_level(**kw):
-    return {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": RAMP_17,
-            "spiders": [spider(**kw)]}
-
-
-def hills_level(**kw):
-    return {"format": 1, "terrain": {"kind": "noise", "size": 40, "resolution": 96, "seed": 3,
-                                     "noise": {"amplitude": 1.5}},
-            "spiders": [spider(pos=(-8, -8), target=(8, 8), **kw)]}
+def creature(pairs=4, bones=3, tilt=1.0, pos=(0, -7), target=(0, 6), **more):
+    """A spider of ``pairs`` pairs of ``bones`` bones (:data:`SEGMENTS`) and body tilt ``tilt``."""
+    return spider(pos, target, legs={"pairs": pairs, "segments": SEGMENTS[bones]}, body={"tilt": tilt}, **more)
 
 
 def playground_level(pairs, bones):
     from arakne.game.level import load_level
 
-    level = load_level("playground")
-    sp = level.spiders[0]
+    lv = load_level("playground")
+    sp = lv.spiders[0]
     legs = sp.legs.model_copy(update={"pairs": pairs, "segments": SEGMENTS[bones]})
-    return level.model_copy(update={"spiders": [sp.model_copy(update={"legs": legs})]})
+    return lv.model_copy(update={"spiders": [sp.model_copy(update={"legs": legs})]})
 
 
 def judge_all(sim, recs, tilt=1.0):
-    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
-    return (judge.all_walk_checks(recs, ctx, skip_height=True)  # bones, feet and body in solids too
+    return (judge.all_walk_checks(recs, ctx(sim), skip_height=True)  # bones, feet and body in solids too
             + judge.frame_checks(recs, tilt=tilt, default_height=sim.specs[0].body.default_height))
 
 
 @pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 2), (8, 4)])
 def test_up_follows_a_17_degree_ramp(make_sim, pairs, bones):
-    sim = make_sim(ramp_level(pairs=pairs, bones=bones))
+    sim = make_sim(level(creature(pairs, bones), obstacles=RAMP_17))
     recs = run_records(sim, 700)
     assert judge_all(sim, recs) == []
     a = judge.arrays(recs)
@@ -78,7 +67,7 @@ def test_up_follows_a_17_degree_ramp(make_sim, pairs, bones):
 
 @pytest.mark.parametrize("pairs,bones", [(3, 4), (6, 2)])
 def test_up_follows_noise_hills(make_sim, pairs, bones):
-    sim = make_sim(hills_level(pairs=pairs, bones=bones))
+    sim = make_sim(level(creature(pairs, bones, pos=(-8, -8), target=(8, 8)), terrain=HILLS))
     recs = run_records(sim, 1100)
     assert judge_all(sim, recs) == []
     assert np.hypot(*(sim.crowd.pos[0, [0, 2]] - 8)) < 0.6
@@ -92,7 +81,7 @@ def test_playground_keeps_every_frame_rule(make_sim, pairs, bones):
 
 
 def test_tilt_zero_stays_exactly_level_on_the_ramp(make_sim):
-    sim = make_sim(ramp_level(tilt=0.0))
+    sim = make_sim(level(creature(tilt=0.0), obstacles=RAMP_17))
     recs = run_records(sim, 600)
     assert judge_all(sim, recs, tilt=0.0) == []
     a = judge.arrays(recs)
@@ -102,7 +91,7 @@ def test_tilt_zero_stays_exactly_level_on_the_ramp(make_sim):
 
 
 def test_half_tilt_leans_half_way(make_sim):
-    sim = make_sim(ramp_level(tilt=0.5))
+    sim = make_sim(level(creature(tilt=0.5), obstacles=RAMP_17))
     recs = run_records(sim, 700)
     a = judge.arrays(recs)
     on_slope = np.abs(a["body"][:, 2]) < 1.5
@@ -113,19 +102,16 @@ def test_half_tilt_leans_half_way(make_sim):
 
 @pytest.mark.parametrize("name", list(SOLIDS))
 def test_no_bone_or_foot_goes_into_a_solid(make_sim, name):
-    data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS[name],
-            "spiders": [spider(pos=(0, -6), target=(0, 7))]}
-    sim = make_sim(data)
+    sim = make_sim(level(creature(pos=(0, -6), target=(0, 7)), obstacles=SOLIDS[name]))
     recs = run_records(sim, 600)
     a = judge.arrays(recs)
-    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
     fails = judge.solid_checks(recs, sim.terrain, sim.obstacles) + judge.feet_not_in_ground(
         a, sim.terrain, sim.obstacles) + judge.gait(a) + judge.bone_lengths(a, SEGMENTS[3])
     fails += judge.feet_on_handles(a, SEGMENTS[3]) + judge.planted_slide(a) + judge.roots_fixed(a)
     fails += judge.frame_orthonormal(a) + judge.up_turn_rate(a)
     assert fails == []
     if name != "wall":
-        assert a["body"][-1, 2] > 4.0 and judge.all_walk_checks(recs, ctx, skip_height=True) == []
+        assert a["body"][-1, 2] > 4.0 and judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
 
 
 def test_wall_targets_stand_in_front_of_it(make_sim):
@@ -137,9 +123,7 @@ def test_wall_targets_stand_in_front_of_it(make_sim):
     """
     from arakne.systems.solids import signed_distance
 
-    data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
-            "spiders": [spider(pos=(0, -6), target=(0, 7), mover={"navigate": False})]}
-    sim = make_sim(data)
+    sim = make_sim(level(creature(pos=(0, -6), target=(0, 7), mover={"navigate": False}), obstacles=SOLIDS["wall"]))
     c = sim.crowd
     worst, blocked = 0.0, 0
     for _ in range(400):
@@ -156,10 +140,8 @@ def test_a_refused_move_recasts_only_the_blocked_spiders(make_sim, monkeypatch):
     """Two spiders, one walking into the wall: only its targets are cast again, in one batch."""
     from arakne.systems import body, grounding
 
-    data = {"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": SOLIDS["wall"],
-            "spiders": [spider(pos=(0, -6), target=(0, 7), mover={"navigate": False}),
-                        spider(pos=(8, -6), target=(8, 7), mover={"navigate": False})]}
-    sim = make_sim(data)
+    sim = make_sim(level(creature(pos=(0, -6), target=(0, 7), mover={"navigate": False}),
+                         creature(pos=(8, -6), target=(8, 7), mover={"navigate": False}), obstacles=SOLIDS["wall"]))
     calls = []
     real = grounding.reground_refused
     monkeypatch.setattr(body, "reground_refused",
@@ -174,9 +156,7 @@ def test_feet_lead_with_the_body_velocity(make_sim):
     """Walking straight at full speed, the planted feet stand around their rest points, not behind."""
     from arakne.systems.frames import world_to_body
 
-    data = {"format": 1, "terrain": {"kind": "plane", "size": 60},
-            "spiders": [spider(pos=(0, -20), target=(0, 25))]}
-    sim = make_sim(data)
+    sim = make_sim(level(creature(pos=(0, -20), target=(0, 25)), size=60))
     c = sim.crowd
     lag = []
     for f in range(400):
@@ -188,8 +168,7 @@ def test_feet_lead_with_the_body_velocity(make_sim):
 
 
 def test_a_fast_turn_on_the_spot_leaves_no_foot_behind(make_sim):
-    data = {"format": 1, "terrain": {"kind": "plane", "size": 30},
-            "spiders": [spider(pos=(0, 0), target=(0, -0.5), mover={"turn_speed": 0})]}
+    data = level(creature(pos=(0, 0), target=(0, -0.5), mover={"turn_speed": 0}))
     data["spiders"][0]["heading"] = 0
     sim = make_sim(data)  # the target is behind it: it turns 180 degrees at once, on the spot
     c = sim.crowd
@@ -201,15 +180,10 @@ def test_a_fast_turn_on_the_spot_leaves_no_foot_behind(make_sim):
     assert max(worst[30:]) < 1.0
 
 
-def few_legs_level(pairs, bones, target=(4, 5)):
-    return {"format": 1, "terrain": {"kind": "plane", "size": 30},
-            "spiders": [spider(pairs=pairs, bones=bones, pos=(0, -6), target=target)]}
-
-
 @pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 3), (3, 3), (1, 2), (2, 4)])
 def test_few_legs_walk_like_a_creature(make_sim, pairs, bones):
     """1 to 3 pairs, walking and turning: knees up, first bones sloping, feet either side, body supported."""
-    sim = make_sim(few_legs_level(pairs, bones))
+    sim = make_sim(level(creature(pairs, bones, pos=(0, -6), target=(4, 5))))
     recs = run_records(sim, 480)
     assert judge.pose_checks(recs) == []
     assert judge_all(sim, recs) == []
@@ -219,7 +193,7 @@ def test_few_legs_walk_like_a_creature(make_sim, pairs, bones):
 
 @pytest.mark.parametrize("pairs", [1, 2, 3])
 def test_few_legs_stand_like_a_creature(make_sim, pairs):
-    sim = make_sim(few_legs_level(pairs, 3, target=(0, -6)))  # its target is where it stands
+    sim = make_sim(level(creature(pairs, 3, pos=(0, -6), target=(0, -6))))  # its target is where it stands
     recs = run_records(sim, 60)
     assert judge.pose_checks(recs, max_first_bone_deg=45.0) == []
     a = judge.arrays(recs)

@@ -4,23 +4,9 @@ import numpy as np
 import pytest
 
 import judge
-from conftest import run_records
+from helpers import box, ctx, level, run_records, spider
 from arakne.systems.collide import boxes_collide
 from arakne.systems.stepping import gait_violations
-
-
-def level(obstacles=(), target=(0, 8), pos=(0, -6), terrain=None, spiders_mover=None, **extra):
-    spider = {"position": list(pos), "heading": 0, "target": list(target)}
-    if spiders_mover:
-        spider["mover"] = spiders_mover
-    data = {"format": 1, "terrain": terrain or {"kind": "plane", "size": 30},
-            "obstacles": list(obstacles), "spiders": [spider]}
-    data.update(extra)
-    return data
-
-
-def ctx(sim):
-    return {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
 
 
 def body_hits(sim, a):
@@ -30,7 +16,7 @@ def body_hits(sim, a):
 
 
 def test_climbs_a_platform_and_comes_down(make_sim):
-    sim = make_sim(level([{"shape": "box", "center": [0, 0.175, 1.5], "size": [4, 0.35, 3]}]))
+    sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[box([0, 0.175, 1.5], [4, 0.35, 3])]))
     recs = run_records(sim, 900)
     a = judge.arrays(recs)
     assert judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
@@ -41,8 +27,8 @@ def test_climbs_a_platform_and_comes_down(make_sim):
 
 
 def test_walks_up_a_ramp(make_sim):
-    sim = make_sim(level([{"shape": "ramp", "center": [0, 0.25, -1.5], "size": [3, 0.5, 3]},
-                          {"shape": "box", "center": [0, 0.25, 1.5], "size": [3, 0.5, 3]}]))
+    ramp = {"shape": "ramp", "center": [0, 0.25, -1.5], "size": [3, 0.5, 3]}
+    sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[ramp, box([0, 0.25, 1.5], [3, 0.5, 3])]))
     recs = run_records(sim, 900)
     a = judge.arrays(recs)
     assert judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
@@ -53,14 +39,14 @@ def test_walks_up_a_ramp(make_sim):
 
 
 def test_ducking_legs_stay_out_of_the_bar(make_sim):
-    sim = make_sim(level([{"shape": "box", "center": [0, 0.85, 0], "size": [6, 0.3, 0.4]}]))
+    sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[box([0, 0.85, 0], [6, 0.3, 0.4])]))
     recs = run_records(sim, 900)
     assert judge.bones_in_solids(judge.arrays(recs), sim.terrain, sim.obstacles) == []
 
 
 def test_ducks_under_a_floating_bar(make_sim):
     # bar bottom at 0.7, below the normal body top at 0.6 + 0.15
-    sim = make_sim(level([{"shape": "box", "center": [0, 0.85, 0], "size": [6, 0.3, 0.4]}]))
+    sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[box([0, 0.85, 0], [6, 0.3, 0.4])]))
     recs = run_records(sim, 900)
     a = judge.arrays(recs)
     # the legs' bones are judged on their own below (a known failure)
@@ -74,8 +60,8 @@ def test_ducks_under_a_floating_bar(make_sim):
 def test_stops_blocked_at_a_wall_it_cannot_pass(make_sim):
     from arakne.game.trace import summary
 
-    sim = make_sim(level([{"shape": "box", "center": [0, 1.5, 0], "size": [8, 3, 0.4]}],
-                         spiders_mover={"navigate": False}))  # the report's straight walk
+    sim = make_sim(level(spider((0, -6), (0, 8), mover={"navigate": False}),
+                         obstacles=[box([0, 1.5, 0], [8, 3, 0.4])]))  # the report's straight walk
     start = sim.crowd.pos.copy()
     recs = run_records(sim, 600)
     a = judge.arrays(recs)
@@ -88,16 +74,16 @@ def test_stops_blocked_at_a_wall_it_cannot_pass(make_sim):
 
 
 def test_walks_on_noise_hills(make_sim):
-    sim = make_sim(level(terrain={"kind": "noise", "size": 40, "resolution": 96, "seed": 3,
-                                  "noise": {"amplitude": 1.5}}, pos=(-8, -8), target=(8, 8)))
+    sim = make_sim(level(spider((-8, -8), (8, 8)),
+                         terrain={"kind": "noise", "size": 40, "resolution": 96, "seed": 3, "noise": {"amplitude": 1.5}}))
     recs = run_records(sim, 1200)
     assert judge.all_walk_checks(recs, ctx(sim)) == []
     assert np.hypot(*(sim.crowd.pos[0, [0, 2]] - 8)) < 0.55
 
 
 def test_feet_follow_ground_that_changes_under_them(make_sim):
-    sim = make_sim(level(terrain={"kind": "noise", "size": 30, "resolution": 64, "seed": 1},
-                         target=(0, -6)))  # standing still on its target
+    sim = make_sim(level(spider((0, -6), (0, -6)),  # standing still on its target
+                         terrain={"kind": "noise", "size": 30, "resolution": 64, "seed": 1}))
     run_records(sim, 30)
     sim.terrain.seed = 99
     sim.terrain.dirty = True
@@ -108,10 +94,10 @@ def test_feet_follow_ground_that_changes_under_them(make_sim):
 
 
 def test_patrols_hills_for_20000_frames(make_sim):
-    sim = make_sim(level(terrain={"kind": "noise", "size": 50, "resolution": 96, "seed": 5,
+    sim = make_sim(level(spider((0, 0), (10, 10)),
+                         terrain={"kind": "noise", "size": 50, "resolution": 96, "seed": 5,
                                   "noise": {"amplitude": 1.3, "min_value": 0.2}},
-                         pos=(0, 0), target=(10, 10), targets=[[-12, 12], [-12, -12], [12, -12]],
-                         patrol=True))
+                         targets=[[-12, 12], [-12, -12], [12, -12]], patrol=True))
     c = sim.crowd
     reach = c.lengths.sum(axis=1)
     lengths = c.lengths.copy()

@@ -19,10 +19,6 @@ OTHER = {"format": 1, "terrain": {"kind": "plane", "size": 30},
          "spiders": [{"position": [4, 0], "heading": 90, "target": [10, 0], "legs": {"pairs": 3}}]}
 
 
-def level(data=LEVEL):
-    return parse_level(data)
-
-
 class Velocity:
     def __init__(self, x=0.0):
         self.x = x
@@ -71,7 +67,7 @@ def user_processors():
 def test_every_public_call_returns_with_the_callers_world_current(game, context):
     esper.switch_world("elsewhere")
     try:
-        sim = Simulation(level(), context=context)
+        sim = Simulation(parse_level(LEVEL), context=context)
         assert esper.current_world == "elsewhere"
         sim.step()
         assert esper.current_world == "elsewhere"
@@ -95,7 +91,7 @@ def test_every_public_call_returns_with_the_callers_world_current(game, context)
 
 
 def test_a_failing_step_or_set_up_still_restores_the_world(game):
-    sim = Simulation(level())
+    sim = Simulation(parse_level(LEVEL))
     try:
         def boom(dt=DEFAULT_DT):
             raise RuntimeError("kaput")
@@ -112,12 +108,12 @@ def test_a_failing_step_or_set_up_still_restores_the_world(game):
         raise ValueError("bad mod")
 
     with pytest.raises(ValueError, match="bad mod"):
-        Simulation(level(), setups=[bad_setup])
+        Simulation(parse_level(LEVEL), setups=[bad_setup])
     assert esper.current_world == "my-game" and set(esper.list_worlds()) == before
 
 
 def test_a_closed_simulation_or_a_deleted_world_is_a_clear_error(game):
-    sim = Simulation(level(), context="not-yet")
+    sim = Simulation(parse_level(LEVEL), context="not-yet")
     esper.delete_world("not-yet")  # the user drops the world under the spiders
     with pytest.raises(RuntimeError, match="world 'not-yet' of this simulation was deleted"):
         sim.step()
@@ -138,7 +134,7 @@ def test_isolate_disables_only_systems_of_mods(game):
         pipeline.add(Boom(), name="boom", after="gait")
         pipeline.owner = None
 
-    sim = Simulation(level(), setups=[setup])
+    sim = Simulation(parse_level(LEVEL), setups=[setup])
     try:
         sim.step(isolate=True)
         assert list(sim.disabled) == ["boom"]
@@ -152,7 +148,7 @@ def test_isolate_disables_only_systems_of_mods(game):
 
 def test_a_world_that_does_not_exist_yet_is_not_taken_over(game):
     assert "not-yet" not in esper.list_worlds()
-    sim = Simulation(level(), context="not-yet")
+    sim = Simulation(parse_level(LEVEL), context="not-yet")
     assert esper.current_world == "my-game" and "not-yet" in esper.list_worlds()
     esper.switch_world("not-yet")  # the user moves in beside the spider
     mine = esper.create_entity(Position(1.0), Velocity(2.0))
@@ -169,7 +165,7 @@ def test_a_world_that_does_not_exist_yet_is_not_taken_over(game):
 
 
 def test_close_spares_entities_that_reuse_arakne_ids_after_clear_database(game):
-    sim = Simulation(level(), context="my-game")
+    sim = Simulation(parse_level(LEVEL), context="my-game")
     ours = {ent for ent, mark in esper.get_component(Owner) if mark is sim.owner}
     assert len(ours) == 1 + 1 + 1 + 4  # ground, crowd, spider, four legs
     esper.clear_database()  # the user wipes their world; ids start at 1 again
@@ -192,7 +188,7 @@ def walk(sim, frames, call):
 @pytest.mark.parametrize("call", ["process()", "process(dt)", "process(dt=dt)", "timed_process(dt)",
                                   "process(screen)"])
 def test_arakne_runs_under_every_way_of_calling_esper_process(game, call):
-    alone = Simulation(level())
+    alone = Simulation(parse_level(LEVEL))
     ref = walk(alone, 90, lambda: alone.step(DEFAULT_DT))
     alone.close()
     dt = DEFAULT_DT
@@ -201,7 +197,7 @@ def test_arakne_runs_under_every_way_of_calling_esper_process(game, call):
           "process(dt=dt)": lambda: esper.process(dt=dt),
           "timed_process(dt)": lambda: esper.timed_process(dt),
           "process(screen)": lambda: esper.process(object())}[call]  # not a step: the default
-    sim = Simulation(level(), context="my-game")
+    sim = Simulation(parse_level(LEVEL), context="my-game")
     try:
         got = walk(sim, 90, do)
         assert ref[0][0, 2] > 1.0  # it walked
@@ -216,7 +212,7 @@ def test_arakne_runs_under_every_way_of_calling_esper_process(game, call):
 def test_processors_take_the_default_step_when_called_bare():
     import inspect
 
-    sim = Simulation(level())
+    sim = Simulation(parse_level(LEVEL))
     for name, proc in sim.pipeline.items():
         default = inspect.signature(proc.process).parameters["dt"].default
         assert default == DEFAULT_DT == 1 / 60, name
@@ -227,7 +223,7 @@ def test_the_users_processors_keep_their_arguments_and_priorities(game):
     log = []
     esper.add_processor(Recorder(log, "first"), priority=50)
     esper.add_processor(Recorder(log, "last"), priority=-50)
-    sim = Simulation(level(), context="my-game")
+    sim = Simulation(parse_level(LEVEL), context="my-game")
     try:
         assert user_processors() == [("Recorder", 50), ("Recorder", -50)]
         stages = [p for p in esper._processors if isinstance(p, Stage)]
@@ -244,8 +240,8 @@ def test_close_removes_exactly_its_own_processors_beside_the_same_classes(game):
 
     own_ik = IKProcessor()  # the user runs an IK of ours by hand, in their world
     esper.add_processor(own_ik, priority=3)
-    a = Simulation(level(), context="my-game")
-    b = Simulation(level(OTHER), context="my-game")
+    a = Simulation(parse_level(LEVEL), context="my-game")
+    b = Simulation(parse_level(OTHER), context="my-game")
     a.close()
     assert esper.get_processor(IKProcessor) is own_ik
     assert [p.processor for p in esper._processors if isinstance(p, Stage)] == \
@@ -259,11 +255,11 @@ def test_close_removes_exactly_its_own_processors_beside_the_same_classes(game):
 def test_two_simulations_in_one_world_each_drive_their_own_spiders(game):
     refs = []
     for data in (LEVEL, OTHER):
-        alone = Simulation(level(data))
+        alone = Simulation(parse_level(data))
         refs.append(walk(alone, 120, alone.step))
         alone.close()
-    a = Simulation(level(LEVEL), context="my-game")
-    b = Simulation(level(OTHER), context="my-game")
+    a = Simulation(parse_level(LEVEL), context="my-game")
+    b = Simulation(parse_level(OTHER), context="my-game")
     try:
         for _ in range(120):
             esper.process()
@@ -301,7 +297,7 @@ def test_the_users_event_handlers_hear_their_events_before_during_and_after(game
 
     esper.set_handler("hit", on_hit)
     esper.dispatch_event("hit", 0)
-    sim = Simulation(level(), context=context)
+    sim = Simulation(parse_level(LEVEL), context=context)
     esper.dispatch_event("hit", 1)
     sim.step()
     esper.dispatch_event("hit", 2)
@@ -412,7 +408,7 @@ def esper_session(world):
 def test_a_games_esper_calls_see_the_same_with_arakne_made_stepped_and_closed_around_them(game):
     alone = esper_session("fresh-1")
     esper.switch_world("my-game")
-    sim = Simulation(level())
+    sim = Simulation(parse_level(LEVEL))
     for _ in range(5):
         sim.step()
     assert esper.current_world == "my-game"
@@ -461,8 +457,8 @@ def example_game(world, spider=None, frames=120):
     Returns what the game saw each frame and how far the spider walked.
     """
     esper.switch_world(world)
-    sim = Simulation(level(), context=world) if spider == "same" else \
-        Simulation(level()) if spider == "separate" else None
+    sim = Simulation(parse_level(LEVEL), context=world) if spider == "same" else \
+        Simulation(parse_level(LEVEL)) if spider == "separate" else None
     player = esper.create_entity(Velocity(0.0), Position(100.0))
     enemy = esper.create_entity(Position(400.0))
     drawn = []

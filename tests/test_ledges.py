@@ -1,4 +1,4 @@
-"""A walker on a top never falls: a drop deeper than max_step_height is an edge (DESIGN §6).
+"""A walker on a top never falls: a drop deeper than max_step_height is an edge (docs/algorithms.md, Ledges).
 
 Defaults: default_height 0.6, max_step_height 1, body 1 x 0.3 x 1.4, stop_distance 0.3.
 """
@@ -7,19 +7,10 @@ import numpy as np
 import pytest
 
 import judge
-from conftest import run_records
+from helpers import box, ctx, level, run_records
 from arakne.game.trace import summary
 from arakne.systems.ledges import keep_targets_on_top, over_drop
 from arakne.systems.tops import off_map, plan_from_top, top_region
-
-
-def level(obstacles, spider, size=20):
-    return {"format": 1, "terrain": {"kind": "plane", "size": size}, "obstacles": obstacles,
-            "spiders": [spider]}
-
-
-def box(center, size, **kw):
-    return {"shape": "box", "center": list(center), "size": list(size), **kw}
 
 
 def walk(make_sim, data, frames):
@@ -30,12 +21,11 @@ def walk(make_sim, data, frames):
 
 
 def rules(sim, recs):
-    """Every §6 walker rule, at every frame: feet, bones (2 cm), the body box in its real frame, speed.
+    """Every walker frame rule (docs/algorithms.md): feet, bones (2 cm), the body box in its real frame, speed.
 
     The body's height is checked apart (it changes over a step).
     """
-    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
-    return judge.all_walk_checks(recs, ctx, skip_height=True)
+    return judge.all_walk_checks(recs, ctx(sim), skip_height=True)
 
 
 def body_drops(recs):
@@ -48,7 +38,7 @@ TALL = box([0, 1, 0], [3, 2, 3])  # 2 m: twice max_step_height
 
 
 def test_on_a_tall_box_it_stays_on_top_and_says_the_ground_is_unreachable(make_sim):
-    sim, recs, info = walk(make_sim, level([TALL], {"position": [0, 0], "target": [0, 8]}), 600)
+    sim, recs, info = walk(make_sim, level({"position": [0, 0], "target": [0, 8]}, obstacles=[TALL], size=20), 600)
     assert rules(sim, recs) == []
     a = judge.arrays(recs)
     assert a["body"][:, 1].min() >= 2.0 + 0.45 and body_drops(recs) < 0.1  # never falls
@@ -64,7 +54,7 @@ def test_on_a_tall_box_it_stays_on_top_and_says_the_ground_is_unreachable(make_s
 def test_straight_walker_on_a_tall_box_stops_blocked_at_the_edge(make_sim):
     """navigate off: the drop stops it as a wall would (blocked), it never walks off."""
     spider = {"position": [0, 0], "target": [0, 8], "mover": {"navigate": False}}
-    sim, recs, info = walk(make_sim, level([TALL], spider), 300)
+    sim, recs, info = walk(make_sim, level(spider, obstacles=[TALL], size=20), 300)
     assert rules(sim, recs) == []
     a = judge.arrays(recs)
     assert a["body"][:, 1].min() >= 2.45 and (a["handles"][:, :, 1] >= 2.0 - 1e-6).all()
@@ -76,7 +66,7 @@ def test_down_a_ramp_off_a_tall_box(make_sim, pairs):
     """A ramp (rising along +z to the box's back edge) is the way down: it finds it and arrives."""
     ramp = {"shape": "ramp", "center": [0, 1, -4.5], "size": [2, 2, 5], "yaw": 0}
     spider = {"position": [0, 0.5], "target": [0, 8], "legs": {"pairs": pairs}}
-    sim, recs, info = walk(make_sim, level([box([0, 1, 0], [4, 2, 4]), ramp], spider, 24), 1400)
+    sim, recs, info = walk(make_sim, level(spider, obstacles=[box([0, 1, 0], [4, 2, 4]), ramp], size=24), 1400)
     assert rules(sim, recs) == []
     a = judge.arrays(recs)
     assert a["body"][:, 2].min() < -5.0  # went down the ramp at the back
@@ -86,8 +76,8 @@ def test_down_a_ramp_off_a_tall_box(make_sim, pairs):
 
 
 def test_a_low_box_is_stepped_off(make_sim):
-    sim, recs, info = walk(make_sim, level([box([0, 0.25, 0], [3, 0.5, 3])],
-                                           {"position": [0, 0], "target": [0, 6]}), 700)
+    sim, recs, info = walk(make_sim, level({"position": [0, 0], "target": [0, 6]},
+                                           obstacles=[box([0, 0.25, 0], [3, 0.5, 3])], size=20), 700)
     assert rules(sim, recs) == []
     assert not info["unreachable"] and info["blocked_frames"] == 0
     assert info["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info
@@ -97,7 +87,7 @@ def test_a_low_box_is_stepped_off(make_sim):
 def test_stairs_down_from_a_top_off_the_map(make_sim):
     """2 m top, then a 1 m box, then the ground: each a step; the planner finds the stair."""
     obs = [TALL, box([0, 0.5, 3], [3, 1, 3])]
-    sim, recs, info = walk(make_sim, level(obs, {"position": [0, -0.5], "target": [0, 8]}), 600)
+    sim, recs, info = walk(make_sim, level({"position": [0, -0.5], "target": [0, 8]}, obstacles=obs, size=20), 600)
     assert rules(sim, recs) == []
     assert not info["unreachable"] and info["blocked_frames"] == 0
     assert info["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info
@@ -106,7 +96,8 @@ def test_stairs_down_from_a_top_off_the_map(make_sim):
 def test_along_a_raised_platform_edge(make_sim):
     """A 1.5 m platform 3 m wide; the spider walks 11 m along it 0.5 m from its edge (its feet reach past it)."""
     plat = box([0, 0.75, 0], [3, 1.5, 14])
-    sim, recs, info = walk(make_sim, level([plat], {"position": [0.8, -5.5], "target": [1.0, 5.5]}, 24), 800)
+    sim, recs, info = walk(make_sim, level({"position": [0.8, -5.5], "target": [1.0, 5.5]}, obstacles=[plat], size=24),
+                           800)
     assert rules(sim, recs) == []
     a = judge.arrays(recs)
     assert a["body"][:, 1].min() >= 1.5 + 0.45 and (a["handles"][:, :, 1] >= 1.5 - 1e-6).all()
@@ -118,7 +109,7 @@ def test_along_a_raised_platform_edge(make_sim):
 
 
 def test_targets_past_a_drop_are_pulled_onto_the_top(make_sim):
-    sim = make_sim(level([TALL], {"position": [0, 0], "target": [0, 8]}))
+    sim = make_sim(level({"position": [0, 0], "target": [0, 8]}, obstacles=[TALL], size=20))
     c = sim.crowd
     points = c.target_pos.copy()
     far = np.flatnonzero(c.rest_local[:, 2] > 0)[0]
@@ -133,7 +124,7 @@ def test_targets_past_a_drop_are_pulled_onto_the_top(make_sim):
 
 
 def test_over_drop_only_past_more_than_a_step(make_sim):
-    sim = make_sim(level([TALL], {"position": [0, 0], "target": [0, 8]}))
+    sim = make_sim(level({"position": [0, 0], "target": [0, 8]}, obstacles=[TALL], size=20))
     c = sim.crowd
     feet = np.array([2.0])
     assert not over_drop(c, feet, sim.terrain, sim.obstacles)[0]
@@ -144,7 +135,7 @@ def test_over_drop_only_past_more_than_a_step(make_sim):
 
 
 def test_top_region_and_plans_from_it(make_sim):
-    sim = make_sim(level([TALL], {"position": [0, 0], "target": [0, 8]}))
+    sim = make_sim(level({"position": [0, 0], "target": [0, 8]}, obstacles=[TALL], size=20))
     sim.step()
     grid = next(iter(sim.pipeline.get("navigate").grids.values()))
     assert off_map(grid, (0.0, 0.0), 2.0, 1.0) and not off_map(grid, (0.0, 5.0), 0.0, 1.0)

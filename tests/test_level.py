@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 import os
@@ -10,6 +9,7 @@ import os
 import numpy as np
 import pytest
 
+from helpers import level
 from arakne.game.errors import UserError
 from arakne.game.level import (
     BoxSpec,
@@ -30,14 +30,9 @@ from arakne.systems.layout import pole_offsets, rest_layout
 MINIMAL = {"format": 1, "terrain": {"kind": "plane"}}
 
 
-def level(**extra):
-    data = copy.deepcopy(MINIMAL)
-    data.update(extra)
-    return data
-
-
 def spider(**fields):
-    return level(spiders=[fields])
+    """The minimal level with one spider of exactly these fields."""
+    return level(size=None, spiders=[fields])
 
 
 def first_error(data, file="x.json") -> UserError:
@@ -124,7 +119,7 @@ def test_shipped_name_with_json_suffix():
 
 def test_existing_file_wins_over_shipped_name(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    write(tmp_path, json.dumps(level(name="Mine")), "playground")
+    write(tmp_path, json.dumps(level(size=None, name="Mine")), "playground")
     assert load_level("playground").name == "Mine"
 
 
@@ -160,12 +155,12 @@ def test_unknown_top_level_key_hides_implied_missing():
 
 
 def test_unknown_key_without_close_match_lists_keys():
-    err = first_error(level(zzzzzz=1))
+    err = first_error(level(size=None, zzzzzz=1))
     assert err.path == "zzzzzz" and "terrain" in err.message
 
 
 def test_source_is_not_a_json_key():
-    err = first_error(level(source="elsewhere.json"))
+    err = first_error(level(size=None, source="elsewhere.json"))
     assert err.path == "source" and "unknown key" in err.message
 
 
@@ -175,8 +170,8 @@ def test_source_is_not_a_json_key():
         ({"terrain": {"kind": "plane"}}, "format"),
         ({"format": 1}, "terrain"),
         ({"format": 1, "terrain": {}}, "terrain.kind"),
-        (level(obstacles=[{"center": [0, 0, 0]}]), "obstacles[0].shape"),
-        (level(obstacles=[{"shape": "sphere", "center": [0, 0, 0]}]), "obstacles[0].radius"),
+        (level(size=None, obstacles=[{"center": [0, 0, 0]}]), "obstacles[0].shape"),
+        (level(size=None, obstacles=[{"shape": "sphere", "center": [0, 0, 0]}]), "obstacles[0].radius"),
     ],
 )
 def test_missing_required_key(data, path):
@@ -194,19 +189,19 @@ def test_missing_required_key(data, path):
         (level(terrain={"kind": "noise", "seed": "1"}), "terrain.seed", "expected an integer"),
         (spider(legs={"pairs": True}), "spiders[0].legs.pairs", "expected an integer"),
         (spider(legs={"segments": [0.6, "0.8", 0.9]}), "spiders[0].legs.segments[1]", "expected a number"),
-        (level(patrol=1), "patrol", "expected true or false"),
-        (level(name=3), "name", "expected a string"),
-        (level(spiders={}), "spiders", "expected a list"),
+        (level(size=None, patrol=1), "patrol", "expected true or false"),
+        (level(size=None, name=3), "name", "expected a string"),
+        (level(size=None, spiders={}), "spiders", "expected a list"),
         (level(terrain=[]), "terrain", "expected an object"),
-        (level(obstacles=[3]), "obstacles[0]", "expected an object"),
+        (level(size=None, obstacles=[3]), "obstacles[0]", "expected an object"),
         (spider(position=[1]), "spiders[0].position", "expected a list of 2 numbers"),
         (spider(position="a"), "spiders[0].position", "expected a list of 2 numbers"),
-        (level(targets=[[1, 2, 3]]), "targets[0]", "expected a list of 2 numbers"),
-        (level(obstacles=[{"shape": "box", "center": [0, 0], "size": [1, 1, 1]}]), "obstacles[0].center", "expected a list of 3 numbers"),
+        (level(size=None, targets=[[1, 2, 3]]), "targets[0]", "expected a list of 2 numbers"),
+        (level(size=None, obstacles=[{"shape": "box", "center": [0, 0], "size": [1, 1, 1]}]), "obstacles[0].center", "expected a list of 3 numbers"),
         (level(terrain={"kind": "plan"}), "terrain.kind", "expected 'plane' or 'noise'; did you mean 'plane'?"),
-        (level(obstacles=[{"shape": "boxx"}]), "obstacles[0].shape", "unknown shape; did you mean 'box'?"),
-        (level(format=True), "format", "expected the integer 1"),
-        (level(format=1.0), "format", "expected the integer 1"),
+        (level(size=None, obstacles=[{"shape": "boxx"}]), "obstacles[0].shape", "unknown shape; did you mean 'box'?"),
+        (level(size=None, format=True), "format", "expected the integer 1"),
+        (level(size=None, format=1.0), "format", "expected the integer 1"),
     ],
 )
 def test_wrong_types(data, path, message):
@@ -216,7 +211,7 @@ def test_wrong_types(data, path, message):
 
 
 def test_bad_format_version():
-    err = first_error(level(format=2))
+    err = first_error(level(size=None, format=2))
     assert err.path == "format" and "format 1" in err.message and err.got == 2
     # a file of another version gives one error, not a cascade
     assert len(validate_data({"format": 2, "whatever": 1}, "x")[1]) == 1
@@ -241,10 +236,10 @@ def test_bad_format_version():
         (spider(mover={"move_speed": -1}), "spiders[0].mover.move_speed"),
         (spider(mover={"slow_distance": 0}), "spiders[0].mover.slow_distance"),
         (spider(mover={"turn_speed": -5}), "spiders[0].mover.turn_speed"),
-        (level(obstacles=[{"shape": "sphere", "center": [0, 0, 0], "radius": 0}]), "obstacles[0].radius"),
-        (level(obstacles=[{"shape": "cylinder", "center": [0, 0, 0], "radius": 1, "height": 0}]), "obstacles[0].height"),
-        (level(obstacles=[{"shape": "ramp", "center": [0, 0, 0], "size": [1, 0, 1]}]), "obstacles[0].size[1]"),
-        (level(obstacles=[{"shape": "box", "center": [0, 1e9, 0], "size": [1, 1, 1]}]), "obstacles[0].center[1]"),
+        (level(size=None, obstacles=[{"shape": "sphere", "center": [0, 0, 0], "radius": 0}]), "obstacles[0].radius"),
+        (level(size=None, obstacles=[{"shape": "cylinder", "center": [0, 0, 0], "radius": 1, "height": 0}]), "obstacles[0].height"),
+        (level(size=None, obstacles=[{"shape": "ramp", "center": [0, 0, 0], "size": [1, 0, 1]}]), "obstacles[0].size[1]"),
+        (level(size=None, obstacles=[{"shape": "box", "center": [0, 1e9, 0], "size": [1, 1, 1]}]), "obstacles[0].center[1]"),
     ],
 )
 def test_out_of_range(data, path):
@@ -290,7 +285,7 @@ def test_duplicate_key_rejected(tmp_path):
 
 
 def test_non_identifier_key_path_is_quoted():
-    err = first_error(level(**{"my key": 1}))
+    err = first_error(level(size=None, **{"my key": 1}))
     assert err.path == '["my key"]'
 
 
@@ -316,7 +311,7 @@ def test_spider_outside_terrain():
 
 
 def test_targets_outside_terrain():
-    err = first_error(level(targets=[[0, 0], [0, -21]]))
+    err = first_error(level(size=None, targets=[[0, 0], [0, -21]]))
     assert err.path == "targets[1]"
     err = first_error(spider(target=[100, 0]))
     assert err.path == "spiders[0].target"
@@ -346,7 +341,7 @@ def test_validate_all_reports_every_problem():
     data["targets"] = [[0, 99]]
     paths = [e.path for e in validate_data(data, "x")[1]]
     assert paths == ["spiders[0].position", "spiders[0].mover.stop_distance", "targets[0]"]
-    typed = validate_data(level(patrol=1, name=2, terrain={"kind": "x"}), "x")[1]
+    typed = validate_data(level(size=None, patrol=1, name=2, terrain={"kind": "x"}), "x")[1]
     assert {e.path for e in typed} == {"patrol", "name", "terrain.kind"}
 
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import judge
+from helpers import ctx, level, spider
 from arakne.game import mods
 from arakne.game.cli import main
 from arakne.game.errors import UserError
@@ -29,16 +30,10 @@ def example(name):
     return os.path.join(EXAMPLES, name + ".py")
 
 
-def flat_level(pairs=4, target=(0, 10), position=(0, -6), heading=0):
-    return {"format": 1, "name": "Flat", "terrain": {"kind": "plane", "size": 40},
-            "spiders": [{"position": list(position), "heading": heading, "target": list(target),
-                         "legs": {"pairs": pairs}}]}
-
-
 @pytest.fixture
 def level_file(tmp_path):
     path = tmp_path / "flat.json"
-    path.write_text(json.dumps(flat_level()))
+    path.write_text(json.dumps(level(spider((0, -6), (0, 10), legs={"pairs": 4}), size=40, name="Flat")))
     return str(path)
 
 
@@ -83,8 +78,9 @@ def one_error_line(err):
     return lines[0]
 
 
-def load_sim(make_sim, refs, level=None, **kw):
-    return make_sim(level or flat_level(), setups=mods.setups(mods.load(refs, entry_points=False)), **kw)
+def load_sim(make_sim, refs, data=None, **kw):
+    data = data or level(spider((0, -6), (0, 10), legs={"pairs": 4}), size=40, name="Flat")
+    return make_sim(data, setups=mods.setups(mods.load(refs, entry_points=False)), **kw)
 
 
 # -- a working mod -------------------------------------------------------------------
@@ -389,8 +385,7 @@ def test_load_one_rejects_an_empty_name():
 # -- the example mods ------------------------------------------------------------------------
 
 def walk_checks(sim, recs):
-    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
-    return judge.all_walk_checks(recs, ctx)
+    return judge.all_walk_checks(recs, ctx(sim))
 
 
 def test_examples_are_listed_where_they_say(capsys):
@@ -445,8 +440,8 @@ def test_footprints_survive_a_leg_rebuild(make_sim):
 
 
 def test_wander_keeps_picking_targets_inside_the_terrain(make_sim):
-    level = flat_level(target=(0, 3))
-    sim = load_sim(make_sim, [example("wander")], level)
+    data = level(spider((0, -6), (0, 3), legs={"pairs": 4}), size=40, name="Flat")
+    sim = load_sim(make_sim, [example("wander")], data)
     targets = []
     for _ in range(1500):
         sim.step(1 / 60)
@@ -501,7 +496,8 @@ def test_wander_follows_a_click_then_wanders_on(make_sim):
 def test_wave_gait_keeps_the_invariant_and_walks(make_sim, pairs):
     from arakne.systems.stepping import gait_violations
 
-    sim = load_sim(make_sim, [example("wave_gait")], flat_level(pairs=pairs, target=(-6, 8), heading=90))
+    data = level(spider((0, -6), (-6, 8), 90, legs={"pairs": pairs}), size=40, name="Flat")
+    sim = load_sim(make_sim, [example("wave_gait")], data)
     assert type(sim.pipeline.get("gait")).__name__ == "WaveGait"
     c = sim.crowd
     recs, starts = [], {0: [], 1: []}
@@ -603,10 +599,10 @@ def setup(pipeline):
 def test_a_replaced_steering_keeps_the_level_waypoints_and_set_target_works(tmp_path, make_sim):
     path = tmp_path / "hop.py"
     path.write_text(REPLACED_STEERING)
-    level = {"format": 1, "terrain": {"kind": "plane", "size": 30},
-             "targets": [[0, 4], [4, 4], [4, 0]], "patrol": True,
-             "spiders": [{"position": [0, 0], "heading": 0}]}
-    sim = make_sim(level, setups=mods.setups(mods.load([str(path)], entry_points=False)))
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 30},
+            "targets": [[0, 4], [4, 4], [4, 0]], "patrol": True,
+            "spiders": [{"position": [0, 0], "heading": 0}]}
+    sim = make_sim(data, setups=mods.setups(mods.load([str(path)], entry_points=False)))
     assert type(sim.pipeline.get("steering")).__name__ == "Hop"
     seen = []
     for _ in range(400):
@@ -628,7 +624,8 @@ def test_wave_gait_shares_the_built_in_step_start(make_sim, monkeypatch):
     calls = []
     real = gait.keep_swing_above_ground
     monkeypatch.setattr(gait, "keep_swing_above_ground", lambda *a: (calls.append(1), real(*a)))
-    sim = load_sim(make_sim, [example("wave_gait")], flat_level(pairs=4, target=(-6, 8), heading=90))
+    data = level(spider((0, -6), (-6, 8), 90, legs={"pairs": 4}), size=40, name="Flat")
+    sim = load_sim(make_sim, [example("wave_gait")], data)
     wave = sim.pipeline.get("gait")
     assert isinstance(wave, gait.GaitProcessor) and type(wave).process is gait.GaitProcessor.process
     for _ in range(120):

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from conftest import ENV, ROOT
+from helpers import ENV, ROOT
 import pygame
 import pytest
 

@@ -5,19 +5,13 @@ import math
 import numpy as np
 import pytest
 
+from helpers import obs
 from arakne.components import Obstacles
 from arakne.systems.raycast import PARALLEL_MIN, cast_down, cast_rays
 from arakne.systems.terrain_gen import height_at, heightfield
 
 PLANE = np.zeros((2, 2))
 SIZE = 40.0
-
-
-def obs(boxes=(), ramps=(), spheres=(), cylinders=()):
-    def arr(rows, w):
-        return np.array(rows, dtype=float).reshape(-1, w)
-
-    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4), cylinders=arr(cylinders, 5))
 
 
 def down(points, heights=PLANE, size=SIZE, ob=None):

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from conftest import ENV, ROOT
+from helpers import ENV, ROOT
 import pytest
 
 from arakne.components import Obstacles, Terrain

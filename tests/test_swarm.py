@@ -7,6 +7,7 @@ import hashlib
 import judge
 import numpy as np
 import pytest
+from helpers import ctx
 from arakne.game.level import load_level
 from arakne.game.trace import frame_line
 from arakne.game.world import Simulation
@@ -42,9 +43,8 @@ def test_swarm_keeps_every_rule(swarm_run):
     # spiders spread over the block: corners, middle, and every size class
     picks = sorted({0, 1, 39, 40, 499, 500, 960, 999}
                    | {int(i) for i in np.unique(sim.crowd.size[:, 0], return_index=True)[1]})
-    ctx = {"terrain": sim.terrain, "obstacles": sim.obstacles}
     for s in picks:
-        fails = judge.all_walk_checks(recs, {**ctx, "spec": sim.specs[s]}, s=s, skip_height=True)
+        fails = judge.all_walk_checks(recs, ctx(sim, s), s=s, skip_height=True)
         assert fails == [], f"spider {s}: {fails}"
     assert judge.bodies_apart(recs, sim.crowd.size) == []
     assert np.isfinite(sim.crowd.joints).all() and np.isfinite(sim.crowd.pos).all()

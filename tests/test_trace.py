@@ -12,7 +12,7 @@ import pytest
 from arakne.game.cli import main
 from arakne.game.trace import TraceWriter, dumps, frame_line, frame_record, summary
 from arakne.systems.navigate import path_ahead
-from conftest import ENV
+from helpers import ENV
 
 MIXED = {"format": 1, "terrain": {"kind": "noise", "size": 30, "resolution": 64},
          "spiders": [

@@ -7,24 +7,14 @@ import numpy as np
 import pytest
 
 import judge
-from conftest import run_records
+from helpers import ctx, level, run_records, spider
 
 from arakne.game.constants import MAX_PAIRS
 
 
-def flat_level(pairs=4, heading=90, target=(-6, 10), **spider):
-    sp = {"position": [0, 0], "heading": heading, "target": list(target), "legs": {"pairs": pairs}}
-    sp.update(spider)
-    return {"format": 1, "terrain": {"kind": "plane", "size": 40}, "spiders": [sp]}
-
-
-def ctx(sim, s=0):
-    return {"spec": sim.specs[s], "terrain": sim.terrain, "obstacles": sim.obstacles}
-
-
 @pytest.mark.parametrize("pairs", [1, 3, 4, 6])
 def test_walks_12m_with_a_turn_and_keeps_every_rule(make_sim, pairs):
-    sim = make_sim(flat_level(pairs))
+    sim = make_sim(level(spider((0, 0), (-6, 10), 90, legs={"pairs": pairs}), size=40))
     recs = run_records(sim, 1500)
     assert judge.all_walk_checks(recs, ctx(sim)) == []
     c = sim.crowd
@@ -39,7 +29,7 @@ def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
 
     from arakne.components import Leg
 
-    sim = make_sim(flat_level(4, target=(0, 15)))
+    sim = make_sim(level(spider((0, 0), (0, 15), 90, legs={"pairs": 4}), size=40))
     recs = run_records(sim, 60)
     for pairs in (5, 6, 5, 1, 3):
         sim.set_pairs(0, pairs)
@@ -54,7 +44,7 @@ def test_changing_pairs_while_walking_rebuilds_cleanly(make_sim):
 
 
 def test_pairs_are_clamped(make_sim):
-    sim = make_sim(flat_level(4))
+    sim = make_sim(level(spider((0, 0), (-6, 10), 90, legs={"pairs": 4}), size=40))
     assert sim.set_pairs(0, 0) == 1
     assert sim.set_pairs(0, 99) == MAX_PAIRS
 
@@ -64,7 +54,7 @@ def test_components_are_views_of_the_batched_state(make_sim):
 
     from arakne.components import Body, Leg, LegTarget, Pole
 
-    sim = make_sim(flat_level(2))
+    sim = make_sim(level(spider((0, 0), (-6, 10), 90, legs={"pairs": 2}), size=40))
     run_records(sim, 30)
     with sim.world():
         legs = sorted(esper.get_components(Leg, LegTarget, Pole), key=lambda e: e[1][0].index)
@@ -80,13 +70,14 @@ def test_components_are_views_of_the_batched_state(make_sim):
 
 
 def test_same_input_same_trace(make_sim):
-    a = [json.dumps(r) for r in run_records(make_sim(flat_level(3)), 300)]
-    b = [json.dumps(r) for r in run_records(make_sim(flat_level(3)), 300)]
+    data = level(spider((0, 0), (-6, 10), 90, legs={"pairs": 3}), size=40)
+    a = [json.dumps(r) for r in run_records(make_sim(data), 300)]
+    b = [json.dumps(r) for r in run_records(make_sim(data), 300)]
     assert a == b
 
 
 def test_waypoints_in_order_then_patrol(make_sim):
-    data = flat_level(4, target=(0, 4))
+    data = level(spider((0, 0), (0, 4), 90, legs={"pairs": 4}), size=40)
     data["spiders"][0]["heading"] = 0
     data["targets"] = [[4, 4], [4, 0]]
     data["patrol"] = True
@@ -101,7 +92,7 @@ def test_waypoints_in_order_then_patrol(make_sim):
 
 
 def test_no_target_stands_still(make_sim):
-    data = flat_level(4)
+    data = level(spider((0, 0), (-6, 10), 90, legs={"pairs": 4}), size=40)
     del data["spiders"][0]["target"]
     sim = make_sim(data)
     start = sim.crowd.pos.copy()

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ENV, ROOT
+from helpers import ENV, ROOT
 
 PACKAGES = ("components", "systems", "game", "levels", "mods", "benchmarks")
 
