@@ -426,11 +426,11 @@ def test_readme_and_embedding_doc_snippets_run_and_leave_no_trace(game):
 
     root = pathlib.Path(__file__).resolve().parents[1]
     readme = (root / "README.md").read_text()
-    section = readme.split("## Use it in your own esper game", 1)[1].split("\n## ", 1)[0]
+    section = readme.split("## Example", 1)[1].split("\n## ", 1)[0]
     guide = (root / "docs" / "embedding.md").read_text()
     runs = [re.findall(r"```python\n(.*?)```", section, re.DOTALL)]  # one reader, top to bottom
     runs += [[code] for code in re.findall(r"```python\n(.*?)```", guide, re.DOTALL)]
-    assert [len(r) for r in runs] == [2, 1, 1]
+    assert [len(r) for r in runs] == [1, 1, 1]
     for blocks in runs:
         before = set(esper.list_worlds())
         namespace = {}
