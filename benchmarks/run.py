@@ -1,11 +1,13 @@
 """Arakne benchmarks: one command, one table.
 
-    python benchmarks/run.py [--quick]
+    python benchmarks/run.py [--quick] [--markdown FILE] [--before CHECKOUT]
 
 FABRIK against ikpy and pyfabrik, whole-frame cost of crowds on a plane and
 on hills (with each stage's share) up to 10 000 spiders, the trace's cost,
-ground kernels, start-up time and the play loop's frame rate (1 spider to the
-1 000-spider swarm), then the goals, each beside its earlier figure.
+ground kernels, start-up and small crowds (beside the build before, with
+``--before``), and the play loop's frame rate (1 spider to the 1 000-spider
+swarm), then the goals, each beside its earlier figure.  ``--markdown FILE``
+writes the same figures as a page (docs/benchmarks.md) with one dated column.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import argparse
 import os
 import platform
 import sys
+import time
 
 
 #: (name, unit, goal, comparison, figure before or None).  The "before" figures are the
@@ -56,7 +59,12 @@ def machine() -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
+    ap.add_argument("--markdown", metavar="FILE", help="also write the figures as a markdown page to FILE")
+    ap.add_argument("--before", metavar="CHECKOUT",
+                    help="a checkout of an earlier build with its own .venv: start-up and small crowds beside it")
     a = ap.parse_args(argv)
+    started = time.gmtime()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
 
     from arakne.benchmarks import (climb_bench, fabrik_bench, frame_bench, ground_bench, nav_bench,
                                    render_bench, startup_bench)
@@ -101,8 +109,10 @@ def main(argv=None) -> int:
         print(f"  {r['name']:60} {r['value']:>14,.2f} {r['unit']}")
     print(flush=True)
 
-    print("Start-up", flush=True)
-    start = startup_bench.run(repeats=2 if a.quick else 3)
+    print("Start-up and small crowds" + (", this build beside the build before (A B A B)" if a.before else ""),
+          flush=True)
+    section = startup_bench.compare(a.before, repeats=2 if a.quick else 3, quick=a.quick, log=sys.stdout)
+    start = startup_bench.run(repeats=2 if a.quick else 3, cold=False)
     for r in start:
         print(f"  {r['name']:60} {r['value']:>8.2f} {r['unit']}")
     print()
@@ -136,7 +146,7 @@ def main(argv=None) -> int:
            (frame_ms(100) / frame_ms(1)) if frame_ms(100) and frame_ms(1) else None,
            tr["ratio"], fps("Colony"), fps("100 spiders on noise"), fps("Swarm"),
            fab10k and fab10k.get("arakne_per_s"), fab10k and fab10k.get("ratio_ikpy"),
-           regen, rays, start[1]["value"],
+           regen, rays, next(r["value"] for r in start if r["name"].endswith("warm")),
            next((r["value"] for r in nav if r["name"].startswith("plan 40")), None),
            next((r["value"] for r in nav if r["name"].startswith("avoidance kernels")), None)]
     before = [g[4] for g in GOALS]
@@ -155,7 +165,74 @@ def main(argv=None) -> int:
         ok = value <= goal if op == "<=" else value >= goal
         print(f"  {name:44} {value:>14,.2f} {unit:4} goal {op} {goal:<8,.4g} before {was:>9}  "
               f"{'met' if ok else 'MISSED'}")
+    if a.markdown:
+        page = markdown_page(started=started, load=load, quick=a.quick, goals=list(zip(GOALS, got)),
+                             section=section, frames=frames + big, climbs=climbs, fab=fab, trace=tr,
+                             ground=ground, nav=nav, play=play)
+        with open(a.markdown, "w", encoding="utf-8") as f:
+            f.write(page)
+        print(f"\nwrote {a.markdown}")
     return 0
+
+
+def _num(v: float, unit: str = "") -> str:
+    """A figure as the page shows it: three significant digits, thousands apart."""
+    if v is None:
+        return "not measured"
+    text = f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.3g}" if abs(v) >= 1 else f"{v:.3f}"
+    return f"{text} {unit}".strip()
+
+
+def markdown_page(*, started, load, quick, goals, section, frames, climbs, fab, trace, ground, nav, play) -> str:
+    """docs/benchmarks.md: every figure of this run, one dated column (earlier figures: CHANGELOG.md)."""
+    from arakne.benchmarks import startup_bench
+
+    day = time.strftime("%d %b %Y", started).lstrip("0")
+    cmd = "arakne bench" + (" --quick" if quick else "") + " --markdown docs/benchmarks.md" + (
+        " --before CHECKOUT" if len(section["builds"]) > 1 else "")
+    out = ["# Benchmarks", "",
+           f"Written by `{cmd}` on {day} ({time.strftime('%H:%M', started)} UTC), on {machine()}, no GPU"
+           + (f"; load average {load:.1f} when it started" if load is not None else "") + ".",
+           "Every figure is this build's, measured in this one run; the machine is shared, so compare",
+           "figures within a run, and the side-by-side ones (the same run, alternating) above all.",
+           "Earlier builds' figures are in [CHANGELOG.md](../CHANGELOG.md).", "",
+           "## Goals", "", f"| goal | target | {day} | |", "|---|---|---|---|"]
+    for (name, unit, goal, op, _), value in goals:
+        ok = "" if value is None else "met" if (value <= goal if op == "<=" else value >= goal) else "missed"
+        out.append(f"| {name} | {op.replace('<=', '≤').replace('>=', '≥')} {_num(goal, unit)} "
+                   f"| {_num(value, unit)} | {ok} |")
+    out += ["", "## Start-up and small crowds", "",
+            "Each figure in a fresh process of its build: the cold first frame with `NUMBA_CACHE_DIR` at an "
+            "empty folder; a frame is the mean wall time of `Simulation.step` after 30 frames.",
+            "" if len(section["builds"]) == 1 else
+            "The two builds ran alternately (this, before, this, before); each figure is the median of its runs.",
+            "", startup_bench.markdown(section), ""]
+    stages = list(frames[0]["share"]) if frames else []
+    out += ["## Whole frame, headless, by crowd (4 pairs a spider; each stage's share)", "",
+            "| terrain | spiders | ms a frame | " + " | ".join(stages) + " |",
+            "|---|---|---|" + "---|" * len(stages)]
+    for r in frames:
+        out.append(f"| {r['terrain']} | {r['spiders']:,} | {_num(r['ms_per_frame'])} | "
+                   + " | ".join(f"{100 * r['share'][s]:.0f} %" for s in stages) + " |")
+    out += ["", "## Climbing (each spider up its own 3 m block, over its edge, onto its top)", "",
+            "| spiders | ms a frame |", "|---|---|"]
+    out += [f"| {r['spiders']} | {_num(r['ms_per_frame'])} |" for r in climbs]
+    out += ["", "## FABRIK (3 bones, tolerance 1e-3, at most 10 iterations)", "",
+            "| chains | solves/s | × ikpy | × pyfabrik |", "|---|---|---|---|"]
+    out += [f"| {r['count']:,} | {_num(r['arakne_per_s'])} | {_num(r.get('ratio_ikpy'))} "
+            f"| {_num(r.get('ratio_pyfabrik'))} |" for r in fab]
+    out += ["", "## Trace, ground kernels, navigation", "", "| measure | value |", "|---|---|",
+            f"| 100 spiders on hills: step, the trace line, their ratio | {_num(trace['sim_ms'], 'ms')}, "
+            f"{_num(trace['trace_ms'], 'ms')}, {trace['ratio']:.2f} × |"]
+    out += [f"| {r['name']} | {_num(r['value'], r['unit'])} |" for r in ground + nav]
+    out += ["", "## Play loop (one step and the full draw a frame, 1280x720, offscreen, software GL)", ""]
+    if play:
+        out += ["| level | fps | ms a frame | CPU ms a frame |", "|---|---|---|---|"]
+        out += [f"| {name} | {r['fps']:.1f} | {_num(r['ms_per_frame'])} | {_num(r['cpu_ms_per_frame'])} |"
+                for name, r in play.items()]
+    else:
+        out.append("Not measured in this run (no OpenGL).")
+    return "\n".join(out) + "\n"
 
 
 if __name__ == "__main__":

@@ -220,6 +220,11 @@ def _sub_plot(sub) -> None:
 def _sub_bench(sub) -> None:
     p = sub.add_parser("bench", help="run the benchmarks and print the table")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes (default: the full table)")
+    p.add_argument("--markdown", type=_file_name("--markdown"), metavar="FILE",
+                   help="also write the figures as a markdown page (docs/benchmarks.md in a checkout)")
+    p.add_argument("--before", type=_file_name("--before"), metavar="CHECKOUT",
+                   help="a checkout of an earlier build with its own .venv: start-up and small crowds "
+                        "measured beside it, alternating")
 
 
 SUBCOMMANDS = [_sub_play, _sub_sim, _sub_render, _sub_validate, _sub_systems, _sub_terrain,
@@ -465,7 +470,11 @@ def cmd_bench(args) -> int:
         from arakne.benchmarks.run import main as bench_main
     except ImportError as exc:
         raise UserError(None, None, f"the benchmarks need the 'bench' extra: pip install 'arakne[bench]' ({exc})")
-    return bench_main(["--quick"] if args.quick else [])
+    if args.before and not os.path.isfile(os.path.join(args.before, ".venv", "bin", "python")):
+        raise UserError(None, "--before", "expected a checkout with its own venv (no .venv/bin/python there)",
+                        got=args.before)
+    argv = (["--quick"] if args.quick else []) + (["--markdown", args.markdown] if args.markdown else [])
+    return bench_main(argv + (["--before", args.before] if args.before else []))
 
 
 COMMANDS = {"sim": cmd_sim, "validate": cmd_validate, "schema": cmd_schema, "systems": cmd_systems,
