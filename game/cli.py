@@ -221,10 +221,10 @@ def _sub_bench(sub) -> None:
     p = sub.add_parser("bench", help="run the benchmarks and print the table")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes (default: the full table)")
     p.add_argument("--markdown", type=_file_name("--markdown"), metavar="FILE",
-                   help="also write the figures as a markdown page (docs/benchmarks.md in a checkout)")
+                   help="also write the figures as a markdown page, e.g. docs/benchmarks.md (default: none)")
     p.add_argument("--before", type=_file_name("--before"), metavar="CHECKOUT",
                    help="a checkout of an earlier build with its own .venv: start-up and small crowds "
-                        "measured beside it, alternating")
+                        "measured beside it, alternating (default: this build alone)")
 
 
 SUBCOMMANDS = [_sub_play, _sub_sim, _sub_render, _sub_validate, _sub_systems, _sub_terrain,
