@@ -162,11 +162,13 @@ def test_readme_command_table_matches_the_cli():
 
 # -- write errors ---------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_trace_to_a_full_device(tmp_path):
     r = cli("sim", write(tmp_path, FLAT), "--frames", "3", "--trace", "/dev/full")
     assert r.returncode == 2 and "No space left on device" in one_error(r.stderr)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [["sim", "FLAT", "--frames", "2", "--json"], ["schema"],
                                   ["systems"], ["validate", "playground"]])
 def test_stdout_to_a_full_device(tmp_path, argv):
@@ -297,6 +299,7 @@ def test_failing_builtin_stage_in_render_is_one_line_and_status_1(tmp_path, caps
 
 # -- signals ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_sigterm_ends_like_ctrl_c(tmp_path):
     trace = tmp_path / "t.jsonl"
     p = subprocess.Popen([sys.executable, "-m", "arakne.game", "sim", write(tmp_path, FLAT),

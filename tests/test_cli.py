@@ -18,6 +18,7 @@ def write(tmp_path, data, name="lv.json"):
     return str(p)
 
 
+@pytest.mark.slow
 def test_sim_json_summary(tmp_path, capsys):
     code, out, err = run(["sim", write(tmp_path, FLAT), "--frames", "1200", "--json"], capsys)
     assert code == 0, err
@@ -151,6 +152,7 @@ def test_bad_cli_values_are_one_error_line_exit_2(capsys, argv, needle):
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0]
 
 
+@pytest.mark.slow
 def test_console_script_runs_headless_without_opengl(tmp_path):
     script = ("import sys; from arakne.game.cli import main; code = main(['sim', 'playground', '--frames', '5']);"
               "assert 'OpenGL' not in sys.modules and 'pygame' not in sys.modules, 'GL imported';"

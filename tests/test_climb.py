@@ -95,6 +95,7 @@ def test_body_clearance_sees_an_edge_between_coarse_samples():
 
 # -- scenarios --------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_climbs_onto_a_3m_block_and_arrives_on_top(make_sim):
     sim = make_sim(level(climber((0, 3.2)), obstacles=[{"shape": "box", "center": [0, 1.5, 3], "size": [4, 3, 3]}]))
     recs = run_records(sim, 1100)
@@ -106,6 +107,7 @@ def test_climbs_onto_a_3m_block_and_arrives_on_top(make_sim):
     assert sim.crowd.waypoint[0] == 0 and not a["blocked"].any()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("yaw", [0, 30])
 def test_goes_over_a_wall_spanning_the_level(make_sim, yaw):
     wall = {"shape": "box", "center": [0, 1.25, 0], "size": [30, 2.5, 0.5], "yaw": yaw}
@@ -118,6 +120,7 @@ def test_goes_over_a_wall_spanning_the_level(make_sim, yaw):
     assert a["body"][-1, 2] > 5.0 and a["body"][-1, 1] == pytest.approx(0.6, abs=0.05)  # back on the ground
 
 
+@pytest.mark.slow
 def test_up_a_pillar_under_the_slab_round_its_rim_onto_its_top(make_sim):
     obstacles = [{"shape": "box", "center": [0, 1.25, 0], "size": [1.2, 2.5, 1.2]},
                  {"shape": "box", "center": [0, 2.75, 0], "size": [4, 0.5, 4]}]
@@ -155,6 +158,7 @@ SHAPES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_climbs_every_shape(make_sim, name):
     obstacles, target, start, frames, low, top = SHAPES[name]
@@ -171,6 +175,7 @@ def test_climbs_every_shape(make_sim, name):
         assert a["body"][-1, 2] > target[1] - 1.0 and a["body"][-1, 1] == pytest.approx(0.6, abs=0.05)
 
 
+@pytest.mark.slow
 def test_climbs_over_hills(make_sim):
     terrain = {"kind": "noise", "size": 30, "resolution": 96, "seed": 3,
                "noise": {"amplitude": 3.0, "frequency": 0.12}}
@@ -181,6 +186,7 @@ def test_climbs_over_hills(make_sim):
     assert np.hypot(*(a["body"][-1, [0, 2]] - [0, 8])) < 0.8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pillar_yaw, slab_yaw", [(20, 20), (0, 20), (35, 35), (45, 45)])
 def test_yawed_slab_rim(make_sim, pillar_yaw, slab_yaw):
     # the rim is met at a slant, near the slab's corner: the body rolls round it onto the top

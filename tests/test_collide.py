@@ -217,6 +217,7 @@ def test_box_ramp_against_sampling():
     assert 0.1 < got.mean() < 0.9
 
 
+@pytest.mark.slow
 def test_each_obstacle_kind_and_many_boxes():
     ob = obs(boxes=[[5, 0.5, 0, 0.5, 0.5, 0.5, 0]], ramps=[[-5, 0.5, 0, 0.5, 0.5, 0.5, 0]],
              spheres=[[0, 0.5, 5, 0.5]], cylinders=[[0, 0.5, -5, 0.5, 0.5]])

@@ -185,6 +185,7 @@ def walk(sim, frames, call):
     return sim.crowd.pos.copy(), sim.crowd.joints.copy()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("call", ["process()", "process(dt)", "process(dt=dt)", "timed_process(dt)",
                                   "process(screen)"])
 def test_arakne_runs_under_every_way_of_calling_esper_process(game, call):

@@ -37,6 +37,7 @@ def body_drops(recs):
 TALL = box([0, 1, 0], [3, 2, 3])  # 2 m: twice max_step_height
 
 
+@pytest.mark.slow
 def test_on_a_tall_box_it_stays_on_top_and_says_the_ground_is_unreachable(make_sim):
     sim, recs, info = walk(make_sim, level({"position": [0, 0], "target": [0, 8]}, obstacles=[TALL], size=20), 600)
     assert rules(sim, recs) == []
@@ -51,6 +52,7 @@ def test_on_a_tall_box_it_stays_on_top_and_says_the_ground_is_unreachable(make_s
     assert len(path) == 1 and abs(path[-1][1]) < 1.5  # the path ends on the top
 
 
+@pytest.mark.slow
 def test_straight_walker_on_a_tall_box_stops_blocked_at_the_edge(make_sim):
     """navigate off: the drop stops it as a wall would (blocked), it never walks off."""
     spider = {"position": [0, 0], "target": [0, 8], "mover": {"navigate": False}}
@@ -61,6 +63,7 @@ def test_straight_walker_on_a_tall_box_stops_blocked_at_the_edge(make_sim):
     assert info["blocked"] and 1.2 < info["end"][2] <= 1.5  # its centre stops over the edge
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs", [2, 4])
 def test_down_a_ramp_off_a_tall_box(make_sim, pairs):
     """A ramp (rising along +z to the box's back edge) is the way down: it finds it and arrives."""
@@ -75,6 +78,7 @@ def test_down_a_ramp_off_a_tall_box(make_sim, pairs):
     assert info["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info
 
 
+@pytest.mark.slow
 def test_a_low_box_is_stepped_off(make_sim):
     sim, recs, info = walk(make_sim, level({"position": [0, 0], "target": [0, 6]},
                                            obstacles=[box([0, 0.25, 0], [3, 0.5, 3])], size=20), 700)
@@ -84,6 +88,7 @@ def test_a_low_box_is_stepped_off(make_sim):
     assert judge.arrays(recs)["body"][-1, 1] == pytest.approx(0.6, abs=0.02)
 
 
+@pytest.mark.slow
 def test_stairs_down_from_a_top_off_the_map(make_sim):
     """2 m top, then a 1 m box, then the ground: each a step; the planner finds the stair."""
     obs = [TALL, box([0, 0.5, 3], [3, 1, 3])]
@@ -93,6 +98,7 @@ def test_stairs_down_from_a_top_off_the_map(make_sim):
     assert info["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info
 
 
+@pytest.mark.slow
 def test_along_a_raised_platform_edge(make_sim):
     """A 1.5 m platform 3 m wide; the spider walks 11 m along it 0.5 m from its edge (its feet reach past it)."""
     plat = box([0, 0.75, 0], [3, 1.5, 14])

@@ -439,6 +439,7 @@ def test_footprints_survive_a_leg_rebuild(make_sim):
     assert sim.pipeline.get("footprints").made > 10 and not sim.disabled
 
 
+@pytest.mark.slow
 def test_wander_keeps_picking_targets_inside_the_terrain(make_sim):
     data = level(spider((0, -6), (0, 3), legs={"pairs": 4}), size=40, name="Flat")
     sim = load_sim(make_sim, [example("wander")], data)
@@ -458,6 +459,7 @@ def test_wander_keeps_picking_targets_inside_the_terrain(make_sim):
     assert route_points(sim.route, 0).tolist() == [sim.crowd.target[0].tolist()]
 
 
+@pytest.mark.slow
 def test_wander_retargets_on_arrival_and_is_deterministic(make_sim):
     def run():
         sim = load_sim(make_sim, [example("wander")])
@@ -492,6 +494,7 @@ def test_wander_follows_a_click_then_wanders_on(make_sim):
     assert math.hypot(*(sim.crowd.pos[0, [0, 2]] - (4.0, 4.0))) < 1.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs", [2, 3, 4, 6])
 def test_wave_gait_keeps_the_invariant_and_walks(make_sim, pairs):
     from arakne.systems.stepping import gait_violations
@@ -560,6 +563,7 @@ def test_stats_collect_and_report(make_sim, tmp_path, monkeypatch):
     assert buf.getvalue() == text  # once only
 
 
+@pytest.mark.slow
 def test_all_examples_together_in_sim(capsys, tmp_path, level_file):
     args = sum((["--mod", example(m)] for m in ("footprints", "wander", "wave_gait", "stats")), [])
     code, out, err = cli(capsys, "sim", level_file, "--frames", 700, "--json",

@@ -201,6 +201,7 @@ def _many_obstacles(rng, n, size):
                cylinders=np.column_stack([centres(q), rng.uniform(0.2, 1.5, (q, 2))]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_obstacles, terrain", [(40, "hills"), (160, "plane"), (400, "hills")])
 def test_distance_from_the_grid_is_the_loop_over_every_obstacle(n_obstacles, terrain):
     """The search over the grid cells near a point gives bit for bit what the loop over all obstacles does:
@@ -367,6 +368,7 @@ def test_body_box_through_a_bar_and_against_a_sphere():
         [[0.0, 1.5, 0.0]], [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], BODY, NONE, SIZE, ob)[0] == pytest.approx(0.05)
 
 
+@pytest.mark.slow
 def test_tilted_boxes_match_dense_sampling():
     rng = np.random.default_rng(11)
     size = 20.0
