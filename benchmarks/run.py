@@ -202,7 +202,7 @@ def markdown_page(*, started, load, quick, goals, section, frames, climbs, fab, 
         out.append(f"| {name} | {op.replace('<=', '≤').replace('>=', '≥')} {_num(goal, unit)} "
                    f"| {_num(value, unit)} | {ok} |")
     out += ["", "## Start-up and small crowds", "",
-            "Each figure in a fresh process of its build: the cold first frame with `NUMBA_CACHE_DIR` at an "
+            "Each figure in a fresh process of its build: the cold start with `NUMBA_CACHE_DIR` at an "
             "empty folder; a frame is the mean wall time of `Simulation.step` after 30 frames.",
             "" if len(section["builds"]) == 1 else
             "The two builds ran alternately (this, before, this, before); each figure is the median of its runs.",
