@@ -63,6 +63,7 @@ def test_search_finds_the_gap_under_a_low_bar(make_sim):
     assert rise == pytest.approx(0.6 - AVOID_STEP * round((0.6 - rise) / AVOID_STEP))
 
 
+@pytest.mark.slow
 def test_a_hundred_spiders_keep_every_rule_on_hills(make_sim):
     from arakne.systems.raycast import cast_down
     from arakne.systems.stepping import gait_violations

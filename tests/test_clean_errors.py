@@ -264,6 +264,7 @@ def test_nan_blames_only_the_writer_under_isolation(make_sim, tmp_path):
     assert list(sim.disabled) == ["bad"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["exit", "nan"])
 def test_failing_mod_in_render_is_named(tmp_path, capsys, kind):
     pytest.importorskip("OpenGL")

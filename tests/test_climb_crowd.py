@@ -10,6 +10,7 @@ from helpers import level, run_records, spider
 CROSSING = [((-8, 0), 90, (8, 0)), ((8, 0), -90, (-8, 0)), ((0, -8), 0, (0, 8)), ((0, 8), 180, (0, -8))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("climbers", [(0,), (0, 2), (0, 1, 2, 3)])
 def test_climbers_and_walkers_crossing_never_overlap_and_all_arrive(make_sim, climbers):
     sim = make_sim(level(*(spider(p, t, h, mover={"climb": s in climbers}) for s, (p, h, t) in enumerate(CROSSING)),
@@ -23,6 +24,7 @@ def test_climbers_and_walkers_crossing_never_overlap_and_all_arrive(make_sim, cl
         assert judge.gait(judge.arrays(recs, s)) == []
 
 
+@pytest.mark.slow
 def test_a_climber_side_by_side_with_another_keeps_its_distance(make_sim):
     data = {"format": 1, "terrain": {"kind": "plane", "size": 40},
             "spiders": [{"position": [-1.0, -8], "target": [1.0, 8], "mover": {"climb": True}},

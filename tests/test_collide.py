@@ -31,6 +31,7 @@ HALF = [0.5, 0.15, 0.7]  # a spider body: width 1, thickness 0.3, length 1.4
 # ---------------------------------------------------------------- plane / terrain
 
 
+@pytest.mark.slow
 def test_plane_floor():
     assert hits([[0, 0.15 + CM, 0], [0, 0.15 - CM, 0], [0, 0.15, 0]], 0.0, HALF) == [False, True, False]
     # touching exactly is not a collision; off the terrain square there is no floor

@@ -194,6 +194,7 @@ def test_unreachable_gives_straight_chain_toward_target(seed):
 # algorithm and pole
 # ---------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize("k", [2, 3, 4])
 def test_matches_reference_transcription(seed, k):

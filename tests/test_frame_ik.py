@@ -1,6 +1,7 @@
 """The IK clearance pass: chains that hit a solid find another pose, still exact."""
 
 import numpy as np
+import pytest
 from arakne.components import Obstacles, Terrain
 from arakne.systems import ik
 from arakne.systems.fabrik import chain_lengths_error
@@ -25,6 +26,7 @@ def depth(c, joints, terrain, obstacles):
     return ik.chain_penetration(c, joints, np.arange(c.n_legs), terrain, obstacles)
 
 
+@pytest.mark.slow
 def test_chain_penetration_is_the_deepest_bone(make_sim):
     sim, c = standing(make_sim)
     ground = Terrain(dirty=False)

@@ -52,6 +52,7 @@ def judge_all(sim, recs, tilt=1.0):
             + judge.frame_checks(recs, tilt=tilt, default_height=sim.specs[0].body.default_height))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 2), (8, 4)])
 def test_up_follows_a_17_degree_ramp(make_sim, pairs, bones):
     sim = make_sim(level(creature(pairs, bones), obstacles=RAMP_17))
@@ -65,6 +66,7 @@ def test_up_follows_a_17_degree_ramp(make_sim, pairs, bones):
     assert a["body"][-1, 2] > 5.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs,bones", [(3, 4), (6, 2)])
 def test_up_follows_noise_hills(make_sim, pairs, bones):
     sim = make_sim(level(creature(pairs, bones, pos=(-8, -8), target=(8, 8)), terrain=HILLS))
@@ -73,6 +75,7 @@ def test_up_follows_noise_hills(make_sim, pairs, bones):
     assert np.hypot(*(sim.crowd.pos[0, [0, 2]] - 8)) < 0.6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs,bones", [(1, 2), (4, 3)])
 def test_playground_keeps_every_frame_rule(make_sim, pairs, bones):
     sim = make_sim(playground_level(pairs, bones))
@@ -80,6 +83,7 @@ def test_playground_keeps_every_frame_rule(make_sim, pairs, bones):
     assert judge_all(sim, recs) == []
 
 
+@pytest.mark.slow
 def test_tilt_zero_stays_exactly_level_on_the_ramp(make_sim):
     sim = make_sim(level(creature(tilt=0.0), obstacles=RAMP_17))
     recs = run_records(sim, 600)
@@ -90,6 +94,7 @@ def test_tilt_zero_stays_exactly_level_on_the_ramp(make_sim):
                        atol=1e-6)
 
 
+@pytest.mark.slow
 def test_half_tilt_leans_half_way(make_sim):
     sim = make_sim(level(creature(tilt=0.5), obstacles=RAMP_17))
     recs = run_records(sim, 700)
@@ -100,6 +105,7 @@ def test_half_tilt_leans_half_way(make_sim):
     assert judge.up_turn_rate(a) == [] and judge.frame_orthonormal(a) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(SOLIDS))
 def test_no_bone_or_foot_goes_into_a_solid(make_sim, name):
     sim = make_sim(level(creature(pos=(0, -6), target=(0, 7)), obstacles=SOLIDS[name]))
@@ -114,6 +120,7 @@ def test_no_bone_or_foot_goes_into_a_solid(make_sim, name):
         assert a["body"][-1, 2] > 4.0 and judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
 
 
+@pytest.mark.slow
 def test_wall_targets_stand_in_front_of_it(make_sim):
     """Walking straight into a wall: no target (nor foot) is ever in or behind its footprint.
 
@@ -136,6 +143,7 @@ def test_wall_targets_stand_in_front_of_it(make_sim):
     assert worst > -0.01 and c.blocked[0] and blocked > 100
 
 
+@pytest.mark.slow
 def test_a_refused_move_recasts_only_the_blocked_spiders(make_sim, monkeypatch):
     """Two spiders, one walking into the wall: only its targets are cast again, in one batch."""
     from arakne.systems import body, grounding
@@ -180,6 +188,7 @@ def test_a_fast_turn_on_the_spot_leaves_no_foot_behind(make_sim):
     assert max(worst[30:]) < 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs,bones", [(1, 3), (2, 3), (3, 3), (1, 2), (2, 4)])
 def test_few_legs_walk_like_a_creature(make_sim, pairs, bones):
     """1 to 3 pairs, walking and turning: knees up, first bones sloping, feet either side, body supported."""

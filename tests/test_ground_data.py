@@ -3,6 +3,7 @@
 import resource
 
 import numpy as np
+import pytest
 
 from arakne.components import Obstacles, Terrain
 from arakne.systems.ground_data import (
@@ -116,6 +117,7 @@ def test_every_kernel_module_is_warmed_up():
     assert with_kernels - set(KERNEL_MODULES) == set()
 
 
+@pytest.mark.slow
 def test_every_cached_kernel_is_reached_by_the_package():
     """A cached kernel that only tests call never gets a cache entry from the warm-up: the first-run notice would
     then print on every run until the tests happen to compile it (CI saw exactly that)."""
@@ -132,6 +134,7 @@ def test_every_cached_kernel_is_reached_by_the_package():
     assert unreached == []
 
 
+@pytest.mark.slow
 def test_points_near_obstacles_is_the_test_against_every_box():
     """The grid lookup gives what testing each point against every obstacle's box (plus margin) gives."""
     from arakne.systems.ground_data import MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, points_near_obstacles

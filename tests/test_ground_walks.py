@@ -15,6 +15,7 @@ def body_hits(sim, a):
                          sim.obstacles)
 
 
+@pytest.mark.slow
 def test_climbs_a_platform_and_comes_down(make_sim):
     sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[box([0, 0.175, 1.5], [4, 0.35, 3])]))
     recs = run_records(sim, 900)
@@ -26,6 +27,7 @@ def test_climbs_a_platform_and_comes_down(make_sim):
     assert not body_hits(sim, a).any()
 
 
+@pytest.mark.slow
 def test_walks_up_a_ramp(make_sim):
     ramp = {"shape": "ramp", "center": [0, 0.25, -1.5], "size": [3, 0.5, 3]}
     sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[ramp, box([0, 0.25, 1.5], [3, 0.5, 3])]))
@@ -38,12 +40,14 @@ def test_walks_up_a_ramp(make_sim):
     assert not body_hits(sim, a).any()
 
 
+@pytest.mark.slow
 def test_ducking_legs_stay_out_of_the_bar(make_sim):
     sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[box([0, 0.85, 0], [6, 0.3, 0.4])]))
     recs = run_records(sim, 900)
     assert judge.bones_in_solids(judge.arrays(recs), sim.terrain, sim.obstacles) == []
 
 
+@pytest.mark.slow
 def test_ducks_under_a_floating_bar(make_sim):
     # bar bottom at 0.7, below the normal body top at 0.6 + 0.15
     sim = make_sim(level(spider((0, -6), (0, 8)), obstacles=[box([0, 0.85, 0], [6, 0.3, 0.4])]))
@@ -57,6 +61,7 @@ def test_ducks_under_a_floating_bar(make_sim):
     assert a["body"][-1, 2] > 7 and not a["blocked"].any()
 
 
+@pytest.mark.slow
 def test_stops_blocked_at_a_wall_it_cannot_pass(make_sim):
     from arakne.game.trace import summary
 
@@ -73,6 +78,7 @@ def test_stops_blocked_at_a_wall_it_cannot_pass(make_sim):
     assert judge.gait(a) == [] and judge.bone_lengths(a, [0.6, 0.8, 0.9]) == []
 
 
+@pytest.mark.slow
 def test_walks_on_noise_hills(make_sim):
     sim = make_sim(level(spider((-8, -8), (8, 8)),
                          terrain={"kind": "noise", "size": 40, "resolution": 96, "seed": 3, "noise": {"amplitude": 1.5}}))
@@ -93,6 +99,7 @@ def test_feet_follow_ground_that_changes_under_them(make_sim):
     assert judge.feet_on_ground(a, sim.terrain, sim.obstacles) == []
 
 
+@pytest.mark.slow
 def test_patrols_hills_for_20000_frames(make_sim):
     sim = make_sim(level(spider((0, 0), (10, 10)),
                          terrain={"kind": "noise", "size": 50, "resolution": 96, "seed": 5,

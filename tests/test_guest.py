@@ -63,6 +63,7 @@ def user_processors():
 
 # -- the caller's world ------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("context", [None, "my-game"])
 def test_every_public_call_returns_with_the_callers_world_current(game, context):
     esper.switch_world("elsewhere")

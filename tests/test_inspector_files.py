@@ -50,6 +50,7 @@ def test_default_save_path_is_the_level_name_in_the_working_folder(tmp_path):
     assert os.path.basename(default_save_path(level.model_copy(update={"name": "a/b c?"}))) == "a-b-c-tuned.json"
 
 
+@pytest.mark.slow
 def test_ctrl_s_writes_a_level_that_validates_and_replays(game, tmp_path):
     game.inspector.set("legs.step_height", 0.75, 1)
     game.inspector.set("legs.pairs", 5, 0)

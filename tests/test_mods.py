@@ -600,6 +600,7 @@ def setup(pipeline):
 '''
 
 
+@pytest.mark.slow
 def test_a_replaced_steering_keeps_the_level_waypoints_and_set_target_works(tmp_path, make_sim):
     path = tmp_path / "hop.py"
     path.write_text(REPLACED_STEERING)

@@ -189,6 +189,7 @@ def assert_arrives(sim, recs, info, s=0):
     assert judge.all_walk_checks(recs, ctx(sim, s)) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,obstacles,start,goal,frames", [
     ("round a 12 m wall", [wall(1, 0, 12, 0.5)], (0, -6), (0, 6), 1300),
     ("out of a U trap", [wall(0, 3, 8, 0.5), wall(-4, 0, 0.5, 6.5), wall(4, 0, 0.5, 6.5)],
@@ -202,6 +203,7 @@ def test_goes_round_what_it_cannot_pass(make_sim, name, obstacles, start, goal, 
     assert recs[-1]["spiders"][0]["path"][-1] == list(map(float, goal))
 
 
+@pytest.mark.slow
 def test_through_a_gap_narrower_than_its_feet_no_foot_target_enters_a_wall(make_sim):
     """A 2.6 m gap in a 1 m thick wall: the feet (3.2 m apart at rest) are pulled in, never into the wall."""
     from arakne.systems.solids import signed_distance
@@ -216,6 +218,7 @@ def test_through_a_gap_narrower_than_its_feet_no_foot_target_enters_a_wall(make_
     assert signed_distance(h, sim.terrain.heights, sim.terrain.size, sim.obstacles).min() > -0.005
 
 
+@pytest.mark.slow
 def test_walled_in_target_stops_outside_and_says_so(make_sim):
     ring = [wall(10, 7, 6.5, 0.5), wall(10, 13, 6.5, 0.5), wall(7, 10, 0.5, 6.5), wall(13, 10, 0.5, 6.5)]
     sim, recs, info = walk(make_sim, level(spider((-5, 0), (10, 10)), obstacles=ring, size=40), 1500)
@@ -233,6 +236,7 @@ def test_walled_in_target_stops_outside_and_says_so(make_sim):
     assert judge.all_walk_checks(recs, ctx(sim)) == []
 
 
+@pytest.mark.slow
 def test_four_spiders_crossing_all_arrive_and_never_overlap(make_sim):
     spiders = [spider((-8, 0), (8, 0), 90), spider((8, 0), (-8, 0), -90),
                spider((0, -8), (0, 8)), spider((0, 8), (0, -8), 180)]
@@ -243,6 +247,7 @@ def test_four_spiders_crossing_all_arrive_and_never_overlap(make_sim):
         assert judge.gait(judge.arrays(recs, s)) == [] and judge.speed(judge.arrays(recs, s), 2.0, 1 / 60) == []
 
 
+@pytest.mark.slow
 def test_two_lanes_head_on_do_not_deadlock(make_sim):
     spiders = [spider((-8, 0), (8, 0), 90), spider((8, 0), (-8, 0), -90),
                spider((-8, 3), (8, 3), 90), spider((8, 3), (-8, 3), -90)]
@@ -251,6 +256,7 @@ def test_two_lanes_head_on_do_not_deadlock(make_sim):
     assert all(i["distance_to_target"] <= 0.55 for i in info), info
 
 
+@pytest.mark.slow
 def test_it_plans_onto_a_box_higher_than_its_body_but_within_a_step(make_sim):
     """A 0.8 m box (default_height 0.6, max_step_height 1): the target on top is reached."""
     box = {"shape": "box", "center": [0, 0.4, 0], "size": [4, 0.8, 4]}
@@ -265,6 +271,7 @@ def test_it_plans_onto_a_box_higher_than_its_body_but_within_a_step(make_sim):
     assert (a["handles"][-1, :, 1] == pytest.approx(0.8)) and a["body"][-1, 1] == pytest.approx(1.4, abs=0.05)
 
 
+@pytest.mark.slow
 def test_without_navigate_it_still_stops_blocked_at_a_wall(make_sim):
     data = level(spider((0, -6), (0, 6), mover={"navigate": False}), obstacles=[wall(0, 0, 12, 0.5)], size=40)
     _, recs, info = walk(make_sim, data, 400)
@@ -438,6 +445,7 @@ def test_a_spider_kept_blocked_plans_another_way(make_sim):
     assert sim.crowd.path_len[0] >= 2  # round the marked patch
 
 
+@pytest.mark.slow
 def test_plans_are_spread_over_frames_and_runs_are_deterministic(make_sim):
     from arakne.systems.navigate import PLANS_PER_FRAME
 
@@ -453,6 +461,7 @@ def test_plans_are_spread_over_frames_and_runs_are_deterministic(make_sim):
     assert a == b
 
 
+@pytest.mark.slow
 def test_a_crowd_sent_to_one_point_fills_round_it_and_goes_on(make_sim):
     import math
 
@@ -657,6 +666,7 @@ def _two_pass_steering():
     return steer
 
 
+@pytest.mark.slow
 def test_one_pass_steering_is_the_two_pass_rule_bit_for_bit():
     """Passing over far neighbours early and collecting contacts in the first pass changes no velocity:
     sparse and packed crowds, standing and walking, more contacts than the scratch holds."""

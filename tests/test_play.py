@@ -97,6 +97,7 @@ def test_click_without_drag_is_a_click_and_a_drag_orbits():
 
 # -- commands act on the game ------------------------------------------------------------
 
+@pytest.mark.slow
 def test_keys_change_legs_gizmos_pause_and_quit(game):
     legs = lambda: int(game.sim.crowd.leg_count[0])  # noqa: E731
     assert legs() == 8
@@ -234,6 +235,7 @@ def _args(**kw):
     return argparse.Namespace(**base)
 
 
+@pytest.mark.slow
 def test_play_window_runs_keys_and_quits_with_escape(monkeypatch):
     from arakne.game import play as play_mod
     from arakne.game.errors import UserError
@@ -272,6 +274,7 @@ def test_play_window_runs_keys_and_quits_with_escape(monkeypatch):
     os.remove(seen["shot"])
 
 
+@pytest.mark.slow
 def test_play_cli_frames_and_trace(tmp_path):
     trace = tmp_path / "play.jsonl"
     proc = subprocess.run([sys.executable, "-m", "arakne.game", "play", "--frames", "20", "--size", "320x180",
@@ -413,6 +416,7 @@ def _no_display_env(**kw):
     return env
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="display variables are Linux's")
 @pytest.mark.parametrize("extra", [{}, {"DISPLAY": ":93"}])
 def test_play_with_no_display_exits_2_and_says_so(extra):

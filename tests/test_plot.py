@@ -23,6 +23,7 @@ def traces(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_plot_writes_a_png_per_trace(traces, tmp_path, capsys):
     from PIL import Image
 

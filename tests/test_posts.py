@@ -30,6 +30,7 @@ def cylinders(*rows):
     return ob
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 4, 5])
 def test_in_a_forest_of_posts_no_foot_is_inside_or_left_behind(make_sim, seed):
     """Seed 1 had a foot stay on a post's top while its body walked 0.75 m away (the ground round the top

@@ -4,6 +4,7 @@ Each test rebuilds the cause of one fault the random-level runs showed.
 """
 
 import numpy as np
+import pytest
 
 SPHERE = {"shape": "sphere", "center": [0.0, 0.77, 0.0], "radius": 0.99}
 
@@ -14,6 +15,7 @@ def sphere_level(pos=(2.6, 0.0), segments=(0.4, 0.5, 0.6, 0.7)):
                          "legs": {"pairs": 5, "segments": list(segments)}}]}
 
 
+@pytest.mark.slow
 def test_a_planted_foot_on_a_spheres_low_side_stays_put(make_sim):
     """walk_118: a planted foot low on a sphere's side jumped 0.60 m in one frame.
 

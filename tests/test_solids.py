@@ -272,6 +272,7 @@ def test_bone_through_a_bar_and_past_each_shape():
     assert (got >= want - 1e-12).all() and (got <= want + L / 2000 + 1e-12).all()
 
 
+@pytest.mark.slow
 def test_segments_on_hills_with_obstacles_match_dense_sampling():
     rng = np.random.default_rng(5)
     size = 20.0
@@ -493,6 +494,7 @@ def test_down_rays_agree_with_cast_down_on_hills_and_obstacles():
     assert np.allclose(n1, n0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_rays_in_all_directions_stop_at_the_first_surface():
     size = 20.0
     rng = np.random.default_rng(8)
@@ -569,6 +571,7 @@ def test_least_distance_over_boxes_is_the_argmin_of_their_points(n_obstacles):
         assert s < 100 or ((got_d < 0).any() and (got_d > 0).any())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_obstacles", [40, 300])
 def test_bone_depths_from_the_grid_are_the_loop_over_every_obstacle(n_obstacles):
     """Segment and chain depths, looking only at the obstacles the grid lists by each bone, are the loop's."""

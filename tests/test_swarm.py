@@ -38,6 +38,7 @@ def test_swarm_is_a_thousand_spiders_of_mixed_sizes():
     assert len(sizes) >= 3 and level.terrain.kind == "noise"
 
 
+@pytest.mark.slow
 def test_swarm_keeps_every_rule(swarm_run):
     sim, recs, _ = swarm_run
     # spiders spread over the block: corners, middle, and every size class
@@ -52,6 +53,7 @@ def test_swarm_keeps_every_rule(swarm_run):
     assert np.median(moved) > 0.5  # the swarm is under way
 
 
+@pytest.mark.slow
 def test_swarm_runs_are_byte_identical(swarm_run):
     _, _, first = swarm_run
     sim = Simulation(load_level("swarm"))

@@ -12,6 +12,7 @@ from helpers import ctx, level, run_records, spider
 from arakne.game.constants import MAX_PAIRS
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs", [1, 3, 4, 6])
 def test_walks_12m_with_a_turn_and_keeps_every_rule(make_sim, pairs):
     sim = make_sim(level(spider((0, 0), (-6, 10), 90, legs={"pairs": pairs}), size=40))
@@ -76,6 +77,7 @@ def test_same_input_same_trace(make_sim):
     assert a == b
 
 
+@pytest.mark.slow
 def test_waypoints_in_order_then_patrol(make_sim):
     data = level(spider((0, 0), (0, 4), 90, legs={"pairs": 4}), size=40)
     data["spiders"][0]["heading"] = 0
