@@ -52,6 +52,13 @@ def box(center, size, **keys) -> dict:
     return {"shape": "box", "center": list(center), "size": list(size), **keys}
 
 
+def write_level(tmp_path, data, name="lv.json") -> str:
+    """``data`` (a level dict, or text as it is) written to ``tmp_path/name``; its path."""
+    p = tmp_path / name
+    p.write_text(json.dumps(data) if not isinstance(data, str) else data)
+    return str(p)
+
+
 # -- arrays and contexts ----------------------------------------------------------------------
 
 def obs(boxes=(), ramps=(), spheres=(), cylinders=()):

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers import ENV, FLAT, ROOT
+from helpers import ENV, FLAT, ROOT, write_level
 from helpers import run_cli as run
 
 
@@ -19,12 +19,6 @@ def one_error(err: str) -> str:
     assert len(lines) == 1, err
     assert lines[0].startswith("error: ") and "Traceback" not in err, err
     return lines[0]
-
-
-def write(tmp_path, data, name="lv.json"):
-    p = tmp_path / name
-    p.write_text(json.dumps(data) if not isinstance(data, str) else data)
-    return str(p)
 
 
 def cli(*argv, **kw):
@@ -37,14 +31,14 @@ def cli(*argv, **kw):
 
 @pytest.mark.parametrize("command", ["validate", "sim"])
 def test_deeply_nested_json(tmp_path, capsys, command):
-    path = write(tmp_path, "[" * 990 + "]" * 990)
+    path = write_level(tmp_path, "[" * 990 + "]" * 990)
     code, _, err = run([command, path], capsys)
     line = one_error(err)  # the depth reached depends on the caller's stack
     assert code == 2 and ("a level must be a JSON object" in line or "nested too deeply" in line)
 
 
 def test_deep_nesting_inside_a_level(tmp_path, capsys):
-    path = write(tmp_path, '{"format": 1, "terrain": {"kind": "plane"}, "spiders": ['
+    path = write_level(tmp_path, '{"format": 1, "terrain": {"kind": "plane"}, "spiders": ['
                  + "[" * 900 + "]" * 900 + "]}")
     code, _, err = run(["sim", path], capsys)
     line = one_error(err)
@@ -58,22 +52,22 @@ def test_level_path_too_long(capsys):
 
 def test_ansi_escapes_in_a_level_name_are_not_printed_raw(tmp_path, capsys):
     level = dict(FLAT, name="\x1b[31mRED\x1b[0m")
-    code, out, err = run(["sim", write(tmp_path, level), "--frames", "2"], capsys)
+    code, out, err = run(["sim", write_level(tmp_path, level), "--frames", "2"], capsys)
     assert code == 0, err
     assert "\x1b" not in out and "\\x1b[31mRED" in out
-    code, out, err = run(["sim", write(tmp_path, level), "--frames", "2", "--json"], capsys)
+    code, out, err = run(["sim", write_level(tmp_path, level), "--frames", "2", "--json"], capsys)
     assert json.loads(out)["level"] == "\x1b[31mRED\x1b[0m"  # JSON keeps it, escaped
     assert "\x1b" not in out
 
 
 def test_escapes_in_an_error_value_are_not_printed_raw(tmp_path, capsys):
-    code, _, err = run(["sim", write(tmp_path, dict(FLAT, name=5, format="\x1b[2J"))], capsys)
+    code, _, err = run(["sim", write_level(tmp_path, dict(FLAT, name=5, format="\x1b[2J"))], capsys)
     assert code == 2 and "\x1b" not in err
 
 
 def test_many_bad_obstacles_print_twenty_lines_and_a_count(tmp_path, capsys):
     box = {"shape": "box", "center": [0, 0, 0], "size": [-1, 1, 1]}
-    path = write(tmp_path, dict(FLAT, obstacles=[box] * 2000))
+    path = write_level(tmp_path, dict(FLAT, obstacles=[box] * 2000))
     code, _, err = run(["validate", path], capsys)
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 21
@@ -84,7 +78,7 @@ def test_many_bad_obstacles_print_twenty_lines_and_a_count(tmp_path, capsys):
 
 def test_out_of_reach_rest_foot_names_the_key(tmp_path, capsys):
     level = dict(FLAT, spiders=[{"legs": {"handle_distance": 50}}])
-    code, _, err = run(["validate", write(tmp_path, level)], capsys)
+    code, _, err = run(["validate", write_level(tmp_path, level)], capsys)
     assert code == 2 and "handle_distance" in one_error(err)
 
 
@@ -92,24 +86,24 @@ def test_out_of_reach_rest_foot_names_the_key(tmp_path, capsys):
 
 @pytest.mark.parametrize("value", [" 5", "5_0", "+5", "5.0", "", "٥"])
 def test_frames_must_be_plain_digits(tmp_path, capsys, value):
-    code, _, err = run(["sim", write(tmp_path, FLAT), "--frames", value], capsys)
+    code, _, err = run(["sim", write_level(tmp_path, FLAT), "--frames", value], capsys)
     assert code == 2 and "--frames: expected a whole number" in one_error(err)
 
 
 def test_negative_target_with_a_space(tmp_path, capsys):
-    code, out, err = run(["sim", write(tmp_path, FLAT), "--frames", "2", "--target", "-5,3", "--json"],
+    code, out, err = run(["sim", write_level(tmp_path, FLAT), "--frames", "2", "--target", "-5,3", "--json"],
                          capsys)
     assert code == 0, err
     assert json.loads(out)["spiders"][0]["target"] == [-5.0, 3.0]
 
 
 def test_empty_trace_name_is_an_error(tmp_path, capsys):
-    code, _, err = run(["sim", write(tmp_path, FLAT), "--frames", "2", "--trace", ""], capsys)
+    code, _, err = run(["sim", write_level(tmp_path, FLAT), "--frames", "2", "--trace", ""], capsys)
     assert code == 2 and "--trace: expected a file name" in one_error(err)
 
 
 def test_trace_onto_the_level_file_is_refused(tmp_path, capsys):
-    path = write(tmp_path, FLAT)
+    path = write_level(tmp_path, FLAT)
     before = open(path).read()
     code, _, err = run(["sim", path, "--frames", "2", "--trace", path], capsys)
     assert code == 2 and "is the level file itself" in one_error(err)
@@ -121,7 +115,7 @@ def test_trace_onto_the_level_file_is_refused(tmp_path, capsys):
 def test_trace_into_a_fifo_nobody_reads_does_not_block(tmp_path, capsys):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
-    code, _, err = run(["sim", write(tmp_path, FLAT), "--frames", "2", "--trace", str(fifo)], capsys)
+    code, _, err = run(["sim", write_level(tmp_path, FLAT), "--frames", "2", "--trace", str(fifo)], capsys)
     assert code == 2 and "a FIFO that nobody reads" in one_error(err)
 
 
@@ -164,7 +158,7 @@ def test_readme_command_table_matches_the_cli():
 
 @pytest.mark.slow
 def test_trace_to_a_full_device(tmp_path):
-    r = cli("sim", write(tmp_path, FLAT), "--frames", "3", "--trace", "/dev/full")
+    r = cli("sim", write_level(tmp_path, FLAT), "--frames", "3", "--trace", "/dev/full")
     assert r.returncode == 2 and "No space left on device" in one_error(r.stderr)
 
 
@@ -172,7 +166,7 @@ def test_trace_to_a_full_device(tmp_path):
 @pytest.mark.parametrize("argv", [["sim", "FLAT", "--frames", "2", "--json"], ["schema"],
                                   ["systems"], ["validate", "playground"]])
 def test_stdout_to_a_full_device(tmp_path, argv):
-    argv = [write(tmp_path, FLAT) if a == "FLAT" else a for a in argv]
+    argv = [write_level(tmp_path, FLAT) if a == "FLAT" else a for a in argv]
     with open("/dev/full", "w") as full:
         r = subprocess.run([sys.executable, "-m", "arakne.game", *argv], stdout=full, stderr=subprocess.PIPE,
                            text=True, env=ENV, cwd=ROOT, timeout=240)
@@ -181,7 +175,7 @@ def test_stdout_to_a_full_device(tmp_path, argv):
 
 
 def test_terrain_out_to_bad_places(tmp_path, capsys):
-    level = write(tmp_path, FLAT)
+    level = write_level(tmp_path, FLAT)
     (tmp_path / "folder.npy").mkdir()
     for out, why in [(str(tmp_path / "missing" / "h.npy"), "folder does not exist"),
                      (str(tmp_path / "folder.npy"), "is a directory"),
@@ -201,13 +195,13 @@ def test_terrain_out_read_only(tmp_path, capsys, monkeypatch):
         return real(path, mode, *a, **k)
 
     monkeypatch.setattr(builtins, "open", no_write)
-    code, _, err = run(["terrain", write(tmp_path, FLAT), "--out", str(tmp_path / "h.npy")], capsys)
+    code, _, err = run(["terrain", write_level(tmp_path, FLAT), "--out", str(tmp_path / "h.npy")], capsys)
     assert code == 2 and "--out: cannot write: Permission denied" in one_error(err)
 
 
 def test_render_out_is_a_directory(tmp_path, capsys):
     (tmp_path / "pic.png").mkdir()
-    code, _, err = run(["render", write(tmp_path, FLAT), "--out", str(tmp_path / "pic.png")], capsys)
+    code, _, err = run(["render", write_level(tmp_path, FLAT), "--out", str(tmp_path / "pic.png")], capsys)
     assert code == 2 and "is a directory" in one_error(err)
 
 
@@ -233,7 +227,7 @@ SETUP = "\n\ndef setup(pipeline):\n    pipeline.add(P(), name='bad', after='stee
 def test_failing_mod_ends_the_sim_with_status_1_and_a_summary(tmp_path, capsys, kind, expect):
     mod = tmp_path / f"{kind}_mod.py"
     mod.write_text(MODS[kind] + SETUP)
-    code, out, err = run(["sim", write(tmp_path, FLAT), "--frames", "5", "--json", "--mod", str(mod)],
+    code, out, err = run(["sim", write_level(tmp_path, FLAT), "--frames", "5", "--json", "--mod", str(mod)],
                          capsys)
     line = one_error(err)
     assert code == 1
@@ -246,7 +240,7 @@ def test_failing_mod_ends_the_sim_with_status_1_and_a_summary(tmp_path, capsys, 
 def test_mod_that_rebinds_a_crowd_array(tmp_path, capsys):
     mod = tmp_path / "rebind_mod.py"
     mod.write_text(MODS["rebind"] + SETUP)
-    code, out, err = run(["sim", write(tmp_path, FLAT), "--frames", "5", "--mod", str(mod)], capsys)
+    code, out, err = run(["sim", write_level(tmp_path, FLAT), "--frames", "5", "--mod", str(mod)], capsys)
     lines = err.strip().splitlines()
     assert code == 1 and out == "" and "Traceback" not in err
     assert len(lines) == 2 and all(line.startswith("error: ") for line in lines)
@@ -271,7 +265,7 @@ def test_failing_mod_in_render_is_named(tmp_path, capsys, kind):
     mod = tmp_path / f"{kind}_mod.py"
     mod.write_text(MODS[kind] + SETUP)
     out = tmp_path / "pic.png"
-    code, _, err = run(["render", write(tmp_path, FLAT), "--out", str(out), "--frames", "3",
+    code, _, err = run(["render", write_level(tmp_path, FLAT), "--out", str(out), "--frames", "3",
                         "--size", "64x64", "--mod", str(mod)], capsys)
     assert "Traceback" not in err
     assert f"system 'bad' (mod {mod}) was disabled" in err
@@ -290,7 +284,7 @@ def test_failing_builtin_stage_in_render_is_one_line_and_status_1(tmp_path, caps
     mod = tmp_path / "breaker_mod.py"
     mod.write_text(BREAK_STEERING)
     out = tmp_path / "pic.png"
-    code, _, err = run(["render", write(tmp_path, FLAT), "--out", str(out), "--frames", "3",
+    code, _, err = run(["render", write_level(tmp_path, FLAT), "--out", str(out), "--frames", "3",
                         "--size", "64x64", "--mod", str(mod)], capsys)
     assert "Traceback" not in err
     line = one_error(err)
@@ -303,7 +297,7 @@ def test_failing_builtin_stage_in_render_is_one_line_and_status_1(tmp_path, caps
 @pytest.mark.slow
 def test_sigterm_ends_like_ctrl_c(tmp_path):
     trace = tmp_path / "t.jsonl"
-    p = subprocess.Popen([sys.executable, "-m", "arakne.game", "sim", write(tmp_path, FLAT),
+    p = subprocess.Popen([sys.executable, "-m", "arakne.game", "sim", write_level(tmp_path, FLAT),
                           "--frames", "10000000", "--trace", str(trace)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
     deadline = time.monotonic() + 200

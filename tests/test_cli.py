@@ -8,19 +8,13 @@ import sys
 import numpy as np
 import pytest
 
-from helpers import FLAT
+from helpers import FLAT, write_level
 from helpers import run_cli as run
-
-
-def write(tmp_path, data, name="lv.json"):
-    p = tmp_path / name
-    p.write_text(json.dumps(data) if not isinstance(data, str) else data)
-    return str(p)
 
 
 @pytest.mark.slow
 def test_sim_json_summary(tmp_path, capsys):
-    code, out, err = run(["sim", write(tmp_path, FLAT), "--frames", "1200", "--json"], capsys)
+    code, out, err = run(["sim", write_level(tmp_path, FLAT), "--frames", "1200", "--json"], capsys)
     assert code == 0, err
     info = json.loads(out)
     assert info["frames"] == 1200 and info["dt"] == pytest.approx(1 / 60, abs=1e-6)
@@ -34,7 +28,7 @@ def test_sim_json_summary(tmp_path, capsys):
 
 
 def test_sim_target_and_pairs_override(tmp_path, capsys):
-    code, out, _ = run(["sim", write(tmp_path, FLAT), "--frames", "60", "--json", "--pairs", "3",
+    code, out, _ = run(["sim", write_level(tmp_path, FLAT), "--frames", "60", "--json", "--pairs", "3",
                         "--target", "4,-2"], capsys)
     s = json.loads(out)["spiders"][0]
     assert code == 0 and s["legs"] == 6 and s["target"] == [4, -2]
@@ -42,7 +36,7 @@ def test_sim_target_and_pairs_override(tmp_path, capsys):
 
 def test_trace_lines_are_the_state_after_each_frame(tmp_path, capsys):
     trace = tmp_path / "t.jsonl"
-    code, _, err = run(["sim", write(tmp_path, FLAT), "--frames", "30", "--trace", str(trace)], capsys)
+    code, _, err = run(["sim", write_level(tmp_path, FLAT), "--frames", "30", "--trace", str(trace)], capsys)
     assert code == 0, err
     lines = trace.read_text().splitlines()
     assert len(lines) == 30
@@ -59,7 +53,7 @@ def test_trace_lines_are_the_state_after_each_frame(tmp_path, capsys):
 
 
 def test_same_level_same_frames_byte_identical_trace(tmp_path, capsys):
-    lv = write(tmp_path, FLAT)
+    lv = write_level(tmp_path, FLAT)
     a, b = tmp_path / "a.jsonl", tmp_path / "b.jsonl"
     assert run(["sim", lv, "--frames", "200", "--trace", str(a)], capsys)[0] == 0
     assert run(["sim", lv, "--frames", "200", "--trace", str(b)], capsys)[0] == 0
@@ -83,13 +77,13 @@ def test_systems_prints_the_stage_order(capsys):
 
 
 def test_terrain_export(tmp_path, capsys):
-    lv = write(tmp_path, {"format": 1, "terrain": {"kind": "noise", "size": 20, "resolution": 33}})
+    lv = write_level(tmp_path, {"format": 1, "terrain": {"kind": "noise", "size": 20, "resolution": 33}})
     out = tmp_path / "h.npy"
     code, _, err = run(["terrain", lv, "--out", str(out)], capsys)
     h = np.load(out)
     assert code == 0, err
     assert h.shape == (33, 33) and h.dtype == np.float32 and np.ptp(h) > 0.05
-    plane = write(tmp_path, {"format": 1, "terrain": {"kind": "plane", "size": 20, "resolution": 16}}, "p.json")
+    plane = write_level(tmp_path, {"format": 1, "terrain": {"kind": "plane", "size": 20, "resolution": 16}}, "p.json")
     run(["terrain", plane, "--out", str(out)], capsys)
     assert np.load(out).shape == (16, 16) and not np.load(out).any()
 
@@ -101,7 +95,7 @@ def test_terrain_export_rows_are_z_columns_are_x(tmp_path, capsys):
 
     data = {"format": 1, "terrain": {"kind": "noise", "size": 20, "resolution": 21, "seed": 4}}
     out = tmp_path / "h.npy"
-    run(["terrain", write(tmp_path, data), "--out", str(out)], capsys)
+    run(["terrain", write_level(tmp_path, data), "--out", str(out)], capsys)
     h = np.load(out)
     t = terrain_from_spec(parse_level(data).terrain)
     field = heightfield(t.kind, t.size, t.resolution, t.seed, t.noise)
@@ -121,7 +115,7 @@ BAD_LEVELS = [
 
 @pytest.mark.parametrize("name,text,needle", BAD_LEVELS)
 def test_bad_level_is_one_error_line_exit_2(tmp_path, capsys, name, text, needle):
-    path = str(tmp_path / name) if text is None else write(tmp_path, text, name)
+    path = str(tmp_path / name) if text is None else write_level(tmp_path, text, name)
     for cmd in (["sim", path], ["validate", path], ["terrain", path, "--out", str(tmp_path / "x.npy")]):
         code, out, err = run(cmd, capsys)
         lines = err.strip().splitlines()

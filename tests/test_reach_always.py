@@ -22,6 +22,7 @@ def worst_reach(sim, frames):
     return worst, outside
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gap", [0.01, 0.001])
 def test_tiny_step_gap_starves_no_leg(make_sim, gap):
     level = load_level("playground")
@@ -33,6 +34,7 @@ def test_tiny_step_gap_starves_no_leg(make_sim, gap):
     assert np.all(sim.crowd.steps > 100)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("start, heading, target", [([9.5, 0.0], 90, [9.9, 5.0]),
                                                      ([9.9, 9.9], 45, [9.9, -9.9])])
 def test_spider_at_the_terrain_edge(make_sim, start, heading, target):

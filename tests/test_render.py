@@ -38,6 +38,7 @@ def skip_if_no_gl(proc):
 
 # -- separation of rendering and simulation ------------------------------------------
 
+@pytest.mark.slow
 def test_headless_sim_never_imports_opengl_or_pygame():
     script = ("import json, sys\n"
               "from arakne.game.cli import main\n"
@@ -282,6 +283,7 @@ def test_gizmos_draw_the_arrive_circles(view):
 
 # -- the render command -------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_render_png_has_the_requested_size(tmp_path):
     from PIL import Image
 
@@ -295,6 +297,7 @@ def test_render_png_has_the_requested_size(tmp_path):
     assert px.std() > 10  # a picture, not a blank frame
 
 
+@pytest.mark.slow
 def test_render_gif_has_exactly_the_requested_frames(tmp_path):
     from PIL import Image
 
@@ -494,6 +497,7 @@ def test_hud_panel_drawn_shows_the_disabled_system(view, tmp_path):
         sim.close()
 
 
+@pytest.mark.slow
 def test_render_command_draws_footprints_and_warns_about_disabled_systems(tmp_path):
     from PIL import Image
 

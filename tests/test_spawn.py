@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import judge
 import numpy as np
+import pytest
+from helpers import level
 
 
 def one(obstacles, pos=(0.0, 0.0), **spider):
-    return {"format": 1, "terrain": {"kind": "plane", "size": 20}, "obstacles": obstacles,
-            "spiders": [dict({"position": list(pos)}, **spider)]}
+    """A 20 m plane with these obstacles and one spider placed at ``pos``."""
+    return level(dict({"position": list(pos)}, **spider), obstacles=obstacles, size=20)
 
 
+@pytest.mark.slow
 def test_a_spider_placed_in_a_box_starts_on_its_top(make_sim):
     sim = make_sim(one([{"shape": "box", "center": [0, 0.75, 0], "size": [4, 1.5, 4], "yaw": 30}]))
     c = sim.crowd

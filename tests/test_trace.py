@@ -120,6 +120,7 @@ def test_summary_has_no_trace_cost_without_a_trace(tmp_path, capsys):
     assert "trace_ms_per_frame" not in json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGTERM")
 def test_sigterm_keeps_every_finished_line(tmp_path):
     lv = tmp_path / "mixed.json"
