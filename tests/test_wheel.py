@@ -90,6 +90,7 @@ def user_env():
     return env
 
 
+@pytest.mark.slow
 def test_only_arakne_lands_in_site_packages(installed):
     venv, site, landed, new_bin = installed
     dist_info = [n for n in landed if n.endswith(".dist-info")]
@@ -113,6 +114,7 @@ def _doc_runs() -> list[tuple[str, str]]:
     return runs
 
 
+@pytest.mark.slow
 def test_doc_snippets_run_beside_the_users_own_modules(installed, user_folder):
     venv, site, _, _ = installed
     for i, (label, code) in enumerate(_doc_runs()):
@@ -130,6 +132,7 @@ def test_doc_snippets_run_beside_the_users_own_modules(installed, user_folder):
         assert r.returncode == 0 and "snippet ok" in r.stdout, f"{label}:\n{r.stdout}\n{r.stderr}"
 
 
+@pytest.mark.slow
 def test_the_minimal_mod_of_the_guide_runs_from_the_users_folder(installed, user_folder):
     venv, _, _, _ = installed
     guide = (ROOT / "docs" / "writing-a-mod.md").read_text()
@@ -142,6 +145,7 @@ def test_the_minimal_mod_of_the_guide_runs_from_the_users_folder(installed, user
     assert re.search(r"^\d+ feet in the air$", r.stdout, re.M), r.stdout
 
 
+@pytest.mark.slow
 def test_console_script_runs_from_the_wheel(installed, user_folder):
     venv, site, _, _ = installed
     r = _run([str(venv / "bin" / "arakne"), "sim", "playground", "--frames", "3", "--json"],
@@ -177,6 +181,7 @@ def test_bench_extra_holds_what_the_benchmarks_import():
         assert dists & declared, f"benchmarks import {module} ({dists or 'not installed'}): not in the bench extra"
 
 
+@pytest.mark.slow
 def test_bench_from_the_wheel(installed, user_folder):
     venv, site, _, _ = installed
     python = str(venv / "bin" / "python")
