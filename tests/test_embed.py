@@ -1,6 +1,7 @@
 """Arakne inside a user's own esper world, stepped by plain esper.process()."""
 
 import esper
+import pytest
 
 from arakne.components import Body, Leg
 from arakne.game.level import parse_level
@@ -19,6 +20,7 @@ class Counter(esper.Processor):
             self.seen.append(float(body.position[2]))
 
 
+@pytest.mark.slow
 def test_spiders_live_in_the_users_world_beside_their_processors():
     esper.switch_world("my-game")
     try:

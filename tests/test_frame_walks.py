@@ -160,6 +160,7 @@ def test_a_refused_move_recasts_only_the_blocked_spiders(make_sim, monkeypatch):
     assert calls and all(c == [0] for c in calls)  # one call a refused frame, for spider 0 alone
 
 
+@pytest.mark.slow
 def test_feet_lead_with_the_body_velocity(make_sim):
     """Walking straight at full speed, the planted feet stand around their rest points, not behind."""
     from arakne.systems.frames import world_to_body

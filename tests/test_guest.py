@@ -254,6 +254,7 @@ def test_close_removes_exactly_its_own_processors_beside_the_same_classes(game):
 
 # -- two simulations in one world --------------------------------------------------------
 
+@pytest.mark.slow
 def test_two_simulations_in_one_world_each_drive_their_own_spiders(game):
     refs = []
     for data in (LEVEL, OTHER):

@@ -113,6 +113,7 @@ def test_mod_after_gait_is_listed_right_after_gait(tmp_path, capsys):
                            "render"]
 
 
+@pytest.mark.slow
 def test_mod_runs_once_a_frame_and_sees_one_leg_per_leg(tmp_path, capsys, level_file):
     log = tmp_path / "log"
     mod = write(tmp_path, "counter.py", COUNTER.format(log=str(log)))
@@ -396,6 +397,7 @@ def test_examples_are_listed_where_they_say(capsys):
                            "body", "ik", "stats", "render"]
 
 
+@pytest.mark.slow
 def test_footprints_mark_every_landing_fade_and_cap(make_sim):
     from arakne.components import Leg
 
@@ -538,6 +540,7 @@ def test_wave_gait_after_a_leg_rebuild(make_sim):
     assert not sim.disabled
 
 
+@pytest.mark.slow
 def test_stats_collect_and_report(make_sim, tmp_path, monkeypatch):
     sim = load_sim(make_sim, [example("stats")])
     stats = sim.pipeline.get("stats")

@@ -50,6 +50,7 @@ def seam_level():
                          "legs": {"pairs": 4, "segments": [0.5, 0.6, 0.6, 0.6]}}]}
 
 
+@pytest.mark.slow
 def test_no_foothold_in_the_seam_under_a_solid(make_sim):
     """walk_121: a foot stood in the thin gap between the ground and a box on it.
 

@@ -406,6 +406,7 @@ def six_rays(c, yaw, half, far=5.0):
     return o, d, to_world([0, 0, 0], yaw, axes)
 
 
+@pytest.mark.slow
 def test_rays_from_every_side_of_a_yawed_box():
     c, half = BOX[:3], np.array(BOX[3:6])
     o, d, axes = six_rays(c, YAW, half)
