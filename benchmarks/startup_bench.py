@@ -204,7 +204,7 @@ def markdown(section: dict) -> str:
     lines = [head, "|---" * (len(builds) + 2 + (len(builds) > 1)) + "|"]
 
     def fig(v, unit):
-        return f"{v:.3g} {unit}" if v >= 100 else f"{v:.3f} {unit}" if v < 1 else f"{v:.2f} {unit}"
+        return f"{v:,.0f} {unit}" if v >= 100 else f"{v:.3f} {unit}" if v < 1 else f"{v:.2f} {unit}"
 
     for r in section["rows"]:
         goal = GOALS.get(r["name"])
