@@ -89,6 +89,12 @@ def main(argv=None) -> int:
           f"-> {tr['ratio']:.2f} x; the old encoder (json.dumps of lists) {tr['legacy_trace_ms']:.3f} ms "
           f"-> {tr['legacy_ratio']:.2f} x\n", flush=True)
 
+    print("The game's API between steps (medians)", flush=True)
+    from arakne.benchmarks import api_bench
+
+    api = api_bench.measure(1000, repeats=5 if a.quick else 9)
+    print(api_bench.format_row(api), "\n", flush=True)
+
     print("Body tilt and leg clearance, 1000 spiders on hills", flush=True)
     print(frame_bench.format_cost(frame_bench.frame_cost(frames=20 if a.quick else 40)), "\n", flush=True)
 
@@ -168,7 +174,7 @@ def main(argv=None) -> int:
     if a.markdown:
         page = markdown_page(started=started, load=load, quick=a.quick, goals=list(zip(GOALS, got)),
                              section=section, frames=frames + big, climbs=climbs, fab=fab, trace=tr,
-                             ground=ground, nav=nav, play=play)
+                             api=api, ground=ground, nav=nav, play=play)
         with open(a.markdown, "w", encoding="utf-8") as f:
             f.write(page)
         print(f"\nwrote {a.markdown}")
@@ -183,7 +189,8 @@ def _num(v: float, unit: str = "") -> str:
     return f"{text} {unit}".strip()
 
 
-def markdown_page(*, started, load, quick, goals, section, frames, climbs, fab, trace, ground, nav, play) -> str:
+def markdown_page(*, started, load, quick, goals, section, frames, climbs, fab, trace, ground, nav, play,
+                  api=None) -> str:
     """docs/benchmarks.md: every figure of this run, one dated column (earlier figures: CHANGELOG.md)."""
     from arakne.benchmarks import startup_bench
 
@@ -225,6 +232,11 @@ def markdown_page(*, started, load, quick, goals, section, frames, climbs, fab, 
             f"| 100 spiders on hills: step, the trace line, their ratio | {_num(trace['sim_ms'], 'ms')}, "
             f"{_num(trace['trace_ms'], 'ms')}, {trace['ratio']:.2f} × |"]
     out += [f"| {r['name']} | {_num(r['value'], r['unit'])} |" for r in ground + nav]
+    if api:
+        out += ["", f"## The game's API between steps ({api['spiders']:,} spiders of 4 pairs on noise, medians)", "",
+                "| frame | spawn | despawn | set_obstacles | set_heights |", "|---|---|---|---|---|",
+                "| " + " | ".join(_num(api[k], "ms") for k in ("frame", "spawn", "despawn", "set_obstacles",
+                                                            "set_heights")) + " |"]
     out += ["", "## Play loop (one step and the full draw a frame, 1280x720, offscreen, software GL)", ""]
     if play:
         out += ["| level | fps | ms a frame | CPU ms a frame |", "|---|---|---|---|"]

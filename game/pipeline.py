@@ -16,8 +16,13 @@ import esper
 import numpy as np
 from arakne.systems.common import DEFAULT_DT, bound_to
 
-STAGES = ("navigate", "steering", "terrain", "grounding", "gait", "body", "ik", "render")
-"""Default stage order; ``render`` is only present when a window is open."""
+STAGES = ("navigate", "steering", "climb_steering", "terrain", "grounding", "climb_grounding", "gait", "body",
+          "climb_body", "ik", "render")
+"""Default stage order; ``render`` is only present when a window is open.
+
+``steering``, ``grounding`` and ``body`` move the walkers only, ``climb_steering``,
+``climb_grounding`` and ``climb_body`` the climbers only (``systems.modes``); the
+others treat every spider alike.  docs/architecture.md has the table."""
 
 OPTIONAL_STAGES = ("render",)
 """Stages that may be absent (headless).  While one was never added (and not
@@ -307,8 +312,14 @@ class Stage(esper.Processor):
         return stage
 
     def process(self, *args: Any, **kwargs: Any) -> None:
+        installed = self.pipeline._installed
+        hooks = getattr(self.pipeline, "frame_hooks", None)  # (start, end) of the simulation's events
+        if hooks is not None and installed and installed[0] is self:
+            hooks[0]()
         with bound_to(self.pipeline.home):
             self.processor.process(_dt_of(args, kwargs))
+        if hooks is not None and installed and installed[-1] is self:
+            hooks[1]()
 
     def __repr__(self) -> str:
         return f"<Stage {self.name!r}: {self.processor!r}>"

@@ -146,13 +146,13 @@ def test_wall_targets_stand_in_front_of_it(make_sim):
 @pytest.mark.slow
 def test_a_refused_move_recasts_only_the_blocked_spiders(make_sim, monkeypatch):
     """Two spiders, one walking into the wall: only its targets are cast again, in one batch."""
-    from arakne.systems import body, grounding
+    from arakne.systems import body, foot_targets
 
     sim = make_sim(level(creature(pos=(0, -6), target=(0, 7), mover={"navigate": False}),
                          creature(pos=(8, -6), target=(8, 7), mover={"navigate": False}), obstacles=SOLIDS["wall"]))
     calls = []
-    real = grounding.reground_refused
-    monkeypatch.setattr(body, "reground_refused",
+    real = foot_targets.recast_refused
+    monkeypatch.setattr(body, "recast_refused",
                         lambda crowd, spiders, *a: calls.append(spiders.tolist()) or real(crowd, spiders, *a))
     for _ in range(250):
         sim.step()

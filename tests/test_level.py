@@ -198,7 +198,7 @@ def test_missing_required_key(data, path):
         (spider(position="a"), "spiders[0].position", "expected a list of 2 numbers"),
         (level(size=None, targets=[[1, 2, 3]]), "targets[0]", "expected a list of 2 numbers"),
         (level(size=None, obstacles=[{"shape": "box", "center": [0, 0], "size": [1, 1, 1]}]), "obstacles[0].center", "expected a list of 3 numbers"),
-        (level(terrain={"kind": "plan"}), "terrain.kind", "expected 'plane' or 'noise'; did you mean 'plane'?"),
+        (level(terrain={"kind": "plan"}), "terrain.kind", "expected 'plane', 'noise' or 'heightmap'; did you mean 'plane'?"),
         (level(size=None, obstacles=[{"shape": "boxx"}]), "obstacles[0].shape", "unknown shape; did you mean 'box'?"),
         (level(size=None, format=True), "format", "expected the integer 1"),
         (level(size=None, format=1.0), "format", "expected the integer 1"),

@@ -430,7 +430,9 @@ def test_a_rebuild_in_a_run_is_deterministic(make_sim):
 
 
 def test_a_spider_kept_blocked_plans_another_way(make_sim):
-    from arakne.systems.navigate import REPLAN_BLOCKED
+    from arakne.systems.params import NAVIGATE
+
+    REPLAN_BLOCKED = NAVIGATE.replan_blocked
 
     sim = make_sim(level(spider((0, -6), (0, 6)), size=40))
     sim.step()
@@ -447,7 +449,9 @@ def test_a_spider_kept_blocked_plans_another_way(make_sim):
 
 @pytest.mark.slow
 def test_plans_are_spread_over_frames_and_runs_are_deterministic(make_sim):
-    from arakne.systems.navigate import PLANS_PER_FRAME
+    from arakne.systems.params import NAVIGATE
+
+    PLANS_PER_FRAME = NAVIGATE.plans_per_frame
 
     spiders = [spider((-15 + 2.5 * i, -10), (-15 + 2.5 * i, 10)) for i in range(PLANS_PER_FRAME + 3)]
     data = level(*spiders, obstacles=[wall(0, 0, 36, 0.5)], size=40)
@@ -522,11 +526,11 @@ def test_kept_shapes_follow_a_body_resized_in_place(make_sim):
 
 
 def test_parallel_steering_equals_the_serial_kernel():
-    """From PARALLEL_STEER spiders the avoidance runs on every core: the same velocities, bit for bit."""
+    """From a parallel batch of spiders the avoidance runs on every core: the same velocities, bit for bit."""
     from arakne.systems import avoid
 
     rng = np.random.default_rng(1)
-    n = avoid.PARALLEL_STEER + 904
+    n = avoid._steer.min_items + 904
     xz = rng.uniform(-60, 60, (n, 2))
     vel = rng.normal(size=(n, 2))
     r = rng.uniform(0.3, 0.8, n)
@@ -534,8 +538,8 @@ def test_parallel_steering_equals_the_serial_kernel():
     act = rng.random(n) < 0.9
     cell = 2 * r.max() + avoid.MARGIN + 2 * 1.5 * avoid.HORIZON
     serial, parallel = np.empty_like(vel), np.empty_like(vel)
-    avoid._steer(xz, vel, r, ms, act, cell, serial)
-    avoid._steer_parallel(xz, vel, r, ms, act, cell, parallel)
+    avoid._steer.serial(xz, vel, r, ms, act, cell, serial)
+    avoid._steer.parallel(xz, vel, r, ms, act, cell, parallel)
     assert np.array_equal(serial, parallel)
     assert np.array_equal(avoid_velocities(xz, vel, r, ms, act), parallel)
     assert not np.array_equal(parallel, vel)  # the crowd does steer

@@ -206,7 +206,8 @@ def _many_obstacles(rng, n, size):
 def test_distance_from_the_grid_is_the_loop_over_every_obstacle(n_obstacles, terrain):
     """The search over the grid cells near a point gives bit for bit what the loop over all obstacles does:
     points anywhere (far off, high up, inside), on faces and corners, and between touching boxes."""
-    from arakne.systems.ground_data import MAXX, MAXY, MINZ, PARALLEL_MIN, pack_obstacles
+    from arakne.systems.ground_data import MAXX, MAXY, MINZ, pack_obstacles
+    from arakne.systems.parallel import PARALLEL_WORK as PARALLEL_MIN
 
     rng = np.random.default_rng(n_obstacles)
     size = 30.0
@@ -298,8 +299,8 @@ def test_chain_depths_found_clear_at_once_are_the_walks_depths():
     every chain's depth is bit for bit the deepest of its bones by the full terrain walk and the
     obstacles (serial and parallel kernels).
     """
-    from arakne.systems.ground_data import PARALLEL_MIN
-    from arakne.systems.solids import _terrain_depth_max, chain_penetration
+    from arakne.systems.parallel import PARALLEL_WORK as PARALLEL_MIN
+    from arakne.systems.solids import terrain_depth_max, chain_penetration
 
     rng = np.random.default_rng(11)
     size = 20.0
@@ -319,7 +320,7 @@ def test_chain_depths_found_clear_at_once_are_the_walks_depths():
         for c in range(n):
             for i in range(nb[c]):
                 a, b = J[c, i] + [0.0, lift, 0.0], J[c, i + 1] + [0.0, lift, 0.0]
-                terrain = _terrain_depth_max(H, H.shape[0], size, *a, *b, TERRAIN_SEGMENT_TOL)
+                terrain = terrain_depth_max(H, H.shape[0], size, *a, *b, TERRAIN_SEGMENT_TOL)
                 solid = segment_penetration(a, b, NONE, size, ob)[0]
                 want[c] = max(want[c], max(terrain, solid))
         assert (got > 0).sum() > n // 10 and (got == 0).sum() > n // 10
@@ -576,7 +577,8 @@ def test_least_distance_over_boxes_is_the_argmin_of_their_points(n_obstacles):
 @pytest.mark.parametrize("n_obstacles", [40, 300])
 def test_bone_depths_from_the_grid_are_the_loop_over_every_obstacle(n_obstacles):
     """Segment and chain depths, looking only at the obstacles the grid lists by each bone, are the loop's."""
-    from arakne.systems.ground_data import PARALLEL_MIN, pack_obstacles
+    from arakne.systems.ground_data import pack_obstacles
+    from arakne.systems.parallel import PARALLEL_WORK as PARALLEL_MIN
     from arakne.systems.solids import chain_penetration
 
     rng = np.random.default_rng(n_obstacles + 1)
