@@ -251,6 +251,7 @@ print("done means ok")
 '''
 
 
+@pytest.mark.slow
 def test_the_issue_script_runs_from_the_wheel_with_top_level_names_only(installed, user_folder):
     """Issue 24's "done means" script (heightmap from .npy and .png, spawns, a despawn mid-walk) from the wheel."""
     venv, _, _, _ = installed
