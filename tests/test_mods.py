@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import judge
+from helpers import ctx, level, spider
 from arakne.game import mods
 from arakne.game.cli import main
 from arakne.game.errors import UserError
@@ -29,16 +30,10 @@ def example(name):
     return os.path.join(EXAMPLES, name + ".py")
 
 
-def flat_level(pairs=4, target=(0, 10), position=(0, -6), heading=0):
-    return {"format": 1, "name": "Flat", "terrain": {"kind": "plane", "size": 40},
-            "spiders": [{"position": list(position), "heading": heading, "target": list(target),
-                         "legs": {"pairs": pairs}}]}
-
-
 @pytest.fixture
 def level_file(tmp_path):
     path = tmp_path / "flat.json"
-    path.write_text(json.dumps(flat_level()))
+    path.write_text(json.dumps(level(spider((0, -6), (0, 10), legs={"pairs": 4}), size=40, name="Flat")))
     return str(path)
 
 
@@ -83,8 +78,9 @@ def one_error_line(err):
     return lines[0]
 
 
-def load_sim(make_sim, refs, level=None, **kw):
-    return make_sim(level or flat_level(), setups=mods.setups(mods.load(refs, entry_points=False)), **kw)
+def load_sim(make_sim, refs, data=None, **kw):
+    data = data or level(spider((0, -6), (0, 10), legs={"pairs": 4}), size=40, name="Flat")
+    return make_sim(data, setups=mods.setups(mods.load(refs, entry_points=False)), **kw)
 
 
 # -- a working mod -------------------------------------------------------------------
@@ -117,6 +113,7 @@ def test_mod_after_gait_is_listed_right_after_gait(tmp_path, capsys):
                            "gait", "counter", "body", "climb_body", "ik", "render"]
 
 
+@pytest.mark.slow
 def test_mod_runs_once_a_frame_and_sees_one_leg_per_leg(tmp_path, capsys, level_file):
     log = tmp_path / "log"
     mod = write(tmp_path, "counter.py", COUNTER.format(log=str(log)))
@@ -389,8 +386,7 @@ def test_load_one_rejects_an_empty_name():
 # -- the example mods ------------------------------------------------------------------------
 
 def walk_checks(sim, recs):
-    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
-    return judge.all_walk_checks(recs, ctx)
+    return judge.all_walk_checks(recs, ctx(sim))
 
 
 def test_examples_are_listed_where_they_say(capsys):
@@ -401,6 +397,7 @@ def test_examples_are_listed_where_they_say(capsys):
                            "climb_grounding", "gait", "footprints", "body", "climb_body", "ik", "stats", "render"]
 
 
+@pytest.mark.slow
 def test_footprints_mark_every_landing_fade_and_cap(make_sim):
     from arakne.components import Leg
 
@@ -444,9 +441,10 @@ def test_footprints_survive_a_leg_rebuild(make_sim):
     assert sim.pipeline.get("footprints").made > 10 and not sim.disabled
 
 
+@pytest.mark.slow
 def test_wander_keeps_picking_targets_inside_the_terrain(make_sim):
-    level = flat_level(target=(0, 3))
-    sim = load_sim(make_sim, [example("wander")], level)
+    data = level(spider((0, -6), (0, 3), legs={"pairs": 4}), size=40, name="Flat")
+    sim = load_sim(make_sim, [example("wander")], data)
     targets = []
     for _ in range(1500):
         sim.step(1 / 60)
@@ -463,6 +461,7 @@ def test_wander_keeps_picking_targets_inside_the_terrain(make_sim):
     assert route_points(sim.route, 0).tolist() == [sim.crowd.target[0].tolist()]
 
 
+@pytest.mark.slow
 def test_wander_retargets_on_arrival_and_is_deterministic(make_sim):
     def run():
         sim = load_sim(make_sim, [example("wander")])
@@ -497,11 +496,13 @@ def test_wander_follows_a_click_then_wanders_on(make_sim):
     assert math.hypot(*(sim.crowd.pos[0, [0, 2]] - (4.0, 4.0))) < 1.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pairs", [2, 3, 4, 6])
 def test_wave_gait_keeps_the_invariant_and_walks(make_sim, pairs):
     from arakne.systems.stepping import gait_violations
 
-    sim = load_sim(make_sim, [example("wave_gait")], flat_level(pairs=pairs, target=(-6, 8), heading=90))
+    data = level(spider((0, -6), (-6, 8), 90, legs={"pairs": pairs}), size=40, name="Flat")
+    sim = load_sim(make_sim, [example("wave_gait")], data)
     assert type(sim.pipeline.get("gait")).__name__ == "WaveGait"
     c = sim.crowd
     recs, starts = [], {0: [], 1: []}
@@ -539,6 +540,7 @@ def test_wave_gait_after_a_leg_rebuild(make_sim):
     assert not sim.disabled
 
 
+@pytest.mark.slow
 def test_stats_collect_and_report(make_sim, tmp_path, monkeypatch):
     sim = load_sim(make_sim, [example("stats")])
     stats = sim.pipeline.get("stats")
@@ -564,6 +566,7 @@ def test_stats_collect_and_report(make_sim, tmp_path, monkeypatch):
     assert buf.getvalue() == text  # once only
 
 
+@pytest.mark.slow
 def test_all_examples_together_in_sim(capsys, tmp_path, level_file):
     args = sum((["--mod", example(m)] for m in ("footprints", "wander", "wave_gait", "stats")), [])
     code, out, err = cli(capsys, "sim", level_file, "--frames", 700, "--json",
@@ -600,13 +603,14 @@ def setup(pipeline):
 '''
 
 
+@pytest.mark.slow
 def test_a_replaced_steering_keeps_the_level_waypoints_and_set_target_works(tmp_path, make_sim):
     path = tmp_path / "hop.py"
     path.write_text(REPLACED_STEERING)
-    level = {"format": 1, "terrain": {"kind": "plane", "size": 30},
-             "targets": [[0, 4], [4, 4], [4, 0]], "patrol": True,
-             "spiders": [{"position": [0, 0], "heading": 0}]}
-    sim = make_sim(level, setups=mods.setups(mods.load([str(path)], entry_points=False)))
+    data = {"format": 1, "terrain": {"kind": "plane", "size": 30},
+            "targets": [[0, 4], [4, 4], [4, 0]], "patrol": True,
+            "spiders": [{"position": [0, 0], "heading": 0}]}
+    sim = make_sim(data, setups=mods.setups(mods.load([str(path)], entry_points=False)))
     assert type(sim.pipeline.get("steering")).__name__ == "Hop"
     seen = []
     for _ in range(400):
@@ -628,7 +632,8 @@ def test_wave_gait_shares_the_built_in_step_start(make_sim, monkeypatch):
     calls = []
     real = gait.keep_swing_above_ground
     monkeypatch.setattr(gait, "keep_swing_above_ground", lambda *a: (calls.append(1), real(*a)))
-    sim = load_sim(make_sim, [example("wave_gait")], flat_level(pairs=4, target=(-6, 8), heading=90))
+    data = level(spider((0, -6), (-6, 8), 90, legs={"pairs": 4}), size=40, name="Flat")
+    sim = load_sim(make_sim, [example("wave_gait")], data)
     wave = sim.pipeline.get("gait")
     assert isinstance(wave, gait.GaitProcessor) and type(wave).process is gait.GaitProcessor.process
     for _ in range(120):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from arakne.components import Obstacles
+from helpers import obs
 from arakne.systems import solids
 from arakne.systems.raycast import cast_down
 from arakne.systems.solids import (
@@ -45,13 +45,6 @@ def _segments_linear(A, B, H, size, data, tol, out):
 NONE = np.full((2, 2), -1e6)  # terrain far below: obstacles alone
 PLANE = np.zeros((2, 2))
 SIZE = 40.0
-
-
-def obs(boxes=(), ramps=(), spheres=(), cylinders=()):
-    def arr(rows, w):
-        return np.array(rows, dtype=float).reshape(-1, w)
-
-    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4), cylinders=arr(cylinders, 5))
 
 
 def to_world(c, yaw, local):
@@ -208,6 +201,7 @@ def _many_obstacles(rng, n, size):
                cylinders=np.column_stack([centres(q), rng.uniform(0.2, 1.5, (q, 2))]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_obstacles, terrain", [(40, "hills"), (160, "plane"), (400, "hills")])
 def test_distance_from_the_grid_is_the_loop_over_every_obstacle(n_obstacles, terrain):
     """The search over the grid cells near a point gives bit for bit what the loop over all obstacles does:
@@ -279,6 +273,7 @@ def test_bone_through_a_bar_and_past_each_shape():
     assert (got >= want - 1e-12).all() and (got <= want + L / 2000 + 1e-12).all()
 
 
+@pytest.mark.slow
 def test_segments_on_hills_with_obstacles_match_dense_sampling():
     rng = np.random.default_rng(5)
     size = 20.0
@@ -375,6 +370,7 @@ def test_body_box_through_a_bar_and_against_a_sphere():
         [[0.0, 1.5, 0.0]], [[1.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], BODY, NONE, SIZE, ob)[0] == pytest.approx(0.05)
 
 
+@pytest.mark.slow
 def test_tilted_boxes_match_dense_sampling():
     rng = np.random.default_rng(11)
     size = 20.0
@@ -411,6 +407,7 @@ def six_rays(c, yaw, half, far=5.0):
     return o, d, to_world([0, 0, 0], yaw, axes)
 
 
+@pytest.mark.slow
 def test_rays_from_every_side_of_a_yawed_box():
     c, half = BOX[:3], np.array(BOX[3:6])
     o, d, axes = six_rays(c, YAW, half)
@@ -482,7 +479,7 @@ def test_terrain_side_wall_and_slanted_hits():
 
 
 def test_down_rays_agree_with_cast_down_on_hills_and_obstacles():
-    from arakne.benchmarks.ground_bench import mixed_obstacles
+    from arakne.levels.generated import mixed_obstacles
 
     size = 40.0
     rng = np.random.default_rng(7)
@@ -499,6 +496,7 @@ def test_down_rays_agree_with_cast_down_on_hills_and_obstacles():
     assert np.allclose(n1, n0, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_rays_in_all_directions_stop_at_the_first_surface():
     size = 20.0
     rng = np.random.default_rng(8)
@@ -575,6 +573,7 @@ def test_least_distance_over_boxes_is_the_argmin_of_their_points(n_obstacles):
         assert s < 100 or ((got_d < 0).any() and (got_d > 0).any())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_obstacles", [40, 300])
 def test_bone_depths_from_the_grid_are_the_loop_over_every_obstacle(n_obstacles):
     """Segment and chain depths, looking only at the obstacles the grid lists by each bone, are the loop's."""
