@@ -95,8 +95,11 @@ class Build:
         return cls(str(python), commit_of(pathlib.Path(path)) or pathlib.Path(path).name, str(path))
 
     def env(self, **extra) -> dict:
-        env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
-        return {**env, "ARAKNE_NO_ENTRY_POINT_MODS": "1", "SDL_VIDEODRIVER": "offscreen", **extra}
+        env = {k: v for k, v in os.environ.items()
+               if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "ARAKNE_CACHE_DIR", "ARAKNE_JIT")}
+        # warm figures are of compiled kernels: a build that runs them as Python on a first run waits here
+        return {**env, "ARAKNE_NO_ENTRY_POINT_MODS": "1", "SDL_VIDEODRIVER": "offscreen", "ARAKNE_JIT": "wait",
+                **extra}
 
     def run(self, args: list[str], **env) -> tuple[float, str]:
         """Run ``python ARGS`` in a scratch folder: (wall seconds, stdout)."""
@@ -123,9 +126,27 @@ def _sim(build: Build, frames: int, *more: str, **env) -> float:
 
 
 def cold_first_frame(build: Build, frames: int = 1, *more: str) -> float:
-    """Seconds of ``arakne sim playground --frames FRAMES`` on an empty numba cache."""
+    """Seconds of ``arakne sim playground --frames FRAMES`` on an empty numba cache, as a new user runs it.
+
+    A build that walks on the kernels as Python while it compiles them in a
+    process behind (``ARAKNE_JIT`` unset) leaves that compiler running: it is
+    ended here, so it does not load the machine for the next figures.
+    """
     with tempfile.TemporaryDirectory() as cache:
-        return _sim(build, frames, *more, NUMBA_CACHE_DIR=cache)
+        try:
+            return _sim(build, frames, *more, NUMBA_CACHE_DIR=cache, ARAKNE_JIT="auto")
+        finally:
+            _end_compilers(pathlib.Path(cache))
+
+
+def _end_compilers(cache: pathlib.Path) -> None:
+    import signal
+
+    for lock in cache.rglob("compiling.pid"):
+        try:
+            os.kill(int(lock.read_text().strip()), signal.SIGKILL)
+        except (OSError, ValueError):
+            pass
 
 
 def first_step(build: Build) -> dict:
@@ -168,6 +189,8 @@ def compare(before: str | None = None, repeats: int = 2, cold: bool = True, quic
     """
     builds = [Build.this()] + ([Build.checkout(before)] if before else [])
     rows = []
+    for b in builds:  # every kernel compiled and cached before the warm figures (a no-op for older builds)
+        b.run(["-m", "arakne.game.warmup"])
 
     def measure(names, unit, fn, times):
         runs = [[] for _ in builds]
