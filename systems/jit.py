@@ -246,7 +246,7 @@ def use_compiled() -> int:
         for key, value in list(space.items()):
             if id(value) in swap and callable(value):
                 space[key] = swap[id(value)]
-            elif hasattr(value, "swap_builds"):  # a parallel.Twin: its serial and parallel builds
+            elif hasattr(value, "swap_builds") and not isinstance(value, type):  # a parallel.Twin: its two builds
                 value.swap_builds(swap)
     count = len(swap)
     _python_kernels.clear()
