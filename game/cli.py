@@ -220,6 +220,11 @@ def _sub_plot(sub) -> None:
 def _sub_bench(sub) -> None:
     p = sub.add_parser("bench", help="run the benchmarks and print the table")
     p.add_argument("--quick", action="store_true", help="fewer repeats and sizes (default: the full table)")
+    p.add_argument("--markdown", type=_file_name("--markdown"), metavar="FILE",
+                   help="also write the figures as a markdown page, e.g. docs/benchmarks.md (default: none)")
+    p.add_argument("--before", type=_file_name("--before"), metavar="CHECKOUT",
+                   help="a checkout of an earlier build with its own .venv: start-up and small crowds "
+                        "measured beside it, alternating (default: this build alone)")
 
 
 SUBCOMMANDS = [_sub_play, _sub_sim, _sub_render, _sub_validate, _sub_systems, _sub_terrain,
@@ -248,15 +253,44 @@ def _silence_stdout() -> None:
 
 
 def say(text: str = "") -> None:
-    """Print one line on stdout; a write error becomes a UserError (a full disk, ...)."""
+    """Print one line on stdout; a write error becomes a UserError (a full disk, a closed stdout, ...).
+
+    Text the output's encoding cannot show is escaped (``\\xe9``), never an error.
+    """
+    if sys.stdout is None:  # started with stdout closed
+        raise UserError(None, None, "cannot write to standard output: it is closed")
     try:
         print(text)
         sys.stdout.flush()
     except BrokenPipeError:
         raise
-    except OSError as exc:
+    except UnicodeEncodeError:  # a stream we could not reconfigure (embedded, replaced)
+        encoding = getattr(sys.stdout, "encoding", None) or "ascii"
+        say(text.encode(encoding, "backslashreplace").decode(encoding, "replace"))
+    except (OSError, ValueError) as exc:  # ValueError: the stream was closed under us
         _silence_stdout()
-        raise UserError(None, None, f"cannot write to standard output: {exc.strerror or exc}") from None
+        raise UserError(None, None, f"cannot write to standard output: {getattr(exc, 'strerror', None) or exc}") from None
+
+
+def say_json(text: str) -> None:
+    """Print one line of JSON on stdout, \\u-escaped when the output's encoding cannot show it."""
+    encoding = getattr(sys.stdout, "encoding", None) or "utf-8"
+    try:
+        text.encode(encoding)
+    except (UnicodeEncodeError, LookupError):
+        text = json.dumps(json.loads(text), separators=(",", ":"))  # ASCII, still the same JSON
+    say(text)
+
+
+def _escape_outputs() -> None:
+    """stdout and stderr escape what their encoding cannot show (``PYTHONIOENCODING=ascii``)."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            try:
+                reconfigure(errors="backslashreplace")
+            except (ValueError, OSError, TypeError):
+                pass
 
 
 def warn(text: str) -> None:
@@ -351,7 +385,7 @@ def cmd_sim(args) -> int:
                    1000.0 * trace_s / n if trace else None)
     sim.close()
     if args.json:
-        say(dumps(info))
+        say_json(dumps(info))
     else:
         say(f"{printable(str(info['level']))}: {info['frames']} frames at dt {info['dt']:g} s, "
             f"{info['ms_per_frame']:.3f} ms/frame")
@@ -465,7 +499,11 @@ def cmd_bench(args) -> int:
         from arakne.benchmarks.run import main as bench_main
     except ImportError as exc:
         raise UserError(None, None, f"the benchmarks need the 'bench' extra: pip install 'arakne[bench]' ({exc})")
-    return bench_main(["--quick"] if args.quick else [])
+    if args.before and not os.path.isfile(os.path.join(args.before, ".venv", "bin", "python")):
+        raise UserError(None, "--before", "expected a checkout with its own venv (no .venv/bin/python there)",
+                        got=args.before)
+    argv = (["--quick"] if args.quick else []) + (["--markdown", args.markdown] if args.markdown else [])
+    return bench_main(argv + (["--before", args.before] if args.before else []))
 
 
 COMMANDS = {"sim": cmd_sim, "validate": cmd_validate, "schema": cmd_schema, "systems": cmd_systems,
@@ -477,8 +515,46 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+def _threads_left() -> list:
+    """Threads other than this one that would keep the process alive (not daemons)."""
+    import threading
+
+    me = threading.current_thread()
+    return [t for t in threading.enumerate() if t is not me and not t.daemon and t.is_alive()
+            and t is not threading.main_thread()]
+
+
+def _end_now_if_threads_left(status: int) -> int:
+    """A run always ends: threads a mod left running would keep the process alive after the summary.
+
+    Says so on stderr and ends the process at once (outputs flushed).  Only
+    for the program itself, never for a caller of :func:`main` in Python.
+    """
+    left = _threads_left()
+    if not left:
+        return status
+    names = ", ".join(printable(t.name) for t in left[:4]) + (" ..." if len(left) > 4 else "")
+    try:
+        print(f"warning: {len(left)} thread{'s' if len(left) != 1 else ''} left running by a mod ({names}); "
+              "exiting without waiting for them", file=sys.stderr)
+    except (OSError, ValueError, AttributeError):
+        pass
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+    os._exit(status)
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv is None:  # the program: no thread left behind keeps it alive
+        return _end_now_if_threads_left(_main(list(sys.argv[1:])))
+    return _main(list(argv))
+
+
+def _main(argv: list[str]) -> int:
+    _escape_outputs()
     previous = None
     try:
         previous = signal.signal(signal.SIGTERM, _on_sigterm)

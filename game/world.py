@@ -14,7 +14,7 @@ from arakne.components import Body, Crowd, CrowdStore, Mover, NoiseSettings, Obs
 from arakne.game.constants import DEFAULT_DT, MAX_PAIRS, MAX_SPIDERS
 from arakne.game.errors import UserError
 from arakne.game.errors import exception_text
-from arakne.game.health import WATCHED, nonfinite_field
+from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.placement import spawn_ground
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
@@ -173,6 +173,9 @@ class Simulation:
 
     def __init__(self, level, *, pairs: int | None = None, target=None,
                  setups: Iterable[Callable[[Pipeline], None]] = (), context: str | None = None):
+        from arakne.game import api_checks as check
+
+        level, pairs, target, setups = check.check_simulation_args(level, pairs, target, setups, context)
         self.level = level
         self.owns_context = context is None
         if context is None:
@@ -201,6 +204,7 @@ class Simulation:
                 self._set_routes(level, target)
                 for setup in setups:
                     setup(self.pipeline)
+                self._check_needs()
                 if not self.owns_context:  # under your esper.process() the events come too
                     self.pipeline.frame_hooks = (self._frame_start, self._frame_end)
                 self.pipeline.install()
@@ -209,6 +213,15 @@ class Simulation:
             raise
 
     # -- set-up --------------------------------------------------------------
+    def _check_needs(self) -> None:
+        from arakne.game.errors import UserError
+        from arakne.game.pipeline import PipelineError
+
+        try:
+            self.pipeline.check_needs()
+        except PipelineError as exc:
+            raise UserError(None, "Simulation: setups", str(exc)) from None
+
     def _spawn(self, level, pairs, target) -> None:
 
         self.terrain = terrain_from_spec(level.terrain)
@@ -236,26 +249,25 @@ class Simulation:
         self._settle()
 
     def _set_routes(self, level, target) -> None:
-        """The level's waypoints as the world's Route (on the crowd's entity)."""
+        """The level's waypoints as the world's Route (on the crowd's entity), stored once for all spiders."""
         from arakne.systems.waypoints import empty_route, set_route
 
-        self.route = empty_route(self.crowd.n_spiders)
+        self.route = empty_route(self.crowd.n_spiders, np.array(level.targets, np.float64).reshape(-1, 2))
         self.route.patrol[:] = bool(level.patrol)
         for s, sp in enumerate(self.specs):
-            points, loop_from = self._route_of(sp, target)
-            set_route(self.route, self.crowd, s, points, loop_from)
+            own, loop_from, shared = self._route_of(sp, target)
+            set_route(self.route, self.crowd, s, own, loop_from, shared=shared)
         esper.add_component(self.crowd_entity, self.route)
 
-    def _route_of(self, sp, target=None) -> tuple[np.ndarray, int]:
-        """(points (n, 2), loop_from) of a spider: its own target, then the level's waypoints."""
+    def _route_of(self, sp, target=None) -> tuple[np.ndarray, int, bool]:
+        """(own points (n, 2), loop_from, shared) of a spider: its own target, then (``shared``) the level's
+        waypoints, which ``Route.shared`` holds once for all."""
         level = self.level
         if target is not None:
-            points, loop_from = [target], 0
-        else:
-            own = [sp.target] if sp.target is not None else []
-            points = own + list(level.targets)
-            loop_from = len(own) if len(level.targets) > 1 else 0
-        return np.array(points, dtype=np.float64).reshape(-1, 2), loop_from
+            return np.array([target], dtype=np.float64).reshape(-1, 2), 0, False
+        own = [sp.target] if sp.target is not None else []
+        loop_from = len(own) if len(level.targets) > 1 else 0
+        return np.array(own, dtype=np.float64).reshape(-1, 2), loop_from, True
 
     def _settle(self, bodies: bool = True, crowd: Crowd | None = None) -> None:
         """Ground fresh legs and bend the chains; with ``bodies``, also set the body heights.
@@ -323,6 +335,19 @@ class Simulation:
         crowd's pose, feet or chains; under ``isolate`` a failure on inf/NaN
         input is the writer's, already named, and nobody else's.
         """
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "step")
+        dt = check.check_dt(dt)
+        isolate = check.check_flag(isolate, "step", "isolate")
+        if not self._tainted:  # what was written between steps (by the caller, a thread) is checked too
+            bad = nonfinite_field(self.crowd, EVERY)
+            ground = nonfinite_ground(self.terrain, self.obstacles)
+            if bad is not None or ground is not None or nonfinite_route(self.route):
+                where = (f"crowd.{bad}" if bad is not None else ground if ground is not None
+                         else "the route's waypoints")
+                raise check.UserError(None, "step", f"{where} holds inf or NaN, written between steps "
+                                      "(by no system); nothing ran")
         if _jit.mode() == "python":  # a first run: use the compiled kernels once they are cached
             from arakne.game.warmup import switch_if_ready
 
@@ -338,6 +363,12 @@ class Simulation:
                 if name in self.disabled:
                     seconds[name] = 0.0
                     continue
+                if self._tainted and self.pipeline.owner_of(name) is None:  # no kernel runs on inf/NaN
+                    if isolate:  # what a disabled mod left: the built-in stages wait
+                        seconds[name] = 0.0
+                        continue
+                    raise SystemFailure(name, frame, FloatingPointError(
+                        f"not run: the crowd holds inf or NaN ({self._tainted}) an earlier system wrote"))
                 t0 = time.perf_counter()
                 tainted = self._tainted
                 try:
@@ -367,29 +398,43 @@ class Simulation:
         a mod's system, a stage a mod replaced and a subclass that does not declare
         its own ``writes`` are checked on every array.
         """
+        if self.pipeline.owner_of(name) is not None:  # a mod's system may write any array
+            return EVERY
         writes = type(proc).__dict__.get("writes")
-        if writes is None or self._tainted or self.pipeline.owner_of(name) is not None:
+        if writes is None or self._tainted:
             return WATCHED
         return writes
 
     def _nonfinite_error(self, names=WATCHED) -> FloatingPointError | None:
         """An error for the system that just left inf/NaN in the crowd (only the first one)."""
         bad = nonfinite_field(self.crowd, names)
-        blame = bad is not None and not self._tainted
-        self._tainted = bad is not None
-        return FloatingPointError(f"wrote inf or NaN into crowd.{bad}") if blame else None
+        where = f"crowd.{bad}" if bad is not None else None
+        if where is None and names is EVERY:  # a mod's system: the ground and the routes too
+            where = nonfinite_ground(self.terrain, self.obstacles)
+            if where is None and nonfinite_route(self.route):
+                where = "the route's waypoints"
+        blame = where is not None and not self._tainted
+        self._tainted = where if where is not None else False
+        return FloatingPointError(f"wrote inf or NaN into {where}") if blame else None
 
     def set_target(self, s: int, xz) -> None:
         """Send spider ``s`` (its id) to a point now (a click); it stays its only target."""
+        from arakne.game import api_checks as check
         from arakne.systems.waypoints import set_route
 
-        s = self.row_of(s)
+        check.check_open(self, "set_target")
+        s = self.row_of(check.check_spider(self, s, "set_target"))
+        xz = check.check_xz(xz, "set_target", "xz", float(self.terrain.size) / 2.0)
         self._arrived[s] = False  # a new arrival to tell, even at the same point
-        set_route(self.route, self.crowd, s, np.asarray(xz, dtype=np.float64).reshape(1, 2))
+        set_route(self.route, self.crowd, s, xz.reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
-        """Change spider ``s`` to ``pairs`` pairs of legs (clamped 1..MAX_PAIRS); rebuilds the legs."""
-        pairs = max(1, min(MAX_PAIRS, int(pairs)))
+        """Change spider ``s`` (its id) to ``pairs`` pairs of legs (1..MAX_PAIRS, else a UserError); rebuilds the legs."""
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "set_pairs")
+        s = check.check_spider(self, s, "set_pairs")
+        pairs = check.check_pairs(pairs, "set_pairs")
         sp = self.specs[self.row_of(s)]
         if sp.legs.pairs == pairs:
             return pairs
@@ -405,7 +450,11 @@ class Simulation:
         ``heading`` and ``target`` are start values and are ignored here.
         Returns True when the legs were rebuilt.  ``s`` is the spider's id.
         """
-        s = self.row_of(s)
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "set_spec")
+        s = self.row_of(check.check_spider(self, s, "set_spec"))
+        spec = check.check_spec(self, spec)
         old = self.specs[s]
         self.specs[s] = spec
         rebuild = any(getattr(getattr(old, part), key) != getattr(getattr(spec, part), key)
@@ -474,9 +523,13 @@ class Simulation:
         to their height over the ground there.
         """
 
+        from arakne.game import api_checks as check
+
+        check.check_open(self, "place")
+        poses = check.check_poses(self, poses)
         old = self.crowd
-        xz = np.array([p[:2] for p in poses], dtype=np.float64).reshape(-1, 2)
-        ground = spawn_ground(self.terrain, self.obstacles, self.specs, xz, [p[2] for p in poses])
+        xz = poses[:, :2].copy()
+        ground = spawn_ground(self.terrain, self.obstacles, self.specs, xz, poses[:, 2])
         states = [SpiderState(pos=np.array([x, y + sp.body.default_height, z]), yaw=float(yaw),
                               target=old.target[i].copy(), has_target=bool(old.has_target[i]),
                               waypoint=int(old.waypoint[i]))
@@ -521,10 +574,10 @@ class Simulation:
             and ``Mover`` go on it, beside your own components.  Default: a new
             entity of Arakne's.
         """
-        from arakne.game.crowd_edit import append, append_route
+        from arakne.game.crowd_edit import append
         from arakne.game.level import parse_spider
         from arakne.systems.navigate import ensure_nav_arrays
-        from arakne.systems.waypoints import empty_route, set_route
+        from arakne.systems.waypoints import append_routes, empty_route, set_route
 
         self._check_open("spawn")
         spec = parse_spider({} if spider is None else spider, float(self.terrain.size), "spawn")
@@ -543,13 +596,13 @@ class Simulation:
         c = self.crowd
         ensure_nav_arrays(c)
         ensure_nav_arrays(new, corners=c.path.shape[1])
-        route = empty_route(1)
+        route = empty_route(1, self.route.shared)
         route.patrol[:] = bool(self.level.patrol)
-        points, loop_from = self._route_of(spec)
-        set_route(route, new, 0, points, loop_from)
+        points, loop_from, shared = self._route_of(spec)
+        set_route(route, new, 0, points, loop_from, shared=shared)
         with self.world():
             append(c, new)
-            append_route(self.route, route)
+            append_routes(self.route, route)
             self.specs.append(spec)
             self.store.reindex()
             self._arrived = np.concatenate([self._arrived, [False]])
@@ -572,7 +625,8 @@ class Simulation:
         for a spider spawned on your entity, only the ``Body`` and ``Mover``
         come off it (the entity and your components stay).
         """
-        from arakne.game.crowd_edit import keep, keep_route
+        from arakne.game.crowd_edit import keep
+        from arakne.systems.waypoints import keep_routes
 
         self._check_open("despawn")
         row = self.row_of(sid)
@@ -593,7 +647,7 @@ class Simulation:
             else:
                 delete_owned([ent], self.owner)
             keep(c, mask)
-            keep_route(self.route, mask)
+            keep_routes(self.route, mask)
             del self.specs[row]
             self.store.reindex()
             self._arrived = self._arrived[mask]

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from arakne.components import Obstacles
+from helpers import obs
 from arakne.systems.collide import boxes_collide, terrain_max_in_box
 from arakne.systems.parallel import PARALLEL_WORK, ROW
 
@@ -15,13 +15,6 @@ from arakne.systems.terrain_gen import grid_coords, height_at, heightfield
 PLANE = np.zeros((2, 2))
 SIZE = 40.0
 CM = 0.01
-
-
-def obs(boxes=(), ramps=(), spheres=(), cylinders=()):
-    def arr(rows, w):
-        return np.array(rows, dtype=float).reshape(-1, w)
-
-    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4), cylinders=arr(cylinders, 5))
 
 
 def hits(centers, yaws, half, ob=None, heights=PLANE, size=SIZE):
@@ -40,6 +33,7 @@ HALF = [0.5, 0.15, 0.7]  # a spider body: width 1, thickness 0.3, length 1.4
 # ---------------------------------------------------------------- plane / terrain
 
 
+@pytest.mark.slow
 def test_plane_floor():
     assert hits([[0, 0.15 + CM, 0], [0, 0.15 - CM, 0], [0, 0.15, 0]], 0.0, HALF) == [False, True, False]
     # touching exactly is not a collision; off the terrain square there is no floor
@@ -226,6 +220,7 @@ def test_box_ramp_against_sampling():
     assert 0.1 < got.mean() < 0.9
 
 
+@pytest.mark.slow
 def test_each_obstacle_kind_and_many_boxes():
     ob = obs(boxes=[[5, 0.5, 0, 0.5, 0.5, 0.5, 0]], ramps=[[-5, 0.5, 0, 0.5, 0.5, 0.5, 0]],
              spheres=[[0, 0.5, 5, 0.5]], cylinders=[[0, 0.5, -5, 0.5, 0.5]])

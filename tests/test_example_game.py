@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "spider_garden.py"
 
 
+@pytest.mark.slow
 def test_the_example_game_runs_headless_with_clicks_and_keys():
     script = (
         "import sys, pygame; sys.argv = ['x', '--headless', '--frames', '300'];"

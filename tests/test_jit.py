@@ -34,6 +34,7 @@ def _stop_compiler(cache_root: pathlib.Path) -> None:
             pass
 
 
+@pytest.mark.slow
 def test_an_edit_of_an_inlined_helper_is_compiled_on_the_next_run(tmp_path):
     """``terrain_gen.height_at`` inlines ``ground_data.tri_height`` (another file): editing the helper alone
     must change the next run's answer (numba keys its cache on the kernel's own file only)."""
@@ -66,6 +67,7 @@ def test_an_edit_of_an_inlined_helper_is_compiled_on_the_next_run(tmp_path):
     assert len(list((pkg / "systems" / "__pycache__").glob("numba-*"))) == 2  # a folder per source digest
 
 
+@pytest.mark.slow
 def test_python_kernels_and_compiled_ones_trace_the_same_and_a_switch_half_way_changes_nothing():
     """A first run steps on the kernels as Python, then swaps in the compiled ones: bit for bit one walk."""
     script = textwrap.dedent("""
@@ -104,6 +106,7 @@ def test_python_kernels_and_compiled_ones_trace_the_same_and_a_switch_half_way_c
     assert switched == compiled
 
 
+@pytest.mark.slow
 def test_a_cold_first_run_walks_at_once_and_compiles_behind(tmp_path):
     """An empty cache: ``sim`` prints one line, steps on Python kernels and starts one compiler behind it."""
     cache = tmp_path / "cache"

@@ -128,6 +128,7 @@ def test_the_cli_reports_a_bad_heightmap_file(tmp_path):
     assert run.stderr.count("\n") == 1 and "terrain.heights: cannot read the .npy" in run.stderr
 
 
+@pytest.mark.slow
 def test_spawn_walk_despawn_on_a_heightmap(tmp_path, recorder):
     """The issue's script: heightmap from .npy, three spawned, one despawned mid-walk, one more."""
     grid = hills()

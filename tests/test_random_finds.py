@@ -4,6 +4,7 @@ Each test rebuilds the cause of one fault the random-level runs showed.
 """
 
 import numpy as np
+import pytest
 
 from arakne.systems.params import IK
 
@@ -16,6 +17,7 @@ def sphere_level(pos=(2.6, 0.0), segments=(0.4, 0.5, 0.6, 0.7)):
                          "legs": {"pairs": 5, "segments": list(segments)}}]}
 
 
+@pytest.mark.slow
 def test_a_planted_foot_on_a_spheres_low_side_stays_put(make_sim):
     """walk_118: a planted foot low on a sphere's side jumped 0.60 m in one frame.
 
@@ -50,6 +52,7 @@ def seam_level():
                          "legs": {"pairs": 4, "segments": [0.5, 0.6, 0.6, 0.6]}}]}
 
 
+@pytest.mark.slow
 def test_no_foothold_in_the_seam_under_a_solid(make_sim):
     """walk_121: a foot stood in the thin gap between the ground and a box on it.
 

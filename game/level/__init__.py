@@ -102,6 +102,15 @@ __all__ = [
 
 
 def validate_data(data: Any, file: str | None = None, *, name: str | None = None) -> tuple[Level | None, list[UserError]]:
+    """Validate a parsed JSON document (see :func:`_validate_data`); a document nested too deeply,
+    or holding itself (a Python dict that refers to itself), is one error, not a RecursionError."""
+    try:
+        return _validate_data(data, file, name=name)
+    except RecursionError:
+        return None, [UserError(file, "$", "nested too deeply (or holds itself): a level is plain JSON data")]
+
+
+def _validate_data(data: Any, file: str | None = None, *, name: str | None = None) -> tuple[Level | None, list[UserError]]:
     """Validate a parsed JSON document.
 
     Parameters
@@ -202,7 +211,13 @@ def parse_obstacles(data: Any, size: float, file: str = "set_obstacles") -> list
 
 
 def _default_name(label: str) -> str:
-    return Path(label).stem or "Untitled"
+    """The file's stem; bytes of a name that are not UTF-8 (a Latin-1 ``caf\\xe9.json``) spelled ``\\xe9``."""
+    stem = Path(label).stem or "Untitled"
+    try:
+        stem.encode("utf-8")
+    except UnicodeEncodeError:
+        stem = os.fsencode(stem).decode("utf-8", "backslashreplace")
+    return stem[:200]
 
 
 def load_level(ref: str | os.PathLike) -> Level:
