@@ -217,3 +217,14 @@ def test_tilt_and_height_measures():
     assert tilt_degrees([0.0, 1.0, 0.0]) == 0.0
     assert math.isclose(float(tilt_degrees([math.sin(0.3), math.cos(0.3), 0.0])), math.degrees(0.3))
     assert height_over_ground([0, 1.5, 0], [0, 1, 0], [[1, 0.5, 0], [-1, 0.5, 0]]) == 1.0
+
+
+def test_noise_too_steep_to_walk_stops_at_the_levels_limit(hills):
+    """A slider can ask for cliffs a level file may not: it stops where the level check would refuse."""
+    from arakne.game.level.checks import MAX_STEEPNESS, steepness
+
+    m = Inspector(hills)
+    got = m.set("noise.amplitude", 1000.0)
+    assert got < 1000.0 and "stopped at the limit" in m.message and "steepness" in m.message
+    assert steepness(m.tuned_level().terrain) <= MAX_STEEPNESS
+    assert steepness(hills.level.terrain) <= MAX_STEEPNESS

@@ -277,7 +277,12 @@ class Inspector:
             sp, terrain = self._candidate(p, value, spider)
         except ValidationError as exc:
             return exc.errors()[0]["msg"]
-        if sp is None:
+        if sp is None:  # a terrain key: the level's own limit on how steep noise may be
+            from arakne.game.level.checks import MAX_STEEPNESS, steepness
+
+            steep = steepness(terrain)
+            if steep > MAX_STEEPNESS:
+                return f"the ground would be cliffs everywhere (steepness {steep:.3g}, at most {MAX_STEEPNESS:g})"
             return None
         specs = list(self.sim.specs)
         specs[spider] = sp
