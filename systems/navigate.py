@@ -117,6 +117,10 @@ class NavigateProcessor(esper.Processor):
         self._shape_cache = None
         self.grids: dict[tuple, NavGrid] = {}
         self.builds: dict[tuple, NavGridBuild] = {}
+        self._again: set[tuple] = set()
+        """Maps whose ground changed again while they were being rebuilt: rebuilt once more when done."""
+        self._ground = None
+        """(terrain, obstacles) of the newest ground, for the rebuilds that start when one finishes."""
         self.build_work = 0
         """Work units the last frame spent rebuilding maps (<= WORK_PER_FRAME)."""
         self._world: tuple | None = None
@@ -152,11 +156,24 @@ class NavigateProcessor(esper.Processor):
                             reach, feet)
 
     def _world_changed(self, terrain, obstacles) -> None:
-        """Start rebuilding every map; a map of another square is of no use meanwhile."""
+        """Start rebuilding every map; a map of another square is of no use meanwhile.
+
+        A rebuild under way goes on (on the ground it started from) and is
+        started again on the newest ground once it is done: ground that
+        changes every frame (a moving platform) still gets fresh maps, one
+        rebuild's time behind it, instead of restarting them for ever.
+        """
+        self._ground = (terrain, obstacles)
         if self._size != float(terrain.size):
             self.grids.clear()
+            self.builds.clear()
+            self._again.clear()
         self._size = float(terrain.size)
-        self.builds = {k: self._build(k, terrain, obstacles) for k in self.grids}
+        for k in self.grids:
+            if k in self.builds:
+                self._again.add(k)
+            else:
+                self.builds[k] = self._build(k, terrain, obstacles)
 
     def _advance_builds(self) -> None:
         """Spend this frame's share of work on the rebuilds; swap finished maps in."""
@@ -171,6 +188,9 @@ class NavigateProcessor(esper.Processor):
                 self.grids[key] = build.grid
                 del self.builds[key]
                 self._planned[:] = False  # every spider plans again on the new map
+                if key in self._again:  # the ground moved on meanwhile
+                    self._again.discard(key)
+                    self.builds[key] = self._build(key, *self._ground)
 
     @property
     def rebuilding(self) -> bool:

@@ -460,3 +460,23 @@ def test_a_handler_set_in_both_worlds_hears_each_event_once(make_sim):
         esper.remove_handler("arakne_footfall", on_footfall)
         with sim.world():
             esper.remove_handler("arakne_footfall", on_footfall)
+
+
+@pytest.mark.slow
+def test_a_platform_moving_every_frame_still_gets_fresh_walkable_maps(make_sim):
+    """``set_obstacles`` every frame (a moving platform): a rebuild under way finishes on the ground it
+    started from and starts again on the newest; restarting it every frame, the maps never came."""
+    box = {"shape": "box", "center": [4, 0.25, 0], "size": [2, 0.5, 2]}
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 20}, "obstacles": [box],
+                    "spiders": [{"position": [-5, -5], "target": [-5, 5]}]})
+    for _ in range(5):
+        sim.step()
+    nav = sim.pipeline.get("navigate")
+    (key, first), = nav.grids.items()
+    seen = {id(first)}
+    for f in range(400):
+        sim.set_obstacles([{**box, "center": [4, 0.25, -5 + 0.025 * f]}])
+        sim.step()
+        seen.add(id(nav.grids[key]))
+    assert len(seen) >= 3  # fresh maps kept coming while the platform moved
+    assert nav.rebuilding  # and one is under way for where it is now
