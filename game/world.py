@@ -452,6 +452,7 @@ class Simulation:
             getattr(c, name)[r] = getattr(legs, name)
         c.size[s, 1] = body.thickness
         c.tilt[s] = body.tilt
+        c.height_all[s] = body.height_from == "all"
         c.move_speed[s] = mover.move_speed
         c.slow_distance[s] = mover.slow_distance
         c.stop_distance[s] = mover.stop_distance
@@ -481,6 +482,8 @@ class Simulation:
         new.last_yaw[:] = old.last_yaw
         new.distance_walked, new.walk_from = old.distance_walked.copy(), old.walk_from.copy()
         new.last_up[:] = old.last_up
+        new.ground_ref[:], new.ground_vel[:], new.ground_raw[:] = old.ground_ref, old.ground_vel, old.ground_raw
+        new.ground_ref[s] = np.nan  # fresh legs at rest: its ground is found again
         new.forward[:] = old.forward
         self._swap_crowd(new, old)
         self._settle(bodies=False)

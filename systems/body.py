@@ -149,12 +149,13 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
         return
     legs, start, count = legs_of(crowd, rows)
     _orient_rows(crowd, rows, legs, start, count, dt)
-    feet = np.add.reduceat(crowd.handle[legs], start) / count[:, None]
+    handle = crowd.handle[legs]
+    feet = np.add.reduceat(handle, start) / count[:, None]
     up, fwd, yaw, size = crowd.up[rows], crowd.forward[rows], crowd.yaw[rows], crowd.size[rows]
     pos = crowd.pos[rows]
     uy = np.maximum(up[:, 1], BODY.min_up_y)
-    off = pos - feet
-    base = feet[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy  # y of height 0
+    saved = crowd.ground_ref[rows].copy(), crowd.ground_vel[rows].copy(), crowd.ground_raw[rows].copy()
+    base = ground_heights(crowd, rows, handle, ~crowd.stepping[legs], start, count, feet, pos, up, uy, dt)
     reach = np.maximum.reduceat(crowd.reach[legs], start)
     h0 = crowd.default_height[rows]
     lower = lowest_height(size[:, 1], h0)
@@ -198,6 +199,7 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     turning = np.abs(wrap_angle(crowd.yaw[rows] - crowd.last_yaw[rows])) > BODY.aside_min_turn  # before the restore
     b, f = rows[blocked], rows[free]
     crowd.pos[b] = crowd.last_pos[b]
+    crowd.ground_ref[b], crowd.ground_vel[b], crowd.ground_raw[b] = (x[blocked] for x in saved)  # not the pose refused
     crowd.yaw[b] = crowd.last_yaw[b]
     crowd.up[b] = crowd.last_up[b]
     crowd.forward[b] = forward_on(crowd.up[b], crowd.yaw[b], crowd.forward[b])
@@ -215,14 +217,75 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
         recast_refused(crowd, b, terrain, obstacles)
 
 
+def ground_heights(crowd, rows, handle, planted, start, count, feet, pos, up, uy, dt) -> np.ndarray:
+    """(m,) the y of height 0 under each walker ``rows``: what its body keeps default_height over, along up.
+
+    Parameters
+    ----------
+    rows : (m,) int, the walkers
+    handle : (n, 3) float64, their legs' handles (rows grouped per walker by ``start``, ``count``)
+    planted : (n,) bool, which of those feet are planted
+    start, count : (m,) int
+    feet : (m, 3) float64, the mean of every foot of each walker
+    pos, up : (m, 3) float64, body centres and ups; uy : (m,) up_y, at least ``BODY.min_up_y``
+    dt : float or None, None snaps the filter (a new spider)
+
+    Returns
+    -------
+    base : (m,) float64
+        ``height_from: "all"``: the plane along up through the mean of every
+        foot, at the body's x, z (the report).  ``"planted"``: the same through
+        the mean of the planted feet (every foot when none is planted), passed
+        through a critically damped filter (``BODY.ground_time``) fed with the
+        ground's own rate (capped at ``BODY.ground_lead_rate * move_speed``),
+        and kept within ``BODY.ground_max_lag`` of the unfiltered value.  On
+        flat ground the planted feet stay at one height: the body does not
+        bob.  The filter state is ``crowd.ground_ref``, ``crowd.ground_vel``
+        (written for the planted rows), ``crowd.ground_raw`` the unfiltered value.
+    """
+    n_planted = np.add.reduceat(planted.astype(np.float64), start)
+    sums = np.add.reduceat(handle * planted[:, None], start)
+    use_all = crowd.height_all[rows] | (n_planted == 0)
+    ref = np.where(use_all[:, None], feet, sums / np.maximum(n_planted, 1.0)[:, None])
+    off = pos - ref
+    raw = ref[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy
+    base = raw.copy()
+    filt = np.flatnonzero(~crowd.height_all[rows])
+    if filt.size == 0:
+        return base
+    r = rows[filt]
+    x, v, target = crowd.ground_ref[r], crowd.ground_vel[r], raw[filt]
+    snap = ~np.isfinite(x) if dt is not None else np.ones(len(r), bool)
+    if dt is not None and dt > 0.0:
+        # the rate of the ground itself (a slope walked up), not of a jump (a foot landing on a step)
+        cap = BODY.ground_lead_rate * crowd.move_speed[r]
+        prev = np.where(np.isfinite(crowd.ground_raw[r]), crowd.ground_raw[r], target)
+        lead = np.clip((target - prev) / dt, -cap, cap)
+        w = 1.0 / BODY.ground_time
+        e0 = x - (target - lead * dt)  # off the target as it was a frame ago, were it moving at ``lead``
+        d0 = v - lead
+        k = np.exp(-w * dt)
+        x = target + (e0 + (d0 + w * e0) * dt) * k  # the exact critically damped step
+        v = lead + (d0 - w * (d0 + w * e0) * dt) * k
+    x = np.clip(x, target - BODY.ground_max_lag, target + BODY.ground_max_lag)
+    x = np.where(snap, target, x)
+    v = np.where(snap, 0.0, v)
+    crowd.ground_raw[r] = target
+    crowd.ground_ref[r], crowd.ground_vel[r] = x, v
+    base[filt] = x
+    return base
+
+
 def place_climbers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     """Orient the climbers' bodies on their faces and set their height (:func:`systems.climb.place`).
 
-    Rows: the climbers (:attr:`systems.modes.Modes.climbers`).
+    Rows: the climbers (:attr:`systems.modes.Modes.climbers`); their ground
+    filter (``height_from``) starts afresh when they walk again.
     """
     rows = modes_of(crowd).climbers
     if rows.size == 0:
         return
+    crowd.ground_ref[rows] = crowd.ground_raw[rows] = np.nan
     climb.place(crowd, rows, terrain, obstacles, dt)
     crowd.blocked_frames[rows] += crowd.blocked[rows]
 

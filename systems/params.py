@@ -109,6 +109,14 @@ class BodyParams:
     """Level directions a stuck body tries (count)."""
     min_up_y: float = 0.2
     """Heights along up are realised by vertical moves; up_y is taken as at least this (1)."""
+    ground_time: float = 0.08
+    """``height_from: "planted"``: time constant of the critically damped filter on the ground under
+    the planted feet, so a foot landing on a step does not jolt the body (s)."""
+    ground_lead_rate: float = 1.0
+    """The filter is fed the ground's own rate (it does not lag on a slope), at most this times
+    move_speed: a jump (a foot landing on a step) is smoothed, not followed (1)."""
+    ground_max_lag: float = 0.03
+    """The filtered ground is never further than this from the unfiltered one (m)."""
 
 
 @dataclass(frozen=True, slots=True)

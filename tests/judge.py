@@ -114,14 +114,21 @@ def step_lifts(a, step_height, frac=0.4, share=0.9):
     return [] if good >= share else [f"only {good*100:.0f} % of {len(lifts)} steps lift the foot enough"]
 
 
-def height_along_up(a):
-    """(f,) height of the body over its mean foot, measured along its up."""
-    return np.sum((a["body"] - a["handles"].mean(axis=1)) * a["up"], axis=1)
+def height_along_up(a, planted=True):
+    """(f,) height of the body along its up over its feet: the mean of the planted ones (DESIGN §6,
+    ``body.height_from: "planted"``; every foot in a frame with none planted), or of every foot."""
+    if not planted:
+        return np.sum((a["body"] - a["handles"].mean(axis=1)) * a["up"], axis=1)
+    down = ~a["stepping"]
+    none = ~down.any(axis=1)
+    down[none] = True
+    feet = (a["handles"] * down[..., None]).sum(axis=1) / down.sum(axis=1)[:, None]
+    return np.sum((a["body"] - feet) * a["up"], axis=1)
 
 
-def body_height(a, default_height, tol=0.05):
-    """The body is default_height along up over its mean foot (DESIGN §6), at every frame."""
-    err = np.abs(height_along_up(a) - default_height)
+def body_height(a, default_height, tol=0.05, planted=True):
+    """The body is default_height along up over its feet (DESIGN §6), at every frame."""
+    err = np.abs(height_along_up(a, planted) - default_height)
     return [] if err.max() <= tol else [f"body {err.max()*100:.1f} cm off mean feet + default height along up"]
 
 
@@ -327,9 +334,9 @@ def stays_level(a, tol_deg=0.1):
     return [] if d.max() <= tol_deg else [f"a level body tilted {d.max():.3f} deg"]
 
 
-def height_along_up_median(a, default_height, tol=0.05):
-    """The median (over frames) distance along up from the mean foot to the body is default_height."""
-    err = np.median(np.abs(height_along_up(a) - default_height))
+def height_along_up_median(a, default_height, tol=0.05, planted=True):
+    """The median (over frames) distance along up from the feet to the body is default_height."""
+    err = np.median(np.abs(height_along_up(a, planted) - default_height))
     return [] if err <= tol else [f"body {err*100:.1f} cm (median) off default height along up"]
 
 

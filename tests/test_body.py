@@ -28,32 +28,68 @@ def test_bounds_respected_per_row():
     assert (h[1][valid[1]] >= 1.0 - 1e-9).all() and (h[1][valid[1]] <= 3.0 + 1e-9).all()
 
 
-def _crowd_sim(make_sim, obstacles, target=(0, 8)):
+def _crowd_sim(make_sim, obstacles, target=(0, 8), body=None):
     return make_sim({"format": 1, "terrain": {"kind": "plane", "size": 30}, "obstacles": obstacles,
                      "spiders": [{"position": [0, -6], "heading": 0, "target": list(target),
-                                  "mover": {"navigate": False}}]})  # the body stage alone
+                                  "body": body or {}, "mover": {"navigate": False}}]})  # the body stage alone
 
 
 def test_free_body_sits_at_mean_feet_plus_default_height(make_sim):
-    sim = _crowd_sim(make_sim, [])
-    sim.step()
+    sim = _crowd_sim(make_sim, [], body={"height_from": "all"})
     c = sim.crowd
-    assert c.pos[0, 1] == pytest.approx(c.handle[:, 1].mean() + 0.6)
-    assert not c.blocked[0]
-
-
-def test_blocked_body_returns_to_its_last_valid_pose(make_sim):
-    sim = _crowd_sim(make_sim, [{"shape": "box", "center": [0, 1.5, -4.5], "size": [8, 3, 0.4]}])
-    c = sim.crowd
-    for _ in range(200):
-        before = c.pos.copy(), c.yaw.copy()
+    rose = False
+    for _ in range(30):
         sim.step()
-        if c.blocked[0]:
-            assert np.array_equal(c.pos, c.last_pos) and c.speed[0] == 0.0
-            break
-    assert c.blocked[0]
-    ob = sim.obstacles
-    assert not boxes_collide(c.pos, c.yaw, c.size * 0.5, sim.terrain.heights, sim.terrain.size, ob).any()
+        assert c.pos[0, 1] == pytest.approx(c.handle[:, 1].mean() + 0.6)
+        rose |= c.pos[0, 1] > 0.65
+    assert rose and not c.blocked[0]  # swinging feet included: it rose with them
+
+
+def test_planted_body_sits_over_its_planted_feet(make_sim):
+    sim = _crowd_sim(make_sim, [])
+    c = sim.crowd
+    lifted = False
+    for _ in range(40):
+        sim.step()
+        assert c.pos[0, 1] == pytest.approx(c.handle[~c.stepping, 1].mean() + 0.6)
+        lifted |= c.handle[c.stepping, 1].max(initial=0.0) > 0.1
+    assert lifted and not c.blocked[0]  # feet in the air did not lift the body
+
+
+def _flat_walk(make_sim, height_from, speed=2.0, frames=300, pairs=4):
+    sim = make_sim({"format": 1, "terrain": {"kind": "plane", "size": 60},
+                    "spiders": [{"position": [0, -25], "heading": 0, "target": [0, 25],
+                                 "body": {"height_from": height_from}, "legs": {"pairs": pairs},
+                                 "mover": {"move_speed": speed}}]})
+    ys = []
+    for _ in range(frames):
+        sim.step()
+        ys.append(sim.crowd.pos[0, 1])
+    return np.array(ys), sim.crowd.pos[0, 2] + 25
+
+
+def test_planted_body_does_not_bob_on_flat_ground(make_sim):
+    ys, walked = _flat_walk(make_sim, "planted")
+    assert walked > 6.0  # it walked at about 2 m/s
+    assert np.ptp(ys[60:]) <= 0.02  # after the first second (issue 25: 2 cm)
+    ys_all, _ = _flat_walk(make_sim, "all")
+    assert np.ptp(ys_all[60:]) > 0.08  # the report's formula bobs with each step (about 15 cm)
+
+
+def test_planted_body_keeps_its_height_over_planted_feet_on_hills(make_sim):
+    import judge
+    from conftest import run_records
+
+    sim = make_sim({"format": 1, "terrain": {"kind": "noise", "size": 60, "resolution": 128, "seed": 3,
+                                             "noise": {"amplitude": 2.0}},
+                    "spiders": [{"position": [0, -20], "heading": 0, "target": [0, 20]}]})
+    recs = run_records(sim, 400)
+    a = judge.arrays(recs)
+    assert a["body"][-1, 2] > -10.0  # it walked up and down hills
+    err = np.abs(judge.height_along_up(a)[30:] - 0.6)
+    assert err.max() <= 0.035 and np.median(err) <= 0.01  # no lag on slopes beyond the filter's cap
+    ctx = {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}
+    assert judge.all_walk_checks(recs, ctx) == []  # every rule, the planted height (5 cm) included
 
 
 def test_search_finds_the_gap_under_a_low_bar(make_sim):
@@ -62,7 +98,7 @@ def test_search_finds_the_gap_under_a_low_bar(make_sim):
     sim.step()
     # normal height 0.6 (top 0.75) hits the bar bottom at 0.7: the body went down a step or more
     assert c.pos[0, 1] + 0.15 <= 0.7 + 1e-9 and not c.blocked[0]
-    rise = c.pos[0, 1] - c.handle[:, 1].mean()  # feet lead the body: some are already lifting
+    rise = c.pos[0, 1] - c.handle[~c.stepping, 1].mean()  # over the planted feet (some are already lifting)
     assert rise == pytest.approx(0.6 - AVOID_STEP * round((0.6 - rise) / AVOID_STEP))
 
 

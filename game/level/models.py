@@ -146,6 +146,10 @@ class BodySpec(_Spec):
     tilt: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = Field(
         1.0, description="How far the body's up follows the plane of its planted feet: 0 level, 1 fully (0..1)."
     )
+    height_from: Literal["planted", "all"] = Field(
+        "planted", description="What the body keeps default_height over: \"planted\", the ground under its planted "
+        "feet, smoothed (no bob with each step); \"all\", the mean of every foot, swinging ones included (the report)."
+    )
 
 
 class LegsSpec(_Spec):
