@@ -258,7 +258,8 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
     # folded flat chain has one pose, so try the knee on each pole's side with the tip further out
     folded = np.zeros(a * m, dtype=bool)
     lens = crowd.lengths[rr]
-    inner = np.abs(lens[:, 0] - lens[:, 1])
+    # (a crowd whose legs all have one bone has no second column: nothing is a fold there)
+    inner = np.abs(lens[:, 0] - lens[:, 1]) if lens.shape[1] > 1 else np.zeros(len(rr))
     near = np.linalg.norm(crowd.handle[rr] - np.tile(roots[rows], (a, 1)), axis=1)
     fold = np.flatnonzero((crowd.nbones[rr] == 2) & (near < inner))
     if fold.size:
