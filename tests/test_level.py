@@ -532,3 +532,11 @@ def test_climbers_keep_the_report_layout_and_poles():
     np.testing.assert_allclose(zig[:, 2] - rests[:, 2], [0.25, -0.25, -0.25, 0.25] * 2)
     off = pole_offsets(roots, rests, [0.5, 1.5, 0.2], over_foot=False)
     np.testing.assert_allclose(off, [[0.5, 1.5, 0.2], [-0.5, 1.5, 0.2]] * 4)  # from the root
+
+
+def test_height_from_defaults_to_planted_and_names_a_bad_value():
+    assert parse_level(level(spiders=[{"position": [0, 0]}])).spiders[0].body.height_from == "planted"
+    assert parse_level(level(spiders=[{"position": [0, 0], "body": {"height_from": "all"}}])) \
+        .spiders[0].body.height_from == "all"
+    err = str(first_error(level(spiders=[{"position": [0, 0], "body": {"height_from": "feet"}}])))
+    assert "spiders[0].body.height_from" in err and "'planted' or 'all'" in err and "feet" in err
