@@ -141,6 +141,8 @@ def test_random_edits_always_leave_a_valid_level(sim):
         p = params[rng.integers(len(params))]
         if p.kind == "bool":
             value = bool(rng.integers(2))
+        elif p.kind == "choice":  # body.height_from
+            value = p.choices[rng.integers(len(p.choices))]
         elif p.kind in ("vector", "list"):
             n = p.min_len if p.kind == "vector" else int(rng.integers(1, 5))
             value = list(rng.uniform(p.soft_lo * 1.5 - 0.5, p.soft_hi * 1.5, n))
