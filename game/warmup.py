@@ -33,11 +33,17 @@ def _dispatchers():
     """Every numba dispatcher of the kernel modules (in a process that compiles)."""
     from numba.core.registry import CPUDispatcher
 
+    from arakne.systems.parallel import Twin
+
     for name in KERNEL_MODULES:
         mod = importlib.import_module(name)
         for value in vars(mod).values():
-            if isinstance(value, CPUDispatcher) and getattr(value, "__module__", None) == mod.__name__:
+            if getattr(value, "__module__", None) != mod.__name__:
+                continue
+            if isinstance(value, CPUDispatcher):
                 yield value
+            elif isinstance(value, Twin):  # one body, its serial and its parallel build
+                yield from (b for b in (value.serial, value.parallel) if isinstance(b, CPUDispatcher))
 
 
 def cache_is_cold() -> bool:

@@ -83,7 +83,7 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     """
     rows = np.asarray(rows)
     vel = turn_rate = None
-    if dt is not None and dt > 0.0:  # this frame's move (see led_rest)
+    if dt is not None and dt > 0.0:  # this frame's move: the mover has moved, the body stage has not yet run
         vel = (crowd.pos - crowd.last_pos) / dt
         vel[:, 1] = 0.0
         turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt

@@ -187,7 +187,7 @@ class NavigateParams:
 
 @dataclass(frozen=True, slots=True)
 class SpawnParams:
-    """Placing spawned spiders (``Simulation``'s spawn, before the first frame)."""
+    """Placing spawned spiders (``game.placement``: a level's at the start, ``Simulation.spawn``'s at run time)."""
 
     aside_directions: int = 16
     """Level directions a spawned body stuck in a solid beside it tries, to step out (count)."""

@@ -3,6 +3,7 @@
 import resource
 
 import numpy as np
+import pytest
 
 from arakne.components import Obstacles, Terrain
 from arakne.systems.ground_data import (
@@ -48,11 +49,16 @@ def test_big_arrays_are_sampled_and_a_bump_is_always_seen():
 
 
 def test_rays_see_obstacles_edited_in_place():
+    """The packing is kept per version: an edit in place is seen after ``changed``, a replaced array at once."""
     ob = box_set()
     o = np.array([[0.0, 5.0, 0.0]])
     assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 1.0
-    ob.boxes[0, 1] = 2.0  # raised in place: no stale packing
+    assert pack_obstacles(ob) is pack_obstacles(ob)  # packed once, not per call
+    ob.boxes[0, 1] = 2.0  # raised in place, then said
+    changed(ob)
     assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 2.5
+    ob.boxes = ob.boxes + [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # a new array: seen without a bump
+    assert cast_down(o, np.zeros((2, 2)), 40.0, ob)[0][0, 1] == 3.5
 
 
 def test_packing_ten_thousand_big_boxes_is_linear_in_memory():
@@ -93,7 +99,8 @@ def test_ground_kernels_import_no_private_names_and_no_cycle():
                 deps[f.stem].add(other)
                 private = [a.name for a in node.names if a.name.startswith("_")]
                 assert not private, f"systems/{f.name} imports private {private} from {other}"
-    ground = ["ground_data", "ray_primitives", "terrain_gen", "raycast", "collide", "solids"]
+    ground = ["ground_data", "ray_primitives", "terrain_gen", "raycast", "collide", "solids", "parallel", "ground_service",
+              "fabrik"]
 
     def reach(m, seen=()):
         for d in deps.get(m, ()):
@@ -116,6 +123,7 @@ def test_every_kernel_module_is_warmed_up():
     assert with_kernels - set(KERNEL_MODULES) == set()
 
 
+@pytest.mark.slow
 def test_every_cached_kernel_is_reached_by_the_package():
     """A cached kernel that only tests call never gets a cache entry from the warm-up: the first-run notice would
     then print on every run until the tests happen to compile it (CI saw exactly that)."""
@@ -132,6 +140,7 @@ def test_every_cached_kernel_is_reached_by_the_package():
     assert unreached == []
 
 
+@pytest.mark.slow
 def test_points_near_obstacles_is_the_test_against_every_box():
     """The grid lookup gives what testing each point against every obstacle's box (plus margin) gives."""
     from arakne.systems.ground_data import MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, points_near_obstacles

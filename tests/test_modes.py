@@ -86,6 +86,7 @@ def test_every_mode_has_its_own_stages():
         assert STAGES.index(walker) + 1 == STAGES.index(climber)  # each climbing stage right after its twin
 
 
+@pytest.mark.slow
 def test_tower_climber_reaches_its_top_with_body_replaced_by_nothing(make_sim):
     """The tower's climber walks the same with ``body`` doing nothing: it is ``climb_body`` that places it."""
     level = load_level("tower")
@@ -97,6 +98,7 @@ def test_tower_climber_reaches_its_top_with_body_replaced_by_nothing(make_sim):
     assert hollow.crowd.pos[0, 1] > 3.0  # it is on the top (3 m)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("edit", ["replace", "remove"])
 @pytest.mark.parametrize("stage", WALKER_STAGES)
 def test_a_walker_stage_edited_leaves_the_climber_untouched(make_sim, stage, edit):

@@ -5,19 +5,17 @@ import math
 import numpy as np
 import pytest
 
+from helpers import obs
 from arakne.components import Obstacles
-from arakne.systems.raycast import PARALLEL_MIN, cast_down, cast_rays
+from arakne.systems.ground_data import changed
+from arakne.systems.parallel import PARALLEL_WORK, ROW
+from arakne.systems.raycast import cast_down, cast_rays
+
+PARALLEL_MIN = PARALLEL_WORK // ROW  # the down rays' parallel batch
 from arakne.systems.terrain_gen import height_at, heightfield
 
 PLANE = np.zeros((2, 2))
 SIZE = 40.0
-
-
-def obs(boxes=(), ramps=(), spheres=(), cylinders=()):
-    def arr(rows, w):
-        return np.array(rows, dtype=float).reshape(-1, w)
-
-    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4), cylinders=arr(cylinders, 5))
 
 
 def down(points, heights=PLANE, size=SIZE, ob=None):
@@ -203,7 +201,8 @@ def test_empty_and_single_origin():
 def test_obstacle_edit_is_seen():
     ob = obs(boxes=[[0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]])
     assert down([[0, 5, 0]], ob=ob)[0][0, 1] == 2.0
-    ob.boxes[0, 1] = 2.0  # edited in place, no version bump: still seen
+    ob.boxes[0, 1] = 2.0  # edited in place and said (ground_data.changed): seen
+    changed(ob)
     assert down([[0, 5, 0]], ob=ob)[0][0, 1] == 3.0
 
 
@@ -254,10 +253,14 @@ def test_cast_rays_shapes_exact():
     t, hit, p = cast_rays(o, d, PLANE, SIZE, ob, 100.0)
     assert hit.all()
     assert t == pytest.approx([10 - math.sqrt(2), 9.0, 9.0, 9.0, 5.0 - 1.75])
-    # miss beyond max_dist, miss into the sky, inside an obstacle is ignored
-    t, hit, p = cast_rays(np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 10.0]]),
-                          np.array([[0, 0, 1], [0, 1, 0], [0, 1, 0]], float), PLANE, SIZE, ob, 5.0)
-    assert not hit.any() and np.isinf(t).all() and np.allclose(p, [[0, 1, 0], [0, 1, 0], [0, 1, 10]])
+    # miss beyond max_dist, miss into the sky
+    t, hit, p = cast_rays(np.array([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]),
+                          np.array([[0, 0, 1], [0, 1, 0]], float), PLANE, SIZE, ob, 5.0)
+    assert not hit.any() and np.isinf(t).all() and np.allclose(p, [[0, 1, 0], [0, 1, 0]])
+    # an origin inside an obstacle hits at once (the one rule of systems.solid_rays), wherever it points
+    t, hit, p = cast_rays(np.array([[0.0, 1.0, 10.0]] * 2), np.array([[0, 1, 0], [1, 0, 0]], float), PLANE, SIZE,
+                          ob, 5.0)
+    assert hit.all() and (t == 0.0).all() and np.array_equal(p, [[0, 1, 10]] * 2)
 
 
 def test_cast_rays_ramp_slope_and_solid_floor():

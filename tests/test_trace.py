@@ -12,7 +12,7 @@ import pytest
 from arakne.game.cli import main
 from arakne.game.trace import TraceWriter, dumps, frame_line, frame_record, summary
 from arakne.systems.navigate import path_ahead
-from conftest import ENV
+from helpers import ENV
 
 MIXED = {"format": 1, "terrain": {"kind": "noise", "size": 30, "resolution": 64},
          "spiders": [
@@ -42,7 +42,7 @@ def _slow_record(sim) -> dict:
     for s in range(c.n_spiders):
         rows = range(int(c.leg_start[s]), int(c.leg_start[s] + c.leg_count[s]))
         spiders.append({
-            "body": r(c.pos[s]), "yaw": round(float(c.yaw[s]), 6), "up": r(c.up[s]),
+            "id": int(c.ids[s]), "body": r(c.pos[s]), "yaw": round(float(c.yaw[s]), 6), "up": r(c.up[s]),
             "forward": r(c.forward[s]), "blocked": bool(c.blocked[s]), "target": r(c.target[s]),
             "handles": [r(c.handle[i]) for i in rows],
             "stepping": [bool(c.stepping[i]) for i in rows],
@@ -120,6 +120,7 @@ def test_summary_has_no_trace_cost_without_a_trace(tmp_path, capsys):
     assert "trace_ms_per_frame" not in json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGTERM")
 def test_sigterm_keeps_every_finished_line(tmp_path):
     lv = tmp_path / "mixed.json"
