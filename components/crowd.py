@@ -28,10 +28,10 @@ class Crowd:
     tilt (S,): 0..1, how far up follows the plane of the planted feet.
     height_all (S,) bool: the body keeps its height over the mean of every foot
         (``body.height_from: "all"``) instead of over its planted feet.
-    ground_ref, ground_vel (S,): the filtered height (y) of the ground under the
-        planted feet at the body, and its rate (m/s); NaN until first set
-        (the body stage then snaps it).  ground_raw (S,): the same unfiltered,
-        a frame ago.
+    ground_set (S,) bool: whether the three below hold a value (else the body
+        stage snaps them).  ground_ref, ground_vel (S,): the filtered height (y)
+        of the ground under the planted feet at the body, and its rate (m/s).
+        ground_raw (S,): the same unfiltered, a frame ago.
     navigate, avoid, climb (S,) bool: the mover's switches (level keys).
     size (S,3) [width, thickness, length]; default_height (S,).
     blocked (S,) bool; blocked_frames (S,) int; steps (S,) int.
@@ -78,6 +78,7 @@ class Crowd:
     last_up: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     tilt: np.ndarray = field(default_factory=lambda: np.zeros(0))
     height_all: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    ground_set: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     ground_ref: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ground_vel: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ground_raw: np.ndarray = field(default_factory=lambda: np.zeros(0))

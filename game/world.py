@@ -506,7 +506,8 @@ class Simulation:
         new.distance_walked, new.walk_from = old.distance_walked.copy(), old.walk_from.copy()
         new.last_up[:] = old.last_up
         new.ground_ref[:], new.ground_vel[:], new.ground_raw[:] = old.ground_ref, old.ground_vel, old.ground_raw
-        new.ground_ref[s] = np.nan  # fresh legs at rest: its ground is found again
+        new.ground_set[:] = old.ground_set
+        new.ground_set[s] = False  # fresh legs at rest: its ground is found again
         new.forward[:] = old.forward
         self._swap_crowd(new, old)
         self._settle(bodies=False)

@@ -154,7 +154,8 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     up, fwd, yaw, size = crowd.up[rows], crowd.forward[rows], crowd.yaw[rows], crowd.size[rows]
     pos = crowd.pos[rows]
     uy = np.maximum(up[:, 1], BODY.min_up_y)
-    saved = crowd.ground_ref[rows].copy(), crowd.ground_vel[rows].copy(), crowd.ground_raw[rows].copy()
+    saved = (crowd.ground_ref[rows].copy(), crowd.ground_vel[rows].copy(), crowd.ground_raw[rows].copy(),
+             crowd.ground_set[rows].copy())
     base = ground_heights(crowd, rows, handle, ~crowd.stepping[legs], start, count, feet, pos, up, uy, dt)
     reach = np.maximum.reduceat(crowd.reach[legs], start)
     h0 = crowd.default_height[rows]
@@ -199,7 +200,8 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     turning = np.abs(wrap_angle(crowd.yaw[rows] - crowd.last_yaw[rows])) > BODY.aside_min_turn  # before the restore
     b, f = rows[blocked], rows[free]
     crowd.pos[b] = crowd.last_pos[b]
-    crowd.ground_ref[b], crowd.ground_vel[b], crowd.ground_raw[b] = (x[blocked] for x in saved)  # not the pose refused
+    crowd.ground_ref[b], crowd.ground_vel[b], crowd.ground_raw[b], crowd.ground_set[b] = (
+        x[blocked] for x in saved)  # the filter as before the pose refused
     crowd.yaw[b] = crowd.last_yaw[b]
     crowd.up[b] = crowd.last_up[b]
     crowd.forward[b] = forward_on(crowd.up[b], crowd.yaw[b], crowd.forward[b])
@@ -240,7 +242,7 @@ def ground_heights(crowd, rows, handle, planted, start, count, feet, pos, up, uy
         ground's own rate (capped at ``BODY.ground_lead_rate * move_speed``),
         and kept within ``BODY.ground_max_lag`` of the unfiltered value.  On
         flat ground the planted feet stay at one height: the body does not
-        bob.  The filter state is ``crowd.ground_ref``, ``crowd.ground_vel``
+        bob.  The filter state is ``crowd.ground_set``, ``ground_ref``, ``ground_vel``
         (written for the planted rows), ``crowd.ground_raw`` the unfiltered value.
     """
     n_planted = np.add.reduceat(planted.astype(np.float64), start)
@@ -255,11 +257,11 @@ def ground_heights(crowd, rows, handle, planted, start, count, feet, pos, up, uy
         return base
     r = rows[filt]
     x, v, target = crowd.ground_ref[r], crowd.ground_vel[r], raw[filt]
-    snap = ~np.isfinite(x) if dt is not None else np.ones(len(r), bool)
+    snap = ~crowd.ground_set[r] if dt is not None else np.ones(len(r), bool)
     if dt is not None and dt > 0.0:
         # the rate of the ground itself (a slope walked up), not of a jump (a foot landing on a step)
         cap = BODY.ground_lead_rate * crowd.move_speed[r]
-        prev = np.where(np.isfinite(crowd.ground_raw[r]), crowd.ground_raw[r], target)
+        prev = np.where(snap, target, crowd.ground_raw[r])
         lead = np.clip((target - prev) / dt, -cap, cap)
         w = 1.0 / BODY.ground_time
         e0 = x - (target - lead * dt)  # off the target as it was a frame ago, were it moving at ``lead``
@@ -271,6 +273,7 @@ def ground_heights(crowd, rows, handle, planted, start, count, feet, pos, up, uy
     x = np.where(snap, target, x)
     v = np.where(snap, 0.0, v)
     crowd.ground_raw[r] = target
+    crowd.ground_set[r] = True
     crowd.ground_ref[r], crowd.ground_vel[r] = x, v
     base[filt] = x
     return base
@@ -285,7 +288,7 @@ def place_climbers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     rows = modes_of(crowd).climbers
     if rows.size == 0:
         return
-    crowd.ground_ref[rows] = crowd.ground_raw[rows] = np.nan
+    crowd.ground_set[rows] = False
     climb.place(crowd, rows, terrain, obstacles, dt)
     crowd.blocked_frames[rows] += crowd.blocked[rows]
 
