@@ -85,7 +85,7 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
     return region, np.where(region, top, np.nan)
 
 
-DISC_DIRECT = 16
+_DISC_DIRECT = 16
 """Largest disc radius (cells) filtered with a footprint in one call; a larger one goes row by row."""
 
 
@@ -126,7 +126,7 @@ def exits(grid: NavGrid, region: np.ndarray, top: np.ndarray, max_step: float, g
     win = (slice(max(rows.min() - k, 0), rows.max() + k + 1), slice(max(cols.min() - k, 0), cols.max() + k + 1))
     hi = np.where(region[win], top[win], -np.inf)
     lo = np.where(region[win], top[win], np.inf)
-    if k <= DISC_DIRECT:
+    if k <= _DISC_DIRECT:
         disc = np.hypot(*np.mgrid[-k:k + 1, -k:k + 1]) <= k
         top_hi = ndimage.maximum_filter(hi, footprint=disc, mode="constant", cval=-np.inf)
         top_lo = ndimage.minimum_filter(lo, footprint=disc, mode="constant", cval=np.inf)
