@@ -136,17 +136,9 @@ def cold_first_frame(build: Build, frames: int = 1, *more: str) -> float:
         try:
             return _sim(build, frames, *more, NUMBA_CACHE_DIR=cache, ARAKNE_JIT="auto")
         finally:
-            _end_compilers(pathlib.Path(cache))
+            from arakne.game.warmup import end_compilers
 
-
-def _end_compilers(cache: pathlib.Path) -> None:
-    import signal
-
-    for lock in cache.rglob("compiling.pid"):
-        try:
-            os.kill(int(lock.read_text().strip()), signal.SIGKILL)
-        except (OSError, ValueError):
-            pass
+            end_compilers(cache)
 
 
 def first_step(build: Build) -> dict:

@@ -21,7 +21,7 @@ import time
 from arakne.systems import jit
 from arakne.systems.warmup import KERNEL_MODULES, steps
 
-__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "start_behind", "switch_if_ready",
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "end_compilers", "start_behind", "switch_if_ready",
            "warm_steps"]
 
 LOCK = "compiling.pid"
@@ -132,6 +132,19 @@ def _release_lock() -> None:
         try:
             (folder / LOCK).unlink()
         except OSError:
+            pass
+
+
+def end_compilers(root) -> None:
+    """End every background compiler that holds a lock under folder ``root`` (benchmarks and tests
+    that start a first run in a scratch cache; the compiler would load the machine after them)."""
+    import pathlib
+    import signal
+
+    for lock in pathlib.Path(root).rglob(LOCK):
+        try:
+            os.kill(int(lock.read_text().strip()), signal.SIGKILL)
+        except (OSError, ValueError):
             pass
 
 

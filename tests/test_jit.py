@@ -9,7 +9,6 @@ import json
 import os
 import pathlib
 import shutil
-import signal
 import subprocess
 import sys
 import textwrap
@@ -27,11 +26,9 @@ def _env(**extra):
 
 def _stop_compiler(cache_root: pathlib.Path) -> None:
     """End a background compiler a test started (it would take the CPU from the rest of the suite)."""
-    for lock in cache_root.rglob("compiling.pid"):
-        try:
-            os.kill(int(lock.read_text().strip()), signal.SIGKILL)
-        except (OSError, ValueError):
-            pass
+    from arakne.game.warmup import end_compilers
+
+    end_compilers(cache_root)
 
 
 @pytest.mark.slow
