@@ -59,3 +59,29 @@ class UserError(Exception):
         if self.got is not _MISSING:
             text += f" (got {_short(self.got)})"
         return printable(" ".join(text.split()))
+
+
+def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl+C or SIGTERM an exception stands for, if it does.
+
+    A signal whose handler raises while a compiled function (a numba kernel)
+    runs surfaces as ``SystemError: ... returned a result with an exception
+    set``, caused by the KeyboardInterrupt: that is the end of the run, not a
+    failing system.
+    """
+    seen = 0
+    while exc is not None and seen < 8:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        exc = exc.__cause__ or exc.__context__
+        seen += 1
+    return None
+
+
+class SystemFailure(RuntimeError):
+    """A system raised while the world was stepping."""
+
+    def __init__(self, name: str, frame: int, error: BaseException):
+        self.name, self.frame, self.error = name, frame, error
+        super().__init__(f"system {name!r} failed at frame {frame}: {type(error).__name__}: "
+                         f"{exception_text(error)}")

@@ -164,9 +164,7 @@ def bind_entities(crowd: Crowd, owner: Owner, store: CrowdStore, old: Crowd | No
     for s in rows:
         ent = int(crowd.spider_entity[s])
         sid = int(crowd.ids[s])
-        if ent in guests:
-            pass
-        elif ent < 0 or not owned_by(ent, owner):
+        if ent not in guests and (ent < 0 or not owned_by(ent, owner)):  # a game's own entity is kept
             ent = esper.create_entity(owner)
             crowd.spider_entity[s] = ent
         esper.add_component(ent, Body(store, sid))

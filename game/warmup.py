@@ -12,6 +12,7 @@ well under a second and prints nothing.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import subprocess
@@ -119,20 +120,16 @@ def start_behind() -> bool:
     except OSError:
         _release_lock()
         return False
-    try:
+    with contextlib.suppress(OSError):
         (jit.cache_dir() / LOCK).write_text(str(_child.pid))
-    except OSError:
-        pass
     return True
 
 
 def _release_lock() -> None:
     folder = jit.cache_dir()
     if folder is not None:
-        try:
+        with contextlib.suppress(OSError):
             (folder / LOCK).unlink()
-        except OSError:
-            pass
 
 
 def end_compilers(root) -> None:
@@ -142,10 +139,8 @@ def end_compilers(root) -> None:
     import signal
 
     for lock in pathlib.Path(root).rglob(LOCK):
-        try:
+        with contextlib.suppress(OSError, ValueError):
             os.kill(int(lock.read_text().strip()), signal.SIGKILL)
-        except (OSError, ValueError):
-            pass
 
 
 def switch_if_ready() -> bool:
@@ -154,13 +149,14 @@ def switch_if_ready() -> bool:
     Cheap while it has not (one file test).  A compiler that died without
     finishing is started again.
     """
+    global _child
     if jit.mode() != "python" or jit.mode_setting() == "python":
         return False
     if jit.is_complete():
         jit.use_compiled()
         return True
     if _child is not None and _child.poll() is not None:  # it ended without finishing
-        globals()["_child"] = None
+        _child = None
         start_behind()
     return False
 

@@ -10,10 +10,12 @@ from typing import Callable, Iterable, Iterator
 
 import esper
 import numpy as np
-from arakne.components import Body, Crowd, CrowdStore, Mover, NoiseSettings, Obstacles, Owner, Terrain
-from arakne.game.constants import DEFAULT_DT, MAX_PAIRS, MAX_SPIDERS
+from arakne.components import Body, Crowd, CrowdStore, Mover, Owner
+from arakne.game.constants import DEFAULT_DT, MAX_SPIDERS
 from arakne.game.errors import UserError
-from arakne.game.errors import exception_text
+from arakne.game.errors import SystemFailure, exception_text, interrupt_behind  # noqa: F401  (their old home)
+from arakne.game.events import EVENTS, dispatch, step_events  # noqa: F401  (EVENTS: the names a game handles)
+from arakne.game.ground_specs import carry_feet, obstacles_from_specs, terrain_from_spec  # noqa: F401
 from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.placement import spawn_ground
@@ -28,98 +30,12 @@ LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distanc
 _world_ids = itertools.count(1)
 
 
-def interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
-    """The Ctrl+C or SIGTERM an exception stands for, if it does.
-
-    A signal whose handler raises while a compiled function (a numba kernel)
-    runs surfaces as ``SystemError: ... returned a result with an exception
-    set``, caused by the KeyboardInterrupt: that is the end of the run, not a
-    failing system.
-    """
-    seen = 0
-    while exc is not None and seen < 8:
-        if isinstance(exc, KeyboardInterrupt):
-            return exc
-        exc = exc.__cause__ or exc.__context__
-        seen += 1
-    return None
-
-
-EVENTS = ("arakne_footfall", "arakne_arrived", "arakne_blocked", "arakne_unreachable")
-"""The events a simulation dispatches after each step (DESIGN §8)."""
-
-
-def _drop_dead_handlers() -> None:
-    """Forget the current world's handlers of our events whose object died.
-
-    esper holds handlers weakly and removes a dead one from the registry of
-    the world current when it dies, which misses (and leaves a dead
-    reference that ``dispatch_event`` would call) when that was another world.
-    """
-    registry = esper.event_registry
-    for name in EVENTS:
-        refs = registry.get(name)
-        if refs:
-            dead = {ref for ref in refs if ref() is None}
-            if dead:
-                refs -= dead
-
-
 def _start_compiling_behind() -> None:
     """On a cold cache, start compiling the kernels in the background (the run walks on them as Python)."""
     if _jit.mode() == "python":
         from arakne.game.warmup import start_behind
 
         start_behind()
-
-
-class SystemFailure(RuntimeError):
-    """A system raised while the world was stepping."""
-
-    def __init__(self, name: str, frame: int, error: BaseException):
-        self.name, self.frame, self.error = name, frame, error
-        super().__init__(f"system {name!r} failed at frame {frame}: {type(error).__name__}: "
-                         f"{exception_text(error)}")
-
-
-def terrain_from_spec(spec) -> Terrain:
-    """The level's terrain, its heightfield generated (version 1, not dirty)."""
-    from arakne.systems.terrain import regenerate
-
-    n = spec.noise
-    terrain = Terrain(kind=spec.kind, size=float(spec.size), resolution=int(spec.resolution),
-                      seed=int(spec.seed),
-                      noise=NoiseSettings(amplitude=n.amplitude, frequency=n.frequency,
-                                          octaves=n.octaves, persistence=n.persistence,
-                                          lacunarity=n.lacunarity, min_value=n.min_value,
-                                          strength=n.strength, offset=tuple(n.offset)))
-    if spec.kind == "heightmap":
-        if spec.grid is None:  # a level made without parse_level: read its grid now
-            from arakne.game.level.checks import terrain_problems
-
-            problems = terrain_problems(spec)
-            if problems:
-                raise problems[0]
-        terrain.grid = spec.grid
-        terrain.resolution = int(spec.grid.shape[0])
-    regenerate(terrain)
-    return terrain
-
-
-def obstacles_from_specs(specs: Iterable) -> Obstacles:
-    boxes, ramps, spheres, cylinders = [], [], [], []
-    for ob in specs:
-        c = list(map(float, ob.center))
-        if ob.shape in ("box", "ramp"):
-            row = c + [s / 2.0 for s in ob.size] + [math.radians(ob.yaw)]
-            (boxes if ob.shape == "box" else ramps).append(row)
-        elif ob.shape == "sphere":
-            spheres.append(c + [float(ob.radius)])
-        elif ob.shape == "cylinder":
-            cylinders.append(c + [float(ob.radius), float(ob.height) / 2.0])
-    arr = lambda rows, w: np.array(rows, dtype=np.float64).reshape(len(rows), w)
-    return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4),
-                     cylinders=arr(cylinders, 5))
 
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
@@ -389,7 +305,7 @@ class Simulation:
                 self.disabled[name] = f"{type(error).__name__}: {exception_text(error)}"
             self.frame = frame
             self.t = frame * dt
-        self._dispatch(self._events(before))
+        dispatch(self, step_events(self, before))
 
     def _written(self, name: str, proc) -> tuple[str, ...]:
         """The watched arrays to check after system ``name``: all, unless a built-in stage says which it writes.
@@ -674,7 +590,7 @@ class Simulation:
         specs = parse_obstacles(obstacles, float(self.terrain.size), "set_obstacles")
         new = obstacles_from_specs(specs)
         old = self.obstacles
-        self._carry_feet(old, new)
+        carry_feet(self.crowd, old, new)
         for name in ("boxes", "ramps", "spheres", "cylinders"):
             setattr(old, name, getattr(new, name))
         changed(old)  # the same component, its version bumped: every cache on it rebuilds
@@ -711,44 +627,6 @@ class Simulation:
         t.version += 1
         t.dirty = False
 
-    def _carry_feet(self, old: Obstacles, new: Obstacles) -> None:
-        """Planted feet on an obstacle that moved from ``old`` to ``new`` move with it."""
-        c = self.crowd
-        feet = np.flatnonzero(~c.stepping)
-        if feet.size == 0:
-            return
-        p = c.handle[feet]
-        moved = np.zeros((len(feet), 3))
-        done = np.zeros(len(feet), bool)
-        margin = 0.05
-        for name in ("boxes", "ramps", "spheres", "cylinders"):
-            a, b = getattr(old, name), getattr(new, name)
-            if a.shape != b.shape:
-                continue
-            for i in np.flatnonzero(np.any(a != b, axis=1)):
-                o, n = a[i], b[i]
-                d = p - o[:3]
-                if name in ("boxes", "ramps"):
-                    co, so = math.cos(o[6]), math.sin(o[6])
-                    lx, lz = d[:, 0] * co - d[:, 2] * so, d[:, 0] * so + d[:, 2] * co
-                    on = ((np.abs(lx) <= o[3] + margin) & (np.abs(d[:, 1]) <= o[4] + margin)
-                          & (np.abs(lz) <= o[5] + margin))
-                    cn, sn = math.cos(n[6]), math.sin(n[6])
-                    to = np.column_stack([n[0] + lx * cn + lz * sn, n[1] + d[:, 1], n[2] - lx * sn + lz * cn])
-                elif name == "spheres":
-                    on = np.linalg.norm(d, axis=1) <= o[3] + margin
-                    to = p + (n[:3] - o[:3])
-                else:
-                    on = (np.hypot(d[:, 0], d[:, 2]) <= o[3] + margin) & (np.abs(d[:, 1]) <= o[4] + margin)
-                    to = p + (n[:3] - o[:3])
-                on &= ~done
-                moved[on] = (to - p)[on]
-                done |= on
-        if done.any():
-            rows = feet[done]
-            c.handle[rows] += moved[done]
-            c.step_from[rows] += moved[done]
-
     def _check_open(self, what: str) -> None:
         if self.closed:
             raise UserError(what, None, f"simulation {self.context!r} is closed")
@@ -776,70 +654,7 @@ class Simulation:
     def _frame_end(self) -> None:
         before, self._before = getattr(self, "_before", None), None
         if before is not None:
-            self._dispatch(self._events(before))
-
-    def _dispatch(self, events: list[tuple]) -> None:
-        """Send ``events`` to the handlers of the caller's world (current), then of this simulation's own.
-
-        esper keeps handlers per world: a game's own are in its world, a
-        mod's (set up inside the simulation's world) in that one.
-        """
-        if not events:
-            return
-        _drop_dead_handlers()
-        for event in events:
-            esper.dispatch_event(*event)
-        if self.context != esper.current_world and self.context in esper.list_worlds():
-            called = {name: {ref() for ref in esper.event_registry.get(name, ())} for name in EVENTS}
-            with self.world():  # the handlers set only here (a mod's), each called once
-                _drop_dead_handlers()
-                for event in events:
-                    for ref in list(esper.event_registry.get(event[0], ())):
-                        func = ref()
-                        if func is not None and func not in called[event[0]]:
-                            func(*event[1:])
-    def _listening(self) -> set[str]:
-        """Our events someone handles, in the caller's world or this simulation's."""
-        names = {n for n in EVENTS if esper.event_registry.get(n)}
-        if self.context != esper.current_world and self.context in esper.list_worlds():
-            with self.world():
-                names |= {n for n in EVENTS if esper.event_registry.get(n)}
-        return names
-
-    def _events(self, before) -> list[tuple]:
-        """The events of the step just run, from the state ``before`` it (only those someone handles).
-
-        Arrivals are tracked whether or not anyone listens, so a handler set
-        later hears only the arrivals that come after it.
-        """
-        c = self.crowd
-        out: list[tuple] = []
-        wanted = self._listening()
-        stepping, blocked, unreachable = before
-        ids = c.ids
-        if "arakne_footfall" in wanted and len(stepping) == c.n_legs:
-            for r in np.flatnonzero(stepping & ~c.stepping):
-                out.append(("arakne_footfall", self, int(ids[c.spider[r]]), int(c.index[r]),
-                            c.handle[r].copy()))
-        if "arakne_blocked" in wanted and len(blocked) == c.n_spiders:
-            for s in np.flatnonzero(c.blocked & ~blocked):
-                out.append(("arakne_blocked", self, int(ids[s])))
-        if "arakne_unreachable" in wanted and len(c.unreachable) == c.n_spiders:
-            was = unreachable if len(unreachable) == c.n_spiders else np.zeros(c.n_spiders, bool)
-            for s in np.flatnonzero(c.unreachable & ~was):
-                out.append(("arakne_unreachable", self, int(ids[s]), tuple(map(float, c.target[s]))))
-        route = self.route
-        if len(self._arrived) == c.n_spiders and route.n_spiders == c.n_spiders:
-            final = (route.count > 0) & (c.waypoint >= route.count - 1) & ~(route.patrol & (route.count > 1))
-            d = np.hypot(*(c.pos[:, [0, 2]] - c.target).T)
-            at = c.has_target & final & (d <= c.stop_distance + 0.01)
-            told = self._arrived & np.all(self._arrived_target == c.target, axis=1)
-            for s in np.flatnonzero(at & ~told):
-                self._arrived[s] = True
-                self._arrived_target[s] = c.target[s]
-                if "arakne_arrived" in wanted:
-                    out.append(("arakne_arrived", self, int(ids[s]), tuple(map(float, c.target[s]))))
-        return out
+            dispatch(self, step_events(self, before))
 
     def close(self) -> None:
         """Take Arakne out of esper: its own world, or in a world you passed in, only its part.

@@ -24,6 +24,7 @@ were not used for :data:`PRUNE_DAYS` days are removed.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -107,12 +108,10 @@ def cache_dir() -> pathlib.Path | None:
         folder = root / name
         if _writable(folder):
             stamp = folder / _STAMP
-            try:
+            with contextlib.suppress(OSError):
                 if not stamp.exists() or time.time() - stamp.stat().st_mtime > 86400:
                     stamp.write_bytes(b"")
                     _prune(root, name)
-            except OSError:
-                pass
             return folder
     return None
 
@@ -158,10 +157,8 @@ def is_complete() -> bool:
 def mark_complete() -> None:
     folder = cache_dir()
     if folder is not None:
-        try:
+        with contextlib.suppress(OSError):
             (folder / COMPLETE).write_bytes(b"")
-        except OSError:
-            pass
 
 
 def _start_mode() -> str:

@@ -1,0 +1,98 @@
+"""The events a simulation tells the game after each step, through esper's own ``dispatch_event``.
+
+The simulation keeps the state of the frame before (``Simulation._frame_start``);
+:func:`step_events` compares it with the state after and :func:`dispatch`
+sends what it found to the handlers of the caller's world, then to those set
+only in the simulation's own (a mod's).
+"""
+
+from __future__ import annotations
+
+import esper
+import numpy as np
+
+EVENTS = ("arakne_footfall", "arakne_arrived", "arakne_blocked", "arakne_unreachable")
+"""The events a simulation dispatches after each step (DESIGN §8)."""
+
+
+def drop_dead_handlers() -> None:
+    """Forget the current world's handlers of our events whose object died.
+
+    esper holds handlers weakly and removes a dead one from the registry of
+    the world current when it dies, which misses (and leaves a dead
+    reference that ``dispatch_event`` would call) when that was another world.
+    """
+    registry = esper.event_registry
+    for name in EVENTS:
+        refs = registry.get(name)
+        if refs:
+            dead = {ref for ref in refs if ref() is None}
+            if dead:
+                refs -= dead
+
+
+def dispatch(sim, events: list[tuple]) -> None:
+    """Send ``events`` to the handlers of the caller's world (current), then of this simulation's own.
+
+    esper keeps handlers per world: a game's own are in its world, a
+    mod's (set up inside the simulation's world) in that one.
+    """
+    if not events:
+        return
+    drop_dead_handlers()
+    for event in events:
+        esper.dispatch_event(*event)
+    if sim.context != esper.current_world and sim.context in esper.list_worlds():
+        called = {name: {ref() for ref in esper.event_registry.get(name, ())} for name in EVENTS}
+        with sim.world():  # the handlers set only here (a mod's), each called once
+            drop_dead_handlers()
+            for event in events:
+                for ref in list(esper.event_registry.get(event[0], ())):
+                    func = ref()
+                    if func is not None and func not in called[event[0]]:
+                        func(*event[1:])
+
+
+def listening(sim) -> set[str]:
+    """Our events someone handles, in the caller's world or this simulation's."""
+    names = {n for n in EVENTS if esper.event_registry.get(n)}
+    if sim.context != esper.current_world and sim.context in esper.list_worlds():
+        with sim.world():
+            names |= {n for n in EVENTS if esper.event_registry.get(n)}
+    return names
+
+
+def step_events(sim, before) -> list[tuple]:
+    """The events of the step just run, from the state ``before`` it (only those someone handles).
+
+    Arrivals are tracked whether or not anyone listens, so a handler set
+    later hears only the arrivals that come after it.
+    """
+    c = sim.crowd
+    out: list[tuple] = []
+    wanted = listening(sim)
+    stepping, blocked, unreachable = before
+    ids = c.ids
+    if "arakne_footfall" in wanted and len(stepping) == c.n_legs:
+        for r in np.flatnonzero(stepping & ~c.stepping):
+            out.append(("arakne_footfall", sim, int(ids[c.spider[r]]), int(c.index[r]),
+                        c.handle[r].copy()))
+    if "arakne_blocked" in wanted and len(blocked) == c.n_spiders:
+        for s in np.flatnonzero(c.blocked & ~blocked):
+            out.append(("arakne_blocked", sim, int(ids[s])))
+    if "arakne_unreachable" in wanted and len(c.unreachable) == c.n_spiders:
+        was = unreachable if len(unreachable) == c.n_spiders else np.zeros(c.n_spiders, bool)
+        for s in np.flatnonzero(c.unreachable & ~was):
+            out.append(("arakne_unreachable", sim, int(ids[s]), tuple(map(float, c.target[s]))))
+    route = sim.route
+    if len(sim._arrived) == c.n_spiders and route.n_spiders == c.n_spiders:
+        final = (route.count > 0) & (c.waypoint >= route.count - 1) & ~(route.patrol & (route.count > 1))
+        d = np.hypot(*(c.pos[:, [0, 2]] - c.target).T)
+        at = c.has_target & final & (d <= c.stop_distance + 0.01)
+        told = sim._arrived & np.all(sim._arrived_target == c.target, axis=1)
+        for s in np.flatnonzero(at & ~told):
+            sim._arrived[s] = True
+            sim._arrived_target[s] = c.target[s]
+            if "arakne_arrived" in wanted:
+                out.append(("arakne_arrived", sim, int(ids[s]), tuple(map(float, c.target[s]))))
+    return out
