@@ -22,8 +22,8 @@ import numpy as np
 
 from arakne.systems import climb
 from arakne.systems.body_box import body_boxes, fill_pieces
-from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
+from arakne.systems.ground_service import ground
 from arakne.systems.frames import (
     forward_on,
     level_directions,
@@ -93,8 +93,7 @@ def bodies_collide(pos, yaw, rows: np.ndarray, heights: np.ndarray, pieces, terr
     c = centres[:, None, :] + np.repeat(offsets[rows], j, axis=0)
     h = np.repeat(half[rows], j, axis=0)
     yaw = np.repeat(np.repeat(yaw[rows], j), p)
-    hits = boxes_collide(c.reshape(-1, 3), yaw, h.reshape(-1, 3), terrain.heights, terrain.size,
-                         obstacles)
+    hits = ground(terrain, obstacles).boxes_collide(c.reshape(-1, 3), yaw, h.reshape(-1, 3))
     return hits.reshape(m, j, p).any(axis=2)
 
 
@@ -315,8 +314,6 @@ def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
     """
     if rows.size == 0:
         return
-    from arakne.systems.solids import box_penetration, boxes_least_distance
-
     k = BODY.aside_directions
     dirs = np.concatenate([level_directions(k), np.zeros((1, 3))])  # the last: stay
     m = len(rows)
@@ -324,10 +321,10 @@ def step_aside(crowd, rows: np.ndarray, dt: float, terrain, obstacles) -> None:
     centers = (crowd.pos[rows][:, None, :] + step[:, None, None] * dirs[None]).reshape(-1, 3)
     up, fwd = np.repeat(crowd.up[rows], k + 1, axis=0), np.repeat(crowd.forward[rows], k + 1, axis=0)
     half = np.repeat(0.5 * crowd.size[rows], k + 1, axis=0)
-    h, size = terrain.heights, terrain.size
-    room, _ = boxes_least_distance(centers, up, fwd, half, ASIDE_SAMPLES, h, size, obstacles)
+    g = ground(terrain, obstacles)
+    room, _ = g.least_distance(centers, up, fwd, half, ASIDE_SAMPLES)
     room = room.reshape(m, k + 1)
-    clear = box_penetration(centers, up, fwd, half, h, size, obstacles).reshape(m, k + 1) <= 0.0
+    clear = g.box_depth(centers, up, fwd, half).reshape(m, k + 1) <= 0.0
     score = np.where(clear, room, -np.inf)
     best = np.argmax(score[:, :k], axis=1)
     go = score[np.arange(m), best] > room[:, k] + 1e-9

@@ -25,9 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from arakne.systems.arrive import arrive_speed
-from arakne.systems.raycast import cast_down
 from arakne.systems.frames import MAX_TURN, body_to_world, plane_normals, turn_toward
-from arakne.systems.solids import signed_distance
+from arakne.systems import ground_service
 from arakne.systems.surface import (body_clearance, box_surface_samples, face_heading, footholds,
                                     probe_normal, push_out, rotate_in_plane, transport)
 from arakne.systems.modes import legs_of, modes_of
@@ -45,7 +44,7 @@ def target_tops(crowd, rows: np.ndarray, terrain, obstacles) -> np.ndarray:
     """(m,) height of the topmost surface at each target's [x, z]: where the target is."""
     tgt = crowd.target[rows]
     o = np.stack([tgt[:, 0], np.full(len(rows), CLIMB.top_probe_y), tgt[:, 1]], axis=1)
-    p, hit, _ = cast_down(o, terrain.heights, terrain.size, obstacles)
+    p, hit, _ = ground_service.ground(terrain, obstacles).down(o)
     return np.where(hit, p[:, 1], -np.inf)
 
 
@@ -179,8 +178,7 @@ def _face_normals(crowd, terrain, obstacles, rows, legs, start):
     planted = ~crowd.stepping[legs]
     normals = np.zeros((len(legs), 3))
     if planted.any():
-        _, n = signed_distance(crowd.handle[legs[planted]], terrain.heights, terrain.size, obstacles,
-                               with_normal=True)
+        _, n = ground_service.ground(terrain, obstacles).distance(crowd.handle[legs[planted]], with_normal=True)
         normals[planted] = n
     g = np.add.reduceat(normals, start)
     gn = np.linalg.norm(g, axis=1, keepdims=True)
@@ -224,7 +222,7 @@ def roll_round_rims(crowd, rows, goal, terrain, obstacles) -> np.ndarray:
     _, _, under = probe_normal(pos, -up, CLIMB.roll_reach * crowd.default_height[rows], terrain, obstacles)
     off = np.flatnonzero(~under)
     if off.size:
-        _, n = signed_distance(pos[off], terrain.heights, terrain.size, obstacles, with_normal=True)
+        _, n = ground_service.ground(terrain, obstacles).distance(pos[off], with_normal=True)
         goal = goal.copy()
         goal[off] = n
     return goal

@@ -16,11 +16,9 @@ import numpy as np
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.footing import NEAR_SOLID, NEEDS_FIX, PAST_DROP, ride_and_cast
 from arakne.systems.gait import point_in_solid
-from arakne.systems.ground_data import points_near_obstacles
+from arakne.systems.ground_service import ground
 from arakne.systems.ik import LIFT
 from arakne.systems.ledges import keep_targets_on_top
-from arakne.systems.raycast import cast_down
-from arakne.systems.solids import cast_rays, segment_penetration
 from arakne.systems.params import GROUNDING, LEDGES
 
 WORLD_DOWN = np.array([0.0, -1.0, 0.0])
@@ -55,7 +53,7 @@ def cast_along_down(origins, down, terrain, obstacles, extra=None):
         t = (o[:, 1] - points[tilted, 1]) / np.maximum(-d[:, 1], 0.2)  # along the ray to that height
         spot = o + d * t[:, None]
         spot[:, 1] = o[:, 1]
-        p, h, _ = cast_down(spot, terrain.heights, terrain.size, obstacles)
+        p, h, _ = ground(terrain, obstacles).down(spot)
         points[tilted[h]] = p[h]
     rest = (all_points[n:], all_hit[n:], all_normals[n:])
     return points, hit, rest
@@ -137,10 +135,10 @@ def no_room(points, terrain, obstacles) -> np.ndarray:
     bottom of a box on the terrain) is reached only through that solid.
     """
     out = np.zeros(len(points), bool)
-    near = np.flatnonzero(points_near_obstacles(points, obstacles, foot_room()))  # the terrain has no overhangs
+    near = np.flatnonzero(ground(terrain, obstacles).near(points, foot_room()))  # the terrain has no overhangs
     if near.size:
         p = points[near]
-        over = segment_penetration(p + LIFT, p + foot_room(), terrain.heights, terrain.size, obstacles)
+        over = ground(terrain, obstacles).segment_depth(p + LIFT, p + foot_room())
         out[near] = (over > 1e-3) | point_in_solid(p + LIFT, terrain, obstacles)
     return out
 
@@ -159,7 +157,7 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach)
     r, o = roots[bad], origins[bad].copy()
     way = o - r
     dist = np.linalg.norm(way, axis=1)
-    t, _, cut = cast_rays(r, way, dist, terrain.heights, terrain.size, obstacles)
+    t, _, cut = ground(terrain, obstacles).rays(r, way, dist)
     back = np.maximum(np.where(cut, t, dist) - GROUNDING.wall_margin, 0.0) / np.maximum(dist, 1e-12)
     o = r + way * back[:, None]
     u = up[bad]
@@ -171,7 +169,7 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach)
         tries = o[left] - flat[left] * (1.0 - keep) * back[left, None]
         down = np.broadcast_to(WORLD_DOWN, tries.shape) if vertical else -u[left]
         p, h, _ = cast_along_down(tries, down, terrain, obstacles)
-        d = segment_penetration(r[left], p + LIFT, terrain.heights, terrain.size, obstacles)
+        d = ground(terrain, obstacles).segment_depth(r[left], p + LIFT)
         inside = no_room(p, terrain, obstacles)
         near = np.linalg.norm(p - r[left], axis=1) <= reach[left]
         good = h & (d <= GROUNDING.target_clear) & ~inside & near
@@ -184,7 +182,7 @@ def _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, reach)
 
 def _cast_vertical(origins, terrain, obstacles):
     """``cast_down`` from ``origins`` (m,3); past the square's edge the ground goes on at the edge's height."""
-    points, hit, normals = cast_down(origins, terrain.heights, terrain.size, obstacles)
+    points, hit, normals = ground(terrain, obstacles).down(origins)
     if not hit.all():
         _beyond_edge(origins, points, hit, terrain, obstacles)
     return points, hit, normals
@@ -196,7 +194,7 @@ def _beyond_edge(origins, points, hit, terrain, obstacles) -> None:
     half = terrain.size / 2.0
     edge = origins[miss].copy()
     edge[:, [0, 2]] = np.clip(edge[:, [0, 2]], -half, half)
-    again, found, _ = cast_down(edge, terrain.heights, terrain.size, obstacles)
+    again, found, _ = ground(terrain, obstacles).down(edge)
     points[miss, 1] = np.where(found, again[:, 1], points[miss, 1])
     points[miss, 0], points[miss, 2] = origins[miss, 0], origins[miss, 2]
     hit[miss] = found

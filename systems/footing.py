@@ -26,8 +26,9 @@ import numpy as np
 from arakne.systems.jit import njit, prange
 
 from arakne.systems.ground_data import (
-    MAXX, MAXY, MAXZ, MINX, MINY, MINZ, as_heights, pack_obstacles, tri_height,
+    MAXX, MAXY, MAXZ, MINX, MINY, MINZ, tri_height,
 )
+from arakne.systems.ground_service import ground
 from arakne.systems.parallel import ROW, twin
 from arakne.systems.raycast import down_one
 from arakne.systems.solids import overlaps_box, sd_union, segment_depth
@@ -318,7 +319,8 @@ def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, m
     if not lead_on:
         vel = np.zeros((1, 3))
         turn_rate = np.zeros(1)
-    po = pack_obstacles(obstacles)
+    g = ground(terrain, obstacles)
+    po = g.packed
     points = np.empty((n, 3))
     origins = np.empty((n, 3))
     roots = np.empty((n, 3))
@@ -328,7 +330,7 @@ def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, m
     _ride(n, rows, crowd.spider, crowd.pos, crowd.up, crowd.forward, np.ascontiguousarray(vel, f8),
        np.ascontiguousarray(turn_rate, f8), lead_on, float(lead_steps), float(max_turn), crowd.rest_local,
        crowd.root_local, crowd.step_gap, crowd.leg_speed, crowd.reach, crowd.max_step_height, crowd.default_height,
-       crowd.climb, crowd.stepping, crowd.handle, crowd.step_from, as_heights(terrain.heights), float(terrain.size),
+       crowd.climb, crowd.stepping, crowd.handle, crowd.step_from, g.heights, g.size,
        po.data, po.grid, po.start, po.items, np.asarray(lift, f8), np.asarray(room, f8), float(clear),
        float(drop_slack), origins, roots, points, hit, flags)
     return points, hit, origins, roots, flags
@@ -389,9 +391,10 @@ def recast_feet(crowd, terrain, obstacles, on_surface, recast) -> None:
     a step over itself (never over the hip), at least ``recast``.  Past the
     square the ray is re-cast from the nearest edge point.
     """
-    po = pack_obstacles(obstacles)
+    g = ground(terrain, obstacles)
+    po = g.packed
     _feet(len(crowd.spider), crowd.spider, crowd.stepping, crowd.handle, crowd.ground_normal, crowd.max_step_height, crowd.pos,
-       as_heights(terrain.heights), float(terrain.size), po.data, po.grid, po.start, po.items,
+       g.heights, g.size, po.data, po.grid, po.start, po.items,
        float(on_surface), float(recast))
 
 
@@ -467,10 +470,11 @@ def swing_clear(crowd, rows, terrain, obstacles, gap) -> np.ndarray:
         Entries of ``rows`` whose inside test is left to the caller.
     """
     rows = np.ascontiguousarray(rows, dtype=np.int64).reshape(-1)
-    po = pack_obstacles(obstacles)
+    g = ground(terrain, obstacles)
+    po = g.packed
     left = np.empty(rows.shape[0], dtype=np.bool_)
     _swing(rows.shape[0], rows, crowd.spider, crowd.handle, crowd.step_from, crowd.target_pos, crowd.step_height, crowd.pos,
-       as_heights(terrain.heights), float(terrain.size), po.data, po.grid, po.start, po.items, float(gap),
+       g.heights, g.size, po.data, po.grid, po.start, po.items, float(gap),
        PROBE_MARGIN, FLOOR_BELOW, left)
     return np.flatnonzero(left)
 

@@ -6,16 +6,14 @@ import esper
 import numpy as np
 
 from arakne.systems import climb, ground_service
-from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.footing import swing_clear
 from arakne.systems.frames import level_directions
 from arakne.systems.stepping import advance_steps, choose_steps, lags
-from arakne.systems.terrain_gen import height_at
 from arakne.systems.params import GAIT
 
-FLOOR = np.full((2, 2), -1e6)
-"""A heightfield far below everything: the box test then sees only the obstacles."""
+FLOOR = ground_service.FLOOR
+"""A heightfield far below everything: the box test then sees only the obstacles (``Ground.solids``)."""
 ESCAPE_DIRS = level_directions(GAIT.escape_directions)
 
 
@@ -87,8 +85,9 @@ def push_out_of_solids(points, rows, terrain, obstacles, gap, toward=None) -> No
 
 def point_in_solid(points, terrain, obstacles) -> np.ndarray:
     """(n,) True where a point is under the terrain or inside an obstacle (a conservative box test)."""
-    under = height_at(terrain.heights, terrain.size, points[:, 0], points[:, 2]) > points[:, 1]
-    probe = boxes_collide(points, 0.0, np.full(3, 1e-4), FLOOR, terrain.size, obstacles)
+    g = ground_service.ground(terrain, obstacles)
+    under = g.height(points[:, 0], points[:, 2]) > points[:, 1]
+    probe = g.solids.boxes_collide(points, 0.0, np.full(3, 1e-4))
     return under | probe
 
 

@@ -17,7 +17,15 @@ kernel family:
 :meth:`Ground.pick`         the same rays with their hit points (picking, the camera)
 :meth:`Ground.down`         vertical rays (``systems.raycast.cast_down``)
 :meth:`Ground.boxes_collide`  yaw-rotated boxes against the ground
+:meth:`Ground.height`       the terrain's height under points (``terrain_gen.height_at``)
+:meth:`Ground.near`         which points are near an obstacle's bounds (a cheap pre-test)
+:attr:`Ground.solids`       the same obstacles over a floor far below: queries of
+                            the obstacles alone (a slope is no wall; :func:`solids`
+                            without a terrain)
 ==========================  =====================================================
+
+The fused kernels (``systems.footing``) read :attr:`Ground.heights`,
+:attr:`Ground.size` and :attr:`Ground.packed` directly.
 
 A :class:`Ground` is rebuilt when the terrain's or the obstacles' ``version``
 changes (the terrain stage bumps it; code that edits arrays in place calls
@@ -32,37 +40,55 @@ import numpy as np
 
 from arakne.systems.ground_data import as_heights, pack_obstacles
 
-__all__ = ["Ground", "ground", "derived"]
+__all__ = ["FLOOR", "Ground", "ground", "solids", "derived"]
+
+
+FLOOR = np.full((2, 2), -1e6)
+"""The heights of :attr:`Ground.solids`: a floor no query reaches."""
 
 
 def _stamp(terrain, obstacles) -> tuple:
-    t = (id(terrain), int(getattr(terrain, "version", 0)), id(getattr(terrain, "heights", None)))
+    t = (id(terrain), int(getattr(terrain, "version", 0)), id(getattr(terrain, "heights", None)),
+         float(terrain.size))
     if obstacles is None:
         return t + (None,)
-    arrays = tuple(getattr(obstacles, k) for k in ("boxes", "ramps", "spheres", "cylinders"))
+    arrays = tuple(getattr(obstacles, k, None) for k in ("boxes", "ramps", "spheres", "cylinders"))
     return t + (id(obstacles), int(getattr(obstacles, "version", 0))) + tuple(id(a) for a in arrays)
 
 
 class Ground:
     """One version of the ground (see the module docstring); build it with :func:`ground`."""
 
-    def __init__(self, terrain, obstacles):
+    def __init__(self, terrain, obstacles, heights=None):
         self.terrain = terrain
         self.obstacles = obstacles
-        self.heights = as_heights(terrain.heights)
+        self.heights = as_heights(terrain.heights if heights is None else heights)
         self.size = float(terrain.size)
         self.packed = pack_obstacles(obstacles)
         self._derived: dict = {}
         # the stamp holds ids: keep the objects (and their arrays) alive so no id is reused
         self._keep = (terrain, getattr(terrain, "heights", None), obstacles,
-                      None if obstacles is None else (obstacles.boxes, obstacles.ramps, obstacles.spheres,
-                                                      obstacles.cylinders))
+                      tuple(getattr(obstacles, k, None) for k in ("boxes", "ramps", "spheres", "cylinders")))
+
+    @classmethod
+    def of(cls, heights, size, obstacles=None) -> "Ground":
+        """A ground of raw arrays, not kept (a one-off job such as a walkable map's build).
+
+        ``heights`` (R, R) spanning the square of side ``size``; ``obstacles``
+        a :class:`components.Obstacles`, a ``PackedObstacles`` or None.
+        """
+        return cls(_Heights(heights, float(size)), obstacles)
 
     def derived(self, name, build):
         """``build(self)`` once for this ground version, under ``name``."""
         if name not in self._derived:
             self._derived[name] = build(self)
         return self._derived[name]
+
+    @property
+    def solids(self) -> "Ground":
+        """This ground's obstacles over :data:`FLOOR` (the same square): the obstacles alone."""
+        return self.derived("solids", lambda g: Ground(g.terrain, g.obstacles, FLOOR))
 
     # ------------------------------------------------------------------ queries
 
@@ -120,6 +146,18 @@ class Ground:
 
         return boxes_collide(centers, yaws, half, self.heights, self.size, self.packed)
 
+    def height(self, x, z):
+        """``terrain_gen.height_at``: (n,) the terrain's height at ``x``, ``z`` (clamped into the square)."""
+        from arakne.systems.terrain_gen import height_at
+
+        return height_at(self.heights, self.size, x, z)
+
+    def near(self, points, margin):
+        """``ground_data.points_near_obstacles``: (n,) which points are within ``margin`` of an obstacle's bounds."""
+        from arakne.systems.ground_data import points_near_obstacles
+
+        return points_near_obstacles(points, self.packed, margin)
+
 
 _GROUNDS: dict = {}
 
@@ -135,6 +173,16 @@ def ground(terrain, obstacles) -> Ground:
     return g
 
 
+class _Heights:
+    """A terrain's heights and square alone (:meth:`Ground.of`)."""
+
+    version = 0
+
+    def __init__(self, heights, size):
+        self.heights = heights
+        self.size = size
+
+
 class _NoTerrain:
     heights = np.zeros((2, 2))
     size = 1.0
@@ -142,6 +190,11 @@ class _NoTerrain:
 
 
 _NO_TERRAIN = _NoTerrain()
+
+
+def solids(obstacles) -> Ground:
+    """The :attr:`Ground.solids` of an obstacle set alone (no terrain at all), built once per its version."""
+    return ground(_NO_TERRAIN, obstacles).solids
 
 
 def derived(obstacles, name, build):

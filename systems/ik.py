@@ -7,7 +7,7 @@ import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
-from arakne.systems.solids import chain_penetration as chain_depths
+from arakne.systems.ground_service import ground
 from arakne.systems.params import IK
 
 LIFT = np.array([0.0, IK.surface_lift, 0.0])
@@ -177,7 +177,7 @@ def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obst
     """
     rows = np.asarray(rows)
     nbones = crowd.nbones if _every_leg(crowd, rows) else crowd.nbones[rows]
-    return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, IK.surface_lift)
+    return ground(terrain, obstacles).chain_depth(joints, nbones, lift=IK.surface_lift)
 
 
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:

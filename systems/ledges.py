@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from arakne.systems.frames import body_to_world
-from arakne.systems.raycast import cast_down
+from arakne.systems.ground_service import ground
 from arakne.systems.params import LEDGES
 
 
@@ -79,7 +79,7 @@ def _pull_in(crowd, points, terrain, obstacles, bad, left, centre, o, ref, limit
     for keep in keeps:
         tries = o[left].copy()
         tries[:, [0, 2]] = centre[left][:, [0, 2]] + (o[left][:, [0, 2]] - centre[left][:, [0, 2]]) * keep
-        p, h, _ = cast_down(tries, terrain.heights, terrain.size, obstacles)
+        p, h, _ = ground(terrain, obstacles).down(tries)
         k = bad[left]
         ok = h & (np.abs(ref[k] - p[:, 1]) <= limit[k])
         points[bad[left[ok]]] = p[ok]
@@ -140,7 +140,7 @@ def settle_feet_on_top(crowd, ground_y, terrain, obstacles) -> None:
 
 def ground_under(xz_y, terrain, obstacles) -> np.ndarray:
     """(n,) height of the first surface under each point (n,3); -inf where there is none."""
-    p, h, _ = cast_down(xz_y, terrain.heights, terrain.size, obstacles)
+    p, h, _ = ground(terrain, obstacles).down(xz_y)
     return np.where(h, p[:, 1], -np.inf)
 
 

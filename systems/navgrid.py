@@ -45,10 +45,8 @@ from arakne.systems.jit import njit
 
 from arakne.systems.body import search_heights
 from arakne.systems.params import BODY
-from arakne.systems.collide import boxes_collide
 from arakne.systems.ground_data import MAXX, MAXZ, MINX, MINZ
-from arakne.systems.raycast import cast_down, pack_obstacles
-from arakne.systems.terrain_gen import height_at
+from arakne.systems.ground_service import Ground
 
 CELL = 0.25
 """Default cell side (m) of the walkable map."""
@@ -372,8 +370,8 @@ class NavGridBuild:
         self.grid: NavGrid | None = None
         self.frames = 0
         self.passes = 0
-        self._steps = _build_steps(np.array(heights, dtype=np.float64), float(size),
-                                   pack_obstacles(obstacles), np.asarray(half, dtype=np.float64),
+        self._steps = _build_steps(Ground.of(np.array(heights, dtype=np.float64), size, obstacles),
+                                   np.asarray(half, dtype=np.float64),
                                    float(default_height), float(max_step), float(reach),
                                    float(foot_radius), cell)
         next(self._steps)
@@ -422,14 +420,14 @@ def terrain_bound(heights, size, x, z, r) -> np.ndarray:
     return top[i, j]
 
 
-def _solid_below(x, z, low, top, size, packed) -> np.ndarray:
+def _solid_below(x, z, low, top, g: Ground) -> np.ndarray:
     """(m,) bool: whether the column from ``low`` up to ``top`` is solid at every probe (a step, not a bar overhead)."""
     y = low[:, None] + (top - low)[:, None] * STEP_PROBES[None, :]
     y[:, 0] = np.minimum(low + 0.02, top)
     y[:, -1] = np.maximum(top - 0.02, low)
     m = len(x)
     pts = np.stack([np.repeat(x, len(STEP_PROBES)), y.ravel(), np.repeat(z, len(STEP_PROBES))], axis=1)
-    inside = boxes_collide(pts, 0.0, np.full(3, 1e-4), np.full((2, 2), -1e6), size, packed)
+    inside = g.solids.boxes_collide(pts, 0.0, np.full(3, 1e-4))
     return inside.reshape(m, len(STEP_PROBES)).all(axis=1)
 
 
@@ -451,8 +449,9 @@ def _chunk_end(cost: np.ndarray, i: int, left: float) -> int:
     return max(int(np.searchsorted(cost, int(done + left), side="right")), i + 1)
 
 
-def _build_steps(heights, size, packed, half, default_height, max_step, reach, foot_radius, cell):
+def _build_steps(g: Ground, half, default_height, max_step, reach, foot_radius, cell):
     """The build as a generator: receives the work left in the frame, yields the units each slice used."""
+    size = g.size
     cell = cell_size(size) if cell is None else float(cell)
     n = max(2, int(math.floor(size / cell)))
     x0 = -0.5 * (n - 1) * cell
@@ -471,7 +470,7 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     todo = np.arange(m)
     # a second, higher ray (a step up) only where an obstacle could hold a top: the terrain is
     # found alike from any height
-    high = near_obstacles(xs, packed, 1e-6).ravel() if max_step > rise else np.zeros(m, bool)
+    high = near_obstacles(xs, g.packed, 1e-6).ravel() if max_step > rise else np.zeros(m, bool)
     for p in range(GROUND_PASSES):
         new = ground.copy()
         cost = np.cumsum(1 + high[todo])
@@ -481,12 +480,12 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
                 left = yield END_FRAME
             rows = todo[i: _chunk_end(cost, i, left)]
             if p == 0:
-                terrain[rows] = height_at(heights, size, xf[rows], zf[rows])
+                terrain[rows] = g.height(xf[rows], zf[rows])
             up = rows[high[rows]]
             o = np.stack([np.concatenate([xf[rows], xf[up]]),
                           np.concatenate([ref[rows] + rise, ref[up] + max_step]),
                           np.concatenate([zf[rows], zf[up]])], axis=1)
-            pts, hit, _ = cast_down(o, heights, size, packed)
+            pts, hit, _ = g.down(o)
             tops = np.where(hit, pts[:, 1], -np.inf)
             low, top = tops[: len(rows)], tops[len(rows):]
             new[rows] = low
@@ -499,7 +498,7 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
                 if left < len(STEP_PROBES):
                     left = yield END_FRAME
                 sel = climb[k: k + _share(left, len(STEP_PROBES), len(climb) - k)]
-                step = _solid_below(xf[up[sel]], zf[up[sel]], below[sel], top[sel], size, packed)
+                step = _solid_below(xf[up[sel]], zf[up[sel]], below[sel], top[sel], g)
                 new[up[sel[step]]] = top[sel[step]]
                 k += len(sel)
                 left = yield len(STEP_PROBES) * len(sel)
@@ -526,12 +525,12 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
     yaws = (0.0, math.pi / 4)
     depth = search_heights(*heights_over(slice(0, 1)))[0].shape[1]  # heights a search tries
     fits = np.zeros(m, bool)
-    near = near_obstacles(xs, packed, PROBE).ravel()  # where a foot could be inside an obstacle
+    near = near_obstacles(xs, g.packed, PROBE).ravel()  # where a foot could be inside an obstacle
     # where the body square (at either yaw) is clear of every obstacle's bounds and over a
     # terrain that stays below its bottom, no box test can hit: one unit, no test
     reach_xz = half[0] * math.sqrt(2.0)
-    clear = found & ~near_obstacles(xs, packed, reach_xz + 1e-6).ravel()
-    clear[clear] = terrain_bound(heights, size, xf[clear], zf[clear], reach_xz) <= heights_over(clear)[0] - half[1]
+    clear = found & ~near_obstacles(xs, g.packed, reach_xz + 1e-6).ravel()
+    clear[clear] = terrain_bound(g.heights, size, xf[clear], zf[clear], reach_xz) <= heights_over(clear)[0] - half[1]
     left = yield WHOLE_MAP
     cost = np.cumsum(np.where(found, np.where(clear, 1, 2 + near), 0))  # units up to and including each cell
     i = 0
@@ -543,10 +542,10 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
         ok = rows[found[rows] & ~clear[rows]]
         test = ok[near[ok]]
         probe = np.stack([xf[test], g0[test] + 0.02, zf[test]], axis=1)
-        inside = boxes_collide(probe, 0.0, np.full(3, PROBE), np.full((2, 2), -1e6), size, packed)
+        inside = g.solids.boxes_collide(probe, 0.0, np.full(3, PROBE))
         ok = np.setdiff1d(ok, test[inside], assume_unique=True)
         c = np.stack([xf[ok], heights_over(ok)[0], zf[ok]], axis=1)
-        hits = [ok[boxes_collide(c, yaw, sq, heights, size, packed)] for yaw in yaws]
+        hits = [ok[g.boxes_collide(c, yaw, sq)] for yaw in yaws]
         fits[ok] = True
         i = rows[-1] + 1
         left = yield int(clear[rows].sum()) + len(test) + 2 * len(ok)
@@ -560,7 +559,7 @@ def _build_steps(heights, size, packed, half, default_height, max_step, reach, f
                 hs, valid = search_heights(*heights_over(sel))
                 j = hs.shape[1]
                 cc = np.stack([np.repeat(xf[sel], j), hs.ravel(), np.repeat(zf[sel], j)], axis=1)
-                free = ~boxes_collide(cc, yaw, sq, heights, size, packed).reshape(len(sel), j)
+                free = ~g.boxes_collide(cc, yaw, sq).reshape(len(sel), j)
                 fits[sel] = (free & valid).any(axis=1)
                 k += len(sel)
                 left = yield len(sel) * j

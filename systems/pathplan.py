@@ -304,7 +304,7 @@ def stand_point(grid: NavGrid, edge, goal_xz, feet, obstacles, stop_distance: fl
     -------
     points : (1 or 2, 2) float64, [approach,] aim
     """
-    from arakne.systems.collide import boxes_collide
+    from arakne.systems.ground_service import solids
 
     edge = np.asarray(edge, dtype=np.float64)
     u = goal_xz - edge
@@ -319,8 +319,7 @@ def stand_point(grid: NavGrid, edge, goal_xz, feet, obstacles, stop_distance: fl
     g = np.nan_to_num(grid.ground[rc[:, 0], rc[:, 1]], neginf=0.0)
     centres = np.stack([pts[:, 0], g + 0.045, pts[:, 1]], axis=1)
     half = np.array([float(feet[0]) + 0.03, 0.015, float(feet[1]) + 0.03])
-    free = ~boxes_collide(centres, math.atan2(u[0], u[1]), half, np.full((2, 2), -1e6),
-                          grid.n * grid.cell + grid.cell, obstacles)
+    free = ~solids(obstacles).boxes_collide(centres, math.atan2(u[0], u[1]), half)
     good = np.flatnonzero(ok & free)
     if good.size == 0:
         return edge[None, :]

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from arakne.systems.navgrid import NavGrid, near_obstacles, room, step_ok
-from arakne.systems.raycast import cast_down, pack_obstacles
+from arakne.systems.ground_service import ground
 from arakne.systems.params import NAVIGATE
 
 
@@ -51,9 +51,9 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
 
     n = grid.n
     # a top off the map is an obstacle's: rays only near the obstacles the spider's cell is among
-    packed = pack_obstacles(obstacles)
+    g = ground(terrain, obstacles)
     xs = grid.x0 + np.arange(n) * grid.cell  # the map is square: x0 == z0
-    cand = near_obstacles(xs, packed, grid.cell)
+    cand = near_obstacles(xs, g.packed, grid.cell)
     r, c = grid.cell_of(xz)
     cand[r, c] = True
     lab0, _ = ndimage.label(cand, structure=np.ones((3, 3), bool))
@@ -63,7 +63,7 @@ def top_region(grid: NavGrid, terrain, obstacles, xz, feet_y: float, max_step: f
     cells = np.argwhere(cand[win]) + (r0, c0)
     xzc = grid.centre(cells)
     o = np.column_stack([xzc[:, 0], np.full(len(xzc), feet_y + max_step), xzc[:, 1]])
-    p, h, _ = cast_down(o, terrain.heights, terrain.size, packed)
+    p, h, _ = g.down(o)
     top = np.full(cand[win].shape, np.nan)
     top[cells[:, 0] - r0, cells[:, 1] - c0] = np.where(h, p[:, 1], np.nan)
     near = np.abs(top - feet_y) <= max_step + NAVIGATE.step_slack

@@ -57,14 +57,14 @@ BOX_EDGE = (0.95, 0.95, 0.95, g.UNLIT)
 
 def ground_y(terrain, obstacles, x, z, above: float = 1.2) -> np.ndarray:
     """Visible ground height at (x, z) points: terrain or an obstacle top close over it."""
-    from arakne.systems.raycast import cast_down
-    from arakne.systems.terrain_gen import height_at
+    from arakne.systems.ground_service import ground
 
     x = np.atleast_1d(np.asarray(x, np.float64))
     z = np.atleast_1d(np.asarray(z, np.float64))
-    h = height_at(terrain.heights, terrain.size, x, z)
+    here = ground(terrain, obstacles)
+    h = here.height(x, z)
     origins = np.stack([x, h + above, z], axis=1)
-    points, hit, _ = cast_down(origins, terrain.heights, terrain.size, obstacles)
+    points, hit, _ = here.down(origins)
     return np.where(hit, points[:, 1], h)
 
 
@@ -462,10 +462,10 @@ def footprints(sim) -> np.ndarray | None:
     pos, heading, alpha = pos[keep], heading[keep], alpha[keep]
     if not len(pos):
         return np.zeros((0, g.INSTANCE_FLOATS), np.float32)
-    from arakne.systems.raycast import cast_down
+    from arakne.systems.ground_service import ground
 
     # the surface's normal under each mark (terrain triangle, ramp slope, box top)
-    _, hit, normals = cast_down(pos + [0.0, 0.05, 0.0], sim.terrain.heights, sim.terrain.size, sim.obstacles)
+    _, hit, normals = ground(sim.terrain, sim.obstacles).down(pos + [0.0, 0.05, 0.0])
     normals = np.where(hit[:, None], normals, [[0.0, 1.0, 0.0]])
     return g.decals(pos, normals, heading, FOOTPRINT_RADII, FOOTPRINT_TINT, alpha * FOOTPRINT_STRENGTH)
 
