@@ -155,9 +155,14 @@ def _reseed(c, out, lengths, m, full, tx, ty, tz, dist, poles, has_pole, tiny):
     out[c, m, 2] = tz
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny):
-    """Forward pass: root fixed, each joint pulled toward its parent."""
+    """Forward pass: root fixed, each joint pulled toward its parent.
+
+    Inlined into :func:`solve_range` by numba (``inline="always"``): a plain call inside
+    the iteration loop measured 12-22 % slower on 20 000 three-bone chains, inlined it
+    costs nothing measurable (docs/benchmarks.md).
+    """
     for i in range(m):
         ax = out[c, i, 0]
         ay = out[c, i, 1]
@@ -268,28 +273,8 @@ def solve_range(lo, hi, joints, lengths, targets, poles, has_pole, iters, tols, 
                     out[c, i, 0] = bx + vx * s
                     out[c, i, 1] = by + vy * s
                     out[c, i, 2] = bz + vz * s
-                # forward: root fixed (_forward, written out: the call in the loop measured 18 % slower
-                # on 20 000 three-bone chains, the same bits)
-                for i in range(m):
-                    ax = out[c, i, 0]
-                    ay = out[c, i, 1]
-                    az = out[c, i, 2]
-                    vx = out[c, i + 1, 0] - ax
-                    vy = out[c, i + 1, 1] - ay
-                    vz = out[c, i + 1, 2] - az
-                    d = math.sqrt(vx * vx + vy * vy + vz * vz)
-                    if not d > tiny:
-                        vx = tx - ax
-                        vy = ty - ay
-                        vz = tz - az
-                        d = math.sqrt(vx * vx + vy * vy + vz * vz)
-                        if not d > tiny:
-                            vx, vy, vz = _fallback_dir(c, out, poles, has_pole, tiny)
-                            d = 1.0
-                    s = lengths[c, i] / d
-                    out[c, i + 1, 0] = ax + vx * s
-                    out[c, i + 1, 1] = ay + vy * s
-                    out[c, i + 1, 2] = az + vz * s
+                # forward: root fixed, each joint pulled toward its parent
+                _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny)
                 ex = out[c, m, 0] - tx
                 ey = out[c, m, 1] - ty
                 ez = out[c, m, 2] - tz

@@ -32,16 +32,11 @@ def sd_union(H, R, size, data, px, py, pz):
     One point of :func:`signed_distance` (for other modules' kernels): ``(d, nx, ny, nz)``.
     """
     d, nx, ny, nz = sd_terrain(H, R, size, px, py, pz)
-    # (the loop of _sd_listed, written out: calling it with an empty candidate array measured 9 % slower on
-    # 200 000 points, the same bits; a call per point counts references to its arrays)
-    for k in range(data.shape[0]):
-        a2 = aabb_dist2(data, k, px, py, pz)
-        if a2 > 0.0 and (d <= 0.0 or a2 >= d * d):
-            continue  # outside its box: it cannot be nearer (or deeper) than the current one
-        dk, ax, ay, az = sd_obstacle(data, k, px, py, pz)
-        if dk < d:
-            d, nx, ny, nz = dk, ax, ay, az
-    return d, nx, ny, nz
+    return _sd_listed(data, _EVERY, -1, d, nx, ny, nz, px, py, pz)
+
+
+_EVERY = np.zeros(0, np.int64)
+"""The candidate list of :func:`sd_union`'s call of :func:`_sd_listed` (none: every obstacle)."""
 
 
 @njit(cache=True, nogil=True)
@@ -98,9 +93,14 @@ def _gather_near(n, grid, start, items, x, z, r, buf):
     return gather_box(n, grid, start, items, x - r, x + r, z - r, z + r, buf)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _sd_listed(data, cand, m, d, nx, ny, nz, px, py, pz):
-    """The obstacle loop of :func:`sd_union` from the terrain's ``(d, n)``, over ``cand[:m]`` (ascending), or all (m < 0)."""
+    """The obstacle loop of :func:`sd_union` from the terrain's ``(d, n)``, over ``cand[:m]`` (ascending), or all (m < 0).
+
+    Inlined into its callers by numba (``inline="always"``): a plain call costs
+    :func:`sd_union` 16-20 % on 200 000 points (it counts references to its
+    arrays); inlined, nothing measurable (docs/benchmarks.md).
+    """
     n = data.shape[0] if m < 0 else m
     for q in range(n):
         k = q if m < 0 else cand[q]

@@ -235,7 +235,7 @@ def terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
     return best
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
     """True when segment ab is above every height vertex under its xz bounds (then it is clear).
 
@@ -243,6 +243,9 @@ def _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
     :func:`terrain_depth_max` finds such a segment clear (0) too: a cheap
     exact pre-test, tried when at most ``QUICK_EXIT_VERTICES`` vertices are
     under the segment (a bone; a long segment goes straight to the walk).
+    Inlined by numba (``inline="always"``): in :func:`_chains_range` a plain
+    call measured up to 18 % slower than the test written out (8 000 legs),
+    inlined no slower (docs/benchmarks.md).
     """
     half = 0.5 * size
     cell = size / (R - 1)
@@ -371,12 +374,10 @@ def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, 
     """Depth of chains ``lo .. hi-1`` (see :func:`chain_penetration`); ``top`` is ``H.max()``.
 
     A bone above every height vertex (``top``) or above those under it
-    (:func:`_terrain_clear`, written out here), and off every obstacle's
-    bounds, is clear (0) at once; any other goes through :func:`segment_depth`.
+    (:func:`_terrain_clear`), and off every obstacle's bounds, is clear (0)
+    at once; any other goes through :func:`segment_depth`.
     """
     R = H.shape[0]
-    half = 0.5 * size
-    cell = size / (R - 1)
     buf = np.empty(NEAR_MAX, np.int64)
     nob = data.shape[0]
     for c in range(lo, hi):
@@ -387,19 +388,7 @@ def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, 
             lox, hix = min(ax, bx), max(ax, bx)
             loy, hiy = min(ay, by), max(ay, by)
             loz, hiz = min(az, bz), max(az, bz)
-            low = loy - SURFACE_EPS
-            clear = low > top
-            if not clear:
-                j0 = min(max(int(math.floor((lox + half) / cell)), 0), R - 1)
-                j1 = min(max(int(math.ceil((hix + half) / cell)), 0), R - 1)
-                i0 = min(max(int(math.floor((loz + half) / cell)), 0), R - 1)
-                i1 = min(max(int(math.ceil((hiz + half) / cell)), 0), R - 1)
-                if (i1 - i0 + 1) * (j1 - j0 + 1) <= QUICK_EXIT_VERTICES:
-                    clear = True
-                    for vi in range(i0, i1 + 1):
-                        for vj in range(j0, j1 + 1):
-                            if not low > H[vi, vj]:
-                                clear = False
+            clear = loy - SURFACE_EPS > top or _terrain_clear(H, R, size, ax, ay, az, bx, by, bz)
             m = _segment_candidates(nob, grid, start, items, ax, az, bx, bz, buf) if nob > NEAR_MIN_OBSTACLES else -1
             if clear:
                 for q in range(nob if m < 0 else m):

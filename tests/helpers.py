@@ -8,6 +8,7 @@ the package, :mod:`arakne.levels.generated`.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pathlib
@@ -53,9 +54,9 @@ def box(center, size, **keys) -> dict:
 
 
 def write_level(tmp_path, data, name="lv.json") -> str:
-    """``data`` (a level dict, or text as it is) written to ``tmp_path/name``; its path."""
+    """``data`` (a level dict, or text as it is) written to ``tmp_path/name`` in UTF-8; its path."""
     p = tmp_path / name
-    p.write_text(json.dumps(data) if not isinstance(data, str) else data)
+    p.write_text(json.dumps(data, ensure_ascii=False) if not isinstance(data, str) else data, encoding="utf-8")
     return str(p)
 
 
@@ -72,6 +73,12 @@ def obs(boxes=(), ramps=(), spheres=(), cylinders=()):
     return Obstacles(boxes=arr(boxes, 7), ramps=arr(ramps, 7), spheres=arr(spheres, 4), cylinders=arr(cylinders, 5))
 
 
+def unit(v):
+    """``v`` scaled to unit length along its last axis."""
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
 def ctx(sim, s=0) -> dict:
     """What the judge's walk checks need to know of spider ``s`` of ``sim``."""
     return {"spec": sim.specs[s], "terrain": sim.terrain, "obstacles": sim.obstacles}
@@ -86,6 +93,45 @@ def run_cli(argv, capsys):
     code = main(argv)
     out, err = capsys.readouterr()
     return code, out, err
+
+
+def walk(make_sim, data, frames):
+    """A simulation of ``data`` run ``frames`` frames: ``(sim, records, the summary's spiders)``."""
+    from arakne.game.trace import summary
+
+    sim = make_sim(data)
+    start = sim.crowd.pos.copy()
+    recs = run_records(sim, frames)
+    return sim, recs, summary(sim, frames, 1 / 60, 0.0, start)["spiders"]
+
+
+@contextlib.contextmanager
+def scratch_world(name):
+    """An esper world ``name``, current within the block, deleted after (the previous one current again)."""
+    import esper
+
+    previous = esper.current_world
+    esper.switch_world(name)
+    try:
+        yield name
+    finally:
+        esper.switch_world(previous if previous != name else "default")
+        esper.delete_world(name)
+
+
+def offscreen_view(width, height, **kw):
+    """A fixture body: an offscreen renderer view (the test skips where there is no OpenGL context)."""
+    import pytest
+
+    from arakne.game.errors import UserError
+    from arakne.game.offscreen import Offscreen
+
+    try:
+        v = Offscreen(width, height, **kw)
+    except UserError as exc:
+        pytest.skip(f"no OpenGL context: {exc}")
+    yield v
+    v.close()
 
 
 def run_records(sim, frames, dt=1 / 60):

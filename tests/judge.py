@@ -115,8 +115,8 @@ def step_lifts(a, step_height, frac=0.4, share=0.9):
 
 
 def height_along_up(a, planted=True):
-    """(f,) height of the body along its up over its feet: the mean of the planted ones (DESIGN §6,
-    ``body.height_from: "planted"``; every foot in a frame with none planted), or of every foot."""
+    """(f,) height of the body along its up over its feet: the mean of the planted ones
+    (``body.height_from: "planted"``, docs/levels.md; every foot in a frame with none planted), or of every foot."""
     if not planted:
         return np.sum((a["body"] - a["handles"].mean(axis=1)) * a["up"], axis=1)
     down = ~a["stepping"]

@@ -78,7 +78,7 @@ def test_planted_body_does_not_bob_on_flat_ground(make_sim):
 
 def test_planted_body_keeps_its_height_over_planted_feet_on_hills(make_sim):
     import judge
-    from conftest import run_records
+    from helpers import run_records
 
     sim = make_sim({"format": 1, "terrain": {"kind": "noise", "size": 60, "resolution": 128, "seed": 3,
                                              "noise": {"amplitude": 2.0}},

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import unit
 
 from arakne.systems import fabrik
 from arakne.systems.tolerances import BONE_LENGTH_RTOL
@@ -17,11 +18,6 @@ SEEDS = [0, 1, 2, 3, 4]
 # ---------------------------------------------------------------------------
 # helpers
 # ---------------------------------------------------------------------------
-
-def unit(v):
-    v = np.asarray(v, dtype=float)
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
 
 def bone_lengths(joints):
     return np.linalg.norm(np.diff(joints, axis=-2), axis=-1)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from helpers import unit
 from arakne.systems.frames import (
     MAX_TURN,
     Y,
@@ -16,10 +17,6 @@ from arakne.systems.frames import (
     turn_toward,
     world_to_body,
 )
-
-
-def unit(v):
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
 def random_ups(rng, n, max_deg=60):

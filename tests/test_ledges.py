@@ -7,17 +7,15 @@ import numpy as np
 import pytest
 
 import judge
-from helpers import box, ctx, level, run_records
-from arakne.game.trace import summary
+from helpers import box, ctx, level
+from helpers import walk as walk_all
 from arakne.systems.ledges import keep_targets_on_top, over_drop
 from arakne.systems.tops import off_map, plan_from_top, top_region
 
 
 def walk(make_sim, data, frames):
-    sim = make_sim(data)
-    start = sim.crowd.pos.copy()
-    recs = run_records(sim, frames)
-    return sim, recs, summary(sim, frames, 1 / 60, 0.0, start)["spiders"][0]
+    sim, recs, info = walk_all(make_sim, data, frames)
+    return sim, recs, info[0]
 
 
 def rules(sim, recs):

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from helpers import level
+from helpers import write_level as write
 from arakne.game.errors import UserError
 from arakne.game.level import (
     BoxSpec,
@@ -39,12 +40,6 @@ def first_error(data, file="x.json") -> UserError:
     with pytest.raises(UserError) as info:
         parse_level(data, file)
     return info.value
-
-
-def write(tmp_path, text, name="lvl.json"):
-    path = tmp_path / name
-    path.write_text(text, encoding="utf-8")
-    return path
 
 
 # --------------------------------------------------------------------------

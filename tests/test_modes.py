@@ -116,12 +116,15 @@ def test_grounding_replaced_leaves_the_climbers_footholds_unchanged(make_sim):
     plain = make_sim(mixed_level())
     hollow = make_sim(mixed_level(), setups=[replacing("grounding")])
     walker_targets = hollow.crowd.target_pos[modes_of(hollow.crowd).walker_legs].copy()
+    climber_targets = hollow.crowd.target_pos[modes_of(hollow.crowd).climber_legs].copy()
     for _ in range(200):
         plain.step(1 / 60)
         hollow.step(1 / 60)
         pc, hc = modes_of(plain.crowd).climber_legs, modes_of(hollow.crowd).climber_legs
         assert np.array_equal(plain.crowd.target_pos[pc], hollow.crowd.target_pos[hc])
         assert np.array_equal(plain.crowd.handle[pc], hollow.crowd.handle[hc])
+    # the climber's footholds were found anew all along (the comparison is not of targets left alone)
+    assert not np.array_equal(hollow.crowd.target_pos[modes_of(hollow.crowd).climber_legs], climber_targets)
     # the walker's targets were nobody's business: never cast again
     assert np.array_equal(hollow.crowd.target_pos[modes_of(hollow.crowd).walker_legs], walker_targets)
 

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 import judge
-from helpers import ctx, level, run_records, spider
+from helpers import ctx, level, run_records, spider, walk
 from arakne.components import Obstacles
-from arakne.game.trace import summary
 from arakne.systems.avoid import avoid_velocities, body_radius, keep_apart
 from arakne.systems.navgrid import build_navgrid, step_ok
 from arakne.systems.pathplan import plan
@@ -173,12 +172,6 @@ def test_body_radius_holds_the_box_at_any_yaw():
 # -- walks ----------------------------------------------------------------------
 
 
-def walk(make_sim, data, frames):
-    sim = make_sim(data)
-    start = sim.crowd.pos.copy()
-    recs = run_records(sim, frames)
-    info = summary(sim, frames, 1 / 60, 0.0, start)["spiders"]
-    return sim, recs, info
 
 
 def assert_arrives(sim, recs, info, s=0):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import esper
 import pytest
+from helpers import scratch_world
 
 from arakne.game.pipeline import STAGES, Pipeline, PipelineError
 from arakne.game.world import default_pipeline
@@ -226,11 +227,8 @@ def test_removed_render_is_not_treated_as_absent():
 
 @pytest.fixture
 def world():
-    previous = esper.current_world
-    esper.switch_world("test-pipeline")
-    yield
-    esper.switch_world(previous if previous != "test-pipeline" else "default")
-    esper.delete_world("test-pipeline")
+    with scratch_world("test-pipeline"):
+        yield
 
 
 def test_install_gives_esper_the_same_order(world):

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from helpers import ENV, ROOT
+from helpers import ENV, ROOT, offscreen_view
 import pytest
 
 from arakne.components import Obstacles, Terrain
@@ -161,15 +161,7 @@ W, H = 480, 270
 
 @pytest.fixture(scope="module")
 def view():
-    from arakne.game.errors import UserError
-    from arakne.game.offscreen import Offscreen
-
-    try:
-        v = Offscreen(W, H)
-    except UserError as exc:
-        pytest.skip(f"no OpenGL context: {exc}")
-    yield v
-    v.close()
+    yield from offscreen_view(W, H)
 
 
 def _frame(view, sim, cam):

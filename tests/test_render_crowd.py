@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import offscreen_view
 from arakne.levels.generated import crowd_level
 from arakne.game.level import load_level, parse_level
 from arakne.game.render import geometry as g
@@ -76,15 +77,7 @@ def test_one_flag_per_distinct_target(make_sim):
 
 @pytest.fixture(scope="module")
 def view():
-    from arakne.game.errors import UserError
-    from arakne.game.offscreen import Offscreen
-
-    try:
-        v = Offscreen(320, 180, quality="fast")
-    except UserError as exc:
-        pytest.skip(f"no OpenGL context: {exc}")
-    yield v
-    v.close()
+    yield from offscreen_view(320, 180, quality="fast")
 
 
 def test_draw_calls_and_uploads_do_not_grow_with_the_crowd(view):

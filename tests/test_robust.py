@@ -17,8 +17,9 @@ import textwrap
 
 import numpy as np
 import pytest
-from conftest import ENV, FLAT, ROOT
-from conftest import run_cli as run
+from helpers import ENV, FLAT, ROOT
+from helpers import run_cli as run
+from helpers import write_level as write
 
 from arakne.game.errors import UserError
 
@@ -26,12 +27,6 @@ NAN_TARGET_MOD = ("import numpy as np\nfrom arakne.systems.common import the_cro
                   "class P:\n    name = 'bad'\n    def process(self, dt):\n"
                   "        the_crowd().{field} = np.nan\n\n"
                   "def setup(pipeline):\n    pipeline.add(P(), before='navigate')\n")
-
-
-def write(tmp_path, data, name="lv.json"):
-    p = tmp_path / name
-    p.write_text(json.dumps(data, ensure_ascii=False) if not isinstance(data, str) else data, encoding="utf-8")
-    return str(p)
 
 
 def child(*argv, env=None, timeout=240, **kw):

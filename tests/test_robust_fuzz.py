@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import FLAT
+from helpers import FLAT
 
 from arakne.game.errors import UserError
 

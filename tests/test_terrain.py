@@ -4,6 +4,7 @@ import esper
 import numpy as np
 import opensimplex
 import pytest
+from helpers import scratch_world
 
 from arakne.components import NoiseSettings, Obstacles, Terrain
 from arakne.systems.terrain import TerrainProcessor
@@ -237,10 +238,8 @@ def test_ramp_mesh_top_is_the_collider_slope():
 
 @pytest.fixture
 def world():
-    esper.switch_world("test_terrain")
-    yield
-    esper.switch_world("default")
-    esper.delete_world("test_terrain")
+    with scratch_world("test_terrain"):
+        yield
 
 
 def test_terrain_processor_rebuilds_when_dirty(world):
