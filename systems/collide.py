@@ -17,10 +17,9 @@ against every obstacle and the heightfield in one call:
 
 A contact (penetration <= 1e-6 m, i.e. touching) is not a collision.
 
-Note: the kernels are numba ``cache=True`` and inline helpers from
-``systems.ground_data``; numba only invalidates a cache
-when the function's *own* file changes, so after editing those helpers touch
-this file too (or delete ``systems/__pycache__/*.nbi``).
+Note: the kernels inline helpers from other modules; their cache folder is
+named by a digest of every kernel source (``systems.jit``), so an edit of any
+helper recompiles the kernels that use it.
 """
 
 from __future__ import annotations

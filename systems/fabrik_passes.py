@@ -161,7 +161,7 @@ def _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny):
 
     Inlined into :func:`solve_range` by numba (``inline="always"``): a plain call inside
     the iteration loop measured 12-22 % slower on 20 000 three-bone chains, inlined it
-    costs nothing measurable (docs/benchmarks.md).
+    costs nothing measurable (CHANGELOG.md).
     """
     for i in range(m):
         ax = out[c, i, 0]

@@ -11,11 +11,9 @@ the results are bit-identical to it.  Work that needs an obstacle close by
 (the room over a foothold, a swinging foot by an obstacle) is only flagged
 here and done by the callers on those few legs.
 
-Note: the kernels are numba ``cache=True`` and inline helpers from
-``systems.raycast``, ``systems.solids``, ``systems.ground_data`` and
-``systems.stepping``; numba only invalidates a cache when the function's
-*own* file changes, so after editing those helpers touch this file too (or
-delete ``systems/__pycache__/*.nbi``).
+Note: the kernels inline helpers from other modules; their cache folder is
+named by a digest of every kernel source (``systems.jit``), so an edit of any
+helper recompiles the kernels that use it.
 """
 
 from __future__ import annotations

@@ -20,11 +20,9 @@ all need, so that they import it from here and never from each other:
   ``changed``: it covers every byte of arrays up to :data:`HASH_BYTES` in all
   and an even sample of larger ones (there, only ``changed`` is sure).
 
-Note: ``tri_height`` is inlined into other modules' numba kernels
-(``cache=True``); numba only invalidates a cache when the function's *own*
-file changes, so after editing it touch ``raycast.py``, ``collide.py``,
-``solids.py`` and ``terrain_gen.py`` too (or delete
-``systems/__pycache__/*.nbi``).
+Note: ``tri_height`` is inlined into other modules' numba kernels; their
+cache folder is named by a digest of every kernel source (``systems.jit``), so
+an edit of it recompiles them.
 """
 
 from __future__ import annotations

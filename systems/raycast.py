@@ -17,10 +17,9 @@ record array plus a uniform xz grid (CSR cell lists) so each down ray only
 tests the few obstacles whose footprint box covers its cell; packing is cached
 on ``ground_data.ground_key``.
 
-Note: the kernels are numba ``cache=True`` and inline helpers from
-``systems.ground_data`` and ``systems.ray_primitives``; numba only invalidates
-a cache when the function's *own* file changes, so after editing those touch
-this file too (or delete ``systems/__pycache__/*.nbi``).
+Note: the kernels inline helpers from other modules; their cache folder is
+named by a digest of every kernel source (``systems.jit``), so an edit of any
+helper recompiles the kernels that use it.
 """
 
 from __future__ import annotations

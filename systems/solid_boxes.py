@@ -2,10 +2,9 @@
 
 Part of the ground's solid-geometry queries (``systems.solids`` lists them all).
 
-Note: the kernels are numba ``cache=True`` and inline helpers from other
-modules; numba only invalidates a cache when the function's *own* file
-changes, so after editing those helpers touch this file too (or delete
-``systems/__pycache__/*.nbi``).
+Note: the kernels inline helpers from other modules; their cache folder is
+named by a digest of every kernel source (``systems.jit``), so an edit of any
+helper recompiles the kernels that use it.
 """
 
 from __future__ import annotations
@@ -14,6 +13,7 @@ import math
 
 import numpy as np
 from arakne.systems.jit import njit, prange
+from arakne.systems.parallel import RAY, twin
 
 from arakne.systems.ground_data import (
     as_heights, as_points, CX, CY, CZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, RAD, SPHERE,
@@ -151,7 +151,7 @@ def _box_depth(H, R, size, data, B, tol):
     return best
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@twin(cost=RAY)  # like a ray, each box tests every obstacle (and searches the terrain under it)
 def _boxes_many(Bs, H, size, data, tol, out):
     R = H.shape[0]
     for r in prange(Bs.shape[0]):
@@ -202,5 +202,5 @@ def box_penetration(centers, up, forward, half, heights, size, obstacles, tol=BO
     H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(m)
-    _boxes_many(Bs, H, float(size), po.data, float(tol), out)
+    _boxes_many(m, Bs, H, float(size), po.data, float(tol), out)
     return out

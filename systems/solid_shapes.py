@@ -2,10 +2,9 @@
 
 Part of the ground's solid-geometry queries (``systems.solids`` lists them all).
 
-Note: the kernels are numba ``cache=True`` and inline helpers from other
-modules; numba only invalidates a cache when the function's *own* file
-changes, so after editing those helpers touch this file too (or delete
-``systems/__pycache__/*.nbi``).
+Note: the kernels inline helpers from other modules; their cache folder is
+named by a digest of every kernel source (``systems.jit``), so an edit of any
+helper recompiles the kernels that use it.
 """
 
 from __future__ import annotations

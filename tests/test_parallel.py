@@ -23,7 +23,8 @@ def _twins():
 def test_every_twin_has_a_serial_and_a_parallel_build_with_their_own_cache_files():
     """numba's cache key ignores the compile options: the two builds must not share an entry."""
     twins = list(_twins())
-    assert len(twins) == 15  # the 16 serial/parallel pairs, less the picking rays (now the solids' ray kernel)
+    assert len(twins) == 16  # the 16 serial/parallel pairs, less the picking rays (now the solids' ray kernel),
+    # and the box depths (parallel only before)
     paths = set()
     for t in twins:
         assert t.parallel.targetoptions.get("parallel") and not t.serial.targetoptions.get("parallel")
@@ -98,3 +99,34 @@ def test_picking_rays_use_the_one_inside_rule():
     assert np.array_equal(t, t2) and np.array_equal(hit, hit2)
     assert t[0] == 0.0 and t[1] == 2.0 and t[2] == 5.0
     assert np.array_equal(p, [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [3.0, 0.0, 0.0]])
+
+
+GROUND_KERNELS = {"cast_down", "cast_rays", "boxes_collide", "signed_distance", "surface_normal",
+                  "segment_penetration", "chain_penetration", "box_penetration", "boxes_least_distance",
+                  "pack_obstacles", "points_near_obstacles", "terrain_max_in_box"}
+"""The batched entry points of the ground kernels (raycast, collide, solids, ground_data)."""
+KERNEL_HOMES = {"ground_service", "ground_data", "raycast", "collide", "solids", "solid_shapes", "solid_distance",
+                "solid_segments", "solid_boxes", "solid_rays", "ray_primitives", "terrain_gen", "warmup"}
+"""The modules that may call them: the service, the kernels themselves and the warm-up."""
+
+
+def test_only_the_ground_service_calls_the_ground_kernels():
+    """Every stage, navigation, the spawn and the renderer ask ``ground_service.ground``, never a kernel."""
+    import ast
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    found = []
+    for path in sorted([*root.joinpath("systems").glob("*.py"), *root.joinpath("game").rglob("*.py"),
+                        *root.joinpath("mods").glob("*.py")]):
+        if path.parent.name == "systems" and path.stem in KERNEL_HOMES:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("arakne.systems"):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) \
+                    and node.value.id in {"raycast", "collide", "solids", "ground_data"}:
+                names = [node.attr]
+            found += [f"{path.relative_to(root)}:{node.lineno} {n}" for n in names if n in GROUND_KERNELS]
+    assert found == []
