@@ -159,3 +159,24 @@ def test_save_refuses_a_level_that_would_not_validate(tmp_path):
     with pytest.raises(UserError):
         save_level(bad, str(tmp_path / "bad.json"))
     assert not (tmp_path / "bad.json").exists()
+
+
+def test_a_saved_copy_of_a_heightmap_level_finds_its_grid_from_another_folder(tmp_path):
+    """A relative ``heights`` path is relative to the level file: a copy saved elsewhere is rebased."""
+    (tmp_path / "levels").mkdir()
+    (tmp_path / "out").mkdir()
+    grid = np.linspace(0.0, 1.0, 64).reshape(8, 8)
+    np.save(tmp_path / "levels" / "ground.npy", grid)
+    source = tmp_path / "levels" / "hills.json"
+    source.write_text(json.dumps({"format": 1, "terrain": {"kind": "heightmap", "size": 10, "heights": "ground.npy"}}))
+    level = load_level(str(source))
+    copy = save_level(level, str(tmp_path / "out" / "tuned.json"))
+    assert json.loads(open(copy).read())["terrain"]["heights"] == os.path.join("..", "levels", "ground.npy")
+    beside = save_level(level, str(tmp_path / "levels" / "tuned.json"))
+    assert json.loads(open(beside).read())["terrain"]["heights"] == "ground.npy"
+    again = Simulation(load_level(copy))
+    try:
+        again.step()
+        assert np.allclose(again.terrain.heights, grid)
+    finally:
+        again.close()

@@ -33,6 +33,7 @@ def save_level(level, path: str) -> str:
     from arakne.game.level import level_to_dict, parse_level
 
     data = level_to_dict(level)
+    _rebase_heights(data, level, path)
     text = json.dumps(data, indent=2) + "\n"
     parse_level(json.loads(text), path)  # raises UserError if the tuned level is not strict
     folder = os.path.dirname(os.path.abspath(path))
@@ -50,6 +51,23 @@ def save_level(level, path: str) -> str:
             pass
         raise UserError(path, None, f"--save: cannot write: {exc.strerror or exc}") from None
     return path
+
+
+def _rebase_heights(data: dict, level, path: str) -> None:
+    """Point a relative ``terrain.heights`` file at the same grid from the saved file's folder.
+
+    A relative path is relative to the level file, so a tuned copy saved in
+    another folder must say where the grid is from there.
+    """
+    heights = data.get("terrain", {}).get("heights")
+    source = getattr(level, "source", None)
+    if not isinstance(heights, str) or os.path.isabs(heights) or not source or not os.path.isfile(source):
+        return
+    grid = os.path.join(os.path.dirname(os.path.abspath(source)), heights)
+    try:
+        data["terrain"]["heights"] = os.path.relpath(grid, os.path.dirname(os.path.abspath(path)))
+    except ValueError:  # another drive (Windows): no relative way there
+        data["terrain"]["heights"] = grid
 
 
 class LevelWatcher:
