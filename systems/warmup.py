@@ -82,9 +82,9 @@ def _solids() -> None:
         solids.boxes_least_distance(np.tile(p, (n, 1)), np.tile([[0.0, 1.0, 0.0]], (n, 1)),
                                     np.tile([[0.0, 0.0, 1.0]], (n, 1)), np.full((n, 3), 0.3),
                                     np.eye(3).repeat(PARALLEL_WORK // 64 + 1, axis=0), h, 4.0, ob)
-    from arakne.systems.solid_boxes import _boxes_many
+    from arakne.systems.parallel import RAY
 
-    for n in (1, _boxes_many.min_items):  # the serial kernel and the parallel one
+    for n in (1, -(-PARALLEL_WORK // RAY)):  # the serial kernel and the parallel one (a box costs a ray)
         solids.box_penetration(np.tile(p, (n, 1)), np.tile([[0.0, 1.0, 0.0]], (n, 1)),
                                np.tile([[0.0, 0.0, 1.0]], (n, 1)), [0.5, 0.15, 0.7], h, 4.0, ob)
 

@@ -291,6 +291,7 @@ def test_level_names_of_any_script_in_the_summary(tmp_path, capsys, name):
     assert trace.read_bytes().count(b"\n") == 2
 
 
+@pytest.mark.slow  # child processes, several seconds
 def test_ascii_output_escapes_names_and_keeps_json_valid(tmp_path):
     path = write(tmp_path, FLAT, name="cafè.json")
     mod = tmp_path / "módulo_ñ.py"
@@ -306,6 +307,7 @@ def test_ascii_output_escapes_names_and_keeps_json_valid(tmp_path):
     assert r.returncode == 2 and len(lines) == 1 and "m\\xf3dulo_\\xf1.py" in lines[0], r.stderr
 
 
+@pytest.mark.slow  # child processes, several seconds
 def test_closed_or_full_stdout_is_one_line_and_status_2(tmp_path):
     path = write(tmp_path, FLAT)
     for how in ("closed", "full"):
@@ -549,6 +551,7 @@ def test_a_mod_thread_does_not_keep_the_run_alive(tmp_path):
 
 # -- a read-only install ---------------------------------------------------------------
 
+@pytest.mark.slow  # child processes, several seconds
 def test_a_read_only_install_without_a_writable_home_caches_opensimplex_in_one_line(tmp_path):
     """numba's "cannot cache function" at opensimplex's import: no folder of numba's own rules is writable.
 
