@@ -37,6 +37,8 @@ class Crowd:
     blocked (S,) bool; blocked_frames (S,) int; steps (S,) int.
     target (S,2), has_target (S,) bool, waypoint (S,) int, speed (S,).
     move_speed, slow_distance, stop_distance, turn_speed (S,) (turn in rad/s).
+    facing (S,): radians between the body's forward and the way it travels
+        (``mover.facing``; pi/2 walks to its left, a crab).
     leg_start (S,), leg_count (S,) int: legs of spider s are rows
         leg_start[s] : leg_start[s] + leg_count[s].
     spider_entity (S,) int: esper entity of each spider.
@@ -98,6 +100,7 @@ class Crowd:
     slow_distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     stop_distance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     turn_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    facing: np.ndarray = field(default_factory=lambda: np.zeros(0))
     leg_start: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     leg_count: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     spider_entity: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))

@@ -223,7 +223,9 @@ def check_simulation_args(level: Any, pairs: Any, target: Any, setups: Any, cont
             if key in seen:  # a crowd of one build is checked once
                 continue
             seen.add(key)
-            changed = sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})})
+            from arakne.game.rig import with_pairs
+
+            changed = with_pairs(sp, pairs)
             alone = _alone(level, changed)
             problems = level_problems(alone, None)
             if problems:
@@ -265,7 +267,9 @@ def check_level_numbers(level) -> None:
             nums.append(b.width + b.length + b.thickness + b.default_height + b.tilt + sum(lg.segments)
                         + lg.handle_distance + sum(lg.pole_delta) + lg.step_gap + lg.step_height + lg.leg_speed
                         + lg.delta_z + lg.max_step_height + lg.tolerance + m.move_speed + m.slow_distance
-                        + m.stop_distance + m.turn_speed)
+                        + m.stop_distance + m.turn_speed + m.facing
+                        + sum(sum(leg.root) + sum(leg.rest) + sum(leg.pole) + sum(leg.segments)
+                              for leg in (lg.rig or ())))
         if not np.isfinite(np.array(nums, dtype=np.float64)).all():
             i = int(np.flatnonzero(~np.isfinite(np.array(nums, dtype=np.float64)))[0])
             raise UserError(None, f"{call}.spiders[{i}]", "holds a number that is not finite (or one too large)")

@@ -212,14 +212,17 @@ def _apply_one(game, cmd) -> None:
         game.gizmos = not game.gizmos
     elif isinstance(cmd, ChangeLegs):
         s = game.selected
-        before = int(sim.specs[s].legs.pairs)
         from arakne.game.constants import MAX_PAIRS
+        from arakne.game.rig import leg_pairs
+        from arakne.game.spawn import leg_total
 
-        pairs = sim.set_pairs(s, max(1, min(MAX_PAIRS, before + cmd.pairs)))
-        if pairs != before:
-            game.notify(f"a pair of legs {'added' if pairs > before else 'removed'}: {2 * pairs} legs")
+        before, legs_before = leg_pairs(sim.specs[s]), leg_total(sim.specs[s])
+        sim.set_pairs(s, max(1, min(MAX_PAIRS, before + cmd.pairs)))
+        legs = leg_total(sim.specs[s])
+        if legs != legs_before:
+            game.notify(f"a pair of legs {'added' if legs > legs_before else 'removed'}: {legs} legs")
         else:
-            game.notify(f"already {2 * pairs} legs (the {'most' if cmd.pairs > 0 else 'fewest'} allowed)")
+            game.notify(f"already {legs} legs (the {'most' if cmd.pairs > 0 else 'fewest'} allowed)")
     elif isinstance(cmd, NewTerrain):
         terrain = sim.terrain
         if terrain.kind != "noise":

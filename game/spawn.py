@@ -13,7 +13,7 @@ import numpy as np
 
 from arakne.components import Body, Crowd, CrowdStore, Leg, LegTarget, Mover, Owner, Pole
 from arakne.systems.frames import body_to_world, forward_on
-from arakne.systems.layout import pole_offsets, rest_layout
+from arakne.systems.layout import pole_offsets, rest_layout, rig_neighbours
 
 
 
@@ -40,11 +40,10 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     ``ids`` are the spiders' stable ids (default 0..S-1).
     """
     s_count = len(specs)
-    pairs = np.array([sp.legs.pairs for sp in specs], dtype=np.int64)
-    leg_count = 2 * pairs
+    leg_count = np.array([leg_total(sp) for sp in specs], dtype=np.int64)
     leg_start = np.concatenate([[0], np.cumsum(leg_count)[:-1]]).astype(np.int64) if s_count else np.zeros(0, np.int64)
     n = int(leg_count.sum())
-    k = max((len(sp.legs.segments) for sp in specs), default=1)
+    k = max((max_bones(sp) for sp in specs), default=1)
 
     c = Crowd()
     c.pos = np.array([st.pos for st in states], dtype=np.float64).reshape(s_count, 3)
@@ -77,6 +76,7 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     c.slow_distance = np.array([sp.mover.slow_distance for sp in specs], dtype=np.float64)
     c.stop_distance = np.array([sp.mover.stop_distance for sp in specs], dtype=np.float64)
     c.turn_speed = np.radians([sp.mover.turn_speed for sp in specs]).astype(np.float64)
+    c.facing = np.radians([sp.mover.facing for sp in specs]).astype(np.float64).reshape(s_count)
     c.leg_start = leg_start
     c.leg_count = leg_count
     c.spider_entity = np.full(s_count, -1, dtype=np.int64)
@@ -86,7 +86,7 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     c.spider = np.repeat(np.arange(s_count), leg_count).astype(np.int64)
     c.index = np.concatenate([np.arange(m) for m in leg_count]).astype(np.int64) if n else np.zeros(0, np.int64)
     rows = np.arange(n)
-    c.opp = rows ^ 1  # legs of a pair are adjacent rows, starting at an even row
+    c.opp = leg_start[c.spider] + (c.index ^ 1)  # legs of a pair are adjacent rows (a rig's are set below)
     c.front = np.where(c.index >= 2, rows - 2, -1)
     c.back = np.where(c.index + 2 < leg_count[c.spider], rows + 2, -1)
     c.root_local = np.zeros((n, 3))
@@ -101,6 +101,12 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     for s, sp in enumerate(specs):
         legs, body = sp.legs, sp.body
         r = slice(int(leg_start[s]), int(leg_start[s] + leg_count[s]))
+        if legs.rig is not None:
+            _fill_rig(c, handle_local, r, legs.rig)
+            for name in per_leg:
+                per_leg[name][r] = getattr(legs, name)
+            c.iterations[r] = legs.iterations
+            continue
         natural = not sp.mover.climb  # climbers keep the report's layout (climb is tuned to it)
         roots, rests = rest_layout(legs.pairs, body.width, body.length, legs.handle_distance,
                                    legs.delta_z, body.default_height, even_spans=natural)
@@ -133,6 +139,37 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     c.reach = c.lengths.sum(axis=1)
     c.leg_entity = np.full(n, -1, dtype=np.int64)
     return c
+
+
+def leg_total(spec) -> int:
+    """Number of legs of a spider spec: its rig's, else two a pair."""
+    return len(spec.legs.rig) if spec.legs.rig is not None else 2 * int(spec.legs.pairs)
+
+
+def max_bones(spec) -> int:
+    """Most bones of any leg of a spider spec."""
+    if spec.legs.rig is not None:
+        return max(len(leg.segments) for leg in spec.legs.rig)
+    return len(spec.legs.segments)
+
+
+def _fill_rig(c: Crowd, handle_local: np.ndarray, r: slice, rig) -> None:
+    """The leg rows ``r`` of a Crowd from a ``legs.rig``: roots, rests, poles, bones and neighbours.
+
+    The feet start on their rest points; the neighbour tables come from the
+    layout (:func:`systems.layout.rig_neighbours`), shifted to Crowd rows.
+    """
+    roots = np.array([leg.root for leg in rig], dtype=np.float64)
+    c.root_local[r] = roots
+    c.rest_local[r] = np.array([leg.rest for leg in rig], dtype=np.float64)
+    handle_local[r] = c.rest_local[r]
+    c.pole_local[r] = np.array([leg.pole for leg in rig], dtype=np.float64) - roots
+    for i, leg in enumerate(rig):
+        c.lengths[r.start + i, :len(leg.segments)] = leg.segments
+        c.nbones[r.start + i] = len(leg.segments)
+    opp, front, back = rig_neighbours(roots)
+    for name, local in (("opp", opp), ("front", front), ("back", back)):
+        getattr(c, name)[r] = np.where(local >= 0, local + r.start, -1)
 
 
 def owned_by(ent: int, owner: Owner) -> bool:

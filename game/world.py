@@ -19,6 +19,7 @@ from arakne.game.ground_specs import carry_feet, obstacles_from_specs, terrain_f
 from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.placement import spawn_ground
+from arakne.game.rig import leg_pairs, with_pairs
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
 from arakne.systems import jit as _jit
 from arakne.systems.common import Home, bound_to
@@ -26,7 +27,7 @@ from arakne.systems.common import Home, bound_to
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
                ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
-               ("body", "default_height"))
+               ("body", "default_height"), ("legs", "rig"))
 _world_ids = itertools.count(1)
 
 
@@ -144,8 +145,7 @@ class Simulation:
         self.obstacles = obstacles_from_specs(level.obstacles)
         self.ground_entity = esper.create_entity(self.terrain, self.obstacles, self.owner)
 
-        self.specs = [sp if pairs is None else
-                      sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
+        self.specs = [sp if pairs is None else with_pairs(sp, int(pairs))
                       for sp in level.spiders]
         xz = np.array([sp.position for sp in self.specs], dtype=np.float64).reshape(-1, 2)
         ground = spawn_ground(self.terrain, self.obstacles, self.specs, xz,
@@ -345,17 +345,21 @@ class Simulation:
         set_route(self.route, self.crowd, s, xz.reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
-        """Change spider ``s`` (its id) to ``pairs`` pairs of legs (1..MAX_PAIRS, else a UserError); rebuilds the legs."""
+        """Change spider ``s`` (its id) to ``pairs`` pairs of legs (1..MAX_PAIRS, else a UserError); rebuilds the legs.
+
+        A ``legs.rig`` gains or loses pairs at its back (:mod:`game.rig`).
+        Returns the pairs it has then (a rig's: its legs / 2, rounded up).
+        """
         from arakne.game import api_checks as check
 
         check.check_open(self, "set_pairs")
         s = check.check_spider(self, s, "set_pairs")
         pairs = check.check_pairs(pairs, "set_pairs")
         sp = self.specs[self.row_of(s)]
-        if sp.legs.pairs == pairs:
+        if leg_pairs(sp) == pairs:
             return pairs
-        self.set_spec(s, sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})}))
-        return pairs
+        self.set_spec(s, with_pairs(sp, pairs))
+        return leg_pairs(self.specs[self.row_of(s)])
 
     def set_spec(self, s: int, spec) -> bool:
         """Give spider ``s`` new body, legs and mover settings (a checked ``SpiderSpec``) now.
@@ -396,6 +400,7 @@ class Simulation:
         c.slow_distance[s] = mover.slow_distance
         c.stop_distance[s] = mover.stop_distance
         c.turn_speed[s] = math.radians(mover.turn_speed)
+        c.facing[s] = math.radians(mover.facing)
         c.navigate[s], c.avoid[s], c.climb[s] = mover.navigate, mover.avoid, mover.climb
 
     def _rebuild_legs(self, s: int) -> None:

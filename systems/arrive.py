@@ -36,7 +36,8 @@ def arrive_speed(dist: np.ndarray, move_speed: np.ndarray, slow_distance: np.nda
 
 def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndarray,
            move_speed: np.ndarray, slow_distance: np.ndarray, stop_distance: np.ndarray,
-           turn_speed: np.ndarray, dt: float, final: np.ndarray | None = None):
+           turn_speed: np.ndarray, dt: float, final: np.ndarray | None = None,
+           facing: np.ndarray | None = None):
     """One arrive step for s spiders: turn toward the target, move along the facing.
 
     The turn is limited to ``turn_speed * dt`` (``turn_speed == 0`` turns at
@@ -62,11 +63,17 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
         Whether ``target`` is the last point of the way.  Where it is not (a
         corner of a planned path) the spider keeps ``move_speed``: arrive
         slows and stops for the final target only.
+    facing : (s,) float64, optional
+        Radians between the body's forward and the way it travels
+        (``mover.facing``): the body turns so that its forward is ``facing``
+        off the way to the target (pi/2: it walks to its left) and moves
+        along ``yaw + facing``; 0 (the default) walks forward.
 
     Returns
     -------
     new_xz : (s, 2) float64
     new_yaw : (s,) float64
+        The body's heading (that of travel minus ``facing``).
     speed : (s,) float64
         Speed along the facing this step.
     arrived : (s,) bool
@@ -82,6 +89,9 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
         arrived &= final
     moving = active & (speed > 0.0) & (dist > 1e-9)
 
+    turned = facing is not None and bool(np.any(facing != 0.0))
+    if turned:  # steer the heading of travel; the body's yaw is facing behind it
+        yaw = wrap_angle(yaw + facing)
     desired = np.arctan2(delta[:, 0], delta[:, 1])
     err = wrap_angle(desired - yaw)
     max_turn = np.where(turn_speed > 0.0, turn_speed * dt, np.inf)
@@ -93,4 +103,6 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
     step = np.minimum(speed * dt, np.maximum(dist - 0.0, 0.0))
     forward = np.stack([np.sin(new_yaw), np.cos(new_yaw)], axis=1)
     new_xz = xz + forward * step[:, None]
+    if turned:
+        new_yaw = wrap_angle(new_yaw - facing)
     return new_xz, new_yaw, speed, arrived

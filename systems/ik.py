@@ -180,6 +180,16 @@ def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obst
     return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, IK.surface_lift)
 
 
+def leg_side(crowd, rows: np.ndarray) -> np.ndarray:
+    """(m,) +1 for a leg on the left (root x > 0; a root on the centre line: its rest foot's x >= 0), else -1.
+
+    The legs of a pair-major layout: +1 for even indices, -1 for odd ones.
+    """
+    x = crowd.root_local[rows, 0]
+    x = np.where(x == 0.0, crowd.rest_local[rows, 0], x)
+    return np.where(x >= 0.0, 1.0, -1.0)
+
+
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
     """(a, m, 3) other poles to try for legs ``rows`` whose chain hits a solid.
 
@@ -191,7 +201,7 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
     the plain pole turned round that line in ``IK.ring`` steps (every plane of the knee).
     """
     sp = crowd.spider[rows]
-    side = np.where(crowd.index[rows] % 2 == 0, 1.0, -1.0)
+    side = leg_side(crowd, rows)
     reach = crowd.reach[rows]
     base = crowd.pole_local[rows]
     z = np.zeros_like(reach)

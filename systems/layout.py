@@ -12,7 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["leg_directions", "leg_sides", "pole_offsets", "rest_layout"]
+__all__ = ["leg_directions", "leg_sides", "pole_offsets", "rest_layout", "rig_neighbours", "RIG_MIRROR_TOLERANCE"]
+
+RIG_MIRROR_TOLERANCE = 0.01
+"""Two rig legs whose roots are mirror images across x = 0 within this (m) are a pair; a root
+within half of it of x = 0 is on the centre line (a tail, a middle leg)."""
 
 
 def _check_pairs(pairs: int) -> int:
@@ -186,3 +190,52 @@ def pole_offsets(roots: np.ndarray, feet: np.ndarray, pole_delta, *, over_foot: 
     offsets[:, 2] += direction[:, 1] * delta[0] + delta[2]
     offsets[:, 1] += delta[1]
     return offsets
+
+
+def rig_neighbours(roots: np.ndarray, tol: float = RIG_MIRROR_TOLERANCE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The gait's neighbour tables of one creature of any build (a ``legs.rig``), from its roots.
+
+    A leg's side is the sign of its root's x (left +x, right -x; within
+    ``tol / 2`` of x = 0 it is on the centre line, a side of its own).  Two
+    legs are a pair when their roots mirror each other across x = 0 within
+    ``tol`` (each left leg takes the nearest free mirror, in leg order).  On
+    each side the legs are ordered front to back by root z (ties by index):
+    a leg's front neighbour is the one before it, its back neighbour the one
+    after.  Build time only (a loop over the legs of one creature).
+
+    Parameters
+    ----------
+    roots : ndarray, shape (n, 3)
+        Leg roots, body frame, in the rig's leg order.
+    tol : float
+        Mirror tolerance (m).
+
+    Returns
+    -------
+    opp, front, back : ndarray, shape (n,), int64
+        Leg index (0..n-1) of the opposite leg, the leg in front and the leg
+        behind on the same side; -1 when there is none.
+    """
+    roots = np.asarray(roots, dtype=np.float64).reshape(-1, 3)
+    n = len(roots)
+    x = roots[:, 0]
+    side = np.where(x > tol / 2.0, 1, np.where(x < -tol / 2.0, -1, 0))
+    opp = np.full(n, -1, np.int64)
+    right = np.flatnonzero(side < 0)
+    mirror = np.array([-1.0, 1.0, 1.0])
+    for i in np.flatnonzero(side > 0):
+        if right.size == 0:
+            break
+        d = np.linalg.norm(roots[right] - roots[i] * mirror, axis=1)
+        d[opp[right] >= 0] = np.inf
+        j = int(np.argmin(d))
+        if d[j] <= tol:
+            opp[i], opp[right[j]] = right[j], i
+    front = np.full(n, -1, np.int64)
+    back = np.full(n, -1, np.int64)
+    for s in (1, -1, 0):
+        legs = np.flatnonzero(side == s)
+        order = legs[np.lexsort((legs, -roots[legs, 2]))]  # front (largest z) first, ties by index
+        front[order[1:]] = order[:-1]
+        back[order[:-1]] = order[1:]
+    return opp, front, back

@@ -74,7 +74,8 @@ class SteeringProcessor(esper.Processor):
         new_xz, new_yaw, speed, arrived = arrive(
             crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
             crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt,
-            final=crowd.corner_final if planned else None)
+            final=crowd.corner_final if planned else None,
+            facing=crowd.facing if len(crowd.facing) == crowd.n_spiders else None)
         if crowd.avoid.any():
             aim = crowd.corner if planned else crowd.target
             new_xz, crowded = keep_clear(crowd, new_xz, dt, aim, crowd.corner_final if planned else None)

@@ -47,6 +47,29 @@ def gait(a):
     return bad
 
 
+def gait_over(a, opp, front):
+    """The gait invariant over a creature's own neighbours: ``opp`` and ``front`` (n,) leg indices (-1 none),
+    as :func:`arakne.systems.layout.rig_neighbours` gives them for a ``legs.rig``."""
+    st = a["stepping"]
+    bad = []
+    for i in range(st.shape[1]):
+        for j, what in ((int(opp[i]), "a pair"), (int(front[i]), "neighbours")):
+            if j >= 0 and (what != "a pair" or j > i) and np.any(st[:, i] & st[:, j]):
+                bad.append(f"legs {i} and {j} ({what}) in the air together at frames "
+                           f"{np.flatnonzero(st[:, i] & st[:, j])[:5].tolist()}")
+    return bad
+
+
+def leg_segments(spec):
+    """The bone lengths of every leg of a spider spec (a rig's must all be alike: the array checks need it)."""
+    rig = spec.legs.rig
+    if rig is None:
+        return list(spec.legs.segments)
+    segs = {tuple(leg.segments) for leg in rig}
+    assert len(segs) == 1, "the walk checks take one bone list for every leg"
+    return list(segs.pop())
+
+
 def planted_slide(a, limit=1e-3):
     h, st = a["handles"], a["stepping"]
     both = ~st[1:] & ~st[:-1]
@@ -146,8 +169,15 @@ def all_walk_checks(records, sim_like, s=0, dt=1 / 60, skip_height=False, skip_b
     """Every walker check of issue 2 and of the frame rules (docs/algorithms.md) for spider ``s``; the failures."""
     a = arrays(records, s)
     sp = sim_like["spec"]
-    seg = list(sp.legs.segments)
-    fails = chain_checks(a, seg)
+    seg = leg_segments(sp)
+    if sp.legs.rig is None:
+        fails = chain_checks(a, seg)
+    else:  # a creature of any build: the gait over its own pairs and neighbours
+        from arakne.systems.layout import rig_neighbours
+
+        opp, front, _ = rig_neighbours([leg.root for leg in sp.legs.rig])
+        fails = (gait_over(a, opp, front) + planted_slide(a) + bone_lengths(a, seg) + roots_fixed(a)
+                 + feet_on_handles(a, seg))
     fails += feet_on_ground(a, sim_like["terrain"], sim_like["obstacles"])
     fails += feet_not_in_ground(a, sim_like["terrain"], sim_like["obstacles"])
     if not skip_bones:

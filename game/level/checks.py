@@ -18,6 +18,8 @@ def reach_problem(spider: SpiderSpec) -> str | None:
     the leg still reaches at the end of a step gap.
     """
     body, legs = spider.body, spider.legs
+    if legs.rig is not None:
+        return next((problem for _, problem in rig_problems(spider)), None)
     chain = float(sum(legs.segments))
     roots, rests = rest_layout(
         legs.pairs, body.width, body.length, legs.handle_distance, legs.delta_z, body.default_height,
@@ -38,6 +40,32 @@ def reach_problem(spider: SpiderSpec) -> str | None:
         f"{legs.step_gap:g} m (needs at most {REACH_MARGIN * chain:.2f} m in all, "
         f"{REACH_MARGIN:.0%} of the chain length {chain:.2f} m): {fix}, or lower legs.step_gap"
     )
+
+
+def rig_problems(spider: SpiderSpec) -> list[tuple[str, str]]:
+    """(path inside ``legs``, problem) of each leg of a ``legs.rig`` whose rest foot is out of reach.
+
+    A rig leg's foot stands on the ground under its rest point, so both the
+    rest point and the point ``default_height`` under the body there must be
+    within ``REACH_MARGIN`` of the chain length less the step gap (as for
+    the pair layout).  A root may lie outside the body's box (a crab's hips).
+    """
+    out = []
+    legs = spider.legs
+    for i, leg in enumerate(legs.rig or ()):
+        chain = float(sum(leg.segments))
+        root = np.asarray(leg.root, dtype=np.float64)
+        rest = np.asarray(leg.rest, dtype=np.float64)
+        ground = np.array([rest[0], -spider.body.default_height, rest[2]])
+        dist = float(max(np.linalg.norm(rest - root), np.linalg.norm(ground - root)))
+        if dist + legs.step_gap <= REACH_MARGIN * chain:
+            continue
+        out.append((f"rig[{i}]", (
+            f"rest foot {dist:.2f} m from the root (at the rest point or on the ground under it) leaves no room "
+            f"for a step gap of {legs.step_gap:g} m (needs at most {REACH_MARGIN * chain:.2f} m in all, "
+            f"{REACH_MARGIN:.0%} of the chain length {chain:.2f} m): move rest nearer to root, lengthen its "
+            f"segments, or lower legs.step_gap or body.default_height")))
+    return out
 
 
 MAX_STEEPNESS = 4.0
@@ -109,19 +137,24 @@ def level_problems(level: Level, file: str | None = None) -> list[UserError]:
         p = f"spiders[{i}]"
         if not _inside(spider.position, half):
             out.append(UserError(file, f"{p}.position", where, got=spider.position))
-        chain = float(sum(spider.legs.segments))
+        chain = float(sum(spider.legs.segments)) if spider.legs.rig is None else \
+            max(float(sum(leg.segments)) for leg in spider.legs.rig)
         if spider.body.default_height >= chain:
             out.append(
                 UserError(
                     file,
                     f"{p}.body.default_height",
-                    f"must be below the leg chain length {chain:.2f} m (the sum of legs.segments)",
+                    f"must be below the leg chain length {chain:.2f} m (the sum of legs.segments"
+                    + (", of the longest rig leg)" if spider.legs.rig is not None else ")"),
                     got=spider.body.default_height,
                 )
             )
-        problem = reach_problem(spider)
-        if problem is not None:
-            out.append(UserError(file, f"{p}.legs", problem))
+        if spider.legs.rig is not None:
+            out += [UserError(file, f"{p}.legs.{where_}", problem) for where_, problem in rig_problems(spider)]
+        else:
+            problem = reach_problem(spider)
+            if problem is not None:
+                out.append(UserError(file, f"{p}.legs", problem))
         mover = spider.mover
         if mover.stop_distance > mover.slow_distance:
             out.append(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from arakne.game.constants import MAX_PAIRS, MAX_SEGMENTS, MAX_SPIDERS
+from arakne.game.constants import MAX_PAIRS, MAX_RIG_LEGS, MAX_SEGMENTS, MAX_SPIDERS
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -187,8 +187,22 @@ class BodySpec(_Spec):
     )
 
 
+class RigLegSpec(_Spec):
+    """One leg of a ``legs.rig``, in the body frame (x left, y up, z forward, from the body centre)."""
+
+    root: Vec3 = Field(description="[x, y, z] of the hip, where the chain starts (m).")
+    rest: Vec3 = Field(
+        description="[x, y, z] of the foot at rest (m); the foot stands on the ground under it "
+        "(y is usually -body.default_height)."
+    )
+    segments: Annotated[list[Positive], Field(min_length=1, max_length=MAX_SEGMENTS)] = Field(
+        description=f"This leg's bone lengths root to tip (m), 1..{MAX_SEGMENTS} bones, each > 0."
+    )
+    pole: Vec3 = Field(description="[x, y, z] the knee bends toward (m).")
+
+
 class LegsSpec(_Spec):
-    """The legs: ``pairs`` pairs of FABRIK chains, front to back."""
+    """The legs: ``pairs`` pairs of FABRIK chains, front to back, or a ``rig`` of any build."""
 
     pairs: Annotated[int, Field(ge=1, le=MAX_PAIRS)] = Field(
         4, description=f"Number of leg pairs (1..{MAX_PAIRS})."
@@ -218,6 +232,12 @@ class LegsSpec(_Spec):
     tolerance: Annotated[float, Field(gt=0, le=1.0)] = Field(
         0.001, description="FABRIK tolerance (m), > 0."
     )
+    rig: Annotated[list[RigLegSpec], Field(min_length=1, max_length=MAX_RIG_LEGS)] | None = Field(
+        None, description=f"A creature of any build: its legs (1..{MAX_RIG_LEGS}), each with its own root, rest "
+        "foot, bones and pole in the body frame. Replaces pairs, segments, handle_distance, delta_z and "
+        "pole_delta (ignored when a rig is given). Legs mirrored across x = 0 are pairs; the neighbours of a "
+        "leg are the next legs on its side, front to back."
+    )
 
 
 class MoverSpec(_Spec):
@@ -236,6 +256,10 @@ class MoverSpec(_Spec):
     )
     avoid: bool = Field(True, description="Keep the body clear of the other spiders.")
     climb: bool = Field(False, description="Walk up walls, over edges and under overhangs instead of stopping.")
+    facing: Annotated[float, Field(ge=-180.0, le=180.0, allow_inf_nan=False)] = Field(
+        0.0, description="Degrees between the body's forward and the way it travels (-180..180; 90: a crab "
+        "walking sideways, to its left)."
+    )
 
 
 class SpiderSpec(_Spec):
