@@ -62,7 +62,7 @@ def rig_add_pair(rig: list) -> list:
         flip = -1.0 if g < 0 else 1.0
 
         def moved(p, flip=flip):
-            return [flip * p[0], p[1], p[2] - spacing]
+            return [round(flip * p[0], 6), p[1], round(p[2] - spacing, 6)]
 
         new.append(leg.model_copy(update={"root": moved(leg.root), "rest": moved(leg.rest),
                                           "pole": moved(leg.pole), "segments": list(leg.segments)}))

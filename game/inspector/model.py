@@ -25,11 +25,16 @@ from arakne.game.level import (
     TerrainSpec,
     level_problems,
 )
+from arakne.game.level.models import RigLegSpec
 
 __all__ = ["SPIDER_SECTIONS", "TERRAIN_SECTIONS", "Inspector", "Param", "Rejected", "params_of"]
 
 #: the spider's parts the panel edits, with the spec class of each
 SPIDER_SECTIONS = {"body": BodySpec, "legs": LegsSpec, "mover": MoverSpec}
+#: the keys of one leg of a ``legs.rig`` (section "rig": edited per leg, ``leg=`` its index)
+RIG_SECTIONS = {"rig": RigLegSpec}
+#: the legs keys a rig replaces (the panel hides them for a rig; the rig itself is the "rig" section)
+RIG_REPLACES = ("pairs", "segments", "handle_distance", "delta_z", "pole_delta")
 #: the terrain keys the panel edits ("terrain" = kind, seed, resolution; "noise" = every noise key)
 TERRAIN_SECTIONS = {"terrain": TerrainSpec, "noise": NoiseSpec}
 TERRAIN_KEYS = ("kind", "seed", "resolution")
@@ -44,6 +49,8 @@ SOFT = {
     ("legs", "step_height"): (0.0, 2.0), ("legs", "leg_speed"): (0.2, 40.0),
     ("legs", "delta_z"): (-1.5, 1.5), ("legs", "max_step_height"): (0.05, 4.0),
     ("legs", "tolerance"): (0.0001, 0.05),
+    ("rig", "root"): (-3.0, 3.0), ("rig", "rest"): (-4.0, 4.0), ("rig", "segments"): (0.05, 3.0),
+    ("rig", "pole"): (-4.0, 4.0), ("mover", "facing"): (-180.0, 180.0),
     ("mover", "move_speed"): (0.0, 10.0), ("mover", "slow_distance"): (0.1, 20.0),
     ("mover", "stop_distance"): (0.0, 5.0), ("mover", "turn_speed"): (0.0, 720.0),
     ("noise", "amplitude"): (0.0, 10.0), ("noise", "frequency"): (0.005, 1.0),
@@ -156,9 +163,15 @@ def _soft(soft, lo, hi) -> tuple:
 
 def params_of(section: str) -> list[Param]:
     """Every editable key of one section, in the schema's order."""
-    spec = {**SPIDER_SECTIONS, **TERRAIN_SECTIONS}[section]
-    keys = TERRAIN_KEYS if section == "terrain" else tuple(spec.model_fields)
+    spec = {**SPIDER_SECTIONS, **RIG_SECTIONS, **TERRAIN_SECTIONS}[section]
+    keys = TERRAIN_KEYS if section == "terrain" else tuple(k for k in spec.model_fields
+                                                             if (section, k) != ("legs", "rig"))
     return [_param(section, k, spec.model_fields[k]) for k in keys]
+
+
+def _path(p: Param, leg: int | None) -> str:
+    """The level path of a key as a message names it (``legs.rig[3].pole`` for a rig leg's)."""
+    return f"legs.rig[{leg}].{p.key}" if p.section in RIG_SECTIONS else p.path
 
 
 class Inspector:
@@ -166,13 +179,15 @@ class Inspector:
 
     ``sections`` maps a section name to its :class:`Param` list; ``value``
     reads the live value, ``set`` validates and applies one, ``tuned_level``
-    is the level with every change so far (what ``Ctrl+S`` saves).
+    is the level with every change so far (what ``Ctrl+S`` saves).  The
+    ``rig`` section holds the keys of one leg of a ``legs.rig`` (root, rest,
+    segments, pole): ``value``/``set`` take that leg's index as ``leg=``.
     """
 
     def __init__(self, sim):
         self.sim = sim
         self.terrain_spec: TerrainSpec = sim.level.terrain
-        self.sections = {name: params_of(name) for name in (*SPIDER_SECTIONS, *TERRAIN_SECTIONS)}
+        self.sections = {name: params_of(name) for name in (*SPIDER_SECTIONS, *RIG_SECTIONS, *TERRAIN_SECTIONS)}
         #: the last refusal, for the panel to show (None after a good edit)
         self.message: str | None = None
         self.changes = 0
@@ -185,9 +200,16 @@ class Inspector:
         raise KeyError(path)
 
     # -- reading -----------------------------------------------------------------
-    def value(self, param: Param | str, spider: int = 0):
+    def rig_legs(self, spider: int = 0) -> int:
+        """Number of legs of spider ``spider``'s rig (0: it has the pair layout)."""
+        rig = self.sim.specs[spider].legs.rig
+        return 0 if rig is None else len(rig)
+
+    def value(self, param: Param | str, spider: int = 0, leg: int | None = None):
         p = self.param(param) if isinstance(param, str) else param
-        if p.section in SPIDER_SECTIONS:
+        if p.section in RIG_SECTIONS:
+            part = self._rig_leg(spider, leg)
+        elif p.section in SPIDER_SECTIONS:
             part = getattr(self.sim.specs[spider], p.section)
         elif p.section == "noise":
             part = self.terrain_spec.noise
@@ -196,8 +218,16 @@ class Inspector:
         v = getattr(part, p.key)
         return list(v) if isinstance(v, list) else v
 
+    def _rig_leg(self, spider: int, leg: int | None):
+        rig = self.sim.specs[spider].legs.rig
+        if rig is None:
+            raise Rejected(f"spider {spider + 1} has no legs.rig (its legs are pairs)")
+        if leg is None or not 0 <= leg < len(rig):
+            raise Rejected(f"legs.rig: no leg {leg} (the rig has {len(rig)})")
+        return rig[leg]
+
     # -- writing -----------------------------------------------------------------
-    def set(self, param: Param | str, value, spider: int = 0):
+    def set(self, param: Param | str, value, spider: int = 0, leg: int | None = None):
         """Check ``value`` against the schema and the level checks, then apply it live.
 
         Numbers are clamped to the schema's range; when the level checks
@@ -208,13 +238,13 @@ class Inspector:
         """
         p = self.param(param) if isinstance(param, str) else param
         value = self._coerce(p, value)
-        old = self.value(p, spider)
+        old = self.value(p, spider, leg)
         self.message = None
         if value == old:
             return old
-        if self._problem(p, value, spider) is not None:
-            value = self._nearest_legal(p, old, value, spider)
-        self._apply(p, value, spider)
+        if self._problem(p, value, spider, leg) is not None:
+            value = self._nearest_legal(p, old, value, spider, leg)
+        self._apply(p, value, spider, leg)
         self.changes += 1
         return value
 
@@ -233,30 +263,36 @@ class Inspector:
             return items
         return p.clamp(value)
 
-    def _nearest_legal(self, p: Param, old, new, spider: int):
-        problem = self._problem(p, new, spider)
+    def _nearest_legal(self, p: Param, old, new, spider: int, leg: int | None = None):
+        problem = self._problem(p, new, spider, leg)
         numeric = p.kind in ("float", "int") or (p.kind in ("vector", "list") and len(old) == len(new))
-        if not numeric or self._problem(p, old, spider) is not None:
-            self.message = f"{p.path}: {problem}"
+        if not numeric or self._problem(p, old, spider, leg) is not None:
+            self.message = f"{_path(p, leg)}: {problem}"
             raise Rejected(self.message)
         mix = (lambda t: p.clamp(old + t * (new - old))) if p.kind in ("float", "int") else \
               (lambda t: [p.clamp(a + t * (b - a)) for a, b in zip(old, new)])
         good, bad = 0.0, 1.0
         for _ in range(30):
             mid = 0.5 * (good + bad)
-            if self._problem(p, mix(mid), spider) is None:
+            if self._problem(p, mix(mid), spider, leg) is None:
                 good = mid
             else:
                 bad = mid
         best = mix(good)
         if best == old:
-            self.message = f"{p.path}: {problem}"
+            self.message = f"{_path(p, leg)}: {problem}"
             raise Rejected(self.message)
-        self.message = f"{p.path}: stopped at the limit ({problem})"
+        self.message = f"{_path(p, leg)}: stopped at the limit ({problem})"
         return best
 
-    def _candidate(self, p: Param, value, spider: int):
+    def _candidate(self, p: Param, value, spider: int, leg: int | None = None):
         """(spider spec or None, terrain spec) with ``value`` in place, schema-validated."""
+        if p.section in RIG_SECTIONS:
+            sp = self.sim.specs[spider]
+            old = self._rig_leg(spider, leg)
+            rig = list(sp.legs.rig)
+            rig[leg] = RigLegSpec.model_validate({**old.model_dump(), p.key: value})
+            return sp.model_copy(update={"legs": sp.legs.model_copy(update={"rig": rig})}), self.terrain_spec
         if p.section in SPIDER_SECTIONS:
             sp = self.sim.specs[spider]
             part = getattr(sp, p.section)
@@ -270,11 +306,11 @@ class Inspector:
         data["noise"] = t.noise
         return None, TerrainSpec.model_validate(data)
 
-    def _problem(self, p: Param, value, spider: int) -> str | None:
+    def _problem(self, p: Param, value, spider: int, leg: int | None = None) -> str | None:
         from pydantic import ValidationError
 
         try:
-            sp, terrain = self._candidate(p, value, spider)
+            sp, terrain = self._candidate(p, value, spider, leg)
         except ValidationError as exc:
             return exc.errors()[0]["msg"]
         if sp is None:  # a terrain key: the level's own limit on how steep noise may be
@@ -290,8 +326,8 @@ class Inspector:
         problems = [e for e in level_problems(level, "") if e.path.startswith(f"spiders[{spider}]")]
         return problems[0].message if problems else None
 
-    def _apply(self, p: Param, value, spider: int) -> None:
-        sp, terrain = self._candidate(p, value, spider)
+    def _apply(self, p: Param, value, spider: int, leg: int | None = None) -> None:
+        sp, terrain = self._candidate(p, value, spider, leg)
         if sp is not None:
             self.sim.set_spec(spider, sp)
             return

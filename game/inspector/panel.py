@@ -8,7 +8,7 @@ clamped to the schema's range (``always_clamp``, also for Ctrl+click typing).
 from __future__ import annotations
 
 import numpy as np
-from arakne.game.inspector.model import Inspector, Param, Rejected
+from arakne.game.inspector.model import RIG_REPLACES, Inspector, Param, Rejected
 from imgui_bundle import imgui, implot
 
 __all__ = ["PANEL_WIDTH", "draw_panel", "draw_progress"]
@@ -20,8 +20,8 @@ DIM = imgui.ImVec4(0.7, 0.74, 0.8, 1.0)
 STANCE = imgui.ImVec4(0.93, 0.78, 0.45, 1.0)
 
 
-def _label(p: Param) -> str:
-    return f"{p.key}##{p.path}"
+def _label(p: Param, leg: int | None = None) -> str:
+    return f"{p.key}##{p.path}" + ("" if leg is None else f"[{leg}]")
 
 
 def _tidy(value):
@@ -33,63 +33,81 @@ def _tidy(value):
     return value
 
 
-def _edit(model: Inspector, p: Param, s: int) -> None:
-    """One widget for one key; an edit goes through the model (which may refuse or clamp it)."""
-    v = model.value(p, s)
+def _edit(model: Inspector, p: Param, s: int, leg: int | None = None) -> None:
+    """One widget for one key (of rig leg ``leg``); an edit goes through the model (which may refuse or clamp it)."""
+    v = model.value(p, s, leg)
+    tag = p.path if leg is None else f"{p.path}[{leg}]"
     changed, new = False, v
     if p.kind == "bool":
-        changed, new = imgui.checkbox(_label(p), bool(v))
+        changed, new = imgui.checkbox(_label(p, leg), bool(v))
     elif p.kind == "choice":
         idx = list(p.choices).index(v)
-        ch, i = imgui.combo(_label(p), idx, [str(c) for c in p.choices])
+        ch, i = imgui.combo(_label(p, leg), idx, [str(c) for c in p.choices])
         changed, new = ch, p.choices[i]
     elif p.kind == "int":
         if p.key == "seed":
-            changed, new = imgui.input_int(_label(p), int(v))
+            changed, new = imgui.input_int(_label(p, leg), int(v))
         else:
             lo, hi = p.slider_span(v)
-            changed, new = imgui.slider_int(_label(p), int(v), int(lo), int(hi), "%d", CLAMP)
+            changed, new = imgui.slider_int(_label(p, leg), int(v), int(lo), int(hi), "%d", CLAMP)
     elif p.kind == "float":
         lo, hi = p.slider_span(v)
-        changed, new = imgui.slider_float(_label(p), float(v), float(lo), float(hi), "%.3f", CLAMP)
+        changed, new = imgui.slider_float(_label(p, leg), float(v), float(lo), float(hi), "%.3f", CLAMP)
     elif p.kind == "vector":
         lo, hi = p.slider_span(v)
         fn = {2: imgui.slider_float2, 3: imgui.slider_float3}.get(len(v))
         if fn is not None:
             arg = imgui.ImVec2(*v) if len(v) == 2 else list(v)
-            changed, out = fn(_label(p), arg, float(lo), float(hi), "%.2f", CLAMP)
+            changed, out = fn(_label(p, leg), arg, float(lo), float(hi), "%.2f", CLAMP)
             new = [out.x, out.y] if len(v) == 2 else list(out)
     elif p.kind == "list":
         lo, hi = p.slider_span(v)
         new = list(v)
         imgui.text(f"{p.key} ({len(v)})")
         for i, item in enumerate(v):
-            ch, x = imgui.slider_float(f"  {i + 1}##{p.path}{i}", float(item), float(lo), float(hi), "%.3f", CLAMP)
+            ch, x = imgui.slider_float(f"  {i + 1}##{tag}{i}", float(item), float(lo), float(hi), "%.3f", CLAMP)
             if ch:
                 new[i], changed = x, True
         if len(v) < p.max_len:
-            if imgui.small_button(f"+ bone##{p.path}"):
+            if imgui.small_button(f"+ bone##{tag}"):
                 new, changed = list(v) + [v[-1]], True
             imgui.same_line()
-        if len(v) > p.min_len and imgui.small_button(f"- bone##{p.path}"):
+        if len(v) > p.min_len and imgui.small_button(f"- bone##{tag}"):
             new, changed = list(v)[:-1], True
     if imgui.is_item_hovered() and p.help:
         imgui.set_tooltip(p.help)
     if changed:
         new = _tidy(new)
         try:
-            model.set(p, new, s)
+            model.set(p, new, s, leg)
         except Rejected:
             pass  # model.message says why; the value stays as it was
 
 
-def _section(model: Inspector, name: str, title: str, s: int, open_: bool = False) -> None:
+def _section(model: Inspector, name: str, title: str, s: int, open_: bool = False, skip=()) -> None:
     flags = imgui.TreeNodeFlags_.default_open.value if open_ else 0
     if imgui.collapsing_header(title, flags):
         imgui.push_item_width(-150)
         for p in model.sections[name]:
-            _edit(model, p, s)
+            if p.key not in skip:
+                _edit(model, p, s)
         imgui.pop_item_width()
+
+
+def _rig(model: Inspector, s: int) -> None:
+    """A rig's legs, one tree node each: root, rest, bones and pole of that leg."""
+    n = model.rig_legs(s)
+    if not imgui.collapsing_header(f"Rig: {n} legs"):
+        return
+    imgui.push_item_width(-150)
+    for leg in range(n):
+        root = model.value("rig.root", s, leg)
+        side = "L" if root[0] > 0 else "R" if root[0] < 0 else "C"
+        if imgui.tree_node(f"leg {leg} ({side}, z {root[2]:.2f})##rigleg{leg}"):
+            for p in model.sections["rig"]:
+                _edit(model, p, s, leg)
+            imgui.tree_pop()
+    imgui.pop_item_width()
 
 
 def _pipeline(model: Inspector) -> None:
@@ -202,7 +220,10 @@ def draw_panel(game) -> None:
         imgui.pop_text_wrap_pos()
     if n:
         _section(model, "body", "Body", s)
-        _section(model, "legs", "Legs", s, open_=True)
+        rig = model.rig_legs(s) > 0
+        _section(model, "legs", "Legs", s, open_=True, skip=RIG_REPLACES if rig else ())
+        if rig:
+            _rig(model, s)
         _section(model, "mover", "Mover", s)
     _section(model, "terrain", "Terrain", s, open_=model.terrain_spec.kind == "plane")
     if model.terrain_spec.kind == "noise":

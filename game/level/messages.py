@@ -106,6 +106,10 @@ def _metadata(decl: Any) -> list:
     elif typing.get_origin(decl) is Annotated:
         for item in typing.get_args(decl)[1:]:
             out.extend(_metadata(item) if isinstance(item, FieldInfo) else [item])
+    elif typing.get_origin(decl) in (Union, types.UnionType):  # an optional value: its own constraints
+        members = [a for a in typing.get_args(decl) if a is not type(None)]
+        if len(members) == 1:
+            out.extend(_metadata(members[0]))
     return out
 
 
