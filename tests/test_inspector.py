@@ -41,8 +41,12 @@ def rows(sim, s=0):
 
 
 def test_every_level_key_of_body_legs_mover_and_noise_is_listed():
-    for name, spec in (("body", BodySpec), ("legs", LegsSpec), ("mover", MoverSpec), ("noise", NoiseSpec)):
-        assert [p.key for p in params_of(name)] == list(spec.model_fields)
+    from arakne.game.level.models import RigLegSpec
+
+    for name, spec in (("body", BodySpec), ("legs", LegsSpec), ("mover", MoverSpec), ("noise", NoiseSpec),
+                       ("rig", RigLegSpec)):
+        # a rig is edited leg by leg, in a section of its own
+        assert [p.key for p in params_of(name)] == [k for k in spec.model_fields if (name, k) != ("legs", "rig")]
     assert [p.key for p in params_of("terrain")] == ["kind", "seed", "resolution"]
 
 
