@@ -286,3 +286,55 @@ def test_the_crab_walks_sideways_within_10_degrees(make_sim):
     off = np.degrees((travel - a["yaw"][1:] + np.pi) % (2 * np.pi) - np.pi)  # travel heading - body heading
     assert moving.sum() > 300
     assert np.abs(off[moving] - 90.0).max() <= 10.0, np.abs(off[moving] - 90.0).max()
+
+
+def test_despawning_a_rig_keeps_the_others_neighbours(make_sim):
+    data = menagerie_data()
+    sim = make_sim(parse_level({"format": 1, "terrain": {"kind": "plane", "size": 40}, "spiders": []}))
+    odd = rig_level([side_leg(0.4, 0.4), side_leg(-0.4, 0.4), side_leg(0.4, -0.4)])["spiders"][0]
+    ids = [sim.spawn(dict(odd, position=[-8, 0])), sim.spawn(dict(data["spiders"][1], position=[0, 0])),
+           sim.spawn({"position": [8, 0], "legs": {"pairs": 2}})]
+    sim.step(DT)
+    sim.despawn(ids[0])
+    c = sim.crowd
+    assert c.leg_count.tolist() == [8, 4] and c.leg_start.tolist() == [0, 8]
+    assert c.opp.tolist() == (np.arange(12) ^ 1).tolist()
+    assert c.front[8:].tolist() == [-1, -1, 8, 9] and c.front[:8].tolist() == [-1, -1, 0, 1, 2, 3, 4, 5]
+    for _ in range(3):
+        sim.step(DT)
+
+
+@pytest.mark.slow
+def test_crabs_crossing_keep_apart_and_sideways(make_sim):
+    """Two crabs walking sideways at each other: the avoidance bends their ways, the bodies stay 90 degrees off."""
+    from judge import bodies_apart
+
+    crab = menagerie_data()["spiders"][1]
+    data = one_creature("crab")
+    data["spiders"] = [dict(crab, position=[0.0, -6.0], target=[0.3, 6.0]),
+                       dict(crab, position=[0.3, 6.0], target=[0.0, -6.0], heading=180)]
+    sim = make_sim(parse_level(data))
+    goals = np.array([sp["target"] for sp in data["spiders"]])
+    recs = []
+    while len(recs) < 60 * 40 and np.hypot(*(sim.crowd.pos[:, [0, 2]] - goals).T).max() > 0.4:
+        recs += run_records(sim, 60)
+    b = sim.specs[0].body
+    assert bodies_apart(recs, [[b.width, b.thickness, b.length]] * 2) == []
+    for s in range(2):
+        a = arrays(recs, s)
+        step = np.diff(a["body"][:, [0, 2]], axis=0)
+        moving = np.hypot(step[:, 0], step[:, 1]) > 0.2 * DT
+        off = np.degrees((np.arctan2(step[:, 0], step[:, 1]) - a["yaw"][1:] + np.pi) % (2 * np.pi) - np.pi)
+        assert np.median(np.abs(off[moving] - 90.0)) < 10.0
+        assert np.hypot(*(a["body"][-1, [0, 2]] - goals[s])) < 0.4
+
+
+def test_a_one_legged_rig_hops_along(make_sim):
+    """The fewest legs a rig has: one, on the centre line, with no pair and no neighbour."""
+    sim = make_sim(parse_level(rig_level([leg([0, 0, 0], [0, -0.5, 0.1], [0.5, 0.5], [0, -0.2, 1.0])],
+                                         step_gap=0.3)))
+    recs = run_records(sim, 180)
+    a = arrays(recs)
+    assert a["stepping"].any() and np.isfinite(a["joints"]).all()
+    assert bone_lengths(a, [0.5, 0.5]) == [] and roots_fixed(a) == [] and planted_slide(a) == []
+    assert a["body"][-1, 2] > -7.0  # it moved toward its target
