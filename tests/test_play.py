@@ -479,3 +479,20 @@ def test_first_run_notice_is_one_line_and_silent_when_warm(monkeypatch):
     warmup.notice_if_cold(loud)
     text = loud.getvalue()
     assert ran == [1] and text.count("\n") == 1 and "compiling the numba kernels" in text and "done in" in text
+
+
+def test_plus_and_minus_keys_on_a_rig_creature():
+    sim = Simulation(load_level("menagerie"))
+    try:
+        g = Game(sim, CountingRenderer(), 960, 540)
+        g.selected = 2  # the centipede: 32 legs, the most a rig holds
+        g.handle([key(pygame.K_PLUS, "+")])
+        assert sim.crowd.leg_count[2] == 32 and any("already 32 legs" in str(s) for s in g.status_lines())
+        g.handle([key(pygame.K_MINUS, "-")])
+        assert sim.crowd.leg_count[2] == 30 and any("removed: 30 legs" in str(s) for s in g.status_lines())
+        g.selected = 4  # the biped
+        g.handle([key(pygame.K_PLUS, "+")])
+        assert sim.crowd.leg_count[4] == 4 and len(sim.specs[4].legs.rig) == 4
+        sim.step(1 / 60)
+    finally:
+        sim.close()
