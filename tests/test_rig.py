@@ -338,3 +338,23 @@ def test_a_one_legged_rig_hops_along(make_sim):
     assert a["stepping"].any() and np.isfinite(a["joints"]).all()
     assert bone_lengths(a, [0.5, 0.5]) == [] and roots_fixed(a) == [] and planted_slide(a) == []
     assert a["body"][-1, 2] > -7.0  # it moved toward its target
+
+
+@pytest.mark.slow
+def test_the_crab_goes_round_a_wall_sideways(make_sim):
+    """The planned way round a wall is walked sideways too, with every walk rule holding."""
+    crab = menagerie_data()["spiders"][1]
+    sim = make_sim(parse_level({"format": 1, "terrain": {"kind": "plane", "size": 30},
+                                "obstacles": [{"shape": "box", "center": [0, 1.0, 0], "size": [6, 2, 0.5]}],
+                                "spiders": [dict(crab, position=[0.5, -6], target=[0, 6])]}))
+    recs = []
+    while len(recs) < 60 * 40 and np.hypot(*(sim.crowd.pos[0, [0, 2]] - [0, 6])) > 0.4:
+        recs += run_records(sim, 60)
+    assert len(recs[0]["spiders"][0]["path"]) >= 2  # a way round, not straight through
+    a = arrays(recs)
+    assert np.hypot(*(a["body"][-1, [0, 2]] - [0, 6])) <= 0.4 and not a["blocked"].any()
+    step = np.diff(a["body"][:, [0, 2]], axis=0)
+    moving = np.hypot(step[:, 0], step[:, 1]) > 0.2 * DT
+    off = np.degrees((np.arctan2(step[:, 0], step[:, 1]) - a["yaw"][1:] + np.pi) % (2 * np.pi) - np.pi)
+    assert np.abs(off[moving] - 90.0).max() <= 10.0
+    assert all_walk_checks(recs, {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}) == []
