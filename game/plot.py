@@ -148,13 +148,33 @@ def stance_intervals(t: np.ndarray, planted: np.ndarray) -> list[tuple[float, fl
     return [(float(t[a]) - 0.5 * dt, float(t[b - 1] - t[a]) + dt) for a, b in zip(starts, ends)]
 
 
-def _gait_axes(ax, data, title: str) -> None:
+def trace_leg_labels(frames: list[dict], s: int, legs: int) -> list[str]:
+    """Each leg's name (``L1``, ``R2``, ``C1``: :func:`game.rig.leg_labels`) from its root in the body frame
+    of the first frame that has them; ``L1, R1, L2, ...`` when no frame does (an older trace)."""
+    from arakne.game.rig import leg_labels
+
+    for f in frames:
+        try:
+            sp = f["spiders"][s]
+            body = _floats(sp["body"], (3,))
+            up = _floats(sp["up"], (3,))
+            fwd = _floats(sp["forward"], (3,))
+            roots = _floats([j[0] for j in sp["joints"][:legs]], (legs, 3)) - body
+        except (KeyError, IndexError, TypeError, ValueError):
+            continue
+        left = np.cross(up, fwd)
+        return leg_labels(np.column_stack([roots @ left, roots @ up, roots @ fwd]))
+    return [f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)]
+
+
+def _gait_axes(ax, data, title: str, labels=None) -> None:
     t, swing, legs = data["t"], data["swing"], data["legs"]
     for i in range(legs):
         y = legs - 1 - i  # front legs on top
         ax.broken_barh(stance_intervals(t, ~swing[:, i]), (y + 0.12, 0.76), facecolors="#222831")
     ax.set_yticks(np.arange(legs) + 0.5)
-    ax.set_yticklabels([f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)][::-1])
+    labels = labels or [f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)]
+    ax.set_yticklabels(list(labels)[:legs][::-1])
     ax.set_ylim(0, legs)
     ax.set_xlim(t[0], t[-1])
     ax.set_xlabel("t (s)")
@@ -195,8 +215,9 @@ def plot_trace(frames: list[dict], out: str, title: str = "") -> int:
             axes[s, 0].set_title(f"spider {s + 1}: no readable frames", loc="left", fontsize=10)
             continue
         steps = int(np.sum(np.diff(d["swing"].astype(np.int8), axis=0) == 1))
-        _gait_axes(axes[s, 0], d, f"spider {s + 1}: {d['legs']} legs ({d['legs'] // 2} pairs), "
-                                   f"gait diagram - stance dark, swing blank ({steps} steps)")
+        _gait_axes(axes[s, 0], d, f"spider {s + 1}: {d['legs']} legs, "
+                                   f"gait diagram - stance dark, swing blank ({steps} steps)",
+                   trace_leg_labels(frames, s, d["legs"]))
         ax = axes[s, 1]
         ax.plot(d["t"], d["height"], color="#1f77b4", label="height over the ground")
         ax.set_ylabel("height (m)", color="#1f77b4")

@@ -22,7 +22,7 @@ import numpy as np
 from arakne.game.constants import MAX_RIG_LEGS
 from arakne.systems.layout import RIG_MIRROR_TOLERANCE, rig_neighbours
 
-__all__ = ["leg_pairs", "rig_add_pair", "rig_remove_pair", "with_pairs"]
+__all__ = ["leg_labels", "leg_pairs", "rig_add_pair", "rig_remove_pair", "with_pairs"]
 
 
 def leg_pairs(spec) -> int:
@@ -94,3 +94,21 @@ def with_pairs(spec, pairs: int):
             break
         rig = grown
     return spec.model_copy(update={"legs": legs.model_copy(update={"rig": rig})})
+
+
+def leg_labels(roots_local) -> list[str]:
+    """A name for each leg from its root in the body frame: side and place front to back (``L1``, ``R2``, ``C1``).
+
+    L for a root left of x = 0 (+x), R right, C on the centre line (within
+    half of ``RIG_MIRROR_TOLERANCE``), numbered front to back by root z on
+    each side.  A pair layout gets L1, R1, L2, R2, ... in leg order.
+    """
+    roots = np.asarray(roots_local, dtype=np.float64).reshape(-1, 3)
+    x, z = roots[:, 0], roots[:, 2]
+    side = np.where(x > RIG_MIRROR_TOLERANCE / 2.0, "L", np.where(x < -RIG_MIRROR_TOLERANCE / 2.0, "R", "C"))
+    out = [""] * len(roots)
+    for s in ("L", "R", "C"):
+        legs = np.flatnonzero(side == s)
+        for k, i in enumerate(legs[np.lexsort((legs, -np.round(z[legs], 6)))]):
+            out[i] = f"{s}{k + 1}"
+    return out

@@ -358,3 +358,10 @@ def test_the_crab_goes_round_a_wall_sideways(make_sim):
     off = np.degrees((np.arctan2(step[:, 0], step[:, 1]) - a["yaw"][1:] + np.pi) % (2 * np.pi) - np.pi)
     assert np.abs(off[moving] - 90.0).max() <= 10.0
     assert all_walk_checks(recs, {"spec": sim.specs[0], "terrain": sim.terrain, "obstacles": sim.obstacles}) == []
+
+
+def test_legs_are_named_by_side_and_place():
+    from arakne.game.rig import leg_labels
+
+    assert leg_labels([[0.5, 0, 0.6], [-0.5, 0, 0.6], [0.5, 0, 0.0], [-0.5, 0, 0.0]]) == ["L1", "R1", "L2", "R2"]
+    assert leg_labels([[0.4, 0, -0.5], [-0.4, 0, 0.5], [0.0, 0, -1.0], [0.4, 0, 0.5]]) == ["L2", "R1", "C1", "L1"]

@@ -134,7 +134,7 @@ def _stance_runs(t, swing):
     return runs
 
 
-def _gait_plot(history, size) -> None:
+def _gait_plot(history, size, names=None) -> None:
     """Each leg's stance as a bar, swing as a gap, front legs on top (a Hildebrand gait diagram)."""
     t = history.series("t")
     swing = history.series("swing")
@@ -146,7 +146,8 @@ def _gait_plot(history, size) -> None:
         implot.setup_axis_limits(implot.ImAxis_.y1.value, 0.0, float(max(legs, 1)), implot.Cond_.always.value)
         if len(t) >= 2 and legs:
             implot.setup_axis_limits(implot.ImAxis_.x1.value, float(t[0]), float(t[-1]), implot.Cond_.always.value)
-            names = [f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)]
+            if names is None or len(names) != legs:
+                names = [f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)]
             implot.setup_axis_ticks(implot.ImAxis_.y1.value, np.arange(legs, dtype=np.float64)[::-1] + 0.5,
                                     names)
             implot.setup_finish()
@@ -175,6 +176,17 @@ def _line_plot(title: str, t, series: dict, size, y_label: str) -> None:
         implot.end_plot()
 
 
+def _leg_names(game) -> list[str] | None:
+    """The selected spider's legs named by side and place (``L1``, ``R2``, ``C1``: :func:`game.rig.leg_labels`)."""
+    from arakne.game.rig import leg_labels
+
+    c = game.sim.crowd
+    if c.n_spiders == 0:
+        return None
+    s = min(game.selected, c.n_spiders - 1)
+    return leg_labels(c.root_local[int(c.leg_start[s]): int(c.leg_start[s] + c.leg_count[s])])
+
+
 def draw_plots(game, x: float, y: float, width: float, height: float) -> None:
     """The live plots, side by side in a window along the bottom: gait, body, stage times."""
     history = game.history
@@ -187,7 +199,7 @@ def draw_plots(game, x: float, y: float, width: float, height: float) -> None:
     h = height - 40
     w = (width - 32) / 3.0
     t = history.series("t")
-    _gait_plot(history, imgui.ImVec2(w * 1.2, h))
+    _gait_plot(history, imgui.ImVec2(w * 1.2, h), _leg_names(game))
     imgui.same_line()
     _line_plot("body", t, {"height over ground (m)": history.series("height"),
                            "tilt (deg/10)": history.series("tilt") / 10.0}, imgui.ImVec2(w * 0.9, h), "")
