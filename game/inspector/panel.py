@@ -97,7 +97,7 @@ def _section(model: Inspector, name: str, title: str, s: int, open_: bool = Fals
 def _rig(model: Inspector, s: int) -> None:
     """A rig's legs, one tree node each: root, rest, bones and pole of that leg."""
     n = model.rig_legs(s)
-    if not imgui.collapsing_header(f"Rig: {n} legs"):
+    if not imgui.collapsing_header(f"Rig: {n} legs", imgui.TreeNodeFlags_.default_open.value):
         return
     imgui.push_item_width(-150)
     for leg in range(n):
