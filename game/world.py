@@ -347,8 +347,7 @@ class Simulation:
     def set_pairs(self, s: int, pairs: int) -> int:
         """Change spider ``s`` (its id) to ``pairs`` pairs of legs (1..MAX_PAIRS, else a UserError); rebuilds the legs.
 
-        A ``legs.rig`` gains or loses pairs at its back (:mod:`game.rig`).
-        Returns the pairs it has then (a rig's: its legs / 2, rounded up).
+        A ``legs.rig`` gains or loses pairs at its back (:mod:`game.rig`); returns the pairs it has then.
         """
         from arakne.game import api_checks as check
 
