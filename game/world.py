@@ -145,8 +145,7 @@ class Simulation:
         self.obstacles = obstacles_from_specs(level.obstacles)
         self.ground_entity = esper.create_entity(self.terrain, self.obstacles, self.owner)
 
-        self.specs = [sp if pairs is None else with_pairs(sp, int(pairs))
-                      for sp in level.spiders]
+        self.specs = [sp if pairs is None else with_pairs(sp, int(pairs)) for sp in level.spiders]
         xz = np.array([sp.position for sp in self.specs], dtype=np.float64).reshape(-1, 2)
         ground = spawn_ground(self.terrain, self.obstacles, self.specs, xz,
                               [math.radians(sp.heading) for sp in self.specs])
@@ -345,10 +344,7 @@ class Simulation:
         set_route(self.route, self.crowd, s, xz.reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
-        """Change spider ``s`` (its id) to ``pairs`` pairs of legs (1..MAX_PAIRS, else a UserError); rebuilds the legs.
-
-        A ``legs.rig`` gains or loses pairs at its back (:mod:`game.rig`); returns the pairs it has then.
-        """
+        """Spider ``s`` (its id) with ``pairs`` pairs of legs (1..MAX_PAIRS), rebuilt; a rig grows at its back."""
         from arakne.game import api_checks as check
 
         check.check_open(self, "set_pairs")
