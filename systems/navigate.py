@@ -101,7 +101,12 @@ def stand_room(crowd, s: int) -> float:
     45 degrees) from a wall, so that much of the feet's reach is already there.
     """
     legs = slice(int(crowd.leg_start[s]), int(crowd.leg_start[s] + crowd.leg_count[s]))
-    ahead = float(np.abs(crowd.rest_local[legs, 2]).max(initial=0.0))
+    facing = float(crowd.facing[s]) if len(crowd.facing) > s else 0.0
+    if facing == 0.0:
+        ahead = float(np.abs(crowd.rest_local[legs, 2]).max(initial=0.0))
+    else:  # the feet on the side it travels toward (mover.facing): a crab's left ones
+        rest = crowd.rest_local[legs]
+        ahead = float(np.abs(rest[:, 0] * math.sin(facing) + rest[:, 2] * math.cos(facing)).max(initial=0.0))
     return max(ahead - math.sqrt(0.5) * float(crowd.size[s, 0]), 0.0) + NAVIGATE.stand_margin
 
 
@@ -398,8 +403,12 @@ class NavigateProcessor(esper.Processor):
 
     def _mark_stuck(self, grid: NavGrid, crowd, s: int) -> None:
         """Mark the cells just ahead of a spider that stays blocked as not walkable."""
-        ahead = crowd.pos[s, [0, 2]] + crowd.forward[s, [0, 2]] / max(
-            float(np.hypot(*crowd.forward[s, [0, 2]])), 1e-9) * (0.5 * float(crowd.size[s, 2]) + 0.3)
+        way, half = crowd.forward[s, [0, 2]], 0.5 * float(crowd.size[s, 2])
+        if len(crowd.facing) > s and crowd.facing[s] != 0.0:  # it travels facing off its forward
+            f = float(crowd.facing[s])
+            way = np.array([way[0] * math.cos(f) + way[1] * math.sin(f), way[1] * math.cos(f) - way[0] * math.sin(f)])
+            half = 0.5 * (abs(math.sin(f)) * float(crowd.size[s, 0]) + abs(math.cos(f)) * float(crowd.size[s, 2]))
+        ahead = crowd.pos[s, [0, 2]] + way / max(float(np.hypot(*way)), 1e-9) * (half + 0.3)
         r = int(math.ceil(NAVIGATE.stuck_mark / grid.cell))
         cr, cc = grid.cell_of(ahead)
         rows, cols = np.mgrid[max(cr - r, 0): cr + r + 1, max(cc - r, 0): cc + r + 1]
