@@ -365,3 +365,15 @@ def test_legs_are_named_by_side_and_place():
 
     assert leg_labels([[0.5, 0, 0.6], [-0.5, 0, 0.6], [0.5, 0, 0.0], [-0.5, 0, 0.0]]) == ["L1", "R1", "L2", "R2"]
     assert leg_labels([[0.4, 0, -0.5], [-0.4, 0, 0.5], [0.0, 0, -1.0], [0.4, 0, 0.5]]) == ["L2", "R1", "C1", "L1"]
+
+
+def test_a_sideways_walker_keeps_room_for_the_feet_on_its_travelling_side(make_sim):
+    from arakne.systems.navigate import stand_room
+
+    data = one_creature("crab")
+    data["spiders"].append(dict(data["spiders"][0], position=[6.0, -10.0], mover={"facing": 0}))
+    sim = make_sim(parse_level(data))
+    rest = sim.crowd.rest_local[:8]
+    side, ahead = np.abs(rest[:, 0]).max(), np.abs(rest[:, 2]).max()
+    assert side - ahead > 0.4  # the crab's feet reach further sideways than forward
+    assert stand_room(sim.crowd, 0) - stand_room(sim.crowd, 1) == pytest.approx(side - ahead)
