@@ -20,9 +20,9 @@ path of the offending value (``terrain.noise.octaves``,
 :func:`load_level` raises the first one (deterministically);
 :func:`validate_all` returns them all.
 
-Sane caps (documented in the schema too; the first three live in
-:mod:`game.constants`): ``legs.pairs`` 1..MAX_PAIRS (16), ``legs.segments``
-1..MAX_SEGMENTS (8) bones, at most MAX_SPIDERS (16 384) spiders,
+Sane caps (documented in the schema too; the first four live in
+:mod:`game.constants`): ``legs.pairs`` 1..MAX_PAIRS (16), ``legs.rig`` 1..MAX_RIG_LEGS (32)
+legs, ``legs.segments`` 1..MAX_SEGMENTS (8) bones, at most MAX_SPIDERS (16 384) spiders,
 ``terrain.resolution`` 2..1024, ``noise.octaves`` 1..12, ``legs.iterations`` 1..100,
 coordinates within +-100 km (``COORD_LIMIT``), lengths up to 10 km
 (``SIZE_LIMIT``).
