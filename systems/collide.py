@@ -31,7 +31,7 @@ from arakne.systems.jit import njit, prange
 
 from arakne.systems.ground_data import (
     BOX, COS, CX, CY, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, RAD, RAMP, SIN, SPHERE,
-    as_heights, pack_obstacles, tri_height,
+    as_heights, grid_crossings, pack_obstacles, tri_height,
 )
 
 from arakne.systems.parallel import ROW, twin
@@ -249,17 +249,8 @@ def _terrain_max(H, R, size, cx, cz, c1, s1, hx, hz, stop):
         fa_z = (az + half) / cell
         fb_z = (bz + half) / cell
         for fam in range(3):
-            if fam == 0:
-                wa, wb = fa_x, fb_x
-            elif fam == 1:
-                wa, wb = fa_z, fb_z
-            else:
-                wa, wb = fa_x - fa_z, fb_x - fb_z
-            if wa == wb:
-                continue
-            lo = min(wa, wb)
-            hi = max(wa, wb)
-            for q in range(int(math.ceil(lo)), int(math.floor(hi)) + 1):
+            wa, wb, q0, q1 = grid_crossings(fam, fa_x, fb_x, fa_z, fb_z)
+            for q in range(q0, q1):
                 t = (q - wa) / (wb - wa)
                 x = min(max(ax + t * (bx - ax), -half), half)
                 z = min(max(az + t * (bz - az), -half), half)

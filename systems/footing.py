@@ -24,7 +24,7 @@ import numpy as np
 from arakne.systems.jit import njit, prange
 
 from arakne.systems.ground_data import (
-    MAXX, MAXY, MAXZ, MINX, MINY, MINZ, tri_height,
+    MAXX, MAXY, MAXZ, MINX, MINY, MINZ, near_bounds, tri_height,
 )
 from arakne.systems.ground_service import ground
 from arakne.systems.parallel import ROW, twin
@@ -75,6 +75,13 @@ def _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items):
     return y, h, nx, ny, nz
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _near_xz(data, k, x, z, margin):
+    """Whether (x, z) lies within ``margin`` of obstacle k's xz bounds (the test of the two clear kernels)."""
+    return (x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin
+            and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin)
+
+
 @njit(cache=True, nogil=True)
 def _clear_xz(data, x, z, margin):
     """Whether (x, z) lies more than ``margin`` outside every obstacle's xz bounds.
@@ -87,8 +94,7 @@ def _clear_xz(data, x, z, margin):
     if data.shape[0] > FAST_MAX_OBSTACLES:
         return False
     for k in range(data.shape[0]):
-        if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
-                and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
+        if _near_xz(data, k, x, z, margin):
             return False
     return True
 
@@ -115,9 +121,7 @@ def _clear_xz_grid(data, grid, start, items, x, z, margin):
         for j in range(j0, j1 + 1):
             c = i * gnx + j
             for q in range(start[c], start[c + 1]):
-                k = items[q]
-                if x >= data[k, MINX] - margin and x <= data[k, MAXX] + margin \
-                        and z >= data[k, MINZ] - margin and z <= data[k, MAXZ] + margin:
+                if _near_xz(data, items[q], x, z, margin):
                     return False
     return True
 
@@ -252,9 +256,7 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
                 if segment_depth(H, R, size, data, rx, ry, rz, bx, by, bz, TERRAIN_SEGMENT_TOL) > clear:
                     flag |= NEEDS_FIX
             for k in range(data.shape[0]):  # ground_data.points_near_obstacles
-                if (px >= data[k, MINX] - room[0] and px <= data[k, MAXX] + room[0]
-                        and py >= data[k, MINY] - room[1] and py <= data[k, MAXY] + room[1]
-                        and pz >= data[k, MINZ] - room[2] and pz <= data[k, MAXZ] + room[2]):
+                if near_bounds(data, k, px, py, pz, room[0], room[1], room[2]):
                     flag |= NEAR_SOLID
                     break
             if not climb[o]:  # ledges.keep_targets_on_top's test
@@ -425,6 +427,8 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
         # gait.point_in_solid: a foot by an obstacle (or near the floor box) is left to the caller
         near = py < floor_below
         if not clear:
+            # the test of solids.overlaps_box, written out: a call to it here, even inlined, measured
+            # 1.6-1.75 x this kernel's time (200 obstacles; CHANGELOG.md)
             for k in range(data.shape[0]):
                 if near:
                     break

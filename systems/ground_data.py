@@ -50,6 +50,28 @@ MAX_GRID_ITEMS_PER_OBSTACLE = 16
 # heights
 
 
+@njit(cache=True, nogil=True, inline="always")
+def grid_crossings(fam, fa_x, fb_x, fa_z, fb_z):
+    """The grid lines one family crosses between two points, in cell units: ``(wa, wb, q0, q1)``.
+
+    ``fa_*`` and ``fb_*`` are the points' coordinates in cells from the
+    square's corner; family 0 is the lines x = const, 1 z = const, 2 the cell
+    diagonals x - z = const.  The lines crossed are ``q`` in ``range(q0, q1)``,
+    each at the fraction ``(q - wa) / (wb - wa)`` of the way (no line where
+    ``wa == wb``: an empty range).  Inlined by numba into the crossing loops of
+    ``collide._terrain_max`` and ``solid_segments.terrain_depth_max``.
+    """
+    if fam == 0:
+        wa, wb = fa_x, fb_x
+    elif fam == 1:
+        wa, wb = fa_z, fb_z
+    else:
+        wa, wb = fa_x - fa_z, fb_x - fb_z
+    if wa == wb:
+        return wa, wb, 0, 0
+    return wa, wb, int(math.ceil(min(wa, wb))), int(math.floor(max(wa, wb))) + 1
+
+
 @njit(cache=True, nogil=True)
 def tri_height(H, R, size, x, z):
     """Height and gradient (dh/dx, dh/dz) at (x, z) on the triangle split; x, z inside the square.
@@ -280,6 +302,18 @@ def pack_obstacles(obstacles) -> PackedObstacles:
     return packed
 
 
+@njit(cache=True, nogil=True, inline="always")
+def near_bounds(data, k, x, y, z, mx, my, mz):
+    """Whether (x, y, z) lies within (mx, my, mz) of obstacle k's bounding box (closed: on the edge is near).
+
+    The comparisons of the numpy test: point >= (min - margin), point <= (max + margin).
+    Inlined by numba into the per-point loops (``_near_boxes``, ``footing._ride_rows``).
+    """
+    return (x >= data[k, MINX] - mx and x <= data[k, MAXX] + mx
+            and y >= data[k, MINY] - my and y <= data[k, MAXY] + my
+            and z >= data[k, MINZ] - mz and z <= data[k, MAXZ] + mz)
+
+
 def points_near_obstacles(points: np.ndarray, obstacles, margin) -> np.ndarray:
     """(n,) which points lie within ``margin`` ((3,) or scalar, m) of some obstacle's bounding box (a cheap pre-test).
 
@@ -316,10 +350,7 @@ def _near_boxes(P, m, data, grid, start, items, out):
                     c = i * gnx + j
                     for q in range(start[c], start[c + 1]):
                         k = items[q]
-                        # the comparisons of the numpy test: point >= (min - margin), point <= (max + margin)
-                        if (px >= data[k, MINX] - m[0] and px <= data[k, MAXX] + m[0]
-                                and py >= data[k, MINY] - m[1] and py <= data[k, MAXY] + m[1]
-                                and pz >= data[k, MINZ] - m[2] and pz <= data[k, MAXZ] + m[2]):
+                        if near_bounds(data, k, px, py, pz, m[0], m[1], m[2]):
                             found = True
                             break
                     if found:

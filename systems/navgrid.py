@@ -231,38 +231,35 @@ def _edt_1d(f, n, v, z, d):
 
 
 @njit(cache=True, nogil=True)
-def _room_cols(walkable):
-    """Squared distance (cells) down each column to the nearest False cell (the first half of the transform)."""
-    n0, n1 = walkable.shape
-    col = np.empty((n0, n1))
+def _edt_columns(src, out):
+    """One pass of the squared distance transform: ``out[:, c]`` is the lower envelope of ``src[:, c]``.
+
+    The rows' pass is the same kernel on the transposes (views, so no copy).
+    """
+    n0, n1 = src.shape
     f = np.empty(n0)
     d = np.empty(n0)
     v = np.empty(n0, np.int64)
     z = np.empty(n0 + 1)
     for c in range(n1):
         for r in range(n0):
-            f[r] = np.inf if walkable[r, c] else 0.0
+            f[r] = src[r, c]
         _edt_1d(f, n0, v, z, d)
         for r in range(n0):
-            col[r, c] = d[r]
+            out[r, c] = d[r]
+
+
+def _room_cols(walkable):
+    """Squared distance (cells) down each column to the nearest False cell (the first half of the transform)."""
+    col = np.empty(walkable.shape)
+    _edt_columns(np.where(walkable, np.inf, 0.0), col)
     return col
 
 
-@njit(cache=True, nogil=True)
 def _room_rows(col):
     """Squared distance (cells) to the nearest False cell, from the columns' (the second half)."""
-    n0, n1 = col.shape
-    out = np.empty((n0, n1))
-    f = np.empty(n1)
-    d = np.empty(n1)
-    v = np.empty(n1, np.int64)
-    z = np.empty(n1 + 1)
-    for r in range(n0):
-        for c in range(n1):
-            f[c] = col[r, c]
-        _edt_1d(f, n1, v, z, d)
-        for c in range(n1):
-            out[r, c] = d[c]
+    out = np.empty(col.shape)
+    _edt_columns(col.T, out.T)
     return out
 
 

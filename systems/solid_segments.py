@@ -17,7 +17,8 @@ from arakne.systems.jit import njit, prange
 from arakne.systems.parallel import POINT, twin
 
 from arakne.systems.ground_data import (
-    as_heights, as_points, COS, CX, CY, CYLINDER, CZ, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ, pack_obstacles, RAD, RAMP, SIN, SPHERE,
+    as_heights, as_points, COS, CX, CY, CYLINDER, CZ, grid_crossings, HX, HY, HZ, KIND, MAXX, MAXY, MAXZ, MINX, MINY, MINZ,
+    pack_obstacles, RAD, RAMP, SIN, SPHERE,
 )
 from arakne.systems.ray_primitives import ray_gap
 from arakne.systems.solid_distance import gather_box, NEAR_MAX, NEAR_MIN_OBSTACLES, NEAR_PAD, SD_BLOCK
@@ -189,15 +190,8 @@ def terrain_depth_max(H, R, size, ax, ay, az, bx, by, bz, tol):
     fa_z = (az + t0 * ez + half) / cell
     fb_z = (az + t1 * ez + half) / cell
     for fam in range(3):
-        if fam == 0:
-            wa, wb = fa_x, fb_x
-        elif fam == 1:
-            wa, wb = fa_z, fb_z
-        else:
-            wa, wb = fa_x - fa_z, fb_x - fb_z
-        if wa == wb:
-            continue
-        for q in range(int(math.ceil(min(wa, wb))), int(math.floor(max(wa, wb))) + 1):
+        wa, wb, q0, q1 = grid_crossings(fam, fa_x, fb_x, fa_z, fb_z)
+        for q in range(q0, q1):
             t = t0 + (t1 - t0) * (q - wa) / (wb - wa)
             g = -ray_gap(H, R, size, ax, ay, az, ex, ey, ez, t)
             if g > gbest:
