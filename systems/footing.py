@@ -427,7 +427,7 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
         # gait.point_in_solid: a foot by an obstacle (or near the floor box) is left to the caller
         near = py < floor_below
         if not clear:
-            # the test of solids.overlaps_box, written out: a call to it here, even inlined, measured
+            # the test of solids.overlaps_box, written out: an inlined call to it here measured
             # 1.6-1.75 x this kernel's time (200 obstacles; CHANGELOG.md)
             for k in range(data.shape[0]):
                 if near:
