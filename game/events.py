@@ -53,12 +53,27 @@ def dispatch(sim, events: list[tuple]) -> None:
                         func(*event[1:])
 
 
+def _registry_of(context: str):
+    """The event registry of world ``context`` read without switching to it (None: only by switching)."""
+    if context == esper.current_world:
+        return esper.event_registry
+    entry = getattr(esper, "_context_map", {}).get(context)
+    if isinstance(entry, tuple) and len(entry) == 11 and isinstance(entry[10], dict):
+        return entry[10]
+    return None
+
+
 def listening(sim) -> set[str]:
     """Our events someone handles, in the caller's world or this simulation's."""
-    names = {n for n in EVENTS if esper.event_registry.get(n)}
-    if sim.context != esper.current_world and sim.context in esper.list_worlds():
-        with sim.world():
-            names |= {n for n in EVENTS if esper.event_registry.get(n)}
+    registry = esper.event_registry
+    names = {n for n in EVENTS if registry.get(n)}
+    if sim.context != esper.current_world:
+        own = _registry_of(sim.context)
+        if own is not None:
+            names.update(n for n in EVENTS if own.get(n))
+        elif sim.context in esper.list_worlds():
+            with sim.world():
+                names |= {n for n in EVENTS if esper.event_registry.get(n)}
     return names
 
 
@@ -86,9 +101,12 @@ def step_events(sim, before) -> list[tuple]:
             out.append(("arakne_unreachable", sim, int(ids[s]), tuple(map(float, c.target[s]))))
     route = sim.route
     if len(sim._arrived) == c.n_spiders and route.n_spiders == c.n_spiders:
+        d = np.hypot(c.pos[:, 0] - c.target[:, 0], c.pos[:, 2] - c.target[:, 1])
+        at = c.has_target & (d <= c.stop_distance + 0.01)
+        if not at.any():  # nobody near its target: no arrival (most frames)
+            return out
         final = (route.count > 0) & (c.waypoint >= route.count - 1) & ~(route.patrol & (route.count > 1))
-        d = np.hypot(*(c.pos[:, [0, 2]] - c.target).T)
-        at = c.has_target & final & (d <= c.stop_distance + 0.01)
+        at &= final
         told = sim._arrived & np.all(sim._arrived_target == c.target, axis=1)
         for s in np.flatnonzero(at & ~told):
             sim._arrived[s] = True

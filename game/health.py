@@ -1,16 +1,18 @@
 """Checks on the Crowd between systems: a mod's bad write is named where it happens.
 
-Cheap enough to run after every system of every frame: one sum per array
-(a sum is finite exactly when every entry is, for coordinates this small).
+Cheap enough to run after every system of every frame: one compiled pass over
+the arrays checked (:func:`systems.finite.first_nonfinite`, a tuple of them in
+one call), built once and reused while the crowd holds the same arrays.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
+import operator
 from collections import Counter
 
 import numpy as np
+from arakne.systems import finite
 
 WATCHED = ("pos", "yaw", "handle", "joints", "target_pos", "target")
 """Crowd arrays that must stay finite: the body pose, the feet, the chains and the targets."""
@@ -32,31 +34,88 @@ def float_fields(crowd) -> tuple[str, ...]:
                  and getattr(crowd, n).dtype.kind == "f")
 
 
-def _finite_sum(a) -> bool:
-    return not isinstance(a, np.ndarray) or a.dtype.kind != "f" or not a.size or math.isfinite(a.sum())
+def _is_float_array(a) -> bool:
+    return isinstance(a, np.ndarray) and a.dtype.kind == "f"
+
+
+class _Check:
+    """The padded tuples of one list of arrays to check, valid while every source is the same object."""
+
+    __slots__ = ("sources", "labels", "tuples")
+
+    def __init__(self, sources: tuple, labels: tuple):
+        self.sources = sources
+        kept = [(label, a) for label, a in zip(labels, sources) if _is_float_array(a) and a.size]
+        self.labels = tuple(label for label, _ in kept)
+        arrays = [a for _, a in kept]
+        self.tuples = [finite.padded(arrays[i:i + finite.LONG]) for i in range(0, len(arrays), finite.LONG)]
+
+    def first_bad(self):
+        """The label of the first array holding an inf or NaN, or None."""
+        for i, arrays in enumerate(self.tuples):
+            k = finite.first_nonfinite(arrays)
+            if k >= 0:
+                return self.labels[i * finite.LONG + k]
+        return None
+
+
+_checks: dict = {}
+"""(id of the owner, names) -> _Check.  Its sources are held: an id reused by a new crowd never matches them."""
+
+
+def _first_bad(owner, key, get, labels):
+    """The label (of ``labels``) of the first array ``get(owner)`` gives that holds an inf or NaN, or None."""
+    sources = get(owner)
+    if not isinstance(sources, tuple):
+        sources = (sources,)
+    check = _checks.get((id(owner), key))
+    if check is None or len(check.sources) != len(sources) or not all(map(operator.is_, sources, check.sources)):
+        # a contiguous array is checked through a view of it; another through a copy made now
+        if any(_is_float_array(a) and not (a.flags.c_contiguous and a.dtype == np.float64) for a in sources):
+            return _Check(sources, labels).first_bad()
+        if len(_checks) >= 64:  # crowds of closed simulations
+            _checks.clear()
+        check = _checks[(id(owner), key)] = _Check(sources, labels)
+    return check.first_bad()
+
+
+def _getter(names: tuple):
+    def get(obj):
+        return tuple(getattr(obj, n, None) for n in names)
+
+    return operator.attrgetter(*names) if names else (lambda obj: ()), get
+
+
+_getters: dict = {}
 
 
 def nonfinite_field(crowd, names=WATCHED) -> str | None:
     """The first watched Crowd array (of ``names``; :data:`EVERY`: all float arrays) holding an inf or NaN.
 
-    None when all are finite.  One sum an array: the sum of finite values this
-    small is finite, one inf or NaN makes it so.  A sum that overflows (values
-    near 1e308, which nothing here writes) is looked at entry by entry.
+    None when all are finite.  One compiled call for all of them (a call per
+    :data:`systems.finite.LONG` arrays) on a tuple made once while the crowd
+    keeps the same arrays.
     """
     if names is EVERY:
         names = _FIELDS.get(type(crowd)) or float_fields(crowd) and _FIELDS[type(crowd)]
-    for name in names:
-        a = getattr(crowd, name, None)
-        if not _finite_sum(a) and not np.isfinite(a).all():
-            return name
-    return None
+    names = tuple(names)
+    getters = _getters.get(names)
+    if getters is None:
+        getters = _getters[names] = _getter(names)
+    fast, slow = getters
+    try:
+        return _first_bad(crowd, names, fast, names)
+    except AttributeError:  # a name the crowd lacks is not checked
+        return _first_bad(crowd, ("missing",) + names, slow, names)
+
+
+def _route_points(route):
+    return (getattr(route, "points", None),)
 
 
 def nonfinite_route(route) -> bool:
     """True when a route's waypoints hold an inf or NaN (a mod wrote them; steering copies them to targets)."""
-    pts = getattr(route, "points", None)
-    return isinstance(pts, np.ndarray) and pts.size > 0 and pts.dtype.kind == "f" \
-        and not math.isfinite(float(pts.sum())) and not bool(np.isfinite(pts).all())
+    return _first_bad(route, "route", _route_points, ("points",)) is not None
 
 
 NAV_ARRAYS = ("path", "path_len", "path_next", "corner", "corner_final", "unreachable", "distance_walked",
@@ -96,12 +155,15 @@ GROUND_ARRAYS = (("terrain", "heights"), ("obstacles", "boxes"), ("obstacles", "
                  ("obstacles", "spheres"), ("obstacles", "cylinders"))
 
 
+def _ground_arrays(parts) -> tuple:
+    terrain, obstacles = parts
+    return tuple(getattr(terrain if part == "terrain" else obstacles, name, None) for part, name in GROUND_ARRAYS)
+
+
+_GROUND_LABELS = tuple(f"{part}.{name}" for part, name in GROUND_ARRAYS)
+
+
 def nonfinite_ground(terrain, obstacles) -> str | None:
     """``terrain.heights`` or ``obstacles.boxes``... when it holds an inf or NaN (a mod or a caller wrote it)."""
-    parts = {"terrain": terrain, "obstacles": obstacles}
-    for part, name in GROUND_ARRAYS:
-        a = getattr(parts[part], name, None)
-        if isinstance(a, np.ndarray) and a.size and a.dtype.kind == "f" and not math.isfinite(float(a.sum())):
-            if not np.isfinite(a).all():
-                return f"{part}.{name}"
-    return None
+    parts = (terrain, obstacles)
+    return _first_bad(terrain, ("ground", id(obstacles)), lambda _t: _ground_arrays(parts), _GROUND_LABELS)

@@ -126,6 +126,10 @@ class Pipeline:
         """(name, processor) pairs in run order."""
         return [(e.name, e.processor) for e in self._entries]
 
+    def entries(self) -> list[tuple[str, Any, str | None]]:
+        """(name, processor, owner) triples in run order (owner: the mod, None for a built-in stage)."""
+        return [(e.name, e.processor, e.owner) for e in self._entries]
+
     def owner_of(self, name: str) -> str | None:
         """The mod that added (or last replaced) ``name``; None for a built-in stage."""
         return self._entries[self._index(name)].owner

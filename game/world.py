@@ -275,11 +275,11 @@ class Simulation:
                 esper.clear_dead_entities()
             frame = self.frame + 1
             seconds = self.stage_seconds
-            for name, proc in self.pipeline.items():
+            for name, proc, owner in self.pipeline.entries():
                 if name in self.disabled:
                     seconds[name] = 0.0
                     continue
-                if self._tainted and self.pipeline.owner_of(name) is None:  # no kernel runs on inf/NaN
+                if self._tainted and owner is None:  # no kernel runs on inf/NaN
                     if isolate:  # what a disabled mod left: the built-in stages wait
                         seconds[name] = 0.0
                         continue
@@ -289,7 +289,7 @@ class Simulation:
                 tainted = self._tainted
                 try:
                     proc.process(dt)
-                    error = self._nonfinite_error(self._written(name, proc))
+                    error = self._nonfinite_error(self._written(name, proc, owner))
                 except KeyboardInterrupt:  # Ctrl+C and SIGTERM end the run, they are no failure
                     raise
                 except BaseException as exc:  # noqa: BLE001 - reported, not swallowed
@@ -300,21 +300,23 @@ class Simulation:
                 seconds[name] = time.perf_counter() - t0
                 if error is None or (isolate and tainted):
                     continue
-                if not isolate or self.pipeline.owner_of(name) is None:
+                if not isolate or owner is None:
                     raise SystemFailure(name, frame, error) from error
                 self.disabled[name] = f"{type(error).__name__}: {exception_text(error)}"
             self.frame = frame
             self.t = frame * dt
         dispatch(self, step_events(self, before))
 
-    def _written(self, name: str, proc) -> tuple[str, ...]:
+    def _written(self, name: str, proc, owner=False) -> tuple[str, ...]:
         """The watched arrays to check after system ``name``: all, unless a built-in stage says which it writes.
 
         A built-in stage declares ``writes`` (what else it leaves as it was, finite);
         a mod's system, a stage a mod replaced and a subclass that does not declare
         its own ``writes`` are checked on every array.
         """
-        if self.pipeline.owner_of(name) is not None:  # a mod's system may write any array
+        if owner is False:
+            owner = self.pipeline.owner_of(name)
+        if owner is not None:  # a mod's system may write any array
             return EVERY
         writes = type(proc).__dict__.get("writes")
         if writes is None or self._tainted:

@@ -397,8 +397,10 @@ def keep_clear(crowd, new_xz: np.ndarray, dt: float, goal=None, final=None):
     radius = body_radius(crowd.size)
     vel = (new_xz - old) / dt
     vel = avoid_velocities(old, vel, radius, crowd.move_speed, crowd.avoid)
-    moved, _ = keep_apart(old, old + vel * dt, radius)
     crowded = np.zeros(len(old), bool)
+    if len(old) == 1:  # no one to keep apart from, no crowd at the target
+        return old + vel * dt, crowded
+    moved, _ = keep_apart(old, old + vel * dt, radius)
     if goal is not None:
         wants = crowd.has_target & crowd.avoid & (np.ones(len(old), bool) if final is None else final)
         wanted = np.hypot(*(new_xz - old).T)

@@ -19,7 +19,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.solid_rays", "arakne.systems.fabrik_passes", "arakne.systems.fabrik_lanes",
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
-                  "arakne.systems.footing", "arakne.systems.stepping")
+                  "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite")
 
 
 def _inputs():
@@ -86,10 +86,11 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import footing, stepping
+    from arakne.systems import finite, footing, stepping
 
     footing.warmup()
     stepping.warmup()
+    finite.warmup()
 
 
 def _fabrik() -> None:

@@ -124,6 +124,33 @@ def test_nonfinite_checks_name_the_field():
         assert nonfinite_field(c) == "target"
 
 
+
+def test_the_finite_check_sees_every_kind_of_bad_value_and_a_rebound_array():
+    from arakne.game.health import nonfinite_field
+    from arakne.game.level import parse_level
+    from arakne.game.world import Simulation
+    from arakne.systems.finite import first_nonfinite, padded
+
+    arrays = [np.zeros(3), np.full((2, 3), 1e308), np.ones(5)]
+    assert first_nonfinite(padded(arrays)) == -1  # huge but finite (a sum of them would overflow)
+    for bad in (np.inf, -np.inf, np.nan):
+        arrays[2][4] = bad
+        assert first_nonfinite(padded(arrays)) == 2
+    assert first_nonfinite(padded([np.zeros(2)] * 20 + [arrays[2]])) == 20  # the long tuple
+    with Simulation(parse_level(FLAT)) as sim:
+        c = sim.crowd
+        assert nonfinite_field(c, ("pos", "handle")) is None  # the tuple is made and kept
+        c.handle[-1, 2] = np.nan  # a write in place is seen through it
+        assert nonfinite_field(c, ("pos", "handle")) == "handle"
+        c.handle[-1, 2] = 0.0
+        assert nonfinite_field(c, ("pos", "handle")) is None
+        c.pos = np.full_like(c.pos, np.inf)  # a rebound array: the tuple is made again
+        assert nonfinite_field(c, ("pos", "handle")) == "pos"
+        c.pos = np.zeros((c.n_spiders, 6))[:, ::2]  # not C-contiguous: checked through a copy
+        c.pos[0, 0] = np.nan
+        assert nonfinite_field(c, ("pos", "handle")) == "pos"
+
+
 # -- the Python API is as strict as the level file --------------------------------------
 
 @pytest.fixture
