@@ -41,17 +41,21 @@ def _is_float_array(a) -> bool:
 class _Check:
     """The padded tuples of one list of arrays to check, valid while every source is the same object."""
 
-    __slots__ = ("sources", "labels", "tuples")
+    __slots__ = ("get", "sources", "labels", "tuples", "single")
 
-    def __init__(self, sources: tuple, labels: tuple):
-        self.sources = sources
+    def __init__(self, get, sources: tuple, labels: tuple):
+        self.get, self.sources = get, sources
         kept = [(label, a) for label, a in zip(labels, sources) if _is_float_array(a) and a.size]
         self.labels = tuple(label for label, _ in kept)
         arrays = [a for _, a in kept]
         self.tuples = [finite.padded(arrays[i:i + finite.LONG]) for i in range(0, len(arrays), finite.LONG)]
+        self.single = self.tuples[0] if len(self.tuples) == 1 else None
 
     def first_bad(self):
         """The label of the first array holding an inf or NaN, or None."""
+        if self.single is not None:
+            k = finite.first_nonfinite(self.single)
+            return None if k < 0 else self.labels[k]
         for i, arrays in enumerate(self.tuples):
             k = finite.first_nonfinite(arrays)
             if k >= 0:
@@ -60,22 +64,31 @@ class _Check:
 
 
 _checks: dict = {}
-"""(id of the owner, names) -> _Check.  Its sources are held: an id reused by a new crowd never matches them."""
+"""(id of the owner, key) -> _Check.  Its sources are held: an id reused by a new crowd never matches them."""
+
+
+def _as_tuple(get):
+    def sources(owner) -> tuple:
+        got = get(owner)
+        return got if isinstance(got, tuple) else (got,)
+
+    return sources
 
 
 def _first_bad(owner, key, get, labels):
-    """The label (of ``labels``) of the first array ``get(owner)`` gives that holds an inf or NaN, or None."""
-    sources = get(owner)
-    if not isinstance(sources, tuple):
-        sources = (sources,)
+    """The label (of ``labels``) of the first array ``get(owner)`` (a tuple) gives that holds an inf or NaN, or None."""
     check = _checks.get((id(owner), key))
-    if check is None or len(check.sources) != len(sources) or not all(map(operator.is_, sources, check.sources)):
-        # a contiguous array is checked through a view of it; another through a copy made now
-        if any(_is_float_array(a) and not (a.flags.c_contiguous and a.dtype == np.float64) for a in sources):
-            return _Check(sources, labels).first_bad()
-        if len(_checks) >= 64:  # crowds of closed simulations
-            _checks.clear()
-        check = _checks[(id(owner), key)] = _Check(sources, labels)
+    if check is not None:
+        sources = check.get(owner)
+        if len(sources) == len(check.sources) and all(map(operator.is_, sources, check.sources)):
+            return check.first_bad()
+    sources = get(owner)
+    # a contiguous array is checked through a view of it; another through a copy made now
+    if any(_is_float_array(a) and not (a.flags.c_contiguous and a.dtype == np.float64) for a in sources):
+        return _Check(get, sources, labels).first_bad()
+    if len(_checks) >= 64:  # crowds of closed simulations
+        _checks.clear()
+    check = _checks[(id(owner), key)] = _Check(get, sources, labels)
     return check.first_bad()
 
 
@@ -83,7 +96,7 @@ def _getter(names: tuple):
     def get(obj):
         return tuple(getattr(obj, n, None) for n in names)
 
-    return operator.attrgetter(*names) if names else (lambda obj: ()), get
+    return _as_tuple(operator.attrgetter(*names)) if names else (lambda obj: ()), get
 
 
 _getters: dict = {}
@@ -96,6 +109,17 @@ def nonfinite_field(crowd, names=WATCHED) -> str | None:
     :data:`systems.finite.LONG` arrays) on a tuple made once while the crowd
     keeps the same arrays.
     """
+    if names is not EVERY and not isinstance(names, tuple):
+        names = tuple(names)
+    check = _checks.get((id(crowd), names))
+    if check is not None:  # the common case: the same names, the same arrays as last time
+        try:
+            sources = check.get(crowd)
+        except AttributeError:
+            sources = ()
+        if len(sources) == len(check.sources) and all(map(operator.is_, sources, check.sources)):
+            return check.first_bad()
+    key = names
     if names is EVERY:
         names = _FIELDS.get(type(crowd)) or float_fields(crowd) and _FIELDS[type(crowd)]
     names = tuple(names)
@@ -104,12 +128,13 @@ def nonfinite_field(crowd, names=WATCHED) -> str | None:
         getters = _getters[names] = _getter(names)
     fast, slow = getters
     try:
-        return _first_bad(crowd, names, fast, names)
+        fast(crowd)
     except AttributeError:  # a name the crowd lacks is not checked
-        return _first_bad(crowd, ("missing",) + names, slow, names)
+        return _first_bad(crowd, ("missing", key), slow, names)
+    return _first_bad(crowd, key, fast, names)
 
 
-def _route_points(route):
+def _route_points(route) -> tuple:
     return (getattr(route, "points", None),)
 
 
