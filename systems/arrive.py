@@ -1,11 +1,14 @@
 """Arrive steering kernel: seek with the report's squared-distance slow-down.
 
-Pure numpy over all spiders at once (no esper, no pygame).
+One compiled pass over all spiders (no esper, no pygame); its numpy twin is
+the stand-in while the kernels run as Python, the same numbers bit for bit.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from arakne.systems.jit import njit
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -72,12 +75,27 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
     arrived : (s,) bool
         Active spiders inside ``stop_distance`` of their target.
     """
+    n = len(pos)
+    new_xz, new_yaw, speed, arrived = np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n, np.bool_)
+    if n:
+        f64 = np.ascontiguousarray
+        has_final = final is not None
+        _arrive(f64(pos, np.float64), f64(yaw, np.float64), f64(target, np.float64), f64(active, np.bool_),
+                f64(move_speed, np.float64), f64(slow_distance, np.float64), f64(stop_distance, np.float64),
+                f64(turn_speed, np.float64), float(dt), f64(final, np.bool_) if has_final else np.ones(n, np.bool_),
+                has_final, new_xz, new_yaw, speed, arrived)
+    return new_xz, new_yaw, speed, arrived
+
+
+def _arrive_numpy(pos, yaw, target, active, move_speed, slow_distance, stop_distance, turn_speed, dt, final,
+                  has_final, new_xz_out, new_yaw_out, speed_out, arrived_out) -> None:
+    """:func:`_arrive` in numpy (the kernel's stand-in while kernels run as Python)."""
     xz = pos[:, [0, 2]]
     delta = target - xz
     dist = np.hypot(delta[:, 0], delta[:, 1])
     speed = arrive_speed(dist, move_speed, slow_distance, stop_distance)
     arrived = active & (dist < stop_distance)
-    if final is not None:
+    if has_final:
         speed = np.where(final, speed, move_speed)
         arrived &= final
     moving = active & (speed > 0.0) & (dist > 1e-9)
@@ -92,5 +110,44 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
     speed = np.where(moving, speed * align, 0.0)
     step = np.minimum(speed * dt, np.maximum(dist - 0.0, 0.0))
     forward = np.stack([np.sin(new_yaw), np.cos(new_yaw)], axis=1)
-    new_xz = xz + forward * step[:, None]
-    return new_xz, new_yaw, speed, arrived
+    new_xz_out[:] = xz + forward * step[:, None]
+    new_yaw_out[:] = new_yaw
+    speed_out[:] = speed
+    arrived_out[:] = arrived
+
+
+@njit(cache=True, nogil=True)
+def _wrap(a):
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@njit(cache=True, nogil=True, python=_arrive_numpy)
+def _arrive(pos, yaw, target, active, move_speed, slow_distance, stop_distance, turn_speed, dt, final, has_final,
+            new_xz, new_yaw, speed_out, arrived):
+    """:func:`arrive` into the last four arrays, spider by spider, with numpy's operations in numpy's order."""
+    for i in range(pos.shape[0]):
+        x, z = pos[i, 0], pos[i, 2]
+        dx, dz = target[i, 0] - x, target[i, 1] - z
+        dist = np.hypot(dx, dz)
+        d2 = dist * dist
+        slow2 = max(slow_distance[i] * slow_distance[i], 1e-12)
+        speed = 0.0 if d2 < stop_distance[i] * stop_distance[i] else move_speed[i] * min(d2 / slow2, 1.0)
+        at = active[i] and dist < stop_distance[i]
+        if has_final:
+            if not final[i]:
+                speed = move_speed[i]
+            at = at and final[i]
+        moving = active[i] and speed > 0.0 and dist > 1e-9
+        desired = np.arctan2(dx, dz)
+        err = _wrap(desired - yaw[i])
+        max_turn = turn_speed[i] * dt if turn_speed[i] > 0.0 else np.inf
+        turn = min(max(err, -max_turn), max_turn)
+        heading = _wrap(yaw[i] + turn) if moving else yaw[i]
+        align = max(np.cos(_wrap(desired - heading)), 0.0)
+        speed = speed * align if moving else 0.0
+        step = min(speed * dt, max(dist - 0.0, 0.0))
+        new_xz[i, 0] = x + np.sin(heading) * step
+        new_xz[i, 1] = z + np.cos(heading) * step
+        new_yaw[i] = heading
+        speed_out[i] = speed
+        arrived[i] = at

@@ -152,6 +152,7 @@ def warmup() -> None:
     body_to_world(z, z + [0.0, 1.0, 0.0], z + [0.0, 0.0, 1.0], z)
     world_to_body(z, z + [0.0, 1.0, 0.0], z + [0.0, 0.0, 1.0], z, np.zeros(1, np.int64))
     group_eigh(np.eye(3), np.ones(3, bool), np.zeros(1, np.int64), np.full(1, 3))
+    forward_on(z + [0.0, 1.0, 0.0], np.zeros(1), z + [0.0, 0.0, 1.0])
     orient(z + [0.0, 1.0, 0.0], np.ones(1, bool), np.ones(1), z + [0.0, 1.0, 0.0], np.zeros(1),
            z + [0.0, 0.0, 1.0], 0.1)
     orient(z + [0.0, 1.0, 0.0], np.ones(1, bool), np.ones(1), z + [0.0, 1.0, 0.0], np.zeros(1),
@@ -193,6 +194,18 @@ def forward_on(up: np.ndarray, yaw: np.ndarray, previous: np.ndarray | None = No
     -------
     forward : (s, 3) float64
     """
+    up = np.ascontiguousarray(up, dtype=np.float64)
+    yaw = np.ascontiguousarray(yaw, dtype=np.float64)
+    out = np.empty_like(up)
+    has_previous = previous is not None
+    previous = np.ascontiguousarray(previous, dtype=np.float64) if has_previous else up
+    if len(up):
+        _forward_on(up, yaw, previous, has_previous, out)
+    return out
+
+
+def _forward_on_numpy(up, yaw, previous, has_previous, out) -> None:
+    """:func:`_forward_on` in numpy (the kernel's stand-in while kernels run as Python)."""
     h = np.zeros_like(up)
     h[:, 0], h[:, 2] = np.sin(yaw), np.cos(yaw)
     uy = up[:, 1]
@@ -201,10 +214,29 @@ def forward_on(up: np.ndarray, yaw: np.ndarray, previous: np.ndarray | None = No
     fwd = h.copy()
     fwd[:, 1] = np.where(steep, 0.0, a)
     if steep.any():
-        base = h[steep] if previous is None else previous[steep]
+        base = previous[steep] if has_previous else h[steep]
         proj = base - np.sum(base * up[steep], axis=1, keepdims=True) * up[steep]
         fwd[steep] = proj
-    return _unit(fwd)
+    out[:] = _unit(fwd)
+
+
+@njit(cache=True, nogil=True, python=_forward_on_numpy)
+def _forward_on(up, yaw, previous, has_previous, out):
+    """:func:`forward_on` into ``out`` (s, 3), row by row, with numpy's operations in numpy's order."""
+    for i in range(up.shape[0]):
+        ux, uy, uz = up[i, 0], up[i, 1], up[i, 2]
+        hx, hz = np.sin(yaw[i]), np.cos(yaw[i])
+        if uy < VERTICAL_PLANE_MIN_UP_Y:
+            if has_previous:
+                bx, by, bz = previous[i, 0], previous[i, 1], previous[i, 2]
+            else:
+                bx, by, bz = hx, 0.0, hz
+            dot = (bx * ux + by * uy) + bz * uz
+            fx, fy, fz = bx - dot * ux, by - dot * uy, bz - dot * uz
+        else:
+            fx, fy, fz = hx, -((hx * ux + 0.0 * uy) + hz * uz) / uy, hz
+        fn = max(np.sqrt((fx * fx + fy * fy) + fz * fz), 1e-300)
+        out[i, 0], out[i, 1], out[i, 2] = fx / fn, fy / fn, fz / fn
 
 
 def plane_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count: np.ndarray,

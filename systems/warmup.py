@@ -19,7 +19,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.solid_rays", "arakne.systems.fabrik_passes", "arakne.systems.fabrik_lanes",
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
-                  "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite")
+                  "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive")
 
 
 def _inputs():
@@ -101,8 +101,12 @@ def _fabrik() -> None:
 
 
 def _navigation() -> None:
-    """Path pulling and the avoidance grid."""
-    from arakne.systems import avoid, navgrid, pathplan
+    """Path pulling, arrive steering and the avoidance grid."""
+    from arakne.systems import arrive, avoid, navgrid, pathplan
+
+    one = np.ones(1)
+    arrive.arrive(np.zeros((1, 3)), np.zeros(1), np.ones((1, 2)), np.ones(1, bool), one, one, one, one, 1 / 60,
+                  final=np.ones(1, bool))
 
     ob, h, _ = _inputs()
     navgrid.build_navgrid(h, 4.0, ob, np.array([0.5, 0.15, 0.7]), 0.6, 1.0, 1.7, 0.05)

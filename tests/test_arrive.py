@@ -60,3 +60,22 @@ def test_reaches_target_and_never_exceeds_move_speed():
 def test_wrap_angle():
     assert wrap_angle(3 * np.pi) == pytest.approx(-np.pi)
     assert wrap_angle(0.5) == pytest.approx(0.5)
+
+
+def test_the_compiled_arrive_gives_its_numpy_twins_bits():
+    from arakne.systems.arrive import _arrive_numpy
+
+    rng = np.random.default_rng(7)
+    n = 4000
+    pos = rng.uniform(-20, 20, (n, 3))
+    target = np.where(rng.random((n, 1)) < 0.2, pos[:, [0, 2]] + rng.uniform(-0.3, 0.3, (n, 2)),
+                      rng.uniform(-20, 20, (n, 2)))
+    args = (pos, rng.uniform(-7, 7, n), target, rng.random(n) < 0.9, rng.uniform(0.5, 3, n),
+            rng.uniform(0.0, 3, n), rng.uniform(0.0, 0.5, n), np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0, 9, n)))
+    final = rng.random(n) < 0.5
+    for fin in (None, final):
+        got = arrive(*args, 1 / 60, final=fin)
+        want = tuple(np.empty_like(g) for g in got)
+        _arrive_numpy(*args, 1 / 60, final if fin is not None else np.ones(n, bool), fin is not None, *want)
+        for g, w in zip(got, want):
+            assert g.tobytes() == w.tobytes()

@@ -213,3 +213,19 @@ def test_parallel_frame_kernels_give_the_serial_results_bit_for_bit():
         frames._orient.serial(normal, ok, tilt, up, yaw, fwd, 0.2, frames.MAX_TURN, snap, *outs[1])
         assert np.array_equal(outs[0][0], outs[1][0]) and np.array_equal(outs[0][1], outs[1][1])
         assert not np.allclose(outs[0][0], up)  # the bodies did turn
+
+
+def test_the_compiled_forward_on_gives_its_numpy_twins_bits():
+    from arakne.systems.frames import _forward_on_numpy
+
+    rng = np.random.default_rng(5)
+    n = 3000
+    up = rng.normal(size=(n, 3))
+    up[: n // 3, 1] = np.abs(up[: n // 3, 1]) + 1.0  # level ground, slopes, walls and ceilings
+    up /= np.linalg.norm(up, axis=1, keepdims=True)
+    yaw = rng.uniform(-7, 7, n)
+    previous = rng.normal(size=(n, 3))
+    for prev in (None, previous):
+        want = np.empty_like(up)
+        _forward_on_numpy(up, yaw, up if prev is None else prev, prev is not None, want)
+        assert forward_on(up, yaw, prev).tobytes() == want.tobytes()
