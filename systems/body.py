@@ -199,13 +199,14 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     blocked = ~free
     turning = np.abs(wrap_angle(crowd.yaw[rows] - crowd.last_yaw[rows])) > BODY.aside_min_turn  # before the restore
     b, f = rows[blocked], rows[free]
-    crowd.pos[b] = crowd.last_pos[b]
-    crowd.ground_ref[b], crowd.ground_vel[b], crowd.ground_raw[b], crowd.ground_set[b] = (
-        x[blocked] for x in saved)  # the filter as before the pose refused
-    crowd.yaw[b] = crowd.last_yaw[b]
-    crowd.up[b] = crowd.last_up[b]
-    crowd.forward[b] = forward_on(crowd.up[b], crowd.yaw[b], crowd.forward[b])
-    crowd.speed[b] = 0.0
+    if b.size:
+        crowd.pos[b] = crowd.last_pos[b]
+        crowd.ground_ref[b], crowd.ground_vel[b], crowd.ground_raw[b], crowd.ground_set[b] = (
+            x[blocked] for x in saved)  # the filter as before the pose refused
+        crowd.yaw[b] = crowd.last_yaw[b]
+        crowd.up[b] = crowd.last_up[b]
+        crowd.forward[b] = forward_on(crowd.up[b], crowd.yaw[b], crowd.forward[b])
+        crowd.speed[b] = 0.0
     crowd.last_pos[f] = crowd.pos[f]
     crowd.last_yaw[f] = crowd.yaw[f]
     crowd.last_up[f] = crowd.up[f]

@@ -32,7 +32,7 @@ import numpy as np
 
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
-from arakne.systems.pathplan import follow_paths, plan, straight_clear_many
+from arakne.systems.pathplan import follow_paths, frame_start, plan, straight_clear_many
 from arakne.systems.tops import off_map, plan_from_top
 from arakne.systems.params import NAVIGATE
 
@@ -238,27 +238,24 @@ class NavigateProcessor(esper.Processor):
             self._world_changed(terrain, obstacles)
         self._advance_builds()
 
-        xz = crowd.pos[:, [0, 2]]
-        crowd.distance_walked += np.hypot(*(xz - crowd.walk_from).T)
-        crowd.walk_from[:] = xz
-        self._blocked_run = np.where(crowd.blocked, self._blocked_run + 1, 0)
-
-        walking = crowd.navigate & ~crowd.climb  # a climbing spider goes straight over, not round
-        nav = walking & crowd.has_target
-        moved = ~np.all(self._goal == crowd.target, axis=1)
-        stuck = self._blocked_run >= NAVIGATE.replan_blocked
-        want = nav & (moved | ~self._planned | stuck)
-        late = np.zeros(crowd.n_spiders, bool)
-        rows = np.flatnonzero(want)
-        if rows.size:
+        # the distance walked, the blocked frames, who wants a plan; no path for a spider that does not walk
+        # by the map (a climbing spider goes straight over, not round): one pass
+        n = crowd.n_spiders
+        moved, stuck, want = np.empty(n, bool), np.empty(n, bool), np.empty(n, bool)
+        if not (self._blocked_run.dtype == np.int64 and self._blocked_run.flags.c_contiguous):
+            self._blocked_run = np.ascontiguousarray(self._blocked_run, np.int64)
+        planning = frame_start(crowd.pos, crowd.walk_from, crowd.distance_walked, crowd.blocked, self._blocked_run,
+                               crowd.navigate, crowd.climb, crowd.has_target, self._goal, crowd.target,
+                               self._planned, NAVIGATE.replan_blocked, crowd.path_len, crowd.unreachable, moved,
+                               stuck, want)
+        if planning:
+            late = np.zeros(n, bool)
+            rows = np.flatnonzero(want)
             self._plan_rows(crowd, rows, moved[rows], stuck[rows] & ~moved[rows], late, terrain, obstacles)
-        # a new target whose plan waits: walk straight at it meanwhile
-        crowd.path_len[late] = 0
-        crowd.unreachable[late] = False
-        off = ~walking
-        crowd.path_len[off] = 0
-        crowd.unreachable[off] = False
-        self._follow(crowd, xz)
+            # a new target whose plan waits: walk straight at it meanwhile
+            crowd.path_len[late] = 0
+            crowd.unreachable[late] = False
+        self._follow(crowd, crowd.pos[:, [0, 2]])
 
     def _plan_rows(self, crowd, rows, moved, stuck, late, terrain, obstacles) -> None:
         """Plan spiders ``rows`` (ascending): at most NAVIGATE.plans_per_frame searches, lowest rows first.

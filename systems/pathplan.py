@@ -183,6 +183,55 @@ def follow_paths(path, path_len, path_next, xz, target, radius, corner, corner_f
         corner_final[s] = nxt == k - 1
 
 
+def _frame_start_numpy(pos, walk_from, distance_walked, blocked, blocked_run, navigate, climb, has_target, goal,
+                       target, planned, replan_blocked, path_len, unreachable, moved, stuck, want) -> int:
+    """:func:`frame_start` in numpy (the kernel's stand-in while kernels run as Python)."""
+    xz = pos[:, [0, 2]]
+    distance_walked += np.hypot(*(xz - walk_from).T)
+    walk_from[:] = xz
+    blocked_run[:] = np.where(blocked, blocked_run + 1, 0)
+    walking = navigate & ~climb
+    moved[:] = ~np.all(goal == target, axis=1)
+    stuck[:] = blocked_run >= replan_blocked
+    want[:] = walking & has_target & (moved | ~planned | stuck)
+    path_len[~walking] = 0
+    unreachable[~walking] = False
+    return int(want.sum())
+
+
+@njit(cache=True, nogil=True, python=_frame_start_numpy)
+def frame_start(pos, walk_from, distance_walked, blocked, blocked_run, navigate, climb, has_target, goal, target,
+                planned, replan_blocked, path_len, unreachable, moved, stuck, want) -> int:
+    """The navigate stage's per-frame bookkeeping for ``s`` spiders, in place; how many want a plan.
+
+    ``distance_walked`` (s,) grows by the xz move since ``walk_from`` (s, 2),
+    which becomes the body's xz (``pos`` (s, 3)); ``blocked_run`` (s,) int64
+    counts the frames each has been ``blocked``.  A spider that does not
+    walk by the map (``navigate`` off, or climbing) gets no path
+    (``path_len`` 0, not ``unreachable``).  Outputs (s,) bool: ``moved``
+    (``target`` is not the ``goal`` planned for), ``stuck`` (blocked at least
+    ``replan_blocked`` frames) and ``want`` (walks by the map, has a target,
+    and moved, was never ``planned`` or is stuck).
+    """
+    count = 0
+    for i in range(pos.shape[0]):
+        x, z = pos[i, 0], pos[i, 2]
+        distance_walked[i] += np.hypot(x - walk_from[i, 0], z - walk_from[i, 1])
+        walk_from[i, 0] = x
+        walk_from[i, 1] = z
+        blocked_run[i] = blocked_run[i] + 1 if blocked[i] else 0
+        walking = navigate[i] and not climb[i]
+        moved[i] = not (goal[i, 0] == target[i, 0] and goal[i, 1] == target[i, 1])
+        stuck[i] = blocked_run[i] >= replan_blocked
+        want[i] = walking and has_target[i] and (moved[i] or not planned[i] or stuck[i])
+        if want[i]:
+            count += 1
+        if not walking:
+            path_len[i] = 0
+            unreachable[i] = False
+    return count
+
+
 def grid_path(grid: NavGrid, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
     """Cheapest 8-neighbour cell path (pyastar2d), or None when there is none."""
     if start == goal:

@@ -103,6 +103,7 @@ def _fabrik() -> None:
 def _navigation() -> None:
     """Path pulling, arrive steering and the avoidance grid."""
     from arakne.systems import arrive, avoid, navgrid, pathplan
+    from arakne.systems.params import NAVIGATE
 
     one = np.ones(1)
     arrive.arrive(np.zeros((1, 3)), np.zeros(1), np.ones((1, 2)), np.ones(1, bool), one, one, one, one, 1 / 60,
@@ -116,6 +117,10 @@ def _navigation() -> None:
     pathplan._line_cost(w, 0, 0, 3, 3, 0.25)
     pathplan._straight_many(w, np.ones((4, 4), bool), np.array([[0, 0, 3, 3]], np.int64))
     pathplan._nearest_good(np.ones((4, 4), bool), 0.0, 0.0, 0.25, 5.0, 0.3)
+    b = np.zeros(2, bool)
+    pathplan.frame_start(np.zeros((2, 3)), np.zeros((2, 2)), np.zeros(2), b, np.zeros(2, np.int64), ~b, b, ~b,
+                         np.zeros((2, 2)), np.ones((2, 2)), b, NAVIGATE.replan_blocked, np.zeros(2, np.int64), b.copy(),
+                         b.copy(), b.copy(), b.copy())
     pathplan.follow_paths(np.zeros((2, 3, 2)), np.array([0, 2]), np.zeros(2, np.int64), np.zeros((2, 2)),
                           np.ones((2, 2)), 0.4, np.zeros((2, 2)), np.ones(2, bool))
     xz = np.array([[0.0, 0.0], [1.0, 0.0]])
