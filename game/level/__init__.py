@@ -38,6 +38,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from arakne.game.constants import MAX_PAIRS, MAX_SEGMENTS, MAX_SPIDERS
 from arakne.game.errors import UserError
 from arakne.game.level.checks import check_level, level_problems, reach_problem
@@ -130,6 +132,7 @@ def _validate_data(data: Any, file: str | None = None, *, name: str | None = Non
     """
     if not isinstance(data, dict):
         return None, [UserError(file, "$", "a level must be a JSON object", got=data)]
+    data = python_values(data)
     errors = _duplicate_errors(data, file)
     if "format" in data:
         version = data["format"]
@@ -153,6 +156,27 @@ def _validate_data(data: Any, file: str | None = None, *, name: str | None = Non
     level.source = file
     errors += level_problems(level, file)
     return (None, errors) if errors else (level, [])
+
+
+def python_values(data: Any, key: Any = None) -> Any:
+    """``data`` with Python's and numpy's forms of JSON values made JSON's: a tuple or a numpy array is
+    a list, a numpy number a Python one (``position=(1, 2)`` and ``np.array([1.0, 2.0])`` read as
+    ``[1, 2]``).  A heightmap's ``heights`` array stays an array; the values themselves are checked
+    as strictly as ever.  Data that holds none of these (every parsed JSON file) comes back as the
+    same object, so a loader's duplicate-key marks are kept."""
+    if isinstance(data, np.ndarray):
+        return data if key == "heights" else python_values(data.tolist())
+    if isinstance(data, np.generic):
+        return data.item()
+    if isinstance(data, dict):
+        out = {k: python_values(v, k) for k, v in data.items()}
+        return data if all(out[k] is data[k] for k in data) else out
+    if isinstance(data, (list, tuple)):
+        out = [python_values(v) for v in data]
+        if isinstance(data, list) and all(a is b for a, b in zip(out, data)):
+            return data
+        return out
+    return data
 
 
 def parse_level(data: Any, file: str | None = None, *, name: str | None = None) -> Level:
@@ -185,6 +209,7 @@ def parse_spider(data: Any, size: float, file: str = "spawn") -> SpiderSpec:
     """
     if isinstance(data, SpiderSpec):
         data = data.model_dump(mode="json")
+    data = python_values(data)
     if not isinstance(data, dict):
         raise UserError(file, "$", "a spider is an object (a dict of the level format's spider keys)", got=data)
     err = _sub_errors({"format": FORMAT, "terrain": {"kind": "plane", "size": size}, "spiders": [data]},
@@ -202,7 +227,7 @@ def parse_obstacles(data: Any, size: float, file: str = "set_obstacles") -> list
     """
     if not isinstance(data, (list, tuple)):
         raise UserError(file, "obstacles", "obstacles are a list of obstacle objects", got=data)
-    items = [o.model_dump(mode="json") if hasattr(o, "model_dump") else o for o in data]
+    items = [python_values(o.model_dump(mode="json") if hasattr(o, "model_dump") else o) for o in data]
     doc = {"format": FORMAT, "terrain": {"kind": "plane", "size": size}, "obstacles": list(items), "spiders": []}
     err = _sub_errors(doc, "obstacles", file)
     if err is not None:
