@@ -80,7 +80,7 @@ def check_flag(value: Any, call: str, arg: str) -> bool:
     return bool(value)
 
 
-def check_spider(sim, s: Any, call: str, arg: str = "s") -> int:
+def check_spider(sim, s: Any, call: str, arg: str = "id") -> int:
     """A spider: a whole number naming a live spider (no negative indexing); returned as an int, unchanged.
 
     With spider ids (a simulation with ``row_of``) the id must be live; without,

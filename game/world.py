@@ -11,6 +11,7 @@ from typing import Callable, Iterable, Iterator
 import esper
 import numpy as np
 from arakne.components import Body, Crowd, CrowdStore, Mover, Owner
+from arakne.game import api_checks as check
 from arakne.game.constants import DEFAULT_DT, MAX_SPIDERS
 from arakne.game.errors import UserError
 from arakne.game.errors import SystemFailure, exception_text, interrupt_behind  # noqa: F401  (their old home)
@@ -34,9 +35,10 @@ _world_ids = itertools.count(1)
 def _start_compiling_behind() -> None:
     """On a cold cache, start compiling the kernels in the background (the run walks on them as Python)."""
     if _jit.mode() == "python":
-        from arakne.game.warmup import start_behind
+        from arakne.game.warmup import note_behind, start_behind
 
-        start_behind()
+        if start_behind():
+            note_behind()  # once a process, on stderr: why the first frames are slow
 
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
@@ -219,8 +221,7 @@ class Simulation:
         >>> with sim.world():
         ...     feet = [leg.joints[-1] for _, leg in esper.get_component(Leg)]
         """
-        if self.closed:
-            raise RuntimeError(f"simulation {self.context!r} is closed")
+        check.check_open(self, "world")  # SimulationClosed, a RuntimeError
         if self.context not in esper.list_worlds():
             raise RuntimeError(f"the esper world {self.context!r} of this simulation was deleted; "
                                "close() it and make a new Simulation")
@@ -549,7 +550,7 @@ class Simulation:
         from arakne.systems.waypoints import keep_routes
 
         self._check_open("despawn")
-        row = self.row_of(sid)
+        row = self.row_of(check.check_spider(self, sid, "despawn"))
         sid = int(sid)
         c = self.crowd
         mask = np.ones(c.n_spiders, bool)
@@ -608,7 +609,7 @@ class Simulation:
         from arakne.systems.terrain_gen import height_at
 
         self._check_open("set_heights")
-        heights = check_grid(grid, None, "heights")
+        heights = check_grid(grid, "set_heights", "heights")
         t, c = self.terrain, self.crowd
         feet = np.flatnonzero(~c.stepping)
         if feet.size:
@@ -628,8 +629,7 @@ class Simulation:
         t.dirty = False
 
     def _check_open(self, what: str) -> None:
-        if self.closed:
-            raise UserError(what, None, f"simulation {self.context!r} is closed")
+        check.check_open(self, what)
 
     def _check_entity(self, entity) -> None:
         if isinstance(entity, (bool, np.bool_)) or not isinstance(entity, (int, np.integer)):

@@ -153,9 +153,9 @@ def test_step_refuses_a_bad_dt_and_stays_usable(sim, dt):
     assert sim.frame == 2 and np.isfinite(sim.crowd.pos).all()
 
 
-@pytest.mark.parametrize("args, where", [((-1, 3), "s"), ((1, 3), "s"), ((0, 0), "pairs"), ((0, 99), "pairs"),
+@pytest.mark.parametrize("args, where", [((-1, 3), "id"), ((1, 3), "id"), ((0, 0), "pairs"), ((0, 99), "pairs"),
                                          ((0, "3"), "pairs"), ((0, 3.0), "pairs"), ((0, True), "pairs"),
-                                         ((0, None), "pairs"), ((True, 3), "s"), ((0.0, 3), "s")])
+                                         ((0, None), "pairs"), ((True, 3), "id"), ((0.0, 3), "id")])
 def test_set_pairs_refuses_and_later_calls_work(sim, args, where):
     before = state(sim)
     with pytest.raises(UserError, match=rf"^set_pairs: {where}: "):
@@ -180,7 +180,7 @@ def test_set_target_refuses_and_stays_usable(sim, xz):
 
 def test_set_target_index_and_place_and_spec(sim):
     for s in (-1, 1, 2**70, "0", None, 0.5):
-        with pytest.raises(UserError, match=r"^set_target: s: "):
+        with pytest.raises(UserError, match=r"^set_target: id: "):
             sim.set_target(s, (1, 1))
     for poses in ([(math.nan, 0, 0)], [(0, 0, math.inf)], [(0, 0)], [(0, 0, 0), (1, 1, 0)], [], None, "abc",
                   [(20, 0, 0)], [("0", 0, 0)]):
