@@ -31,6 +31,8 @@ _PUBLIC = {
     "Level": "arakne.game.level",
     "SpiderSpec": "arakne.game.level",
     "UserError": "arakne.game.errors",
+    "SimulationClosed": "arakne.game.api_checks",
+    "EVENTS": "arakne.game.events",
     "Body": "arakne.components",
     "Mover": "arakne.components",
     "Leg": "arakne.components",
