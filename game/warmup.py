@@ -22,12 +22,15 @@ import time
 from arakne.systems import jit
 from arakne.systems.warmup import KERNEL_MODULES, steps
 
-__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "end_compilers", "start_behind", "switch_if_ready",
-           "warm_steps"]
+__all__ = ["KERNEL_MODULES", "cache_is_cold", "notice_if_cold", "note_behind", "end_compilers", "start_behind",
+           "switch_if_ready", "warm_steps"]
 
 LOCK = "compiling.pid"
 """The file (in the cache folder) that names the process compiling behind, so only one runs."""
 _child: subprocess.Popen | None = None
+_told = False  # the first-run line was printed in this process
+BEHIND_NOTE = ("arakne: first run: the numba kernels compile in the background (a few minutes, once; "
+               "cached afterwards); meanwhile they run as plain Python, slower")
 
 
 def _dispatchers():
@@ -173,8 +176,7 @@ def notice_if_cold(stream=None) -> None:
         print(note, file=stream, flush=True)
     if jit.mode() == "python":
         if start_behind():
-            print("arakne: first run: the numba kernels compile in the background (a few minutes, once; "
-                  "cached afterwards); meanwhile they run as plain Python, slower", file=stream, flush=True)
+            note_behind(stream)
         return
     if not cache_is_cold():
         return
@@ -183,6 +185,16 @@ def notice_if_cold(stream=None) -> None:
           end="", file=stream, flush=True)
     warm_all()
     print(f" done in {time.perf_counter() - t0:.0f} s", file=stream, flush=True)
+
+
+def note_behind(stream=None) -> None:
+    """Say once a process, on stderr, that the kernels compile in the background (a game that
+    makes a Simulation on a cold cache hears why its first frames are slow; the CLI says it first)."""
+    global _told
+    if _told:
+        return
+    _told = True
+    print(BEHIND_NOTE, file=sys.stderr if stream is None else stream, flush=True)
 
 
 def _main(argv) -> int:

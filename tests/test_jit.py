@@ -135,3 +135,22 @@ def test_no_writable_cache_folder_runs_uncached_and_says_so(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["None", "compiled"]
     assert out.stderr.count("\n") == 1 and "ARAKNE_CACHE_DIR" in out.stderr
+
+
+@pytest.mark.slow
+def test_a_game_on_a_cold_cache_is_told_once_why_its_first_frames_are_slow(tmp_path):
+    """No CLI in front: the first Simulation of a process prints the background line, the next ones nothing."""
+    cache = tmp_path / "cache"
+    script = ("import arakne\n"
+              "level = arakne.parse_level({'format': 1, 'terrain': {'kind': 'plane', 'size': 10}, 'spiders': []})\n"
+              "for _ in range(2):\n"
+              "    arakne.Simulation(level).close()\n"
+              "print('ok')\n")
+    try:
+        out = subprocess.run([sys.executable, "-c", script], env=_env(ARAKNE_CACHE_DIR=str(cache)),
+                             capture_output=True, text=True, timeout=300, cwd=tmp_path)
+        assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+        notes = [line for line in out.stderr.splitlines() if line.startswith("arakne:")]
+        assert len(notes) == 1 and "background" in notes[0] and "plain Python" in notes[0], out.stderr
+    finally:
+        _stop_compiler(cache)
