@@ -433,7 +433,7 @@ def test_readme_and_embedding_doc_snippets_run_and_leave_no_trace(game):
     guide = (root / "docs" / "embedding.md").read_text()
     runs = [re.findall(r"```python\n(.*?)```", section, re.DOTALL)]  # one reader, top to bottom
     runs += [[code] for code in re.findall(r"```python\n(.*?)```", guide, re.DOTALL)]
-    assert [len(r) for r in runs] == [1, 1, 1, 1, 1]
+    assert [len(r) for r in runs] == [1, 1, 1, 1, 1, 1]
     for blocks in runs:
         before = set(esper.list_worlds())
         namespace = {}
