@@ -31,3 +31,21 @@ def test_the_example_game_runs_headless_with_clicks_and_keys():
     words = run.stdout.split()
     got = dict(zip(words[::2], map(int, words[1::2])))
     assert got["frames"] == 300 and got["spiders"] == 2 and got["footfalls"] > 20
+
+
+YARD = EXAMPLE.parent / "creature_yard.py"
+
+
+@pytest.mark.slow
+def test_the_creature_yard_walks_three_builds_over_changing_ground():
+    """Spider, crab and ant on the game's heightmap, a sliding platform, a crater, a despawn, two arrivals."""
+    run = subprocess.run([sys.executable, str(YARD), "--frames", "900"], capture_output=True, text=True,
+                         timeout=600, env={**os.environ, "ARAKNE_JIT": os.environ.get("ARAKNE_JIT", "wait")})
+    assert run.returncode == 0, run.stderr
+    lines = [line.split() for line in run.stdout.splitlines()]
+    got = {w[0]: int(w[1]) for w in lines if w[0] != "body"}
+    assert got["frames"] == 900 and got["spiders"] == 2 and got["arrived"] == 2 and got["footfalls"] > 100
+    bodies = {int(w[1]): [float(v) for v in w[2:]] for w in lines if w[0] == "body"}
+    assert sorted(bodies) == [1, 2]  # the spider (id 0) left; the crab and the ant are where they were sent
+    assert abs(bodies[1][0] - 3) < 0.4 and abs(bodies[1][2] - 3) < 0.4
+    assert abs(bodies[2][0] + 3) < 0.4 and abs(bodies[2][2] + 2) < 0.4
