@@ -48,6 +48,13 @@ class Crowd:
         whether it is the last one (arrive slows only there).
     unreachable (S,) bool: no way to the target; the path ends at the
         reachable point nearest to it.
+    gait (S,) int: the gait in use, 0 walk, 1 gallop (``stepping.GAITS``); gait_want (S,) int: the
+        gait asked for by the speed (it takes over once the feet allow, see systems/stepping.py).
+    phase (S,): the rhythm's phase, 0..1 (a cycle = one step of every leg).
+    duty, stance, step_rate (S,): this frame's duty factor (1), stance length (m, relative to the
+        body) and step rate (Hz) of the rhythm; 0 for climbers (they step without a rhythm).
+    duty_slow, duty_fall, stride_speed, max_stride, gallop_speed, walk_speed (S,), wave (S,) bool,
+        rhythm (S,) bool: the ``gait`` keys of the level (docs/levels.md).
     distance_walked (S,): metres walked in xz up to walk_from (S,2), the
         position it was last counted at.
 
@@ -110,6 +117,20 @@ class Crowd:
     unreachable: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     distance_walked: np.ndarray = field(default_factory=lambda: np.zeros(0))
     walk_from: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    gait: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    gait_want: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    phase: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    duty: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    stance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    step_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    duty_slow: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    duty_fall: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    stride_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    max_stride: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gallop_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    walk_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wave: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    rhythm: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     # legs
     spider: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))

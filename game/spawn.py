@@ -31,6 +31,11 @@ class SpiderState:
     up: tuple = (0.0, 1.0, 0.0)
 
 
+START_PHASE = 0.5
+"""The rhythm's phase at spawn: the legs half a cycle ahead (``order: "alternate"``: the legs of
+even pair + side) start their stance, the others are half way into it."""
+
+
 def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     """Allocate and fill every array of a Crowd.
 
@@ -77,6 +82,17 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     c.slow_distance = np.array([sp.mover.slow_distance for sp in specs], dtype=np.float64)
     c.stop_distance = np.array([sp.mover.stop_distance for sp in specs], dtype=np.float64)
     c.turn_speed = np.radians([sp.mover.turn_speed for sp in specs]).astype(np.float64)
+    gaits = [sp.gait for sp in specs]
+    for name in ("duty_slow", "duty_fall", "stride_speed", "max_stride", "gallop_speed", "walk_speed"):
+        setattr(c, name, np.array([getattr(g, name) for g in gaits], dtype=np.float64))
+    c.wave = np.array([g.order == "wave" for g in gaits], dtype=bool)
+    c.rhythm = np.array([g.rhythm for g in gaits], dtype=bool)
+    c.gait = np.zeros(s_count, dtype=np.int64)
+    c.gait_want = np.zeros(s_count, dtype=np.int64)
+    c.phase = np.full(s_count, START_PHASE)
+    c.duty = np.zeros(s_count)
+    c.stance = np.zeros(s_count)
+    c.step_rate = np.zeros(s_count)
     c.leg_start = leg_start
     c.leg_count = leg_count
     c.spider_entity = np.full(s_count, -1, dtype=np.int64)

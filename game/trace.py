@@ -18,6 +18,7 @@ import numpy as np
 import orjson
 
 from arakne.systems.navigate import path_ahead, walked
+from arakne.systems.rhythm import GAITS
 
 DIGITS = 6  # 1 micrometre: far below every tolerance that judges a walk
 
@@ -68,11 +69,12 @@ def frame_line(sim) -> bytes:
     joints = _joint_chains(c, start, count, uniform)
     blocked = c.blocked.tolist()
     ids = c.ids.tolist()
+    gaits = [GAITS[g] for g in c.gait.tolist()] if len(c.gait) == c.n_spiders else ["walk"] * c.n_spiders
     spiders = [
         {"id": ids[s], "body": body[s], "yaw": yaw[s], "up": up[s], "forward": fwd[s],
          "blocked": blocked[s], "target": tgt[s], "handles": handles[s],
          "stepping": stepping[s], "joints": joints[s], "targets": targets[s],
-         "path": _r(path_ahead(c, s))}
+         "gait": gaits[s], "path": _r(path_ahead(c, s))}
         for s in range(c.n_spiders)
     ]
     rec = {"frame": sim.frame, "t": _num(sim.t), "spiders": spiders}
@@ -173,6 +175,7 @@ def summary(sim, frames: int, dt: float, ms_per_frame: float, start: np.ndarray,
             "finite": finite,
             "unreachable": bool(s < len(c.unreachable) and c.unreachable[s]),
             "distance_walked": round(walked(c, s), DIGITS),
+            "gait": GAITS[int(c.gait[s])] if s < len(c.gait) else "walk",
         })
     info = {"level": sim.level.name, "frames": frames, "dt": round(dt, DIGITS),
             "ms_per_frame": round(ms_per_frame, 4)}

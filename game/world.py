@@ -397,6 +397,10 @@ class Simulation:
         c.stop_distance[s] = mover.stop_distance
         c.turn_speed[s] = math.radians(mover.turn_speed)
         c.navigate[s], c.avoid[s], c.climb[s] = mover.navigate, mover.avoid, mover.climb
+        gait = spec.gait
+        for name in ("duty_slow", "duty_fall", "stride_speed", "max_stride", "gallop_speed", "walk_speed"):
+            getattr(c, name)[s] = getattr(gait, name)
+        c.wave[s], c.rhythm[s] = gait.order == "wave", gait.rhythm
 
     def _rebuild_legs(self, s: int) -> None:
         """Rebuild the Crowd from ``self.specs``: spider ``s`` gets fresh legs at rest, the others keep theirs."""
@@ -423,6 +427,8 @@ class Simulation:
         new.last_up[:] = old.last_up
         new.ground_ref[:], new.ground_vel[:], new.ground_raw[:] = old.ground_ref, old.ground_vel, old.ground_raw
         new.ground_set[:] = old.ground_set
+        new.gait[:], new.gait_want[:], new.phase[:] = old.gait, old.gait_want, old.phase
+        new.gait[s] = new.gait_want[s] = 0  # fresh legs at rest walk
         new.ground_set[s] = False  # fresh legs at rest: its ground is found again
         new.forward[:] = old.forward
         self._swap_crowd(new, old)

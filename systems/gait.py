@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from arakne.systems import climb, ground_service
+from arakne.systems import climb, ground_service, rhythm
 from arakne.systems.collide import boxes_collide
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.footing import swing_clear
@@ -93,21 +93,36 @@ def point_in_solid(points, terrain, obstacles) -> np.ndarray:
 
 
 def default_choice(crowd, lag: np.ndarray) -> np.ndarray:
-    """The built-in choice of the legs that start a step (:func:`choose_steps`)."""
-    return choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back,
-                        crowd.reach)
+    """The built-in choice of the legs that start a step: on the rhythm (:func:`systems.rhythm.choose_rhythm`)
+    for the spiders that walk on one, by :func:`choose_steps` for the others (climbers, ``gait.rhythm`` off)."""
+    on = crowd.rhythm & ~crowd.climb
+    if on.all():
+        start = np.zeros(crowd.n_legs, dtype=bool)
+    else:
+        start = choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back,
+                             crowd.reach)
+    if on.any():
+        rhythm.choose_rhythm(crowd, lag, start, on)
+    return start
 
 
-def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_choice) -> np.ndarray:
+def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_choice,
+              gallop: bool | None = None) -> np.ndarray:
     """Decide and advance the steps of all legs; returns the legs that started.
 
     ``choose(crowd, lag) -> (L,) bool`` picks the legs that start (``lag`` is
-    each handle's distance to its target); everything else (lift-off, the step
-    count, the arc, keeping a swinging foot above the ground) is shared by
-    every gait, the built-in one and a mod's (``mods/wave_gait.py``).
+    each handle's distance to its target); everything else (the rhythm, lift-off,
+    the step count, the arc, keeping a swinging foot above the ground) is shared by
+    every gait, the built-in one and a mod's (``mods/wave_gait.py``).  The
+    gallop is the built-in choice's: with another ``choose`` (``gallop`` None or
+    False) every spider walks.
     """
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
+    if gallop is None:
+        gallop = choose is default_choice
+    on = crowd.rhythm & ~crowd.climb
+    rhythm.advance_rhythm(crowd, dt, allow_gallop=gallop)
     lag = lags(crowd.handle, crowd.target_pos)
     lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps
     start = choose(crowd, lag)
@@ -116,9 +131,14 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
         crowd.step_from[start] = crowd.handle[start]
         crowd.step_t[start] = 0.0
         crowd.steps += np.bincount(crowd.spider[start], minlength=crowd.n_spiders)
+    rate = extra = together = None
+    if on.any():
+        rate, extra = rhythm.swing_rates(crowd, on)
+        if (crowd.gait == rhythm.GALLOP).any():
+            together = np.where((crowd.gait == rhythm.GALLOP)[crowd.spider], crowd.opp, -1)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
                   crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt,
-                  lift_dir=climb.lift_directions(crowd))
+                  lift_dir=climb.lift_directions(crowd), swing_rate=rate, span_extra=extra, together=together)
     if terrain is not None:
         keep_swing_above_ground(crowd, terrain, obstacles)
         climb.swing(crowd, terrain, obstacles)
@@ -138,4 +158,5 @@ class GaitProcessor(esper.Processor):
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
-            step_legs(crowd, dt, *the_ground(), choose=self.choose)
+            step_legs(crowd, dt, *the_ground(), choose=self.choose,
+                      gallop=type(self).choose is GaitProcessor.choose)

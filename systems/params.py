@@ -84,6 +84,17 @@ class GaitParams:
     overdue_reach: float = 0.75
     """A planted foot lagging more than this share of its reach (or lag_extreme gaps) is overdue:
     it holds its neighbours back until it has stepped (1)."""
+    max_swing_time: float = 0.4
+    """The slowest swing of the rhythm (a spider standing or nearly so still finishes its steps) (s)."""
+    min_stride: float = 0.2
+    """The shortest stance of the rhythm, in step gaps (at a crawl) (step gaps)."""
+    off_beat: float = 1.5
+    """A planted foot lagging more than this many stances (and at least its step gap) steps off the beat,
+    the rule of the gait without a rhythm: turning on the spot, rough ground (stances)."""
+    late_share: float = 0.5
+    """A leg may still start its swing this far into its swing window (a neighbour kept it waiting) (1)."""
+    min_lag_share: float = 0.1
+    """A leg whose turn it is steps only when its foot lags its target by this share of a stance (1)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -86,10 +86,11 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import footing, stepping
+    from arakne.systems import footing, rhythm, stepping
 
     footing.warmup()
     stepping.warmup()
+    rhythm.warmup()
 
 
 def _fabrik() -> None:

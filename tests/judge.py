@@ -29,22 +29,52 @@ def arrays(records, s=0):
         # the body frame (older traces without it: level, facing the yaw)
         "up": np.array([x.get("up", (0.0, 1.0, 0.0)) for x in sp], dtype=float),
         "forward": np.array([x["forward"] if "forward" in x else heading[i] for i, x in enumerate(sp)], dtype=float),
+        "gait": np.array([x.get("gait", "walk") for x in sp]),
     }
 
 
 def gait(a):
+    """The gait invariant of the gait in use at each frame (the trace's ``gait``; older traces: the walk).
+
+    A walk: no two legs of a pair and no two same-side neighbours in the air
+    together.  A gallop: the two legs of a pair are in the air together or not
+    at all, and one pair at least is planted.
+    """
     st = a["stepping"]
+    g = a.get("gait")
+    walk = np.ones(len(st), bool) if g is None else (g == "walk")
+    gallop = np.zeros(len(st), bool) if g is None else (g == "gallop")
     bad = []
+    if g is not None and not np.all(walk | gallop):
+        bad.append(f"unknown gait {sorted(set(g[~(walk | gallop)]))[:3]}")
     n = st.shape[1]
     for i in range(n):
         o = i ^ 1
-        if o > i and np.any(st[:, i] & st[:, o]):
-            bad.append(f"legs {i} and {o} (a pair) in the air together at frames "
-                       f"{np.flatnonzero(st[:, i] & st[:, o])[:5].tolist()}")
-        if i >= 2 and np.any(st[:, i] & st[:, i - 2]):
-            bad.append(f"legs {i} and {i-2} (same side) in the air together at frames "
-                       f"{np.flatnonzero(st[:, i] & st[:, i - 2])[:5].tolist()}")
+        if o > i and o < n and np.any(walk & st[:, i] & st[:, o]):
+            bad.append(f"legs {i} and {o} (a pair) in the air together in a walk at frames "
+                       f"{np.flatnonzero(walk & st[:, i] & st[:, o])[:5].tolist()}")
+        if i >= 2 and np.any(walk & st[:, i] & st[:, i - 2]):
+            bad.append(f"legs {i} and {i-2} (same side) in the air together in a walk at frames "
+                       f"{np.flatnonzero(walk & st[:, i] & st[:, i - 2])[:5].tolist()}")
+        if o > i and o < n and np.any(gallop & (st[:, i] != st[:, o])):
+            bad.append(f"legs {i} and {o} (a pair) not together in a gallop at frames "
+                       f"{np.flatnonzero(gallop & (st[:, i] != st[:, o]))[:5].tolist()}")
+    if n >= 4 and np.any(gallop & st.all(axis=1)):
+        bad.append(f"every leg in the air in a gallop at frames {np.flatnonzero(gallop & st.all(axis=1))[:5].tolist()}")
     return bad
+
+
+def duty_factor(a, skip=0):
+    """(legs,) the share of frames each foot is planted, from frame ``skip`` on."""
+    return 1.0 - a["stepping"][skip:].mean(axis=0)
+
+
+def lift_offs(a):
+    """(frames, legs) True where a foot lifts off (planted the frame before, in the air now)."""
+    st = a["stepping"]
+    out = np.zeros_like(st)
+    out[1:] = st[1:] & ~st[:-1]
+    return out
 
 
 def planted_slide(a, limit=1e-3):

@@ -132,6 +132,17 @@ def level_problems(level: Level, file: str | None = None) -> list[UserError]:
                     got=mover.stop_distance,
                 )
             )
+        gait = spider.gait
+        if gait.walk_speed >= gait.gallop_speed:
+            out.append(
+                UserError(
+                    file,
+                    f"{p}.gait.walk_speed",
+                    f"must be below gallop_speed ({_num(gait.gallop_speed)}): the gap keeps the gait from "
+                    "flickering at one speed",
+                    got=gait.walk_speed,
+                )
+            )
         if spider.target is not None and not _inside(spider.target, half):
             out.append(UserError(file, f"{p}.target", where, got=spider.target))
     for j, target in enumerate(level.targets):

@@ -238,6 +238,45 @@ class MoverSpec(_Spec):
     climb: bool = Field(False, description="Walk up walls, over edges and under overhangs instead of stopping.")
 
 
+class GaitSpec(_Spec):
+    """The rhythm of the legs: duty factor, stride and step rate by speed, and the gait by speed.
+
+    A cycle is one step of every leg.  At speed v the duty factor (the share of
+    a cycle a foot is planted) is ``duty_slow - duty_fall * v`` (at most
+    ``leg_speed / (leg_speed + v)``, so a foot never swings faster than
+    leg_speed relative to the body); the stance (how far the body moves over a
+    planted foot) is ``step_gap * sqrt(v / stride_speed)`` (at most
+    ``max_stride`` step gaps); the step rate and the swing time follow.
+    """
+
+    duty_slow: Annotated[float, Field(gt=0.5, lt=1.0, allow_inf_nan=False)] = Field(
+        0.8, description="Duty factor (share of a cycle a foot is planted) at a crawl (0.5..1)."
+    )
+    duty_fall: Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)] = Field(
+        0.045, description="Fall of the duty factor per m/s of speed, linear (1/(m/s))."
+    )
+    stride_speed: Positive = Field(
+        2.0, description="Speed at which a stance is step_gap long; it grows as the square root of the speed (m/s)."
+    )
+    max_stride: Annotated[float, Field(ge=0.2, le=10.0, allow_inf_nan=False)] = Field(
+        2.0, description="Longest stance, in step gaps (0.2..10)."
+    )
+    gallop_speed: Positive = Field(
+        4.5, description="Above this speed the legs of a pair step together, pair after pair (a gallop) (m/s)."
+    )
+    walk_speed: Positive = Field(
+        3.5, description="Below this speed a galloping creature walks again; below gallop_speed (m/s)."
+    )
+    order: Literal["alternate", "wave"] = Field(
+        "alternate", description="The walk's order: \"alternate\", neighbours half a cycle apart (the tetrapod "
+        "of spiders); \"wave\", each leg lifts after the one in front of it on its side (many legs)."
+    )
+    rhythm: bool = Field(
+        True, description="Step on a rhythm set by the speed; false steps each foot when it lags by step_gap "
+        "(the report's gait: no gallop, the duty factor set by leg_speed)."
+    )
+
+
 class SpiderSpec(_Spec):
     """One spider agent."""
 
@@ -248,6 +287,7 @@ class SpiderSpec(_Spec):
     body: BodySpec = Field(default_factory=BodySpec)
     legs: LegsSpec = Field(default_factory=LegsSpec)
     mover: MoverSpec = Field(default_factory=MoverSpec)
+    gait: GaitSpec = Field(default_factory=GaitSpec)
     target: Vec2 | None = Field(None, description="[x, z] of this spider's own first target.")
 
 

@@ -1,0 +1,328 @@
+"""Gait kernels of the rhythm: the duty factor, stride and step rate by speed, the gait by speed.
+
+Each walking spider carries a phase that runs 0..1 once a cycle (one step of
+every leg).  Its speed v sets, every frame (:func:`advance_rhythm`):
+
+* the duty factor ``duty = duty_slow - duty_fall * v`` (Hololena: linear),
+  at most ``leg_speed / (leg_speed + v)`` (a foot swings at most leg_speed
+  relative to the body), at least ``WALK_DUTY`` in a walk (so neighbours
+  are never up together) and ``1 / pairs`` plus a margin in a gallop (a pair is
+  always planted);
+* the stance ``L = step_gap * clamp(sqrt(v / stride_speed), min_stride, max_stride)``
+  (how far the body moves over a planted foot);
+* the step rate ``f = v * duty / L``, so a planted foot moves exactly with
+  the ground; the swing lasts ``(1 - duty) / f``; stride and rate both grow
+  with v.
+
+Each leg's own phase is the spider's plus its offset (:func:`leg_offset`):
+the walk's ``"alternate"`` order puts neighbours and the two legs of a pair
+half a cycle apart (the alternating tetrapod of spiders); ``"wave"`` puts each
+leg ``0.75 - duty / 2`` of a cycle after the one in front of it on its side
+(a metachronal wave running front to back, several along a long body); the
+gallop moves the two legs of a pair together, pair after pair from the front,
+``1 / pairs`` of a cycle apart.  A leg starts its swing when its phase
+enters the swing window ``[duty, 1)`` (:func:`choose_rhythm`), only if the
+invariant of the gait in use allows it (a walk: no pair, no same-side
+neighbours in the air together; a gallop: the legs of a pair lift and land
+together, one pair at least is planted).  A foot that lags far behind its
+target (turning on the spot, rough ground) steps off the beat under the same
+invariant.
+
+Above ``gallop_speed`` the spider asks for the gallop, below ``walk_speed``
+for the walk again (hysteresis); the change waits until no foot is in the
+air, starts no step meanwhile, and restarts the phase so that the first group
+of the new gait is due at once, so the invariant of the gait in use holds at
+every frame and no step is lost.
+
+Batched over all spiders and legs (numba loops; no Python loop a leg).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from arakne.systems.jit import njit
+
+from arakne.systems.params import GAIT
+
+WALK, GALLOP = 0, 1
+GAITS = ("walk", "gallop")
+"""Names of the gaits, by their number in ``Crowd.gait``."""
+
+WALK_DUTY = 0.52
+"""Lowest duty factor of a walk: below 0.5 a leg's swing would overlap its neighbours'."""
+GALLOP_MARGIN = 0.08
+"""A gallop's duty factor is at least ``1 / pairs`` plus this: one pair is always planted."""
+
+# compile-time constants (numba reads a global once, when it compiles)
+MIN_STRIDE = GAIT.min_stride
+OFF_BEAT = GAIT.off_beat
+LATE_SHARE = GAIT.late_share
+MIN_LAG_SHARE = GAIT.min_lag_share
+MAX_SWING_TIME = GAIT.max_swing_time
+LAG_EXTREME = GAIT.lag_extreme
+OVERDUE_REACH = GAIT.overdue_reach
+
+
+@njit(cache=True, nogil=True)
+def _duty(v, duty_slow, duty_fall, leg_speed, gait, pairs):  # pragma: no cover - compiled
+    b = duty_slow - duty_fall * v
+    cap = leg_speed / (leg_speed + v)
+    if cap < b:
+        b = cap
+    if gait == GALLOP:
+        low = 1.0 / max(pairs, 1) + GALLOP_MARGIN
+    else:
+        low = WALK_DUTY
+    if b < low:
+        b = low
+    if b > 0.98:
+        b = 0.98
+    return b
+
+
+@njit(cache=True, nogil=True)
+def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, on, duty_slow, duty_fall,
+                    stride_speed, max_stride, gallop_speed, walk_speed, allow_gallop, gait, gait_want, phase,
+                    duty, stance, step_rate, dt):  # pragma: no cover - compiled
+    for s in range(speed.shape[0]):
+        n = leg_count[s]
+        if not on[s] or n == 0:
+            gait[s], gait_want[s] = WALK, WALK
+            duty[s], stance[s], step_rate[s] = 0.0, 0.0, 0.0
+            continue
+        r0 = leg_start[s]
+        v = speed[s] if speed[s] > 0.0 else 0.0
+        pairs = n // 2
+        g = gait[s]
+        want = g
+        if g == WALK and allow_gallop and pairs >= 2 and v > gallop_speed[s]:
+            want = GALLOP
+        elif g == GALLOP and (v < walk_speed[s] or not allow_gallop):
+            want = WALK
+        gait_want[s] = want
+        if want != g:
+            up = False
+            for r in range(r0, r0 + n):
+                up = up or stepping[r]
+            if not up:  # every foot planted: change now, the new gait's first group due at once
+                g = want
+                gait[s] = g
+                phase[s] = _duty(v, duty_slow[s], duty_fall[s], leg_speed[r0], g, pairs)
+        b = _duty(v, duty_slow[s], duty_fall[s], leg_speed[r0], g, pairs)
+        k = math.sqrt(v / stride_speed[s])
+        if k < MIN_STRIDE:
+            k = MIN_STRIDE
+        if k > max_stride[s]:
+            k = max_stride[s]
+        length = step_gap[r0] * k
+        f = v * b / length
+        duty[s], stance[s], step_rate[s] = b, length, f
+        p = phase[s] + f * dt
+        phase[s] = p - math.floor(p)
+
+
+def advance_rhythm(crowd, dt: float, allow_gallop: bool = True) -> None:
+    """This frame's duty factor, stance and step rate of every spider; the gait by speed; the phase on.
+
+    Writes ``crowd.duty``, ``stance``, ``step_rate``, ``gait``, ``gait_want`` and
+    ``phase`` (S,) in place.  A spider with ``gait.rhythm`` off, a climber and
+    one with no legs get 0 (they step without a rhythm).  ``allow_gallop``
+    False keeps every spider walking (a mod's own choice of steps).
+
+    Parameters
+    ----------
+    crowd : Crowd
+        Reads ``speed`` (S,), ``leg_speed``, ``step_gap``, ``stepping`` (L,) and
+        the ``gait`` keys (S,).
+    dt : float
+    allow_gallop : bool
+    """
+    on = crowd.rhythm & ~crowd.climb
+    _advance_rhythm(crowd.speed, crowd.leg_speed, crowd.step_gap, crowd.leg_start, crowd.leg_count,
+                    crowd.stepping, on, crowd.duty_slow, crowd.duty_fall, crowd.stride_speed,
+                    crowd.max_stride, crowd.gallop_speed, crowd.walk_speed, bool(allow_gallop), crowd.gait,
+                    crowd.gait_want, crowd.phase, crowd.duty, crowd.stance, crowd.step_rate, float(dt))
+
+
+@njit(cache=True, nogil=True)
+def _rank(r, front):  # pragma: no cover - compiled
+    """How many legs are in front of leg ``r`` on its side (0 = the front leg)."""
+    k = 0
+    f = front[r]
+    while f >= 0 and k < 64:
+        k += 1
+        f = front[f]
+    return k
+
+
+@njit(cache=True, nogil=True)
+def _offset(r, r0, front, opp, g, wave, b, pairs):  # pragma: no cover - compiled
+    k = _rank(r, front)
+    side = (r - r0) % 2
+    if opp[r] >= 0:
+        side = 0 if r < opp[r] else 1
+    if g == GALLOP:
+        o = -k / max(pairs, 1)
+    elif wave:
+        o = 0.5 * side - k * (0.75 - 0.5 * b)
+    else:
+        o = 0.5 * ((k + side) % 2)
+    return o - math.floor(o)
+
+
+def leg_offset(crowd) -> np.ndarray:
+    """(L,) each leg's phase offset in its spider's gait in use (0..1; see the module docstring)."""
+    out = np.zeros(crowd.n_legs)
+    _offsets(crowd.spider, crowd.leg_start, crowd.leg_count, crowd.front, crowd.opp, crowd.gait, crowd.wave,
+             crowd.duty, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _offsets(spider, leg_start, leg_count, front, opp, gait, wave, duty, out):  # pragma: no cover - compiled
+    for r in range(spider.shape[0]):
+        s = spider[r]
+        out[r] = _offset(r, leg_start[s], front, opp, gait[s], wave[s], duty[s], leg_count[s] // 2)
+
+
+@njit(cache=True, nogil=True)
+def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count, opp, front, back, on, gait,
+                   gait_want, wave, phase, duty, stance, start, prio, rival):  # pragma: no cover - compiled
+    """:func:`choose_rhythm` spider by spider (rows of the spiders not ``on`` are left alone)."""
+    for s in range(leg_start.shape[0]):
+        if not on[s]:
+            continue
+        r0, n = leg_start[s], leg_count[s]
+        if gait_want[s] != gait[s]:  # a change of gait waits for every foot to land
+            for r in range(r0, r0 + n):
+                start[r] = False
+            continue
+        b, length, g = duty[s], stance[s], gait[s]
+        pairs = n // 2
+        for r in range(r0, r0 + n):
+            psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs)
+            psi -= math.floor(psi)
+            gap = step_gap[r] if step_gap[r] > OFF_BEAT * length else OFF_BEAT * length
+            gap = gap if gap > 1e-9 else 1e-9
+            due = psi >= b and psi < b + LATE_SHARE * (1.0 - b) and lag[r] > MIN_LAG_SHARE * length
+            off = lag[r] > gap
+            want = (due or off) and not stepping[r]
+            p = lag[r] / gap - float(r) * 1e-12
+            if due:
+                p += 1.0  # the leg whose turn it is goes first
+            prio[r] = p
+            limit = LAG_EXTREME * gap
+            if OVERDUE_REACH * reach[r] < limit:
+                limit = OVERDUE_REACH * reach[r]
+            start[r] = want
+            rival[r] = p if want else -np.inf
+            if g != GALLOP:
+                busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
+                        or (back[r] >= 0 and stepping[back[r]]))
+                start[r] = want and not busy
+                rival[r] = p if (start[r] or (want and lag[r] > limit)) else -np.inf
+        if g != GALLOP:  # the walk: a start loses to a neighbour of higher priority (as stepping._choose)
+            for r in range(r0, r0 + n):
+                if start[r]:
+                    for nb in (opp[r], front[r], back[r]):
+                        if not ((rival[nb] if nb >= 0 else -np.inf) < prio[r]):
+                            start[r] = False
+                            break
+            continue
+        # the gallop: a pair (a unit: a leg and its opposite) lifts whole, and one unit stays planted
+        planted = 0
+        for r in range(r0, r0 + n):
+            o = opp[r]
+            if o < 0 or r < o:
+                both = not stepping[r] and (o < 0 or not stepping[o])
+                if both:
+                    planted += 1
+                if o >= 0:
+                    w = (start[r] or start[o]) and both
+                    p = prio[r] if prio[r] > prio[o] else prio[o]
+                    start[r], start[o] = w, w
+                    prio[r], prio[o] = p, p
+                else:
+                    start[r] = start[r] and both
+        allowed = planted - 1
+        while True:  # more wishes than allowed: the units of highest priority go
+            count = 0
+            worst, worst_p = -1, np.inf
+            for r in range(r0, r0 + n):
+                o = opp[r]
+                if start[r] and (o < 0 or r < o):
+                    count += 1
+                    if prio[r] < worst_p:
+                        worst, worst_p = r, prio[r]
+            if count <= allowed or worst < 0:
+                break
+            start[worst] = False
+            if opp[worst] >= 0:
+                start[opp[worst]] = False
+
+
+def choose_rhythm(crowd, lag: np.ndarray, start: np.ndarray, on: np.ndarray) -> np.ndarray:
+    """The legs of the spiders ``on`` that start a step this frame, written into ``start``.
+
+    A leg starts when its phase enters its swing window (and its foot lags at
+    all) or when it lags more than ``max(step_gap, OFF_BEAT * stance)``, and the
+    invariant of its spider's gait allows it: a walk as
+    :func:`systems.stepping.choose_steps` (the leg whose turn it is first); a
+    gallop moves a pair whole and keeps a pair planted.  Nothing starts while
+    a change of gait waits for the feet to land.
+
+    Parameters
+    ----------
+    crowd : Crowd
+    lag : (L,) float64
+        Distance from each handle to its target.
+    start : (L,) bool
+        Written in place for the legs of the spiders ``on``; the others are kept.
+    on : (S,) bool
+
+    Returns
+    -------
+    start : (L,) bool
+    """
+    n = crowd.n_legs
+    _choose_rhythm(np.ascontiguousarray(lag, np.float64), crowd.step_gap, crowd.reach, crowd.stepping,
+                   crowd.spider, crowd.leg_start, crowd.leg_count, crowd.opp, crowd.front, crowd.back, on,
+                   crowd.gait, crowd.gait_want, crowd.wave, crowd.phase, crowd.duty, crowd.stance, start,
+                   np.empty(n), np.empty(n))
+    return start
+
+
+def swing_rates(crowd, on: np.ndarray):
+    """(L,) swing progress per second of each leg of a spider ``on`` (0 for the others) and (L,) the way
+    its target moves during a swing (m), which the lag rules of the swing do not count.
+
+    The swing lasts ``(1 - duty) / step_rate``, at most ``GAIT.max_swing_time``.
+    """
+    f, b = crowd.step_rate, crowd.duty
+    t_swing = np.where(f > 0.0, (1.0 - b) / np.maximum(f, 1e-9), MAX_SWING_TIME)
+    t_swing = np.minimum(t_swing, MAX_SWING_TIME)
+    rate = np.where(on, 1.0 / t_swing, 0.0)[crowd.spider]
+    extra = np.where(on, crowd.speed * t_swing, 0.0)[crowd.spider]
+    return rate, extra
+
+
+def warmup() -> None:
+    """Load (or compile) the kernels."""
+    from arakne.components.crowd import Crowd
+
+    c = Crowd()
+    one = np.ones(1)
+    c.speed, c.leg_start, c.leg_count = np.array([1.0]), np.array([0]), np.array([4])
+    c.leg_speed, c.step_gap, c.stepping, c.reach = np.full(4, 6.0), np.full(4, 0.5), np.zeros(4, bool), np.full(4, 2.0)
+    c.rhythm, c.climb, c.wave = np.array([True]), np.array([False]), np.array([False])
+    c.duty_slow, c.duty_fall, c.stride_speed, c.max_stride = one * 0.8, one * 0.045, one * 2.0, one * 2.0
+    c.gallop_speed, c.walk_speed = one * 4.5, one * 3.5
+    c.gait, c.gait_want = np.zeros(1, np.int64), np.zeros(1, np.int64)
+    c.phase, c.duty, c.stance, c.step_rate = np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)
+    c.spider, c.opp = np.zeros(4, np.int64), np.array([1, 0, 3, 2])
+    c.front, c.back = np.array([-1, -1, 0, 1]), np.array([2, 3, -1, -1])
+    advance_rhythm(c, 1 / 60)
+    leg_offset(c)
+    choose_rhythm(c, np.ones(4), np.zeros(4, bool), np.array([True]))
