@@ -2,7 +2,8 @@
 
 For each spider of a ``--trace`` file (one JSON object a line): the gait
 diagram (each leg's stance as a dark bar, swing as a gap, front legs on top,
-the picture biomechanics reads a gait from), the body's height over the
+the picture biomechanics reads a gait from; the spans of a gallop shaded and
+each change of the gait in use marked), the body's height over the
 ground (its legs' grounded step targets) and its tilt, and its speed over time.  matplotlib is an
 optional dependency (the ``plot`` extra).
 """
@@ -17,7 +18,7 @@ import numpy as np
 from arakne.game.errors import UserError
 from arakne.game.inspector.history import height_over_ground, tilt_degrees
 
-__all__ = ["plot_command", "plot_trace", "read_trace", "spider_series", "stance_intervals"]
+__all__ = ["gait_changes", "plot_command", "plot_trace", "read_trace", "spider_series", "stance_intervals"]
 
 MAX_SPIDERS = 8  # rows in one picture; the rest are left out (and said so)
 
@@ -106,7 +107,9 @@ def _spider_row(frame: dict, s: int):
     targets = sp.get("targets", sp.get("handles"))
     if not isinstance(targets, list) or len(targets) < legs:
         raise ValueError("targets do not match the legs")
-    return float(t), np.array(stepping, bool), body, up, _floats(targets[:legs], (legs, 3))
+    gait = sp.get("gait", "walk")
+    return (float(t), np.array(stepping, bool), body, up, _floats(targets[:legs], (legs, 3)),
+            gait if isinstance(gait, str) else "walk")
 
 
 def spider_series(frames: list[dict], s: int, warn=_warn) -> dict:
@@ -135,7 +138,13 @@ def spider_series(frames: list[dict], s: int, warn=_warn) -> dict:
         speed[1:] = step / np.maximum(np.diff(t), 1e-9)
         speed[0] = speed[1]
     return {"t": t, "swing": swing, "height": height, "tilt": tilt_degrees(up), "speed": speed,
-            "legs": legs}
+            "legs": legs, "gait": np.array([r[5] for r in rows], dtype=object)}
+
+
+def gait_changes(t: np.ndarray, gait: np.ndarray) -> list[tuple[float, str, str]]:
+    """(time, from, to) of each change of the gait in use."""
+    at = np.flatnonzero(gait[1:] != gait[:-1]) + 1
+    return [(float(t[i]), str(gait[i - 1]), str(gait[i])) for i in at]
 
 
 def stance_intervals(t: np.ndarray, planted: np.ndarray) -> list[tuple[float, float]]:
@@ -150,6 +159,14 @@ def stance_intervals(t: np.ndarray, planted: np.ndarray) -> list[tuple[float, fl
 
 def _gait_axes(ax, data, title: str) -> None:
     t, swing, legs = data["t"], data["swing"], data["legs"]
+    gait = data.get("gait")
+    if gait is not None and len(gait):
+        fast = gait != "walk"
+        for a, w in stance_intervals(t, fast):  # the spans of a faster gait, shaded
+            ax.axvspan(a, a + w, color="#4c8fd6", alpha=0.18, lw=0)
+        for at, old, new in gait_changes(t, gait):
+            ax.axvline(at, color="#1f5fa8", lw=1.5)
+            ax.text(at, legs, f" {old} \u2192 {new}", va="bottom", ha="left", fontsize=8, color="#1f5fa8")
     for i in range(legs):
         y = legs - 1 - i  # front legs on top
         ax.broken_barh(stance_intervals(t, ~swing[:, i]), (y + 0.12, 0.76), facecolors="#222831")
@@ -195,8 +212,11 @@ def plot_trace(frames: list[dict], out: str, title: str = "") -> int:
             axes[s, 0].set_title(f"spider {s + 1}: no readable frames", loc="left", fontsize=10)
             continue
         steps = int(np.sum(np.diff(d["swing"].astype(np.int8), axis=0) == 1))
+        changes = len(gait_changes(d["t"], d["gait"]))
+        shaded = f", gallop shaded, {changes} change{'s' if changes != 1 else ''} of gait" if changes or \
+            (d["gait"] != "walk").any() else ""
         _gait_axes(axes[s, 0], d, f"spider {s + 1}: {d['legs']} legs ({d['legs'] // 2} pairs), "
-                                   f"gait diagram - stance dark, swing blank ({steps} steps)")
+                                   f"gait diagram - stance dark, swing blank ({steps} steps{shaded})")
         ax = axes[s, 1]
         ax.plot(d["t"], d["height"], color="#1f77b4", label="height over the ground")
         ax.set_ylabel("height (m)", color="#1f77b4")

@@ -122,9 +122,9 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
     if gallop is None:
         gallop = choose is default_choice
     on = crowd.rhythm & ~crowd.climb
-    rhythm.advance_rhythm(crowd, dt, allow_gallop=gallop)
     lag = lags(crowd.handle, crowd.target_pos)
     lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps
+    rhythm.advance_rhythm(crowd, dt, lag, allow_gallop=gallop)
     start = choose(crowd, lag)
     if start.any():
         crowd.stepping |= start

@@ -88,7 +88,7 @@ class GaitParams:
     """The slowest swing of the rhythm (a spider standing or nearly so still finishes its steps) (s)."""
     min_stride: float = 0.2
     """The shortest stance of the rhythm, in step gaps (at a crawl) (step gaps)."""
-    off_beat: float = 1.5
+    off_beat: float = 1.2
     """A planted foot lagging more than this many stances (and at least its step gap) steps off the beat,
     the rule of the gait without a rhythm: turning on the spot, rough ground (stances)."""
     late_share: float = 0.5

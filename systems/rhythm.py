@@ -52,6 +52,8 @@ GAITS = ("walk", "gallop")
 
 WALK_DUTY = 0.52
 """Lowest duty factor of a walk: below 0.5 a leg's swing would overlap its neighbours'."""
+BEAT_TIME = 1.0 / 60.0
+"""A gallop's pair lifts this long after the pair before the one in front of it lands (s)."""
 GALLOP_MARGIN = 0.08
 """A gallop's duty factor is at least ``1 / pairs`` plus this: one pair is always planted."""
 
@@ -83,9 +85,9 @@ def _duty(v, duty_slow, duty_fall, leg_speed, gait, pairs):  # pragma: no cover 
 
 
 @njit(cache=True, nogil=True)
-def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, on, duty_slow, duty_fall,
-                    stride_speed, max_stride, gallop_speed, walk_speed, allow_gallop, gait, gait_want, phase,
-                    duty, stance, step_rate, dt):  # pragma: no cover - compiled
+def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, lag, front, opp, wave, on,
+                    duty_slow, duty_fall, stride_speed, max_stride, gallop_speed, walk_speed, allow_gallop, gait,
+                    gait_want, phase, duty, stance, step_rate, dt):  # pragma: no cover - compiled
     for s in range(speed.shape[0]):
         n = leg_count[s]
         if not on[s] or n == 0:
@@ -102,14 +104,14 @@ def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, 
         elif g == GALLOP and (v < walk_speed[s] or not allow_gallop):
             want = WALK
         gait_want[s] = want
+        change = False
         if want != g:
-            up = False
+            change = True
             for r in range(r0, r0 + n):
-                up = up or stepping[r]
-            if not up:  # every foot planted: change now, the new gait's first group due at once
+                change = change and not stepping[r]
+            if change:  # every foot planted: change now
                 g = want
                 gait[s] = g
-                phase[s] = _duty(v, duty_slow[s], duty_fall[s], leg_speed[r0], g, pairs)
         b = _duty(v, duty_slow[s], duty_fall[s], leg_speed[r0], g, pairs)
         k = math.sqrt(v / stride_speed[s])
         if k < MIN_STRIDE:
@@ -119,17 +121,27 @@ def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, 
         length = step_gap[r0] * k
         f = v * b / length
         duty[s], stance[s], step_rate[s] = b, length, f
+        if change:  # the group of the foot lagging most is due at once
+            far = r0
+            for r in range(r0, r0 + n):
+                if lag[r] > lag[far]:
+                    far = r
+            p = b - _offset(far, r0, front, opp, g, wave[s], b, pairs, f * BEAT_TIME)
+            phase[s] = p - math.floor(p)
         p = phase[s] + f * dt
         phase[s] = p - math.floor(p)
 
 
-def advance_rhythm(crowd, dt: float, allow_gallop: bool = True) -> None:
+def advance_rhythm(crowd, dt: float, lag: np.ndarray | None = None, allow_gallop: bool = True) -> None:
     """This frame's duty factor, stance and step rate of every spider; the gait by speed; the phase on.
 
     Writes ``crowd.duty``, ``stance``, ``step_rate``, ``gait``, ``gait_want`` and
     ``phase`` (S,) in place.  A spider with ``gait.rhythm`` off, a climber and
     one with no legs get 0 (they step without a rhythm).  ``allow_gallop``
-    False keeps every spider walking (a mod's own choice of steps).
+    False keeps every spider walking (a mod's own choice of steps).  At a
+    change of gait the phase restarts so that the group of the foot lagging
+    most (``lag``, (L,) distances of the handles to their targets; default 0)
+    is due at once.
 
     Parameters
     ----------
@@ -140,8 +152,9 @@ def advance_rhythm(crowd, dt: float, allow_gallop: bool = True) -> None:
     allow_gallop : bool
     """
     on = crowd.rhythm & ~crowd.climb
+    lag = np.zeros(crowd.n_legs) if lag is None else np.ascontiguousarray(lag, np.float64)
     _advance_rhythm(crowd.speed, crowd.leg_speed, crowd.step_gap, crowd.leg_start, crowd.leg_count,
-                    crowd.stepping, on, crowd.duty_slow, crowd.duty_fall, crowd.stride_speed,
+                    crowd.stepping, lag, crowd.front, crowd.opp, crowd.wave, on, crowd.duty_slow, crowd.duty_fall, crowd.stride_speed,
                     crowd.max_stride, crowd.gallop_speed, crowd.walk_speed, bool(allow_gallop), crowd.gait,
                     crowd.gait_want, crowd.phase, crowd.duty, crowd.stance, crowd.step_rate, float(dt))
 
@@ -158,13 +171,13 @@ def _rank(r, front):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _offset(r, r0, front, opp, g, wave, b, pairs):  # pragma: no cover - compiled
+def _offset(r, r0, front, opp, g, wave, b, pairs, beat):  # pragma: no cover - compiled
     k = _rank(r, front)
     side = (r - r0) % 2
     if opp[r] >= 0:
         side = 0 if r < opp[r] else 1
-    if g == GALLOP:
-        o = -k / max(pairs, 1)
+    if g == GALLOP:  # each pair lifts as the one before the one in front lands, a frame later (beat)
+        o = -k * ((1.0 - b) / max(pairs - 1, 1) + beat)
     elif wave:
         o = 0.5 * side - k * (0.75 - 0.5 * b)
     else:
@@ -176,20 +189,20 @@ def leg_offset(crowd) -> np.ndarray:
     """(L,) each leg's phase offset in its spider's gait in use (0..1; see the module docstring)."""
     out = np.zeros(crowd.n_legs)
     _offsets(crowd.spider, crowd.leg_start, crowd.leg_count, crowd.front, crowd.opp, crowd.gait, crowd.wave,
-             crowd.duty, out)
+             crowd.duty, crowd.step_rate * BEAT_TIME, out)
     return out
 
 
 @njit(cache=True, nogil=True)
-def _offsets(spider, leg_start, leg_count, front, opp, gait, wave, duty, out):  # pragma: no cover - compiled
+def _offsets(spider, leg_start, leg_count, front, opp, gait, wave, duty, beat, out):  # pragma: no cover - compiled
     for r in range(spider.shape[0]):
         s = spider[r]
-        out[r] = _offset(r, leg_start[s], front, opp, gait[s], wave[s], duty[s], leg_count[s] // 2)
+        out[r] = _offset(r, leg_start[s], front, opp, gait[s], wave[s], duty[s], leg_count[s] // 2, beat[s])
 
 
 @njit(cache=True, nogil=True)
 def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count, opp, front, back, on, gait,
-                   gait_want, wave, phase, duty, stance, start, prio, rival):  # pragma: no cover - compiled
+                   gait_want, wave, phase, duty, stance, step_rate, start, prio, rival):  # pragma: no cover - compiled
     """:func:`choose_rhythm` spider by spider (rows of the spiders not ``on`` are left alone)."""
     for s in range(leg_start.shape[0]):
         if not on[s]:
@@ -200,9 +213,10 @@ def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count,
                 start[r] = False
             continue
         b, length, g = duty[s], stance[s], gait[s]
+        beat = step_rate[s] * BEAT_TIME
         pairs = n // 2
         for r in range(r0, r0 + n):
-            psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs)
+            psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
             psi -= math.floor(psi)
             gap = step_gap[r] if step_gap[r] > OFF_BEAT * length else OFF_BEAT * length
             gap = gap if gap > 1e-9 else 1e-9
@@ -289,8 +303,8 @@ def choose_rhythm(crowd, lag: np.ndarray, start: np.ndarray, on: np.ndarray) -> 
     n = crowd.n_legs
     _choose_rhythm(np.ascontiguousarray(lag, np.float64), crowd.step_gap, crowd.reach, crowd.stepping,
                    crowd.spider, crowd.leg_start, crowd.leg_count, crowd.opp, crowd.front, crowd.back, on,
-                   crowd.gait, crowd.gait_want, crowd.wave, crowd.phase, crowd.duty, crowd.stance, start,
-                   np.empty(n), np.empty(n))
+                   crowd.gait, crowd.gait_want, crowd.wave, crowd.phase, crowd.duty, crowd.stance, crowd.step_rate,
+                   start, np.empty(n), np.empty(n))
     return start
 
 

@@ -68,6 +68,7 @@ class History:
         self.tilt = np.zeros(n)
         self.speed = np.zeros(n)
         self.swing = np.zeros((n, max(self.legs, 1)), dtype=bool)
+        self.gait = np.zeros(n, dtype=np.int64)  # the gait in use (systems.rhythm.GAITS)
         self.stage_ms = np.zeros((n, max(len(self.stages), 1)))
 
     def push(self, sim, spider: int) -> None:
@@ -86,12 +87,13 @@ class History:
         self.tilt[i] = float(tilt_degrees(c.up[spider]))
         self.speed[i] = float(c.speed[spider])
         self.swing[i] = c.stepping[r]
+        self.gait[i] = int(c.gait[spider]) if spider < len(c.gait) else 0
         self.stage_ms[i] = [1000.0 * sim.stage_seconds.get(name, 0.0) for name in stages]
         self.head = (i + 1) % self.capacity
         self.n = min(self.n + 1, self.capacity)
 
     def series(self, name: str) -> np.ndarray:
-        """One buffer (``t``, ``height``, ``tilt``, ``speed``, ``swing``, ``stage_ms``), oldest first."""
+        """One buffer (``t``, ``height``, ``tilt``, ``speed``, ``swing``, ``gait``, ``stage_ms``), oldest first."""
         a = getattr(self, name)
         if self.n < self.capacity:
             return a[: self.n]

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from annotated_types import Ge, Gt, Le, Lt, MaxLen, MinLen
 from arakne.game.level import (
     BodySpec,
+    GaitSpec,
     LegsSpec,
     Level,
     MoverSpec,
@@ -29,7 +30,7 @@ from arakne.game.level import (
 __all__ = ["SPIDER_SECTIONS", "TERRAIN_SECTIONS", "Inspector", "Param", "Rejected", "params_of"]
 
 #: the spider's parts the panel edits, with the spec class of each
-SPIDER_SECTIONS = {"body": BodySpec, "legs": LegsSpec, "mover": MoverSpec}
+SPIDER_SECTIONS = {"body": BodySpec, "legs": LegsSpec, "mover": MoverSpec, "gait": GaitSpec}
 #: the terrain keys the panel edits ("terrain" = kind, seed, resolution; "noise" = every noise key)
 TERRAIN_SECTIONS = {"terrain": TerrainSpec, "noise": NoiseSpec}
 TERRAIN_KEYS = ("kind", "seed", "resolution")
@@ -46,6 +47,8 @@ SOFT = {
     ("legs", "tolerance"): (0.0001, 0.05),
     ("mover", "move_speed"): (0.0, 10.0), ("mover", "slow_distance"): (0.1, 20.0),
     ("mover", "stop_distance"): (0.0, 5.0), ("mover", "turn_speed"): (0.0, 720.0),
+    ("gait", "stride_speed"): (0.2, 10.0), ("gait", "gallop_speed"): (0.5, 12.0),
+    ("gait", "walk_speed"): (0.5, 12.0),
     ("noise", "amplitude"): (0.0, 10.0), ("noise", "frequency"): (0.005, 1.0),
     ("noise", "min_value"): (-2.0, 2.0), ("noise", "strength"): (0.0, 5.0),
     ("noise", "offset"): (-100.0, 100.0), ("terrain", "resolution"): (2, 512),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from arakne.game.inspector.model import Inspector, Param, Rejected
+from arakne.systems.rhythm import GALLOP, GAITS
 from imgui_bundle import imgui, implot
 
 __all__ = ["PANEL_WIDTH", "draw_panel", "draw_progress"]
@@ -18,6 +19,8 @@ CLAMP = imgui.SliderFlags_.always_clamp.value
 RED = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
 DIM = imgui.ImVec4(0.7, 0.74, 0.8, 1.0)
 STANCE = imgui.ImVec4(0.93, 0.78, 0.45, 1.0)
+GALLOP_SHADE = imgui.ImVec4(0.35, 0.55, 0.85, 0.25)
+GAIT_CHANGE = imgui.ImVec4(0.45, 0.7, 1.0, 0.9)
 
 
 def _label(p: Param) -> str:
@@ -116,12 +119,32 @@ def _stance_runs(t, swing):
     return runs
 
 
+def gait_runs(t, gait):
+    """(start, end, gait number) of each run of one gait in use, in the units of ``t``."""
+    if len(t) == 0:
+        return []
+    cut = np.flatnonzero(np.diff(gait) != 0) + 1
+    starts, ends = np.r_[0, cut], np.r_[cut, len(t)] - 1
+    return [(float(t[a]), float(t[b]), int(gait[a])) for a, b in zip(starts, ends)]
+
+
+def gait_title(t, gait) -> str:
+    """The gait plot's title: the gait in use now and the changes seen."""
+    runs = gait_runs(t, gait)
+    now = GAITS[runs[-1][2]] if runs else "walk"
+    changes = len(runs) - 1 if runs else 0
+    return (f"gait: {now} (stance bars, swing gaps; gallop shaded, "
+            f"{changes} change{'s' if changes != 1 else ''})###gait")
+
+
 def _gait_plot(history, size) -> None:
-    """Each leg's stance as a bar, swing as a gap, front legs on top (a Hildebrand gait diagram)."""
+    """Each leg's stance as a bar, swing as a gap, front legs on top (a Hildebrand gait diagram);
+    the spans of a gallop shaded and each change of gait a line."""
     t = history.series("t")
     swing = history.series("swing")
+    gait = history.series("gait")
     legs = history.legs
-    if implot.begin_plot("gait: stance bars, swing gaps", size,
+    if implot.begin_plot(gait_title(t, gait), size,
                          implot.Flags_.no_legend.value | implot.Flags_.no_mouse_text.value
                          | implot.Flags_.no_inputs.value):
         implot.setup_axes("t (s)", "", 0, 0)
@@ -134,6 +157,13 @@ def _gait_plot(history, size) -> None:
             implot.setup_finish()
             draw = implot.get_plot_draw_list()
             implot.push_plot_clip_rect()
+            shade = imgui.get_color_u32(GALLOP_SHADE)
+            for k, (a, b, g) in enumerate(gait_runs(t, gait)):
+                if g == GALLOP:
+                    draw.add_rect_filled(implot.plot_to_pixels(a, float(legs)), implot.plot_to_pixels(b, 0.0), shade)
+                if k:  # a change of gait
+                    draw.add_line(implot.plot_to_pixels(a, float(legs)), implot.plot_to_pixels(a, 0.0),
+                                  imgui.get_color_u32(GAIT_CHANGE), 2.0)
             colour = imgui.get_color_u32(STANCE)
             for i, runs in enumerate(_stance_runs(t, swing[:, :legs])):
                 y = float(legs - 1 - i)

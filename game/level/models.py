@@ -205,9 +205,15 @@ class LegsSpec(_Spec):
         default_factory=lambda: [0.5, 1.5, 0.0],
         description="Pole offset from the leg's rest foot, [outward along the leg, up, forward] in the body frame (m).",
     )
-    step_gap: Positive = Field(0.5, description="A foot steps when its target is this far from it (m).")
+    step_gap: Positive = Field(
+        0.5, description="The stance (how far the body moves over a planted foot) at gait.stride_speed, and the "
+        "lag at which a foot steps off the beat (m); with gait.rhythm false, a foot steps at this lag."
+    )
     step_height: NonNegative = Field(0.3, description="Arc height of a step (m).")
-    leg_speed: Positive = Field(6.0, description="Foot speed during a step (m/s).")
+    leg_speed: Positive = Field(
+        6.0, description="Fastest swing of a foot relative to the body (m/s): the duty factor is at most "
+        "leg_speed / (leg_speed + speed); with gait.rhythm false, the foot speed during a step."
+    )
     delta_z: Annotated[float, Field(ge=-SIZE_LIMIT, le=SIZE_LIMIT)] = Field(
         0.25, description="Zig-zag offset of the rest feet along z (m)."
     )

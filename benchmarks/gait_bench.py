@@ -1,0 +1,53 @@
+"""Cost of the ``gait`` stage alone for a crowd (the rhythm, the choice of steps, the swings).
+
+Run: python benchmarks/gait_bench.py [--spiders 1000] [--terrain plane|noise] [--frames 60]
+
+Every stage runs as in a frame; only ``gait`` is timed (ms a frame, the median of blocks of
+frames).  Run it on two checkouts to compare their gait stages on the same scene.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from arakne.game.constants import DEFAULT_DT
+from arakne.game.level import parse_level
+from arakne.game.world import Simulation
+from arakne.levels.generated import crowd_level
+from arakne.systems.common import bound_to
+
+
+def gait_ms(n: int = 1000, terrain: str = "plane", frames: int = 60, warmup: int = 20, block: int = 10) -> dict:
+    """ms a frame of the gait stage for ``n`` spiders crossing ``terrain`` (median over blocks of frames)."""
+    sim = Simulation(parse_level(crowd_level(n, terrain)))
+    try:
+        for _ in range(warmup):
+            sim.step()
+        times, spent, whole = [], 0.0, 0.0
+        with sim.world(), bound_to(sim.pipeline.home):
+            for f in range(frames):
+                t0 = time.perf_counter()
+                for name, proc in sim.pipeline.items():
+                    s = time.perf_counter()
+                    proc.process(DEFAULT_DT)
+                    if name == "gait":
+                        spent += time.perf_counter() - s
+                whole += time.perf_counter() - t0
+                if (f + 1) % block == 0:
+                    times.append(1000 * spent / block)
+                    spent = 0.0
+    finally:
+        sim.close()
+    return {"spiders": n, "terrain": terrain, "gait_ms": statistics.median(times), "frame_ms": 1000 * whole / frames}
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--spiders", type=int, default=1000)
+    ap.add_argument("--terrain", default="plane")
+    ap.add_argument("--frames", type=int, default=60)
+    a = ap.parse_args()
+    r = gait_ms(a.spiders, a.terrain, a.frames)
+    print(f"{r['terrain']} {r['spiders']} spiders: gait {r['gait_ms']:.3f} ms a frame (whole frame {r['frame_ms']:.2f} ms)")
