@@ -134,6 +134,7 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
     rate = extra = together = None
     if on.any():
         rate, extra = rhythm.swing_rates(crowd, on)
+        rate = rhythm.hurried(crowd, lag, rate, on)
         if (crowd.gait == rhythm.GALLOP).any():
             together = np.where((crowd.gait == rhythm.GALLOP)[crowd.spider], crowd.opp, -1)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,

@@ -322,6 +322,27 @@ def swing_rates(crowd, on: np.ndarray):
     return rate, extra
 
 
+def hurried(crowd, lag: np.ndarray, rate: np.ndarray, on: np.ndarray) -> np.ndarray:
+    """``rate`` with the swings of every spider that has a foot left behind made as fast as allowed.
+
+    A planted foot of a spider ``on`` that lags more than ``OFF_BEAT`` stances
+    (and its step gap) behind its target wants to step but may not (the gait's
+    invariant: its neighbours, or the gallop's planted pair, are up): the feet
+    in the air then land at once (``GAIT.max_step_fraction`` a frame), so it
+    can go before it is out of reach (a sudden start or change of speed, a
+    turn on the spot).  In a steady rhythm no foot lags that far.
+    """
+    if not on.any():
+        return rate
+    thr = np.maximum(crowd.step_gap, OFF_BEAT * crowd.stance[crowd.spider])
+    late = ~crowd.stepping & (lag > thr) & on[crowd.spider]
+    if not late.any():
+        return rate
+    hurry = np.zeros(crowd.n_spiders, dtype=bool)
+    hurry[crowd.spider[late]] = True
+    return np.where(hurry[crowd.spider] & (rate > 0.0), np.inf, rate)
+
+
 def warmup() -> None:
     """Load (or compile) the kernels."""
     from arakne.components.crowd import Crowd

@@ -48,6 +48,7 @@ def _slow_record(sim) -> dict:
             "stepping": [bool(c.stepping[i]) for i in rows],
             "joints": [r(c.joints[i, : int(c.nbones[i]) + 1]) for i in rows],
             "targets": [r(c.target_pos[i]) for i in rows],
+            "gait": ("walk", "gallop")[int(c.gait[s])],
             "path": [r(p) for p in path_ahead(c, s)],
         })
     return {"frame": sim.frame, "t": round(sim.t, 6), "spiders": spiders}
