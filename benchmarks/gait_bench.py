@@ -2,8 +2,8 @@
 
 Run: python benchmarks/gait_bench.py [--spiders 1000] [--terrain plane|noise] [--frames 60]
 
-Every stage runs as in a frame; only ``gait`` is timed (ms a frame, the median of blocks of
-frames).  Run it on two checkouts to compare their gait stages on the same scene.
+Every stage runs as in a frame; only ``gait`` is timed (ms a frame, wall clock and the process's
+CPU time, the median of blocks of 10 frames; the CPU time is the steadier on a shared machine).  Run it on two checkouts to compare their gait stages on the same scene.
 """
 
 from __future__ import annotations
@@ -25,22 +25,25 @@ def gait_ms(n: int = 1000, terrain: str = "plane", frames: int = 60, warmup: int
     try:
         for _ in range(warmup):
             sim.step()
-        times, spent, whole = [], 0.0, 0.0
+        times, cpu_times, spent, cpu, whole = [], [], 0.0, 0.0, 0.0
         with sim.world(), bound_to(sim.pipeline.home):
             for f in range(frames):
                 t0 = time.perf_counter()
                 for name, proc in sim.pipeline.items():
-                    s = time.perf_counter()
+                    s, c = time.perf_counter(), time.process_time()
                     proc.process(DEFAULT_DT)
                     if name == "gait":
                         spent += time.perf_counter() - s
+                        cpu += time.process_time() - c
                 whole += time.perf_counter() - t0
                 if (f + 1) % block == 0:
                     times.append(1000 * spent / block)
-                    spent = 0.0
+                    cpu_times.append(1000 * cpu / block)
+                    spent = cpu = 0.0
     finally:
         sim.close()
-    return {"spiders": n, "terrain": terrain, "gait_ms": statistics.median(times), "frame_ms": 1000 * whole / frames}
+    return {"spiders": n, "terrain": terrain, "gait_ms": statistics.median(times),
+            "gait_cpu_ms": statistics.median(cpu_times), "frame_ms": 1000 * whole / frames}
 
 
 if __name__ == "__main__":
@@ -50,4 +53,5 @@ if __name__ == "__main__":
     ap.add_argument("--frames", type=int, default=60)
     a = ap.parse_args()
     r = gait_ms(a.spiders, a.terrain, a.frames)
-    print(f"{r['terrain']} {r['spiders']} spiders: gait {r['gait_ms']:.3f} ms a frame (whole frame {r['frame_ms']:.2f} ms)")
+    print(f"{r['terrain']} {r['spiders']} spiders: gait {r['gait_ms']:.3f} ms a frame, {r['gait_cpu_ms']:.3f} ms of CPU "
+          f"(whole frame {r['frame_ms']:.2f} ms)")

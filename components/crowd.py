@@ -53,6 +53,8 @@ class Crowd:
     phase (S,): the rhythm's phase, 0..1 (a cycle = one step of every leg).
     duty, stance, step_rate (S,): this frame's duty factor (1), stance length (m, relative to the
         body) and step rate (Hz) of the rhythm; 0 for climbers (they step without a rhythm).
+        swing_rate (S,): the swing's progress per second (1/s), swing_extra (S,): how far the
+        target moves during a swing (m); 0 without a rhythm.
     duty_slow, duty_fall, stride_speed, max_stride, gallop_speed, walk_speed (S,), wave (S,) bool,
         rhythm (S,) bool: the ``gait`` keys of the level (docs/levels.md).
     distance_walked (S,): metres walked in xz up to walk_from (S,2), the
@@ -123,6 +125,8 @@ class Crowd:
     duty: np.ndarray = field(default_factory=lambda: np.zeros(0))
     stance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     step_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    swing_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    swing_extra: np.ndarray = field(default_factory=lambda: np.zeros(0))
     duty_slow: np.ndarray = field(default_factory=lambda: np.zeros(0))
     duty_fall: np.ndarray = field(default_factory=lambda: np.zeros(0))
     stride_speed: np.ndarray = field(default_factory=lambda: np.zeros(0))

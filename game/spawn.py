@@ -93,6 +93,8 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     c.duty = np.zeros(s_count)
     c.stance = np.zeros(s_count)
     c.step_rate = np.zeros(s_count)
+    c.swing_rate = np.zeros(s_count)
+    c.swing_extra = np.zeros(s_count)
     c.leg_start = leg_start
     c.leg_count = leg_count
     c.spider_entity = np.full(s_count, -1, dtype=np.int64)

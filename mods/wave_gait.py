@@ -4,7 +4,9 @@
     arakne play playground --mod mods/wave_gait.py
 
 Replaces the ``gait`` stage (same name, same slot: after ``grounding``, before
-``body``).  The built-in gait lets any leg step whose neighbours are planted;
+``body``).  (The built-in gait has a wave of its own on its rhythm, the level
+key ``gait.order: "wave"``; this mod is the example of a gait of one's own: it
+steps on lags, not on the rhythm, and never gallops.)  The built-in gait lets any leg step whose neighbours are planted;
 this one is the slow, stable metachronal "wave" of many-legged animals:
 
 * on each side only one leg is in the air at a time;

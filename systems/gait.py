@@ -92,9 +92,10 @@ def point_in_solid(points, terrain, obstacles) -> np.ndarray:
     return under | probe
 
 
-def default_choice(crowd, lag: np.ndarray) -> np.ndarray:
-    """The built-in choice of the legs that start a step: on the rhythm (:func:`systems.rhythm.choose_rhythm`)
-    for the spiders that walk on one, by :func:`choose_steps` for the others (climbers, ``gait.rhythm`` off)."""
+def default_choice(crowd, lag: np.ndarray, hurry: np.ndarray | None = None) -> np.ndarray:
+    """The built-in choice of the legs that start a step: on the rhythm (:func:`systems.rhythm.choose_rhythm`,
+    which writes ``hurry``) for the spiders that walk on one, by :func:`choose_steps` for the others
+    (climbers, ``gait.rhythm`` off)."""
     on = crowd.rhythm & ~crowd.climb
     if on.all():
         start = np.zeros(crowd.n_legs, dtype=bool)
@@ -102,7 +103,7 @@ def default_choice(crowd, lag: np.ndarray) -> np.ndarray:
         start = choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back,
                              crowd.reach)
     if on.any():
-        rhythm.choose_rhythm(crowd, lag, start, on)
+        rhythm.choose_rhythm(crowd, lag, start, on, hurry)
     return start
 
 
@@ -125,21 +126,17 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
     lag = lags(crowd.handle, crowd.target_pos)
     lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps
     rhythm.advance_rhythm(crowd, dt, lag, allow_gallop=gallop)
-    start = choose(crowd, lag)
+    hurry = np.zeros(crowd.n_spiders, dtype=bool)
+    start = choose(crowd, lag, hurry) if choose is default_choice else choose(crowd, lag)
     if start.any():
         crowd.stepping |= start
         crowd.step_from[start] = crowd.handle[start]
         crowd.step_t[start] = 0.0
         crowd.steps += np.bincount(crowd.spider[start], minlength=crowd.n_spiders)
-    rate = extra = together = None
-    if on.any():
-        rate, extra = rhythm.swing_rates(crowd, on)
-        rate = rhythm.hurried(crowd, lag, rate, on)
-        if (crowd.gait == rhythm.GALLOP).any():
-            together = np.where((crowd.gait == rhythm.GALLOP)[crowd.spider], crowd.opp, -1)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
                   crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt,
-                  lift_dir=climb.lift_directions(crowd), swing_rate=rate, span_extra=extra, together=together)
+                  lift_dir=climb.lift_directions(crowd),
+                  rhythm=rhythm.swing_rates(crowd, on, hurry) if on.any() else None)
     if terrain is not None:
         keep_swing_above_ground(crowd, terrain, obstacles)
         climb.swing(crowd, terrain, obstacles)
@@ -159,5 +156,5 @@ class GaitProcessor(esper.Processor):
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
-            step_legs(crowd, dt, *the_ground(), choose=self.choose,
-                      gallop=type(self).choose is GaitProcessor.choose)
+            builtin = type(self).choose is GaitProcessor.choose
+            step_legs(crowd, dt, *the_ground(), choose=default_choice if builtin else self.choose, gallop=builtin)

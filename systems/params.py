@@ -86,6 +86,9 @@ class GaitParams:
     it holds its neighbours back until it has stepped (1)."""
     max_swing_time: float = 0.4
     """The slowest swing of the rhythm (a spider standing or nearly so still finishes its steps) (s)."""
+    slow_swing: float = 2.0
+    """Nor is a swing slower than this many swings of the first version's (step_gap / leg_speed): a
+    spider turning on the spot steps briskly (1)."""
     min_stride: float = 0.2
     """The shortest stance of the rhythm, in step gaps (at a crawl) (step gaps)."""
     off_beat: float = 1.2

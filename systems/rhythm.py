@@ -26,7 +26,9 @@ invariant of the gait in use allows it (a walk: no pair, no same-side
 neighbours in the air together; a gallop: the legs of a pair lift and land
 together, one pair at least is planted).  A foot that lags far behind its
 target (turning on the spot, rough ground) steps off the beat under the same
-invariant.
+invariant, and while it waits the feet of its spider in the air land at once
+(``hurry`` of :func:`choose_rhythm`), so a sudden start or change of speed leaves no foot out of
+reach.
 
 Above ``gallop_speed`` the spider asks for the gallop, below ``walk_speed``
 for the walk again (hysteresis); the change waits until no foot is in the
@@ -63,6 +65,7 @@ OFF_BEAT = GAIT.off_beat
 LATE_SHARE = GAIT.late_share
 MIN_LAG_SHARE = GAIT.min_lag_share
 MAX_SWING_TIME = GAIT.max_swing_time
+SLOW_SWING = GAIT.slow_swing
 LAG_EXTREME = GAIT.lag_extreme
 OVERDUE_REACH = GAIT.overdue_reach
 
@@ -87,12 +90,14 @@ def _duty(v, duty_slow, duty_fall, leg_speed, gait, pairs):  # pragma: no cover 
 @njit(cache=True, nogil=True)
 def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, lag, front, opp, wave, on,
                     duty_slow, duty_fall, stride_speed, max_stride, gallop_speed, walk_speed, allow_gallop, gait,
-                    gait_want, phase, duty, stance, step_rate, dt):  # pragma: no cover - compiled
+                    gait_want, phase, duty, stance, step_rate, swing_rate, swing_extra,
+                    dt):  # pragma: no cover - compiled
     for s in range(speed.shape[0]):
         n = leg_count[s]
         if not on[s] or n == 0:
             gait[s], gait_want[s] = WALK, WALK
             duty[s], stance[s], step_rate[s] = 0.0, 0.0, 0.0
+            swing_rate[s], swing_extra[s] = 0.0, 0.0
             continue
         r0 = leg_start[s]
         v = speed[s] if speed[s] > 0.0 else 0.0
@@ -121,6 +126,13 @@ def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, 
         length = step_gap[r0] * k
         f = v * b / length
         duty[s], stance[s], step_rate[s] = b, length, f
+        slowest = SLOW_SWING * step_gap[r0] / leg_speed[r0]
+        if slowest > MAX_SWING_TIME:
+            slowest = MAX_SWING_TIME
+        t_swing = (1.0 - b) / f if f > 0.0 else slowest
+        if t_swing > slowest:
+            t_swing = slowest
+        swing_rate[s], swing_extra[s] = 1.0 / t_swing, v * t_swing
         if change:  # the group of the foot lagging most is due at once
             far = r0
             for r in range(r0, r0 + n):
@@ -135,8 +147,11 @@ def _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, 
 def advance_rhythm(crowd, dt: float, lag: np.ndarray | None = None, allow_gallop: bool = True) -> None:
     """This frame's duty factor, stance and step rate of every spider; the gait by speed; the phase on.
 
-    Writes ``crowd.duty``, ``stance``, ``step_rate``, ``gait``, ``gait_want`` and
-    ``phase`` (S,) in place.  A spider with ``gait.rhythm`` off, a climber and
+    Writes ``crowd.duty``, ``stance``, ``step_rate``, ``swing_rate``,
+    ``swing_extra``, ``gait``, ``gait_want`` and ``phase`` (S,) in place.  The
+    swing lasts ``(1 - duty) / step_rate``, at most ``GAIT.slow_swing`` times
+    the first version's swing (``step_gap / leg_speed``) and
+    ``GAIT.max_swing_time``.  A spider with ``gait.rhythm`` off, a climber and
     one with no legs get 0 (they step without a rhythm).  ``allow_gallop``
     False keeps every spider walking (a mod's own choice of steps).  At a
     change of gait the phase restarts so that the group of the foot lagging
@@ -156,10 +171,11 @@ def advance_rhythm(crowd, dt: float, lag: np.ndarray | None = None, allow_gallop
     _advance_rhythm(crowd.speed, crowd.leg_speed, crowd.step_gap, crowd.leg_start, crowd.leg_count,
                     crowd.stepping, lag, crowd.front, crowd.opp, crowd.wave, on, crowd.duty_slow, crowd.duty_fall, crowd.stride_speed,
                     crowd.max_stride, crowd.gallop_speed, crowd.walk_speed, bool(allow_gallop), crowd.gait,
-                    crowd.gait_want, crowd.phase, crowd.duty, crowd.stance, crowd.step_rate, float(dt))
+                    crowd.gait_want, crowd.phase, crowd.duty, crowd.stance, crowd.step_rate, crowd.swing_rate,
+                    crowd.swing_extra, float(dt))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _rank(r, front):  # pragma: no cover - compiled
     """How many legs are in front of leg ``r`` on its side (0 = the front leg)."""
     k = 0
@@ -170,7 +186,7 @@ def _rank(r, front):  # pragma: no cover - compiled
     return k
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _offset(r, r0, front, opp, g, wave, b, pairs, beat):  # pragma: no cover - compiled
     k = _rank(r, front)
     side = (r - r0) % 2
@@ -202,82 +218,97 @@ def _offsets(spider, leg_start, leg_count, front, opp, gait, wave, duty, beat, o
 
 @njit(cache=True, nogil=True)
 def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count, opp, front, back, on, gait,
-                   gait_want, wave, phase, duty, stance, step_rate, start, prio, rival):  # pragma: no cover - compiled
+                   gait_want, wave, phase, duty, stance, step_rate, start, prio, rival,
+                   hurry):  # pragma: no cover - compiled
     """:func:`choose_rhythm` spider by spider (rows of the spiders not ``on`` are left alone)."""
     for s in range(leg_start.shape[0]):
+        hurry[s] = False
         if not on[s]:
             continue
-        r0, n = leg_start[s], leg_count[s]
-        if gait_want[s] != gait[s]:  # a change of gait waits for every foot to land
-            for r in range(r0, r0 + n):
-                start[r] = False
-            continue
-        b, length, g = duty[s], stance[s], gait[s]
-        beat = step_rate[s] * BEAT_TIME
-        pairs = n // 2
-        for r in range(r0, r0 + n):
-            psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
-            psi -= math.floor(psi)
+        _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, front, back, gait, gait_want,
+                    wave, phase, duty, stance, step_rate, start, prio, rival)
+        length = stance[s]
+        for r in range(leg_start[s], leg_start[s] + leg_count[s]):  # a foot left behind, still waiting
             gap = step_gap[r] if step_gap[r] > OFF_BEAT * length else OFF_BEAT * length
-            gap = gap if gap > 1e-9 else 1e-9
-            due = psi >= b and psi < b + LATE_SHARE * (1.0 - b) and lag[r] > MIN_LAG_SHARE * length
-            off = lag[r] > gap
-            want = (due or off) and not stepping[r]
-            p = lag[r] / gap - float(r) * 1e-12
-            if due:
-                p += 1.0  # the leg whose turn it is goes first
-            prio[r] = p
-            limit = LAG_EXTREME * gap
-            if OVERDUE_REACH * reach[r] < limit:
-                limit = OVERDUE_REACH * reach[r]
-            start[r] = want
-            rival[r] = p if want else -np.inf
-            if g != GALLOP:
-                busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
-                        or (back[r] >= 0 and stepping[back[r]]))
-                start[r] = want and not busy
-                rival[r] = p if (start[r] or (want and lag[r] > limit)) else -np.inf
-        if g != GALLOP:  # the walk: a start loses to a neighbour of higher priority (as stepping._choose)
-            for r in range(r0, r0 + n):
-                if start[r]:
-                    for nb in (opp[r], front[r], back[r]):
-                        if not ((rival[nb] if nb >= 0 else -np.inf) < prio[r]):
-                            start[r] = False
-                            break
-            continue
-        # the gallop: a pair (a unit: a leg and its opposite) lifts whole, and one unit stays planted
-        planted = 0
+            if not stepping[r] and not start[r] and lag[r] > gap:
+                hurry[s] = True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, front, back, gait, gait_want, wave,
+                phase, duty, stance, step_rate, start, prio, rival):  # pragma: no cover - compiled
+    """The starts of spider ``s``."""
+    r0, n = leg_start[s], leg_count[s]
+    if gait_want[s] != gait[s]:  # a change of gait waits for every foot to land
+        for r in range(r0, r0 + n):
+            start[r] = False
+        return
+    b, length, g = duty[s], stance[s], gait[s]
+    beat = step_rate[s] * BEAT_TIME
+    pairs = n // 2
+    for r in range(r0, r0 + n):
+        psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
+        psi -= math.floor(psi)
+        gap = step_gap[r] if step_gap[r] > OFF_BEAT * length else OFF_BEAT * length
+        gap = gap if gap > 1e-9 else 1e-9
+        due = psi >= b and psi < b + LATE_SHARE * (1.0 - b) and lag[r] > MIN_LAG_SHARE * length
+        off = lag[r] > gap
+        want = (due or off) and not stepping[r]
+        p = lag[r] / gap - float(r) * 1e-12
+        if due:
+            p += 1.0  # the leg whose turn it is goes first
+        prio[r] = p
+        limit = LAG_EXTREME * gap
+        if OVERDUE_REACH * reach[r] < limit:
+            limit = OVERDUE_REACH * reach[r]
+        start[r] = want
+        rival[r] = p if want else -np.inf
+        if g != GALLOP:
+            busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
+                    or (back[r] >= 0 and stepping[back[r]]))
+            start[r] = want and not busy
+            rival[r] = p if (start[r] or (want and lag[r] > limit)) else -np.inf
+    if g != GALLOP:  # the walk: a start loses to a neighbour of higher priority (as stepping._choose)
+        for r in range(r0, r0 + n):
+            if start[r]:
+                for nb in (opp[r], front[r], back[r]):
+                    if not ((rival[nb] if nb >= 0 else -np.inf) < prio[r]):
+                        start[r] = False
+                        break
+        return
+    # the gallop: a pair (a unit: a leg and its opposite) lifts whole, and one unit stays planted
+    planted = 0
+    for r in range(r0, r0 + n):
+        o = opp[r]
+        if o < 0 or r < o:
+            both = not stepping[r] and (o < 0 or not stepping[o])
+            if both:
+                planted += 1
+            if o >= 0:
+                w = (start[r] or start[o]) and both
+                p = prio[r] if prio[r] > prio[o] else prio[o]
+                start[r], start[o] = w, w
+                prio[r], prio[o] = p, p
+            else:
+                start[r] = start[r] and both
+    allowed = planted - 1
+    while True:  # more wishes than allowed: the units of highest priority go
+        count = 0
+        worst, worst_p = -1, np.inf
         for r in range(r0, r0 + n):
             o = opp[r]
-            if o < 0 or r < o:
-                both = not stepping[r] and (o < 0 or not stepping[o])
-                if both:
-                    planted += 1
-                if o >= 0:
-                    w = (start[r] or start[o]) and both
-                    p = prio[r] if prio[r] > prio[o] else prio[o]
-                    start[r], start[o] = w, w
-                    prio[r], prio[o] = p, p
-                else:
-                    start[r] = start[r] and both
-        allowed = planted - 1
-        while True:  # more wishes than allowed: the units of highest priority go
-            count = 0
-            worst, worst_p = -1, np.inf
-            for r in range(r0, r0 + n):
-                o = opp[r]
-                if start[r] and (o < 0 or r < o):
-                    count += 1
-                    if prio[r] < worst_p:
-                        worst, worst_p = r, prio[r]
-            if count <= allowed or worst < 0:
-                break
-            start[worst] = False
-            if opp[worst] >= 0:
-                start[opp[worst]] = False
+            if start[r] and (o < 0 or r < o):
+                count += 1
+                if prio[r] < worst_p:
+                    worst, worst_p = r, prio[r]
+        if count <= allowed or worst < 0:
+            break
+        start[worst] = False
+        if opp[worst] >= 0:
+            start[opp[worst]] = False
 
-
-def choose_rhythm(crowd, lag: np.ndarray, start: np.ndarray, on: np.ndarray) -> np.ndarray:
+def choose_rhythm(crowd, lag: np.ndarray, start: np.ndarray, on: np.ndarray,
+                  hurry: np.ndarray | None = None) -> np.ndarray:
     """The legs of the spiders ``on`` that start a step this frame, written into ``start``.
 
     A leg starts when its phase enters its swing window (and its foot lags at
@@ -295,52 +326,36 @@ def choose_rhythm(crowd, lag: np.ndarray, start: np.ndarray, on: np.ndarray) -> 
     start : (L,) bool
         Written in place for the legs of the spiders ``on``; the others are kept.
     on : (S,) bool
+    hurry : (S,) bool, optional
+        Written in place: True for a spider with a planted foot left behind
+        (lagging over ``OFF_BEAT`` stances and its step gap) that may not start:
+        its swings are then made as fast as allowed, so the foot goes before it
+        is out of reach (a sudden start or change of speed, a turn on the spot).
 
     Returns
     -------
     start : (L,) bool
     """
     n = crowd.n_legs
+    if hurry is None:
+        hurry = np.zeros(crowd.n_spiders, dtype=np.bool_)
     _choose_rhythm(np.ascontiguousarray(lag, np.float64), crowd.step_gap, crowd.reach, crowd.stepping,
                    crowd.spider, crowd.leg_start, crowd.leg_count, crowd.opp, crowd.front, crowd.back, on,
                    crowd.gait, crowd.gait_want, crowd.wave, crowd.phase, crowd.duty, crowd.stance, crowd.step_rate,
-                   start, np.empty(n), np.empty(n))
+                   start, np.empty(n), np.empty(n), hurry)
     return start
 
 
-def swing_rates(crowd, on: np.ndarray):
-    """(L,) swing progress per second of each leg of a spider ``on`` (0 for the others) and (L,) the way
-    its target moves during a swing (m), which the lag rules of the swing do not count.
+def swing_rates(crowd, on: np.ndarray, hurry: np.ndarray) -> tuple:
+    """The rhythm's part of :func:`systems.stepping.advance_steps` (its ``rhythm`` argument).
 
-    The swing lasts ``(1 - duty) / step_rate``, at most ``GAIT.max_swing_time``.
+    Per spider (S,): the swing progress per second of the spiders ``on``
+    (``crowd.swing_rate``, 0 for the others: they swing at leg_speed), the way
+    the target moves during a swing (``crowd.swing_extra``, m, which the lag
+    rules of the swing do not count; both written by :func:`advance_rhythm`),
+    ``hurry`` (from :func:`choose_rhythm`) and whether it gallops.
     """
-    f, b = crowd.step_rate, crowd.duty
-    t_swing = np.where(f > 0.0, (1.0 - b) / np.maximum(f, 1e-9), MAX_SWING_TIME)
-    t_swing = np.minimum(t_swing, MAX_SWING_TIME)
-    rate = np.where(on, 1.0 / t_swing, 0.0)[crowd.spider]
-    extra = np.where(on, crowd.speed * t_swing, 0.0)[crowd.spider]
-    return rate, extra
-
-
-def hurried(crowd, lag: np.ndarray, rate: np.ndarray, on: np.ndarray) -> np.ndarray:
-    """``rate`` with the swings of every spider that has a foot left behind made as fast as allowed.
-
-    A planted foot of a spider ``on`` that lags more than ``OFF_BEAT`` stances
-    (and its step gap) behind its target wants to step but may not (the gait's
-    invariant: its neighbours, or the gallop's planted pair, are up): the feet
-    in the air then land at once (``GAIT.max_step_fraction`` a frame), so it
-    can go before it is out of reach (a sudden start or change of speed, a
-    turn on the spot).  In a steady rhythm no foot lags that far.
-    """
-    if not on.any():
-        return rate
-    thr = np.maximum(crowd.step_gap, OFF_BEAT * crowd.stance[crowd.spider])
-    late = ~crowd.stepping & (lag > thr) & on[crowd.spider]
-    if not late.any():
-        return rate
-    hurry = np.zeros(crowd.n_spiders, dtype=bool)
-    hurry[crowd.spider[late]] = True
-    return np.where(hurry[crowd.spider] & (rate > 0.0), np.inf, rate)
+    return crowd.spider, crowd.swing_rate, crowd.swing_extra, hurry, crowd.gait == GALLOP, crowd.opp
 
 
 def warmup() -> None:
@@ -356,6 +371,7 @@ def warmup() -> None:
     c.gallop_speed, c.walk_speed = one * 4.5, one * 3.5
     c.gait, c.gait_want = np.zeros(1, np.int64), np.zeros(1, np.int64)
     c.phase, c.duty, c.stance, c.step_rate = np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)
+    c.swing_rate, c.swing_extra = np.zeros(1), np.zeros(1)
     c.spider, c.opp = np.zeros(4, np.int64), np.array([1, 0, 3, 2])
     c.front, c.back = np.array([-1, -1, 0, 1]), np.array([2, 3, -1, -1])
     advance_rhythm(c, 1 / 60)

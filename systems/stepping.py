@@ -167,8 +167,7 @@ def step_arc_height(step_height: np.ndarray, from_y: np.ndarray, to_y: np.ndarra
 def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
                   step_t: np.ndarray, stepping: np.ndarray, leg_speed: np.ndarray,
                   step_gap: np.ndarray, step_height: np.ndarray, reach: np.ndarray,
-                  dt: float, lift_dir: np.ndarray | None = None, swing_rate: np.ndarray | None = None,
-                  span_extra: np.ndarray | None = None, together: np.ndarray | None = None) -> np.ndarray:
+                  dt: float, lift_dir: np.ndarray | None = None, rhythm=None) -> np.ndarray:
     """Move every foot in a step along its arc; land the ones that arrive.
 
     The foot follows ``lerp(step_from, target, t)`` lifted by ``h * 4t(1-t)``
@@ -189,15 +188,16 @@ def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
     dt : float
     lift_dir : (n, 3) float64, optional
         Unit direction each foot lifts along (default +y; a climber's body up).
-    swing_rate : (n,) float64, optional
-        The rhythm's swing progress per second (:func:`systems.rhythm.swing_rates`);
-        where it is > 0 the step advances by ``swing_rate * dt`` instead of at
-        ``leg_speed``, and the lag rules measure the span less ``span_extra``.
-    span_extra : (n,) float64, optional
-        How far the target moves during a swing of the rhythm (m).
-    together : (n,) int, optional
-        Row of the leg each leg swings with (a gallop's pair, -1 none): both
-        advance by the larger of their two steps, so they land together.
+    rhythm : tuple, optional
+        ``(spider, swing_rate, span_extra, hurry, gallop, opp)`` of the rhythm
+        (:func:`systems.rhythm.swing_rates`): ``spider`` (n,) int each leg's
+        spider; per spider (S,): ``swing_rate`` float64, the swing progress per
+        second (where > 0 the step advances by ``swing_rate * dt`` instead of at
+        ``leg_speed``, and the lag rules measure the span less ``span_extra``,
+        the way the target moves during a swing, m), ``hurry`` bool (every
+        swing as fast as allowed) and ``gallop`` bool (the legs of a pair,
+        ``opp`` (n,) int, advance by the larger of their two steps, so they
+        land together).
 
     Returns
     -------
@@ -214,12 +214,15 @@ def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
         and step_t.dtype == f8 and stepping.dtype == np.bool_
     h, t, st = inplace if ok else (np.ascontiguousarray(handle, f8), np.ascontiguousarray(step_t, f8),
                                    np.ascontiguousarray(stepping, np.bool_))
-    rate = np.zeros(1) if swing_rate is None else np.ascontiguousarray(swing_rate, f8)
-    extra = np.zeros(1) if span_extra is None else np.ascontiguousarray(span_extra, f8)
-    mate = np.full(1, -1, np.int64) if together is None else np.ascontiguousarray(together, np.int64)
+    if rhythm is None:
+        spider, rate, extra, hurry, gallop, opp = (np.zeros(1, np.int64), np.zeros(1), np.zeros(1),
+                                                   np.zeros(1, np.bool_), np.zeros(1, np.bool_),
+                                                   np.full(1, -1, np.int64))
+    else:
+        spider, rate, extra, hurry, gallop, opp = rhythm
     _advance(h, np.ascontiguousarray(target, f8), np.ascontiguousarray(step_from, f8), t, st, *per_leg, float(dt),
-             lift, lift_dir is not None, swing_rate is not None, rate, extra, together is not None, mate,
-             np.empty(n), landed)
+             lift, lift_dir is not None, rhythm is not None, spider, rate, extra, hurry, gallop, bool(gallop.any()),
+             opp, np.empty(n), landed)
     if not ok:  # written in place only on the caller's own arrays
         handle[...], step_t[...], stepping[...] = h, t, st
     return landed
@@ -227,7 +230,8 @@ def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
 
 @njit(cache=True, nogil=True)
 def _advance(handle, target, step_from, step_t, stepping, leg_speed, step_gap, step_height, reach, dt, lift_dir,
-             with_dir, with_rate, rate, extra, with_mate, mate, dps, landed):  # pragma: no cover - compiled
+             with_dir, with_rate, spider, rate, extra, hurry, gallop, with_gallop, opp, dps,
+             landed):  # pragma: no cover - compiled
     """:func:`advance_steps` over the stepping legs (the numpy formulas, element by element)."""
     for r in range(stepping.shape[0]):
         if not stepping[r]:
@@ -235,10 +239,11 @@ def _advance(handle, target, step_from, step_t, stepping, leg_speed, step_gap, s
         ex, ey, ez = target[r, 0] - step_from[r, 0], target[r, 1] - step_from[r, 1], target[r, 2] - step_from[r, 2]
         span = math.sqrt(ex * ex + ey * ey + ez * ez)
         gap = npmax(step_gap[r], 1e-6)
-        if with_rate and rate[r] > 0.0:  # the rhythm's swing time; the target's own way is not a lag
-            lagging = npmax(span - extra[r], 0.0)
-            dp = rate[r] * dt * npmax(1.0, lagging / (LAG_ACCEL * gap))
-            if lagging > npmin(LAG_EXTREME * gap, reach[r]):
+        o = spider[r] if with_rate else 0
+        if with_rate and rate[o] > 0.0:  # the rhythm's swing time; the target's own way is not a lag
+            lagging = npmax(span - extra[o], 0.0)
+            dp = rate[o] * dt * npmax(1.0, lagging / (LAG_ACCEL * gap))
+            if hurry[o] or lagging > npmin(LAG_EXTREME * gap, reach[r]):
                 dp = MAX_STEP_FRACTION
             else:
                 dp = npmin(dp, MAX_STEP_FRACTION)
@@ -250,10 +255,11 @@ def _advance(handle, target, step_from, step_t, stepping, leg_speed, step_gap, s
             else:
                 dp = npmin(dp, MAX_STEP_FRACTION)
         dps[r] = dp
-    if with_mate:  # a gallop's pair: both take the larger step, so they land together
+    if with_rate and with_gallop:  # a gallop's pair: both take the larger step, so they land together
         for r in range(stepping.shape[0]):
-            m = mate[r]
-            if stepping[r] and m >= 0 and stepping[m] and dps[m] > dps[r] and step_t[m] == step_t[r]:
+            m = opp[r]
+            if stepping[r] and m >= 0 and gallop[spider[r]] and stepping[m] and dps[m] > dps[r] \
+                    and step_t[m] == step_t[r]:
                 dps[r] = dps[m]
     for r in range(stepping.shape[0]):
         if not stepping[r]:
@@ -291,4 +297,5 @@ def warmup() -> None:
         advance_steps(np.zeros((2, 3)), np.ones((2, 3)), np.zeros((2, 3)), np.zeros(2), np.ones(2, bool), one, one,
                       one, one, 1 / 60, lift_dir=lift)
     advance_steps(np.zeros((2, 3)), np.ones((2, 3)), np.zeros((2, 3)), np.zeros(2), np.ones(2, bool), one, one,
-                  one, one, 1 / 60, swing_rate=one, span_extra=one * 0.1, together=np.array([1, 0]))
+                  one, one, 1 / 60, rhythm=(np.zeros(2, np.int64), np.ones(1), np.full(1, 0.1), np.zeros(1, bool),
+                                            np.ones(1, bool), np.array([1, 0])))
