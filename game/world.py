@@ -11,6 +11,7 @@ from typing import Callable, Iterable, Iterator
 import esper
 import numpy as np
 from arakne.components import Body, Crowd, CrowdStore, Mover, Owner
+from arakne.game import api_checks as check
 from arakne.game.constants import DEFAULT_DT, MAX_SPIDERS
 from arakne.game.errors import UserError
 from arakne.game.errors import SystemFailure, exception_text, interrupt_behind  # noqa: F401  (their old home)
@@ -19,6 +20,7 @@ from arakne.game.ground_specs import carry_feet, obstacles_from_specs, terrain_f
 from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.placement import spawn_ground
+from arakne.game.rig import leg_pairs, with_pairs
 from arakne.game.spawn import SpiderState, bind_entities, build_crowd, delete_owned
 from arakne.systems import jit as _jit
 from arakne.systems.common import Home, bound_to
@@ -26,16 +28,17 @@ from arakne.systems.common import Home, bound_to
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
                ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
-               ("body", "default_height"))
+               ("body", "default_height"), ("legs", "rig"))
 _world_ids = itertools.count(1)
 
 
 def _start_compiling_behind() -> None:
     """On a cold cache, start compiling the kernels in the background (the run walks on them as Python)."""
     if _jit.mode() == "python":
-        from arakne.game.warmup import start_behind
+        from arakne.game.warmup import note_behind, start_behind
 
-        start_behind()
+        if start_behind():
+            note_behind()  # once a process, on stderr: why the first frames are slow
 
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
@@ -144,9 +147,7 @@ class Simulation:
         self.obstacles = obstacles_from_specs(level.obstacles)
         self.ground_entity = esper.create_entity(self.terrain, self.obstacles, self.owner)
 
-        self.specs = [sp if pairs is None else
-                      sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": int(pairs)})})
-                      for sp in level.spiders]
+        self.specs = [sp if pairs is None else with_pairs(sp, int(pairs)) for sp in level.spiders]
         xz = np.array([sp.position for sp in self.specs], dtype=np.float64).reshape(-1, 2)
         ground = spawn_ground(self.terrain, self.obstacles, self.specs, xz,
                               [math.radians(sp.heading) for sp in self.specs])
@@ -220,8 +221,7 @@ class Simulation:
         >>> with sim.world():
         ...     feet = [leg.joints[-1] for _, leg in esper.get_component(Leg)]
         """
-        if self.closed:
-            raise RuntimeError(f"simulation {self.context!r} is closed")
+        check.check_open(self, "world")  # SimulationClosed, a RuntimeError
         if self.context not in esper.list_worlds():
             raise RuntimeError(f"the esper world {self.context!r} of this simulation was deleted; "
                                "close() it and make a new Simulation")
@@ -345,17 +345,17 @@ class Simulation:
         set_route(self.route, self.crowd, s, xz.reshape(1, 2))
 
     def set_pairs(self, s: int, pairs: int) -> int:
-        """Change spider ``s`` (its id) to ``pairs`` pairs of legs (1..MAX_PAIRS, else a UserError); rebuilds the legs."""
+        """Spider ``s`` (its id) with ``pairs`` pairs of legs (1..MAX_PAIRS), rebuilt; a rig grows at its back."""
         from arakne.game import api_checks as check
 
         check.check_open(self, "set_pairs")
         s = check.check_spider(self, s, "set_pairs")
         pairs = check.check_pairs(pairs, "set_pairs")
         sp = self.specs[self.row_of(s)]
-        if sp.legs.pairs == pairs:
+        if leg_pairs(sp) == pairs:
             return pairs
-        self.set_spec(s, sp.model_copy(update={"legs": sp.legs.model_copy(update={"pairs": pairs})}))
-        return pairs
+        self.set_spec(s, with_pairs(sp, pairs))
+        return leg_pairs(self.specs[self.row_of(s)])
 
     def set_spec(self, s: int, spec) -> bool:
         """Give spider ``s`` new body, legs and mover settings (a checked ``SpiderSpec``) now.
@@ -396,6 +396,7 @@ class Simulation:
         c.slow_distance[s] = mover.slow_distance
         c.stop_distance[s] = mover.stop_distance
         c.turn_speed[s] = math.radians(mover.turn_speed)
+        c.facing[s] = math.radians(mover.facing)
         c.navigate[s], c.avoid[s], c.climb[s] = mover.navigate, mover.avoid, mover.climb
         gait = spec.gait
         for name in ("duty_slow", "duty_fall", "stride_speed", "max_stride", "gallop_speed", "walk_speed"):
@@ -555,7 +556,7 @@ class Simulation:
         from arakne.systems.waypoints import keep_routes
 
         self._check_open("despawn")
-        row = self.row_of(sid)
+        row = self.row_of(check.check_spider(self, sid, "despawn"))
         sid = int(sid)
         c = self.crowd
         mask = np.ones(c.n_spiders, bool)
@@ -614,7 +615,7 @@ class Simulation:
         from arakne.systems.terrain_gen import height_at
 
         self._check_open("set_heights")
-        heights = check_grid(grid, None, "heights")
+        heights = check_grid(grid, "set_heights", "heights")
         t, c = self.terrain, self.crowd
         feet = np.flatnonzero(~c.stepping)
         if feet.size:
@@ -634,8 +635,7 @@ class Simulation:
         t.dirty = False
 
     def _check_open(self, what: str) -> None:
-        if self.closed:
-            raise UserError(what, None, f"simulation {self.context!r} is closed")
+        check.check_open(self, what)
 
     def _check_entity(self, entity) -> None:
         if isinstance(entity, (bool, np.bool_)) or not isinstance(entity, (int, np.integer)):

@@ -7,7 +7,7 @@ import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
-from arakne.systems.solids import chain_penetration as chain_depths
+from arakne.systems.ground_service import ground
 from arakne.systems.params import IK
 
 LIFT = np.array([0.0, IK.surface_lift, 0.0])
@@ -177,7 +177,17 @@ def chain_penetration(crowd, joints: np.ndarray, rows: np.ndarray, terrain, obst
     """
     rows = np.asarray(rows)
     nbones = crowd.nbones if _every_leg(crowd, rows) else crowd.nbones[rows]
-    return chain_depths(joints, nbones, terrain.heights, terrain.size, obstacles, IK.surface_lift)
+    return ground(terrain, obstacles).chain_depth(joints, nbones, lift=IK.surface_lift)
+
+
+def leg_side(crowd, rows: np.ndarray) -> np.ndarray:
+    """(m,) +1 for a leg on the left (root x > 0; a root on the centre line: its rest foot's x >= 0), else -1.
+
+    The legs of a pair-major layout: +1 for even indices, -1 for odd ones.
+    """
+    x = crowd.root_local[rows, 0]
+    x = np.where(x == 0.0, crowd.rest_local[rows, 0], x)
+    return np.where(x >= 0.0, 1.0, -1.0)
 
 
 def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
@@ -191,7 +201,7 @@ def alternative_poles(crowd, rows: np.ndarray, roots: np.ndarray) -> np.ndarray:
     the plain pole turned round that line in ``IK.ring`` steps (every plane of the knee).
     """
     sp = crowd.spider[rows]
-    side = np.where(crowd.index[rows] % 2 == 0, 1.0, -1.0)
+    side = leg_side(crowd, rows)
     reach = crowd.reach[rows]
     base = crowd.pole_local[rows]
     z = np.zeros_like(reach)

@@ -17,8 +17,9 @@ import textwrap
 
 import numpy as np
 import pytest
-from conftest import ENV, FLAT, ROOT
-from conftest import run_cli as run
+from helpers import ENV, FLAT, ROOT
+from helpers import run_cli as run
+from helpers import write_level as write
 
 from arakne.game.errors import UserError
 
@@ -26,12 +27,6 @@ NAN_TARGET_MOD = ("import numpy as np\nfrom arakne.systems.common import the_cro
                   "class P:\n    name = 'bad'\n    def process(self, dt):\n"
                   "        the_crowd().{field} = np.nan\n\n"
                   "def setup(pipeline):\n    pipeline.add(P(), before='navigate')\n")
-
-
-def write(tmp_path, data, name="lv.json"):
-    p = tmp_path / name
-    p.write_text(json.dumps(data, ensure_ascii=False) if not isinstance(data, str) else data, encoding="utf-8")
-    return str(p)
 
 
 def child(*argv, env=None, timeout=240, **kw):
@@ -153,9 +148,9 @@ def test_step_refuses_a_bad_dt_and_stays_usable(sim, dt):
     assert sim.frame == 2 and np.isfinite(sim.crowd.pos).all()
 
 
-@pytest.mark.parametrize("args, where", [((-1, 3), "s"), ((1, 3), "s"), ((0, 0), "pairs"), ((0, 99), "pairs"),
+@pytest.mark.parametrize("args, where", [((-1, 3), "id"), ((1, 3), "id"), ((0, 0), "pairs"), ((0, 99), "pairs"),
                                          ((0, "3"), "pairs"), ((0, 3.0), "pairs"), ((0, True), "pairs"),
-                                         ((0, None), "pairs"), ((True, 3), "s"), ((0.0, 3), "s")])
+                                         ((0, None), "pairs"), ((True, 3), "id"), ((0.0, 3), "id")])
 def test_set_pairs_refuses_and_later_calls_work(sim, args, where):
     before = state(sim)
     with pytest.raises(UserError, match=rf"^set_pairs: {where}: "):
@@ -180,7 +175,7 @@ def test_set_target_refuses_and_stays_usable(sim, xz):
 
 def test_set_target_index_and_place_and_spec(sim):
     for s in (-1, 1, 2**70, "0", None, 0.5):
-        with pytest.raises(UserError, match=r"^set_target: s: "):
+        with pytest.raises(UserError, match=r"^set_target: id: "):
             sim.set_target(s, (1, 1))
     for poses in ([(math.nan, 0, 0)], [(0, 0, math.inf)], [(0, 0)], [(0, 0, 0), (1, 1, 0)], [], None, "abc",
                   [(20, 0, 0)], [("0", 0, 0)]):
@@ -296,6 +291,7 @@ def test_level_names_of_any_script_in_the_summary(tmp_path, capsys, name):
     assert trace.read_bytes().count(b"\n") == 2
 
 
+@pytest.mark.slow  # child processes, several seconds
 def test_ascii_output_escapes_names_and_keeps_json_valid(tmp_path):
     path = write(tmp_path, FLAT, name="cafè.json")
     mod = tmp_path / "módulo_ñ.py"
@@ -311,6 +307,7 @@ def test_ascii_output_escapes_names_and_keeps_json_valid(tmp_path):
     assert r.returncode == 2 and len(lines) == 1 and "m\\xf3dulo_\\xf1.py" in lines[0], r.stderr
 
 
+@pytest.mark.slow  # child processes, several seconds
 def test_closed_or_full_stdout_is_one_line_and_status_2(tmp_path):
     path = write(tmp_path, FLAT)
     for how in ("closed", "full"):
@@ -554,6 +551,7 @@ def test_a_mod_thread_does_not_keep_the_run_alive(tmp_path):
 
 # -- a read-only install ---------------------------------------------------------------
 
+@pytest.mark.slow  # child processes, several seconds
 def test_a_read_only_install_without_a_writable_home_caches_opensimplex_in_one_line(tmp_path):
     """numba's "cannot cache function" at opensimplex's import: no folder of numba's own rules is writable.
 

@@ -8,7 +8,7 @@ clamped to the schema's range (``always_clamp``, also for Ctrl+click typing).
 from __future__ import annotations
 
 import numpy as np
-from arakne.game.inspector.model import Inspector, Param, Rejected
+from arakne.game.inspector.model import RIG_REPLACES, Inspector, Param, Rejected
 from arakne.systems.rhythm import GALLOP, GAITS
 from imgui_bundle import imgui, implot
 
@@ -23,8 +23,8 @@ GALLOP_SHADE = imgui.ImVec4(0.35, 0.55, 0.85, 0.25)
 GAIT_CHANGE = imgui.ImVec4(0.45, 0.7, 1.0, 0.9)
 
 
-def _label(p: Param) -> str:
-    return f"{p.key}##{p.path}"
+def _label(p: Param, leg: int | None = None) -> str:
+    return f"{p.key}##{p.path}" + ("" if leg is None else f"[{leg}]")
 
 
 def _tidy(value):
@@ -36,63 +36,81 @@ def _tidy(value):
     return value
 
 
-def _edit(model: Inspector, p: Param, s: int) -> None:
-    """One widget for one key; an edit goes through the model (which may refuse or clamp it)."""
-    v = model.value(p, s)
+def _edit(model: Inspector, p: Param, s: int, leg: int | None = None) -> None:
+    """One widget for one key (of rig leg ``leg``); an edit goes through the model (which may refuse or clamp it)."""
+    v = model.value(p, s, leg)
+    tag = p.path if leg is None else f"{p.path}[{leg}]"
     changed, new = False, v
     if p.kind == "bool":
-        changed, new = imgui.checkbox(_label(p), bool(v))
+        changed, new = imgui.checkbox(_label(p, leg), bool(v))
     elif p.kind == "choice":
         idx = list(p.choices).index(v)
-        ch, i = imgui.combo(_label(p), idx, [str(c) for c in p.choices])
+        ch, i = imgui.combo(_label(p, leg), idx, [str(c) for c in p.choices])
         changed, new = ch, p.choices[i]
     elif p.kind == "int":
         if p.key == "seed":
-            changed, new = imgui.input_int(_label(p), int(v))
+            changed, new = imgui.input_int(_label(p, leg), int(v))
         else:
             lo, hi = p.slider_span(v)
-            changed, new = imgui.slider_int(_label(p), int(v), int(lo), int(hi), "%d", CLAMP)
+            changed, new = imgui.slider_int(_label(p, leg), int(v), int(lo), int(hi), "%d", CLAMP)
     elif p.kind == "float":
         lo, hi = p.slider_span(v)
-        changed, new = imgui.slider_float(_label(p), float(v), float(lo), float(hi), "%.3f", CLAMP)
+        changed, new = imgui.slider_float(_label(p, leg), float(v), float(lo), float(hi), "%.3f", CLAMP)
     elif p.kind == "vector":
         lo, hi = p.slider_span(v)
         fn = {2: imgui.slider_float2, 3: imgui.slider_float3}.get(len(v))
         if fn is not None:
             arg = imgui.ImVec2(*v) if len(v) == 2 else list(v)
-            changed, out = fn(_label(p), arg, float(lo), float(hi), "%.2f", CLAMP)
+            changed, out = fn(_label(p, leg), arg, float(lo), float(hi), "%.2f", CLAMP)
             new = [out.x, out.y] if len(v) == 2 else list(out)
     elif p.kind == "list":
         lo, hi = p.slider_span(v)
         new = list(v)
         imgui.text(f"{p.key} ({len(v)})")
         for i, item in enumerate(v):
-            ch, x = imgui.slider_float(f"  {i + 1}##{p.path}{i}", float(item), float(lo), float(hi), "%.3f", CLAMP)
+            ch, x = imgui.slider_float(f"  {i + 1}##{tag}{i}", float(item), float(lo), float(hi), "%.3f", CLAMP)
             if ch:
                 new[i], changed = x, True
         if len(v) < p.max_len:
-            if imgui.small_button(f"+ bone##{p.path}"):
+            if imgui.small_button(f"+ bone##{tag}"):
                 new, changed = list(v) + [v[-1]], True
             imgui.same_line()
-        if len(v) > p.min_len and imgui.small_button(f"- bone##{p.path}"):
+        if len(v) > p.min_len and imgui.small_button(f"- bone##{tag}"):
             new, changed = list(v)[:-1], True
     if imgui.is_item_hovered() and p.help:
         imgui.set_tooltip(p.help)
     if changed:
         new = _tidy(new)
         try:
-            model.set(p, new, s)
+            model.set(p, new, s, leg)
         except Rejected:
             pass  # model.message says why; the value stays as it was
 
 
-def _section(model: Inspector, name: str, title: str, s: int, open_: bool = False) -> None:
+def _section(model: Inspector, name: str, title: str, s: int, open_: bool = False, skip=()) -> None:
     flags = imgui.TreeNodeFlags_.default_open.value if open_ else 0
     if imgui.collapsing_header(title, flags):
         imgui.push_item_width(-150)
         for p in model.sections[name]:
-            _edit(model, p, s)
+            if p.key not in skip:
+                _edit(model, p, s)
         imgui.pop_item_width()
+
+
+def _rig(model: Inspector, s: int) -> None:
+    """A rig's legs, one tree node each: root, rest, bones and pole of that leg."""
+    n = model.rig_legs(s)
+    if not imgui.collapsing_header(f"Rig: {n} legs", imgui.TreeNodeFlags_.default_open.value):
+        return
+    imgui.push_item_width(-150)
+    for leg in range(n):
+        root = model.value("rig.root", s, leg)
+        side = "L" if root[0] > 0 else "R" if root[0] < 0 else "C"
+        if imgui.tree_node(f"leg {leg} ({side}, z {root[2]:.2f})##rigleg{leg}"):
+            for p in model.sections["rig"]:
+                _edit(model, p, s, leg)
+            imgui.tree_pop()
+    imgui.pop_item_width()
 
 
 def _pipeline(model: Inspector) -> None:
@@ -137,7 +155,7 @@ def gait_title(t, gait) -> str:
             f"{changes} change{'s' if changes != 1 else ''})###gait")
 
 
-def _gait_plot(history, size) -> None:
+def _gait_plot(history, size, names=None) -> None:
     """Each leg's stance as a bar, swing as a gap, front legs on top (a Hildebrand gait diagram);
     the spans of a gallop shaded and each change of gait a line."""
     t = history.series("t")
@@ -151,7 +169,8 @@ def _gait_plot(history, size) -> None:
         implot.setup_axis_limits(implot.ImAxis_.y1.value, 0.0, float(max(legs, 1)), implot.Cond_.always.value)
         if len(t) >= 2 and legs:
             implot.setup_axis_limits(implot.ImAxis_.x1.value, float(t[0]), float(t[-1]), implot.Cond_.always.value)
-            names = [f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)]
+            if names is None or len(names) != legs:
+                names = [f"{'LR'[i % 2]}{i // 2 + 1}" for i in range(legs)]
             implot.setup_axis_ticks(implot.ImAxis_.y1.value, np.arange(legs, dtype=np.float64)[::-1] + 0.5,
                                     names)
             implot.setup_finish()
@@ -187,6 +206,17 @@ def _line_plot(title: str, t, series: dict, size, y_label: str) -> None:
         implot.end_plot()
 
 
+def _leg_names(game) -> list[str] | None:
+    """The selected spider's legs named by side and place (``L1``, ``R2``, ``C1``: :func:`game.rig.leg_labels`)."""
+    from arakne.game.rig import leg_labels
+
+    c = game.sim.crowd
+    if c.n_spiders == 0:
+        return None
+    s = min(game.selected, c.n_spiders - 1)
+    return leg_labels(c.root_local[int(c.leg_start[s]): int(c.leg_start[s] + c.leg_count[s])])
+
+
 def draw_plots(game, x: float, y: float, width: float, height: float) -> None:
     """The live plots, side by side in a window along the bottom: gait, body, stage times."""
     history = game.history
@@ -199,7 +229,7 @@ def draw_plots(game, x: float, y: float, width: float, height: float) -> None:
     h = height - 40
     w = (width - 32) / 3.0
     t = history.series("t")
-    _gait_plot(history, imgui.ImVec2(w * 1.2, h))
+    _gait_plot(history, imgui.ImVec2(w * 1.2, h), _leg_names(game))
     imgui.same_line()
     _line_plot("body", t, {"height over ground (m)": history.series("height"),
                            "tilt (deg/10)": history.series("tilt") / 10.0}, imgui.ImVec2(w * 0.9, h), "")
@@ -232,7 +262,10 @@ def draw_panel(game) -> None:
         imgui.pop_text_wrap_pos()
     if n:
         _section(model, "body", "Body", s)
-        _section(model, "legs", "Legs", s, open_=True)
+        rig = model.rig_legs(s) > 0
+        _section(model, "legs", "Legs", s, open_=True, skip=RIG_REPLACES if rig else ())
+        if rig:
+            _rig(model, s)
         _section(model, "mover", "Mover", s)
     _section(model, "terrain", "Terrain", s, open_=model.terrain_spec.kind == "plane")
     if model.terrain_spec.kind == "noise":

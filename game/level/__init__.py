@@ -20,9 +20,9 @@ path of the offending value (``terrain.noise.octaves``,
 :func:`load_level` raises the first one (deterministically);
 :func:`validate_all` returns them all.
 
-Sane caps (documented in the schema too; the first three live in
-:mod:`game.constants`): ``legs.pairs`` 1..MAX_PAIRS (16), ``legs.segments``
-1..MAX_SEGMENTS (8) bones, at most MAX_SPIDERS (16 384) spiders,
+Sane caps (documented in the schema too; the first four live in
+:mod:`game.constants`): ``legs.pairs`` 1..MAX_PAIRS (16), ``legs.rig`` 1..MAX_RIG_LEGS (32)
+legs, ``legs.segments`` 1..MAX_SEGMENTS (8) bones, at most MAX_SPIDERS (16 384) spiders,
 ``terrain.resolution`` 2..1024, ``noise.octaves`` 1..12, ``legs.iterations`` 1..100,
 coordinates within +-100 km (``COORD_LIMIT``), lengths up to 10 km
 (``SIZE_LIMIT``).
@@ -37,6 +37,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from arakne.game.constants import MAX_PAIRS, MAX_SEGMENTS, MAX_SPIDERS
 from arakne.game.errors import UserError
@@ -132,6 +134,7 @@ def _validate_data(data: Any, file: str | None = None, *, name: str | None = Non
     """
     if not isinstance(data, dict):
         return None, [UserError(file, "$", "a level must be a JSON object", got=data)]
+    data = python_values(data)
     errors = _duplicate_errors(data, file)
     if "format" in data:
         version = data["format"]
@@ -155,6 +158,27 @@ def _validate_data(data: Any, file: str | None = None, *, name: str | None = Non
     level.source = file
     errors += level_problems(level, file)
     return (None, errors) if errors else (level, [])
+
+
+def python_values(data: Any, key: Any = None) -> Any:
+    """``data`` with Python's and numpy's forms of JSON values made JSON's: a tuple or a numpy array is
+    a list, a numpy number a Python one (``position=(1, 2)`` and ``np.array([1.0, 2.0])`` read as
+    ``[1, 2]``).  A heightmap's ``heights`` array stays an array; the values themselves are checked
+    as strictly as ever.  Data that holds none of these (every parsed JSON file) comes back as the
+    same object, so a loader's duplicate-key marks are kept."""
+    if isinstance(data, np.ndarray):
+        return data if key == "heights" else python_values(data.tolist())
+    if isinstance(data, np.generic):
+        return data.item()
+    if isinstance(data, dict):
+        out = {k: python_values(v, k) for k, v in data.items()}
+        return data if all(out[k] is data[k] for k in data) else out
+    if isinstance(data, (list, tuple)):
+        out = [python_values(v) for v in data]
+        if isinstance(data, list) and all(a is b for a, b in zip(out, data)):
+            return data
+        return out
+    return data
 
 
 def parse_level(data: Any, file: str | None = None, *, name: str | None = None) -> Level:
@@ -187,6 +211,7 @@ def parse_spider(data: Any, size: float, file: str = "spawn") -> SpiderSpec:
     """
     if isinstance(data, SpiderSpec):
         data = data.model_dump(mode="json")
+    data = python_values(data)
     if not isinstance(data, dict):
         raise UserError(file, "$", "a spider is an object (a dict of the level format's spider keys)", got=data)
     err = _sub_errors({"format": FORMAT, "terrain": {"kind": "plane", "size": size}, "spiders": [data]},
@@ -204,7 +229,7 @@ def parse_obstacles(data: Any, size: float, file: str = "set_obstacles") -> list
     """
     if not isinstance(data, (list, tuple)):
         raise UserError(file, "obstacles", "obstacles are a list of obstacle objects", got=data)
-    items = [o.model_dump(mode="json") if hasattr(o, "model_dump") else o for o in data]
+    items = [python_values(o.model_dump(mode="json") if hasattr(o, "model_dump") else o) for o in data]
     doc = {"format": FORMAT, "terrain": {"kind": "plane", "size": size}, "obstacles": list(items), "spiders": []}
     err = _sub_errors(doc, "obstacles", file)
     if err is not None:
