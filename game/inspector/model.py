@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from annotated_types import Ge, Gt, Le, Lt, MaxLen, MinLen
 from arakne.game.level import (
     BodySpec,
+    GaitSpec,
     LegsSpec,
     Level,
     MoverSpec,
@@ -30,7 +31,7 @@ from arakne.game.level.models import RigLegSpec
 __all__ = ["SPIDER_SECTIONS", "TERRAIN_SECTIONS", "Inspector", "Param", "Rejected", "params_of"]
 
 #: the spider's parts the panel edits, with the spec class of each
-SPIDER_SECTIONS = {"body": BodySpec, "legs": LegsSpec, "mover": MoverSpec}
+SPIDER_SECTIONS = {"body": BodySpec, "legs": LegsSpec, "mover": MoverSpec, "gait": GaitSpec}
 #: the keys of one leg of a ``legs.rig`` (section "rig": edited per leg, ``leg=`` its index)
 RIG_SECTIONS = {"rig": RigLegSpec}
 #: the legs keys a rig replaces (the panel hides them for a rig; the rig itself is the "rig" section)
@@ -53,6 +54,8 @@ SOFT = {
     ("rig", "pole"): (-4.0, 4.0), ("mover", "facing"): (-180.0, 180.0),
     ("mover", "move_speed"): (0.0, 10.0), ("mover", "slow_distance"): (0.1, 20.0),
     ("mover", "stop_distance"): (0.0, 5.0), ("mover", "turn_speed"): (0.0, 720.0),
+    ("gait", "stride_speed"): (0.2, 10.0), ("gait", "gallop_speed"): (0.5, 12.0),
+    ("gait", "walk_speed"): (0.5, 12.0),
     ("noise", "amplitude"): (0.0, 10.0), ("noise", "frequency"): (0.005, 1.0),
     ("noise", "min_value"): (-2.0, 2.0), ("noise", "strength"): (0.0, 5.0),
     ("noise", "offset"): (-100.0, 100.0), ("terrain", "resolution"): (2, 512),
