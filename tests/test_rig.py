@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 from helpers import run_cli, run_records, write_level
-from judge import all_walk_checks, arrays, bone_lengths, gait_over, planted_slide, roots_fixed
+from judge import all_walk_checks, arrays, bone_lengths, gait_over, lift_offs, planted_slide, roots_fixed
 
 from arakne.game.errors import UserError
 from arakne.game.level import load_level, parse_level
@@ -273,6 +273,26 @@ def test_every_creature_walks_to_its_target_on_hills(make_sim, name):
     a = arrays(recs)
     assert a["stepping"].any(axis=0).all(), f"{name}: a leg never stepped"
     assert not a["blocked"].any()
+
+
+def test_the_centipedes_gait_is_a_wave_from_front_to_back(make_sim):
+    """On its hills, each leg of the menagerie's centipede lifts a share of its cycle after the leg in
+    front of it on its side (its own neighbours from the rig), never with it and never half a cycle off
+    (the alternating walk)."""
+    sim = make_sim(parse_level(one_creature("centipede")))
+    assert sim.specs[0].gait.order == "wave"
+    a = arrays(run_records(sim, 480))
+    opp, front, _ = rig_neighbours([lg.root for lg in sim.specs[0].legs.rig])
+    assert gait_over(a, opp, front) == []
+    lifts = lift_offs(a)[120:]
+    lags = []
+    for j in np.flatnonzero(front >= 0):
+        tj, tf = np.flatnonzero(lifts[:, j]), np.flatnonzero(lifts[:, front[j]])
+        assert len(tj) >= 3 and len(tf) >= 2, f"leg {j} barely stepped"
+        period = np.median(np.diff(tj))
+        lags.append(np.median([(t - tf[tf < t][-1]) / period for t in tj if (tf < t).any()]))
+    lags = np.array(lags)
+    assert ((lags > 0.1) & (lags < 0.46)).all(), np.round(lags, 2)
 
 
 @pytest.mark.slow
