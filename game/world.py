@@ -11,6 +11,7 @@ from typing import Callable, Iterable, Iterator
 import esper
 import numpy as np
 from arakne.components import Body, Crowd, CrowdStore, Mover, Owner
+from arakne.game import api_checks as check
 from arakne.game.constants import DEFAULT_DT, MAX_SPIDERS
 from arakne.game.errors import UserError
 from arakne.game.errors import SystemFailure, exception_text, interrupt_behind  # noqa: F401  (their old home)
@@ -34,9 +35,10 @@ _world_ids = itertools.count(1)
 def _start_compiling_behind() -> None:
     """On a cold cache, start compiling the kernels in the background (the run walks on them as Python)."""
     if _jit.mode() == "python":
-        from arakne.game.warmup import start_behind
+        from arakne.game.warmup import note_behind, start_behind
 
-        start_behind()
+        if start_behind():
+            note_behind()  # once a process, on stderr: why the first frames are slow
 
 
 def default_pipeline(with_render: bool = False) -> Pipeline:
@@ -219,8 +221,7 @@ class Simulation:
         >>> with sim.world():
         ...     feet = [leg.joints[-1] for _, leg in esper.get_component(Leg)]
         """
-        if self.closed:
-            raise RuntimeError(f"simulation {self.context!r} is closed")
+        check.check_open(self, "world")  # SimulationClosed, a RuntimeError
         if self.context not in esper.list_worlds():
             raise RuntimeError(f"the esper world {self.context!r} of this simulation was deleted; "
                                "close() it and make a new Simulation")
@@ -274,11 +275,11 @@ class Simulation:
                 esper.clear_dead_entities()
             frame = self.frame + 1
             seconds = self.stage_seconds
-            for name, proc in self.pipeline.items():
+            for name, proc, owner in self.pipeline.entries():
                 if name in self.disabled:
                     seconds[name] = 0.0
                     continue
-                if self._tainted and self.pipeline.owner_of(name) is None:  # no kernel runs on inf/NaN
+                if self._tainted and owner is None:  # no kernel runs on inf/NaN
                     if isolate:  # what a disabled mod left: the built-in stages wait
                         seconds[name] = 0.0
                         continue
@@ -288,7 +289,7 @@ class Simulation:
                 tainted = self._tainted
                 try:
                     proc.process(dt)
-                    error = self._nonfinite_error(self._written(name, proc))
+                    error = self._nonfinite_error(self._written(name, proc, owner))
                 except KeyboardInterrupt:  # Ctrl+C and SIGTERM end the run, they are no failure
                     raise
                 except BaseException as exc:  # noqa: BLE001 - reported, not swallowed
@@ -299,21 +300,23 @@ class Simulation:
                 seconds[name] = time.perf_counter() - t0
                 if error is None or (isolate and tainted):
                     continue
-                if not isolate or self.pipeline.owner_of(name) is None:
+                if not isolate or owner is None:
                     raise SystemFailure(name, frame, error) from error
                 self.disabled[name] = f"{type(error).__name__}: {exception_text(error)}"
             self.frame = frame
             self.t = frame * dt
         dispatch(self, step_events(self, before))
 
-    def _written(self, name: str, proc) -> tuple[str, ...]:
+    def _written(self, name: str, proc, owner=False) -> tuple[str, ...]:
         """The watched arrays to check after system ``name``: all, unless a built-in stage says which it writes.
 
         A built-in stage declares ``writes`` (what else it leaves as it was, finite);
         a mod's system, a stage a mod replaced and a subclass that does not declare
         its own ``writes`` are checked on every array.
         """
-        if self.pipeline.owner_of(name) is not None:  # a mod's system may write any array
+        if owner is False:
+            owner = self.pipeline.owner_of(name)
+        if owner is not None:  # a mod's system may write any array
             return EVERY
         writes = type(proc).__dict__.get("writes")
         if writes is None or self._tainted:
@@ -397,6 +400,10 @@ class Simulation:
         c.turn_speed[s] = math.radians(mover.turn_speed)
         c.facing[s] = math.radians(mover.facing)
         c.navigate[s], c.avoid[s], c.climb[s] = mover.navigate, mover.avoid, mover.climb
+        gait = spec.gait
+        for name in ("duty_slow", "duty_fall", "stride_speed", "max_stride", "gallop_speed", "walk_speed"):
+            getattr(c, name)[s] = getattr(gait, name)
+        c.wave[s], c.rhythm[s] = gait.order == "wave", gait.rhythm
 
     def _rebuild_legs(self, s: int) -> None:
         """Rebuild the Crowd from ``self.specs``: spider ``s`` gets fresh legs at rest, the others keep theirs."""
@@ -423,6 +430,8 @@ class Simulation:
         new.last_up[:] = old.last_up
         new.ground_ref[:], new.ground_vel[:], new.ground_raw[:] = old.ground_ref, old.ground_vel, old.ground_raw
         new.ground_set[:] = old.ground_set
+        new.gait[:], new.gait_want[:], new.phase[:] = old.gait, old.gait_want, old.phase
+        new.gait[s] = new.gait_want[s] = 0  # fresh legs at rest walk
         new.ground_set[s] = False  # fresh legs at rest: its ground is found again
         new.forward[:] = old.forward
         self._swap_crowd(new, old)
@@ -549,7 +558,7 @@ class Simulation:
         from arakne.systems.waypoints import keep_routes
 
         self._check_open("despawn")
-        row = self.row_of(sid)
+        row = self.row_of(check.check_spider(self, sid, "despawn"))
         sid = int(sid)
         c = self.crowd
         mask = np.ones(c.n_spiders, bool)
@@ -608,7 +617,7 @@ class Simulation:
         from arakne.systems.terrain_gen import height_at
 
         self._check_open("set_heights")
-        heights = check_grid(grid, None, "heights")
+        heights = check_grid(grid, "set_heights", "heights")
         t, c = self.terrain, self.crowd
         feet = np.flatnonzero(~c.stepping)
         if feet.size:
@@ -628,8 +637,7 @@ class Simulation:
         t.dirty = False
 
     def _check_open(self, what: str) -> None:
-        if self.closed:
-            raise UserError(what, None, f"simulation {self.context!r} is closed")
+        check.check_open(self, what)
 
     def _check_entity(self, entity) -> None:
         if isinstance(entity, (bool, np.bool_)) or not isinstance(entity, (int, np.integer)):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import esper
 import numpy as np
 
-from arakne.systems import climb, ground_service
+from arakne.systems import climb, ground_service, rhythm
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.footing import swing_clear
 from arakne.systems.frames import level_directions
@@ -91,25 +91,42 @@ def point_in_solid(points, terrain, obstacles) -> np.ndarray:
     return under | probe
 
 
-def default_choice(crowd, lag: np.ndarray) -> np.ndarray:
-    """The built-in choice of the legs that start a step (:func:`choose_steps`)."""
-    return choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back,
-                        crowd.reach)
+def default_choice(crowd, lag: np.ndarray, hurry: np.ndarray | None = None) -> np.ndarray:
+    """The built-in choice of the legs that start a step: on the rhythm (:func:`systems.rhythm.choose_rhythm`,
+    which writes ``hurry``) for the spiders that walk on one, by :func:`choose_steps` for the others
+    (climbers, ``gait.rhythm`` off)."""
+    on = crowd.rhythm & ~crowd.climb
+    if on.all():
+        start = np.zeros(crowd.n_legs, dtype=bool)
+    else:
+        start = choose_steps(lag, crowd.step_gap, crowd.stepping, crowd.opp, crowd.front, crowd.back,
+                             crowd.reach)
+    if on.any():
+        rhythm.choose_rhythm(crowd, lag, start, on, hurry)
+    return start
 
 
-def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_choice) -> np.ndarray:
+def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_choice,
+              gallop: bool | None = None) -> np.ndarray:
     """Decide and advance the steps of all legs; returns the legs that started.
 
     ``choose(crowd, lag) -> (L,) bool`` picks the legs that start (``lag`` is
-    each handle's distance to its target); everything else (lift-off, the step
-    count, the arc, keeping a swinging foot above the ground) is shared by
-    every gait, the built-in one and a mod's (``mods/wave_gait.py``).
+    each handle's distance to its target); everything else (the rhythm, lift-off,
+    the step count, the arc, keeping a swinging foot above the ground) is shared by
+    every gait, the built-in one and a mod's (``mods/wave_gait.py``).  The
+    gallop is the built-in choice's: with another ``choose`` (``gallop`` None or
+    False) every spider walks.
     """
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
+    if gallop is None:
+        gallop = choose is default_choice
+    on = crowd.rhythm & ~crowd.climb
     lag = lags(crowd.handle, crowd.target_pos)
     lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps
-    start = choose(crowd, lag)
+    rhythm.advance_rhythm(crowd, dt, lag, allow_gallop=gallop)
+    hurry = np.zeros(crowd.n_spiders, dtype=bool)
+    start = choose(crowd, lag, hurry) if choose is default_choice else choose(crowd, lag)
     if start.any():
         crowd.stepping |= start
         crowd.step_from[start] = crowd.handle[start]
@@ -117,7 +134,8 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
         crowd.steps += np.bincount(crowd.spider[start], minlength=crowd.n_spiders)
     advance_steps(crowd.handle, crowd.target_pos, crowd.step_from, crowd.step_t, crowd.stepping,
                   crowd.leg_speed, crowd.step_gap, crowd.step_height, crowd.reach, dt,
-                  lift_dir=climb.lift_directions(crowd))
+                  lift_dir=climb.lift_directions(crowd),
+                  rhythm=rhythm.swing_rates(crowd, on, hurry) if on.any() else None)
     if terrain is not None:
         keep_swing_above_ground(crowd, terrain, obstacles)
         climb.swing(crowd, terrain, obstacles)
@@ -137,4 +155,5 @@ class GaitProcessor(esper.Processor):
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
         if crowd is not None:
-            step_legs(crowd, dt, *the_ground(), choose=self.choose)
+            builtin = type(self).choose is GaitProcessor.choose
+            step_legs(crowd, dt, *the_ground(), choose=default_choice if builtin else self.choose, gallop=builtin)
