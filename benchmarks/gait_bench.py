@@ -1,9 +1,11 @@
 """Cost of the ``gait`` stage alone for a crowd (the rhythm, the choice of steps, the swings).
 
-Run: python benchmarks/gait_bench.py [--spiders 1000] [--terrain plane|noise] [--frames 60]
+Run: python benchmarks/gait_bench.py [--spiders 1000] [--terrain plane|noise] [--frames 60] [--no-rhythm]
 
 Every stage runs as in a frame; only ``gait`` is timed (ms a frame, wall clock and the process's
-CPU time, the median of blocks of 10 frames; the CPU time is the steadier on a shared machine).  Run it on two checkouts to compare their gait stages on the same scene.
+CPU time, the median of blocks of 10 frames; the CPU time is the steadier on a shared machine).
+``--no-rhythm`` gives every spider ``gait.rhythm: false`` (the first version's gait), so the cost
+of the rhythm is seen in one checkout: alternate runs with and without it.
 """
 
 from __future__ import annotations
@@ -19,9 +21,15 @@ from arakne.levels.generated import crowd_level
 from arakne.systems.common import bound_to
 
 
-def gait_ms(n: int = 1000, terrain: str = "plane", frames: int = 60, warmup: int = 20, block: int = 10) -> dict:
-    """ms a frame of the gait stage for ``n`` spiders crossing ``terrain`` (median over blocks of frames)."""
-    sim = Simulation(parse_level(crowd_level(n, terrain)))
+def gait_ms(n: int = 1000, terrain: str = "plane", frames: int = 60, warmup: int = 20, block: int = 10,
+            rhythm: bool = True) -> dict:
+    """ms a frame of the gait stage for ``n`` spiders crossing ``terrain`` (median over blocks of frames);
+    ``rhythm`` False: every spider with ``gait.rhythm: false``."""
+    level = crowd_level(n, terrain)
+    if not rhythm:
+        for spider in level["spiders"]:
+            spider["gait"] = {"rhythm": False}
+    sim = Simulation(parse_level(level))
     try:
         for _ in range(warmup):
             sim.step()
@@ -42,7 +50,7 @@ def gait_ms(n: int = 1000, terrain: str = "plane", frames: int = 60, warmup: int
                     spent = cpu = 0.0
     finally:
         sim.close()
-    return {"spiders": n, "terrain": terrain, "gait_ms": statistics.median(times),
+    return {"spiders": n, "terrain": terrain, "rhythm": rhythm, "gait_ms": statistics.median(times),
             "gait_cpu_ms": statistics.median(cpu_times), "frame_ms": 1000 * whole / frames}
 
 
@@ -51,7 +59,8 @@ if __name__ == "__main__":
     ap.add_argument("--spiders", type=int, default=1000)
     ap.add_argument("--terrain", default="plane")
     ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--no-rhythm", action="store_true", help="every spider with gait.rhythm false")
     a = ap.parse_args()
-    r = gait_ms(a.spiders, a.terrain, a.frames)
-    print(f"{r['terrain']} {r['spiders']} spiders: gait {r['gait_ms']:.3f} ms a frame, {r['gait_cpu_ms']:.3f} ms of CPU "
+    r = gait_ms(a.spiders, a.terrain, a.frames, rhythm=not a.no_rhythm)
+    print(f"{r['terrain']} {r['spiders']} spiders{'' if r['rhythm'] else ' (no rhythm)'}: gait {r['gait_ms']:.3f} ms a frame, {r['gait_cpu_ms']:.3f} ms of CPU "
           f"(whole frame {r['frame_ms']:.2f} ms)")

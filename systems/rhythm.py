@@ -225,50 +225,68 @@ def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count,
         hurry[s] = False
         if not on[s]:
             continue
-        _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, front, back, gait, gait_want,
-                    wave, phase, duty, stance, step_rate, start, prio, rival)
-        length = stance[s]
-        for r in range(leg_start[s], leg_start[s] + leg_count[s]):  # a foot left behind, still waiting
-            gap = step_gap[r] if step_gap[r] > OFF_BEAT * length else OFF_BEAT * length
-            if not stepping[r] and not start[r] and lag[r] > gap:
-                hurry[s] = True
+        r0, n = leg_start[s], leg_count[s]
+        if gait_want[s] != gait[s]:  # a change of gait waits for every foot to land
+            for r in range(r0, r0 + n):
+                start[r] = False
+        else:
+            _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, front, back, gait, gait_want,
+                        wave, phase, duty, stance, step_rate, start, prio, rival)
+        least = OFF_BEAT * stance[s]
+        for r in range(r0, r0 + n):  # a foot left behind, still waiting
+            if not start[r] and not stepping[r]:
+                gap = step_gap[r] if step_gap[r] > least else least
+                if lag[r] > gap:
+                    hurry[s] = True
+                    break
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, front, back, gait, gait_want, wave,
                 phase, duty, stance, step_rate, start, prio, rival):  # pragma: no cover - compiled
-    """The starts of spider ``s``."""
+    """The starts of spider ``s`` (its gait in use; no change of gait waiting).
+
+    A foot in the air cannot start and blocks nothing (its rival is -inf); the
+    phase of a planted foot is looked at only when it lags enough to be due."""
     r0, n = leg_start[s], leg_count[s]
-    if gait_want[s] != gait[s]:  # a change of gait waits for every foot to land
-        for r in range(r0, r0 + n):
-            start[r] = False
-        return
     b, length, g = duty[s], stance[s], gait[s]
     beat = step_rate[s] * BEAT_TIME
     pairs = n // 2
+    least = OFF_BEAT * length
+    min_lag = MIN_LAG_SHARE * length
+    late = b + LATE_SHARE * (1.0 - b)
+    walk = g != GALLOP
     for r in range(r0, r0 + n):
-        psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
-        psi -= math.floor(psi)
-        gap = step_gap[r] if step_gap[r] > OFF_BEAT * length else OFF_BEAT * length
+        if stepping[r]:
+            start[r] = False
+            rival[r] = -np.inf
+            prio[r] = -np.inf
+            continue
+        gap = step_gap[r] if step_gap[r] > least else least
         gap = gap if gap > 1e-9 else 1e-9
-        due = psi >= b and psi < b + LATE_SHARE * (1.0 - b) and lag[r] > MIN_LAG_SHARE * length
-        off = lag[r] > gap
-        want = (due or off) and not stepping[r]
+        due = False
+        if lag[r] > min_lag:
+            psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
+            psi -= math.floor(psi)
+            due = psi >= b and psi < late
+        want = due or lag[r] > gap
         p = lag[r] / gap - float(r) * 1e-12
         if due:
             p += 1.0  # the leg whose turn it is goes first
         prio[r] = p
-        limit = LAG_EXTREME * gap
-        if OVERDUE_REACH * reach[r] < limit:
-            limit = OVERDUE_REACH * reach[r]
         start[r] = want
         rival[r] = p if want else -np.inf
-        if g != GALLOP:
+        if walk and want:
             busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
                     or (back[r] >= 0 and stepping[back[r]]))
-            start[r] = want and not busy
-            rival[r] = p if (start[r] or (want and lag[r] > limit)) else -np.inf
-    if g != GALLOP:  # the walk: a start loses to a neighbour of higher priority (as stepping._choose)
+            if busy:
+                start[r] = False
+                limit = LAG_EXTREME * gap
+                if OVERDUE_REACH * reach[r] < limit:
+                    limit = OVERDUE_REACH * reach[r]
+                if not lag[r] > limit:
+                    rival[r] = -np.inf
+    if walk:  # the walk: a start loses to a neighbour of higher priority (as stepping._choose)
         for r in range(r0, r0 + n):
             if start[r]:
                 for nb in (opp[r], front[r], back[r]):
