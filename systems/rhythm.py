@@ -256,6 +256,17 @@ def _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, fr
     min_lag = MIN_LAG_SHARE * length
     late = b + LATE_SHARE * (1.0 - b)
     walk = g != GALLOP
+    alternate = walk and not wave[s]
+    due_zero, due_half = False, False
+    if alternate:  # whether a leg of offset 0, of offset 0.5 is due (as below, with _offset's value)
+        for h in range(2):
+            o = 0.5 * h
+            psi = phase[s] + (o - math.floor(o))
+            psi -= math.floor(psi)
+            if h == 0:
+                due_zero = psi >= b and psi < late
+            else:
+                due_half = psi >= b and psi < late
     for r in range(r0, r0 + n):
         if stepping[r]:
             start[r] = False
@@ -266,9 +277,15 @@ def _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, fr
         gap = gap if gap > 1e-9 else 1e-9
         due = False
         if lag[r] > min_lag:
-            psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
-            psi -= math.floor(psi)
-            due = psi >= b and psi < late
+            if alternate:  # the offset is 0 or 0.5 (:func:`_offset`): both answers are made once a spider
+                side = (r - r0) % 2
+                if opp[r] >= 0:
+                    side = 0 if r < opp[r] else 1
+                due = due_half if (_rank(r, front) + side) % 2 else due_zero
+            else:
+                psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
+                psi -= math.floor(psi)
+                due = psi >= b and psi < late
         want = due or lag[r] > gap
         p = lag[r] / gap - float(r) * 1e-12
         if due:
