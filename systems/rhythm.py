@@ -220,8 +220,18 @@ def _offsets(spider, leg_start, leg_count, front, opp, gait, wave, duty, beat, o
 def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count, opp, front, back, on, gait,
                    gait_want, wave, phase, duty, stance, step_rate, start, prio, rival,
                    hurry):  # pragma: no cover - compiled
-    """:func:`choose_rhythm` spider by spider (rows of the spiders not ``on`` are left alone)."""
-    for s in range(leg_start.shape[0]):
+    """:func:`choose_rhythm` (rows of the spiders not ``on`` are left alone).
+
+    The alternating walk (most spiders) is done in flat passes over the legs, as
+    :func:`systems.stepping.choose_steps`: a leg's offset there is 0 or 0.5, so
+    whether a leg of either offset is due is worked out once a spider; the
+    wave and the gallop go spider by spider (:func:`_choose_one`).
+    """
+    n_spiders = leg_start.shape[0]
+    flat = np.zeros(n_spiders, np.bool_)  # the spiders of the flat passes
+    due_zero = np.zeros(n_spiders, np.bool_)
+    due_half = np.zeros(n_spiders, np.bool_)
+    for s in range(n_spiders):
         hurry[s] = False
         if not on[s]:
             continue
@@ -229,16 +239,71 @@ def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count,
         if gait_want[s] != gait[s]:  # a change of gait waits for every foot to land
             for r in range(r0, r0 + n):
                 start[r] = False
+        elif gait[s] != GALLOP and not wave[s]:
+            flat[s] = True
+            b = duty[s]
+            late = b + LATE_SHARE * (1.0 - b)
+            for h in range(2):  # a leg of offset 0, of offset 0.5 (the psi of _choose_one)
+                o = 0.5 * h
+                psi = phase[s] + (o - math.floor(o))
+                psi -= math.floor(psi)
+                if h == 0:
+                    due_zero[s] = psi >= b and psi < late
+                else:
+                    due_half[s] = psi >= b and psi < late
         else:
             _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, front, back, gait, gait_want,
                         wave, phase, duty, stance, step_rate, start, prio, rival)
-        least = OFF_BEAT * stance[s]
-        for r in range(r0, r0 + n):  # a foot left behind, still waiting
-            if not start[r] and not stepping[r]:
-                gap = step_gap[r] if step_gap[r] > least else least
-                if lag[r] > gap:
-                    hurry[s] = True
+    n_legs = spider.shape[0]
+    for r in range(n_legs):  # the alternating walk, as _choose_one
+        s = spider[r]
+        if not flat[s]:
+            continue
+        if stepping[r]:  # a foot in the air cannot start and blocks nothing
+            start[r] = False
+            rival[r] = -np.inf
+            prio[r] = -np.inf
+            continue
+        length = stance[s]
+        least = OFF_BEAT * length
+        gap = step_gap[r] if step_gap[r] > least else least
+        gap = gap if gap > 1e-9 else 1e-9
+        due = False
+        if lag[r] > MIN_LAG_SHARE * length:
+            side = (r - leg_start[s]) % 2
+            if opp[r] >= 0:
+                side = 0 if r < opp[r] else 1
+            due = due_half[s] if (_rank(r, front) + side) % 2 else due_zero[s]
+        want = due or lag[r] > gap
+        p = lag[r] / gap - float(r) * 1e-12
+        if due:
+            p += 1.0  # the leg whose turn it is goes first
+        prio[r] = p
+        start[r] = want
+        rival[r] = p if want else -np.inf
+        if want:
+            busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
+                    or (back[r] >= 0 and stepping[back[r]]))
+            if busy:
+                start[r] = False
+                limit = LAG_EXTREME * gap
+                if OVERDUE_REACH * reach[r] < limit:
+                    limit = OVERDUE_REACH * reach[r]
+                if not lag[r] > limit:
+                    rival[r] = -np.inf
+    for r in range(n_legs):  # a start loses to a neighbour of higher priority (as stepping._choose)
+        if start[r] and flat[spider[r]]:
+            for nb in (opp[r], front[r], back[r]):
+                if not ((rival[nb] if nb >= 0 else -np.inf) < prio[r]):
+                    start[r] = False
                     break
+    for r in range(n_legs):  # a foot left behind, still waiting
+        s = spider[r]
+        if on[s] and not hurry[s] and not start[r] and not stepping[r]:
+            least = OFF_BEAT * stance[s]
+            gap = step_gap[r] if step_gap[r] > least else least
+            if lag[r] > gap:
+                hurry[s] = True
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -256,17 +321,6 @@ def _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, fr
     min_lag = MIN_LAG_SHARE * length
     late = b + LATE_SHARE * (1.0 - b)
     walk = g != GALLOP
-    alternate = walk and not wave[s]
-    due_zero, due_half = False, False
-    if alternate:  # whether a leg of offset 0, of offset 0.5 is due (as below, with _offset's value)
-        for h in range(2):
-            o = 0.5 * h
-            psi = phase[s] + (o - math.floor(o))
-            psi -= math.floor(psi)
-            if h == 0:
-                due_zero = psi >= b and psi < late
-            else:
-                due_half = psi >= b and psi < late
     for r in range(r0, r0 + n):
         if stepping[r]:
             start[r] = False
@@ -277,15 +331,9 @@ def _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, fr
         gap = gap if gap > 1e-9 else 1e-9
         due = False
         if lag[r] > min_lag:
-            if alternate:  # the offset is 0 or 0.5 (:func:`_offset`): both answers are made once a spider
-                side = (r - r0) % 2
-                if opp[r] >= 0:
-                    side = 0 if r < opp[r] else 1
-                due = due_half if (_rank(r, front) + side) % 2 else due_zero
-            else:
-                psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
-                psi -= math.floor(psi)
-                due = psi >= b and psi < late
+            psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
+            psi -= math.floor(psi)
+            due = psi >= b and psi < late
         want = due or lag[r] > gap
         p = lag[r] / gap - float(r) * 1e-12
         if due:
