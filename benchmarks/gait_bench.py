@@ -4,8 +4,9 @@ Run: python benchmarks/gait_bench.py [--spiders 1000] [--terrain plane|noise] [-
 
 Every stage runs as in a frame; only ``gait`` is timed (ms a frame, wall clock and the process's
 CPU time, the median of blocks of 10 frames; the CPU time is the steadier on a shared machine).
-``--no-rhythm`` gives every spider ``gait.rhythm: false`` (the first version's gait), so the cost
-of the rhythm is seen in one checkout: alternate runs with and without it.
+Every spider steps on the rhythm (``gait.rhythm: true``); ``--no-rhythm`` gives them the first
+version's gait (the default for now), so the cost of the rhythm is seen in one checkout: alternate
+runs with and without it.
 """
 
 from __future__ import annotations
@@ -24,11 +25,10 @@ from arakne.systems.common import bound_to
 def gait_ms(n: int = 1000, terrain: str = "plane", frames: int = 60, warmup: int = 20, block: int = 10,
             rhythm: bool = True) -> dict:
     """ms a frame of the gait stage for ``n`` spiders crossing ``terrain`` (median over blocks of frames);
-    ``rhythm`` False: every spider with ``gait.rhythm: false``."""
+    every spider with ``gait.rhythm`` set to ``rhythm``."""
     level = crowd_level(n, terrain)
-    if not rhythm:
-        for spider in level["spiders"]:
-            spider["gait"] = {"rhythm": False}
+    for spider in level["spiders"]:
+        spider["gait"] = {"rhythm": rhythm}
     sim = Simulation(parse_level(level))
     try:
         for _ in range(warmup):
