@@ -274,10 +274,29 @@ def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count,
             if opp[r] >= 0:
                 side = 0 if r < opp[r] else 1
             due = due_half[s] if (_rank(r, front) + side) % 2 else due_zero[s]
-        _bid(r, due, gap, True, lag, reach, opp, front, back, stepping, start, prio, rival)
+        want = due or lag[r] > gap
+        p = lag[r] / gap - float(r) * 1e-12
+        if due:
+            p += 1.0  # the leg whose turn it is goes first
+        prio[r] = p
+        start[r] = want
+        rival[r] = p if want else -np.inf
+        if want:
+            busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
+                    or (back[r] >= 0 and stepping[back[r]]))
+            if busy:
+                start[r] = False
+                limit = LAG_EXTREME * gap
+                if OVERDUE_REACH * reach[r] < limit:
+                    limit = OVERDUE_REACH * reach[r]
+                if not lag[r] > limit:
+                    rival[r] = -np.inf
     for r in range(n_legs):  # a start loses to a neighbour of higher priority (as stepping._choose)
-        if start[r] and flat[spider[r]] and _outbid(r, opp, front, back, rival, prio):
-            start[r] = False
+        if start[r] and flat[spider[r]]:
+            for nb in (opp[r], front[r], back[r]):
+                if not ((rival[nb] if nb >= 0 else -np.inf) < prio[r]):
+                    start[r] = False
+                    break
     for r in range(n_legs):  # a foot left behind, still waiting
         s = spider[r]
         if on[s] and not hurry[s] and not start[r] and not stepping[r]:
@@ -285,39 +304,6 @@ def _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count,
             gap = step_gap[r] if step_gap[r] > least else least
             if lag[r] > gap:
                 hurry[s] = True
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _bid(r, due, gap, walk, lag, reach, opp, front, back, stepping, start, prio, rival):  # pragma: no cover - compiled
-    """Planted leg ``r``'s bid (in place): it wants to start when it is due or lags ``gap``; its
-    priority (a due leg first, then by lag); in a walk a neighbour in the air holds it back, and it
-    still bars its neighbours (its rival) only when it lags to the extreme."""
-    want = due or lag[r] > gap
-    p = lag[r] / gap - float(r) * 1e-12
-    if due:
-        p += 1.0  # the leg whose turn it is goes first
-    prio[r] = p
-    start[r] = want
-    rival[r] = p if want else -np.inf
-    if walk and want:
-        busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
-                or (back[r] >= 0 and stepping[back[r]]))
-        if busy:
-            start[r] = False
-            limit = LAG_EXTREME * gap
-            if OVERDUE_REACH * reach[r] < limit:
-                limit = OVERDUE_REACH * reach[r]
-            if not lag[r] > limit:
-                rival[r] = -np.inf
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _outbid(r, opp, front, back, rival, prio):  # pragma: no cover - compiled
-    """True when a neighbour of leg ``r`` (its pair, front, back) bids at least as high as ``r``."""
-    for nb in (opp[r], front[r], back[r]):
-        if not ((rival[nb] if nb >= 0 else -np.inf) < prio[r]):
-            return True
-    return False
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -348,11 +334,30 @@ def _choose_one(s, lag, step_gap, reach, stepping, leg_start, leg_count, opp, fr
             psi = phase[s] + _offset(r, r0, front, opp, g, wave[s], b, pairs, beat)
             psi -= math.floor(psi)
             due = psi >= b and psi < late
-        _bid(r, due, gap, walk, lag, reach, opp, front, back, stepping, start, prio, rival)
+        want = due or lag[r] > gap
+        p = lag[r] / gap - float(r) * 1e-12
+        if due:
+            p += 1.0  # the leg whose turn it is goes first
+        prio[r] = p
+        start[r] = want
+        rival[r] = p if want else -np.inf
+        if walk and want:
+            busy = ((opp[r] >= 0 and stepping[opp[r]]) or (front[r] >= 0 and stepping[front[r]])
+                    or (back[r] >= 0 and stepping[back[r]]))
+            if busy:
+                start[r] = False
+                limit = LAG_EXTREME * gap
+                if OVERDUE_REACH * reach[r] < limit:
+                    limit = OVERDUE_REACH * reach[r]
+                if not lag[r] > limit:
+                    rival[r] = -np.inf
     if walk:  # the walk: a start loses to a neighbour of higher priority (as stepping._choose)
         for r in range(r0, r0 + n):
-            if start[r] and _outbid(r, opp, front, back, rival, prio):
-                start[r] = False
+            if start[r]:
+                for nb in (opp[r], front[r], back[r]):
+                    if not ((rival[nb] if nb >= 0 else -np.inf) < prio[r]):
+                        start[r] = False
+                        break
         return
     # the gallop: a pair (a unit: a leg and its opposite) lifts whole, and one unit stays planted
     planted = 0
