@@ -86,3 +86,27 @@ def carry_feet(crowd, old: Obstacles, new: Obstacles) -> None:
         rows = feet[done]
         c.handle[rows] += moved[done]
         c.step_from[rows] += moved[done]
+
+
+def replace_heights(crowd, terrain, heights) -> None:
+    """Make ``heights`` (a checked grid) the terrain's heightfield now; planted feet on the old
+    surface (within 3 cm) follow the new one, with their steps' starts (in place)."""
+    from arakne.systems.terrain_gen import height_at
+
+    t, c = terrain, crowd
+    feet = np.flatnonzero(~c.stepping)
+    if feet.size:
+        p = c.handle[feet]
+        old_h = height_at(t.heights, t.size, p[:, 0], p[:, 2])
+        on = np.abs(p[:, 1] - old_h) <= 0.03
+        new_h = height_at(heights, t.size, p[:, 0], p[:, 2])
+        rows = feet[on]
+        dy = (new_h - old_h)[on]
+        c.handle[rows, 1] += dy
+        c.step_from[rows, 1] += dy
+    t.kind = "heightmap"
+    t.grid = heights
+    t.resolution = int(heights.shape[0])
+    t.heights = heights.copy()
+    t.version += 1
+    t.dirty = False

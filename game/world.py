@@ -16,7 +16,7 @@ from arakne.game.constants import DEFAULT_DT, MAX_SPIDERS
 from arakne.game.errors import UserError
 from arakne.game.errors import SystemFailure, exception_text, interrupt_behind  # noqa: F401  (their old home)
 from arakne.game.events import EVENTS, dispatch, step_events  # noqa: F401  (EVENTS: the names a game handles)
-from arakne.game.ground_specs import carry_feet, obstacles_from_specs, terrain_from_spec  # noqa: F401
+from arakne.game.ground_specs import carry_feet, obstacles_from_specs, replace_heights, terrain_from_spec  # noqa: F401
 from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.placement import spawn_ground
@@ -614,27 +614,9 @@ class Simulation:
         next frames; the walkable maps are rebuilt over frames.
         """
         from arakne.game.level.heights import check_grid
-        from arakne.systems.terrain_gen import height_at
 
         self._check_open("set_heights")
-        heights = check_grid(grid, "set_heights", "heights")
-        t, c = self.terrain, self.crowd
-        feet = np.flatnonzero(~c.stepping)
-        if feet.size:
-            p = c.handle[feet]
-            old_h = height_at(t.heights, t.size, p[:, 0], p[:, 2])
-            on = np.abs(p[:, 1] - old_h) <= 0.03
-            new_h = height_at(heights, t.size, p[:, 0], p[:, 2])
-            rows = feet[on]
-            dy = (new_h - old_h)[on]
-            c.handle[rows, 1] += dy
-            c.step_from[rows, 1] += dy
-        t.kind = "heightmap"
-        t.grid = heights
-        t.resolution = int(heights.shape[0])
-        t.heights = heights.copy()
-        t.version += 1
-        t.dirty = False
+        replace_heights(self.crowd, self.terrain, check_grid(grid, "set_heights", "heights"))
 
     def _check_open(self, what: str) -> None:
         check.check_open(self, what)
