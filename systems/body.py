@@ -25,6 +25,7 @@ from arakne.systems.body_box import body_boxes, fill_pieces
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.ground_service import ground
 from arakne.systems.frames import (
+    MAX_TURN,
     forward_on,
     level_directions,
     line_normals,
@@ -35,7 +36,8 @@ from arakne.systems.arrive import wrap_angle
 from arakne.systems.foot_targets import recast_refused
 from arakne.systems.ledges import over_drop
 from arakne.systems.modes import legs_of, modes_of
-from arakne.systems.params import BODY
+from arakne.systems.params import BODY, LEDGES
+from arakne.systems.walker_pose import place_pose
 
 _T = np.linspace(-1.0, 1.0, 5)
 ASIDE_SAMPLES = np.concatenate([np.column_stack([np.full(5, side), np.zeros(5), _T]) for side in (-1.0, 1.0)]
@@ -141,35 +143,39 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     whose move is refused are cast again from its restored pose
     (:func:`systems.foot_targets.recast_refused`): this stage's verdict is
     final for the frame.
+
+    The frame, the ground height and the first box test of every walker are
+    one compiled call (:func:`systems.walker_pose.place_pose`), which also
+    places the walkers that are free where they want to be; only a walker
+    whose box touches a solid or that stands over a drop goes on here.
+
+    ``base``, the y of height 0 under a walker (what its body keeps
+    default_height over, along up): ``height_from: "all"``: the plane along
+    up through the mean of every foot, at the body's x, z (the report).
+    ``"planted"``: the same through the mean of the planted feet (every foot
+    when none is planted), passed through a critically damped filter
+    (``BODY.ground_time``) fed with the ground's own rate (capped at
+    ``BODY.ground_lead_rate * move_speed``), and kept within
+    ``BODY.ground_max_lag`` of the unfiltered value.  On flat ground the
+    planted feet stay at one height: the body does not bob.  The filter state
+    is ``crowd.ground_set``, ``ground_ref``, ``ground_vel``, ``crowd.ground_raw``
+    the unfiltered value; ``dt`` None snaps it (a new spider).
     """
     rows = modes_of(crowd).walkers
     m = rows.size
     if m == 0:
         return
-    legs, start, count = legs_of(crowd, rows)
-    _orient_rows(crowd, rows, legs, start, count, dt)
-    handle = crowd.handle[legs]
-    feet = np.add.reduceat(handle, start) / count[:, None]
+    fraction = None if dt is None else 1.0 - np.exp(-max(dt, 0.0) / BODY.up_time)
+    feet, uy, candidate, lower, upper, hits, drop, saved, saved_set = place_pose(
+        crowd, rows, ground(terrain, obstacles), fraction, dt, ground_time=BODY.ground_time,
+        lead_rate=BODY.ground_lead_rate, max_lag=BODY.ground_max_lag, min_up_y=BODY.min_up_y,
+        min_clearance=BODY.min_clearance, drop_slack=LEDGES.drop_slack, max_angle=MAX_TURN)
+    if not (hits.any() or drop.any()):  # every walker placed where it wanted to be
+        return
     up, fwd, yaw, size = crowd.up[rows], crowd.forward[rows], crowd.yaw[rows], crowd.size[rows]
-    pos = crowd.pos[rows]
-    uy = np.maximum(up[:, 1], BODY.min_up_y)
-    saved = (crowd.ground_ref[rows].copy(), crowd.ground_vel[rows].copy(), crowd.ground_raw[rows].copy(),
-             crowd.ground_set[rows].copy())
-    base = ground_heights(crowd, rows, handle, ~crowd.stepping[legs], start, count, feet, pos, up, uy, dt)
-    reach = np.maximum.reduceat(crowd.reach[legs], start)
-    h0 = crowd.default_height[rows]
-    lower = lowest_height(size[:, 1], h0)
-    upper = np.maximum(np.minimum(h0 + crowd.max_step_height[crowd.leg_start[rows]], 0.9 * reach), h0)
-    # the search runs in y; along up a step of BODY.avoid_step is BODY.avoid_step / up_y in y
-    candidate = base + h0 / uy
-    lower = base + lower / uy
-    upper = base + upper / uy
-
-    # one enclosing yaw box per body first; only the bodies it touches are tested in pieces
+    pos = crowd.pos[rows]  # x, z as the mover left them (y is searched)
+    # only the bodies the whole box touches are tested in pieces
     boxes = body_boxes(up, fwd, yaw, size, BODY.slices, rows=())
-    whole = (np.zeros((m, 1, 3)), boxes[2][:, None, :], None)
-    every = np.arange(m)
-    hits = bodies_collide(pos, yaw, every, candidate[:, None], whole, terrain, obstacles)[:, 0]
     fill_pieces(boxes, up, fwd, yaw, size, np.flatnonzero(hits), BODY.slices)
     pieces = (boxes[0], boxes[1], boxes[3])  # set for the bodies the whole box touches only: all that are tested
     near = np.flatnonzero(hits & pieces[2])
@@ -192,7 +198,7 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     # a walker whose centre would go out over a drop deeper than a step stops at the edge
     feet_y = np.zeros(crowd.n_spiders)
     feet_y[rows] = feet[:, 1]
-    drop = np.flatnonzero(over_drop(crowd, feet_y, terrain, obstacles, rows=rows))
+    drop = np.flatnonzero(drop)
     if drop.size:  # unless it was over the drop already (then it may walk off it)
         free[drop[~over_drop(crowd, feet_y, terrain, obstacles, crowd.last_pos, rows[drop])]] = False
     blocked = ~free
@@ -200,8 +206,8 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     b, f = rows[blocked], rows[free]
     if b.size:
         crowd.pos[b] = crowd.last_pos[b]
-        crowd.ground_ref[b], crowd.ground_vel[b], crowd.ground_raw[b], crowd.ground_set[b] = (
-            x[blocked] for x in saved)  # the filter as before the pose refused
+        crowd.ground_ref[b], crowd.ground_vel[b], crowd.ground_raw[b] = saved[blocked].T
+        crowd.ground_set[b] = saved_set[blocked]  # the filter as before the pose refused
         crowd.yaw[b] = crowd.last_yaw[b]
         crowd.up[b] = crowd.last_up[b]
         crowd.forward[b] = forward_on(crowd.up[b], crowd.yaw[b], crowd.forward[b])
@@ -217,66 +223,6 @@ def place_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     step_aside(crowd, rows[stuck], dt, terrain, obstacles)
     if b.size:  # their targets were cast from the pose just refused: cast from the restored one
         recast_refused(crowd, b, terrain, obstacles)
-
-
-def ground_heights(crowd, rows, handle, planted, start, count, feet, pos, up, uy, dt) -> np.ndarray:
-    """(m,) the y of height 0 under each walker ``rows``: what its body keeps default_height over, along up.
-
-    Parameters
-    ----------
-    rows : (m,) int, the walkers
-    handle : (n, 3) float64, their legs' handles (rows grouped per walker by ``start``, ``count``)
-    planted : (n,) bool, which of those feet are planted
-    start, count : (m,) int
-    feet : (m, 3) float64, the mean of every foot of each walker
-    pos, up : (m, 3) float64, body centres and ups; uy : (m,) up_y, at least ``BODY.min_up_y``
-    dt : float or None, None snaps the filter (a new spider)
-
-    Returns
-    -------
-    base : (m,) float64
-        ``height_from: "all"``: the plane along up through the mean of every
-        foot, at the body's x, z (the report).  ``"planted"``: the same through
-        the mean of the planted feet (every foot when none is planted), passed
-        through a critically damped filter (``BODY.ground_time``) fed with the
-        ground's own rate (capped at ``BODY.ground_lead_rate * move_speed``),
-        and kept within ``BODY.ground_max_lag`` of the unfiltered value.  On
-        flat ground the planted feet stay at one height: the body does not
-        bob.  The filter state is ``crowd.ground_set``, ``ground_ref``, ``ground_vel``
-        (written for the planted rows), ``crowd.ground_raw`` the unfiltered value.
-    """
-    n_planted = np.add.reduceat(planted.astype(np.float64), start)
-    sums = np.add.reduceat(handle * planted[:, None], start)
-    use_all = crowd.height_all[rows] | (n_planted == 0)
-    ref = np.where(use_all[:, None], feet, sums / np.maximum(n_planted, 1.0)[:, None])
-    off = pos - ref
-    raw = ref[:, 1] - (off[:, 0] * up[:, 0] + off[:, 2] * up[:, 2]) / uy
-    base = raw.copy()
-    filt = np.flatnonzero(~crowd.height_all[rows])
-    if filt.size == 0:
-        return base
-    r = rows[filt]
-    x, v, target = crowd.ground_ref[r], crowd.ground_vel[r], raw[filt]
-    snap = ~crowd.ground_set[r] if dt is not None else np.ones(len(r), bool)
-    if dt is not None and dt > 0.0:
-        # the rate of the ground itself (a slope walked up), not of a jump (a foot landing on a step)
-        cap = BODY.ground_lead_rate * crowd.move_speed[r]
-        prev = np.where(snap, target, crowd.ground_raw[r])
-        lead = np.clip((target - prev) / dt, -cap, cap)
-        w = 1.0 / BODY.ground_time
-        e0 = x - (target - lead * dt)  # off the target as it was a frame ago, were it moving at ``lead``
-        d0 = v - lead
-        k = np.exp(-w * dt)
-        x = target + (e0 + (d0 + w * e0) * dt) * k  # the exact critically damped step
-        v = lead + (d0 - w * (d0 + w * e0) * dt) * k
-    x = np.clip(x, target - BODY.ground_max_lag, target + BODY.ground_max_lag)
-    x = np.where(snap, target, x)
-    v = np.where(snap, 0.0, v)
-    crowd.ground_raw[r] = target
-    crowd.ground_set[r] = True
-    crowd.ground_ref[r], crowd.ground_vel[r] = x, v
-    base[filt] = x
-    return base
 
 
 def place_climbers(crowd, terrain, obstacles, dt: float | None = None) -> None:

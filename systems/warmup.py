@@ -20,7 +20,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
-                  "arakne.systems.rhythm")
+                  "arakne.systems.rhythm", "arakne.systems.walker_pose")
 
 
 def _inputs():
@@ -61,6 +61,37 @@ def _collide() -> None:
     from arakne.systems.body_box import body_boxes
 
     body_boxes(np.array([[0.0, 1.0, 0.0]]), np.array([[0.0, 0.0, 1.0]]), np.zeros(1), np.ones((1, 3)), rows=())
+    _walker_pose(ob, h, sizes)
+
+
+def _walker_pose(ob, h, sizes) -> None:
+    """The body stage's fused kernel, serial and parallel, with and without a time step."""
+    from types import SimpleNamespace
+
+    from arakne.systems.ground_service import Ground
+    from arakne.systems.walker_pose import place_pose
+
+    g = Ground.of(h, 4.0, ob)
+    for n in sizes:
+        legs = 3 * n
+        up = np.zeros((n, 3))
+        up[:, 1] = 1.0
+        fwd = np.zeros((n, 3))
+        fwd[:, 2] = 1.0
+        crowd = SimpleNamespace(
+            leg_start=np.arange(0, legs, 3, dtype=np.int64), leg_count=np.full(n, 3, np.int64),
+            handle=np.tile([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], (n, 1)),
+            stepping=np.zeros(legs, bool), ground_normal=np.tile([0.0, 1.0, 0.0], (legs, 1)),
+            reach=np.ones(legs), max_step_height=np.ones(legs), up=up, forward=fwd, yaw=np.zeros(n),
+            tilt=np.ones(n), size=np.ones((n, 3)), pos=np.zeros((n, 3)) + [0.0, 1.0, 0.0],
+            default_height=np.full(n, 0.6), height_all=np.zeros(n, bool), climb=np.zeros(n, bool),
+            move_speed=np.ones(n), ground_ref=np.zeros(n), ground_vel=np.zeros(n), ground_raw=np.zeros(n),
+            ground_set=np.zeros(n, bool), last_pos=np.zeros((n, 3)), last_yaw=np.zeros(n),
+            last_up=up.copy(), blocked=np.zeros(n, bool))
+        for dt in (None, 0.01):
+            place_pose(crowd, np.arange(n, dtype=np.int64), g, None if dt is None else 0.1, dt, ground_time=0.08,
+                       lead_rate=1.0, max_lag=0.03, min_up_y=0.2, min_clearance=0.05, drop_slack=1e-3,
+                       max_angle=0.06)
 
 
 def _solids() -> None:
