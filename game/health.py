@@ -192,3 +192,36 @@ def nonfinite_ground(terrain, obstacles) -> str | None:
     """``terrain.heights`` or ``obstacles.boxes``... when it holds an inf or NaN (a mod or a caller wrote it)."""
     parts = (terrain, obstacles)
     return _first_bad(terrain, ("ground", id(obstacles)), lambda _t: _ground_arrays(parts), _GROUND_LABELS)
+
+
+def nonfinite_anywhere(crowd, terrain, obstacles, route) -> str | None:
+    """Where an inf or NaN is among every float array of the crowd, the ground's arrays and the route's waypoints.
+
+    ``crowd.NAME``, ``terrain.heights`` (or ``obstacles.boxes``...) or ``the
+    route's waypoints``, the first in that order; None when all are finite.
+    What :func:`nonfinite_field` with :data:`EVERY`, :func:`nonfinite_ground`
+    and :func:`nonfinite_route` find, in one search: one compiled call for
+    up to :data:`systems.finite.LONG` arrays, on a tuple made once while the
+    crowd, the ground and the route keep the same arrays.
+    """
+    names = _FIELDS.get(type(crowd)) or float_fields(crowd) and _FIELDS[type(crowd)]
+    getters = _getters.get(names)
+    if getters is None:
+        getters = _getters[names] = _getter(names)
+    fast, slow = getters
+    try:
+        fast(crowd)
+    except AttributeError:  # a name the crowd lacks is not checked
+        fast = slow
+    parts = (terrain, obstacles)
+
+    def get(c) -> tuple:  # holds the ground and the route: their ids in the key stay theirs
+        return fast(c) + _ground_arrays(parts) + _route_points(route)
+
+    labels = _labels.get(names)
+    if labels is None:
+        labels = _labels[names] = tuple(f"crowd.{n}" for n in names) + _GROUND_LABELS + ("the route's waypoints",)
+    return _first_bad(crowd, ("anywhere", fast is slow, id(terrain), id(obstacles), id(route)), get, labels)
+
+
+_labels: dict = {}

@@ -17,7 +17,7 @@ from arakne.game.errors import UserError
 from arakne.game.errors import SystemFailure, exception_text, interrupt_behind  # noqa: F401  (their old home)
 from arakne.game.events import EVENTS, dispatch, step_events  # noqa: F401  (EVENTS: the names a game handles)
 from arakne.game.ground_specs import carry_feet, obstacles_from_specs, replace_heights, terrain_from_spec  # noqa: F401
-from arakne.game.health import EVERY, WATCHED, nonfinite_field, nonfinite_ground, nonfinite_route
+from arakne.game.health import EVERY, WATCHED, nonfinite_anywhere, nonfinite_field
 from arakne.game.pipeline import STAGES, Pipeline
 from arakne.game.placement import spawn_ground
 from arakne.game.rig import leg_pairs, with_pairs
@@ -257,11 +257,8 @@ class Simulation:
         dt = check.check_dt(dt)
         isolate = check.check_flag(isolate, "step", "isolate")
         if not self._tainted:  # what was written between steps (by the caller, a thread) is checked too
-            bad = nonfinite_field(self.crowd, EVERY)
-            ground = nonfinite_ground(self.terrain, self.obstacles)
-            if bad is not None or ground is not None or nonfinite_route(self.route):
-                where = (f"crowd.{bad}" if bad is not None else ground if ground is not None
-                         else "the route's waypoints")
+            where = nonfinite_anywhere(self.crowd, self.terrain, self.obstacles, self.route)
+            if where is not None:
                 raise check.UserError(None, "step", f"{where} holds inf or NaN, written between steps "
                                       "(by no system); nothing ran")
         if _jit.mode() == "python":  # a first run: use the compiled kernels once they are cached
@@ -289,7 +286,11 @@ class Simulation:
                 tainted = self._tainted
                 try:
                     proc.process(dt)
-                    error = self._nonfinite_error(self._written(name, proc, owner))
+                    names = self._written(name, proc, owner)
+                    # a built-in stage that writes no watched array, or wrote nothing this frame
+                    # (``idle``), is not checked: the crowd is as the last check left it, finite
+                    error = (None if owner is None and (not names or getattr(proc, "idle", False))
+                             else self._nonfinite_error(names))
                 except KeyboardInterrupt:  # Ctrl+C and SIGTERM end the run, they are no failure
                     raise
                 except BaseException as exc:  # noqa: BLE001 - reported, not swallowed
@@ -325,12 +326,11 @@ class Simulation:
 
     def _nonfinite_error(self, names=WATCHED) -> FloatingPointError | None:
         """An error for the system that just left inf/NaN in the crowd (only the first one)."""
-        bad = nonfinite_field(self.crowd, names)
-        where = f"crowd.{bad}" if bad is not None else None
-        if where is None and names is EVERY:  # a mod's system: the ground and the routes too
-            where = nonfinite_ground(self.terrain, self.obstacles)
-            if where is None and nonfinite_route(self.route):
-                where = "the route's waypoints"
+        if names is EVERY:  # a mod's system: the ground and the routes too
+            where = nonfinite_anywhere(self.crowd, self.terrain, self.obstacles, self.route)
+        else:
+            bad = nonfinite_field(self.crowd, names)
+            where = f"crowd.{bad}" if bad is not None else None
         blame = where is not None and not self._tainted
         self._tainted = where if where is not None else False
         return FloatingPointError(f"wrote inf or NaN into {where}") if blame else None
