@@ -299,10 +299,13 @@ class ClimbBodyProcessor(esper.Processor):
     name = "climb_body"
     writes = ("pos", "yaw")
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
+    idle = False
+    """True after a frame in which there was no climber to move (the world skips its check)."""
 
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
-        if crowd is None:
+        self.idle = crowd is None or modes_of(crowd).climbers.size == 0
+        if self.idle:
             return
         terrain, obstacles = the_ground()
         place_climbers(crowd, terrain, obstacles, dt)

@@ -371,8 +371,10 @@ def _prep(centers, yaws, half):
     y = np.asarray(yaws, dtype=np.float64)
     if y.ndim > 0:
         y = y.reshape(-1)
-    Y = np.ascontiguousarray(np.broadcast_to(y, (m,)))
-    Hf = np.ascontiguousarray(np.broadcast_to(np.asarray(half, dtype=np.float64), (m, 3)))
+    Y = y if y.shape == (m,) and y.flags.c_contiguous else np.ascontiguousarray(np.broadcast_to(y, (m,)))
+    Hf = np.asarray(half, dtype=np.float64)
+    if not (Hf.shape == (m, 3) and Hf.flags.c_contiguous):
+        Hf = np.ascontiguousarray(np.broadcast_to(Hf, (m, 3)))
     return C, Y, Hf
 
 

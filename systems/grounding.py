@@ -119,11 +119,14 @@ class ClimbGroundingProcessor(esper.Processor):
     """Finds the climbers' leg targets on any face (rows: :attr:`systems.modes.Modes.climber_legs`)."""
     writes = ("handle", "target_pos")
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
+    idle = False
+    """True after a frame in which there was no climber to move (the world skips its check)."""
     name = "climb_grounding"
 
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
-        if crowd is None:
+        self.idle = crowd is None or modes_of(crowd).climber_legs.size == 0
+        if self.idle:
             return
         terrain, obstacles = the_ground()
         ground_climbers(crowd, terrain, obstacles, dt)

@@ -105,14 +105,15 @@ class ClimbSteeringProcessor(esper.Processor):
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
 
     name = "climb_steering"
+    idle = False
+    """True after a frame in which there was no climber to move (the world skips its check)."""
 
     def process(self, dt: float = DEFAULT_DT) -> None:
         crowd = the_crowd()
-        if crowd is None or crowd.n_spiders == 0:
+        self.idle = crowd is None or crowd.n_spiders == 0 or modes_of(crowd).climbers.size == 0
+        if self.idle:
             return
         climbers = modes_of(crowd).climbers
-        if climbers.size == 0:
-            return
         before = climb.save_bodies(crowd, climbers)  # the pose a climber keeps if its move is taken back
         arrived = np.zeros(crowd.n_spiders, bool)
         arrived[climbers] = climb.steer(crowd, climbers, dt, *the_ground())

@@ -71,6 +71,13 @@ def gait_violations(stepping: np.ndarray, opp: np.ndarray, front: np.ndarray) ->
     return stepping & (_gather(stepping, opp, False) | _gather(stepping, front, False))
 
 
+def _per_leg(a, n: int) -> np.ndarray:
+    """``a`` (a scalar or an (n,) array) as an (n,) contiguous float64 array: ``a`` itself when it is one."""
+    if isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == (n,) and a.flags.c_contiguous:
+        return a
+    return np.ascontiguousarray(np.broadcast_to(a, (n,)), np.float64)
+
+
 def choose_steps(lag: np.ndarray, step_gap: np.ndarray, stepping: np.ndarray,
                  opp: np.ndarray, front: np.ndarray, back: np.ndarray,
                  reach: np.ndarray | None = None) -> np.ndarray:
@@ -105,10 +112,10 @@ def choose_steps(lag: np.ndarray, step_gap: np.ndarray, stepping: np.ndarray,
     n = len(lag)
     f8 = np.float64
     start = np.empty(n, dtype=np.bool_)
-    _choose(np.ascontiguousarray(lag, f8), np.ascontiguousarray(np.broadcast_to(step_gap, (n,)), f8),
+    _choose(np.ascontiguousarray(lag, f8), _per_leg(step_gap, n),
             np.ascontiguousarray(stepping, np.bool_), np.ascontiguousarray(opp, np.int64),
             np.ascontiguousarray(front, np.int64), np.ascontiguousarray(back, np.int64),
-            np.ascontiguousarray(np.zeros(n) if reach is None else np.broadcast_to(reach, (n,)), f8),
+            np.zeros(n) if reach is None else _per_leg(reach, n),
             reach is not None, start)
     return start
 
@@ -207,7 +214,7 @@ def advance_steps(handle: np.ndarray, target: np.ndarray, step_from: np.ndarray,
     n = len(stepping)
     landed = np.zeros(n, dtype=bool)
     f8 = np.float64
-    per_leg = [np.ascontiguousarray(np.broadcast_to(a, (n,)), f8) for a in (leg_speed, step_gap, step_height, reach)]
+    per_leg = [_per_leg(a, n) for a in (leg_speed, step_gap, step_height, reach)]
     lift = np.zeros((1, 3)) if lift_dir is None else np.ascontiguousarray(lift_dir, f8)
     inplace = (handle, step_t, stepping)
     ok = all(a.flags.c_contiguous and a.flags.writeable for a in inplace) and handle.dtype == f8 \
