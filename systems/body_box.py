@@ -69,6 +69,12 @@ def _pieces(up, forward, yaw, size, nx, nz, rows, pieces, offsets, ph, whole, ti
                         ph[i, p, d] = half[d]
 
 
+yaw_boxes = _pieces
+"""The kernel of :func:`body_boxes` (for other modules' kernels): ``yaw_boxes(up, forward, yaw, size, nx, nz,
+rows, pieces, offsets, half, whole, tilted)`` sets ``whole`` and ``tilted`` of bodies ``rows`` (and their pieces
+when ``pieces``)."""
+
+
 def body_boxes(up, forward, yaw, size, slices=(2, 4), rows=None):
     """Yaw boxes covering each body box: its pieces and one around it all.
 

@@ -337,6 +337,11 @@ def _collide_one(C, Y, Hf, r, H, R, size, data):
     return _terrain_max(H, R, size, cx, cz, c1, s1, hx, hz, bottom) > bottom
 
 
+collide_one = _collide_one
+"""``collide_one(C, Y, Hf, r, H, R, size, data)``: whether box ``r`` of :func:`boxes_collide`'s arrays collides
+(for other modules' kernels)."""
+
+
 @njit(cache=True, nogil=True)
 def _terrain_bound(H, R, size, x0, x1, z0, z1):
     """Highest height vertex of the cells under the rectangle [x0, x1] x [z0, z1] (clamped to the square).

@@ -537,6 +537,12 @@ def _orient_range(lo, hi, normal, ok, tilt, up, yaw, forward, fraction, max_angl
         fwd_out[i, 0], fwd_out[i, 1], fwd_out[i, 2] = fx / fn, fy / fn, fz / fn
 
 
+eigh_range = _eigh_range
+"""Groups ``lo .. hi-1`` of :func:`group_eigh` into given outputs (for other modules' kernels)."""
+orient_range = _orient_range
+"""Bodies ``lo .. hi-1`` of :func:`orient` into given outputs (for other modules' kernels)."""
+
+
 def orient(normal, ok, tilt, up, yaw, forward, fraction, max_angle=MAX_TURN):
     """One frame's new body frame: :func:`blend_up`, :func:`turn_toward` and :func:`forward_on` fused.
 

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from arakne.systems.collide import _collide_one
-from arakne.systems.body_box import _pieces
-from arakne.systems.frames import BODY_BLOCK, _eigh_range, _orient_range
+from arakne.systems.body_box import yaw_boxes
+from arakne.systems.collide import collide_one
+from arakne.systems.frames import BODY_BLOCK, eigh_range, orient_range
 from arakne.systems.jit import njit, prange
 from arakne.systems.parallel import ROW, twin
 from arakne.systems.raycast import down_one
@@ -85,7 +85,7 @@ def _normals_range(lo, hi, rows, leg_start, leg_count, handle, planted, ground_n
         r = rows[i]
         a = leg_start[r]
         e = a + leg_count[r]
-        _eigh_range(r, r + 1, handle, planted, leg_start, leg_count, m_all, vals_all, vecs_all)
+        eigh_range(r, r + 1, handle, planted, leg_start, leg_count, m_all, vals_all, vecs_all)
         mm = m_all[r]
         ux, uy, uz = up[r, 0], up[r, 1], up[r, 2]
         nx, ny, nz = vecs_all[r, 0, 0], vecs_all[r, 1, 0], vecs_all[r, 2, 0]
@@ -132,7 +132,7 @@ def _place_range(lo, hi, rows, leg_start, leg_count, handle, planted, reach, max
         consts[4]
     R = H.shape[0]
     dummy = np.empty((1, 1, 3))
-    _orient_range(lo, hi, normal, ok, tilt_m, up_m, yaw_m, fwd_m, fraction, max_angle, snap, up_o, fwd_o)
+    orient_range(lo, hi, normal, ok, tilt_m, up_m, yaw_m, fwd_m, fraction, max_angle, snap, up_o, fwd_o)
     for i in range(lo, hi):
         r = rows[i]
         a = leg_start[r]
@@ -195,10 +195,10 @@ def _place_range(lo, hi, rows, leg_start, leg_count, handle, planted, reach, max
         lower[i] = base + low / uy
         upper[i] = base + high / uy
         # the whole body's yaw box at the wanted height
-        _pieces(up, forward, yaw, size, 1, 1, rows[i:i + 1], False, dummy, dummy, whole, tilted)
+        yaw_boxes(up, forward, yaw, size, 1, 1, rows[i:i + 1], False, dummy, dummy, whole, tilted)
         C[i, 0], C[i, 1], C[i, 2] = pos[r, 0] + 0.0, cand + 0.0, pos[r, 2] + 0.0
         Hf[i, 0], Hf[i, 1], Hf[i, 2] = whole[r, 0], whole[r, 1], whole[r, 2]
-        hit = _collide_one(C, yaw_m, Hf, i, H, R, gsize, data)
+        hit = collide_one(C, yaw_m, Hf, i, H, R, gsize, data)
         hits[i] = hit
         if not hit:
             pos[r, 1] = cand
