@@ -41,14 +41,15 @@ def _is_float_array(a) -> bool:
 class _Check:
     """The padded tuples of one list of arrays to check, valid while every source is the same object."""
 
-    __slots__ = ("get", "sources", "labels", "tuples", "single")
+    __slots__ = ("get", "sources", "labels", "offsets", "tuples", "single")
 
     def __init__(self, get, sources: tuple, labels: tuple):
         self.get, self.sources = get, sources
         kept = [(label, a) for label, a in zip(labels, sources) if _is_float_array(a) and a.size]
         self.labels = tuple(label for label, _ in kept)
         arrays = [a for _, a in kept]
-        self.tuples = [finite.padded(arrays[i:i + finite.LONG]) for i in range(0, len(arrays), finite.LONG)]
+        self.offsets = _chunks(len(arrays))
+        self.tuples = [finite.padded(arrays[i:j]) for i, j in zip(self.offsets, self.offsets[1:] + [len(arrays)])]
         self.single = self.tuples[0] if len(self.tuples) == 1 else None
 
     def first_bad(self):
@@ -56,11 +57,25 @@ class _Check:
         if self.single is not None:
             k = finite.first_nonfinite(self.single)
             return None if k < 0 else self.labels[k]
-        for i, arrays in enumerate(self.tuples):
+        for start, arrays in zip(self.offsets, self.tuples):
             k = finite.first_nonfinite(arrays)
             if k >= 0:
-                return self.labels[i * finite.LONG + k]
+                return self.labels[start + k]
         return None
+
+
+def _chunks(n: int) -> list[int]:
+    """Where each call's arrays start, for ``n`` arrays: long tuples, then short ones for a few left over.
+
+    Each array of a tuple costs its unboxing in the call, padding included:
+    59 arrays go as 48 + 8 + 3 (64 unboxed), not 48 + 11 padded to 48 (96).
+    """
+    starts, i = [], 0
+    while i < n:
+        starts.append(i)
+        left = n - i
+        i += finite.LONG if left > 3 * finite.SHORT else finite.SHORT
+    return starts
 
 
 _checks: dict = {}
