@@ -42,8 +42,9 @@ def _reduceat_sum(a, lo, hi, d, use, weighted):  # pragma: no cover - compiled
     """``np.add.reduceat`` of column ``d`` of rows ``lo .. hi-1`` of ``a`` (times ``use`` as 0/1 when ``weighted``).
 
     numpy adds the first row to the pairwise sum of the others (eight
-    accumulators from eight terms on); groups here hold at most 33 rows,
-    under numpy's block of 128, so one level of it is all there is.
+    accumulators from eight terms on); a group here is one spider's legs (at
+    most 32 rows), under numpy's block of 128, so one level of it is all
+    there is.
     """
     first = _term(a, lo, d, use, weighted)
     b = lo + 1
@@ -221,6 +222,7 @@ def _place(rows, leg_start, leg_count, handle, stepping, ground_normal, reach, m
            ground_set, last_pos, last_yaw, last_up, blocked, fraction, max_angle, snap, filtered, dt, k, w, consts,
            line_min, H, gsize, data, grid, start, items, feet, uy_out, candidate, lower, upper, hits, drop, saved,
            saved_set):  # pragma: no cover - compiled
+    """:func:`place_pose` on the Crowd's own arrays: the normals of every walker, then the rest of its pose."""
     m = rows.shape[0]
     s = up.shape[0]
     planted = np.empty(stepping.shape[0], np.bool_)
