@@ -39,7 +39,9 @@ loop, per-chain masks, so the square roots and divisions of independent chains
 go through SIMD registers together instead of one long dependency chain after
 the other); the rare chains that need a fallback direction, a re-seed, padding,
 the straight layout or many iterations are solved by the scalar kernel, so the
-results are bit for bit those of :func:`solve`.
+results are bit for bit those of :func:`solve`.  Given last frame's joints, it
+starts the chains that barely moved from them instead (the IK stage's warm
+start, :data:`arakne.systems.params.IK` ``warm_start``, off by default), in lanes of their own.
 
 The kernels: ``systems.fabrik_passes`` (the scalar passes) and
 ``systems.fabrik_lanes`` (the vectorised solve from the pole pose).
@@ -235,14 +237,25 @@ def _f8(a, shape):
 
 
 def solve_from_pole(roots, poles, lengths, targets, nbones, iterations,
-                    tolerance, body=None):
-    """Solve chains from the pose laid straight from each root toward its pole.
+                    tolerance, body=None, prev=None):
+    """Solve chains from the pose laid straight from each root toward its pole, or warm.
 
     The same result as ``solve(start, lengths, targets, poles, iterations,
     tolerance)`` with ``start`` the straight pose (root + cumulated length
     times the unit root->pole direction, +y when the pole is on the root),
     in one pass over the chains with no (n, k+1, 3) temporaries, and the
     tip-to-target distance of each solved chain.
+
+    With ``prev`` (last frame's joints), a chain that barely moved since
+    (``tolerances.WARM_*``: its root and target near last frame's root and
+    tip, last frame's bones at their lengths, all its bones real, k >= 2)
+    starts instead from ``prev`` moved with its root: the same FABRIK passes,
+    stopped at the tolerance (a planted leg under a walking body converges in
+    one iteration instead of two or three), then the pole step. A warm chain
+    that needs a fallback direction or more than ``LANE_ITERS`` iterations is
+    solved cold. The result then depends on ``prev`` (deterministically): it
+    is a solve within the tolerance, knees turned toward the poles, bones at
+    their lengths, but not bit for bit the cold one.
 
     Parameters
     ----------
@@ -260,6 +273,8 @@ def solve_from_pole(roots, poles, lengths, targets, nbones, iterations,
         row ``owner`` ``(n,)`` of each chain: then ``roots`` is
         ``frames.body_to_world(pos, up, forward, root_local, owner)`` and
         ``poles`` the same of ``root_local + pole_local`` (bit-identical).
+    prev : (n, k+1, 3) float64, optional
+        Last frame's joints of the chains, for the warm start.
 
     Returns
     -------
@@ -299,12 +314,17 @@ def solve_from_pole(roots, poles, lengths, targets, nbones, iterations,
             raise ValueError(f"owner must be ({n},) rows of the {len(pos)} bodies")
         if up.shape != pos.shape or fwd.shape != pos.shape:
             raise ValueError("pos, up and forward must have the same shape")
+    warm = prev is not None and k >= 2
+    if warm:
+        prev = _f8(prev, (n, k + 1, 3))
+    else:
+        prev = np.zeros((1, k + 1, 3))
     out = np.empty((n, k + 1, 3))
     miss = np.empty(n)
     bad = np.zeros(n, dtype=np.bool_)
     if n:
         solve_pole_chains(n, from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths,
-                          targets, nb, iters, tols, out, miss, bad)
+                          targets, nb, iters, tols, out, miss, bad, prev, warm)
     return out, miss, bad
 
 
@@ -322,4 +342,5 @@ def warmup():
         args = (np.ones((n, 2)), np.tile(t, (n, 1)), np.full(n, 2), np.full(n, 10), np.full(n, 1e-3))
         solve_from_pole(roots, poles, *args)
         body = (np.zeros((1, 3)), [[0.0, 1.0, 0.0]], [[0.0, 0.0, 1.0]], roots, poles, np.zeros(n, np.int64))
-        solve_from_pole(np.empty((n, 3)), np.empty((n, 3)), *args, body=body)
+        joints, _, _ = solve_from_pole(np.empty((n, 3)), np.empty((n, 3)), *args, body=body)
+        solve_from_pole(np.empty((n, 3)), np.empty((n, 3)), *args, body=body, prev=joints)  # warm

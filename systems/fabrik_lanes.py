@@ -4,6 +4,12 @@
 leaves (a fallback direction, a re-seed, padding, the straight layout or many
 iterations) go to the scalar :func:`systems.fabrik_passes._solve_range`, so the
 results are bit for bit those of :func:`systems.fabrik.solve` (tested).
+
+The warm start (``IK.warm_start``, off by default): :func:`_pole_range` puts the chains that
+:func:`_warm_fits` in lanes of their own, started from last frame's joints moved with their
+roots (a group of lanes iterates until its slowest chain is done, so warm chains are not mixed
+with cold ones); the ones the lanes flag are solved cold. While the kernels run as Python,
+:func:`_warm_lane_as_python` gives the warm lanes' bits.
 """
 
 from __future__ import annotations
@@ -15,7 +21,8 @@ from arakne.systems.jit import njit, prange
 
 from arakne.systems.fabrik_passes import BLOCK, is_degenerate, solve_range
 from arakne.systems.parallel import CHAIN, twin
-from arakne.systems.tolerances import COLLINEAR_RTOL, EPS
+from arakne.systems.tolerances import (COLLINEAR_RTOL, EPS, WARM_BONE_RTOL, WARM_ROOT_SHARE,
+                                       WARM_TIP_SHARE)
 
 
 #: chains per group of the vectorised solve (:func:`vec_range`): the chains of a group are
@@ -36,43 +43,155 @@ LANE_ITERS = 6
 # LANES 8 is about 35 % slower.
 
 
-def _vec_range_as_python(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
-    """:func:`vec_range` while the kernels run as Python: every chain goes to the scalar solve.
+def _warm_lane_as_python(c, out, prev, lengths, targets, poles, iters, tols, skip):
+    """One chain of :func:`vec_range`'s warm solve in plain Python: the lanes' operations in their
+    order, so its bits are theirs (tested); False where the lanes flag the chain.
 
-    That solve from the start pose gives the lanes' result bit for bit
-    (tested); the lanes' own arithmetic relies on numpy's division by zero.
+    The lanes' NaN (a vector shorter than ``tiny``, which would need the scalar kernel's fallback)
+    is a return here, before the division by zero a Python float would raise on.
     """
-    redo[:] = True
+    kp1 = out.shape[1]
+    k = kp1 - 1
+    ln = lengths[c]
+    rx = out[c, 0, 0]
+    ry = out[c, 0, 1]
+    rz = out[c, 0, 2]
+    mx = rx - prev[c, 0, 0]
+    my = ry - prev[c, 0, 1]
+    mz = rz - prev[c, 0, 2]
+    x = [rx] + [prev[c, j, 0] + mx for j in range(1, kp1)]
+    y = [ry] + [prev[c, j, 1] + my for j in range(1, kp1)]
+    z = [rz] + [prev[c, j, 2] + mz for j in range(1, kp1)]
+    full = 0.0
+    for b in range(k):
+        full += ln[b]
+    tiny = EPS * full
+    tx, ty, tz = targets[c, 0], targets[c, 1], targets[c, 2]
+    dx, dy, dz = tx - rx, ty - ry, tz - rz
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    lin = COLLINEAR_RTOL * full
+    lin2 = lin * lin
+    nit = iters[c]
+    if skip[c] or not (ln[k - 1] != 0.0 and full > 0.0 and dist < full and nit > 0 and dist > lin):
+        return False
+    ux, uy, uz = (tx - rx) / dist, (ty - ry) / dist, (tz - rz) / dist
+    wx, wy, wz = x[1] - rx, y[1] - ry, z[1] - rz
+    w2 = wx * wx + wy * wy + wz * wz
+    d = wx * ux + wy * uy + wz * uz
+    px, py, pz = wx - d * ux, wy - d * uy, wz - d * uz
+    if not (w2 > lin2 and px * px + py * py + pz * pz > lin2):
+        return False
+    tol2 = tols[c] * tols[c]
+    it = 0
+    while True:
+        if it == LANE_ITERS:
+            return False
+        x[k], y[k], z[k] = tx, ty, tz
+        bx, by, bz = tx, ty, tz
+        for i in range(k - 1, 0, -1):
+            vx, vy, vz = x[i] - bx, y[i] - by, z[i] - bz
+            d = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if not d > tiny:
+                return False
+            s = ln[i] / d
+            bx, by, bz = bx + vx * s, by + vy * s, bz + vz * s
+            x[i], y[i], z[i] = bx, by, bz
+        for i in range(k):
+            ax, ay, az = x[i], y[i], z[i]
+            vx, vy, vz = x[i + 1] - ax, y[i + 1] - ay, z[i + 1] - az
+            d = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if not d > tiny:
+                return False
+            s = ln[i] / d
+            x[i + 1], y[i + 1], z[i + 1] = ax + vx * s, ay + vy * s, az + vz * s
+        ex, ey, ez = x[k] - tx, y[k] - ty, z[k] - tz
+        e2 = ex * ex + ey * ey + ez * ez
+        if e2 != e2:
+            return False
+        if e2 < tol2 or not it + 1 < nit:
+            break
+        it += 1
+    qx0, qy0, qz0 = poles[c, 0], poles[c, 1], poles[c, 2]
+    for i in range(1, k):
+        ax, ay, az = x[i - 1], y[i - 1], z[i - 1]
+        nx, ny, nz = x[i + 1] - ax, y[i + 1] - ay, z[i + 1] - az
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if not nn > tiny:
+            continue
+        nx /= nn
+        ny /= nn
+        nz /= nn
+        vx, vy, vz = x[i] - ax, y[i] - ay, z[i] - az
+        a = vx * nx + vy * ny + vz * nz
+        px, py, pz = vx - a * nx, vy - a * ny, vz - a * nz
+        r = math.sqrt(px * px + py * py + pz * pz)
+        qx, qy, qz = qx0 - ax, qy0 - ay, qz0 - az
+        qa = qx * nx + qy * ny + qz * nz
+        qx -= qa * nx
+        qy -= qa * ny
+        qz -= qa * nz
+        qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+        if not (r > tiny and qn > tiny):
+            continue
+        s = r / qn
+        x[i], y[i], z[i] = ax + a * nx + qx * s, ay + a * ny + qy * s, az + a * nz + qz * s
+    if x[k] != x[k] or y[k] != y[k] or z[k] != z[k]:
+        return False
+    for j in range(kp1):
+        out[c, j, 0] = x[j]
+        out[c, j, 1] = y[j]
+        out[c, j, 2] = z[j]
+    return True
+
+
+def _vec_range_as_python(idx, cnt, out, prev, warm, lengths, targets, poles, iters, tols, skip, redo):
+    """:func:`vec_range` while the kernels run as Python.
+
+    A cold chain goes to the scalar solve (from the start pose, it gives the lanes' result bit for
+    bit, tested); a warm one is solved by :func:`_warm_lane_as_python` (the lanes' arithmetic, which
+    as Python would divide by zero where the lanes rely on numpy's NaN).
+    """
+    for i in range(cnt):
+        redo[i] = not (warm and _warm_lane_as_python(idx[i], out, prev, lengths, targets, poles, iters,
+                                                      tols, skip))
 
 
 @njit(cache=True, nogil=True, error_model="numpy", python=_vec_range_as_python)
-def vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
-    """Solve the plain chains of ``lo .. hi-1`` side by side, :data:`LANES` at a time.
+def vec_range(idx, cnt, out, prev, warm, lengths, targets, poles, iters, tols, skip, redo):
+    """Solve the plain chains ``idx[:cnt]`` side by side, :data:`LANES` at a time.
 
-    ``out`` holds each chain's start pose (as :func:`solve_range` takes it, poles on). A chain
-    is plain when it is not ``skip``, all its bones are real (``lengths[c, k-1] != 0``), its
-    target is within reach, it has at least one iteration, its start is off the root->target
-    line (:func:`is_degenerate` false at its first inner joint), and no vector of its passes
-    is shorter than ``tiny`` (no fallback direction needed). A plain chain's result, written
-    into ``out``, is bit for bit the one of :func:`solve_range`: the same operations in the
-    same order, a lane left as is once its chain has converged or used its iterations. Any
-    other chain is flagged in ``redo`` (its ``out`` rows left as they were) for the scalar
-    kernel. The loops over the lanes have no branch (selects) so they compile to SIMD code.
+    Cold (``warm`` false), a chain starts from its ``out`` rows (the pose :func:`solve_range`
+    takes, poles on); warm, from its ``prev`` rows moved with its root (``prev[c, j] + out[c, 0]
+    - prev[c, 0]`` for the joints past the root, the root ``out[c, 0]``). A chain is plain when it
+    is not ``skip``, all its bones are real (``lengths[c, k-1] != 0``), its target is within reach,
+    it has at least one iteration, its start is off the root->target line (:func:`is_degenerate`
+    false at its first inner joint), no vector of its passes is shorter than ``tiny`` (no fallback
+    direction needed) and it converges within :data:`LANE_ITERS` iterations or its own. A plain
+    chain's result, written into ``out``, is bit for bit the one of :func:`solve_range` from its
+    start (warm: of :func:`_warm_lane_as_python`): the same operations in the same order, a lane
+    left as is once its chain is within its tolerance or has used its iterations, so a group of
+    warm chains that barely moved stops after one. Any other chain is flagged in ``redo`` (its
+    ``out`` rows left as they were) for the caller. The loops over the lanes have no branch
+    (selects) so they compile to SIMD code.
 
     Parameters
     ----------
-    lo, hi : int
-        The chains (``hi - lo`` of them) to solve.
+    idx : (m,) int64
+        The chains to solve are ``idx[:cnt]``.
+    cnt : int
     out : (n, k+1, 3) float64, k >= 2
-        Start poses in, solved chains out.
+        Start poses (cold; warm: the roots) in, solved chains out.
+    prev : (n, k+1, 3) float64
+        Last frame's joints (read only when ``warm``).
+    warm : bool
     lengths : (n, k) float64
     targets, poles : (n, 3) float64
     iters : (n,) int64
     tols : (n,) float64
     skip : (n,) bool
-        Chains left to the scalar kernel (bad inputs).
-    redo : (hi - lo,) bool
-        Out: ``redo[c - lo]`` is True for the chains the scalar kernel must solve.
+        Chains left to the caller (bad inputs).
+    redo : (m,) bool
+        Out: ``redo[i]`` is True for the chain ``idx[i]`` the caller must solve otherwise.
     """
     kp1 = out.shape[1]
     k = kp1 - 1
@@ -98,15 +217,28 @@ def vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
     act = np.empty(W, np.bool_)
     flg = np.empty(W, np.bool_)
     nan = np.nan
-    for c0 in range(lo, hi, W):
-        nc = min(W, hi - c0)
+    for c0 in range(0, cnt, W):
+        nc = min(W, cnt - c0)
         for l in range(nc):
-            c = c0 + l
+            c = idx[c0 + l]
             oc = out[c]
-            for j in range(kp1):
-                x[j, l] = oc[j, 0]
-                y[j, l] = oc[j, 1]
-                z[j, l] = oc[j, 2]
+            if warm:  # last frame's pose moved with the root, the root itself exact
+                pv = prev[c]
+                x[0, l] = oc[0, 0]
+                y[0, l] = oc[0, 1]
+                z[0, l] = oc[0, 2]
+                mx = oc[0, 0] - pv[0, 0]
+                my = oc[0, 1] - pv[0, 1]
+                mz = oc[0, 2] - pv[0, 2]
+                for j in range(1, kp1):
+                    x[j, l] = pv[j, 0] + mx
+                    y[j, l] = pv[j, 1] + my
+                    z[j, l] = pv[j, 2] + mz
+            else:
+                for j in range(kp1):
+                    x[j, l] = oc[j, 0]
+                    y[j, l] = oc[j, 1]
+                    z[j, l] = oc[j, 2]
             lc = lengths[c]
             for b in range(k):
                 ln[b, l] = lc[b]
@@ -287,10 +419,10 @@ def vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
                 yi[l] = ay + a * ny + qy * s if turn else yi[l]
                 zi[l] = az + a * nz + qz * s if turn else zi[l]
         for l in range(nc):
-            c = c0 + l
+            c = idx[c0 + l]
             e = xk[l]
             flag = flg[l] | (e != e) | (yk[l] != yk[l]) | (zk[l] != zk[l])
-            redo[c - lo] = flag
+            redo[c0 + l] = flag
             if not flag:
                 for j in range(kp1):
                     out[c, j, 0] = x[j, l]
@@ -298,12 +430,58 @@ def vec_range(lo, hi, out, lengths, targets, poles, iters, tols, skip, redo):
                     out[c, j, 2] = z[j, l]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _warm_fits(c, out, prev, lengths, targets):
+    """Whether chain ``c`` may start warm: its bones all real, its root (``out[c, 0]``) and target
+    near last frame's root and tip (``prev``) and last frame's bones at their lengths
+    (``tolerances.WARM_*``; any NaN says no)."""
+    k = lengths.shape[1]
+    if not lengths[c, k - 1] != 0.0:
+        return False
+    full = 0.0
+    for b in range(k):
+        full += lengths[c, b]
+    dx = prev[c, 0, 0] - out[c, 0, 0]
+    dy = prev[c, 0, 1] - out[c, 0, 1]
+    dz = prev[c, 0, 2] - out[c, 0, 2]
+    near = WARM_ROOT_SHARE * full
+    if not dx * dx + dy * dy + dz * dz < near * near:
+        return False
+    dx = prev[c, k, 0] - targets[c, 0]
+    dy = prev[c, k, 1] - targets[c, 1]
+    dz = prev[c, k, 2] - targets[c, 2]
+    near = WARM_TIP_SHARE * full
+    if not dx * dx + dy * dy + dz * dz < near * near:
+        return False
+    for b in range(k):  # | |bone| - length | <= slack, squared (no square root)
+        dx = prev[c, b + 1, 0] - prev[c, b, 0]
+        dy = prev[c, b + 1, 1] - prev[c, b, 1]
+        dz = prev[c, b + 1, 2] - prev[c, b, 2]
+        d2 = dx * dx + dy * dy + dz * dz
+        lb = lengths[c, b]
+        slack = WARM_BONE_RTOL * max(lb, 1.0)
+        hi = lb + slack
+        lo = max(lb - slack, 0.0)
+        if not (lo * lo <= d2 and d2 <= hi * hi):
+            return False
+    return True
+
+
 @njit(cache=True, nogil=True)
 def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
                 roots, poles, lengths, targets, nbones, iters, tols, out,
-                miss, bad):
-    """Chains ``lo .. hi-1`` of :func:`solve_from_pole`: start pose, solve, miss."""
+                miss, bad, prev, warm):
+    """Chains ``lo .. hi-1`` of :func:`solve_from_pole`: start pose, solve, miss.
+
+    With ``warm``, the chains that :func:`_warm_fits` are solved from ``prev`` side by side first;
+    those the lanes flag join the others, solved from the straight pole pose (lanes, then the
+    scalar kernel for what they flag).
+    """
     kp1 = out.shape[1]
+    cold = np.empty(hi - lo, np.int64)
+    hot = np.empty(hi - lo, np.int64)
+    ncold = 0
+    nhot = 0
     for c in range(lo, hi):
         if from_body:
             # frames.body_to_world of root_local and root_local + pole_local,
@@ -363,12 +541,26 @@ def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
         if iters[c] < 0 or not (tols[c] >= 0.0 and math.isfinite(tols[c])):
             ok = False
         bad[c] = not ok
+        if warm and ok and kp1 >= 3 and _warm_fits(c, out, prev, lengths, targets):
+            hot[nhot] = c
+            nhot += 1
+        else:
+            cold[ncold] = c
+            ncold += 1
     if kp1 >= 3:
-        # the plain chains side by side (SIMD), the others one by one from their start pose
+        # the plain chains side by side (SIMD), the warm ones apart (a group runs as many
+        # iterations as its slowest chain), the others one by one from their start pose
         redo = np.empty(hi - lo, np.bool_)
-        vec_range(lo, hi, out, lengths, targets, poles, iters, tols, bad, redo)
-        for c in range(lo, hi):
-            if redo[c - lo]:
+        if nhot:
+            vec_range(hot, nhot, out, prev, True, lengths, targets, poles, iters, tols, bad, redo)
+            for i in range(nhot):
+                if redo[i]:
+                    cold[ncold] = hot[i]
+                    ncold += 1
+        vec_range(cold, ncold, out, prev, False, lengths, targets, poles, iters, tols, bad, redo)
+        for i in range(ncold):
+            if redo[i]:
+                c = cold[i]
                 solve_range(c, c + 1, out, lengths, targets, poles, True, iters, tols, out)
     else:
         solve_range(lo, hi, out, lengths, targets, poles, True, iters, tols, out)
@@ -382,8 +574,8 @@ def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
 
 @twin(cost=CHAIN)
 def solve_pole_chains(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets, nbones, iters,
-          tols, out, miss, bad):
+          tols, out, miss, bad, prev, warm):
     n = out.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         _pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), from_body, pos, up, fwd, root_local, pole_local,
-                    owner, roots, poles, lengths, targets, nbones, iters, tols, out, miss, bad)
+                    owner, roots, poles, lengths, targets, nbones, iters, tols, out, miss, bad, prev, warm)

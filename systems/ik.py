@@ -55,8 +55,9 @@ def _solve_rows(crowd, joints: np.ndarray, rows: np.ndarray, poles: np.ndarray) 
                  crowd.iterations[rows], crowd.tolerance[rows])
 
 
-def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, place: bool = False) -> np.ndarray:
-    """Solve legs ``rows`` from the pole pose, with the straggler retries.
+def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, place: bool = False,
+               warm: bool = False) -> np.ndarray:
+    """Solve legs ``rows`` from the pole pose (or warm), with the straggler retries.
 
     The rare chains that miss their handle after ``iterations`` from the pole
     pose are retried from last frame's pose, and if still short (near full
@@ -72,6 +73,9 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, pl
         legs' roots and poles placed from the body frames in the same pass
         (``body_to_world`` of ``root_local`` and ``root_local + pole_local``).
     place : bool
+    warm : bool
+        Legs that barely moved since last frame start from ``crowd.joints``
+        (:func:`~arakne.systems.fabrik.solve_from_pole`'s ``prev``).
 
     Returns
     -------
@@ -88,8 +92,11 @@ def solve_rows(crowd, rows: np.ndarray, roots: np.ndarray, poles: np.ndarray, pl
     if place:
         body = (crowd.pos, crowd.up, crowd.forward, pick(crowd.root_local), pick(crowd.pole_local),
                 pick(crowd.spider))
+    prev = None
+    if warm and crowd.joints.shape[1:] == (lengths.shape[1] + 1, 3):
+        prev = pick(crowd.joints)
     fresh, err, bad = solve_from_pole(roots, poles, lengths, pick(crowd.handle), pick(crowd.nbones),
-                                      pick(crowd.iterations), tol, body=body)
+                                      pick(crowd.iterations), tol, body=body, prev=prev)
     if bad.any():  # the checked solve (it raises on what it refuses)
         fresh = _solve_rows(crowd, pole_start(roots, poles, lengths), rows, poles)
         err = _misses(crowd, fresh, rows)
@@ -294,6 +301,9 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
 def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     """One batched FABRIK call for every leg of every spider, then the clearance pass.
 
+    With ``IK.warm_start``, the legs that barely moved since last frame start from
+    their last pose (:func:`solve_rows`); the clearance pass's poses start cold.
+
     With a ground given, the chains that go more than ``IK.clearance`` into a
     solid are solved again with other poles (:func:`clear_legs`).
     """
@@ -305,7 +315,7 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     pole = crowd.pole
     if not (pole.dtype == np.float64 and pole.flags.c_contiguous and pole.flags.writeable):
         pole = np.empty((n, 3))
-    joints = solve_rows(crowd, every, roots, pole, True)
+    joints = solve_rows(crowd, every, roots, pole, True, IK.warm_start)
     if pole is not crowd.pole:
         crowd.pole[:] = pole
     if terrain is not None:

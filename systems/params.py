@@ -177,6 +177,10 @@ class IKParams:
     """Bones are tested this much higher, so a foot on the surface is not a contact (m)."""
     ring: int = 12
     """The knee's plane is also swept round the root-foot line in this many steps (count)."""
+    warm_start: bool = False
+    """A leg that barely moved since last frame starts from last frame's pose, not the straight pole
+    pose (``tolerances.WARM_*`` say how little). Off: it saves one iteration of a planted leg, but the
+    iterations are a tenth of the solve, and the poses drift from the history-free ones (switch)."""
 
 
 @dataclass(frozen=True, slots=True)

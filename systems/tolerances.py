@@ -34,3 +34,13 @@ BOX_TERRAIN_TOL = 1e-3
 #: heights' size) over every heightfield vertex under it is over the terrain surface, whatever
 #: the rounding of the surface height (a blend of its triangle's vertices).
 OVER_TERRAIN_EPS = 1e-9
+
+#: Warm start of the IK (``systems.fabrik_lanes``): a chain starts from last frame's joints
+#: (moved with its root) instead of the straight pole pose only when its root moved less than
+#: ``WARM_ROOT_SHARE`` of the chain's full length since then, last frame's tip is within
+#: ``WARM_TIP_SHARE`` of it from this frame's target, and every bone of last frame's pose has
+#: its length to ``WARM_BONE_RTOL * max(length, 1)``: a planted leg of a walking body (its root
+#: moves a few centimetres a frame, its foot stays), not a swinging one or a pose of another rig.
+WARM_ROOT_SHARE = 0.05
+WARM_TIP_SHARE = 0.01
+WARM_BONE_RTOL = 1e-6

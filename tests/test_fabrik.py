@@ -621,7 +621,8 @@ def test_solve_from_pole_lanes_are_the_scalar_solve(n, k):
     assert got.tobytes() == want.tobytes() and not bad.any()
     out = start.copy()
     redo = np.empty(n, np.bool_)
-    fabrik.vec_range(0, n, out, lengths, targets, poles, iters, tols, np.zeros(n, np.bool_), redo)
+    fabrik.vec_range(np.arange(n), n, out, out, False, lengths, targets, poles, iters, tols,
+                     np.zeros(n, np.bool_), redo)
     assert out[~redo].tobytes() == want[~redo].tobytes()
     assert (~redo[~awkward]).mean() >= 0.6  # (a few need more than LANE_ITERS iterations)
 
@@ -640,3 +641,122 @@ def test_solve_from_pole_flags_what_solve_refuses():
     tols[5] = np.nan
     _, _, bad = fabrik.solve_from_pole(roots, poles, lengths, targets, np.full(n, 2), iters, tols)
     assert bad.tolist() == [False, True, True, True, True, True]
+
+
+# ---------------------------------------------------------------------------
+# the warm start: chains that barely moved start from last frame's joints
+# ---------------------------------------------------------------------------
+
+def planted_legs(rng, n, k=3, move=0.033):
+    """Solved chains (a crowd's last frame), then this frame's roots moved by ``move`` (a walking
+    body's frame at 2 m/s), the targets (the planted feet) and poles where they were."""
+    from arakne.systems.ik import pole_start
+
+    lengths = rng.uniform(0.5, 0.9, (n, k))
+    full = lengths.sum(axis=1)
+    roots = rng.normal(0.0, 3.0, (n, 3))
+    out = unit(rng.normal(0.0, 1.0, (n, 3)) * [1.0, 0.2, 1.0])
+    targets = roots + out * (0.7 * full)[:, None] - [0.0, 0.5, 0.0]
+    poles = roots + out * 0.5 + [0.0, 1.5, 0.0]
+    nb, iters, tols = np.full(n, k), np.full(n, 10), np.full(n, 1e-3)
+    last, miss, _ = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols)
+    assert (miss < tols).all()
+    step = unit(rng.normal(0.0, 1.0, (n, 3)) * [1.0, 0.0, 1.0]) * move
+    return last, roots + step, poles + step, lengths, targets, nb, iters, tols, pole_start
+
+
+def test_a_warm_chain_is_a_solve_within_tolerance_with_its_knee_toward_the_pole():
+    rng = np.random.default_rng(5)
+    last, roots, poles, lengths, targets, nb, iters, tols, _ = planted_legs(rng, 500)
+    warm, miss, bad = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols, prev=last)
+    cold, _, _ = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols)
+    assert not bad.any() and (miss < tols).all()
+    assert np.array_equal(warm[:, 0], roots)
+    assert_lengths_kept(warm, lengths)
+    assert not np.array_equal(warm, cold)  # it did start from somewhere else
+    # the pole step still turned every knee: the last inner joint toward the pole about its axis
+    dot, off = side(warm[:, 2], warm[:, 1], warm[:, 3], poles)
+    assert (dot[off > 1e-6] > 0).all()
+    # and the pose is the cold one's within a few centimetres (the knee of a planted leg follows;
+    # a chain of three bones has a family of poses in the pole's plane, each start finds its own)
+    off = np.linalg.norm(warm - cold, axis=-1).max(axis=1)
+    assert np.median(off) < 0.02 and off.max() < 0.1
+
+
+def test_a_warm_start_stops_sooner_for_a_leg_that_barely_moved():
+    """With one iteration, the warm chains are within tolerance where the cold ones are not."""
+    rng = np.random.default_rng(6)
+    last, roots, poles, lengths, targets, nb, iters, tols, _ = planted_legs(rng, 400)
+    one = np.ones_like(iters)
+    _, warm_miss, _ = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, one, tols, prev=last)
+    _, cold_miss, _ = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, one, tols)
+    assert (warm_miss < tols).mean() > 0.6
+    assert (cold_miss < tols).mean() < 0.3
+    # a leg that did not move at all: its pose is kept to the rounding, after one iteration
+    kept, miss, _ = fabrik.solve_from_pole(last[:, 0].copy(), poles - (roots - last[:, 0]), lengths, targets, nb,
+                                           one, tols, prev=last)
+    assert (miss < tols).all() and np.abs(kept - last).max() < 1e-3
+
+
+def test_a_chain_that_moved_a_lot_or_a_bad_last_pose_is_solved_cold():
+    from arakne.systems import tolerances as tl
+
+    rng = np.random.default_rng(7)
+    n = 40
+    last, roots, poles, lengths, targets, nb, iters, tols, _ = planted_legs(rng, n)
+    full = lengths.sum(axis=1)
+    prev = last.copy()
+    case = np.arange(n) % 5
+    far = unit(rng.normal(0.0, 1.0, (n, 3)))
+    jump = case == 1  # the root jumped (a respawn, a rebuilt rig)
+    prev[jump] -= (far * (1.5 * tl.WARM_ROOT_SHARE * full)[:, None])[jump][:, None, :]
+    moved = case == 2  # the foot's target moved on (a swing)
+    targets[moved] += (far * (1.5 * tl.WARM_TIP_SHARE * full)[:, None])[moved]
+    stretched = case == 3  # last pose's bones not at their lengths (a mod wrote the joints)
+    prev[stretched, 2] += 1e-3
+    prev[case == 4, 1, 0] = np.nan
+    warm, _, bad = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols, prev=prev)
+    cold, _, _ = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols)
+    same = (warm == cold).all(axis=(1, 2))
+    assert not bad.any()
+    assert same[case != 0].all()  # bit for bit the cold solve
+    assert not same[case == 0].any()  # (these did start warm)
+
+
+@pytest.mark.parametrize("n", [9, fabrik.solve_chains.min_items + fabrik.BLOCK + 5])
+def test_warm_lanes_are_the_python_solve_and_deterministic(n):
+    """The warm lanes give their Python transcription's joints and flags to the bit (what runs while
+    the kernels compile), awkward chains mixed in; two solves give the same bytes."""
+    from arakne.systems import fabrik_lanes
+
+    rng = np.random.default_rng(8)
+    last, roots, poles, lengths, targets, nb, iters, tols, pole_start = planted_legs(rng, n)
+    awkward = rng.random(n) < 0.3
+    for c in np.flatnonzero(awkward):
+        case = rng.integers(0, 5)
+        if case == 0:
+            iters[c] = 1  # stops on its budget, not its tolerance
+        elif case == 1:
+            tols[c] = 0.0  # never converges: more than LANE_ITERS iterations
+        elif case == 2:
+            last[c, 1:] = last[c, 0] + (targets[c] - last[c, 0]) * np.linspace(0, 1, lengths.shape[1] + 1)[1:, None]
+        elif case == 3:
+            targets[c] = roots[c] + (targets[c] - roots[c]) * 0.02  # inside the fold
+        else:
+            poles[c] = roots[c]
+    start = pole_start(roots, poles, lengths)
+    out = start.copy()
+    redo = np.empty(n, np.bool_)
+    skip = np.zeros(n, np.bool_)
+    fabrik.vec_range(np.arange(n), n, out, last, True, lengths, targets, poles, iters, tols, skip, redo)
+    want = start.copy()
+    ok = np.array([fabrik_lanes._warm_lane_as_python(c, want, last, lengths, targets, poles, iters, tols, skip)
+                   for c in range(n)])
+    assert np.array_equal(~redo, ok) and 0.5 < ok.mean() < 1.0
+    assert out.tobytes() == want.tobytes()
+    a = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols, prev=last)
+    b = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols, prev=last)
+    assert all(x.tobytes() == y.tobytes() for x, y in zip(a, b))
+    # the flagged ones are the cold solve's, to the bit
+    cold = fabrik.solve_from_pole(roots, poles, lengths, targets, nb, iters, tols)[0]
+    assert a[0][redo].tobytes() == cold[redo].tobytes()

@@ -45,10 +45,12 @@ def test_a_knee_in_a_box_bends_another_way_and_keeps_the_foot(make_sim):
     sim, c = standing(make_sim)
     ground = Terrain(dirty=False)
     ob = box_on([c.joints[0, 1], c.joints[3, 2]])  # leg 0's first knee, leg 3's second
+    last = c.joints.copy()
     ik.solve_legs(c)  # without the ground: the plain pose
     plain, default_pole = c.joints.copy(), c.pole.copy()
     before = depth(c, plain, ground, ob)
     assert before[0] > 0.05 and before[3] > 0.05
+    c.joints[:] = last  # the same last frame (the warm start's)
     ik.solve_legs(c, ground, ob)
     after = depth(c, c.joints, ground, ob)
     assert after.max() <= IK.clearance + 1e-9
