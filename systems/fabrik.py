@@ -40,8 +40,9 @@ go through SIMD registers together instead of one long dependency chain after
 the other); the rare chains that need a fallback direction, a re-seed, padding,
 the straight layout or many iterations are solved by the scalar kernel, so the
 results are bit for bit those of :func:`solve`.  Given last frame's joints, it
-starts the chains that barely moved from them instead (the IK stage's warm
-start, :data:`arakne.systems.params.IK` ``warm_start``, off by default), in lanes of their own.
+starts the chains that barely moved from them instead, in lanes of their own
+(the IK stage's warm start, ``IK.warm_start`` of :mod:`systems.params`, off by
+default).
 
 The kernels: ``systems.fabrik_passes`` (the scalar passes) and
 ``systems.fabrik_lanes`` (the vectorised solve from the pole pose).

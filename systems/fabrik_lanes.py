@@ -573,8 +573,8 @@ def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
 
 
 @twin(cost=CHAIN)
-def solve_pole_chains(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets, nbones, iters,
-          tols, out, miss, bad, prev, warm):
+def solve_pole_chains(from_body, pos, up, fwd, root_local, pole_local, owner, roots, poles, lengths, targets,
+                      nbones, iters, tols, out, miss, bad, prev, warm):
     n = out.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         _pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), from_body, pos, up, fwd, root_local, pole_local,

@@ -739,7 +739,8 @@ def test_warm_lanes_are_the_python_solve_and_deterministic(n):
         elif case == 1:
             tols[c] = 0.0  # never converges: more than LANE_ITERS iterations
         elif case == 2:
-            last[c, 1:] = last[c, 0] + (targets[c] - last[c, 0]) * np.linspace(0, 1, lengths.shape[1] + 1)[1:, None]
+            line = np.linspace(0, 1, lengths.shape[1] + 1)[1:, None]
+            last[c, 1:] = last[c, 0] + (targets[c] - last[c, 0]) * line  # last pose on the root-target line
         elif case == 3:
             targets[c] = roots[c] + (targets[c] - roots[c]) * 0.02  # inside the fold
         else:
