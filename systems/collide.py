@@ -337,6 +337,11 @@ def _collide_one(C, Y, Hf, r, H, R, size, data):
     return _terrain_max(H, R, size, cx, cz, c1, s1, hx, hz, bottom) > bottom
 
 
+collide_one = _collide_one
+"""``collide_one(C, Y, Hf, r, H, R, size, data)``: whether box ``r`` of :func:`boxes_collide`'s arrays collides
+(for other modules' kernels)."""
+
+
 @njit(cache=True, nogil=True)
 def _terrain_bound(H, R, size, x0, x1, z0, z1):
     """Highest height vertex of the cells under the rectangle [x0, x1] x [z0, z1] (clamped to the square).
@@ -371,8 +376,10 @@ def _prep(centers, yaws, half):
     y = np.asarray(yaws, dtype=np.float64)
     if y.ndim > 0:
         y = y.reshape(-1)
-    Y = np.ascontiguousarray(np.broadcast_to(y, (m,)))
-    Hf = np.ascontiguousarray(np.broadcast_to(np.asarray(half, dtype=np.float64), (m, 3)))
+    Y = y if y.shape == (m,) and y.flags.c_contiguous else np.ascontiguousarray(np.broadcast_to(y, (m,)))
+    Hf = np.asarray(half, dtype=np.float64)
+    if not (Hf.shape == (m, 3) and Hf.flags.c_contiguous):
+        Hf = np.ascontiguousarray(np.broadcast_to(Hf, (m, 3)))
     return C, Y, Hf
 
 
