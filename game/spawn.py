@@ -32,8 +32,17 @@ class SpiderState:
 
 
 START_PHASE = 0.5
-"""The rhythm's phase at spawn: the legs half a cycle ahead (``order: "alternate"``: the legs of
-even pair + side) start their stance, the others are half way into it."""
+"""The rhythm's phase at spawn of spider id 0: the legs half a cycle ahead (``order: "alternate"``: the
+legs of even pair + side) start their stance, the others are half way into it."""
+PHASE_STEP = (5.0 ** 0.5 - 1.0) / 2.0
+"""Each spider id starts this much of a cycle after the one before (the golden ratio's part: the
+phases of any number of spiders spread evenly round the cycle), so a crowd does not step in step."""
+
+
+def start_phases(ids) -> np.ndarray:
+    """(S,) the rhythm's phase at spawn of the spiders ``ids`` (0..1): ``START_PHASE + id * PHASE_STEP``."""
+    p = START_PHASE + np.asarray(ids, dtype=np.float64) * PHASE_STEP
+    return p - np.floor(p)
 
 
 def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
@@ -88,7 +97,6 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     c.rhythm = np.array([g.rhythm for g in gaits], dtype=bool)
     c.gait = np.zeros(s_count, dtype=np.int64)
     c.gait_want = np.zeros(s_count, dtype=np.int64)
-    c.phase = np.full(s_count, START_PHASE)
     c.duty = np.zeros(s_count)
     c.stance = np.zeros(s_count)
     c.step_rate = np.zeros(s_count)
@@ -100,6 +108,7 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
     c.spider_entity = np.full(s_count, -1, dtype=np.int64)
     c.ids = (np.arange(s_count, dtype=np.int64) if ids is None
              else np.asarray(ids, dtype=np.int64).reshape(s_count))
+    c.phase = start_phases(c.ids)  # by id: the same level and seed give the same walk
 
     c.spider = np.repeat(np.arange(s_count), leg_count).astype(np.int64)
     c.index = np.concatenate([np.arange(m) for m in leg_count]).astype(np.int64) if n else np.zeros(0, np.int64)
@@ -130,6 +139,8 @@ def build_crowd(specs: list, states: list[SpiderState], ids=None) -> Crowd:
                                    legs.delta_z, body.default_height, even_spans=natural)
         _, handles = rest_layout(legs.pairs, body.width, body.length, legs.handle_distance,
                                  0.0, body.default_height, even_spans=natural)
+        if natural and sp.gait.rhythm:  # the phase staggers the legs: each stance centres on its rest point
+            rests = handles
         c.root_local[r], c.rest_local[r], handle_local[r] = roots, rests, handles
         c.pole_local[r] = pole_offsets(roots, handles, legs.pole_delta, over_foot=natural)
         seg = np.asarray(legs.segments, dtype=np.float64)

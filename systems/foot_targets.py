@@ -20,6 +20,7 @@ from arakne.systems.ground_service import ground
 from arakne.systems.ik import LIFT
 from arakne.systems.ledges import keep_targets_on_top
 from arakne.systems.params import GROUNDING, LEDGES
+from arakne.systems.rhythm import lead_times
 
 WORLD_DOWN = np.array([0.0, -1.0, 0.0])
 """Straight down (a direction, not a parameter)."""
@@ -59,6 +60,20 @@ def cast_along_down(origins, down, terrain, obstacles, extra=None):
     return points, hit, rest
 
 
+def turn_to_go(crowd) -> np.ndarray:
+    """(S,) the turn (rad) still to go to the heading of each spider's way to the point it heads for.
+
+    The point is the planned corner (``crowd.corner``, when the ``navigate``
+    stage ran) or the target; the heading of travel is the body's yaw plus
+    ``mover.facing``.
+    """
+    n = crowd.n_spiders
+    aim = crowd.corner if len(crowd.corner) == n else crowd.target
+    d = aim - crowd.pos[:, [0, 2]]
+    travel = crowd.yaw + crowd.facing if len(crowd.facing) == n else crowd.yaw
+    return wrap_angle(np.arctan2(d[:, 0], d[:, 1]) - travel)
+
+
 def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None = None, extra=None):
     """Footholds of the targets of legs ``rows`` from the current body poses.
 
@@ -85,9 +100,12 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
         vel = (crowd.pos - crowd.last_pos) / dt
         vel[:, 1] = 0.0
         turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt
+        lead_time, turn_bounds = lead_times(crowd, turn_to_go(crowd))
+    else:
+        lead_time = turn_bounds = None
     points, hit, origins, roots, flags = ride_and_cast(
-        crowd, rows, terrain, obstacles, vel, turn_rate, GROUNDING.lead_steps, GROUNDING.max_lead_turn, LIFT, foot_room(), GROUNDING.target_clear,
-        LEDGES.drop_slack)
+        crowd, rows, terrain, obstacles, vel, turn_rate, GROUNDING.lead_steps, GROUNDING.max_lead_turn, LIFT,
+        foot_room(), GROUNDING.target_clear, LEDGES.drop_slack, lead_time=lead_time, turn_bounds=turn_bounds)
     fix = (flags & NEEDS_FIX) != 0
     near = np.flatnonzero(flags & NEAR_SOLID)
     if near.size:  # a foothold the leg reaches only through a solid (in the seam under one)

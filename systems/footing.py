@@ -181,8 +181,8 @@ CHUNK = 256
 
 
 @njit(cache=True, nogil=True)
-def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
-               root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
+def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, lead_time,
+               turn_lo, turn_hi, rest_local, root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
                handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
                origins, roots, points, hit, flags):
     R = H.shape[0]
@@ -196,11 +196,13 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         dx = dy = dz = 0.0
         if lead_on:  # the lead of the move and of the turn (tests/test_footing_reference.py: led_rest)
             lead_t = lead_steps * (2.0 * step_gap[leg] / npmax(leg_speed[leg], 1e-6))
+            if lead_time[o] > 0.0:  # the rhythm's: half a stance (systems.rhythm.lead_times)
+                lead_t = npmin(lead_t, lead_time[o])
             dx, dy, dz = vel[o, 0] * lead_t, vel[o, 1] * lead_t, vel[o, 2] * lead_t
             ln = math.sqrt(dx * dx + dy * dy + dz * dz)
             f = npmin(ln, 0.25 * reach[leg]) / npmax(ln, 1e-12)
             dx, dy, dz = dx * f, dy * f, dz * f
-            turn = npmin(npmax(turn_rate[o] * lead_t, -max_turn), max_turn)
+            turn = npmin(npmax(turn_rate[o] * lead_t, npmax(-max_turn, turn_lo[o])), npmin(max_turn, turn_hi[o]))
             if turn == 0.0:  # exactly cos and sin of +-0
                 co, si = 1.0, turn
             else:
@@ -267,20 +269,20 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
 
 
 @twin(cost=ROW)
-def _ride(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, rest_local,
-          root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
+def _ride(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, lead_time, turn_lo, turn_hi,
+          rest_local, root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
           handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
           origins, roots, points, hit, flags):
     n = rows.shape[0]
     for k in prange((n + CHUNK - 1) // CHUNK):
         _ride_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, spider, pos, up, fwd, vel, turn_rate, lead_on,
-                   lead_steps, max_turn, rest_local, root_local, step_gap, leg_speed, reach, max_step_height,
+                   lead_steps, max_turn, lead_time, turn_lo, turn_hi, rest_local, root_local, step_gap, leg_speed, reach, max_step_height,
                    default_height, climb, stepping, handle, step_from, H, size, data, grid, start, items, lift,
                    room, clear, drop_slack, origins, roots, points, hit, flags)
 
 
 def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, max_turn, lift, room, clear,
-                  drop_slack):
+                  drop_slack, lead_time=None, turn_bounds=None):
     """Ride the rest targets of legs ``rows`` with their bodies and cast them down, in one pass.
 
     Parameters
@@ -293,7 +295,8 @@ def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, m
     turn_rate : (S,) float64 or None
         Each body's turn rate (rad/s).
     lead_steps, max_turn : float
-        ``grounding.LEAD_STEPS`` and ``grounding.MAX_LEAD_TURN``.
+        ``grounding.LEAD_STEPS`` and ``grounding.MAX_LEAD_TURN``: a leg's lead lasts
+        ``lead_steps * 2 * step_gap / leg_speed`` (s), its turn at most ``max_turn``.
     lift : (3,) float64
         The root-to-foot segment ends this much over the foothold (``ik.LIFT``).
     room : (3,) float64
@@ -302,6 +305,12 @@ def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, m
         A segment deeper than this into a solid is flagged (``grounding.TARGET_CLEAR``).
     drop_slack : float
         ``ledges.DROP_SLACK``.
+    lead_time : (S,) float64, optional
+        Where > 0, each body's lead lasts at most this long (s; the rhythm's half
+        stance, :func:`systems.rhythm.lead_times`).  Default: the legs' own.
+    turn_bounds : (S, 2) float64, optional
+        Each body's lead of the turn is kept within [lo, hi] (rad) besides
+        ``max_turn`` (the turn still to go, :func:`systems.rhythm.lead_times`).
 
     Returns
     -------
@@ -319,6 +328,15 @@ def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, m
     if not lead_on:
         vel = np.zeros((1, 3))
         turn_rate = np.zeros(1)
+    f8 = np.float64
+    s_count = crowd.pos.shape[0]
+    lead_time = (np.zeros(s_count) if lead_time is None or not lead_on
+                 else np.ascontiguousarray(lead_time, f8).reshape(s_count))
+    if turn_bounds is None or not lead_on:
+        turn_lo, turn_hi = np.full(s_count, -np.inf), np.full(s_count, np.inf)
+    else:
+        tb = np.asarray(turn_bounds, f8).reshape(s_count, 2)
+        turn_lo, turn_hi = np.ascontiguousarray(tb[:, 0]), np.ascontiguousarray(tb[:, 1])
     g = ground(terrain, obstacles)
     po = g.packed
     points = np.empty((n, 3))
@@ -326,9 +344,9 @@ def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, m
     roots = np.empty((n, 3))
     hit = np.empty(n, dtype=np.bool_)
     flags = np.empty(n, dtype=np.int8)
-    f8 = np.float64
     _ride(n, rows, crowd.spider, crowd.pos, crowd.up, crowd.forward, np.ascontiguousarray(vel, f8),
-       np.ascontiguousarray(turn_rate, f8), lead_on, float(lead_steps), float(max_turn), crowd.rest_local,
+       np.ascontiguousarray(turn_rate, f8), lead_on, float(lead_steps), float(max_turn), lead_time, turn_lo,
+       turn_hi, crowd.rest_local,
        crowd.root_local, crowd.step_gap, crowd.leg_speed, crowd.reach, crowd.max_step_height, crowd.default_height,
        crowd.climb, crowd.stepping, crowd.handle, crowd.step_from, g.heights, g.size,
        po.data, po.grid, po.start, po.items, np.asarray(lift, f8), np.asarray(room, f8), float(clear),

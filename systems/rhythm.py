@@ -175,6 +175,50 @@ def advance_rhythm(crowd, dt: float, lag: np.ndarray | None = None, allow_gallop
                     crowd.swing_extra, float(dt))
 
 
+
+def lead_times(crowd, turn_left: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How far the foot targets of the spiders on a rhythm lead the body (``systems.footing.ride_and_cast``).
+
+    A foot lands on its target and stays there for a stance, while the body
+    moves ``stance`` over it: it is centred under its rest point when the
+    target leads by half a stance, ``stance / (2 v)`` seconds of the move (at
+    most the legs' own lead, so a spider at a crawl or turning on the spot
+    leads no more than without a rhythm).  The turn is led as long, but never
+    past the heading the spider turns to (``turn_left``, rad): a turn that
+    ends before the foot lifts again would leave the foot turned ahead.
+
+    Parameters
+    ----------
+    crowd : Crowd
+        Reads ``speed``, ``rhythm``, ``climb`` (S,), ``step_gap`` (L,) and the
+        ``gait`` keys ``stride_speed``, ``max_stride``.
+    turn_left : (S,) float64
+        The turn still to go to each spider's heading (rad, signed as yaw).
+
+    Returns
+    -------
+    lead_time : (S,) float64
+        Seconds (0 where the legs' own lead holds: no rhythm, a climber, no legs).
+    turn_bounds : (S, 2) float64
+        [lo, hi] of the lead of the turn (rad; unbounded without a rhythm).
+    """
+    s_count = crowd.n_spiders
+    lead_time = np.zeros(s_count)
+    bounds = np.empty((s_count, 2))
+    bounds[:, 0], bounds[:, 1] = -np.inf, np.inf
+    on = crowd.rhythm & ~crowd.climb & (crowd.leg_count > 0)
+    if not on.any():
+        return lead_time, bounds
+    s = np.flatnonzero(on)
+    v = np.maximum(crowd.speed[s], 0.0)
+    k = np.clip(np.sqrt(v / crowd.stride_speed[s]), MIN_STRIDE, crowd.max_stride[s])
+    stance = crowd.step_gap[crowd.leg_start[s]] * k
+    lead_time[s] = np.where(v > 0.0, stance / (2.0 * np.maximum(v, 1e-12)), np.inf)
+    left = np.asarray(turn_left, np.float64)[s]
+    bounds[s, 0] = np.minimum(left, 0.0)
+    bounds[s, 1] = np.maximum(left, 0.0)
+    return lead_time, bounds
+
 @njit(cache=True, nogil=True, inline="always")
 def _rank(r, front):  # pragma: no cover - compiled
     """How many legs are in front of leg ``r`` on its side (0 = the front leg)."""

@@ -29,15 +29,23 @@ def step_time(crowd) -> np.ndarray:
     return 2.0 * crowd.step_gap / np.maximum(crowd.leg_speed, 1e-6)
 
 
-def led_rest(crowd, vel, turn_rate):
-    """(L,3) body-frame rest points turned by the lead of the turn, (L,3) world lead of the motion."""
+def led_rest(crowd, vel, turn_rate, lead_time=None, turn_bounds=None):
+    """(L,3) body-frame rest points turned by the lead of the turn, (L,3) world lead of the motion.
+
+    ``lead_time`` (S,): where > 0, the lead lasts at most that long (the rhythm's); ``turn_bounds``
+    (S, 2): the turn's lead is kept within them too.
+    """
     sp = crowd.spider
     lead_t = LEAD_STEPS * step_time(crowd)
+    if lead_time is not None:
+        lead_t = np.where(lead_time[sp] > 0.0, np.minimum(lead_t, lead_time[sp]), lead_t)
     lead = vel[sp] * lead_t[:, None]
     cap = 0.25 * crowd.reach
     ln = np.linalg.norm(lead, axis=1)
     lead *= (np.minimum(ln, cap) / np.maximum(ln, 1e-12))[:, None]
     turn = np.clip(turn_rate[sp] * lead_t, -MAX_LEAD_TURN, MAX_LEAD_TURN)
+    if turn_bounds is not None:
+        turn = np.clip(turn, turn_bounds[sp, 0], turn_bounds[sp, 1])
     c, s = np.cos(turn), np.sin(turn)  # about the body's up: x' = x c + z s, z' = -x s + z c
     local = crowd.rest_local
     out = local.copy()
@@ -76,7 +84,7 @@ def cast_along_down(origins, down, terrain, obstacles):
     return points, hit
 
 
-def reference(crowd, terrain, obstacles, vel, turn_rate):
+def reference(crowd, terrain, obstacles, vel, turn_rate, lead_time=None, turn_bounds=None):
     """(origins, roots, points, hit) of every leg by the numpy chain."""
     sp = crowd.spider
     up, fwd, pos = crowd.up[sp], crowd.forward[sp], crowd.pos[sp]
@@ -84,7 +92,7 @@ def reference(crowd, terrain, obstacles, vel, turn_rate):
     if vel is None:
         local, lead = crowd.rest_local, np.zeros_like(crowd.rest_local)
     else:
-        local, lead = led_rest(crowd, vel, turn_rate)
+        local, lead = led_rest(crowd, vel, turn_rate, lead_time, turn_bounds)
 
     def ride(p):
         return pos + (left * p[:, 0:1] + up * p[:, 1:2] + fwd * p[:, 2:3])
@@ -126,28 +134,39 @@ def _ground(rng):
     return SimpleNamespace(heights=H, size=size), ob
 
 
-def _fused(crowd, terrain, ob, vel, turn_rate):
+def _fused(crowd, terrain, ob, vel, turn_rate, lead_time=None, turn_bounds=None):
     rows = np.arange(len(crowd.spider))
     points, hit, origins, roots, _ = footing.ride_and_cast(
         crowd, rows, terrain, ob, vel, turn_rate, LEAD_STEPS, MAX_LEAD_TURN, np.zeros(3), np.array([0.0, 0.2, 0.0]),
-        0.05, 0.1)
+        0.05, 0.1, lead_time=lead_time, turn_bounds=turn_bounds)
     return origins, roots, points, hit
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("lead", [True, False])
+@pytest.mark.parametrize("lead", [True, False, "rhythm"])
 def test_ride_and_cast_is_the_numpy_chain(seed, lead):
-    """Origins, roots, footholds and hits of the fused kernel are the numpy chain's (to rounding)."""
+    """Origins, roots, footholds and hits of the fused kernel are the numpy chain's (to rounding).
+
+    ``"rhythm"``: some bodies lead for at most their own time and turn within bounds (the rhythm's).
+    """
     rng = np.random.default_rng(seed)
     crowd = _crowd(rng, 60, 4)
     terrain, ob = _ground(rng)
-    vel = turn_rate = None
+    vel = turn_rate = lead_time = turn_bounds = None
     if lead:
         vel = np.column_stack([rng.normal(0, 1.5, 60), np.zeros(60), rng.normal(0, 1.5, 60)])
         turn_rate = rng.normal(0.0, 2.0, 60)
         turn_rate[:10] = 0.0
-    want = reference(crowd, terrain, ob, vel, turn_rate)
-    got = _fused(crowd, terrain, ob, vel, turn_rate)
+    if lead == "rhythm":
+        lead_time = np.where(rng.random(60) < 0.7, rng.uniform(0.01, 0.3, 60), 0.0)
+        left = rng.normal(0.0, 0.3, 60)
+        turn_bounds = np.column_stack([np.minimum(left, 0.0), np.maximum(left, 0.0)])
+        turn_bounds[:5] = [-np.inf, np.inf]
+    want = reference(crowd, terrain, ob, vel, turn_rate, lead_time, turn_bounds)
+    got = _fused(crowd, terrain, ob, vel, turn_rate, lead_time, turn_bounds)
+    if lead == "rhythm":  # the bounds change the origins (the test sees them)
+        plain = reference(crowd, terrain, ob, vel, turn_rate)
+        assert not np.allclose(plain[0], want[0], rtol=0, atol=1e-6)
     for w, g in zip(want[:3], got[:3]):
         np.testing.assert_allclose(g, w, rtol=0, atol=1e-9)
     assert np.array_equal(got[3], want[3])

@@ -10,13 +10,7 @@ import json
 import judge
 import numpy as np
 import pytest
-import helpers
-from helpers import ctx, level, run_cli, run_records, write_level
-
-
-def spider(*args, gait=None, **keys):
-    """A level spider stepping on the rhythm (``gait.rhythm``, opt-in), with any other gait keys."""
-    return helpers.spider(*args, gait={"rhythm": True, **(gait or {})}, **keys)
+from helpers import ctx, level, run_cli, run_records, spider, write_level
 
 SPEEDS = (0.5, 2.0, 5.0, 10.0)
 HILLS = {"kind": "noise", "size": 400, "resolution": 256, "seed": 3, "noise": {"amplitude": 1.5}}

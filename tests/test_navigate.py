@@ -256,7 +256,8 @@ def test_it_plans_onto_a_box_higher_than_its_body_but_within_a_step(make_sim):
     sim, recs, info = walk(make_sim, level(spider((0, -7), (0, 0.5)), obstacles=[box], size=40), 900)
     assert info[0]["distance_to_target"] <= sim.crowd.stop_distance[0] + 0.25, info[0]
     assert info[0]["blocked_frames"] <= 30 and not info[0]["unreachable"]
-    assert judge.body_out_of_solids(recs, 0, sim.crowd.size[0], sim.terrain, sim.obstacles) == []
+    # the body box posed as the body is (pitched nose-up over the edge; body.tilt 1), never in the box at all
+    assert judge.body_in_solids(judge.arrays(recs), sim.terrain, sim.obstacles, sim.specs[0].body, tol=0.0) == []
     # the body rises over the box's edge (as it ducks under a bar): its height is checked on top
     assert judge.all_walk_checks(recs, ctx(sim), skip_height=True) == []
     a = judge.arrays(recs)

@@ -302,7 +302,7 @@ class GaitSpec(_Spec):
         "of spiders); \"wave\", each leg lifts after the one in front of it on its side (many legs)."
     )
     rhythm: bool = Field(
-        False, description="Step on a rhythm set by the speed (the duty factor falling with speed, a gallop "
+        True, description="Step on a rhythm set by the speed (the duty factor falling with speed, a gallop "
         "above gallop_speed, the wave order); false (the default for now) steps each foot when it lags by "
         "step_gap (the report's gait: no gallop, the duty factor set by leg_speed)."
     )
