@@ -28,7 +28,8 @@ from arakne.systems.common import Home, bound_to
 #: (part, key) of a spider spec whose change rebuilds its legs (the layout depends on them)
 LAYOUT_KEYS = (("legs", "pairs"), ("legs", "segments"), ("legs", "handle_distance"),
                ("legs", "pole_delta"), ("legs", "delta_z"), ("body", "width"), ("body", "length"),
-               ("body", "default_height"), ("legs", "rig"))
+               ("body", "default_height"), ("legs", "rig"),
+               ("gait", "rhythm"))  # on a rhythm the rest feet are not zig-zagged (game.spawn)
 _world_ids = itertools.count(1)
 
 

@@ -285,3 +285,33 @@ def test_the_duty_law_and_the_stride_follow_the_speed(make_sim):
     # a swing never faster than leg_speed relative to the body: stance / swing time <= leg_speed
     swing = (1 - duty) / rate
     assert np.all(stance / swing <= 6.0 + 1e-9)
+
+
+def _row_of_spiders(n):
+    """``n`` identical spiders side by side, 4 m apart, all walking 16 m straight ahead."""
+    return level(*[spider((4.0 * i - 2.0 * (n - 1), -8), (4.0 * i - 2.0 * (n - 1), 8)) for i in range(n)],
+                 size=40)
+
+
+def test_a_crowd_does_not_step_in_step(make_sim):
+    """Identical spiders walking side by side start at their own phases (by id): no two lift the same legs
+    at the same frames; the gait invariant holds from frame 0; the same level gives the same walk; a spider
+    spawned later gets a phase of its own too."""
+    n = 6
+    sims = [make_sim(_row_of_spiders(n)) for _ in range(2)]
+    phases = sims[0].crowd.phase.copy()
+    assert len(np.unique(np.round(phases, 6))) == n
+    gaps = np.abs((phases[:, None] - phases[None, :] + 0.5) % 1.0 - 0.5)[~np.eye(n, dtype=bool)]
+    assert gaps.min() > 0.05  # spread round the cycle, not bunched
+    runs = [run_records(sim, 150) for sim in sims]
+    assert runs[0] == runs[1]  # deterministic
+    steps = [judge.arrays(runs[0], s)["stepping"] for s in range(n)]
+    for s in range(n):
+        assert judge.gait(judge.arrays(runs[0], s)) == [], s
+        assert steps[s][:, :].any(axis=0).all(), s  # every leg stepped
+    for i in range(n):
+        for j in range(i + 1, n):
+            same = (steps[i] == steps[j]).all(axis=1).mean()
+            assert same < 0.8, (i, j, same)  # not in step (the old common phase: 1.0)
+    sid = sims[0].spawn({"position": [0, 12]})
+    assert sims[0].crowd.phase[-1] not in phases and sid == n
