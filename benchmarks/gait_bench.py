@@ -4,9 +4,9 @@ Run: python benchmarks/gait_bench.py [--spiders 1000] [--terrain plane|noise] [-
 
 Every stage runs as in a frame; only ``gait`` is timed (ms a frame, wall clock and the process's
 CPU time, the median of blocks of 10 frames; the CPU time is the steadier on a shared machine).
-Every spider steps on the rhythm (``gait.rhythm: true``); ``--no-rhythm`` gives them the first
-version's gait (the default for now), so the cost of the rhythm is seen in one checkout: alternate
-runs with and without it.
+Every spider steps on the rhythm (``gait.rhythm: true``, the default); ``--no-rhythm`` gives them the
+first version's gait, so the cost of the rhythm is seen in one checkout: alternate runs with and
+without it.
 """
 
 from __future__ import annotations

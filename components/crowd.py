@@ -52,7 +52,8 @@ class Crowd:
         reachable point nearest to it.
     gait (S,) int: the gait in use, 0 walk, 1 gallop (``stepping.GAITS``); gait_want (S,) int: the
         gait asked for by the speed (it takes over once the feet allow, see systems/stepping.py).
-    phase (S,): the rhythm's phase, 0..1 (a cycle = one step of every leg).
+    phase (S,): the rhythm's phase, 0..1 (a cycle = one step of every leg); each spider id starts at
+        its own (``game.spawn.start_phases``).
     duty, stance, step_rate (S,): this frame's duty factor (1), stance length (m, relative to the
         body) and step rate (Hz) of the rhythm; 0 for climbers (they step without a rhythm).
         swing_rate (S,): the swing's progress per second (1/s), swing_extra (S,): how far the

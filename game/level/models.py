@@ -229,7 +229,8 @@ class LegsSpec(_Spec):
         "leg_speed / (leg_speed + speed); with gait.rhythm false, the foot speed during a step."
     )
     delta_z: Annotated[float, Field(ge=-SIZE_LIMIT, le=SIZE_LIMIT)] = Field(
-        0.25, description="Zig-zag offset of the rest feet along z (m)."
+        0.25, description="Zig-zag offset of the rest feet along z (m), with gait.rhythm false (on the rhythm "
+        "the phase staggers the legs)."
     )
     max_step_height: Positive = Field(
         1.0, description="Highest rise a foot may step onto from the body's ground (m)."
@@ -303,8 +304,9 @@ class GaitSpec(_Spec):
     )
     rhythm: bool = Field(
         True, description="Step on a rhythm set by the speed (the duty factor falling with speed, a gallop "
-        "above gallop_speed, the wave order); false (the default for now) steps each foot when it lags by "
-        "step_gap (the report's gait: no gallop, the duty factor set by leg_speed)."
+        "above gallop_speed, the wave order; each stance centred under its rest foot); false steps each foot "
+        "when it lags by step_gap (the report's gait: no gallop, the duty factor set by leg_speed, the rest "
+        "feet zig-zagged by legs.delta_z)."
     )
 
 
