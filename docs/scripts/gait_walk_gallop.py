@@ -24,8 +24,7 @@ SCHEDULE = ((2.0, 90), (4.0, 45), (6.0, 45), (8.0, 90), (5.0, 45), (3.0, 45), (2
 
 def records() -> list[dict]:
     level = {"format": 1, "terrain": {"kind": "plane", "size": 300},
-             "spiders": [{"position": [0, -140], "heading": 0, "target": [0, 140],
-                          "gait": {"rhythm": True}}]}
+             "spiders": [{"position": [0, -140], "heading": 0, "target": [0, 140]}]}
     sim = Simulation(parse_level(level))
     out = []
     for v, frames in SCHEDULE:
