@@ -60,20 +60,6 @@ def cast_along_down(origins, down, terrain, obstacles, extra=None):
     return points, hit, rest
 
 
-def turn_to_go(crowd) -> np.ndarray:
-    """(S,) the turn (rad) still to go to the heading of each spider's way to the point it heads for.
-
-    The point is the planned corner (``crowd.corner``, when the ``navigate``
-    stage ran) or the target; the heading of travel is the body's yaw plus
-    ``mover.facing``.
-    """
-    n = crowd.n_spiders
-    aim = crowd.corner if len(crowd.corner) == n else crowd.target
-    d = aim - crowd.pos[:, [0, 2]]
-    travel = crowd.yaw + crowd.facing if len(crowd.facing) == n else crowd.yaw
-    return wrap_angle(np.arctan2(d[:, 0], d[:, 1]) - travel)
-
-
 def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None = None, extra=None):
     """Footholds of the targets of legs ``rows`` from the current body poses.
 
@@ -100,7 +86,7 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
         vel = (crowd.pos - crowd.last_pos) / dt
         vel[:, 1] = 0.0
         turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt
-        lead_time, turn_bounds = lead_times(crowd, turn_to_go(crowd))
+        lead_time, turn_bounds = lead_times(crowd)
     else:
         lead_time = turn_bounds = None
     points, hit, origins, roots, flags = ride_and_cast(

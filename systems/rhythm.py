@@ -176,7 +176,28 @@ def advance_rhythm(crowd, dt: float, lag: np.ndarray | None = None, allow_gallop
 
 
 
-def lead_times(crowd, turn_left: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+@njit(cache=True, nogil=True)
+def _lead_times(on, speed, step_gap, leg_start, stride_speed, max_stride, aim, pos, yaw, facing, with_facing,
+                lead_time, lo, hi):  # pragma: no cover - compiled
+    for s in range(on.shape[0]):
+        if not on[s]:
+            lead_time[s], lo[s], hi[s] = 0.0, -np.inf, np.inf
+            continue
+        v = speed[s] if speed[s] > 0.0 else 0.0
+        k = math.sqrt(v / stride_speed[s])  # the stance of _advance_rhythm
+        if k < MIN_STRIDE:
+            k = MIN_STRIDE
+        if k > max_stride[s]:
+            k = max_stride[s]
+        lead_time[s] = step_gap[leg_start[s]] * k / (2.0 * v) if v > 0.0 else np.inf
+        travel = yaw[s] + facing[s] if with_facing else yaw[s]
+        a = math.atan2(aim[s, 0] - pos[s, 0], aim[s, 1] - pos[s, 2]) - travel
+        left = (a + math.pi) % (2.0 * math.pi) - math.pi
+        lo[s] = left if left < 0.0 else 0.0
+        hi[s] = left if left > 0.0 else 0.0
+
+
+def lead_times(crowd) -> tuple[np.ndarray, np.ndarray]:
     """How far the foot targets of the spiders on a rhythm lead the body (``systems.footing.ride_and_cast``).
 
     A foot lands on its target and stays there for a stance, while the body
@@ -184,40 +205,38 @@ def lead_times(crowd, turn_left: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     target leads by half a stance, ``stance / (2 v)`` seconds of the move (at
     most the legs' own lead, so a spider at a crawl or turning on the spot
     leads no more than without a rhythm).  The turn is led as long, but never
-    past the heading the spider turns to (``turn_left``, rad): a turn that
-    ends before the foot lifts again would leave the foot turned ahead.
+    past the heading the spider turns to: the heading of its way to the point
+    it heads for (the planned corner, ``crowd.corner``, once the ``navigate``
+    stage ran, else its target), less ``mover.facing``.  A turn that ends
+    before the foot lifts again would leave the foot turned ahead of the body
+    for its whole stance.
 
     Parameters
     ----------
     crowd : Crowd
-        Reads ``speed``, ``rhythm``, ``climb`` (S,), ``step_gap`` (L,) and the
+        Reads ``speed``, ``rhythm``, ``climb``, ``leg_count``, ``pos``, ``yaw``,
+        ``facing``, ``corner`` or ``target`` (S,), ``step_gap`` (L,) and the
         ``gait`` keys ``stride_speed``, ``max_stride``.
-    turn_left : (S,) float64
-        The turn still to go to each spider's heading (rad, signed as yaw).
 
     Returns
     -------
     lead_time : (S,) float64
-        Seconds (0 where the legs' own lead holds: no rhythm, a climber, no legs).
+        Seconds (0 where the legs' own lead holds: no rhythm, a climber, no
+        legs; inf for a spider on a rhythm standing still).
     turn_bounds : (S, 2) float64
-        [lo, hi] of the lead of the turn (rad; unbounded without a rhythm).
+        [lo, hi] of the lead of the turn (rad): [min(0, t), max(0, t)] for
+        the turn t still to go; unbounded without a rhythm.
     """
-    s_count = crowd.n_spiders
-    lead_time = np.zeros(s_count)
-    bounds = np.empty((s_count, 2))
-    bounds[:, 0], bounds[:, 1] = -np.inf, np.inf
+    n = crowd.n_spiders
     on = crowd.rhythm & ~crowd.climb & (crowd.leg_count > 0)
-    if not on.any():
-        return lead_time, bounds
-    s = np.flatnonzero(on)
-    v = np.maximum(crowd.speed[s], 0.0)
-    k = np.clip(np.sqrt(v / crowd.stride_speed[s]), MIN_STRIDE, crowd.max_stride[s])
-    stance = crowd.step_gap[crowd.leg_start[s]] * k
-    lead_time[s] = np.where(v > 0.0, stance / (2.0 * np.maximum(v, 1e-12)), np.inf)
-    left = np.asarray(turn_left, np.float64)[s]
-    bounds[s, 0] = np.minimum(left, 0.0)
-    bounds[s, 1] = np.maximum(left, 0.0)
-    return lead_time, bounds
+    lead_time, lo, hi = np.empty(n), np.empty(n), np.empty(n)
+    aim = crowd.corner if len(crowd.corner) == n else crowd.target
+    with_facing = len(crowd.facing) == n
+    _lead_times(on, crowd.speed, crowd.step_gap, crowd.leg_start, crowd.stride_speed, crowd.max_stride,
+                np.ascontiguousarray(aim, np.float64), crowd.pos, crowd.yaw,
+                crowd.facing if with_facing else np.zeros(n), with_facing, lead_time, lo, hi)
+    return lead_time, np.column_stack([lo, hi])
+
 
 @njit(cache=True, nogil=True, inline="always")
 def _rank(r, front):  # pragma: no cover - compiled
@@ -502,5 +521,8 @@ def warmup() -> None:
     c.spider, c.opp = np.zeros(4, np.int64), np.array([1, 0, 3, 2])
     c.front, c.back = np.array([-1, -1, 0, 1]), np.array([2, 3, -1, -1])
     advance_rhythm(c, 1 / 60)
+    c.pos, c.yaw, c.facing, c.target = np.zeros((1, 3)), np.zeros(1), np.zeros(1), np.ones((1, 2))
+    c.corner = np.zeros((0, 2))
+    lead_times(c)
     leg_offset(c)
     choose_rhythm(c, np.ones(4), np.zeros(4, bool), np.array([True]))
