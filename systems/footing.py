@@ -182,9 +182,9 @@ CHUNK = 256
 
 @njit(cache=True, nogil=True)
 def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, lead_time,
-               turn_lo, turn_hi, rest_local, root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
-               handle, step_from, H, size, data, grid, start, items, lift, room, clear, drop_slack,
-               origins, roots, points, hit, flags):
+               turn_lo, turn_hi, rest_local, root_local, step_gap, leg_speed, reach, max_step_height,
+               default_height, climb, stepping, handle, step_from, H, size, data, grid, start, items, lift,
+               room, clear, drop_slack, origins, roots, points, hit, flags):
     R = H.shape[0]
     for i in range(lo, hi):
         leg = rows[i]
@@ -276,9 +276,9 @@ def _ride(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_t
     n = rows.shape[0]
     for k in prange((n + CHUNK - 1) // CHUNK):
         _ride_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, spider, pos, up, fwd, vel, turn_rate, lead_on,
-                   lead_steps, max_turn, lead_time, turn_lo, turn_hi, rest_local, root_local, step_gap, leg_speed, reach, max_step_height,
-                   default_height, climb, stepping, handle, step_from, H, size, data, grid, start, items, lift,
-                   room, clear, drop_slack, origins, roots, points, hit, flags)
+                   lead_steps, max_turn, lead_time, turn_lo, turn_hi, rest_local, root_local, step_gap, leg_speed,
+                   reach, max_step_height, default_height, climb, stepping, handle, step_from, H, size, data, grid,
+                   start, items, lift, room, clear, drop_slack, origins, roots, points, hit, flags)
 
 
 def ride_and_cast(crowd, rows, terrain, obstacles, vel, turn_rate, lead_steps, max_turn, lift, room, clear,
