@@ -20,6 +20,7 @@ from arakne.systems.ground_service import ground
 from arakne.systems.ik import LIFT
 from arakne.systems.ledges import keep_targets_on_top
 from arakne.systems.params import GROUNDING, LEDGES
+from arakne.systems.rhythm import lead_times
 
 WORLD_DOWN = np.array([0.0, -1.0, 0.0])
 """Straight down (a direction, not a parameter)."""
@@ -85,9 +86,12 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
         vel = (crowd.pos - crowd.last_pos) / dt
         vel[:, 1] = 0.0
         turn_rate = wrap_angle(crowd.yaw - crowd.last_yaw) / dt
+        lead_time, turn_bounds = lead_times(crowd)
+    else:
+        lead_time = turn_bounds = None
     points, hit, origins, roots, flags = ride_and_cast(
-        crowd, rows, terrain, obstacles, vel, turn_rate, GROUNDING.lead_steps, GROUNDING.max_lead_turn, LIFT, foot_room(), GROUNDING.target_clear,
-        LEDGES.drop_slack)
+        crowd, rows, terrain, obstacles, vel, turn_rate, GROUNDING.lead_steps, GROUNDING.max_lead_turn, LIFT,
+        foot_room(), GROUNDING.target_clear, LEDGES.drop_slack, lead_time=lead_time, turn_bounds=turn_bounds)
     fix = (flags & NEEDS_FIX) != 0
     near = np.flatnonzero(flags & NEAR_SOLID)
     if near.size:  # a foothold the leg reaches only through a solid (in the seam under one)
