@@ -36,6 +36,9 @@ CROWDS = (1, 3, 10, 100)
 #: frames timed for a crowd of n spiders (after WARMUP frames)
 FRAMES = {1: 600, 3: 600, 10: 400, 100: 200}
 WARMUP = 30
+PYCACHE = os.path.join(tempfile.gettempdir(), "arakne-startup-bench-pycache")
+"""Where the measured processes keep their bytecode (``PYTHONPYCACHEPREFIX``): warm means that too,
+also where the environment says ``PYTHONDONTWRITEBYTECODE``."""
 COLD = "cold start: arakne sim playground --frames 60 --json, empty numba cache"
 #: row name -> the goal of issue 23 (seconds or ms, at most)
 GOALS = {"warm first step (import + Simulation(playground) + step)": 0.5,
@@ -96,10 +99,12 @@ class Build:
 
     def env(self, **extra) -> dict:
         env = {k: v for k, v in os.environ.items()
-               if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "ARAKNE_CACHE_DIR", "ARAKNE_JIT")}
-        # warm figures are of compiled kernels: a build that runs them as Python on a first run waits here
+               if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "ARAKNE_CACHE_DIR", "ARAKNE_JIT",
+                            "PYTHONDONTWRITEBYTECODE")}
+        # warm figures are of compiled kernels: a build that runs them as Python on a first run waits here;
+        # and of compiled bytecode, as a user's second run has it (written under PYCACHE, not in the checkouts)
         return {**env, "ARAKNE_NO_ENTRY_POINT_MODS": "1", "SDL_VIDEODRIVER": "offscreen", "ARAKNE_JIT": "wait",
-                **extra}
+                "PYTHONPYCACHEPREFIX": PYCACHE, **extra}
 
     def run(self, args: list[str], **env) -> tuple[float, str]:
         """Run ``python ARGS`` in a scratch folder: (wall seconds, stdout)."""
@@ -181,8 +186,9 @@ def compare(before: str | None = None, repeats: int = 2, cold: bool = True, quic
     """
     builds = [Build.this()] + ([Build.checkout(before)] if before else [])
     rows = []
-    for b in builds:  # every kernel compiled and cached before the warm figures (a no-op for older builds)
-        b.run(["-m", "arakne.game.warmup"])
+    for b in builds:  # every kernel compiled and cached before the warm figures (a no-op for older builds),
+        b.run(["-m", "arakne.game.warmup"])  # and the bytecode of every module a warm figure imports
+        _sim(b, 1)
 
     def measure(names, unit, fn, times):
         runs = [[] for _ in builds]

@@ -27,13 +27,38 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import importlib.util
 import os
 import pathlib
 import sys
 import tempfile
 import time
 
-import numba
+
+@contextlib.contextmanager
+def _without_scipy():
+    """Hide scipy (or ``scipy.linalg``) from the imports inside, unless it is imported already.
+
+    numba imports scipy, when installed, only to check for a BLAS: the package
+    when numba is imported, and ``scipy.linalg`` (about 0.4 s on 2 cores) when
+    its first kernel loads.  No Arakne kernel calls BLAS (no ``np.dot``,
+    ``@`` or ``np.linalg`` in a kernel); ``systems.tops`` and
+    ``systems.surface`` import scipy themselves where they need it.
+    """
+    hidden = next((name for name in ("scipy", "scipy.linalg") if name not in sys.modules), None)
+    if hidden is None:  # the game imported it already: nothing to save
+        yield
+        return
+    sys.modules[hidden] = None  # importing it raises ImportError meanwhile
+    try:
+        yield
+    finally:
+        if hidden in sys.modules and sys.modules[hidden] is None:
+            del sys.modules[hidden]
+
+
+with _without_scipy():
+    import numba
 from numba import prange
 
 __all__ = ["njit", "prange", "source_key", "cache_dir", "cache_note", "is_cold"]
@@ -193,7 +218,22 @@ def _decorate(func, signatures: tuple, options: dict):
     return _compiled(func, signatures, options)
 
 
+@functools.lru_cache(maxsize=None)
+def _prime_numba() -> None:
+    """Import numba's array lowering (its first kernel would) without its BLAS probe's scipy.linalg.
+
+    The probe's answer only picks BLAS for ``np.convolve`` and ``np.correlate``;
+    it is restored when scipy is installed, so a game's own kernels behave as
+    before (``np.dot`` and ``np.linalg`` import scipy when they are compiled).
+    """
+    with _without_scipy():
+        from numba.np import arraymath
+    if not arraymath._HAVE_BLAS and importlib.util.find_spec("scipy") is not None:
+        arraymath._HAVE_BLAS = True
+
+
 def _compiled(func, signatures: tuple, options: dict):
+    _prime_numba()
     if not options.get("cache"):
         return numba.njit(*signatures, **options)(func)
     folder = cache_dir()

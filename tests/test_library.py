@@ -4,6 +4,7 @@ ground (heightmap, set_heights, set_obstacles), events."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -70,6 +71,19 @@ def test_import_arakne_is_light():
                  "Mover", "Terrain", "Obstacles"):
         assert getattr(arakne, name) is not None
     assert arakne.UserError is __import__("arakne.game.errors", fromlist=["UserError"]).UserError
+
+
+def test_a_headless_walk_on_compiled_kernels_never_imports_scipy_and_a_games_own_dot_still_compiles():
+    """numba looks for a BLAS in scipy.linalg (0.4 s) when it is imported and when its first kernel loads;
+    no Arakne kernel uses BLAS, so a walk on the playground imports no scipy. A game's own kernel that
+    calls ``np.dot`` afterwards still compiles (numba imports scipy then)."""
+    code = ("import sys, numpy as np, arakne; sim = arakne.Simulation(arakne.load_level('playground'));"
+            "sim.step(); sim.step(); seen = sorted(m for m in sys.modules if m.split('.')[0] == 'scipy');"
+            "import numba; dot = numba.njit(lambda a, b: np.dot(a, b));"
+            "print(seen, dot(np.arange(3.0), np.ones(3)), 'scipy.linalg' in sys.modules)")
+    env = {**os.environ, "ARAKNE_JIT": "wait", "ARAKNE_NO_ENTRY_POINT_MODS": "1"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
+    assert out.split() == ["[]", "3.0", "True"]
 
 
 def test_heightmap_from_npy_png_and_rows(tmp_path):
