@@ -371,8 +371,10 @@ def _prep(centers, yaws, half):
     y = np.asarray(yaws, dtype=np.float64)
     if y.ndim > 0:
         y = y.reshape(-1)
-    Y = np.ascontiguousarray(np.broadcast_to(y, (m,)))
-    Hf = np.ascontiguousarray(np.broadcast_to(np.asarray(half, dtype=np.float64), (m, 3)))
+    # fresh copies: a broadcast view is read-only, and a read-only array is another numba type (another
+    # compiled kernel) than the copy a scalar yaw or one half size gives
+    Y = np.array(np.broadcast_to(y, (m,)), order="C")
+    Hf = np.array(np.broadcast_to(np.asarray(half, dtype=np.float64), (m, 3)), order="C")
     return C, Y, Hf
 
 

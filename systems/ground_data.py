@@ -324,7 +324,7 @@ def points_near_obstacles(points: np.ndarray, obstacles, margin) -> np.ndarray:
     if n == 0 or len(po.data) == 0:
         return np.zeros(n, bool)
     P = as_points(points)
-    m = np.ascontiguousarray(np.broadcast_to(np.asarray(margin, dtype=np.float64), (3,)))
+    m = np.array(np.broadcast_to(np.asarray(margin, dtype=np.float64), (3,)), order="C")  # writable: one compiled kernel
     out = np.empty(n, dtype=np.bool_)
     _near_boxes(P, m, po.data, po.grid, po.start, po.items, out)
     return out
