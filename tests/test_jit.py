@@ -154,3 +154,23 @@ def test_a_game_on_a_cold_cache_is_told_once_why_its_first_frames_are_slow(tmp_p
         assert len(notes) == 1 and "background" in notes[0] and "plain Python" in notes[0], out.stderr
     finally:
         _stop_compiler(cache)
+
+
+def test_after_the_warm_up_the_shipped_levels_need_no_other_compiled_kernel():
+    """The warm-up compiles every kernel as the shipped levels call it: a kernel called with another
+    type (a read-only broadcast view, a Fortran-ordered copy) is another build, compiled at a level's
+    first frames (seconds of stall, after a first run that said every kernel was ready)."""
+    from arakne.game import warmup
+    from arakne.game.level import load_level
+    from arakne.game.world import Simulation
+
+    warmup.warm_all()
+    built = {id(d): len(d.signatures) for d in warmup._dispatchers()}
+    for name in ("playground", "maze", "colony", "tower", "menagerie"):
+        sim = Simulation(load_level(name))
+        for _ in range(30):
+            sim.step()
+        sim.close()
+        more = [f"{d.py_func.__module__}.{d.py_func.__qualname__}{d.signatures[built[id(d)]:]}"
+                for d in warmup._dispatchers() if len(d.signatures) > built[id(d)]]
+        assert more == [], name
