@@ -376,10 +376,13 @@ def _prep(centers, yaws, half):
     y = np.asarray(yaws, dtype=np.float64)
     if y.ndim > 0:
         y = y.reshape(-1)
-    Y = y if y.shape == (m,) and y.flags.c_contiguous else np.ascontiguousarray(np.broadcast_to(y, (m,)))
+    # writable C arrays, copied only when they are not: a broadcast view is read-only, and a read-only
+    # or F-ordered array is another numba type (another compiled kernel than the warm-up's)
+    ok = y.shape == (m,) and y.flags.c_contiguous and y.flags.writeable
+    Y = y if ok else np.array(np.broadcast_to(y, (m,)), order="C")
     Hf = np.asarray(half, dtype=np.float64)
-    if not (Hf.shape == (m, 3) and Hf.flags.c_contiguous):
-        Hf = np.ascontiguousarray(np.broadcast_to(Hf, (m, 3)))
+    if not (Hf.shape == (m, 3) and Hf.flags.c_contiguous and Hf.flags.writeable):
+        Hf = np.array(np.broadcast_to(Hf, (m, 3)), order="C")
     return C, Y, Hf
 
 
