@@ -117,6 +117,24 @@ def _getter(names: tuple):
 _getters: dict = {}
 
 
+def _every(crowd) -> tuple:
+    """The names of every float array of ``crowd`` (what :data:`EVERY` means for it)."""
+    return _FIELDS.get(type(crowd)) or float_fields(crowd) and _FIELDS[type(crowd)]
+
+
+def _crowd_get(crowd, names: tuple):
+    """(getter of ``names`` from ``crowd``, whether the crowd has them all); a name it lacks is not checked."""
+    getters = _getters.get(names)
+    if getters is None:
+        getters = _getters[names] = _getter(names)
+    fast, slow = getters
+    try:
+        fast(crowd)
+    except AttributeError:
+        return slow, False
+    return fast, True
+
+
 def nonfinite_field(crowd, names=WATCHED) -> str | None:
     """The first watched Crowd array (of ``names``; :data:`EVERY`: all float arrays) holding an inf or NaN.
 
@@ -135,18 +153,9 @@ def nonfinite_field(crowd, names=WATCHED) -> str | None:
         if len(sources) == len(check.sources) and all(map(operator.is_, sources, check.sources)):
             return check.first_bad()
     key = names
-    if names is EVERY:
-        names = _FIELDS.get(type(crowd)) or float_fields(crowd) and _FIELDS[type(crowd)]
-    names = tuple(names)
-    getters = _getters.get(names)
-    if getters is None:
-        getters = _getters[names] = _getter(names)
-    fast, slow = getters
-    try:
-        fast(crowd)
-    except AttributeError:  # a name the crowd lacks is not checked
-        return _first_bad(crowd, ("missing", key), slow, names)
-    return _first_bad(crowd, key, fast, names)
+    names = tuple(_every(crowd) if names is EVERY else names)
+    get, complete = _crowd_get(crowd, names)
+    return _first_bad(crowd, key if complete else ("missing", key), get, names)
 
 
 def _route_points(route) -> tuple:
@@ -219,15 +228,8 @@ def nonfinite_anywhere(crowd, terrain, obstacles, route) -> str | None:
     up to :data:`systems.finite.LONG` arrays, on a tuple made once while the
     crowd, the ground and the route keep the same arrays.
     """
-    names = _FIELDS.get(type(crowd)) or float_fields(crowd) and _FIELDS[type(crowd)]
-    getters = _getters.get(names)
-    if getters is None:
-        getters = _getters[names] = _getter(names)
-    fast, slow = getters
-    try:
-        fast(crowd)
-    except AttributeError:  # a name the crowd lacks is not checked
-        fast = slow
+    names = _every(crowd)
+    fast, complete = _crowd_get(crowd, names)
     parts = (terrain, obstacles)
 
     def get(c) -> tuple:  # holds the ground and the route: their ids in the key stay theirs
@@ -236,7 +238,7 @@ def nonfinite_anywhere(crowd, terrain, obstacles, route) -> str | None:
     labels = _labels.get(names)
     if labels is None:
         labels = _labels[names] = tuple(f"crowd.{n}" for n in names) + _GROUND_LABELS + ("the route's waypoints",)
-    return _first_bad(crowd, ("anywhere", fast is slow, id(terrain), id(obstacles), id(route)), get, labels)
+    return _first_bad(crowd, ("anywhere", not complete, id(terrain), id(obstacles), id(route)), get, labels)
 
 
 _labels: dict = {}
