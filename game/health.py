@@ -162,11 +162,6 @@ def _route_points(route) -> tuple:
     return (getattr(route, "points", None),)
 
 
-def nonfinite_route(route) -> bool:
-    """True when a route's waypoints hold an inf or NaN (a mod wrote them; steering copies them to targets)."""
-    return _first_bad(route, "route", _route_points, ("points",)) is not None
-
-
 NAV_ARRAYS = ("path", "path_len", "path_next", "corner", "corner_final", "unreachable", "distance_walked",
               "walk_from")
 """Crowd arrays the navigate stage sizes on its first frame (empty before: a run that failed first)."""
@@ -212,19 +207,13 @@ def _ground_arrays(parts) -> tuple:
 _GROUND_LABELS = tuple(f"{part}.{name}" for part, name in GROUND_ARRAYS)
 
 
-def nonfinite_ground(terrain, obstacles) -> str | None:
-    """``terrain.heights`` or ``obstacles.boxes``... when it holds an inf or NaN (a mod or a caller wrote it)."""
-    parts = (terrain, obstacles)
-    return _first_bad(terrain, ("ground", id(obstacles)), lambda _t: _ground_arrays(parts), _GROUND_LABELS)
-
-
 def nonfinite_anywhere(crowd, terrain, obstacles, route) -> str | None:
     """Where an inf or NaN is among every float array of the crowd, the ground's arrays and the route's waypoints.
 
     ``crowd.NAME``, ``terrain.heights`` (or ``obstacles.boxes``...) or ``the
     route's waypoints``, the first in that order; None when all are finite.
-    What :func:`nonfinite_field` with :data:`EVERY`, :func:`nonfinite_ground`
-    and :func:`nonfinite_route` find, in one search: one compiled call for
+    What :func:`nonfinite_field` with :data:`EVERY` finds, and the same for
+    the ground and the route, in one search: one compiled call for
     up to :data:`systems.finite.LONG` arrays, on a tuple made once while the
     crowd, the ground and the route keep the same arrays.
     """
