@@ -92,21 +92,33 @@ def cast_targets(crowd, rows: np.ndarray, terrain, obstacles, dt: float | None =
     points, hit, origins, roots, flags = ride_and_cast(
         crowd, rows, terrain, obstacles, vel, turn_rate, GROUNDING.lead_steps, GROUNDING.max_lead_turn, LIFT,
         foot_room(), GROUNDING.target_clear, LEDGES.drop_slack, lead_time=lead_time, turn_bounds=turn_bounds)
-    fix = (flags & NEEDS_FIX) != 0
     near = np.flatnonzero(flags & NEAR_SOLID)
     if near.size:  # a foothold the leg reaches only through a solid (in the seam under one)
-        fix[near] |= no_room(points[near], terrain, obstacles)
-    bad = np.flatnonzero(fix)
-    if bad.size:
-        up = crowd.up[crowd.spider[rows]]
-        _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, crowd.reach[rows[bad]])
-    if bad.size or (flags & PAST_DROP).any():  # a drop is an edge
-        keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)
+        flags[near[no_room(points[near], terrain, obstacles)]] |= NEEDS_FIX
+    search_targets(crowd, rows, terrain, obstacles, points, hit, origins, roots, flags)
     if extra is None:
         rest = (np.zeros((0, 3)), np.zeros(0, bool), np.zeros((0, 3)))
     else:
         rest = _cast_vertical(extra, terrain, obstacles)
     return points, hit, rest
+
+
+def search_targets(crowd, rows, terrain, obstacles, points, hit, origins, roots, flags) -> None:
+    """The searches of :func:`cast_targets` for the legs ``rows`` its ``flags`` mark (``points``, ``hit`` in place).
+
+    A foothold flagged ``NEEDS_FIX`` (cut off from its root, out of reach,
+    no room over it) is moved in front of what cuts it off
+    (:func:`_fix_cut_targets`); then, if any was or some is ``PAST_DROP``,
+    the targets past a drop are pulled back onto the top
+    (:func:`systems.ledges.keep_targets_on_top`).  ``origins``, ``roots``
+    (r, 3) and ``flags`` (r,) are :func:`systems.footing.ride_and_cast`'s.
+    """
+    bad = np.flatnonzero(flags & NEEDS_FIX)
+    if bad.size:
+        up = crowd.up[crowd.spider[rows]]
+        _fix_cut_targets(terrain, obstacles, bad, roots, origins, up, points, crowd.reach[rows[bad]])
+    if bad.size or (flags & PAST_DROP).any():  # a drop is an edge
+        keep_targets_on_top(crowd, points, hit, origins, terrain, obstacles, rows=rows)
 
 
 def recast_refused(crowd, spiders: np.ndarray, terrain, obstacles) -> None:

@@ -30,14 +30,50 @@ import numpy as np
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.foot_targets import cast_targets, no_room  # noqa: F401 - cast_targets: re-exported
+from arakne.systems.foot_targets import cast_targets, foot_room, no_room, search_targets
 from arakne.systems.footing import recast_feet
+from arakne.systems.ground_service import ground
+from arakne.systems.ik import LIFT
 from arakne.systems.modes import modes_of
-from arakne.systems.params import GROUNDING
+from arakne.systems.params import GROUNDING, LEDGES
+from arakne.systems.walker_ground import finish_walker_legs, ground_walker_legs
 
 
 def ground_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
-    """Ride the walkers' leg targets with the body frame and ground them (and their planted feet)."""
+    """Ride the walkers' leg targets with the body frame and ground them (and their planted feet).
+
+    One compiled call (:func:`systems.walker_ground.ground_walker_legs`); a
+    foothold cut off by a solid or past a drop takes the searches of
+    :func:`systems.foot_targets.search_targets` between its two halves.
+    """
+    modes = modes_of(crowd)
+    legs = modes.walker_legs
+    if legs.size == 0:
+        return
+    g = ground(terrain, obstacles)
+    every = modes.every_walker
+    status, points, hit, origins, roots, flags = ground_walker_legs(
+        crowd, legs, every, g, dt, GROUNDING.lead_steps, GROUNDING.max_lead_turn, GROUNDING.target_clear,
+        LEDGES.drop_slack, GROUNDING.on_surface, GROUNDING.foot_recast, LIFT, _foot_room())
+    if status:
+        # the targets are cast from the feet as they stand; the feet's re-cast comes after (as in
+        # ground_walkers_unfused): a foot on a surface looks only a small window over itself
+        search_targets(crowd, legs, terrain, obstacles, points, hit, origins, roots, flags)
+        finish_walker_legs(crowd, legs, every, g, hit, points, GROUNDING.on_surface, GROUNDING.foot_recast)
+
+
+_room: list = [None, None]
+
+
+def _foot_room() -> np.ndarray:
+    """:func:`systems.foot_targets.foot_room`, made once per ``GROUNDING`` object."""
+    if _room[0] is not GROUNDING:
+        _room[0], _room[1] = GROUNDING, foot_room()
+    return _room[1]
+
+
+def ground_walkers_unfused(crowd, terrain, obstacles, dt: float | None = None) -> None:
+    """:func:`ground_walkers` as a chain of its steps (the reference its fused call gives the bits of)."""
     modes = modes_of(crowd)
     legs = modes.walker_legs
     if legs.size == 0:

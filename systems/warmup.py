@@ -20,7 +20,8 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
-                  "arakne.systems.rhythm", "arakne.systems.walker_pose")
+                  "arakne.systems.rhythm", "arakne.systems.walker_pose",
+                  "arakne.systems.walker_ground")
 
 
 def _inputs():
@@ -122,9 +123,10 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import finite, footing, rhythm, stepping
+    from arakne.systems import finite, footing, rhythm, stepping, walker_ground
 
     footing.warmup()
+    walker_ground.warmup()
     stepping.warmup()
     rhythm.warmup()
     finite.warmup()
