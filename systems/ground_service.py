@@ -162,14 +162,47 @@ class Ground:
 _GROUNDS: dict = {}
 
 
+_LAST: dict = {}
+"""(id of the terrain, id of the obstacles) -> (the Ground last returned for them, what its stamp was made of).
+
+A stage asks for the ground a dozen times a frame; while neither object nor any
+of their arrays was replaced and no version moved, that Ground is the answer
+without a stamp (the Ground holds both objects: their ids are not reused).
+"""
+
+
+def _parts(terrain, obstacles) -> tuple:
+    """What :func:`_stamp` is made of, as the objects themselves (compared with ``is`` and ``==``)."""
+    t = (getattr(terrain, "version", 0), getattr(terrain, "heights", None), terrain.size)
+    if obstacles is None:
+        return t
+    return t + (getattr(obstacles, "version", 0), getattr(obstacles, "boxes", None), getattr(obstacles, "ramps", None),
+                getattr(obstacles, "spheres", None), getattr(obstacles, "cylinders", None))
+
+
 def ground(terrain, obstacles) -> Ground:
     """The :class:`Ground` of ``terrain`` and ``obstacles`` (built once per their versions)."""
+    last = _LAST.get((id(terrain), id(obstacles)))
+    if last is not None:
+        g, parts = last
+        if (getattr(terrain, "version", 0) == parts[0] and getattr(terrain, "heights", None) is parts[1]
+                and terrain.size == parts[2]
+                and (obstacles is None
+                     or (getattr(obstacles, "version", 0) == parts[3]
+                         and getattr(obstacles, "boxes", None) is parts[4]
+                         and getattr(obstacles, "ramps", None) is parts[5]
+                         and getattr(obstacles, "spheres", None) is parts[6]
+                         and getattr(obstacles, "cylinders", None) is parts[7]))):
+            return g
     stamp = _stamp(terrain, obstacles)
     g = _GROUNDS.get(stamp)
     if g is None:
         if len(_GROUNDS) >= 8:
             _GROUNDS.pop(next(iter(_GROUNDS)))
         g = _GROUNDS[stamp] = Ground(terrain, obstacles)
+    if len(_LAST) >= 8:
+        _LAST.clear()
+    _LAST[(id(terrain), id(obstacles))] = (g, _parts(terrain, obstacles))
     return g
 
 

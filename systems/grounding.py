@@ -139,7 +139,7 @@ def settle_feet_in_the_open(crowd, terrain, obstacles) -> None:
 
 class GroundingProcessor(esper.Processor):
     """Grounds the walkers' leg targets and planted feet (rows: :attr:`systems.modes.Modes.walker_legs`)."""
-    writes = ("pos", "yaw", "handle", "target_pos")
+    writes = ("handle", "target_pos")
     """The Crowd arrays of ``health.WATCHED`` this stage may change (checked after it)."""
     name = "grounding"
 
