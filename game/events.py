@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import esper
 import numpy as np
+from arakne.systems.arrivals import new_arrivals
 
 EVENTS = ("arakne_footfall", "arakne_arrived", "arakne_blocked", "arakne_unreachable")
 """The events a simulation dispatches after each step (DESIGN §8)."""
@@ -101,16 +102,11 @@ def step_events(sim, before) -> list[tuple]:
             out.append(("arakne_unreachable", sim, int(ids[s]), tuple(map(float, c.target[s]))))
     route = sim.route
     if len(sim._arrived) == c.n_spiders and route.n_spiders == c.n_spiders:
-        d = np.hypot(c.pos[:, 0] - c.target[:, 0], c.pos[:, 2] - c.target[:, 1])
-        at = c.has_target & (d <= c.stop_distance + 0.01)
-        if not at.any():  # nobody near its target: no arrival (most frames)
-            return out
-        final = (route.count > 0) & (c.waypoint >= route.count - 1) & ~(route.patrol & (route.count > 1))
-        at &= final
-        told = sim._arrived & np.all(sim._arrived_target == c.target, axis=1)
-        for s in np.flatnonzero(at & ~told):
-            sim._arrived[s] = True
-            sim._arrived_target[s] = c.target[s]
-            if "arakne_arrived" in wanted:
-                out.append(("arakne_arrived", sim, int(ids[s]), tuple(map(float, c.target[s]))))
+        rows = sim._arrival_rows
+        if len(rows) != c.n_spiders:
+            rows = sim._arrival_rows = np.zeros(c.n_spiders, np.int64)
+        n = new_arrivals(c.pos, c.target, c.has_target, c.stop_distance, route.count, c.waypoint, route.patrol,
+                         sim._arrived, sim._arrived_target, rows)
+        if n and "arakne_arrived" in wanted:
+            out.extend(("arakne_arrived", sim, int(ids[s]), tuple(map(float, c.target[s]))) for s in rows[:n])
     return out

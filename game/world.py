@@ -162,6 +162,7 @@ class Simulation:
         self._guests: dict[int, int] = {}  # spider id -> the game's own entity that carries its body
         self._arrived = np.zeros(len(self.specs), bool)  # per crowd row: the arrival was told
         self._arrived_target = np.full((len(self.specs), 2), np.nan)  # ... for this target
+        self._arrival_rows = np.zeros(len(self.specs), np.int64)  # the new arrivals' rows (events)
         self.crowd_entity = esper.create_entity(self.crowd, self.owner)
         bind_entities(self.crowd, self.owner, self.store)
         self._settle()

@@ -20,7 +20,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
-                  "arakne.systems.rhythm", "arakne.systems.walker_pose")
+                  "arakne.systems.rhythm", "arakne.systems.walker_pose", "arakne.systems.arrivals")
 
 
 def _inputs():
@@ -122,8 +122,9 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import finite, footing, rhythm, stepping
+    from arakne.systems import arrivals, finite, footing, rhythm, stepping
 
+    arrivals.warmup()
     footing.warmup()
     stepping.warmup()
     rhythm.warmup()

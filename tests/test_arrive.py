@@ -79,3 +79,29 @@ def test_the_compiled_arrive_gives_its_numpy_twins_bits():
         _arrive_numpy(*args, 1 / 60, final if fin is not None else np.ones(n, bool), fin is not None, *want)
         for g, w in zip(got, want):
             assert g.tobytes() == w.tobytes()
+
+
+def test_new_arrivals_tells_each_arrival_once_and_matches_its_numpy_twin():
+    from arakne.systems.arrivals import ARRIVED_SLACK, _new_arrivals_numpy, new_arrivals
+
+    rng = np.random.default_rng(11)
+    n = 3000
+    pos = rng.uniform(-5, 5, (n, 3))
+    target = pos[:, [0, 2]] + rng.uniform(-0.6, 0.6, (n, 2))
+    count = rng.integers(0, 4, n)
+    args = (pos, target, rng.random(n) < 0.9, rng.uniform(0.0, 0.5, n), count,
+            np.maximum(count - rng.integers(1, 3, n), 0), rng.random(n) < 0.3)
+    told = rng.random(n) < 0.3
+    told_target = np.where(rng.random((n, 1)) < 0.5, target, target + 1.0)
+    got = [told.copy(), told_target.copy(), np.full(n, -1)]
+    want = [told.copy(), told_target.copy(), np.full(n, -1)]
+    k = new_arrivals(*args, *got)
+    assert k == _new_arrivals_numpy(*args, *want) and k > 100
+    for g, w in zip(got, want):
+        assert g.tobytes() == w.tobytes()
+    rows = got[2][:k]
+    d = np.hypot(pos[rows, 0] - target[rows, 0], pos[rows, 2] - target[rows, 1])
+    assert (d <= args[3][rows] + ARRIVED_SLACK).all() and args[2][rows].all()
+    assert not (args[6][rows] & (count[rows] > 1)).any()  # a patrol never arrives
+    assert not (told[rows] & (told_target[rows] == target[rows]).all(axis=1)).any()  # told once
+    assert new_arrivals(*args, *got) == 0  # asked again: all told
