@@ -20,7 +20,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
-                  "arakne.systems.rhythm", "arakne.systems.walker_pose",
+                  "arakne.systems.rhythm", "arakne.systems.walker_pose", "arakne.systems.arrivals",
                   "arakne.systems.walker_ground")
 
 
@@ -123,8 +123,9 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import finite, footing, rhythm, stepping, walker_ground
+    from arakne.systems import arrivals, finite, footing, rhythm, stepping, walker_ground
 
+    arrivals.warmup()
     footing.warmup()
     walker_ground.warmup()
     stepping.warmup()
