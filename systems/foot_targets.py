@@ -4,8 +4,10 @@ A walker's leg target rides with its body frame (led by the body's move),
 is found by a ray along the body's down direction onto a top surface, and is
 moved in front of a solid that cuts it off from the leg root
 (:func:`cast_targets`).  The ``grounding`` stage casts every walker's
-targets with it; the ``body`` stage casts again, from the restored pose,
-the targets of the walkers whose move it refused (:func:`recast_refused`).
+targets the same way in one compiled call (``systems.walker_ground``), with
+:func:`search_targets` for the few cut off or past a drop; the ``body``
+stage casts again, from the restored pose, the targets of the walkers whose
+move it refused (:func:`recast_refused`).
 Neither calls the other: replacing one stage leaves the other's use intact.
 """
 

@@ -268,6 +268,10 @@ def _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead
         flags[i] = flag
 
 
+ride_rows = _ride_rows
+"""``ride_rows(lo, hi, ...)``: rows ``lo .. hi-1`` of :func:`ride_and_cast`'s pass (for other modules' kernels)."""
+
+
 @twin(cost=ROW)
 def _ride(rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, lead_time, turn_lo, turn_hi,
           rest_local, root_local, step_gap, leg_speed, reach, max_step_height, default_height, climb, stepping,
@@ -390,6 +394,10 @@ def _feet_rows(lo, hi, spider, stepping, handle, normal, max_step_height, pos, H
         if h and (not on or abs(y - fy) <= recast):
             handle[leg, 1] = y
             normal[leg, 0], normal[leg, 1], normal[leg, 2] = nx, ny, nz
+
+
+feet_rows = _feet_rows
+"""``feet_rows(lo, hi, ...)``: legs ``lo .. hi-1`` of :func:`recast_feet`'s pass (for other modules' kernels)."""
 
 
 @twin(cost=ROW)

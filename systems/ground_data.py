@@ -360,6 +360,10 @@ def _near_boxes(P, m, data, grid, start, items, out):
         out[r] = found
 
 
+near_boxes = _near_boxes
+"""``near_boxes(P, m, data, grid, start, items, out)``: the kernel of :func:`points_near_obstacles` (for kernels)."""
+
+
 def sample_obstacles():
     """One obstacle of each shape, for warming the kernels up."""
     from arakne.components.ground import Obstacles

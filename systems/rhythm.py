@@ -197,6 +197,10 @@ def _lead_times(on, speed, step_gap, leg_start, stride_speed, max_stride, aim, p
         hi[s] = left if left > 0.0 else 0.0
 
 
+lead_times_into = _lead_times
+"""``lead_times_into(on, ..., lead_time, lo, hi)``: the kernel of :func:`lead_times` (for other modules' kernels)."""
+
+
 def lead_times(crowd) -> tuple[np.ndarray, np.ndarray]:
     """How far the foot targets of the spiders on a rhythm lead the body (``systems.footing.ride_and_cast``).
 

@@ -319,6 +319,10 @@ def _segments_range(lo, hi, A, B, H, size, data, grid, start, items, tol, out):
         out[r] = _segment_depth_listed(H, R, size, data, buf, m, ax, ay, az, bx, by, bz, tol)
 
 
+segments_range = _segments_range
+"""``segments_range(lo, hi, A, B, ...)``: segments ``lo .. hi-1`` of :func:`segment_penetration` (for kernels)."""
+
+
 @twin(cost=POINT)
 def _segments(A, B, H, size, data, grid, start, items, tol, out):
     n = A.shape[0]

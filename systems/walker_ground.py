@@ -24,13 +24,13 @@ from __future__ import annotations
 import numpy as np
 
 from arakne.systems.collide import collide_one
-from arakne.systems.footing import CHUNK, NEAR_SOLID, NEEDS_FIX, PAST_DROP, _feet_rows, _ride_rows
-from arakne.systems.ground_data import _near_boxes
+from arakne.systems.footing import CHUNK, NEAR_SOLID, NEEDS_FIX, PAST_DROP, feet_rows, ride_rows
+from arakne.systems.ground_data import near_boxes
 from arakne.systems.ground_service import FLOOR
 from arakne.systems.jit import njit, prange
 from arakne.systems.parallel import ROW, twin
-from arakne.systems.rhythm import _lead_times
-from arakne.systems.solid_segments import _segments_range
+from arakne.systems.rhythm import lead_times_into
+from arakne.systems.solid_segments import segments_range
 from arakne.systems.terrain_gen import height_at_clamped
 from arakne.systems.tolerances import TERRAIN_SEGMENT_TOL
 
@@ -53,13 +53,13 @@ def _no_room_one(px, py, pz, H, R, size, data, grid, start, items, floor, lift, 
                  half1):  # pragma: no cover - compiled
     """``foot_targets.no_room`` of one foothold: a solid on it or just over it (``room``)."""
     P1[0, 0], P1[0, 1], P1[0, 2] = px, py, pz
-    _near_boxes(P1, room, data, grid, start, items, out1)
+    near_boxes(P1, room, data, grid, start, items, out1)
     if not out1[0]:
         return False
     ax, ay, az = px + lift[0], py + lift[1], pz + lift[2]
     A1[0, 0], A1[0, 1], A1[0, 2] = ax, ay, az
     B1[0, 0], B1[0, 1], B1[0, 2] = px + room[0], py + room[1], pz + room[2]
-    _segments_range(0, 1, A1, B1, H, size, data, grid, start, items, TERRAIN_SEGMENT_TOL, m3)
+    segments_range(0, 1, A1, B1, H, size, data, grid, start, items, TERRAIN_SEGMENT_TOL, m3)
     if m3[0] > ROOM_DEPTH:
         return True
     if height_at_clamped(H, R, size, ax, az) > ay:  # gait.point_in_solid: under the terrain
@@ -93,7 +93,7 @@ def _moves(dt, pos, last_pos, yaw, last_yaw, rhythm, climb, leg_count, speed, st
         vel[o, 2] = (pos[o, 2] - last_pos[o, 2]) / dt
         turn_rate[o] = (((yaw[o] - last_yaw[o]) + _PI) % _TWO_PI - _PI) / dt
         on[o] = rhythm[o] and not climb[o] and leg_count[o] > 0
-    _lead_times(on, speed, step_gap, leg_start, stride_speed, max_stride, aim, pos, yaw, facing, with_facing,
+    lead_times_into(on, speed, step_gap, leg_start, stride_speed, max_stride, aim, pos, yaw, facing, with_facing,
                 lead_time, turn_lo, turn_hi)
 
 
@@ -123,7 +123,7 @@ def _finish(rows, every, spider, climb, stepping, handle, ground_normal, max_ste
     skip = _skip(every, spider, climb, stepping)
     n_legs = spider.shape[0]
     for k in prange((n_legs + CHUNK - 1) // CHUNK):
-        _feet_rows(k * CHUNK, min(n_legs, (k + 1) * CHUNK), spider, skip, handle, ground_normal, max_step_height,
+        feet_rows(k * CHUNK, min(n_legs, (k + 1) * CHUNK), spider, skip, handle, ground_normal, max_step_height,
                    pos, H, size, data, grid, start, items, on_surface, recast)
     n = rows.shape[0]
     for k in prange((n + CHUNK - 1) // CHUNK):
@@ -146,7 +146,7 @@ def _ground(rows, every, dt, lead_on, spider, pos, last_pos, yaw, last_yaw, up, 
     n = rows.shape[0]
     for k in prange((n + CHUNK - 1) // CHUNK):
         lo, hi = k * CHUNK, min(n, (k + 1) * CHUNK)
-        _ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, lead_time,
+        ride_rows(lo, hi, rows, spider, pos, up, fwd, vel, turn_rate, lead_on, lead_steps, max_turn, lead_time,
                    turn_lo, turn_hi, rest_local, root_local, step_gap, leg_speed, reach, max_step_height,
                    default_height, climb, stepping, handle, step_from, H, size, data, grid, start, items, lift,
                    room, clear, drop_slack, origins, roots, points, hit, flags)
@@ -157,7 +157,7 @@ def _ground(rows, every, dt, lead_on, spider, pos, last_pos, yaw, last_yaw, up, 
     skip = _skip(every, spider, climb, stepping)  # as _finish (a parallel loop cannot be called from here)
     n_legs = spider.shape[0]
     for k in prange((n_legs + CHUNK - 1) // CHUNK):
-        _feet_rows(k * CHUNK, min(n_legs, (k + 1) * CHUNK), spider, skip, handle, ground_normal, max_step_height,
+        feet_rows(k * CHUNK, min(n_legs, (k + 1) * CHUNK), spider, skip, handle, ground_normal, max_step_height,
                    pos, H, size, data, grid, start, items, on_surface, recast)
     for k in prange((n + CHUNK - 1) // CHUNK):
         _finish_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, hit, points, target_pos)
@@ -246,12 +246,12 @@ def finish_walker_legs(crowd, rows, every, ground, hit, points, on_surface, reca
 
 def warmup() -> None:
     """Load (or compile) the kernels, serial and parallel, on tiny stand-in crowds (with and without climbers)."""
-    from arakne.systems.footing import _sample_crowd
+    from arakne.systems import footing
     from arakne.systems.ground_data import sample_obstacles
     from arakne.systems.ground_service import Ground
 
     for n in (1, _ground.min_items):
-        c = _sample_crowd(n)
+        c = footing._sample_crowd(n)
         s = n
         c.last_pos, c.yaw, c.last_yaw = c.pos.copy(), np.zeros(s), np.zeros(s)
         c.rhythm, c.leg_count, c.leg_start = np.ones(s, bool), np.ones(s, np.int64), np.arange(s, dtype=np.int64)
