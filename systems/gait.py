@@ -9,6 +9,7 @@ from arakne.systems import climb, ground_service, rhythm
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.footing import swing_clear
 from arakne.systems.frames import level_directions
+from arakne.systems.gait_frame import gait_frame
 from arakne.systems.stepping import advance_steps, choose_steps, lags
 from arakne.systems.params import GAIT
 
@@ -116,11 +117,34 @@ def step_legs(crowd, dt: float, terrain=None, obstacles=None, choose=default_cho
     every gait, the built-in one and a mod's (``mods/wave_gait.py``).  The
     gallop is the built-in choice's: with another ``choose`` (``gallop`` None or
     False) every spider walks.
+
+    The built-in choice for a crowd without climbers is one compiled call
+    (:func:`systems.gait_frame.gait_frame`, the same numbers as the kernels
+    one by one, :func:`step_legs_each`); only the swinging feet by an
+    obstacle come back here.
     """
     if crowd.n_legs == 0:
         return np.zeros(0, dtype=bool)
     if gallop is None:
         gallop = choose is default_choice
+    if choose is default_choice:
+        g = None if terrain is None else ground_service.ground(terrain, obstacles)
+        start, rows, check, done = gait_frame(crowd, dt, g, gallop, GAIT.surface_gap)
+        if done:
+            if rows is not None and check:  # many swinging feet: the parallel build of the ground check
+                rows = rows[swing_clear(crowd, rows, terrain, obstacles, GAIT.surface_gap)]
+            if rows is not None and rows.size:
+                push_out_of_solids(crowd.handle, rows, terrain, obstacles, GAIT.surface_gap,
+                                   toward=crowd.target_pos - crowd.step_from)
+            return start
+    return step_legs_each(crowd, dt, terrain, obstacles, choose, gallop)
+
+
+def step_legs_each(crowd, dt: float, terrain=None, obstacles=None, choose=default_choice,
+                   gallop: bool = True) -> np.ndarray:
+    """:func:`step_legs` kernel by kernel: a mod's choice, a crowd with climbers (and the fused call's reference)."""
+    if crowd.n_legs == 0:
+        return np.zeros(0, dtype=bool)
     on = crowd.rhythm & ~crowd.climb
     lag = lags(crowd.handle, crowd.target_pos)
     lag = climb.stretched_lag(crowd, lag)  # climbers: a foot left near out of reach steps

@@ -20,7 +20,8 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
-                  "arakne.systems.rhythm", "arakne.systems.walker_pose")
+                  "arakne.systems.rhythm", "arakne.systems.walker_pose",
+                  "arakne.systems.gait_frame")
 
 
 def _inputs():
@@ -122,11 +123,12 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import finite, footing, rhythm, stepping
+    from arakne.systems import finite, footing, gait_frame, rhythm, stepping
 
     footing.warmup()
     stepping.warmup()
     rhythm.warmup()
+    gait_frame.warmup()
     finite.warmup()
 
 
