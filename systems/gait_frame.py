@@ -38,16 +38,18 @@ def _gait_frame(dt, allow_gallop, handle, target, step_from, step_t, stepping, l
                 reach, spider, opp, front, back, speed, leg_start, leg_count, rhythm, climb, wave, duty_slow,
                 duty_fall, stride_speed, max_stride, gallop_speed, walk_speed, gait, gait_want, phase, duty, stance,
                 step_rate, swing_rate, swing_extra, steps, pos, with_ground, H, size, data, grid, gstart, items,
-                gap):  # pragma: no cover - compiled
-    """:func:`gait_frame` (see there); returns ``(start, rows, m, left, n_left)``."""
+                gap, start, rows, left):  # pragma: no cover - compiled
+    """:func:`gait_frame` (see there): ``start`` (L,) False on entry, ``rows``, ``left`` (L,) written.
+
+    Returns ``(m, n_left)``: the first ``m`` entries of ``rows`` are the
+    swinging feet, ``n_left`` of them flagged in ``left`` (or
+    :data:`CLIMBERS`, :data:`PARALLEL_SWING`).
+    """
     n_legs = spider.shape[0]
     n_spiders = speed.shape[0]
-    start = np.zeros(n_legs, np.bool_)
-    rows = np.empty(n_legs, np.int64)
-    left = np.zeros(n_legs, np.bool_)
     for s in range(n_spiders):
         if climb[s]:
-            return start, rows, 0, left, CLIMBERS
+            return 0, CLIMBERS
     on = np.empty(n_spiders, np.bool_)
     all_on, any_on = True, False
     for s in range(n_spiders):
@@ -81,23 +83,23 @@ def _gait_frame(dt, allow_gallop, handle, target, step_from, step_t, stepping, l
              np.zeros((1, 3)), False, any_on, spider, swing_rate, swing_extra, hurry, gallop, any_on and any_gallop,
              opp, np.empty(n_legs), np.zeros(n_legs, np.bool_))
     if not with_ground:
-        return start, rows, 0, left, 0
+        return 0, 0
     m = 0
     for r in range(n_legs):  # gait.keep_swing_above_ground: the swinging feet (no climber here)
         if stepping[r]:
             rows[m] = r
             m += 1
     if m == 0:
-        return start, rows, 0, left, 0
+        return 0, 0
     if m * ROW >= PARALLEL_WORK:  # parallel.parallel_for: footing's parallel build is the caller's
-        return start, rows, m, left, PARALLEL_SWING
+        return m, PARALLEL_SWING
     _swing_rows(0, m, rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, gstart, items,
                 gap, PROBE_MARGIN, FLOOR_BELOW, left)
     n_left = 0
     for r in range(m):
         if left[r]:
             n_left += 1
-    return start, rows, m, left, n_left
+    return m, n_left
 
 
 def gait_frame(crowd, dt: float, ground, allow_gallop: bool, gap: float):
@@ -133,12 +135,16 @@ def gait_frame(crowd, dt: float, ground, allow_gallop: bool, gap: float):
     g = _no_ground() if ground is None else ground
     po = g.packed
     c = crowd
-    start, rows, m, left, n_left = _gait_frame(
+    n = len(c.spider)
+    start = np.zeros(n, np.bool_)
+    rows, left = np.empty(n, np.int64), np.empty(n, np.bool_)
+    m, n_left = _gait_frame(
         float(dt), bool(allow_gallop), c.handle, c.target_pos, c.step_from, c.step_t, c.stepping, c.leg_speed,
         c.step_gap, c.step_height, c.reach, c.spider, c.opp, c.front, c.back, c.speed, c.leg_start, c.leg_count,
         c.rhythm, c.climb, c.wave, c.duty_slow, c.duty_fall, c.stride_speed, c.max_stride, c.gallop_speed,
         c.walk_speed, c.gait, c.gait_want, c.phase, c.duty, c.stance, c.step_rate, c.swing_rate, c.swing_extra,
-        c.steps, c.pos, ground is not None, g.heights, g.size, po.data, po.grid, po.start, po.items, float(gap))
+        c.steps, c.pos, ground is not None, g.heights, g.size, po.data, po.grid, po.start, po.items, float(gap),
+        start, rows, left)
     if n_left == CLIMBERS:
         return start, None, False, False
     if n_left == PARALLEL_SWING:
