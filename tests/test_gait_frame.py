@@ -92,3 +92,25 @@ def test_the_fused_gait_leaves_a_big_swing_check_to_its_parallel_build(make_sim)
     want = gait.step_legs_each(ref, 1 / 60, terrain, obstacles)
     assert got.tobytes() == want.tobytes()
     assert _same(crowd, ref) == []
+
+
+def test_the_fused_gait_keeps_a_gallops_pair_together(make_sim):
+    """A galloping pair in the air, one foot's target moved far: both still take the larger step."""
+    sim = make_sim(level(spider((0.0, -15.0), (0.0, 15.0), mover={"move_speed": 6.0}), size=40))
+    crowd = sim.crowd
+    for _ in range(300):
+        sim.step(1 / 60)
+        up = np.flatnonzero(crowd.stepping & (crowd.step_t > 0.0))
+        if crowd.gait[0] == 1 and up.size and crowd.stepping[crowd.opp[up[0]]]:
+            break
+    else:
+        raise AssertionError("no galloping pair in the air")
+    r = up[0]
+    o = crowd.opp[r]
+    assert crowd.step_t[r] == crowd.step_t[o]
+    crowd.target_pos[r, 0] += 3.0  # far off (past lag_extreme step gaps): its step alone would be the larger
+    ref = _copy(crowd)
+    got = gait.step_legs(crowd, 1 / 60, sim.terrain, sim.obstacles)
+    want = gait.step_legs_each(ref, 1 / 60, sim.terrain, sim.obstacles)
+    assert got.tobytes() == want.tobytes() and _same(crowd, ref) == []
+    assert crowd.step_t[r] == crowd.step_t[o]  # the pair together (the gallop's rule of the swing)
