@@ -21,7 +21,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
                   "arakne.systems.rhythm", "arakne.systems.walker_pose", "arakne.systems.arrivals",
-                  "arakne.systems.gait_frame")
+                  "arakne.systems.gait_frame", "arakne.systems.walker_ground")
 
 
 def _inputs():
@@ -123,10 +123,11 @@ def _solids() -> None:
 
 
 def _footing() -> None:
-    from arakne.systems import arrivals, finite, footing, gait_frame, rhythm, stepping
+    from arakne.systems import arrivals, finite, footing, gait_frame, rhythm, stepping, walker_ground
 
     arrivals.warmup()
     footing.warmup()
+    walker_ground.warmup()
     stepping.warmup()
     rhythm.warmup()
     gait_frame.warmup()
