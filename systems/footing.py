@@ -474,6 +474,10 @@ def _swing_rows(lo, hi, rows, spider, handle, step_from, target, step_height, po
                 handle[leg, 2] = pz + nz * s
 
 
+swing_rows = _swing_rows
+"""``swing_rows(lo, hi, ...)``: legs ``lo .. hi-1`` of :func:`swing_clear`'s pass (for other modules' kernels)."""
+
+
 @twin(cost=ROW)
 def _swing(rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, start, items,
            gap, margin, floor_below, left):

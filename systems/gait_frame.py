@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from arakne.systems.footing import FLOOR_BELOW, PROBE_MARGIN, _swing_rows
+from arakne.systems.footing import FLOOR_BELOW, PROBE_MARGIN, swing_rows
 from arakne.systems.jit import njit
 from arakne.systems.parallel import PARALLEL_WORK, ROW
-from arakne.systems.rhythm import GALLOP, _advance_rhythm, _choose_rhythm
-from arakne.systems.stepping import _advance, _choose, _lags
+from arakne.systems.rhythm import GALLOP, advance_rhythm_into, choose_rhythm_into
+from arakne.systems.stepping import advance_into, choose_into, lags_into
 
 __all__ = ["CLIMBERS", "PARALLEL_SWING", "gait_frame", "warmup"]
 
@@ -57,15 +57,15 @@ def _gait_frame(dt, allow_gallop, handle, target, step_from, step_t, stepping, l
         all_on = all_on and on[s]
         any_on = any_on or on[s]
     lag = np.empty(n_legs)
-    _lags(handle, target, lag)
-    _advance_rhythm(speed, leg_speed, step_gap, leg_start, leg_count, stepping, lag, front, opp, wave, on, duty_slow,
+    lags_into(handle, target, lag)
+    advance_rhythm_into(speed, leg_speed, step_gap, leg_start, leg_count, stepping, lag, front, opp, wave, on, duty_slow,
                     duty_fall, stride_speed, max_stride, gallop_speed, walk_speed, allow_gallop, gait, gait_want,
                     phase, duty, stance, step_rate, swing_rate, swing_extra, dt)
     hurry = np.zeros(n_spiders, np.bool_)
     if not all_on:  # gait.default_choice: choose_steps for all, the rhythm's choice over it for the spiders on one
-        _choose(lag, step_gap, stepping, opp, front, back, reach, True, start)
+        choose_into(lag, step_gap, stepping, opp, front, back, reach, True, start)
     if any_on:
-        _choose_rhythm(lag, step_gap, reach, stepping, spider, leg_start, leg_count, opp, front, back, on, gait,
+        choose_rhythm_into(lag, step_gap, reach, stepping, spider, leg_start, leg_count, opp, front, back, on, gait,
                        gait_want, wave, phase, duty, stance, step_rate, start, np.empty(n_legs), np.empty(n_legs),
                        hurry)
     for r in range(n_legs):  # the lift-off
@@ -79,7 +79,7 @@ def _gait_frame(dt, allow_gallop, handle, target, step_from, step_t, stepping, l
     for s in range(n_spiders):
         gallop[s] = gait[s] == GALLOP
         any_gallop = any_gallop or gallop[s]
-    _advance(handle, target, step_from, step_t, stepping, leg_speed, step_gap, step_height, reach, dt,
+    advance_into(handle, target, step_from, step_t, stepping, leg_speed, step_gap, step_height, reach, dt,
              np.zeros((1, 3)), False, any_on, spider, swing_rate, swing_extra, hurry, gallop, any_on and any_gallop,
              opp, np.empty(n_legs), np.zeros(n_legs, np.bool_))
     if not with_ground:
@@ -93,7 +93,7 @@ def _gait_frame(dt, allow_gallop, handle, target, step_from, step_t, stepping, l
         return 0, 0
     if m * ROW >= PARALLEL_WORK:  # parallel.parallel_for: footing's parallel build is the caller's
         return m, PARALLEL_SWING
-    _swing_rows(0, m, rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, gstart, items,
+    swing_rows(0, m, rows, spider, handle, step_from, target, step_height, pos, H, size, data, grid, gstart, items,
                 gap, PROBE_MARGIN, FLOOR_BELOW, left)
     n_left = 0
     for r in range(m):

@@ -508,6 +508,12 @@ def swing_rates(crowd, on: np.ndarray, hurry: np.ndarray) -> tuple:
     return crowd.spider, crowd.swing_rate, crowd.swing_extra, hurry, crowd.gait == GALLOP, crowd.opp
 
 
+advance_rhythm_into = _advance_rhythm
+"""The kernel of :func:`advance_rhythm` (for other modules' kernels)."""
+choose_rhythm_into = _choose_rhythm
+"""The kernel of :func:`choose_rhythm` (for other modules' kernels)."""
+
+
 def warmup() -> None:
     """Load (or compile) the kernels."""
     from arakne.components.crowd import Crowd

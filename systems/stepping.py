@@ -293,6 +293,14 @@ def _advance(handle, target, step_from, step_t, stepping, leg_speed, step_gap, s
         step_t[r] = t
 
 
+lags_into = _lags
+"""``lags_into(handle, target, out)``: the kernel of :func:`lags` (for other modules' kernels)."""
+choose_into = _choose
+"""The kernel of :func:`choose_steps` (for other modules' kernels)."""
+advance_into = _advance
+"""The kernel of :func:`advance_steps` (for other modules' kernels)."""
+
+
 def warmup() -> None:
     """Load (or compile) the kernels."""
     opp, no = np.array([1, 0]), np.array([-1, -1])
