@@ -86,6 +86,11 @@ class Ground:
         return self._derived[name]
 
     @property
+    def top(self) -> float:
+        """The highest height of the terrain (m): a point above it is clear of the terrain."""
+        return self.derived("top", _top)
+
+    @property
     def solids(self) -> "Ground":
         """This ground's obstacles over :data:`FLOOR` (the same square): the obstacles alone."""
         return self.derived("solids", lambda g: Ground(g.terrain, g.obstacles, FLOOR))
@@ -108,7 +113,7 @@ class Ground:
         """``solids.chain_penetration``: (n,) depth of each chain's bones."""
         from arakne.systems.solid_segments import chain_penetration
 
-        return chain_penetration(joints, nbones, self.heights, self.size, self.packed, **kw)
+        return chain_penetration(joints, nbones, self.heights, self.size, self.packed, top=self.top, **kw)
 
     def box_depth(self, centers, up, forward, half, **kw):
         """``solids.box_penetration``: (m,) depth of each oriented box."""
@@ -157,6 +162,10 @@ class Ground:
         from arakne.systems.ground_data import points_near_obstacles
 
         return points_near_obstacles(points, self.packed, margin)
+
+
+def _top(g: Ground) -> float:
+    return float(g.heights.max())
 
 
 _GROUNDS: dict = {}

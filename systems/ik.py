@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import operator
+
 import esper
 import numpy as np
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.ground_service import ground
+from arakne.systems.leg_solve import DONE, LEG_ARRAYS, REFUSED, STRAGGLERS, scratch, solve_and_clear
 from arakne.systems.params import IK
 
 LIFT = np.array([0.0, IK.surface_lift, 0.0])
@@ -243,21 +246,23 @@ def _ring(pole: np.ndarray, foot: np.ndarray, u: np.ndarray) -> np.ndarray:
     return foot + np.cos(a)[:, None, None] * off + np.sin(a)[:, None, None] * side
 
 
-def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles) -> np.ndarray:
+def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles,
+               depth: np.ndarray | None = None) -> np.ndarray:
     """Re-solve the legs whose bones go into a solid, with other poles; keep the clearest.
 
     A candidate only counts if its foot is on its handle as well as the
     plain solve's; among those the least deep wins (ties keep the plain
     solve, then the earlier alternative).  Bone lengths are exact in every
-    candidate (each is a full FABRIK solve).
+    candidate (each is a full FABRIK solve).  ``depth`` (n,) is
+    :func:`chain_penetration` of ``joints`` for every leg when known.
 
     Returns
     -------
     rows : (m,) int
         The legs that were in a solid before this pass.
     """
-    every = np.arange(crowd.n_legs)
-    depth = chain_penetration(crowd, joints, every, terrain, obstacles)
+    if depth is None:
+        depth = chain_penetration(crowd, joints, np.arange(crowd.n_legs), terrain, obstacles)
     rows = np.flatnonzero(depth > IK.clearance)
     if rows.size == 0:
         return rows
@@ -298,6 +303,69 @@ def clear_legs(crowd, joints: np.ndarray, roots: np.ndarray, terrain, obstacles)
     return rows
 
 
+class _Fused:
+    """A crowd's arrays for :func:`~arakne.systems.leg_solve.solve_and_clear` and its scratch.
+
+    Valid while every source is the same object (compared with ``is``); the
+    arrays were checked once to be the kernel's types.
+    """
+
+    __slots__ = ("sources", "work", "every", "ground", "ground_args")
+
+    def __init__(self, sources: tuple):
+        self.sources = sources
+        lengths = sources[6]
+        self.work = scratch(*lengths.shape)
+        self.every = np.arange(lengths.shape[0])
+        self.ground = self.ground_args = None
+
+    def ground_of(self, g) -> tuple:
+        """The kernel's ground arguments of ``g`` (a ``ground_service.Ground``)."""
+        if g is not self.ground:
+            p = g.packed
+            self.ground_args = (g.heights, g.top, g.size, p.data, p.grid, p.start, p.items)
+            self.ground = g
+        return self.ground_args
+
+
+_FUSED: dict = {}
+"""id of a Crowd -> its :class:`_Fused` (the sources are held: a reused id never matches them)."""
+
+_GETTER = operator.attrgetter(*LEG_ARRAYS)
+
+
+def _kernel_types(sources: tuple) -> bool:
+    """Whether the crowd's arrays are the fused kernel's types (else the stage takes its numpy steps)."""
+    pos, up, fwd, root_local, pole_local, spider, lengths, handle, nbones, iters, tol, pole, joints = sources
+    if not all(isinstance(a, np.ndarray) and a.flags.c_contiguous and a.flags.writeable and a.flags.aligned
+               for a in sources):
+        return False
+    if lengths.ndim != 2:
+        return False
+    n, k = lengths.shape
+    shapes = ((pos, None, np.float64), (up, pos.shape, np.float64), (fwd, pos.shape, np.float64),
+              (root_local, (n, 3), np.float64), (pole_local, (n, 3), np.float64), (spider, (n,), np.int64),
+              (lengths, (n, k), np.float64), (handle, (n, 3), np.float64), (nbones, (n,), np.int64),
+              (iters, (n,), np.int64), (tol, (n,), np.float64), (pole, (n, 3), np.float64),
+              (joints, (n, k + 1, 3), np.float64))
+    return pos.ndim == 2 and pos.shape[1] == 3 and all(
+        a.dtype == dtype and (shape is None or a.shape == shape) for a, shape, dtype in shapes)
+
+
+def _fused(crowd) -> _Fused | None:
+    """The crowd's :class:`_Fused`, or None when its arrays are not the kernel's types."""
+    sources = _GETTER(crowd)
+    f = _FUSED.get(id(crowd))
+    if f is not None and all(map(operator.is_, sources, f.sources)):
+        return f
+    if not _kernel_types(sources):
+        return None
+    if len(_FUSED) >= 16:  # crowds of closed simulations
+        _FUSED.clear()
+    f = _FUSED[id(crowd)] = _Fused(sources)
+    return f
+
+
 def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     """One batched FABRIK call for every leg of every spider, then the clearance pass.
 
@@ -306,7 +374,37 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
 
     With a ground given, the chains that go more than ``IK.clearance`` into a
     solid are solved again with other poles (:func:`clear_legs`).
+
+    One compiled call (:func:`~arakne.systems.leg_solve.solve_and_clear`)
+    places, solves and measures every leg; the numpy steps finish the rare
+    frames it leaves (a straggler, a chain in a solid), from its results, and
+    take over a crowd whose arrays are not the kernel's types or whose inputs
+    it refuses (:func:`solve_legs_steps`, the same bits).
     """
+    if crowd.n_legs == 0:
+        return
+    f = _fused(crowd)
+    if f is None:
+        solve_legs_steps(crowd, terrain, obstacles)
+        return
+    g = None if terrain is None else f.ground_of(ground(terrain, obstacles))
+    answer = solve_and_clear(f.sources, f.work, g, IK.warm_start, IK.surface_lift, IK.clearance)
+    if answer == DONE:
+        return
+    if answer == REFUSED:  # the checked solve says what is wrong
+        solve_legs_steps(crowd, terrain, obstacles)
+        return
+    roots, joints, miss, _, depth = f.work
+    if answer == STRAGGLERS:
+        joints = _stragglers(crowd, f.every, roots, crowd.pole, joints, miss, crowd.tolerance)
+        depth = None
+    if terrain is not None:
+        clear_legs(crowd, joints, roots, terrain, obstacles, depth)
+    crowd.joints[:] = joints
+
+
+def solve_legs_steps(crowd, terrain=None, obstacles=None) -> None:
+    """:func:`solve_legs` in numpy steps (:func:`solve_rows`, :func:`clear_legs`) for any crowd."""
     n = crowd.n_legs
     if n == 0:
         return

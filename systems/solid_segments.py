@@ -401,7 +401,8 @@ def _chains(joints, nbones, lift, H, top, size, data, grid, start, items, tol, o
                       min(n, (b + 1) * CHAIN_BLOCK))
 
 
-def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
+def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL,
+                      top=None) -> np.ndarray:
     """Deepest penetration of any bone of each chain into the ground's solids.
 
     The same depth as :func:`segment_penetration` over the chain's real bones,
@@ -417,6 +418,8 @@ def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TE
         Every bone is tested this much higher (m).
     tol : float
         Terrain accuracy, as :func:`segment_penetration`.
+    top : float, optional
+        ``heights.max()`` when known (``ground_service.Ground.top``).
 
     Returns
     -------
@@ -429,6 +432,7 @@ def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TE
     H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(J.shape[0])
-    _chains(J.shape[0] * max(J.shape[1] - 1, 1), J, nb, float(lift), H, float(H.max()), float(size), po.data, po.grid,
+    top = float(H.max()) if top is None else float(top)
+    _chains(J.shape[0] * max(J.shape[1] - 1, 1), J, nb, float(lift), H, top, float(size), po.data, po.grid,
             po.start, po.items, float(tol), out)
     return out

@@ -20,7 +20,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
-                  "arakne.systems.rhythm", "arakne.systems.walker_pose")
+                  "arakne.systems.rhythm", "arakne.systems.walker_pose", "arakne.systems.leg_solve")
 
 
 def _inputs():
@@ -131,10 +131,11 @@ def _footing() -> None:
 
 
 def _fabrik() -> None:
-    from arakne.systems import fabrik, frames
+    from arakne.systems import fabrik, frames, leg_solve
 
     fabrik.warmup()
     frames.warmup()
+    leg_solve.warmup()
 
 
 def _navigation() -> None:

@@ -89,5 +89,8 @@ def test_nothing_to_clear_costs_no_resolve(make_sim, monkeypatch):
     calls = []
     real = ik.solve_rows
     monkeypatch.setattr(ik, "solve_rows", lambda *a: calls.append(len(a[1])) or real(*a))
+    monkeypatch.setattr(ik, "alternative_poles", lambda *a: calls.append("alternatives"))
     ik.solve_legs(c, Terrain(dirty=False), Obstacles())
-    assert calls == [c.n_legs]  # one solve for every leg, no alternatives
+    assert calls == []  # the stage's one fused call solved every leg (systems/leg_solve.py)
+    ik.solve_legs_steps(c, Terrain(dirty=False), Obstacles())
+    assert calls == [c.n_legs]  # in numpy steps: one solve for every leg, no alternatives

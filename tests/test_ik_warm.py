@@ -54,13 +54,18 @@ def test_planted_legs_start_warm_and_only_their_knees_move(make_sim, monkeypatch
     steps, the same feet, the same body) but for the knees of planted legs, which drift from the
     history-free pose over a stance and are back on it once the foot lifts."""
     seen = []
-    real = ik.solve_from_pole
+    real, real_steps = ik.solve_and_clear, ik.solve_from_pole
 
-    def spy(*a, prev=None, **k):
+    def spy(legs, work, ground, warm, *a, **k):  # the stage's fused call (its joints: last frame's)
+        seen.append(warm)
+        return real(legs, work, ground, warm, *a, **k)
+
+    def spy_steps(*a, prev=None, **k):  # the numpy steps (a frame the fused call leaves them)
         seen.append(prev is not None)
-        return real(*a, prev=prev, **k)
+        return real_steps(*a, prev=prev, **k)
 
-    monkeypatch.setattr(ik, "solve_from_pole", spy)
+    monkeypatch.setattr(ik, "solve_and_clear", spy)
+    monkeypatch.setattr(ik, "solve_from_pole", spy_steps)
     switch(monkeypatch, True)
     warm = run_records(make_sim(walker()), 300)
     assert sum(seen) >= 300  # every frame's solve (the clearance pass's other poses start cold)

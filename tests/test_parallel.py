@@ -23,8 +23,8 @@ def _twins():
 def test_every_twin_has_a_serial_and_a_parallel_build_with_their_own_cache_files():
     """numba's cache key ignores the compile options: the two builds must not share an entry."""
     twins = list(_twins())
-    assert len(twins) == 17  # the 16 serial/parallel pairs, less the picking rays (now the solids' ray kernel),
-    # and the box depths (parallel only before), and the body stage's fused walker kernel
+    assert len(twins) == 18  # the 16 serial/parallel pairs, less the picking rays (now the solids' ray kernel),
+    # and the box depths (parallel only before), and the body stage's fused walker kernel, and the ik stage's
     paths = set()
     for t in twins:
         assert t.parallel.targetoptions.get("parallel") and not t.serial.targetoptions.get("parallel")
