@@ -19,12 +19,13 @@ kernel family:
 :meth:`Ground.boxes_collide`  yaw-rotated boxes against the ground
 :meth:`Ground.height`       the terrain's height under points (``terrain_gen.height_at``)
 :meth:`Ground.near`         which points are near an obstacle's bounds (a cheap pre-test)
+:attr:`Ground.top`          the terrain's highest height (a point above it is clear of it)
 :attr:`Ground.solids`       the same obstacles over a floor far below: queries of
                             the obstacles alone (a slope is no wall; :func:`solids`
                             without a terrain)
 ==========================  =====================================================
 
-The fused kernels (``systems.footing``) read :attr:`Ground.heights`,
+The fused kernels (``systems.footing``, ``systems.leg_solve``) read :attr:`Ground.heights`,
 :attr:`Ground.size` and :attr:`Ground.packed` directly.
 
 A :class:`Ground` is rebuilt when the terrain's or the obstacles' ``version``

@@ -21,7 +21,7 @@ import numpy as np
 
 from arakne.systems.fabrik_lanes import _pole_range
 from arakne.systems.fabrik_passes import BLOCK
-from arakne.systems.ground_data import pack_obstacles
+from arakne.systems.ground_data import WIDTH
 from arakne.systems.jit import prange
 from arakne.systems.parallel import CHAIN, twin
 from arakne.systems.solid_segments import CHAIN_BLOCK, _chains_range
@@ -45,13 +45,10 @@ LEG_ARRAYS = ("pos", "up", "forward", "root_local", "pole_local", "spider", "len
               "iterations", "tolerance", "pole", "joints")
 
 
-def _no_ground():
-    po = pack_obstacles(None)
-    return (np.zeros((2, 2)), 0.0, 1.0, po.data, po.grid, po.start, po.items)
-
-
-#: the ground arguments of a solve with no ground (never read: the same types as a ground's)
-NO_GROUND = _no_ground()
+#: the ground arguments of a solve with no ground (never read; the types of a ground's, an empty
+#: ``ground_data.PackedObstacles``)
+NO_GROUND = (np.zeros((2, 2)), 0.0, 1.0, np.zeros((0, WIDTH)), np.array([0.0, 0.0, 1.0, 1.0, 0.0, 0.0]),
+             np.zeros(1, np.int64), np.zeros(0, np.int64))
 
 
 @twin(cost=CHAIN)
@@ -148,9 +145,10 @@ def solve_and_clear(legs: tuple, work: tuple, ground: tuple, warm: bool, lift: f
 def warmup() -> None:
     """Compile (or load) the kernel, serial and parallel, with and without a ground, warm and cold."""
     from arakne.systems.ground_data import sample_obstacles
+    from arakne.systems.ground_service import Ground
 
-    po = pack_obstacles(sample_obstacles())
-    H = np.zeros((3, 3))
+    g = Ground.of(np.zeros((3, 3)), 4.0, sample_obstacles())
+    p = g.packed
     for n in (1, _solve_clear.min_items):
         fwd = np.zeros((1, 3))
         fwd[0, 2] = 1.0
@@ -161,5 +159,5 @@ def warmup() -> None:
                 np.full(n, 2, np.int64), np.full(n, 10, np.int64), np.full(n, 1e-3), np.empty((n, 3)),
                 np.zeros((n, 3, 3)))
         work = scratch(n, 2)
-        for ground, warm in ((None, False), ((H, 0.0, 4.0, po.data, po.grid, po.start, po.items), True)):
+        for ground, warm in ((None, False), ((g.heights, g.top, g.size, p.data, p.grid, p.start, p.items), True)):
             solve_and_clear(legs, work, ground, warm, 1e-3, 0.01)
