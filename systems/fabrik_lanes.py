@@ -5,7 +5,7 @@ leaves (a fallback direction, a re-seed, padding, the straight layout or many
 iterations) go to the scalar :func:`systems.fabrik_passes._solve_range`, so the
 results are bit for bit those of :func:`systems.fabrik.solve` (tested).
 
-The warm start (``IK.warm_start``, off by default): :func:`_pole_range` puts the chains that
+The warm start (``IK.warm_start``, off by default): :func:`pole_range` puts the chains that
 :func:`_warm_fits` in lanes of their own, started from last frame's joints moved with their
 roots (a group of lanes iterates until its slowest chain is done, so warm chains are not mixed
 with cold ones); the ones the lanes flag are solved cold. While the kernels run as Python,
@@ -468,7 +468,7 @@ def _warm_fits(c, out, prev, lengths, targets):
 
 
 @njit(cache=True, nogil=True)
-def _pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
+def pole_range(lo, hi, from_body, pos, up, fwd, root_local, pole_local, owner,
                 roots, poles, lengths, targets, nbones, iters, tols, out,
                 miss, bad, prev, warm):
     """Chains ``lo .. hi-1`` of :func:`solve_from_pole`: start pose, solve, miss.
@@ -577,5 +577,5 @@ def solve_pole_chains(from_body, pos, up, fwd, root_local, pole_local, owner, ro
                       nbones, iters, tols, out, miss, bad, prev, warm):
     n = out.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
-        _pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), from_body, pos, up, fwd, root_local, pole_local,
+        pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), from_body, pos, up, fwd, root_local, pole_local,
                     owner, roots, poles, lengths, targets, nbones, iters, tols, out, miss, bad, prev, warm)

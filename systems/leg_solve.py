@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from arakne.systems.fabrik_lanes import _pole_range
+from arakne.systems.fabrik_lanes import pole_range
 from arakne.systems.fabrik_passes import BLOCK
 from arakne.systems.ground_data import WIDTH
 from arakne.systems.jit import prange
 from arakne.systems.parallel import CHAIN, twin
-from arakne.systems.solid_segments import CHAIN_BLOCK, _chains_range
+from arakne.systems.solid_segments import CHAIN_BLOCK, chains_range
 from arakne.systems.tolerances import TERRAIN_SEGMENT_TOL
 
 __all__ = ["DONE", "REFUSED", "STRAGGLERS", "IN_SOLID", "LEG_ARRAYS", "NO_GROUND", "scratch", "solve_and_clear",
@@ -63,7 +63,7 @@ def _solve_clear(pos, up, fwd, root_local, pole_local, owner, lengths, handle, n
         if nbones[c] < 0 or nbones[c] > k or owner[c] < 0 or owner[c] >= s:
             return REFUSED
     for b in prange((n + BLOCK - 1) // BLOCK):
-        _pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), True, pos, up, fwd, root_local, pole_local, owner,
+        pole_range(b * BLOCK, min(n, (b + 1) * BLOCK), True, pos, up, fwd, root_local, pole_local, owner,
                     roots, pole, lengths, handle, nbones, iters, tols, out, miss, bad, joints, warm)
     for c in range(n):
         if bad[c]:
@@ -73,7 +73,7 @@ def _solve_clear(pos, up, fwd, root_local, pole_local, owner, lengths, handle, n
             return STRAGGLERS
     if on_ground:
         for b in prange((n + CHAIN_BLOCK - 1) // CHAIN_BLOCK):
-            _chains_range(out, nbones, lift, H, top, size, data, grid, start, items, seg_tol, depth,
+            chains_range(out, nbones, lift, H, top, size, data, grid, start, items, seg_tol, depth,
                           b * CHAIN_BLOCK, min(n, (b + 1) * CHAIN_BLOCK))
         for c in range(n):
             if depth[c] > clearance:

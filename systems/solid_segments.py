@@ -236,7 +236,7 @@ def _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
     :func:`terrain_depth_max` finds such a segment clear (0) too: a cheap
     exact pre-test, tried when at most ``QUICK_EXIT_VERTICES`` vertices are
     under the segment (a bone; a long segment goes straight to the walk).
-    Inlined by numba (``inline="always"``): in :func:`_chains_range` a plain
+    Inlined by numba (``inline="always"``): in :func:`chains_range` a plain
     call measured up to 18 % slower than the test written out (8 000 legs),
     inlined no slower (CHANGELOG.md).
     """
@@ -363,7 +363,7 @@ CHAIN_BLOCK = 64
 
 
 @njit(cache=True, nogil=True)
-def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, lo, hi):
+def chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, lo, hi):
     """Depth of chains ``lo .. hi-1`` (see :func:`chain_penetration`); ``top`` is ``H.max()``.
 
     A bone above every height vertex (``top``) or above those under it
@@ -397,7 +397,7 @@ def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, 
 def _chains(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out):
     n = joints.shape[0]
     for b in prange((n + CHAIN_BLOCK - 1) // CHAIN_BLOCK):
-        _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, b * CHAIN_BLOCK,
+        chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, b * CHAIN_BLOCK,
                       min(n, (b + 1) * CHAIN_BLOCK))
 
 
