@@ -19,12 +19,13 @@ kernel family:
 :meth:`Ground.boxes_collide`  yaw-rotated boxes against the ground
 :meth:`Ground.height`       the terrain's height under points (``terrain_gen.height_at``)
 :meth:`Ground.near`         which points are near an obstacle's bounds (a cheap pre-test)
+:attr:`Ground.top`          the terrain's highest height (a point above it is clear of it)
 :attr:`Ground.solids`       the same obstacles over a floor far below: queries of
                             the obstacles alone (a slope is no wall; :func:`solids`
                             without a terrain)
 ==========================  =====================================================
 
-The fused kernels (``systems.footing``) read :attr:`Ground.heights`,
+The fused kernels (``systems.footing``, ``systems.leg_solve``) read :attr:`Ground.heights`,
 :attr:`Ground.size` and :attr:`Ground.packed` directly.
 
 A :class:`Ground` is rebuilt when the terrain's or the obstacles' ``version``
@@ -86,6 +87,11 @@ class Ground:
         return self._derived[name]
 
     @property
+    def top(self) -> float:
+        """The highest height of the terrain (m): a point above it is clear of the terrain."""
+        return self.derived("top", _top)
+
+    @property
     def solids(self) -> "Ground":
         """This ground's obstacles over :data:`FLOOR` (the same square): the obstacles alone."""
         return self.derived("solids", lambda g: Ground(g.terrain, g.obstacles, FLOOR))
@@ -108,7 +114,7 @@ class Ground:
         """``solids.chain_penetration``: (n,) depth of each chain's bones."""
         from arakne.systems.solid_segments import chain_penetration
 
-        return chain_penetration(joints, nbones, self.heights, self.size, self.packed, **kw)
+        return chain_penetration(joints, nbones, self.heights, self.size, self.packed, top=self.top, **kw)
 
     def box_depth(self, centers, up, forward, half, **kw):
         """``solids.box_penetration``: (m,) depth of each oriented box."""
@@ -157,6 +163,10 @@ class Ground:
         from arakne.systems.ground_data import points_near_obstacles
 
         return points_near_obstacles(points, self.packed, margin)
+
+
+def _top(g: Ground) -> float:
+    return float(g.heights.max())
 
 
 _GROUNDS: dict = {}

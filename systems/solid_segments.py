@@ -236,7 +236,7 @@ def _terrain_clear(H, R, size, ax, ay, az, bx, by, bz):
     :func:`terrain_depth_max` finds such a segment clear (0) too: a cheap
     exact pre-test, tried when at most ``QUICK_EXIT_VERTICES`` vertices are
     under the segment (a bone; a long segment goes straight to the walk).
-    Inlined by numba (``inline="always"``): in :func:`_chains_range` a plain
+    Inlined by numba (``inline="always"``): in :func:`chains_range` a plain
     call measured up to 18 % slower than the test written out (8 000 legs),
     inlined no slower (CHANGELOG.md).
     """
@@ -367,7 +367,7 @@ CHAIN_BLOCK = 64
 
 
 @njit(cache=True, nogil=True)
-def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, lo, hi):
+def chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, lo, hi):
     """Depth of chains ``lo .. hi-1`` (see :func:`chain_penetration`); ``top`` is ``H.max()``.
 
     A bone above every height vertex (``top``) or above those under it
@@ -401,11 +401,12 @@ def _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, 
 def _chains(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out):
     n = joints.shape[0]
     for b in prange((n + CHAIN_BLOCK - 1) // CHAIN_BLOCK):
-        _chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, b * CHAIN_BLOCK,
+        chains_range(joints, nbones, lift, H, top, size, data, grid, start, items, tol, out, b * CHAIN_BLOCK,
                       min(n, (b + 1) * CHAIN_BLOCK))
 
 
-def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL) -> np.ndarray:
+def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TERRAIN_SEGMENT_TOL,
+                      top=None) -> np.ndarray:
     """Deepest penetration of any bone of each chain into the ground's solids.
 
     The same depth as :func:`segment_penetration` over the chain's real bones,
@@ -421,6 +422,8 @@ def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TE
         Every bone is tested this much higher (m).
     tol : float
         Terrain accuracy, as :func:`segment_penetration`.
+    top : float, optional
+        ``heights.max()`` when known (``ground_service.Ground.top``).
 
     Returns
     -------
@@ -433,6 +436,7 @@ def chain_penetration(joints, nbones, heights, size, obstacles, lift=0.0, tol=TE
     H = as_heights(heights)
     po = pack_obstacles(obstacles)
     out = np.empty(J.shape[0])
-    _chains(J.shape[0] * max(J.shape[1] - 1, 1), J, nb, float(lift), H, float(H.max()), float(size), po.data, po.grid,
+    top = float(H.max()) if top is None else float(top)
+    _chains(J.shape[0] * max(J.shape[1] - 1, 1), J, nb, float(lift), H, top, float(size), po.data, po.grid,
             po.start, po.items, float(tol), out)
     return out
