@@ -32,7 +32,7 @@ import numpy as np
 
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
-from arakne.systems.pathplan import follow_paths, frame_start, plan, straight_clear_many
+from arakne.systems.pathplan import follow_paths, frame_and_follow, plan, same_words, straight_clear_many
 from arakne.systems.tops import off_map, plan_from_top
 from arakne.systems.params import NAVIGATE
 
@@ -58,6 +58,52 @@ def world_key(terrain, obstacles) -> tuple:
     ob = b"".join(np.ascontiguousarray(a, dtype=np.float64).tobytes()
                   for a in (obstacles.boxes, obstacles.ramps, obstacles.spheres, obstacles.cylinders))
     return (terrain.version, id(terrain.heights), float(terrain.size), obstacles.version, hash(ob))
+
+
+def _watched(a):
+    """The words of float64 C-contiguous array ``a`` as a live (n,) int64 view, or None for another array."""
+    if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
+        return None
+    return a.reshape(-1).view(np.int64)
+
+
+class WorldWatch:
+    """Tells cheaply whether :func:`world_key` changed since the ground it last saw.
+
+    It keeps the key, the obstacle arrays and a copy of their bits: while the
+    terrain's figures and the obstacles' version are those of the key and the
+    arrays are the same objects holding the same bits (one compiled pass over
+    them, no hashing), the key is the same.  Anything else (a replaced array,
+    one of another type) is left to :func:`world_key`.
+    """
+
+    __slots__ = ("key", "figures", "arrays", "words", "copies")
+
+    def __init__(self) -> None:
+        self.key = None
+        self.figures = None
+        self.arrays = ()
+        self.words = None
+        self.copies = None
+
+    def changed(self, terrain, obstacles) -> bool:
+        """Whether the world's key differs from the one of the last call (and remember the new one)."""
+        arrays = (obstacles.boxes, obstacles.ramps, obstacles.spheres, obstacles.cylinders)
+        figures = (terrain.version, id(terrain.heights), float(terrain.size), obstacles.version)
+        if (self.words is not None and figures == self.figures and arrays[0] is self.arrays[0]
+                and arrays[1] is self.arrays[1] and arrays[2] is self.arrays[2] and arrays[3] is self.arrays[3]):
+            w, c = self.words, self.copies
+            if same_words(w[0], c[0], w[1], c[1], w[2], c[2], w[3], c[3]):
+                return False
+        key = world_key(terrain, obstacles)
+        new = key != self.key
+        self.key, self.figures, self.arrays = key, figures, arrays
+        words = tuple(_watched(a) for a in arrays)
+        if all(w is not None for w in words):
+            self.words, self.copies = words, tuple(w.copy() for w in words)
+        else:
+            self.words = self.copies = None
+        return new
 
 
 def shape_key(crowd, s: int) -> tuple:
@@ -128,12 +174,14 @@ class NavigateProcessor(esper.Processor):
         """(terrain, obstacles) of the newest ground, for the rebuilds that start when one finishes."""
         self.build_work = 0
         """Work units the last frame spent rebuilding maps (<= WORK_PER_FRAME)."""
-        self._world: tuple | None = None
+        self._world = WorldWatch()
         self._size: float | None = None
         self._crowd_id: int | None = None
         self._goal: np.ndarray = np.zeros((0, 2))
         self._planned: np.ndarray = np.zeros(0, bool)
         self._blocked_run: np.ndarray = np.zeros(0, np.int64)
+        self._flags = np.empty((3, 0), bool)
+        """Scratch for each frame's (s,) moved, stuck and want flags."""
 
     # -- caches ---------------------------------------------------------------
     def grid_for(self, crowd, s: int, terrain, obstacles, key: tuple | None = None) -> NavGrid:
@@ -237,22 +285,28 @@ class NavigateProcessor(esper.Processor):
         ensure_nav_arrays(crowd)
         if self._crowd_id != id(crowd) or len(self._goal) != crowd.n_spiders:
             self._reset(crowd)
-        key = world_key(terrain, obstacles)
-        if key != self._world:
-            self._world = key
+        if self._world.changed(terrain, obstacles):
             self._world_changed(terrain, obstacles)
-        self._advance_builds()
+        if self.builds:
+            self._advance_builds()
+        else:
+            self.build_work = 0
 
         # the distance walked, the blocked frames, who wants a plan; no path for a spider that does not walk
-        # by the map (a climbing spider goes straight over, not round): one pass
+        # by the map (a climbing spider goes straight over, not round); then, when nobody wants a plan, the
+        # corners followed: one compiled call
         n = crowd.n_spiders
-        moved, stuck, want = np.empty(n, bool), np.empty(n, bool), np.empty(n, bool)
+        flags = self._flags
+        if flags.shape[1] != n:
+            flags = self._flags = np.empty((3, n), bool)
+        moved, stuck, want = flags
         if not (self._blocked_run.dtype == np.int64 and self._blocked_run.flags.c_contiguous):
             self._blocked_run = np.ascontiguousarray(self._blocked_run, np.int64)
-        planning = frame_start(crowd.pos, crowd.walk_from, crowd.distance_walked, crowd.blocked, self._blocked_run,
-                               crowd.navigate, crowd.climb, crowd.has_target, self._goal, crowd.target,
-                               self._planned, NAVIGATE.replan_blocked, crowd.path_len, crowd.unreachable, moved,
-                               stuck, want)
+        planning = frame_and_follow(crowd.pos, crowd.walk_from, crowd.distance_walked, crowd.blocked,
+                                    self._blocked_run, crowd.navigate, crowd.climb, crowd.has_target, self._goal,
+                                    crowd.target, self._planned, NAVIGATE.replan_blocked, crowd.path_len,
+                                    crowd.unreachable, moved, stuck, want, crowd.path, crowd.path_next,
+                                    NAVIGATE.corner_radius, crowd.corner, crowd.corner_final)
         if planning:
             late = np.zeros(n, bool)
             rows = np.flatnonzero(want)
@@ -260,7 +314,7 @@ class NavigateProcessor(esper.Processor):
             # a new target whose plan waits: walk straight at it meanwhile
             crowd.path_len[late] = 0
             crowd.unreachable[late] = False
-        self._follow(crowd, crowd.pos[:, [0, 2]])
+            self._follow(crowd, crowd.pos[:, [0, 2]])
 
     def _plan_rows(self, crowd, rows, moved, stuck, late, terrain, obstacles) -> None:
         """Plan spiders ``rows`` (ascending): at most NAVIGATE.plans_per_frame searches, lowest rows first.

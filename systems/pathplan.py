@@ -232,6 +232,39 @@ def frame_start(pos, walk_from, distance_walked, blocked, blocked_run, navigate,
     return count
 
 
+@njit(cache=True, nogil=True)
+def frame_and_follow(pos, walk_from, distance_walked, blocked, blocked_run, navigate, climb, has_target, goal, target,
+                     planned, replan_blocked, path_len, unreachable, moved, stuck, want, path, path_next, radius,
+                     corner, corner_final) -> int:
+    """:func:`frame_start`, then, when no spider wants a plan, :func:`follow_paths` from the bodies' xz.
+
+    The arguments are those of the two (``xz`` is ``pos``'s x and z).  Returns
+    how many want a plan: when some do, nothing is followed (the caller plans
+    them, then calls :func:`follow_paths` itself).
+    """
+    count = frame_start(pos, walk_from, distance_walked, blocked, blocked_run, navigate, climb, has_target, goal,
+                        target, planned, replan_blocked, path_len, unreachable, moved, stuck, want)
+    if count == 0:
+        n = pos.shape[0]
+        xz = np.empty((n, 2))
+        for i in range(n):
+            xz[i, 0], xz[i, 1] = pos[i, 0], pos[i, 2]
+        follow_paths(path, path_len, path_next, xz, target, radius, corner, corner_final)
+    return count
+
+
+@njit(cache=True, nogil=True)
+def same_words(a0, b0, a1, b1, a2, b2, a3, b3) -> bool:
+    """Whether each ``a`` holds the words of its ``b`` ((n,) int64 each; four pairs: the obstacle arrays' bits)."""
+    for a, b in ((a0, b0), (a1, b1), (a2, b2), (a3, b3)):
+        if a.shape[0] != b.shape[0]:
+            return False
+        for i in range(a.shape[0]):
+            if a[i] != b[i]:
+                return False
+    return True
+
+
 def grid_path(grid: NavGrid, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
     """Cheapest 8-neighbour cell path (pyastar2d), or None when there is none."""
     if start == goal:

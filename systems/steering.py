@@ -13,6 +13,7 @@ from arakne.systems.waypoints import next_waypoints
 from arakne.systems.frames import forward_on
 from arakne.systems.modes import modes_of
 from arakne.systems.params import STEERING
+from arakne.systems.walker_steer import SERIAL_MOST, steer_walkers
 
 
 def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None:
@@ -44,6 +45,51 @@ def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None
         crowd.speed[climbers[back]] = 0.0
 
 
+def steer_unfused(crowd, modes, dt: float, half: float) -> np.ndarray:
+    """The ``steering`` stage's steps one array at a time (:func:`systems.walker_steer.steer_walkers` fuses them).
+
+    Moves the walkers (``modes.walkers``) in ``crowd``; returns (s,) bool, the
+    walkers that arrived (at their final target, or stopped by a crowd there).
+    The stage takes this way for crowds whose avoidance runs in parallel.
+    """
+    w = slice(None) if modes.every_walker else modes.walkers
+    planned = len(crowd.corner) == crowd.n_spiders  # the navigate stage ran
+    # every spider's wanted move: the avoidance below bends the walkers' round all of them
+    new_xz, new_yaw, speed, arrived = arrive(
+        crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
+        crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt,
+        final=crowd.corner_final if planned else None,
+        facing=crowd.facing if len(crowd.facing) == crowd.n_spiders else None)
+    if crowd.avoid.any():
+        aim = crowd.corner if planned else crowd.target
+        new_xz, crowded = keep_clear(crowd, new_xz, dt, aim, crowd.corner_final if planned else None)
+        arrived |= crowded  # others stand on the target: this is as near as it gets
+    crowd.pos[w, 0] = np.clip(new_xz[w, 0], -half, half)
+    crowd.pos[w, 2] = np.clip(new_xz[w, 1], -half, half)
+    crowd.yaw[w] = new_yaw[w]
+    crowd.forward[w] = forward_on(crowd.up[w], new_yaw[w], crowd.forward[w])  # the heading, in the body plane
+    crowd.speed[w] = speed[w]
+    if not modes.every_walker:
+        arrived[modes.climbers] = False
+    return arrived
+
+
+def steer_fused(crowd, dt: float, half: float) -> tuple[np.ndarray, int]:
+    """:func:`steer_unfused` in one compiled call (:func:`systems.walker_steer.steer_walkers`); and how many arrived.
+
+    For crowds of at most :data:`systems.walker_steer.SERIAL_MOST` spiders.
+    """
+    n = crowd.n_spiders
+    planned = len(crowd.corner) == n  # the navigate stage ran
+    facing = crowd.facing
+    has_facing = len(facing) == n
+    return steer_walkers(crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
+                         crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, float(dt),
+                         crowd.corner_final if planned else crowd.has_target, planned,
+                         facing if has_facing else crowd.yaw, has_facing, crowd.avoid, crowd.size, crowd.up,
+                         crowd.forward, crowd.speed, crowd.climb, half)
+
+
 class SteeringProcessor(esper.Processor):
     """Moves every walker toward its target (xz and yaw only; ``body`` sets y).
 
@@ -68,26 +114,14 @@ class SteeringProcessor(esper.Processor):
         modes = modes_of(crowd)
         if modes.walkers.size == 0:
             return
-        w = slice(None) if modes.every_walker else modes.walkers
-        planned = len(crowd.corner) == crowd.n_spiders  # the navigate stage ran
-        # every spider's wanted move: the avoidance below bends the walkers' round all of them
-        new_xz, new_yaw, speed, arrived = arrive(
-            crowd.pos, crowd.yaw, crowd.corner if planned else crowd.target, crowd.has_target,
-            crowd.move_speed, crowd.slow_distance, crowd.stop_distance, crowd.turn_speed, dt,
-            final=crowd.corner_final if planned else None,
-            facing=crowd.facing if len(crowd.facing) == crowd.n_spiders else None)
-        if crowd.avoid.any():
-            aim = crowd.corner if planned else crowd.target
-            new_xz, crowded = keep_clear(crowd, new_xz, dt, aim, crowd.corner_final if planned else None)
-            arrived |= crowded  # others stand on the target: this is as near as it gets
+        n = crowd.n_spiders
         half = the_ground()[0].size / 2.0  # the body never leaves the terrain square
-        crowd.pos[w, 0] = np.clip(new_xz[w, 0], -half, half)
-        crowd.pos[w, 2] = np.clip(new_xz[w, 1], -half, half)
-        crowd.yaw[w] = new_yaw[w]
-        crowd.forward[w] = forward_on(crowd.up[w], new_yaw[w], crowd.forward[w])  # the heading, in the body plane
-        crowd.speed[w] = speed[w]
-        if not modes.every_walker:
-            arrived[modes.climbers] = False
+        if n > SERIAL_MOST:  # the avoidance runs in parallel: the steps one by one
+            arrived = steer_unfused(crowd, modes, dt, half)
+        else:
+            arrived, count = steer_fused(crowd, dt, half)
+            if not count:
+                return
         route = the_route()
         if route is not None and arrived.any():
             next_waypoints(route, crowd.waypoint, crowd.target, arrived)

@@ -20,7 +20,7 @@ KERNEL_MODULES = ("arakne.systems.ground_data", "arakne.systems.terrain_gen", "a
                   "arakne.systems.pathplan", "arakne.systems.avoid",
                   "arakne.systems.frames", "arakne.systems.navgrid", "arakne.systems.body_box",
                   "arakne.systems.footing", "arakne.systems.stepping", "arakne.systems.finite", "arakne.systems.arrive",
-                  "arakne.systems.rhythm", "arakne.systems.walker_pose")
+                  "arakne.systems.rhythm", "arakne.systems.walker_pose", "arakne.systems.walker_steer")
 
 
 def _inputs():
@@ -168,6 +168,15 @@ def _navigation() -> None:
                            np.ones(many), np.ones(many, bool))
     avoid.keep_apart(xz, xz + 0.01, r)
     avoid.crowded_arrivals(xz, xz[::-1].copy(), np.ones(2, bool), r, np.full(2, 0.3))
+    from arakne.systems import walker_steer  # the steering stage's fused kernel
+
+    walker_steer.warmup()
+    pathplan.frame_and_follow(np.zeros((2, 3)), np.zeros((2, 2)), np.zeros(2), b, np.zeros(2, np.int64), ~b, b, ~b,
+                              np.zeros((2, 2)), np.ones((2, 2)), b, NAVIGATE.replan_blocked, np.zeros(2, np.int64),
+                              b.copy(), b.copy(), b.copy(), b.copy(), np.zeros((2, 3, 2)), np.zeros(2, np.int64), 0.4,
+                              np.zeros((2, 2)), np.ones(2, bool))
+    words = np.zeros(0, np.int64)
+    pathplan.same_words(words, words, words, words, words, words, words, words)
 
 
 def steps() -> list:
