@@ -32,7 +32,7 @@ import numpy as np
 
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.navgrid import WORK_PER_FRAME, NavGrid, NavGridBuild
-from arakne.systems.pathplan import follow_paths, frame_and_follow, plan, same_words, straight_clear_many
+from arakne.systems.pathplan import follow_paths, frame_and_follow, plan, straight_clear_many
 from arakne.systems.tops import off_map, plan_from_top
 from arakne.systems.params import NAVIGATE
 
@@ -60,49 +60,42 @@ def world_key(terrain, obstacles) -> tuple:
     return (terrain.version, id(terrain.heights), float(terrain.size), obstacles.version, hash(ob))
 
 
-def _watched(a):
-    """The words of float64 C-contiguous array ``a`` as a live (n,) int64 view, or None for another array."""
-    if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
-        return None
-    return a.reshape(-1).view(np.int64)
-
-
 class WorldWatch:
     """Tells cheaply whether :func:`world_key` changed since the ground it last saw.
 
-    It keeps the key, the obstacle arrays and a copy of their bits: while the
-    terrain's figures and the obstacles' version are those of the key and the
-    arrays are the same objects holding the same bits (one compiled pass over
-    them, no hashing), the key is the same.  Anything else (a replaced array,
-    one of another type) is left to :func:`world_key`.
+    It keeps the key, the obstacle arrays and their bytes: while the terrain's
+    figures and the obstacles' version are those of the key and the arrays
+    are the same float64 objects holding the same bytes (an empty one cannot
+    change in place), the key is the same, and nothing is hashed.  Anything
+    else (a replaced array, one of another type) is left to :func:`world_key`.
     """
 
-    __slots__ = ("key", "figures", "arrays", "words", "copies")
+    __slots__ = ("key", "figures", "arrays", "held")
 
     def __init__(self) -> None:
         self.key = None
         self.figures = None
-        self.arrays = ()
-        self.words = None
-        self.copies = None
+        self.arrays = (None, None, None, None)
+        self.held = None
+        """The bytes of each watched obstacle array (None: empty), or None when the arrays are not all float64."""
 
     def changed(self, terrain, obstacles) -> bool:
         """Whether the world's key differs from the one of the last call (and remember the new one)."""
-        arrays = (obstacles.boxes, obstacles.ramps, obstacles.spheres, obstacles.cylinders)
+        b, r, s, c = arrays = obstacles.boxes, obstacles.ramps, obstacles.spheres, obstacles.cylinders
         figures = (terrain.version, id(terrain.heights), float(terrain.size), obstacles.version)
-        if (self.words is not None and figures == self.figures and arrays[0] is self.arrays[0]
-                and arrays[1] is self.arrays[1] and arrays[2] is self.arrays[2] and arrays[3] is self.arrays[3]):
-            w, c = self.words, self.copies
-            if same_words(w[0], c[0], w[1], c[1], w[2], c[2], w[3], c[3]):
-                return False
+        held, kept = self.held, self.arrays
+        if (held is not None and figures == self.figures and b is kept[0] and r is kept[1] and s is kept[2]
+                and c is kept[3]
+                and (held[0] is None or b.tobytes() == held[0]) and (held[1] is None or r.tobytes() == held[1])
+                and (held[2] is None or s.tobytes() == held[2]) and (held[3] is None or c.tobytes() == held[3])):
+            return False
         key = world_key(terrain, obstacles)
         new = key != self.key
         self.key, self.figures, self.arrays = key, figures, arrays
-        words = tuple(_watched(a) for a in arrays)
-        if all(w is not None for w in words):
-            self.words, self.copies = words, tuple(w.copy() for w in words)
+        if all(isinstance(a, np.ndarray) and a.dtype == np.float64 for a in arrays):
+            self.held = tuple(a.tobytes() if a.size else None for a in arrays)
         else:
-            self.words = self.copies = None
+            self.held = None
         return new
 
 

@@ -253,18 +253,6 @@ def frame_and_follow(pos, walk_from, distance_walked, blocked, blocked_run, navi
     return count
 
 
-@njit(cache=True, nogil=True)
-def same_words(a0, b0, a1, b1, a2, b2, a3, b3) -> bool:
-    """Whether each ``a`` holds the words of its ``b`` ((n,) int64 each; four pairs: the obstacle arrays' bits)."""
-    for a, b in ((a0, b0), (a1, b1), (a2, b2), (a3, b3)):
-        if a.shape[0] != b.shape[0]:
-            return False
-        for i in range(a.shape[0]):
-            if a[i] != b[i]:
-                return False
-    return True
-
-
 def grid_path(grid: NavGrid, start: tuple[int, int], goal: tuple[int, int]) -> np.ndarray | None:
     """Cheapest 8-neighbour cell path (pyastar2d), or None when there is none."""
     if start == goal:

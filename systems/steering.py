@@ -98,6 +98,10 @@ class SteeringProcessor(esper.Processor):
     enters it as the walk straight at its target it would take (the others
     keep clear of that), its own move is ``climb_steering``'s.
 
+    The frame is one compiled call (:func:`steer_fused`); a crowd whose
+    avoidance runs in parallel takes the same steps one by one
+    (:func:`steer_unfused`), with the same bits.
+
     The waypoints are data, the world's :class:`~components.Route` (filled
     from the level), so a steering stage a mod puts in this one's place reads
     the same routes with :func:`systems.waypoints.next_waypoints`.

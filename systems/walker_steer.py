@@ -55,14 +55,19 @@ def _clip(x, half):
 
 @njit(cache=True, nogil=True)
 def _crowded_arrivals(old, goal, wants, radius, stop_distance, jammed):
-    """:func:`systems.avoid.crowded_arrivals` (two spiders or more, ``jammed`` given), element by element."""
+    """:func:`systems.avoid.crowded_arrivals` (two spiders or more, ``jammed`` given), element by element.
+
+    Only a spider that wants its final target and is jammed can be crowded
+    (``_crowded`` looks at no other): with none, no pass is made.
+    """
     n = old.shape[0]
     out = np.zeros(n, np.bool_)
+    want = np.empty(n, np.bool_)
     anyone = False
     for i in range(n):
-        if wants[i]:
-            anyone = True
-    if not anyone:
+        want[i] = wants[i] and jammed[i]
+        anyone = anyone or want[i]
+    if not anyone:  # nobody jammed on the way to a final target: nobody is crowded
         return out
     near = np.empty(n)
     rmax = radius[0]
@@ -70,10 +75,8 @@ def _crowded_arrivals(old, goal, wants, radius, stop_distance, jammed):
         near[i] = stop_distance[i] + CROWD_RINGS * (2.0 * radius[i] + MARGIN)
         rmax = _max_into(rmax, radius[i])
     cell = _at_least(2.0 * rmax + 2.0 * MARGIN, 1e-3)
-    want = np.empty(n, np.bool_)
     there = np.empty(n, np.bool_)
     for i in range(n):
-        want[i] = wants[i] and jammed[i]
         there[i] = np.hypot(old[i, 0] - goal[i, 0], old[i, 1] - goal[i, 1]) < stop_distance[i] + 0.05
     settled = np.empty(n, np.bool_)
     for _ in range(int(CROWD_RINGS) + 1):  # one ring further out each pass

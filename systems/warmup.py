@@ -175,8 +175,6 @@ def _navigation() -> None:
                               np.zeros((2, 2)), np.ones((2, 2)), b, NAVIGATE.replan_blocked, np.zeros(2, np.int64),
                               b.copy(), b.copy(), b.copy(), b.copy(), np.zeros((2, 3, 2)), np.zeros(2, np.int64), 0.4,
                               np.zeros((2, 2)), np.ones(2, bool))
-    words = np.zeros(0, np.int64)
-    pathplan.same_words(words, words, words, words, words, words, words, words)
 
 
 def steps() -> list:

@@ -691,3 +691,79 @@ def test_one_pass_steering_is_the_two_pass_rule_bit_for_bit():
         touching = (d <= (r[:, None] + r[None, :] + avoid.MARGIN)).sum(axis=1) - 1
         overflowed |= bool((touching > avoid.CONTACTS).any())
     assert overflowed  # the second-pass fallback was taken too
+
+
+def test_the_world_watch_sees_what_the_world_key_sees():
+    """The navigate stage's cheap check says "changed" exactly when :func:`world_key` changes, edits in place too."""
+    from arakne.components import Terrain
+    from arakne.systems.navigate import WorldWatch, world_key
+
+    terrain = Terrain(heights=np.zeros((4, 4)), size=20.0)
+    ob = boxes([0, 1, 0, 2, 2, 2], [4, 1, 0, 1, 2, 1])
+    watch = WorldWatch()
+    keys = [world_key(terrain, ob)]
+    steps = [
+        ("first", lambda: None),
+        ("nothing", lambda: None),
+        ("a box raised in place, no version bump", lambda: ob.boxes.__setitem__((1, 1), 1.5)),
+        ("nothing", lambda: None),
+        ("the version bumped", lambda: setattr(ob, "version", ob.version + 1)),
+        ("the same boxes in a new array", lambda: setattr(ob, "boxes", ob.boxes.copy())),
+        ("a sphere added", lambda: setattr(ob, "spheres", np.array([[3.0, 0.0, 3.0, 1.0]]))),
+        ("the sphere grown in place", lambda: ob.spheres.__setitem__((0, 3), 2.0)),
+        ("boxes as float32", lambda: setattr(ob, "boxes", ob.boxes.astype(np.float32))),
+        ("nothing", lambda: None),
+        ("a float32 box moved in place", lambda: ob.boxes.__setitem__((0, 0), 0.5)),
+        ("float64 again", lambda: setattr(ob, "boxes", ob.boxes.astype(np.float64))),
+        ("the terrain rebuilt", lambda: setattr(terrain, "version", terrain.version + 1)),
+        ("a -0.0 for a 0.0", lambda: ob.boxes.__setitem__((0, 2), -0.0)),
+        ("nothing", lambda: None),
+    ]
+    got, want = [], []
+    for label, edit in steps:
+        edit()
+        key = world_key(terrain, ob)
+        want.append((label, label == "first" or key != keys[-1]))
+        keys.append(key)
+        got.append((label, watch.changed(terrain, ob)))
+    assert got == want
+    assert [changed for _, changed in got] == [True, False, True, False, True, False, True, True, False, False, True,
+                                               False, True, True, False]
+
+
+def test_frame_and_follow_is_frame_start_then_follow_paths():
+    """The navigate stage's one call gives the bits of its two kernels (and follows nothing when some want a plan)."""
+    from arakne.systems.pathplan import follow_paths, frame_and_follow, frame_start
+
+    rng = np.random.default_rng(4)
+    n, k = 40, 5
+    for trial in range(6):
+        pos = rng.uniform(-5, 5, (n, 3))
+        state = dict(walk_from=rng.uniform(-5, 5, (n, 2)), distance_walked=rng.uniform(0, 9, n),
+                     blocked_run=rng.integers(0, 40, n), path_len=rng.integers(0, k + 1, n),
+                     unreachable=rng.random(n) < 0.2, path_next=rng.integers(0, 2, n),
+                     corner=np.zeros((n, 2)), corner_final=np.zeros(n, bool))
+        path = rng.uniform(-5, 5, (n, k, 2))
+        path[:, 0] = pos[:, [0, 2]] + rng.normal(0, 0.3, (n, 2))  # some first corners within reach
+        target = rng.uniform(-5, 5, (n, 2))
+        goal = target.copy()
+        if trial % 2:  # some targets moved: those spiders want a plan
+            goal[rng.random(n) < 0.1] += 1.0
+        planned = rng.random(n) < (0.9 if trial % 2 else 1.01)
+        blocked, navigate, climb = rng.random(n) < 0.3, rng.random(n) < 0.9, rng.random(n) < 0.1
+        has_target = rng.random(n) < 0.95 if trial % 2 else np.zeros(n, bool)
+        a = {key: v.copy() for key, v in state.items()}
+        b = {key: v.copy() for key, v in state.items()}
+        fa, fb = [np.empty(n, bool) for _ in range(3)], [np.empty(n, bool) for _ in range(3)]
+        want = frame_start(pos, a["walk_from"], a["distance_walked"], blocked, a["blocked_run"], navigate, climb,
+                           has_target, goal, target, planned, 30, a["path_len"], a["unreachable"], *fa)
+        if want == 0:
+            follow_paths(path, a["path_len"], a["path_next"], np.ascontiguousarray(pos[:, [0, 2]]), target, 0.4,
+                         a["corner"], a["corner_final"])
+        got = frame_and_follow(pos, b["walk_from"], b["distance_walked"], blocked, b["blocked_run"], navigate, climb,
+                               has_target, goal, target, planned, 30, b["path_len"], b["unreachable"], *fb, path,
+                               b["path_next"], 0.4, b["corner"], b["corner_final"])
+        assert got == want and (want == 0) == (trial % 2 == 0)
+        assert all(np.array_equal(a[key], b[key]) for key in state) and all(map(np.array_equal, fa, fb))
+        if want == 0:
+            assert a["corner_final"].any() and (a["path_next"] != state["path_next"]).any()  # corners were passed
