@@ -13,7 +13,7 @@ from arakne.systems.waypoints import next_waypoints
 from arakne.systems.frames import forward_on
 from arakne.systems.modes import modes_of
 from arakne.systems.params import STEERING
-from arakne.systems.walker_steer import SERIAL_MOST, steer_walkers
+from arakne.systems.walker_steer import SERIAL_MOST, moves_on, steer_walkers
 
 
 def clear_climbers(crowd, climbers: np.ndarray, before: dict, dt: float) -> None:
@@ -127,7 +127,7 @@ class SteeringProcessor(esper.Processor):
             if not count:
                 return
         route = the_route()
-        if route is not None and arrived.any():
+        if route is not None and moves_on(arrived, crowd.waypoint, route.count, route.patrol):
             next_waypoints(route, crowd.waypoint, crowd.target, arrived)
 
 

@@ -6,7 +6,8 @@ stage's steps did one array at a time: the arrive step
 avoidance (:func:`systems.avoid.keep_clear`: the bent velocities, the moves
 taken back, the crowd at a shared target), the clip to the terrain square, and
 the new heading and forward vector (:func:`systems.frames.forward_on`) of
-every walker.  A lone spider, or a crowd with avoidance off, skips the
+every walker.  :func:`moves_on` tells whether the arrivals send anyone on
+(a spider standing at the end of its route costs no waypoint look-up).  A lone spider, or a crowd with avoidance off, skips the
 neighbour grid's passes it has no use for.
 
 Every number is the numpy steps' own, bit for bit: the same kernels
@@ -28,7 +29,7 @@ from arakne.systems.avoid import (CONTACTS, CROWD_RINGS, HORIZON, JAMMED, MARGIN
 from arakne.systems.frames import _forward_on
 from arakne.systems.jit import njit
 
-__all__ = ["SERIAL_MOST", "steer_walkers", "warmup"]
+__all__ = ["SERIAL_MOST", "moves_on", "steer_walkers", "warmup"]
 
 SERIAL_MOST = _avoid._steer.min_items - 1
 """The most spiders :func:`steer_walkers` takes; a bigger crowd's avoidance runs in parallel, unfused."""
@@ -226,6 +227,31 @@ def steer_walkers(pos, yaw, goal, has_target, move_speed, slow_distance, stop_di
     return arrived, count
 
 
+@njit(cache=True, nogil=True)
+def moves_on(arrived, waypoint, count, patrol) -> bool:
+    """Whether :func:`systems.waypoints.next_waypoints` sends any spider that ``arrived`` on (else it changes nothing).
+
+    Parameters
+    ----------
+    arrived : (s,) bool
+    waypoint : (s,) int64
+        ``Crowd.waypoint``.
+    count : (r,) int64 and patrol : (r,) bool
+        ``Route.count`` and ``Route.patrol`` (the first ``r`` spiders have a route).
+
+    Returns
+    -------
+    bool
+        True when an arrived spider has a waypoint after its current one, or
+        patrols a route of more than one.  A crowd standing at the ends of its
+        routes gives False: no waypoint is looked up.
+    """
+    for i in range(min(arrived.shape[0], count.shape[0])):
+        if arrived[i] and (waypoint[i] + 1 < count[i] or (patrol[i] and count[i] > 1)):
+            return True
+    return False
+
+
 def warmup() -> None:
     """Load (or compile) :func:`steer_walkers` for the types the stage passes."""
     for n in (1, 2):
@@ -238,3 +264,4 @@ def warmup() -> None:
         fwd[:, 2] = 1.0
         steer_walkers(pos, np.zeros(n), np.ones((n, 2)), b, f, f, f * 0.1, f, 1 / 60, b, True, np.zeros(n), True, b,
                       np.full((n, 3), 0.5), up, fwd, np.zeros(n), ~b, 10.0)
+    moves_on(np.ones(2, np.bool_), np.zeros(2, np.int64), np.array([1, 3]), np.zeros(2, np.bool_))

@@ -94,3 +94,27 @@ def test_a_lone_spider_steers_as_the_steps_do(make_sim, facing):
         assert np.array_equal(got, want) and count == int(want.sum()), frame
         assert crowd_arrays(b) == crowd_arrays(a), frame
     assert np.hypot(*(a.pos[0, [0, 2]] - start)) > 1.0  # it did walk
+
+
+def test_moves_on_says_whether_next_waypoints_changes_anything():
+    """The steering stage looks waypoints up only when an arrival sends someone on: the same answer as the look-up."""
+    from arakne.components import Route
+    from arakne.systems.walker_steer import moves_on
+    from arakne.systems.waypoints import next_waypoints
+
+    rng = np.random.default_rng(2)
+    answers = set()
+    for trial in range(300):
+        s = int(rng.integers(1, 7))
+        r = int(rng.integers(0, s + 1))  # spiders past the routes' rows have none
+        count = rng.integers(0, 4, r)
+        route = Route(points=rng.normal(size=(r, 3, 2)), count=count, loop_from=rng.integers(0, 2, r),
+                      patrol=rng.random(r) < 0.4, own=count.copy(), shared=np.zeros((0, 2)))
+        waypoint = np.minimum(rng.integers(0, 4, s), np.concatenate([np.maximum(count - 1, 0), np.zeros(s - r, int)]))
+        arrived = rng.random(s) < 0.5
+        target = np.full((s, 2), np.nan)  # a spider sent on gets a waypoint: a number
+        next_waypoints(route, waypoint.copy(), target, arrived)
+        says = moves_on(arrived, waypoint, route.count, route.patrol)
+        assert says == (not np.isnan(target).all()), trial
+        answers.add(says)
+    assert answers == {True, False}
