@@ -90,7 +90,7 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
     if n:
         f64 = np.ascontiguousarray
         has_final = final is not None
-        _arrive(f64(pos, np.float64), f64(yaw, np.float64), f64(target, np.float64), f64(active, np.bool_),
+        arrive_rows(f64(pos, np.float64), f64(yaw, np.float64), f64(target, np.float64), f64(active, np.bool_),
                 f64(move_speed, np.float64), f64(slow_distance, np.float64), f64(stop_distance, np.float64),
                 f64(turn_speed, np.float64), float(dt), f64(final, np.bool_) if has_final else np.ones(n, np.bool_),
                 has_final, new_xz, new_yaw, speed, arrived)
@@ -101,7 +101,7 @@ def arrive(pos: np.ndarray, yaw: np.ndarray, target: np.ndarray, active: np.ndar
 
 def _arrive_numpy(pos, yaw, target, active, move_speed, slow_distance, stop_distance, turn_speed, dt, final,
                   has_final, new_xz_out, new_yaw_out, speed_out, arrived_out) -> None:
-    """:func:`_arrive` in numpy (the kernel's stand-in while kernels run as Python)."""
+    """:func:`arrive_rows` in numpy (the kernel's stand-in while kernels run as Python)."""
     xz = pos[:, [0, 2]]
     delta = target - xz
     dist = np.hypot(delta[:, 0], delta[:, 1])
@@ -129,12 +129,12 @@ def _arrive_numpy(pos, yaw, target, active, move_speed, slow_distance, stop_dist
 
 
 @njit(cache=True, nogil=True)
-def _wrap(a):
+def wrap_one(a):
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
 @njit(cache=True, nogil=True, python=_arrive_numpy)
-def _arrive(pos, yaw, target, active, move_speed, slow_distance, stop_distance, turn_speed, dt, final, has_final,
+def arrive_rows(pos, yaw, target, active, move_speed, slow_distance, stop_distance, turn_speed, dt, final, has_final,
             new_xz, new_yaw, speed_out, arrived):
     """:func:`arrive` into the last four arrays, spider by spider, with numpy's operations in numpy's order."""
     for i in range(pos.shape[0]):
@@ -151,11 +151,11 @@ def _arrive(pos, yaw, target, active, move_speed, slow_distance, stop_distance, 
             at = at and final[i]
         moving = active[i] and speed > 0.0 and dist > 1e-9
         desired = np.arctan2(dx, dz)
-        err = _wrap(desired - yaw[i])
+        err = wrap_one(desired - yaw[i])
         max_turn = turn_speed[i] * dt if turn_speed[i] > 0.0 else np.inf
         turn = min(max(err, -max_turn), max_turn)
-        heading = _wrap(yaw[i] + turn) if moving else yaw[i]
-        align = max(np.cos(_wrap(desired - heading)), 0.0)
+        heading = wrap_one(yaw[i] + turn) if moving else yaw[i]
+        align = max(np.cos(wrap_one(desired - heading)), 0.0)
         speed = speed * align if moving else 0.0
         step = min(speed * dt, max(dist - 0.0, 0.0))
         new_xz[i, 0] = x + np.sin(heading) * step

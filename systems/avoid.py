@@ -51,7 +51,7 @@ def body_radius(size: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _grid(xz, cell):
+def neighbour_grid(xz, cell):
     """Counting-sort neighbour grid: the agents of cell (gx, gz) are
     ``order[start[k]:start[k + 1]]`` with ``k = gx * nz + gz``."""
     n = xz.shape[0]
@@ -84,7 +84,7 @@ CONTACTS = 32
 
 
 @njit(cache=True, nogil=True)
-def _steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching, out):
+def steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching, out):
     """The avoiding velocity of spider ``i`` (the neighbour grid given).
 
     ``speed`` (s,) is each spider's wanted speed (``|vel|``): a neighbour
@@ -199,7 +199,7 @@ def _slide(i, j, xz, radius, sp, rx, rz, nx, nz):
 
 
 @njit(cache=True, nogil=True)
-def _speeds(vel):
+def speeds_of(vel):
     n = vel.shape[0]
     speed = np.empty(n)
     for i in range(n):
@@ -213,13 +213,13 @@ STEER_BLOCK = 256
 
 @twin(cost=STEER)
 def _steer(xz, vel, radius, max_speed, active, cell, out):
-    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
-    speed = _speeds(vel)
+    cx, cz, nx_, nz_, start, order = neighbour_grid(xz, cell)
+    speed = speeds_of(vel)
     n = xz.shape[0]
     for b in prange((n + STEER_BLOCK - 1) // STEER_BLOCK):
         touching = np.empty(CONTACTS, np.int64)
         for i in range(b * STEER_BLOCK, min(n, (b + 1) * STEER_BLOCK)):
-            _steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching,
+            steer_one(i, xz, vel, speed, radius, max_speed, active, cx, cz, nx_, nz_, start, order, touching,
                        out)
 
 
@@ -252,13 +252,13 @@ def avoid_velocities(xz, vel, radius, max_speed, active, dt: float = 1 / 60):
 
 
 @njit(cache=True, nogil=True)
-def _hold(old, new, radius, cell, out):
+def hold_moves(old, new, radius, cell, out):
     n = old.shape[0]
     for i in range(n):
         out[i, 0] = new[i, 0]
         out[i, 1] = new[i, 1]
     held = np.zeros(n, np.bool_)
-    cx, cz, nx_, nz_, start, order = _grid(old, cell)
+    cx, cz, nx_, nz_, start, order = neighbour_grid(old, cell)
     changed = True
     passes = 0
     while changed and passes < n + 1:
@@ -313,14 +313,14 @@ def keep_apart(old_xz, new_xz, radius):
     radius = np.ascontiguousarray(radius, dtype=np.float64)
     step = float(np.max(np.hypot(*(new - old).T), initial=0.0))
     cell = max(2.0 * float(radius.max()) + 2.0 * step, 1e-3)
-    held = _hold(old, new, radius, cell, out)
+    held = hold_moves(old, new, radius, cell, out)
     return out, held
 
 
 @njit(cache=True, nogil=True)
-def _crowded(xz, goal, wants, radius, near, settled, cell, out):
+def crowded_pass(xz, goal, wants, radius, near, settled, cell, out):
     n = xz.shape[0]
-    cx, cz, nx_, nz_, start, order = _grid(xz, cell)
+    cx, cz, nx_, nz_, start, order = neighbour_grid(xz, cell)
     for i in range(n):
         out[i] = False
         if not wants[i]:
@@ -377,7 +377,7 @@ def crowded_arrivals(xz, goal, wants, radius, stop_distance, jammed=None) -> np.
     for _ in range(int(CROWD_RINGS) + 1):  # one ring further out each pass
         settled = there | jammed | out
         nxt = np.zeros(len(xz), bool)
-        _crowded(xz, goal, wants, radius, near, settled, cell, nxt)
+        crowded_pass(xz, goal, wants, radius, near, settled, cell, nxt)
         if np.array_equal(nxt, out):
             break
         out = nxt

@@ -239,6 +239,10 @@ def _forward_on(up, yaw, previous, has_previous, out):
         out[i, 0], out[i, 1], out[i, 2] = fx / fn, fy / fn, fz / fn
 
 
+forward_on_rows = _forward_on
+"""The kernel of :func:`forward_on` (``up``, ``yaw``, ``previous``, ``has_previous``, ``out``), for fused kernels."""
+
+
 def plane_normals(points: np.ndarray, use: np.ndarray, start: np.ndarray, count: np.ndarray,
                   reference: np.ndarray, min_points: int = 3,
                   min_spread: float = 0.02) -> tuple[np.ndarray, np.ndarray]:

@@ -11,8 +11,8 @@ every walker.  :func:`moves_on` tells whether the arrivals send anyone on
 neighbour grid's passes it has no use for.
 
 Every number is the numpy steps' own, bit for bit: the same kernels
-(:func:`systems.arrive._arrive`, :func:`systems.avoid._steer_one`,
-``_hold``, ``_crowded``, :func:`systems.frames._forward_on`) in the same
+(:func:`systems.arrive.arrive_rows`, :func:`systems.avoid.steer_one`,
+``hold_moves``, ``crowded_pass``, :func:`systems.frames.forward_on_rows`) in the same
 order, with the glue between them written out element by element in numpy's
 operations and order.  Crowds big enough for the parallel avoidance
 (:data:`SERIAL_MOST`) keep the unfused steps.
@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from arakne.systems.arrive import _arrive, _wrap
+from arakne.systems.arrive import arrive_rows, wrap_one
 from arakne.systems import avoid as _avoid
-from arakne.systems.avoid import (CONTACTS, CROWD_RINGS, HORIZON, JAMMED, MARGIN, _crowded, _grid, _hold, _speeds,
-                                  _steer_one)
-from arakne.systems.frames import _forward_on
+from arakne.systems.avoid import (CONTACTS, CROWD_RINGS, HORIZON, JAMMED, MARGIN, crowded_pass, hold_moves,
+                                  neighbour_grid, speeds_of, steer_one)
+from arakne.systems.frames import forward_on_rows
 from arakne.systems.jit import njit
 
 __all__ = ["SERIAL_MOST", "moves_on", "steer_walkers", "warmup"]
@@ -59,7 +59,7 @@ def _crowded_arrivals(old, goal, wants, radius, stop_distance, jammed):
     """:func:`systems.avoid.crowded_arrivals` (two spiders or more, ``jammed`` given), element by element.
 
     Only a spider that wants its final target and is jammed can be crowded
-    (``_crowded`` looks at no other): with none, no pass is made.
+    (``crowded_pass`` looks at no other): with none, no pass is made.
     """
     n = old.shape[0]
     out = np.zeros(n, np.bool_)
@@ -84,7 +84,7 @@ def _crowded_arrivals(old, goal, wants, radius, stop_distance, jammed):
         for i in range(n):
             settled[i] = there[i] or jammed[i] or out[i]
         nxt = np.zeros(n, np.bool_)
-        _crowded(old, goal, want, radius, near, settled, cell, nxt)
+        crowded_pass(old, goal, want, radius, near, settled, cell, nxt)
         same = True
         for i in range(n):
             if nxt[i] != out[i]:
@@ -115,12 +115,12 @@ def _keep_clear(pos, new_xz, dt, goal, final, has_final, has_target, avoid, size
         top = _max_into(top, move_speed[i])
         rmax = _max_into(rmax, radius[i])
     cell = _at_least(2.0 * rmax + MARGIN + 2.0 * top * HORIZON, 1e-3)
-    cx, cz, nx_, nz_, start, order = _grid(old, cell)
-    speed = _speeds(vel)
+    cx, cz, nx_, nz_, start, order = neighbour_grid(old, cell)
+    speed = speeds_of(vel)
     touching = np.empty(CONTACTS, np.int64)
     bent = np.empty((n, 2))
     for i in range(n):
-        _steer_one(i, old, vel, speed, radius, move_speed, avoid, cx, cz, nx_, nz_, start, order, touching, bent)
+        steer_one(i, old, vel, speed, radius, move_speed, avoid, cx, cz, nx_, nz_, start, order, touching, bent)
     if n == 1:  # no one to keep apart from, no crowd at the target
         new_xz[0, 0] = old[0, 0] + bent[0, 0] * dt
         new_xz[0, 1] = old[0, 1] + bent[0, 1] * dt
@@ -133,7 +133,7 @@ def _keep_clear(pos, new_xz, dt, goal, final, has_final, has_target, avoid, size
         new[i, 1] = old[i, 1] + bent[i, 1] * dt
         step = _max_into(step, np.hypot(new[i, 0] - old[i, 0], new[i, 1] - old[i, 1]))
     moved = np.empty((n, 2))
-    _hold(old, new, radius, _at_least(2.0 * rmax + 2.0 * step, 1e-3), moved)
+    hold_moves(old, new, radius, _at_least(2.0 * rmax + 2.0 * step, 1e-3), moved)
     # crowded_arrivals: the ones jammed near a final target others stand on
     wants = np.empty(n, np.bool_)
     jammed = np.empty(n, np.bool_)
@@ -196,13 +196,13 @@ def steer_walkers(pos, yaw, goal, has_target, move_speed, slow_distance, stop_di
     if turned:  # steer the heading of travel; the body's yaw is facing behind it
         heading = np.empty(n)
         for i in range(n):
-            heading[i] = _wrap(yaw[i] + facing[i])
+            heading[i] = wrap_one(yaw[i] + facing[i])
     new_xz, new_yaw, spd, arrived = np.empty((n, 2)), np.empty(n), np.empty(n), np.empty(n, np.bool_)
-    _arrive(pos, heading, goal, has_target, move_speed, slow_distance, stop_distance, turn_speed, dt, final,
+    arrive_rows(pos, heading, goal, has_target, move_speed, slow_distance, stop_distance, turn_speed, dt, final,
             has_final, new_xz, new_yaw, spd, arrived)
     if turned:
         for i in range(n):
-            new_yaw[i] = _wrap(new_yaw[i] - facing[i])
+            new_yaw[i] = wrap_one(new_yaw[i] - facing[i])
     anyone = False
     for i in range(n):
         if avoid[i]:
@@ -211,7 +211,7 @@ def steer_walkers(pos, yaw, goal, has_target, move_speed, slow_distance, stop_di
         _keep_clear(pos, new_xz, dt, goal, final, has_final, has_target, avoid, size, move_speed, stop_distance,
                     arrived)
     fwd = np.empty((n, 3))
-    _forward_on(up, new_yaw, forward, True, fwd)
+    forward_on_rows(up, new_yaw, forward, True, fwd)
     count = 0
     for i in range(n):
         if climb[i]:

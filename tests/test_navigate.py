@@ -583,11 +583,11 @@ def _two_pass_steering():
 
     from numba import njit
 
-    from arakne.systems.avoid import HORIZON, MARGIN, RIGHT_BIAS, STRENGTH, _grid
+    from arakne.systems.avoid import HORIZON, MARGIN, RIGHT_BIAS, STRENGTH, neighbour_grid
 
     @njit
     def steer(xz, vel, radius, max_speed, active, cell, out):
-        cx, cz, nx_, nz_, start, order = _grid(xz, cell)
+        cx, cz, nx_, nz_, start, order = neighbour_grid(xz, cell)
         for i in range(xz.shape[0]):
             vx, vz = vel[i, 0], vel[i, 1]
             if not active[i]:
