@@ -197,6 +197,10 @@ def _lead_times(on, speed, step_gap, leg_start, stride_speed, max_stride, aim, p
         hi[s] = left if left > 0.0 else 0.0
 
 
+lead_times_into = _lead_times
+"""``lead_times_into(on, ..., lead_time, lo, hi)``: the kernel of :func:`lead_times` (for other modules' kernels)."""
+
+
 def lead_times(crowd) -> tuple[np.ndarray, np.ndarray]:
     """How far the foot targets of the spiders on a rhythm lead the body (``systems.footing.ride_and_cast``).
 
@@ -502,6 +506,12 @@ def swing_rates(crowd, on: np.ndarray, hurry: np.ndarray) -> tuple:
     ``hurry`` (from :func:`choose_rhythm`) and whether it gallops.
     """
     return crowd.spider, crowd.swing_rate, crowd.swing_extra, hurry, crowd.gait == GALLOP, crowd.opp
+
+
+advance_rhythm_into = _advance_rhythm
+"""The kernel of :func:`advance_rhythm` (for other modules' kernels)."""
+choose_rhythm_into = _choose_rhythm
+"""The kernel of :func:`choose_rhythm` (for other modules' kernels)."""
 
 
 def warmup() -> None:
