@@ -19,7 +19,7 @@ import math
 import numpy as np
 from arakne.systems.jit import njit, prange
 
-from arakne.systems.fabrik_passes import BLOCK, is_degenerate, solve_range
+from arakne.systems.fabrik_passes import BLOCK, is_degenerate, pole_joint, solve_range
 from arakne.systems.parallel import CHAIN, twin
 from arakne.systems.tolerances import (COLLINEAR_RTOL, EPS, WARM_BONE_RTOL, WARM_ROOT_SHARE,
                                        WARM_TIP_SHARE)
@@ -113,28 +113,8 @@ def _warm_lane_as_python(c, out, prev, lengths, targets, poles, iters, tols, ski
         it += 1
     qx0, qy0, qz0 = poles[c, 0], poles[c, 1], poles[c, 2]
     for i in range(1, k):
-        ax, ay, az = x[i - 1], y[i - 1], z[i - 1]
-        nx, ny, nz = x[i + 1] - ax, y[i + 1] - ay, z[i + 1] - az
-        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-        if not nn > tiny:
-            continue
-        nx /= nn
-        ny /= nn
-        nz /= nn
-        vx, vy, vz = x[i] - ax, y[i] - ay, z[i] - az
-        a = vx * nx + vy * ny + vz * nz
-        px, py, pz = vx - a * nx, vy - a * ny, vz - a * nz
-        r = math.sqrt(px * px + py * py + pz * pz)
-        qx, qy, qz = qx0 - ax, qy0 - ay, qz0 - az
-        qa = qx * nx + qy * ny + qz * nz
-        qx -= qa * nx
-        qy -= qa * ny
-        qz -= qa * nz
-        qn = math.sqrt(qx * qx + qy * qy + qz * qz)
-        if not (r > tiny and qn > tiny):
-            continue
-        s = r / qn
-        x[i], y[i], z[i] = ax + a * nx + qx * s, ay + a * ny + qy * s, az + a * nz + qz * s
+        x[i], y[i], z[i] = pole_joint(x[i - 1], y[i - 1], z[i - 1], x[i], y[i], z[i], x[i + 1], y[i + 1], z[i + 1],
+                                      qx0, qy0, qz0, tiny)
     if x[k] != x[k] or y[k] != y[k] or z[k] != z[k]:
         return False
     for j in range(kp1):

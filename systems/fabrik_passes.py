@@ -191,6 +191,46 @@ def _forward(c, out, lengths, m, tx, ty, tz, poles, has_pole, tiny):
 BLOCK = 64
 
 
+@njit(cache=True, nogil=True, inline="always")
+def pole_joint(ax, ay, az, jx, jy, jz, bx, by, bz, qx0, qy0, qz0, tiny):
+    """The pole step of one inner joint: joint ``j`` turned about the axis ``a`` -> ``b`` toward the pole ``q``.
+
+    Rotating the joint's projection onto the plane normal to the axis onto the
+    pole's projection's direction is rotating it by the signed angle between
+    them; the bone lengths to ``a`` and ``b`` stay.  ``j`` comes back as it
+    was when the axis is shorter than ``tiny``, the joint is on it (straight
+    there: no plane) or the pole is on it (no preferred side).
+
+    Returns
+    -------
+    (x, y, z) : float
+        The joint's new position.
+    """
+    nx, ny, nz = bx - ax, by - ay, bz - az
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if not nn > tiny:
+        return jx, jy, jz
+    nx /= nn
+    ny /= nn
+    nz /= nn
+    vx, vy, vz = jx - ax, jy - ay, jz - az
+    a = vx * nx + vy * ny + vz * nz
+    px, py, pz = vx - a * nx, vy - a * ny, vz - a * nz
+    r = math.sqrt(px * px + py * py + pz * pz)
+    if not r > tiny:
+        return jx, jy, jz
+    qx, qy, qz = qx0 - ax, qy0 - ay, qz0 - az
+    qa = qx * nx + qy * ny + qz * nz
+    qx -= qa * nx
+    qy -= qa * ny
+    qz -= qa * nz
+    qn = math.sqrt(qx * qx + qy * qy + qz * qz)
+    if not qn > tiny:
+        return jx, jy, jz
+    s = r / qn
+    return ax + a * nx + qx * s, ay + a * ny + qy * s, az + a * nz + qz * s
+
+
 @njit(cache=True, nogil=True)
 def solve_range(lo, hi, joints, lengths, targets, poles, has_pole, iters, tols, out):
     """Solve chains ``lo .. hi-1`` into ``out`` (see :func:`solve`), each on its own."""
@@ -290,44 +330,9 @@ def solve_range(lo, hi, joints, lengths, targets, poles, has_pole, iters, tols, 
                 qy0 = poles[c, 1]
                 qz0 = poles[c, 2]
                 for i in range(1, m):
-                    ax = out[c, i - 1, 0]
-                    ay = out[c, i - 1, 1]
-                    az = out[c, i - 1, 2]
-                    nx = out[c, i + 1, 0] - ax
-                    ny = out[c, i + 1, 1] - ay
-                    nz = out[c, i + 1, 2] - az
-                    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-                    if not nn > tiny:
-                        continue
-                    nx /= nn
-                    ny /= nn
-                    nz /= nn
-                    vx = out[c, i, 0] - ax
-                    vy = out[c, i, 1] - ay
-                    vz = out[c, i, 2] - az
-                    a = vx * nx + vy * ny + vz * nz
-                    px = vx - a * nx
-                    py = vy - a * ny
-                    pz = vz - a * nz
-                    r = math.sqrt(px * px + py * py + pz * pz)
-                    if not r > tiny:
-                        continue  # joint on the axis (straight here): no plane
-                    qx = qx0 - ax
-                    qy = qy0 - ay
-                    qz = qz0 - az
-                    qa = qx * nx + qy * ny + qz * nz
-                    qx -= qa * nx
-                    qy -= qa * ny
-                    qz -= qa * nz
-                    qn = math.sqrt(qx * qx + qy * qy + qz * qz)
-                    if not qn > tiny:
-                        continue  # pole on the axis: no preferred side
-                    # rotating the projected joint onto the projected pole's
-                    # direction about the normal == rotating by the signed angle
-                    s = r / qn
-                    out[c, i, 0] = ax + a * nx + qx * s
-                    out[c, i, 1] = ay + a * ny + qy * s
-                    out[c, i, 2] = az + a * nz + qz * s
+                    out[c, i, 0], out[c, i, 1], out[c, i, 2] = pole_joint(
+                        out[c, i - 1, 0], out[c, i - 1, 1], out[c, i - 1, 2], out[c, i, 0], out[c, i, 1],
+                        out[c, i, 2], out[c, i + 1, 0], out[c, i + 1, 1], out[c, i + 1, 2], qx0, qy0, qz0, tiny)
 
         # padding joints sit on the tip
         for j in range(m + 1, kp1):
