@@ -75,6 +75,10 @@ def _cast_edge(ox, oy, oz, H, R, size, data, grid, start, items):
     return y, h, nx, ny, nz
 
 
+cast_edge = _cast_edge
+"""``cast_edge(ox, oy, oz, H, R, size, data, grid, start, items)``: one ray of ``foot_targets._cast_vertical``."""
+
+
 @njit(cache=True, nogil=True, inline="always")
 def _near_xz(data, k, x, z, margin):
     """Whether (x, z) lies within ``margin`` of obstacle k's xz bounds (the test of the two clear kernels)."""

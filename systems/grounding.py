@@ -30,21 +30,22 @@ import numpy as np
 from arakne.systems import climb
 from arakne.systems.arrive import wrap_angle
 from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
-from arakne.systems.foot_targets import cast_targets, foot_room, no_room, search_targets
+from arakne.systems.foot_targets import cast_targets, foot_room, no_room
 from arakne.systems.footing import recast_feet
 from arakne.systems.ground_service import ground
 from arakne.systems.ik import LIFT
 from arakne.systems.modes import modes_of
 from arakne.systems.params import GROUNDING, LEDGES
-from arakne.systems.walker_ground import finish_walker_legs, ground_walker_legs
+from arakne.systems.walker_ground import ground_walker_legs, search_walker_legs
 
 
 def ground_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     """Ride the walkers' leg targets with the body frame and ground them (and their planted feet).
 
     One compiled call (:func:`systems.walker_ground.ground_walker_legs`); a
-    foothold cut off by a solid or past a drop takes the searches of
-    :func:`systems.foot_targets.search_targets` between its two halves.
+    foothold cut off by a solid or past a drop takes a second one
+    (:func:`systems.walker_ground.search_walker_legs`: the searches of
+    :func:`systems.foot_targets.search_targets`, then the feet).
     """
     modes = modes_of(crowd)
     legs = modes.walker_legs
@@ -58,8 +59,8 @@ def ground_walkers(crowd, terrain, obstacles, dt: float | None = None) -> None:
     if status:
         # the targets are cast from the feet as they stand; the feet's re-cast comes after (as in
         # ground_walkers_unfused): a foot on a surface looks only a small window over itself
-        search_targets(crowd, legs, terrain, obstacles, points, hit, origins, roots, flags)
-        finish_walker_legs(crowd, legs, every, g, hit, points, GROUNDING.on_surface, GROUNDING.foot_recast)
+        search_walker_legs(crowd, legs, every, g, (points, hit, origins, roots, flags), GROUNDING, LEDGES, LIFT,
+                           _foot_room())
 
 
 _room: list = [None, None]

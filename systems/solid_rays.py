@@ -92,6 +92,10 @@ def _ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax):
     return best, nx, ny, nz
 
 
+ray_solids = _ray_solids
+"""``ray_solids(H, R, size, data, ox, oy, oz, dx, dy, dz, tmax)``: one unit ray of :func:`cast_rays` (for kernels)."""
+
+
 @njit(cache=True, nogil=True)
 def _rays_one(O, D, r, H, R, size, data, tmax, T, N, hit):
     dx, dy, dz = D[r, 0], D[r, 1], D[r, 2]

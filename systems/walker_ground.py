@@ -14,27 +14,35 @@ those steps, so every number is theirs bit for bit.
 
 A foothold cut off from its leg root (or out of its reach) and one past a
 drop need the rare, longer searches of
-:func:`systems.foot_targets._fix_cut_targets` and
-:func:`systems.ledges.keep_targets_on_top`; then the kernel stops before the
-feet and the caller runs those searches and :func:`finish_walker_legs`.
+:func:`systems.foot_targets.search_targets` (``_fix_cut_targets``, then
+:func:`systems.ledges.keep_targets_on_top`); then the kernel stops before the
+feet and the caller finishes with :func:`search_walker_legs`: those searches,
+the feet and the targets in a second compiled call (the same float operations
+in the same order as the numpy searches, so the same bits), or with the numpy
+searches and :func:`finish_walker_legs`.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from arakne.systems.collide import collide_one
-from arakne.systems.footing import CHUNK, NEAR_SOLID, NEEDS_FIX, PAST_DROP, feet_rows, ride_rows
+from arakne.systems.footing import CHUNK, NEAR_SOLID, NEEDS_FIX, PAST_DROP, cast_edge, feet_rows, ride_rows
 from arakne.systems.ground_data import near_boxes
 from arakne.systems.ground_service import FLOOR
 from arakne.systems.jit import njit, prange
 from arakne.systems.parallel import ROW, twin
+from arakne.systems.raycast import down_one
 from arakne.systems.rhythm import lead_times_into
+from arakne.systems.solid_rays import ray_solids
 from arakne.systems.solid_segments import segments_range
+from arakne.systems.stepping import npmax
 from arakne.systems.terrain_gen import height_at_clamped
 from arakne.systems.tolerances import TERRAIN_SEGMENT_TOL
 
-__all__ = ["ground_walker_legs", "finish_walker_legs", "NEEDS_SEARCH", "warmup"]
+__all__ = ["ground_walker_legs", "finish_walker_legs", "search_walker_legs", "NEEDS_SEARCH", "warmup"]
 
 NEEDS_SEARCH = 1
 """Status of :func:`ground_walker_legs`: some foothold is cut off or past a drop (the caller finishes)."""
@@ -79,6 +87,157 @@ def _room_rows(lo, hi, points, flags, H, size, data, grid, start, items, floor, 
             if _no_room_one(points[i, 0], points[i, 1], points[i, 2], H, R, size, data, grid, start, items, floor,
                             lift, room, P1, A1, B1, m3, out1, Y1, half1):
                 flags[i] |= NEEDS_FIX
+
+
+# --------------------------------------------------------------------------
+# the searches of a cut-off foothold and of one past a drop (foot_targets.search_targets)
+
+
+@njit(cache=True, nogil=True)
+def _along_down(tx, ty, tz, vertical, ux, uy, uz, H, R, size, data, grid, start, items):  # pragma: no cover
+    """``foot_targets.cast_along_down`` of one ray along -up (or straight down): ``(px, py, pz, hit)``."""
+    py, h, _, _, _ = cast_edge(tx, ty, tz, H, R, size, data, grid, start, items)
+    px, pz = tx, tz
+    if h and not vertical and (-ux != 0.0 or -uz != 0.0):  # tilted: one refinement along the body's down
+        t = (ty - py) / npmax(uy, 0.2)
+        sx, sz = tx + -ux * t, tz + -uz * t
+        y2, h2, _, _, _ = down_one(sx, ty, sz, H, R, size, data, grid, start, items)
+        if h2:
+            px, py, pz = sx, y2, sz
+    return px, py, pz, h
+
+
+@njit(cache=True, nogil=True)
+def _fix_cut_one(i, leg, ux, uy, uz, reach, roots, origins, points, H, R, size, data, grid, start, items, floor,
+                 lift, room, wall_margin, pull_back, clear, P1, A1, B1, m3, out1, Y1, half1):  # pragma: no cover
+    """``foot_targets._fix_cut_targets`` of row ``i`` (leg ``leg``, its body's up ``u``): ``points[i]`` in place."""
+    rx, ry, rz = roots[i, 0], roots[i, 1], roots[i, 2]
+    wx, wy, wz = origins[i, 0] - rx, origins[i, 1] - ry, origins[i, 2] - rz
+    dist = math.sqrt(wx * wx + wy * wy + wz * wz)
+    t = np.inf  # the ray from the root to the origin (solid_rays.cast_rays)
+    if dist > 0.0:
+        t, _, _, _ = ray_solids(H, R, size, data, rx, ry, rz, wx / dist, wy / dist, wz / dist, dist)
+    back = npmax((t if t < np.inf else dist) - wall_margin, 0.0) / npmax(dist, 1e-12)
+    ox, oy, oz = rx + wx * back, ry + wy * back, rz + wz * back
+    s = wx * ux + wy * uy + wz * uz
+    fx, fy, fz = wx - s * ux, wy - s * uy, wz - s * uz
+    npb = pull_back.shape[0]
+    for j in range(npb + 2):  # in place, then nearer the body, last straight down
+        vertical = j == npb + 1
+        keep = 1.0 if j == 0 else pull_back[min(j, npb) - 1]
+        c = 1.0 - keep
+        tx, ty, tz = ox - fx * c * back, oy - fy * c * back, oz - fz * c * back
+        px, py, pz, h = _along_down(tx, ty, tz, vertical, ux, uy, uz, H, R, size, data, grid, start, items)
+        good = False
+        if h:
+            A1[0, 0], A1[0, 1], A1[0, 2] = rx, ry, rz
+            B1[0, 0], B1[0, 1], B1[0, 2] = px + lift[0], py + lift[1], pz + lift[2]
+            segments_range(0, 1, A1, B1, H, size, data, grid, start, items, TERRAIN_SEGMENT_TOL, m3)
+            if m3[0] <= clear:
+                ex, ey, ez = px - rx, py - ry, pz - rz
+                if math.sqrt(ex * ex + ey * ey + ez * ez) <= reach:
+                    good = not _no_room_one(px, py, pz, H, R, size, data, grid, start, items, floor, lift, room,
+                                            P1, A1, B1, m3, out1, Y1, half1)
+        if good if vertical else h:  # the straight-down try replaces only a failed one by a good one
+            points[i, 0], points[i, 1], points[i, 2] = px, py, pz
+        if good:
+            return
+
+
+@njit(cache=True, nogil=True)
+def _pull_in_one(i, cx, cz, ox, oy, oz, ref, limit, keeps, points, H, R, size, data, grid, start,
+                 items):  # pragma: no cover - compiled
+    """``ledges._pull_in`` of row ``i``: the first of ``keeps`` within a step, in ``points[i]``; found one."""
+    for j in range(keeps.shape[0]):
+        keep = keeps[j]
+        tx, tz = cx + (ox - cx) * keep, cz + (oz - cz) * keep
+        y, h, _, _, _ = down_one(tx, oy, tz, H, R, size, data, grid, start, items)
+        if h and abs(ref - y) <= limit:
+            points[i, 0], points[i, 1], points[i, 2] = tx, y, tz
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _on_top_one(i, leg, o, pos, up, fwd, root_local, reach, max_step_height, default_height, stepping, step_from,
+                handle, target_pos, H, R, size, data, grid, start, items, drop_slack, beside_top, pull_in,
+                last_pull_in, origins, points, hit):  # pragma: no cover - compiled
+    """``ledges.keep_targets_on_top`` of the walker row ``i`` (leg ``leg`` of body ``o``), in place."""
+    ref = step_from[leg, 1] if stepping[leg] else handle[leg, 1]
+    limit = max_step_height[leg] + drop_slack
+    if not (hit[i] and ref - points[i, 1] > limit):
+        return
+    if ref > pos[o, 1] - beside_top * default_height[o]:  # ledges._off_the_top: a foot on a top beside the body
+        y, h, _, _, _ = down_one(pos[o, 0], ref + limit, pos[o, 2], H, R, size, data, grid, start, items)
+        body_ground = y if h else -np.inf
+        if ref - body_ground > limit and abs(body_ground - points[i, 1]) <= limit:
+            return
+    cx, cz = pos[o, 0], pos[o, 2]
+    ox, oy, oz = origins[i, 0], origins[i, 1], origins[i, 2]
+    if _pull_in_one(i, cx, cz, ox, oy, oz, ref, limit, pull_in, points, H, R, size, data, grid, start, items):
+        return
+    a, b, c = root_local[leg, 0], root_local[leg, 1], root_local[leg, 2]  # frames.body_to_world
+    lx = up[o, 1] * fwd[o, 2] - up[o, 2] * fwd[o, 1]
+    ly = up[o, 2] * fwd[o, 0] - up[o, 0] * fwd[o, 2]
+    lz = up[o, 0] * fwd[o, 1] - up[o, 1] * fwd[o, 0]
+    ex = target_pos[leg, 0] - (pos[o, 0] + (lx * a + up[o, 0] * b + fwd[o, 0] * c))
+    ey = target_pos[leg, 1] - (pos[o, 1] + (ly * a + up[o, 1] * b + fwd[o, 1] * c))
+    ez = target_pos[leg, 2] - (pos[o, 2] + (lz * a + up[o, 2] * b + fwd[o, 2] * c))
+    far = math.sqrt(ex * ex + ey * ey + ez * ez) > reach[leg]
+    points[i, 0], points[i, 1], points[i, 2] = target_pos[leg, 0], target_pos[leg, 1], target_pos[leg, 2]
+    hit[i] = True  # the last target (it was on the top) ...
+    if far:  # ... unless the body has gone on out of its reach: then nearer the body still
+        _pull_in_one(i, cx, cz, ox, oy, oz, ref, limit, last_pull_in, points, H, R, size, data, grid, start, items)
+
+
+@njit(cache=True, nogil=True)
+def _search_rows(lo, hi, rows, spider, pos, up, fwd, root_local, reach, climb, max_step_height, default_height,
+                 stepping, step_from, handle, target_pos, H, size, data, grid, start, items, floor, lift, room,
+                 wall_margin, pull_back, clear, drop_slack, beside_top, pull_in, last_pull_in, origins, roots, points,
+                 hit, flags):  # pragma: no cover - compiled
+    """Rows ``lo .. hi-1`` of :func:`search_walker_legs`: a cut-off foothold's search, then the drop's."""
+    R = H.shape[0]
+    P1, A1, B1 = np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3))
+    m3, out1, Y1 = np.empty(1), np.empty(1, np.bool_), np.zeros(1)
+    half1 = np.full((1, 3), PROBE_HALF)
+    for i in range(lo, hi):
+        leg = rows[i]
+        o = spider[leg]
+        if flags[i] & NEEDS_FIX:
+            _fix_cut_one(i, leg, up[o, 0], up[o, 1], up[o, 2], reach[leg], roots, origins, points, H, R, size, data,
+                         grid, start, items, floor, lift, room, wall_margin, pull_back, clear, P1, A1, B1, m3, out1,
+                         Y1, half1)
+        if not climb[o]:
+            _on_top_one(i, leg, o, pos, up, fwd, root_local, reach, max_step_height, default_height, stepping,
+                        step_from, handle, target_pos, H, R, size, data, grid, start, items, drop_slack, beside_top,
+                        pull_in, last_pull_in, origins, points, hit)
+
+
+@twin(cost=ROW)
+def _search_finish(rows, every, spider, pos, up, fwd, root_local, reach, climb, max_step_height, default_height,
+                   stepping, step_from, handle, target_pos, ground_normal, H, size, data, grid, start, items, floor,
+                   lift, room, wall_margin, pull_back, clear, drop_slack, beside_top, pull_in, last_pull_in,
+                   on_surface, recast, origins, roots, points, hit, flags):  # pragma: no cover - compiled
+    """:func:`search_walker_legs` on the Crowd's own arrays: the searches, the feet's re-cast, the targets."""
+    n = rows.shape[0]
+    searched = False
+    for i in range(n):
+        if flags[i] & (NEEDS_FIX | PAST_DROP):
+            searched = True
+            break
+    if searched:  # (a drop is an edge: then every walker row is looked at)
+        for k in prange((n + CHUNK - 1) // CHUNK):
+            _search_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, spider, pos, up, fwd, root_local, reach, climb,
+                         max_step_height, default_height, stepping, step_from, handle, target_pos, H, size, data,
+                         grid, start, items, floor, lift, room, wall_margin, pull_back, clear, drop_slack,
+                         beside_top, pull_in, last_pull_in, origins, roots, points, hit, flags)
+    skip = _skip(every, spider, climb, stepping)
+    n_legs = spider.shape[0]
+    for k in prange((n_legs + CHUNK - 1) // CHUNK):
+        feet_rows(k * CHUNK, min(n_legs, (k + 1) * CHUNK), spider, skip, handle, ground_normal, max_step_height,
+                   pos, H, size, data, grid, start, items, on_surface, recast)
+    for k in prange((n + CHUNK - 1) // CHUNK):
+        _finish_rows(k * CHUNK, min(n, (k + 1) * CHUNK), rows, hit, points, target_pos)
 
 
 @njit(cache=True, nogil=True)
@@ -244,11 +403,70 @@ def finish_walker_legs(crowd, rows, every, ground, hit, points, on_surface, reca
             float(on_surface), float(recast), hit, points, c.target_pos)
 
 
+_tuples: dict = {}
+"""A parameter tuple -> its float64 array (the fractions of the searches)."""
+
+
+def _fractions(values) -> np.ndarray:
+    got = _tuples.get(values)
+    if got is None:
+        if len(_tuples) >= 16:
+            _tuples.clear()
+        got = _tuples[values] = np.ascontiguousarray(values, np.float64).reshape(-1)
+    return got
+
+
+def search_walker_legs(crowd, rows, every, ground, found, grounding, ledges, lift, room) -> None:
+    """The rest of :func:`ground_walker_legs` after :data:`NEEDS_SEARCH`, in one call: the searches, then the feet.
+
+    Does what :func:`systems.foot_targets.search_targets` and then
+    :func:`finish_walker_legs` do, bit for bit: each foothold flagged
+    :data:`systems.footing.NEEDS_FIX` is moved in front of what cuts it off,
+    or nearer the body (``foot_targets._fix_cut_targets``: the ray from the
+    root, the tries at ``grounding.pull_back``, the last one straight down);
+    then, since some foothold was flagged, every walker's target past a drop
+    is pulled back onto the top (``ledges.keep_targets_on_top``); then the
+    planted feet's re-cast and the targets that hit.  Each row's searches
+    read its own row only, so rows run in any order (serial or parallel).
+
+    Parameters
+    ----------
+    crowd : components.Crowd
+        Read: the body frames, ``root_local``, ``reach``, ``climb``,
+        ``max_step_height``, ``default_height``, ``stepping``, ``step_from``,
+        ``target_pos`` (the last targets).  Written: as :func:`finish_walker_legs`.
+    rows : (r,) int64
+        The walkers' legs, as given to :func:`ground_walker_legs`.
+    every : bool
+        Every spider walks.
+    ground : systems.ground_service.Ground
+    found : tuple
+        :func:`ground_walker_legs`' ``(points, hit, origins, roots, flags)``:
+        ``points`` (r, 3) float64 and ``hit`` (r,) bool are searched in
+        place; ``origins``, ``roots`` (r, 3) float64 and ``flags`` (r,) int8 are read.
+    grounding, ledges : systems.params.GroundingParams, systems.params.LedgeParams
+        ``wall_margin``, ``pull_back``, ``target_clear``, ``on_surface``,
+        ``foot_recast``; ``drop_slack``, ``beside_top``, ``pull_in``, ``last_pull_in``.
+    lift, room : (3,) float64
+        ``ik.LIFT`` and ``foot_targets.foot_room()``.
+    """
+    points, hit, origins, roots, flags = found
+    c, p = crowd, ground.packed
+    _search_finish(len(c.spider), rows, bool(every), c.spider, c.pos, c.up, c.forward, c.root_local, c.reach,
+                   c.climb, c.max_step_height, c.default_height, c.stepping, c.step_from, c.handle, c.target_pos,
+                   c.ground_normal, ground.heights, ground.size, p.data, p.grid, p.start, p.items, FLOOR, lift,
+                   room, float(grounding.wall_margin), _fractions(grounding.pull_back),
+                   float(grounding.target_clear), float(ledges.drop_slack), float(ledges.beside_top),
+                   _fractions(ledges.pull_in), _fractions(ledges.last_pull_in), float(grounding.on_surface),
+                   float(grounding.foot_recast), origins, roots, points, hit, flags)
+
+
 def warmup() -> None:
     """Load (or compile) the kernels, serial and parallel, on tiny stand-in crowds (with and without climbers)."""
     from arakne.systems import footing
     from arakne.systems.ground_data import sample_obstacles
     from arakne.systems.ground_service import Ground
+    from arakne.systems.params import GROUNDING, LEDGES
 
     for n in (1, _ground.min_items):
         c = footing._sample_crowd(n)
@@ -261,6 +479,9 @@ def warmup() -> None:
         lift, room = np.zeros(3), np.array([0.0, 0.2, 0.0])
         for obstacles in (None, sample_obstacles()):
             g = Ground.of(np.zeros((3, 3)), 4.0, obstacles)
-            _, points, hit, _, _, _ = ground_walker_legs(c, rows, False, g, 0.01, 1.0, 0.6, 0.05, 1e-3, 0.01, 0.05,
-                                                         lift, room)
+            _, points, hit, origins, roots, flags = ground_walker_legs(c, rows, False, g, 0.01, 1.0, 0.6, 0.05, 1e-3,
+                                                                       0.01, 0.05, lift, room)
             finish_walker_legs(c, rows, False, g, hit, points, 0.01, 0.05)
+            flags[:] = NEEDS_FIX | PAST_DROP  # every search, on every row
+            search_walker_legs(c, rows, False, g, (points, hit, origins, roots, flags), GROUNDING, LEDGES, lift,
+                               room)

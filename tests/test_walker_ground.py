@@ -101,3 +101,116 @@ def test_the_room_over_a_foothold_is_no_room():
     got = (flags & NEEDS_FIX) != 0
     assert 50 < want.sum() < 1900  # both answers, many times
     assert np.array_equal(got, want)
+
+
+def _search_both_ways(monkeypatch, sim, frames, build=None):
+    """Run ``sim``; each frame that needs the searches also does them in numpy steps on copies, compared.
+
+    ``build``: "serial" or "parallel" forces that build of the compiled searches.  Returns how many rows
+    were flagged cut off and past a drop, and how many footholds the searches moved.
+    """
+    from arakne.systems import walker_ground
+    from arakne.systems.foot_targets import search_targets
+    from arakne.systems.footing import NEEDS_FIX, PAST_DROP
+
+    real = grounding.search_walker_legs
+    counts = {"fix": 0, "drop": 0, "moved": 0, "frames": 0}
+    if build is not None:
+        twin = walker_ground._search_finish
+        monkeypatch.setattr(twin, "pick", lambda items: getattr(twin, build))
+
+    def both(crowd, legs, every, g, found, grounding_params, ledges, lift, room):
+        points, hit, origins, roots, flags = found
+        ref = copy.deepcopy(crowd)
+        p2, h2 = points.copy(), hit.copy()
+        search_targets(ref, legs, g.terrain, g.obstacles, p2, h2, origins, roots, flags)
+        walker_ground.finish_walker_legs(ref, legs, every, g, h2, p2, grounding_params.on_surface,
+                                         grounding_params.foot_recast)
+        before = points.copy()
+        real(crowd, legs, every, g, found, grounding_params, ledges, lift, room)
+        assert points.tobytes() == p2.tobytes() and hit.tobytes() == h2.tobytes()
+        for name, x in _arrays(crowd).items():
+            assert x.tobytes() == getattr(ref, name).tobytes(), f"{name} differs (frame {counts['frames']})"
+        counts["frames"] += 1
+        counts["fix"] += int(np.count_nonzero(flags & NEEDS_FIX))
+        counts["drop"] += int(np.count_nonzero(flags & PAST_DROP))
+        counts["moved"] += int(np.count_nonzero(np.any(points != before, axis=1)))
+
+    monkeypatch.setattr(grounding, "search_walker_legs", both)
+    for _ in range(frames):
+        sim.step()
+    return counts
+
+
+def test_the_compiled_searches_are_the_numpy_searches_on_the_playground(make_sim, monkeypatch):
+    """``walker_ground.search_walker_legs`` gives the bits of ``foot_targets.search_targets`` + the feet's finish."""
+    sim = make_sim(load_level("playground"))
+    counts = _search_both_ways(monkeypatch, sim, 200)
+
+    assert counts["frames"] > 10 and counts["fix"] > 10 and counts["drop"] > 0 and counts["moved"] > 10
+
+
+def test_the_compiled_searches_by_a_drop_and_a_wall_both_builds(make_sim, monkeypatch):
+    """Walkers along a high top's edge and into a wall: cut-off footholds and drops, each build of the kernel."""
+    boxes = [{"shape": "box", "center": [0, 1.0, 0], "size": [3, 2.0, 3]},  # a top 2 m high: a drop
+             {"shape": "box", "center": [3, 1.0, 2], "size": [0.4, 2.0, 6]},  # a wall,
+             {"shape": "box", "center": [-3, 0.1, 1], "size": [0.6, 0.2, 0.6]}]
+    for build in ("serial", "parallel"):
+        data = level(spider((0, 0), (0, 8), mover={"navigate": False}), spider((1.5, -2), (4, 2)),
+                     spider((-3, -3), (-3, 5)), spider((-1, 0.5), (-6, 0.5), mover={"navigate": False}), size=20,
+                     obstacles=boxes)
+        sim = make_sim(data)
+        with monkeypatch.context() as m:
+            counts = _search_both_ways(m, sim, 160, build)
+
+        assert counts["frames"] > 5 and counts["fix"] > 0 and counts["drop"] > 0 and counts["moved"] > 0, counts
+
+
+def test_the_compiled_searches_on_made_up_footholds(make_sim, monkeypatch):
+    """Every row flagged, footholds lowered past drops, last targets moved out of reach: both builds, the numpy bits.
+
+    Among posts (a foot on a top beside its body), the searches' rarest branches: the straight-down try,
+    a foot kept on a top, the last target out of reach and the pull nearer the body still.
+    """
+    from arakne.levels.generated import posts_level
+    from arakne.systems import walker_ground
+    from arakne.systems.foot_targets import foot_room, search_targets
+    from arakne.systems.footing import NEEDS_FIX, PAST_DROP
+    from arakne.systems.ground_service import ground
+    from arakne.systems.ik import LIFT
+    from arakne.systems.params import GROUNDING, LEDGES
+
+    sim = make_sim(posts_level(9, 120, 1))
+    for _ in range(40):
+        sim.step()
+    c = sim.crowd
+    g = ground(sim.terrain, sim.obstacles)
+    rows = np.arange(c.n_legs, dtype=np.int64)
+    rng = np.random.default_rng(5)
+    _, points, hit, origins, roots, flags = walker_ground.ground_walker_legs(
+        c, rows, True, g, 1 / 60, GROUNDING.lead_steps, GROUNDING.max_lead_turn, GROUNDING.target_clear,
+        LEDGES.drop_slack, GROUNDING.on_surface, GROUNDING.foot_recast, LIFT, foot_room())
+    points, hit, origins, roots, flags = (a.copy() for a in (points, hit, origins, roots, flags))
+    flags |= np.where(rng.random(len(rows)) < 0.5, NEEDS_FIX, 0).astype(np.int8)
+    flags |= np.where(rng.random(len(rows)) < 0.5, PAST_DROP, 0).astype(np.int8)
+    points[:, 1] -= np.where(rng.random(len(rows)) < 0.6, rng.uniform(0.5, 2.5, len(rows)), 0.0)
+    c.target_pos[:] += np.where(rng.random((len(rows), 1)) < 0.4, rng.uniform(-2, 2, (len(rows), 3)), 0.0)
+    high = rng.random(len(rows)) < 0.3  # feet high over any ground: no pull in finds a foothold within a step
+    c.handle[high, 1] += 3.0
+    c.step_from[high, 1] += 3.0
+    want = copy.deepcopy(c)
+    p2, h2 = points.copy(), hit.copy()
+    search_targets(want, rows, sim.terrain, sim.obstacles, p2, h2, origins, roots, flags)
+    walker_ground.finish_walker_legs(want, rows, True, g, h2, p2, GROUNDING.on_surface, GROUNDING.foot_recast)
+    assert np.any(np.all(p2 == want.target_pos[rows], axis=1) & (points[:, 1] < p2[:, 1]))  # last targets kept
+    twin = walker_ground._search_finish
+    for build in (twin.serial, twin.parallel):
+        got = copy.deepcopy(c)
+        p, h = points.copy(), hit.copy()
+        args = (got, rows, True, g, (p, h, origins, roots, flags), GROUNDING, LEDGES, LIFT, foot_room())
+        with monkeypatch.context() as m:
+            m.setattr(twin, "pick", lambda items, b=build: b)
+            walker_ground.search_walker_legs(*args)
+        assert p.tobytes() == p2.tobytes() and h.tobytes() == h2.tobytes()
+        for name, x in _arrays(got).items():
+            assert x.tobytes() == getattr(want, name).tobytes(), name
