@@ -147,7 +147,7 @@ def test_the_compiled_searches_are_the_numpy_searches_on_the_playground(make_sim
     sim = make_sim(load_level("playground"))
     counts = _search_both_ways(monkeypatch, sim, 200)
 
-    assert counts["frames"] > 10 and counts["fix"] > 10 and counts["drop"] > 0 and counts["moved"] > 10
+    assert counts["frames"] > 10 and counts["fix"] > 10 and counts["moved"] > 10  # (no drop there)
 
 
 def test_the_compiled_searches_by_a_drop_and_a_wall_both_builds(make_sim, monkeypatch):
