@@ -10,7 +10,7 @@ from arakne.systems.common import DEFAULT_DT, the_crowd, the_ground
 from arakne.systems.fabrik import solve, solve_from_pole
 from arakne.systems.frames import body_to_world
 from arakne.systems.ground_service import ground
-from arakne.systems.leg_solve import DONE, LEG_ARRAYS, REFUSED, STRAGGLERS, scratch, solve_and_clear
+from arakne.systems.leg_solve import DONE, LEG_ARRAYS, REFUSED, STRAGGLERS, finish_legs, scratch, solve_and_clear
 from arakne.systems.params import IK
 
 LIFT = np.array([0.0, IK.surface_lift, 0.0])
@@ -376,10 +376,12 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     solid are solved again with other poles (:func:`clear_legs`).
 
     One compiled call (:func:`~arakne.systems.leg_solve.solve_and_clear`)
-    places, solves and measures every leg; the numpy steps finish the rare
-    frames it leaves (a straggler, a chain in a solid), from its results, and
-    take over a crowd whose arrays are not the kernel's types or whose inputs
-    it refuses (:func:`solve_legs_steps`, the same bits).
+    places, solves and measures every leg; a second one
+    (:func:`~arakne.systems.leg_solve.finish_legs`) finishes the rare frames
+    it leaves (a straggler, a chain in a solid) from its results, as
+    :func:`finish_legs_steps` would; the numpy steps take over a crowd whose
+    arrays are not the kernels' types or whose inputs they refuse
+    (:func:`solve_legs_steps`, the same bits).
     """
     if crowd.n_legs == 0:
         return
@@ -394,6 +396,30 @@ def solve_legs(crowd, terrain=None, obstacles=None) -> None:
     if answer == REFUSED:  # the checked solve says what is wrong
         solve_legs_steps(crowd, terrain, obstacles)
         return
+    if _finish_types(crowd):  # the rest in one compiled call too
+        done = finish_legs(f.sources, f.work, g, answer == STRAGGLERS, crowd.rest_local, crowd.reach,
+                           IK.surface_lift, IK.clearance, IK.extra_rounds, IK.fold_open, IK.ring)
+        if done != DONE:  # a retry's start or a candidate's pole it refuses: the checked steps say what
+            solve_legs_steps(crowd, terrain, obstacles)
+        return
+    finish_legs_steps(crowd, f, answer, terrain, obstacles)
+
+
+def _finish_types(crowd) -> bool:
+    """Whether the arrays :func:`~arakne.systems.leg_solve.finish_legs` reads besides the fused call's are its types."""
+    n = crowd.n_legs
+    return all(isinstance(a, np.ndarray) and a.dtype == np.float64 and a.shape == shape and a.flags.c_contiguous
+               and a.flags.aligned for a, shape in ((crowd.rest_local, (n, 3)), (crowd.reach, (n,))))
+
+
+def finish_legs_steps(crowd, f, answer: int, terrain, obstacles) -> None:
+    """The end of :func:`solve_legs` after an answer of STRAGGLERS or IN_SOLID, in numpy steps.
+
+    ``f`` is the crowd's :class:`_Fused` (its scratch as the fused call left
+    it): the straggler retries (:func:`_stragglers`), the clearance pass
+    (:func:`clear_legs`), the joints written; the reference
+    :func:`~arakne.systems.leg_solve.finish_legs` gives the bits of.
+    """
     roots, joints, miss, _, depth = f.work
     if answer == STRAGGLERS:
         joints = _stragglers(crowd, f.every, roots, crowd.pole, joints, miss, crowd.tolerance)

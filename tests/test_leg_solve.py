@@ -132,3 +132,94 @@ def test_a_crowd_of_other_types_takes_the_steps(make_sim, monkeypatch):
     c.handle = np.ascontiguousarray(c.handle)  # the kernel's types again: the cache follows the new array
     same_as_steps(c, Terrain(dirty=False), Obstacles())
     assert got == [leg_solve.DONE]
+
+
+def _finish_both_ways(monkeypatch, sim, frames):
+    """Run ``sim``; each frame the fused call leaves, its compiled finish is also done in numpy steps on a copy.
+
+    Returns the answers seen and the legs whose pose the clearance pass changed.
+    """
+    from types import SimpleNamespace
+
+    real = ik.finish_legs
+    seen = {"answers": [], "cleared": 0}
+
+    def both(legs, work, g, stragglers, *rest):
+        c = sim.crowd
+        ref = copy.deepcopy(c)
+        answer = leg_solve.STRAGGLERS if stragglers else leg_solve.IN_SOLID
+        f = SimpleNamespace(work=tuple(a.copy() for a in work), every=np.arange(c.n_legs))
+        ik.finish_legs_steps(ref, f, answer, sim.terrain, sim.obstacles)
+        before = c.pole.copy()
+        got = real(legs, work, g, stragglers, *rest)
+        assert got == leg_solve.DONE
+        for name in ("joints", "pole"):
+            assert getattr(c, name).tobytes() == getattr(ref, name).tobytes(), (name, len(seen["answers"]))
+        seen["answers"].append(answer)
+        seen["cleared"] += int(np.count_nonzero(np.any(c.pole != before, axis=1)))
+        return got
+
+    monkeypatch.setattr(ik, "finish_legs", both)
+    for _ in range(frames):
+        sim.step()
+    return seen
+
+
+def test_the_compiled_finish_is_the_numpy_finish_on_the_playground(make_sim, monkeypatch):
+    """``leg_solve.finish_legs`` gives the bits of ``ik.finish_legs_steps`` (stragglers, legs in solids)."""
+    from arakne.game.level import load_level
+
+    sim = make_sim(load_level("playground"))
+    seen = _finish_both_ways(monkeypatch, sim, 670)  # (stragglers from frame 470 on, legs in solids from 358)
+    answers = seen["answers"]
+    assert answers.count(leg_solve.IN_SOLID) > 50 and leg_solve.STRAGGLERS in answers and seen["cleared"] > 20
+
+
+def two_bone_standing(make_sim, segments=(1.4, 0.7)):
+    return make_sim(level(spider((0, 0), heading=0, legs={"pairs": 3, "segments": list(segments)}))).crowd
+
+
+def test_two_bone_legs_in_a_box_and_in_their_fold_are_cleared_as_the_steps_clear_them(make_sim, monkeypatch):
+    """Two-bone candidates solved exactly on their pole's side, and a foot inside the fold (nearer the root
+    than the bones' difference) opened: the compiled finish is the steps' finish."""
+    c = two_bone_standing(make_sim)
+    assert (c.nbones == 2).all()
+    root = c.joints[2, 0]
+    c.handle[2] = root + [0.1, -0.2, 0.1]  # inside the fold (0.7 m): the chain cannot reach it
+    ob = box_on([c.joints[0, 1], c.joints[3, 1], c.handle[2]])
+    got = answers(monkeypatch)
+    same_as_steps(c, Terrain(dirty=False), ob)
+    assert got == [leg_solve.STRAGGLERS]  # (the folded leg misses its handle: retried, then cleared)
+
+
+@pytest.mark.parametrize("ground", [False, True])
+def test_a_two_bone_handle_out_of_reach_is_solved_exactly_as_the_steps_do(make_sim, monkeypatch, ground):
+    c = two_bone_standing(make_sim)
+    c.handle[1] = c.joints[1, 0] + [0.0, -1.5 * c.reach[1], 0.2]  # out of reach
+    c.handle[4] = c.joints[4, 0] + [0.02, -0.72, 0.0]  # folded tight
+    got = answers(monkeypatch)
+    terrain, ob = (Terrain(dirty=False), box_on([c.joints[3, 1]])) if ground else (None, None)
+    same_as_steps(c, terrain, ob)
+    assert got == [leg_solve.STRAGGLERS]
+
+
+def test_a_straggler_from_a_pose_not_finite_raises_as_the_steps_do(make_sim):
+    c = standing(make_sim)
+    c.handle[1] = c.joints[1, 0] + [0.0, -1.5 * c.reach[1], 0.2]  # a straggler, retried from last frame's pose
+    c.joints[1, 2, 0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        ik.solve_legs(c)
+
+
+@pytest.mark.parametrize("build", ["serial", "parallel"])
+def test_each_build_of_the_finish_is_the_steps(make_sim, monkeypatch, build):
+    """Stragglers and legs in solids (two-bone, one in its fold) through the serial and the parallel build."""
+    twin = leg_solve._finish
+    monkeypatch.setattr(twin, "pick", lambda items: getattr(twin, build))
+    c = two_bone_standing(make_sim)
+    c.handle[1] = c.joints[1, 0] + [0.0, -1.5 * c.reach[1], 0.2]
+    c.handle[2] = c.joints[2, 0] + [0.1, -0.2, 0.1]
+    ob = box_on([c.joints[0, 1], c.joints[3, 1], c.handle[2], c.joints[5, 1]])
+    got = answers(monkeypatch)
+    same_as_steps(c, Terrain(dirty=False), ob)
+    assert got == [leg_solve.STRAGGLERS]
