@@ -223,3 +223,16 @@ def test_each_build_of_the_finish_is_the_steps(make_sim, monkeypatch, build):
     got = answers(monkeypatch)
     same_as_steps(c, Terrain(dirty=False), ob)
     assert got == [leg_solve.STRAGGLERS]
+
+
+@pytest.mark.parametrize("pairs", [3, 4])
+def test_handles_near_full_stretch_take_every_extra_round_as_the_steps_do(make_sim, monkeypatch, pairs):
+    """FABRIK crawls near full stretch: the retries from last frame's pose and the extra rounds, to the bit."""
+    c = two_bone_standing(make_sim) if pairs == 3 else standing(make_sim)
+    full = c.lengths.sum(axis=1)
+    down = np.array([0.3, -1.0, 0.2]) / np.linalg.norm([0.3, -1.0, 0.2])
+    for leg, share in zip(range(c.n_legs), (0.99, 0.999, 0.9995, 0.9999, 0.99999, 0.995, 0.9998, 0.9993)):
+        c.handle[leg] = c.joints[leg, 0] + down * share * full[leg]
+    got = answers(monkeypatch)
+    same_as_steps(c, Terrain(dirty=False), box_on([c.joints[1, 1]]))
+    assert got == [leg_solve.STRAGGLERS]
