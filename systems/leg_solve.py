@@ -9,10 +9,15 @@ and the depth of its bones in the ground's solids (the kernel of
 are sound, every tip is on its handle and no chain is in a solid, which is
 the common frame, the solved joints are the crowd's and the stage is done;
 otherwise the call says which and leaves the solve's results for the caller
-to finish with the numpy steps (a straggler's retries, the clearance pass).
+to finish: :func:`finish_legs` does it in a second compiled call (a
+straggler's retries from last frame's pose, more rounds, the exact two-bone
+pose; the clearance pass's other poles, each solved and measured, the least
+deep kept), where ``ik.finish_legs_steps`` does the same in numpy steps.
 
 Every number is the unfused steps' own, bit for bit: the same kernels on the
-same rows (each chain's result depends on its own inputs only).
+same rows (each chain's result depends on its own inputs only), and where
+the steps were numpy (``ik.two_bone``, ``ik.alternative_poles``, the scores'
+``argmin``) the same float operations in the same order.
 """
 
 from __future__ import annotations
