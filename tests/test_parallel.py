@@ -23,9 +23,11 @@ def _twins():
 def test_every_twin_has_a_serial_and_a_parallel_build_with_their_own_cache_files():
     """numba's cache key ignores the compile options: the two builds must not share an entry."""
     twins = list(_twins())
-    assert len(twins) == 20  # the 16 serial/parallel pairs, less the picking rays (now the solids' ray kernel),
+    assert len(twins) == 22  # the 16 serial/parallel pairs, less the picking rays (now the solids' ray kernel),
     # and the box depths (parallel only before), and the body stage's fused walker kernel, the grounding
-    # stage's two (walker_ground: the stage, and its end after the searches), and the ik stage's (leg_solve)
+    # stage's three (walker_ground: the stage, its end after the numpy searches, and the searches with the
+    # end), and the ik stage's two (leg_solve: the frame, and the end of a frame with stragglers or a chain
+    # in a solid)
     paths = set()
     for t in twins:
         assert t.parallel.targetoptions.get("parallel") and not t.serial.targetoptions.get("parallel")
