@@ -60,11 +60,58 @@ def warm_steps():
     return steps()
 
 
-def warm_all() -> None:
-    """Compile (or load) every kernel, then mark this build's cache complete."""
+def warm_all(ahead: bool = True) -> None:
+    """Compile (or load) every kernel, mark this build's cache complete, then build the ahead-of-time
+    kernels (:func:`build_ahead`) unless ``ahead`` is False or they exist."""
     for _label, run in warm_steps():
         run()
     jit.mark_complete()
+    if ahead and os.environ.get("ARAKNE_AOT", "1") != "0" and not jit.is_ahead_built():
+        # in a process of its own: there only the signatures called from Python are seen (compiling a
+        # kernel here also gave every kernel it calls signatures of its own, which nothing calls)
+        env = dict(os.environ, ARAKNE_JIT="wait")
+        subprocess.run([sys.executable, "-m", "arakne.game.warmup", "--ahead"], env=env, check=False,
+                       stdin=subprocess.DEVNULL)
+
+
+AHEAD_FRAMES = {"playground": 600}
+"""Frames of each shipped level the ahead-of-time build runs to see the kernels' signatures (others: 60)."""
+
+
+def build_ahead(force: bool = False) -> int:
+    """Compile every kernel signature this process used into the ahead-of-time extension (``systems.aot``).
+
+    Runs the shipped levels briefly first (after the warm-up's own calls),
+    so the signatures of a real simulation are in.  Returns how many
+    signatures were compiled (0: not built, it exists or kernels are off).
+    """
+    from arakne.systems import aot
+
+    folder = jit.cache_dir()
+    if folder is None or jit.mode() != "compiled" or os.environ.get("NUMBA_DISABLE_JIT") == "1":
+        return 0
+    if not force and aot.load(folder) is not None:
+        return 0
+    _run_shipped_levels()
+    try:
+        return aot.build(folder, [(d, opts) for _f, opts, d in jit.compiled_kernels])
+    except Exception as exc:  # noqa: BLE001 - e.g. no C compiler: the JIT serves, as without the build
+        with contextlib.suppress(OSError):
+            (folder / aot.FOLDER).mkdir(exist_ok=True)
+            (folder / aot.FOLDER / "failed.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+        return 0
+
+
+def _run_shipped_levels() -> None:
+    from arakne.game.level import load_level
+    from arakne.game.level.reading import shipped_levels
+    from arakne.game.world import Simulation
+
+    for name in shipped_levels():
+        with contextlib.suppress(Exception):  # a level the build cannot run only misses its signatures
+            with Simulation(load_level(name)) as sim:
+                for _ in range(AHEAD_FRAMES.get(name, 60)):
+                    sim.step()
 
 
 def _alive(pid: int) -> bool:
@@ -198,7 +245,13 @@ def note_behind(stream=None) -> None:
 
 
 def _main(argv) -> int:
-    """``python -m arakne.game.warmup [--behind]``: compile and cache every kernel."""
+    """``python -m arakne.game.warmup [--behind | --ahead]``: compile and cache every kernel (and build
+    the ahead-of-time extension); ``--ahead``: only build that extension, from the cached kernels."""
+    if "--ahead" in argv:
+        for _label, run in warm_steps():
+            run()
+        build_ahead()
+        return 0
     try:
         warm_all()
     finally:

@@ -57,14 +57,31 @@ def _without_scipy():
             del sys.modules[hidden]
 
 
-with _without_scipy():
-    import numba
-from numba import prange
+__all__ = ["njit", "prange", "source_key", "cache_dir", "cache_note", "is_cold", "numba_module"]
 
-__all__ = ["njit", "prange", "source_key", "cache_dir", "cache_note", "is_cold"]
+_numba = None
+
+
+def numba_module():
+    """numba, imported on first need (a process on the ahead-of-time kernels never needs it)."""
+    global _numba
+    if _numba is None:
+        with _without_scipy():
+            import numba
+        _numba = numba
+    return _numba
+
+
+def __getattr__(name: str):
+    if name == "prange":  # ``from arakne.systems.jit import prange`` in a kernel module
+        return numba_module().prange if mode() == "compiled" else range
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 SOURCES = pathlib.Path(__file__).resolve().parent
 """The folder of the kernel sources (its ``*.py`` files and sub-packages')."""
+NOT_KERNELS = ("jit.py", "aot.py")
+"""The files of that folder that hold no kernel (the decorators and the ahead-of-time loader): not in the digest."""
 PRUNE_DAYS = 14.0
 """A cache folder of another digest unused this long is removed."""
 _STAMP = "last-used"
@@ -74,13 +91,25 @@ _STAMP = "last-used"
 def source_key() -> str:
     """A digest of every kernel source file, numba's version and Python's (16 hex digits)."""
     h = hashlib.sha256()
-    h.update(f"numba {numba.__version__} python {sys.version_info[:3]}".encode())
+    h.update(f"numba {_numba_version()} python {sys.version_info[:3]}".encode())
     for path in sorted(SOURCES.rglob("*.py")):
         rel = path.relative_to(SOURCES).as_posix()
-        if "__pycache__" in rel:
+        if "__pycache__" in rel or rel in NOT_KERNELS:
             continue
         h.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:16]
+
+
+def _numba_version() -> str:
+    """numba's version, read from its version file (importing numba to ask costs 0.2 s)."""
+    import re
+
+    spec = importlib.util.find_spec("numba")
+    try:
+        text = pathlib.Path(spec.origin).with_name("_version.py").read_text()
+        return re.search(r'"version": "([^"]+)"', text).group(1)
+    except (AttributeError, OSError, TypeError):
+        return numba_module().__version__
 
 
 def _writable(folder: pathlib.Path) -> bool:
@@ -162,8 +191,10 @@ def is_cold() -> bool:
 
 MODES = ("auto", "wait", "python")
 """``ARAKNE_JIT``: ``auto`` (default) compiles behind a first run that walks on
-the kernels as plain Python, ``wait`` compiles each kernel when first called
-(the process waits), ``python`` never compiles (debugging)."""
+the kernels as plain Python and, once they are cached, runs on the kernels
+compiled ahead of time (:mod:`systems.aot`) without importing numba; ``wait``
+runs on numba's JIT, compiling each kernel when first called (the process
+waits); ``python`` never compiles (debugging)."""
 COMPLETE = "complete"
 """The file a finished warm-up leaves in the cache folder: every kernel is cached."""
 
@@ -179,6 +210,12 @@ def is_complete() -> bool:
     return folder is not None and (folder / COMPLETE).exists()
 
 
+def is_ahead_built() -> bool:
+    """True when the ahead-of-time extension of this build is there (:mod:`systems.aot`), or failed to build."""
+    folder = cache_dir()
+    return folder is not None and any((folder / "aot" / name).exists() for name in ("kernels.json", "failed.txt"))
+
+
 def mark_complete() -> None:
     folder = cache_dir()
     if folder is not None:
@@ -187,22 +224,34 @@ def mark_complete() -> None:
 
 
 def _start_mode() -> str:
-    """``compiled`` or ``python``: how kernels are decorated in this process."""
+    """``compiled``, ``aot`` or ``python``: how kernels are decorated in this process."""
+    global _aot_table
     setting = mode_setting()
     if setting == "python":
         return "python"
     if setting == "wait" or os.environ.get("NUMBA_DISABLE_JIT") == "1" or cache_dir() is None:
         return "compiled"  # nothing to compile behind (or numba is off anyway)
-    return "compiled" if is_complete() else "python"
+    if not is_complete():
+        return "python"
+    from arakne.systems import aot
+
+    _aot_table = aot.load(cache_dir())
+    return "compiled" if _aot_table is None else "aot"
 
 
 _mode: str | None = None
+_aot_table = None
 _python_kernels: list = []
-"""(function, signatures, options, stand-in) of the kernels decorated while running as Python."""
+"""(function, signatures, options, stand-in) of the kernels decorated while not on numba's JIT."""
+_swapped: dict = {}
+"""id of a stand-in -> (the stand-in, its dispatcher), after :func:`use_compiled`."""
+compiled_kernels: list = []
+"""(function, njit options, dispatcher) of every kernel compiled in this process (the ahead-of-time build reads it)."""
 
 
 def mode() -> str:
-    """``compiled`` (numba dispatchers) or ``python`` (plain functions until :func:`use_compiled`)."""
+    """``compiled`` (numba dispatchers), ``aot`` (the ahead-of-time kernels, until one is missing) or
+    ``python`` (plain functions until :func:`use_compiled`)."""
     global _mode
     if _mode is None:
         _mode = _start_mode()
@@ -211,11 +260,24 @@ def mode() -> str:
 
 def _decorate(func, signatures: tuple, options: dict):
     python = options.pop("python", None)
-    if mode() == "python":
+    current = mode()
+    if current == "python":
         stand_in = func if python is None else python
         _python_kernels.append((func, signatures, options, stand_in))
         return stand_in
+    if current == "aot" and not signatures:
+        from arakne.systems import aot
+
+        stand_in = aot.stand_in(_aot_table, func, options, compiled_for)
+        _python_kernels.append((func, signatures, options, stand_in))
+        return stand_in
     return _compiled(func, signatures, options)
+
+
+def compiled_for(stand_in):
+    """The numba dispatcher of a kernel's stand-in, switching the process to numba's JIT first."""
+    use_compiled()
+    return _swapped[id(stand_in)][1]
 
 
 @functools.lru_cache(maxsize=None)
@@ -226,6 +288,7 @@ def _prime_numba() -> None:
     it is restored when scipy is installed, so a game's own kernels behave as
     before (``np.dot`` and ``np.linalg`` import scipy when they are compiled).
     """
+    numba_module()
     with _without_scipy():
         from numba.np import arraymath
     if not arraymath._HAVE_BLAS and importlib.util.find_spec("scipy") is not None:
@@ -233,7 +296,14 @@ def _prime_numba() -> None:
 
 
 def _compiled(func, signatures: tuple, options: dict):
+    dispatcher = _dispatcher(func, signatures, options)
+    compiled_kernels.append((func, dict(options), dispatcher))
+    return dispatcher
+
+
+def _dispatcher(func, signatures: tuple, options: dict):
     _prime_numba()
+    numba = numba_module()
     if not options.get("cache"):
         return numba.njit(*signatures, **options)(func)
     folder = cache_dir()
@@ -262,19 +332,22 @@ def njit(*args, **options):
 
 
 def use_compiled() -> int:
-    """Swap every kernel that runs as Python for its numba dispatcher (loaded from the cache).
+    """Swap every kernel that runs as Python (or ahead of time) for its numba dispatcher (loaded from the cache).
 
     Every module of the package that holds a kernel under a name (its own,
     or imported from another kernel module) gets the dispatcher there, so
-    kernels that call each other compile against dispatchers.  Returns how
-    many kernels were swapped.  Python and compiled kernels give the same
+    kernels that call each other compile against dispatchers; a kernel
+    module's ``prange`` becomes numba's again.  Returns how many kernels
+    were swapped.  Python, ahead-of-time and JIT kernels give the same
     numbers bit for bit (tested on the shipped levels), so a run that
-    switches half way traces as one that never ran as Python.
+    switches half way traces as one that never switched.
     """
     global _mode
-    if mode() != "python":
+    if mode() not in ("python", "aot"):
         return 0
     swap = {id(stand_in): _compiled(func, sig, opts) for func, sig, opts, stand_in in _python_kernels}
+    _swapped.update({id(stand_in): (stand_in, swap[id(stand_in)]) for _f, _s, _o, stand_in in _python_kernels})
+    prange = numba_module().prange
     package = __name__.rsplit(".", 2)[0] + "."
     for name, module in list(sys.modules.items()):
         if not name.startswith(package) or module is None:
@@ -283,6 +356,8 @@ def use_compiled() -> int:
         for key, value in list(space.items()):
             if id(value) in swap and callable(value):
                 space[key] = swap[id(value)]
+            elif key == "prange" and value is range:
+                space[key] = prange
             elif hasattr(value, "swap_builds") and not isinstance(value, type):  # a parallel.Twin: its two builds
                 value.swap_builds(swap)
     count = len(swap)
