@@ -260,3 +260,28 @@ def test_terrain_processor_rebuilds_when_dirty(world):
     terrain.dirty = True
     esper.process(1 / 60)
     assert terrain.heights.shape == (2, 2) and terrain.version == 3
+
+
+def test_a_noise_heightfield_is_kept_on_disk_and_read_back_bit_for_bit(tmp_path, monkeypatch):
+    """Reopening a noise level reads its field back (opensimplex, which imports numba, is not needed)."""
+    from arakne.components.ground import NoiseSettings
+    from arakne.systems import jit, terrain, terrain_gen
+
+    monkeypatch.setattr(jit, "cache_dir", lambda: tmp_path)
+    made = terrain._kept_heightfield("noise", 20.0, 24, 5, NoiseSettings(octaves=3))
+    assert made.tobytes() == terrain_gen.heightfield("noise", 20.0, 24, 5, NoiseSettings(octaves=3)).tobytes()
+    assert len(list((tmp_path / "terrain").glob("*.npy"))) == 1
+
+    def no_noise(*args):
+        raise AssertionError("computed again")
+
+    monkeypatch.setattr(terrain, "heightfield", no_noise)
+    again = terrain._kept_heightfield("noise", 20.0, 24, 5, NoiseSettings(octaves=3))
+    assert again.tobytes() == made.tobytes() and again.flags.writeable
+    with pytest.raises(AssertionError, match="computed again"):  # another setting: another field
+        terrain._kept_heightfield("noise", 20.0, 24, 5, NoiseSettings(octaves=4))
+    with pytest.raises(AssertionError, match="computed again"):
+        terrain._kept_heightfield("noise", 20.0, 24, 6, {"octaves": 3})
+    (next((tmp_path / "terrain").glob("*.npy"))).write_bytes(b"broken")  # a damaged file: made again
+    monkeypatch.setattr(terrain, "heightfield", terrain_gen.heightfield)
+    assert terrain._kept_heightfield("noise", 20.0, 24, 5, NoiseSettings(octaves=3)).tobytes() == made.tobytes()
