@@ -101,10 +101,14 @@ class Build:
         env = {k: v for k, v in os.environ.items()
                if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR", "ARAKNE_CACHE_DIR", "ARAKNE_JIT",
                             "PYTHONDONTWRITEBYTECODE")}
-        # warm figures are of compiled kernels: a build that runs them as Python on a first run waits here;
-        # and of compiled bytecode, as a user's second run has it (written under PYCACHE, not in the checkouts)
-        return {**env, "ARAKNE_NO_ENTRY_POINT_MODS": "1", "SDL_VIDEODRIVER": "offscreen", "ARAKNE_JIT": "wait",
+        # warm figures are of a user's second run: the kernels cached (:meth:`prepare`, the default
+        # ARAKNE_JIT), and compiled bytecode (written under PYCACHE, not in the checkouts)
+        return {**env, "ARAKNE_NO_ENTRY_POINT_MODS": "1", "SDL_VIDEODRIVER": "offscreen",
                 "PYTHONPYCACHEPREFIX": PYCACHE, **extra}
+
+    def prepare(self) -> None:
+        """Compile and cache the build's kernels as its first run leaves them (its warm-up, in the process)."""
+        self.run(["-m", "arakne.game.warmup"], ARAKNE_JIT="wait")
 
     def run(self, args: list[str], **env) -> tuple[float, str]:
         """Run ``python ARGS`` in a scratch folder: (wall seconds, stdout)."""
@@ -186,8 +190,8 @@ def compare(before: str | None = None, repeats: int = 2, cold: bool = True, quic
     """
     builds = [Build.this()] + ([Build.checkout(before)] if before else [])
     rows = []
-    for b in builds:  # every kernel compiled and cached before the warm figures (a no-op for older builds),
-        b.run(["-m", "arakne.game.warmup"])  # and the bytecode of every module a warm figure imports
+    for b in builds:  # every kernel compiled and cached before the warm figures (and built ahead of time,
+        b.prepare()  # where the build does), and the bytecode of every module a warm figure imports
         _sim(b, 1)
 
     def measure(names, unit, fn, times):
@@ -244,7 +248,8 @@ def run(repeats: int = 3, cold: bool = True) -> list[dict]:
         times = [cold_first_frame(build) for _ in range(max(1, repeats // 2))]
         rows.append({"name": "arakne sim first frame, cold (empty numba cache)", "value": statistics.median(times),
                      "unit": "s"})
-    _sim(build, 1)  # make sure the normal cache is filled
+    build.prepare()  # make sure the normal cache is filled
+    _sim(build, 1)
     warm = [_sim(build, 1) for _ in range(repeats)]
     return rows + [{"name": "arakne sim first frame, warm", "value": statistics.median(warm), "unit": "s"}]
 
