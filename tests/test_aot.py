@@ -215,3 +215,19 @@ def test_the_shipped_levels_walk_on_the_extension_without_numba_and_trace_as_the
         assert info["numba"] is False, info
     assert jit_info["mode"] == "compiled"
     assert ahead == jitted
+
+
+def test_an_extension_built_elsewhere_or_half_built_is_not_loaded(tmp_path):
+    """A spec of another Python, platform or CPU (a cache folder shared between machines), of another
+    format, or none at all (a build under way): no extension, the JIT serves."""
+    folder = tmp_path / aot.FOLDER
+    folder.mkdir()
+    assert aot.load(tmp_path) is None  # nothing built
+    good = {"format": aot.FORMAT, "key": aot._key(), "libraries": [], "kernels": [], "guards": {}}
+    (folder / aot.SPEC).write_text(json.dumps(good))
+    assert aot.load(tmp_path) is not None  # an empty but valid build loads
+    for change in ({"key": aot._key() + " another cpu"}, {"format": aot.FORMAT + 1}, {"libraries": ["missing"]}):
+        (folder / aot.SPEC).write_text(json.dumps({**good, **change}))
+        assert aot.load(tmp_path) is None, change
+    (folder / aot.SPEC).write_text("{not json")
+    assert aot.load(tmp_path) is None
