@@ -236,3 +236,14 @@ def test_handles_near_full_stretch_take_every_extra_round_as_the_steps_do(make_s
     got = answers(monkeypatch)
     same_as_steps(c, Terrain(dirty=False), box_on([c.joints[1, 1]]))
     assert got == [leg_solve.STRAGGLERS]
+
+
+@pytest.mark.parametrize("segments", [[1.4], [0.5, 0.4, 0.3, 0.2]])
+def test_one_and_four_bone_legs_are_finished_as_the_steps_finish_them(make_sim, monkeypatch, segments):
+    c = make_sim(level(spider((0, 0), legs={"pairs": 2, "segments": segments, "handle_distance": 0.5,
+                                           "step_gap": 0.2}))).crowd
+    ob = box_on([c.joints[0, 0] + [0.2, -0.2, 0.0], c.joints[1, 1]])
+    c.handle[2] = c.joints[2, 0] + [0.0, -2.0, 0.0]  # out of reach
+    got = answers(monkeypatch)
+    same_as_steps(c, Terrain(dirty=False), ob)
+    assert got == [leg_solve.STRAGGLERS] and (c.nbones == len(segments)).all()
