@@ -80,8 +80,6 @@ def __getattr__(name: str):
 
 SOURCES = pathlib.Path(__file__).resolve().parent
 """The folder of the kernel sources (its ``*.py`` files and sub-packages')."""
-NOT_KERNELS = ("jit.py", "aot.py")
-"""The files of that folder that hold no kernel (the decorators and the ahead-of-time loader): not in the digest."""
 PRUNE_DAYS = 14.0
 """A cache folder of another digest unused this long is removed."""
 _STAMP = "last-used"
@@ -94,7 +92,7 @@ def source_key() -> str:
     h.update(f"numba {_numba_version()} python {sys.version_info[:3]}".encode())
     for path in sorted(SOURCES.rglob("*.py")):
         rel = path.relative_to(SOURCES).as_posix()
-        if "__pycache__" in rel or rel in NOT_KERNELS:
+        if "__pycache__" in rel:
             continue
         h.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()[:16]
