@@ -165,14 +165,17 @@ def _factory_source(factory: str, name: str, names: list[str], specs_list: list,
     for k, specs in enumerate(specs_list):
         fast = [f"({n} is {cells[n]} or {_memo_expr(n, s, f'_m{k}_{n}', consts)})" if n in cells
                 else _check_expr(n, s, consts) for n, s in zip(names, specs)]
-        lines.append(f"    if _last == {k} and " + " and ".join(fast or ["True"]) + ":")
+        # the export is read last and written around the cells (-1, the cells, k): a call from another
+        # thread meanwhile never pairs one export with the arrays checked for another
+        lines.append("    if " + " and ".join([*fast, f"_last == {k}"]) + ":")
         lines += keep_cells
         lines.append(f"        return _f{k}({args})")
     for k, specs in enumerate(specs_list):
         full = [_memo_expr(n, s, f"_m{k}_{n}", consts) for n, s in zip(names, specs)]
         lines.append("    if " + " and ".join(full or ["True"]) + ":")
-        lines.append(f"        _last = {k}")
+        lines.append("        _last = -1")
         lines += keep_cells
+        lines.append(f"        _last = {k}")
         lines.append(f"        return _f{k}({args})")
     lines.append(f"    return _fallback({args})")
     inits = ["    _last = -1"] + [f"    {c} = None" for c in cells.values()] + [f"    {m} = {{}}" for m in memos]
