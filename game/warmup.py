@@ -98,7 +98,7 @@ def build_ahead(force: bool = False) -> int:
     except Exception as exc:  # noqa: BLE001 - e.g. no C compiler: the JIT serves, as without the build
         with contextlib.suppress(OSError):
             (folder / aot.FOLDER).mkdir(exist_ok=True)
-            (folder / aot.FOLDER / "failed.txt").write_text(f"{type(exc).__name__}: {exc}\n")
+            (folder / aot.FOLDER / aot.FAILED).write_text(f"{type(exc).__name__}: {exc}\n")
         return 0
 
 

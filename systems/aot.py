@@ -29,7 +29,6 @@ import json
 import marshal
 import os
 import pathlib
-import shutil
 import sys
 import tempfile
 
@@ -43,6 +42,8 @@ MODULE = "arakne_kernels"
 """The extension module's name (also its init symbol's)."""
 SPEC = "kernels.json"
 """The spec: for every exported symbol, its kernel and its argument types (written last: the module is ready)."""
+FAILED = "failed.txt"
+"""Left when the build failed (e.g. no C compiler), saying why: the JIT serves, and no build is tried again."""
 GUARDS = "guards.bin"
 """The kernels' guard factories, compiled Python (``marshal``, headed by the interpreter's magic number)."""
 PARALLEL_SECONDS = 0.5
@@ -191,7 +192,16 @@ def _consts_source(consts: dict) -> str:
 _SPACE = {"_np": np, "_ndarray": np.ndarray, "_bool_": np.bool_, "_keep": _keep}
 
 
+def _body(func, options: dict) -> tuple[str, str]:
+    """(module, qualname) of the body ``func`` compiles: ``systems.parallel.twin``'s parallel copy is its serial body."""
+    qualname = func.__qualname__
+    if options.get("parallel") and qualname.endswith("_parallel"):
+        qualname = qualname[: -len("_parallel")]
+    return func.__module__, qualname
+
+
 def _named(guard, func):
+    guard.__name__ = func.__name__
     guard.__doc__ = func.__doc__
     guard.__qualname__ = func.__qualname__
     guard.__module__ = func.__module__
@@ -306,11 +316,9 @@ def stand_in(table, func, options: dict, compiled_for):
     ``compiled_for(stand_in)`` switches the process to numba's JIT (once) and
     gives the kernel's dispatcher.
     """
-    qualname = func.__qualname__
+    key = _body(func, options)
     parallel = bool(options.get("parallel"))
-    if parallel and qualname.endswith("_parallel"):
-        qualname = qualname[: -len("_parallel")]  # systems.parallel.twin's copy: the same body
-    exports = table.by_kernel.get((func.__module__, qualname), []) if table is not None else []
+    exports = table.by_kernel.get(key, []) if table is not None else []
     holder: list = []
 
     def switch(*args, **kwargs):
@@ -318,7 +326,7 @@ def stand_in(table, func, options: dict, compiled_for):
             _misses.append(_explain(func, exports, args, kwargs, parallel))
         return compiled_for(holder[0])(*args, **kwargs)
 
-    factory = table.factories.get((func.__module__, qualname)) if table is not None else None
+    factory = table.factories.get(key) if table is not None else None
     if factory is not None:
         guard = _named(factory(switch, *(fn for fn, _specs in exports)), func)
     else:
@@ -329,11 +337,7 @@ def stand_in(table, func, options: dict, compiled_for):
         def guard(*args, **kwargs):
             return switch(*args, **kwargs)
 
-        guard.__name__ = func.__name__
-        guard.__qualname__ = func.__qualname__
-        guard.__module__ = func.__module__
-        guard.__doc__ = func.__doc__
-        guard.__wrapped__ = func
+        _named(guard, func)
     holder.append(guard)
     return guard
 
@@ -372,10 +376,9 @@ def _explain(func, exports, args, kwargs, parallel) -> str:
     for _fn, specs in exports:
         for (name, value), spec in zip(values, specs):
             consts: dict = {}
-            space = {"_ndarray": np.ndarray, "_bool_": np.bool_, "x": value}
             expr = _check_expr("x", spec, consts)
-            for (kind, dtype), const in consts.items():
-                space[const] = np.dtype(dtype) if kind == "dtype" else np.dtype(dtype).type
+            space = dict(_SPACE, x=value)
+            exec(_consts_source(consts), space)  # noqa: S102 - our own generated constants
             if not eval(expr, space):  # noqa: S307 - our own generated check
                 first.append(f"{name} is {_describe(value)}, compiled for {_spec_text(spec)}")
                 break
@@ -427,18 +430,16 @@ def build(folder: pathlib.Path, dispatchers) -> int:
         if set(options) - _PLAIN or options.get("inline", "never") != "never":
             continue
         func = d.py_func
-        qualname = func.__qualname__
-        if options.get("parallel") and qualname.endswith("_parallel"):
-            qualname = qualname[: -len("_parallel")]
+        module, qualname = _body(func, options)
         if _params(func) is None:
             continue
-        done = seen.setdefault((func.__module__, qualname), set())
+        done = seen.setdefault((module, qualname), set())
         for sig in d.nopython_signatures:
             specs = [_arg_spec(t) for t in sig.args]
             if any(s is None for s in specs) or str(sig.args) in done:
                 continue
             done.add(str(sig.args))
-            entries.append((func, sig, {"module": func.__module__, "qualname": qualname,
+            entries.append((func, sig, {"module": module, "qualname": qualname,
                                         "symbol": f"k{len(entries)}", "args": specs}))
     target = folder / FOLDER
     target.mkdir(parents=True, exist_ok=True)
@@ -539,9 +540,3 @@ def _stub_failures(failed: set):
         yield
     finally:
         compiler.compile_extra = original
-
-
-def remove(folder: pathlib.Path | None) -> None:
-    """Remove the ahead-of-time kernels of ``folder`` (benchmarks compare with and without)."""
-    if folder is not None:
-        shutil.rmtree(folder / FOLDER, ignore_errors=True)

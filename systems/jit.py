@@ -210,8 +210,10 @@ def is_complete() -> bool:
 
 def is_ahead_built() -> bool:
     """True when the ahead-of-time extension of this build is there (:mod:`systems.aot`), or failed to build."""
+    from arakne.systems import aot
+
     folder = cache_dir()
-    return folder is not None and any((folder / "aot" / name).exists() for name in ("kernels.json", "failed.txt"))
+    return folder is not None and any((folder / aot.FOLDER / name).exists() for name in (aot.SPEC, aot.FAILED))
 
 
 def mark_complete() -> None:
